@@ -1,0 +1,340 @@
+"""A pythonfmu slave whose FMI interface is declared as data.
+
+An FMU class lists its variables (name, causality, unit, range, the inputs an output depends
+on) and implements three hooks: ``compute_outputs`` (the direct-feedthrough part, evaluated
+lazily when an output is read after an input changed), ``advance`` (one communication step)
+and ``internal_state`` / ``restore_internal_state``. This module does the FMI side: variable
+registration, the complete modelDescription pythonfmu leaves out (units, ranges,
+ModelStructure dependencies, InitialUnknowns, a GUID that is a hash of the sources), the
+refusal of non-finite or out-of-range values, call-order checks and FMU state.
+
+pythonfmu 0.7 turns every Python exception into fmi2Fatal and has no way to return
+fmi2Error, so a refused value is logged with status error when it is set and the next
+``fmi2DoStep`` returns fmi2Discard: the master learns of it at the latest at that step, the
+FMU stays usable (the refused value is not taken), and no exception ever escapes.
+"""
+
+import hashlib
+import math
+import traceback
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+from .units import UNITS
+
+_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMI variable. ``depends_on`` lists, for an output, the inputs it feeds through."""
+
+    name: str
+    causality: str
+    start: object = None
+    unit: str = ""
+    description: str = ""
+    min: float = None
+    max: float = None
+    exclusive_min: bool = False  # the value must be strictly above ``min``
+    variability: str = None
+    depends_on: tuple = ()
+
+    @property
+    def type_name(self):
+        if isinstance(self.start, bool):
+            return "Boolean"
+        if isinstance(self.start, int):
+            return "Integer"
+        return "Real"
+
+    @property
+    def resolved_variability(self):
+        if self.variability:
+            return self.variability
+        if self.causality in ("parameter", "calculatedParameter"):
+            return "fixed"
+        return "continuous" if self.type_name == "Real" else "discrete"
+
+    def problem(self, value):
+        """Why ``value`` is not acceptable for this variable, or None."""
+        if self.type_name == "Real" and not math.isfinite(value):
+            return "is not finite"
+        if self.min is not None:
+            if self.exclusive_min and not value > self.min:
+                return f"must be > {self.min:g}"
+            if not self.exclusive_min and value < self.min:
+                return f"must be >= {self.min:g}"
+        if self.max is not None and value > self.max:
+            return f"must be <= {self.max:g}"
+        return None
+
+
+class StepRefused(Exception):
+    """Raised by ``advance`` or ``compute_outputs`` when the model cannot go on (fmi2Discard)."""
+
+
+class TableSlave(Fmi2Slave):
+    """Base of the project's Python FMUs: maps FMI calls onto a model core."""
+
+    variables = ()
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.modelName = type(self).__name__
+        self._by_name = {v.name: v for v in self.variables}
+        self._outputs = [v for v in self.variables if v.causality == "output"]
+        self._time = 0.0
+        self._mode = "instantiated"
+        self._refusal = None
+        self._outputs_stale = True
+        for variable in self.variables:
+            setattr(self, variable.name, 0.0 if variable.start is None else variable.start)
+            self._register(variable)
+
+    # ----------------------------------------------------------------- hooks for subclasses
+    def initialize(self):
+        """Called when initialization ends, with every parameter and input already valid."""
+
+    def compute_outputs(self):
+        """Set the output attributes from the current inputs and internal state."""
+
+    def advance(self, time, step):
+        """Advance internal state from ``time`` by ``step``; raise StepRefused to discard."""
+        raise NotImplementedError
+
+    def parameter_problems(self):
+        """Problems between parameters that no single range expresses (list of strings)."""
+        return []
+
+    def internal_state(self):
+        """JSON-able internal state not held in FMI variables."""
+        return {}
+
+    def restore_internal_state(self, state):
+        pass
+
+    # ----------------------------------------------------------------- variable plumbing
+    def _register(self, variable):
+        kind = _TYPES[variable.type_name]
+        causality = Fmi2Causality[variable.causality]
+        variability = Fmi2Variability[variable.resolved_variability]
+        initial = None
+        if variable.causality == "calculatedParameter":
+            initial = Fmi2Initial.calculated
+        name = variable.name
+        if variable.causality == "output" or variable.causality == "calculatedParameter":
+            getter = self._output_getter(name)
+            setter = None
+        else:
+            getter = self._plain_getter(name)
+            setter = self._checked_setter(variable)
+        self.register_variable(kind(name, causality=causality, variability=variability,
+                                    initial=initial, description=variable.description or None,
+                                    getter=getter, setter=setter))
+
+    def _plain_getter(self, name):
+        return lambda: getattr(self, name)
+
+    def _output_getter(self, name):
+        def get():
+            if self._outputs_stale:
+                self._refresh_outputs()
+            return getattr(self, name)
+        return get
+
+    def _checked_setter(self, variable):
+        name = variable.name
+        is_input = variable.causality == "input"
+
+        def set_value(value):
+            if not is_input and self._mode == "stepping" and variable.resolved_variability != "tunable":
+                self._refuse(f"{variable.causality} '{name}' is {variable.resolved_variability} "
+                             f"and cannot be set after initialization (t = {self._time:g} s)")
+                return
+            problem = variable.problem(value)
+            if problem is None:
+                setattr(self, name, value)
+                self._outputs_stale = True
+            else:
+                self._refuse(f"{variable.causality} '{name}' = {value!r} refused at "
+                             f"t = {self._time:g} s: it {problem}; the previous value "
+                             f"{getattr(self, name)!r} is kept")
+        return set_value
+
+    def _refresh_outputs(self):
+        self._outputs_stale = False
+        if self._refusal is not None:
+            return
+        try:
+            self.compute_outputs()
+        except StepRefused as refused:
+            self._refuse(f"outputs at t = {self._time:g} s: {refused}")
+        except Exception:  # never let an exception out: pythonfmu would make it fmi2Fatal
+            self._refuse(f"outputs at t = {self._time:g} s failed:\n{traceback.format_exc()}")
+        if self._refusal is not None:
+            for output in self._outputs:
+                setattr(self, output.name, math.nan)
+
+    def _refuse(self, message):
+        """Log an error now and make the next doStep return fmi2Discard."""
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+        if self._refusal is None:
+            self._refusal = message
+
+    # ----------------------------------------------------------------- FMI life cycle
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if not math.isfinite(start_time):
+            self._refuse(f"setupExperiment: start time {start_time!r} is not finite")
+            return
+        self._time = start_time
+
+    def enter_initialization_mode(self):
+        self._mode = "initialization"
+
+    def exit_initialization_mode(self):
+        self._mode = "stepping"
+        for problem in self.parameter_problems():
+            self._refuse(f"invalid parameters: {problem}")
+        if self._refusal is None:
+            try:
+                self.initialize()
+            except StepRefused as refused:
+                self._refuse(f"initialization: {refused}")
+            except Exception:
+                self._refuse(f"initialization failed:\n{traceback.format_exc()}")
+        self._outputs_stale = True
+
+    def do_step(self, current_time, step_size):
+        if self._mode != "stepping":
+            self.log(f"{self.instance_name}: fmi2DoStep called in state '{self._mode}'; "
+                     "initialization must be exited first", Fmi2Status.error)
+            return False
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            self.log(f"{self.instance_name}: fmi2DoStep at t = {current_time!r} s: step size "
+                     f"{step_size!r} refused, it must be finite and > 0", Fmi2Status.discard)
+            return False
+        if not math.isclose(current_time, self._time, rel_tol=1e-12, abs_tol=1e-12):
+            self.log(f"{self.instance_name}: fmi2DoStep from t = {current_time!r} s, but the FMU "
+                     f"is at t = {self._time!r} s", Fmi2Status.discard)
+            return False
+        if self._outputs_stale:
+            self._refresh_outputs()
+        if self._refusal is not None:
+            self.log(f"{self.instance_name}: fmi2DoStep at t = {current_time:g} s discarded: "
+                     f"{self._refusal}", Fmi2Status.discard)
+            return False
+        try:
+            self.advance(current_time, step_size)
+        except StepRefused as refused:
+            self.log(f"{self.instance_name}: fmi2DoStep at t = {current_time:g} s discarded: "
+                     f"{refused}", Fmi2Status.discard)
+            return False
+        except Exception:
+            self.log(f"{self.instance_name}: fmi2DoStep at t = {current_time:g} s failed:\n"
+                     f"{traceback.format_exc()}", Fmi2Status.discard)
+            return False
+        self._time = current_time + step_size
+        self._outputs_stale = True
+        return True
+
+    # ----------------------------------------------------------------- FMU state
+    def _get_fmu_state(self):
+        return {
+            "values": {v.name: getattr(self, v.name) for v in self.variables
+                       if v.causality not in ("output", "calculatedParameter")},
+            "time": self._time,
+            "mode": self._mode,
+            "refusal": self._refusal,
+            "internal": self.internal_state(),
+        }
+
+    def _set_fmu_state(self, state):
+        for name, value in state["values"].items():
+            setattr(self, name, value)
+        self._time = state["time"]
+        self._mode = state["mode"]
+        self._refusal = state["refusal"]
+        self.restore_internal_state(state["internal"])
+        self._outputs_stale = True
+
+    # ----------------------------------------------------------------- modelDescription
+    def to_xml(self, model_options=None):
+        root = super().to_xml(model_options or {})
+        root.set("guid", self._source_guid())
+        root.attrib.pop("generationDateAndTime", None)
+        if getattr(type(self), "description", None):
+            root.set("description", type(self).description)
+        self._add_unit_definitions(root)
+        self._complete_variables(root)
+        self._write_model_structure(root)
+        return root
+
+    def _source_guid(self):
+        """A GUID that is a hash of the FMU's Python sources: same sources, same GUID."""
+        digest = hashlib.sha256()
+        folder = Path(self.resources or ".")
+        for path in sorted(folder.rglob("*.py")):
+            if "__pycache__" in path.parts:
+                continue
+            digest.update(path.relative_to(folder).as_posix().encode())
+            digest.update(b"\0")
+            digest.update(path.read_bytes())
+        return "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}"
+
+    def _add_unit_definitions(self, root):
+        used = sorted({v.unit for v in self.variables if v.unit})
+        if not used:
+            return
+        unit_definitions = Element("UnitDefinitions")
+        for name in used:
+            unit = SubElement(unit_definitions, "Unit", name=name)
+            SubElement(unit, "BaseUnit", UNITS[name].base_unit_attributes())
+        position = list(root).index(root.find("CoSimulation")) + 1
+        root.insert(position, unit_definitions)
+
+    def _complete_variables(self, root):
+        for element in root.find("ModelVariables"):
+            variable = self._by_name[element.get("name")]
+            type_element = element[0]
+            if variable.causality == "calculatedParameter":
+                type_element.attrib.pop("start", None)
+            if variable.unit:
+                type_element.set("unit", variable.unit)
+            if variable.min is not None and variable.type_name == "Real":
+                type_element.set("min", repr(float(variable.min)))
+            if variable.max is not None and variable.type_name == "Real":
+                type_element.set("max", repr(float(variable.max)))
+            if variable.type_name == "Integer":
+                if variable.min is not None:
+                    type_element.set("min", str(int(variable.min)))
+                if variable.max is not None:
+                    type_element.set("max", str(int(variable.max)))
+
+    def _write_model_structure(self, root):
+        index = {v.name: i + 1 for i, v in enumerate(self.variables)}
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        outputs = [v for v in self.variables if v.causality == "output"]
+        if outputs:
+            element = SubElement(structure, "Outputs")
+            for variable in outputs:
+                dependencies = " ".join(str(index[name]) for name in variable.depends_on)
+                attributes = {"index": str(index[variable.name]), "dependencies": dependencies}
+                if dependencies:
+                    attributes["dependenciesKind"] = " ".join("dependent" for _ in variable.depends_on)
+                SubElement(element, "Unknown", attributes)
+        initial_unknowns = [v for v in self.variables
+                            if v.causality in ("output", "calculatedParameter")]
+        if initial_unknowns:
+            element = SubElement(structure, "InitialUnknowns")
+            # No dependencies attribute: in initialization an output may depend on any
+            # parameter or input, which is what this (conservative, true) form says.
+            for variable in initial_unknowns:
+                SubElement(element, "Unknown", {"index": str(index[variable.name])})

@@ -1,0 +1,63 @@
+"""Build the project's FMUs (pythonfmu) into ``build/fmu``.
+
+The FMU carries what its script imports: the model core ``auv_core`` and the FMI glue
+``fmi_wrapper`` are copied under ``resources/``, next to pythonfmu's own Python files, so the
+FMU needs nothing but a Python 3 interpreter with the standard library.
+"""
+
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+REPOSITORY = Path(__file__).resolve().parent.parent
+FMU_SOURCES = REPOSITORY / "fmu_src"
+BUILD_DIR = Path(os.environ.get("ORCHESTRATE_BUILD_DIR", REPOSITORY / "build"))
+FMU_DIR = BUILD_DIR / "fmu"
+
+#: The project's FMUs: model identifier -> script.
+PROJECT_FMUS = {
+    "AuvPlant": REPOSITORY / "plant_fmu" / "AuvPlant.py",
+    "SpController": REPOSITORY / "controller_fmu" / "SpController.py",
+    "BacksteppingController": REPOSITORY / "controller_fmu" / "BacksteppingController.py",
+}
+
+CORE_PACKAGES = ("auv_core", "fmi_wrapper")
+
+
+def build_python_fmu(script, dest_dir, extra_project_files=()):
+    """Package ``script`` (one TableSlave subclass) as an FMI 2.0 co-simulation FMU.
+
+    Returns the path of the ``.fmu`` written to ``dest_dir``.
+    """
+    from pythonfmu import FmuBuilder
+
+    script = Path(script).resolve()
+    dest_dir = Path(dest_dir)
+    dest_dir.mkdir(parents=True, exist_ok=True)
+    project_files = [FMU_SOURCES / package for package in CORE_PACKAGES]
+    project_files += [Path(p) for p in extra_project_files]
+    # pythonfmu imports the script to read its interface; the core must be importable then.
+    added = [str(FMU_SOURCES)] if str(FMU_SOURCES) not in sys.path else []
+    sys.path[:0] = added
+    try:
+        with tempfile.TemporaryDirectory(prefix="orchestrate_build_") as scratch:
+            # pythonfmu writes <modelIdentifier>.fmu; build into scratch, then move, so a
+            # failed build never leaves a half-written FMU in dest_dir.
+            built = FmuBuilder.build_FMU(
+                script, dest=scratch, project_files=project_files,
+                canGetAndSetFMUstate=True, canSerializeFMUstate=True,
+                canHandleVariableCommunicationStepSize=True)
+            target = dest_dir / Path(built).name
+            shutil.move(str(built), str(target))
+    finally:
+        for path in added:
+            sys.path.remove(path)
+    return target
+
+
+def build_project_fmus(dest_dir=FMU_DIR, names=None):
+    """Build the project's FMUs (all of them, or ``names``); returns {name: path}."""
+    names = list(PROJECT_FMUS) if names is None else list(names)
+    return {name: build_python_fmu(PROJECT_FMUS[name], dest_dir) for name in names}

@@ -16,11 +16,14 @@ FMU_SOURCES = REPOSITORY / "fmu_src"
 BUILD_DIR = Path(os.environ.get("ORCHESTRATE_BUILD_DIR", REPOSITORY / "build"))
 FMU_DIR = BUILD_DIR / "fmu"
 
-#: The project's FMUs: model identifier -> script.
+_CONTROLLER_BASE = (REPOSITORY / "controller_fmu" / "path_controller.py",)
+
+#: The project's FMUs: model identifier -> (script, the project files it needs besides the core).
 PROJECT_FMUS = {
-    "AuvPlant": REPOSITORY / "plant_fmu" / "AuvPlant.py",
-    "SpController": REPOSITORY / "controller_fmu" / "SpController.py",
-    "BacksteppingController": REPOSITORY / "controller_fmu" / "BacksteppingController.py",
+    "AuvPlant": (REPOSITORY / "plant_fmu" / "AuvPlant.py", ()),
+    "SpController": (REPOSITORY / "controller_fmu" / "SpController.py", _CONTROLLER_BASE),
+    "BacksteppingController": (REPOSITORY / "controller_fmu" / "BacksteppingController.py",
+                               _CONTROLLER_BASE),
 }
 
 CORE_PACKAGES = ("auv_core", "fmi_wrapper")
@@ -39,7 +42,8 @@ def build_python_fmu(script, dest_dir, extra_project_files=()):
     project_files = [FMU_SOURCES / package for package in CORE_PACKAGES]
     project_files += [Path(p) for p in extra_project_files]
     # pythonfmu imports the script to read its interface; the core must be importable then.
-    added = [str(FMU_SOURCES)] if str(FMU_SOURCES) not in sys.path else []
+    import_paths = [str(FMU_SOURCES)] + [str(Path(p).resolve().parent) for p in extra_project_files]
+    added = [p for p in dict.fromkeys(import_paths) if p not in sys.path]
     sys.path[:0] = added
     try:
         with tempfile.TemporaryDirectory(prefix="orchestrate_build_") as scratch:
@@ -60,4 +64,5 @@ def build_python_fmu(script, dest_dir, extra_project_files=()):
 def build_project_fmus(dest_dir=FMU_DIR, names=None):
     """Build the project's FMUs (all of them, or ``names``); returns {name: path}."""
     names = list(PROJECT_FMUS) if names is None else list(names)
-    return {name: build_python_fmu(PROJECT_FMUS[name], dest_dir) for name in names}
+    return {name: build_python_fmu(PROJECT_FMUS[name][0], dest_dir, PROJECT_FMUS[name][1])
+            for name in names}

@@ -1,6 +1,6 @@
 """FMI glue shared by the project's Python FMUs: the variables are data, the math is in auv_core."""
 
-from .slave import StepRefused, TableSlave, Variable
+from .slave import StepRefused, TableSlave, Variable, parameter_variables
 from .units import UNITS, UnitDefinition
 
-__all__ = ["StepRefused", "TableSlave", "Variable", "UNITS", "UnitDefinition"]
+__all__ = ["StepRefused", "TableSlave", "Variable", "parameter_variables", "UNITS", "UnitDefinition"]

@@ -79,6 +79,11 @@ class StepRefused(Exception):
     """Raised by ``advance`` or ``compute_outputs`` when the model cannot go on (fmi2Discard)."""
 
 
+#: Exceptions that mean "the model cannot go on here": reported by their message alone.
+#: The core raises ValueError for a domain problem; ArithmeticError covers overflow.
+_REFUSALS = (StepRefused, ValueError, ArithmeticError)
+
+
 class TableSlave(Fmi2Slave):
     """Base of the project's Python FMUs: maps FMI calls onto a model core."""
 
@@ -96,6 +101,11 @@ class TableSlave(Fmi2Slave):
         for variable in self.variables:
             setattr(self, variable.name, 0.0 if variable.start is None else variable.start)
             self._register(variable)
+
+    @property
+    def stepping(self):
+        """True once initialization has been exited (the FMU is in step mode)."""
+        return self._mode == "stepping"
 
     # ----------------------------------------------------------------- hooks for subclasses
     def initialize(self):
@@ -173,7 +183,7 @@ class TableSlave(Fmi2Slave):
             return
         try:
             self.compute_outputs()
-        except StepRefused as refused:
+        except _REFUSALS as refused:
             self._refuse(f"outputs at t = {self._time:g} s: {refused}")
         except Exception:  # never let an exception out: pythonfmu would make it fmi2Fatal
             self._refuse(f"outputs at t = {self._time:g} s failed:\n{traceback.format_exc()}")
@@ -204,7 +214,7 @@ class TableSlave(Fmi2Slave):
         if self._refusal is None:
             try:
                 self.initialize()
-            except StepRefused as refused:
+            except _REFUSALS as refused:
                 self._refuse(f"initialization: {refused}")
             except Exception:
                 self._refuse(f"initialization failed:\n{traceback.format_exc()}")
@@ -231,7 +241,7 @@ class TableSlave(Fmi2Slave):
             return False
         try:
             self.advance(current_time, step_size)
-        except StepRefused as refused:
+        except _REFUSALS as refused:
             self.log(f"{self.instance_name}: fmi2DoStep at t = {current_time:g} s discarded: "
                      f"{refused}", Fmi2Status.discard)
             return False
@@ -338,3 +348,11 @@ class TableSlave(Fmi2Slave):
             # parameter or input, which is what this (conservative, true) form says.
             for variable in initial_unknowns:
                 SubElement(element, "Unknown", {"index": str(index[variable.name])})
+
+
+def parameter_variables(*tables, causality="parameter"):
+    """FMI parameters from tables of objects with name, default, unit, description, min, max."""
+    return tuple(
+        Variable(p.name, causality, p.default, unit=p.unit, description=p.description,
+                 min=p.min, max=p.max, exclusive_min=p.exclusive_min)
+        for table in tables for p in table)

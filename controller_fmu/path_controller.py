@@ -1,0 +1,111 @@
+"""What the SP and the backstepping controller FMUs share: the measured-state inputs, the
+path-following error outputs, and the guidance state (helix angle unwrapping, the start of
+the arc length, the rates at the start time). The math is in ``auv_core``."""
+
+import math
+
+from auv_core.guidance import follow_path
+from auv_core.parameters import CONTROLLER_NUMERICS, MODEL, PATH
+from fmi_wrapper import StepRefused, TableSlave, Variable, parameter_variables
+
+MEASURED = (
+    ("x", "m", "north position"), ("y", "m", "east position"), ("z", "m", "depth (positive down)"),
+    ("theta", "rad", "pitch angle"), ("psi", "rad", "yaw angle"), ("u", "m/s", "surge velocity"),
+    ("v", "m/s", "sway velocity"), ("w", "m/s", "heave velocity"), ("q", "rad/s", "pitch rate"),
+    ("r", "rad/s", "yaw rate"),
+)
+INPUT_NAMES = tuple(name for name, _, _ in MEASURED)
+
+#: Inputs each path-following error feeds through (helix and line alike).
+ERROR_OUTPUTS = (
+    Variable("e_v", "output", unit="m", description="depth error z - z_p [3]",
+             depends_on=("x", "y", "z")),
+    Variable("e_h", "output", unit="m", description="cross-track error [7]",
+             depends_on=("x", "y")),
+    Variable("theta_e", "output", unit="rad", description="pitch error theta - theta_p [5]",
+             depends_on=("x", "y", "theta", "psi", "u", "v", "w")),
+    Variable("psi_e", "output", unit="rad", description="yaw error psi - psi_p, wrapped [9]",
+             depends_on=("x", "y", "psi")),
+)
+#: tau_q uses every measured input but r, tau_r every one but z and q (see the law's terms).
+TORQUE_DEPENDENCIES = {
+    "tau_q": ("x", "y", "z", "theta", "psi", "u", "v", "w", "q"),
+    "tau_r": ("x", "y", "theta", "psi", "u", "v", "w", "r"),
+}
+
+
+def common_variables():
+    """Parameters and inputs every path-following controller has."""
+    return (
+        *parameter_variables(MODEL, PATH, CONTROLLER_NUMERICS),
+        *(Variable(name, "input", 0.0, unit=unit, description=f"measured {text}")
+          for name, unit, text in MEASURED),
+    )
+
+
+def torque_outputs():
+    return (
+        Variable("tau_q", "output", unit="N.m", description="pitch control torque",
+                 depends_on=TORQUE_DEPENDENCIES["tau_q"]),
+        Variable("tau_r", "output", unit="N.m", description="yaw control torque",
+                 depends_on=TORQUE_DEPENDENCIES["tau_r"]),
+    )
+
+
+class PathFollowingController(TableSlave):
+    """Base: guidance and bookkeeping; subclasses implement ``apply_law`` and ``advance_law``."""
+
+    _phi = 0.0
+    _phi_previous = None
+    _phi_0 = None
+    _q_initial = None
+    _r_initial = None
+
+    def initialize(self):
+        self._phi_previous = self._phi_0 = self._q_initial = self._r_initial = None
+        self.initialize_law()
+
+    def compute_outputs(self):
+        if abs(math.cos(self.theta)) < self.min_cos_theta:
+            raise StepRefused(f"input theta = {self.theta!r} rad: |cos theta| = "
+                              f"{abs(math.cos(self.theta)):.3g} is outside the law's region "
+                              f"|cos theta| > min_cos_theta = {self.min_cos_theta:g}")
+        point, errors, self._phi = follow_path(
+            self, *(getattr(self, name) for name in INPUT_NAMES), self._phi_previous, self._phi_0)
+        self.e_v, self.e_h, self.theta_e, self.psi_e = errors[:4]
+        # Before the first step, the start-time references are the current inputs.
+        q_initial = self.q if self._q_initial is None else self._q_initial
+        r_initial = self.r if self._r_initial is None else self._r_initial
+        self.apply_law(point, errors, q_initial, r_initial)
+
+    def advance(self, time, step):
+        if self._phi_0 is None:
+            self._phi_0, self._q_initial, self._r_initial = self._phi, self.q, self.r
+        self._phi_previous = self._phi
+        self.advance_law(step)
+
+    def internal_state(self):
+        return {"phi": self._phi, "phi_previous": self._phi_previous, "phi_0": self._phi_0,
+                "q_initial": self._q_initial, "r_initial": self._r_initial,
+                "law": self.law_state()}
+
+    def restore_internal_state(self, state):
+        self._phi, self._phi_previous, self._phi_0 = state["phi"], state["phi_previous"], state["phi_0"]
+        self._q_initial, self._r_initial = state["q_initial"], state["r_initial"]
+        self.restore_law_state(state["law"])
+
+    # hooks
+    def initialize_law(self):
+        pass
+
+    def apply_law(self, point, errors, q_initial, r_initial):
+        raise NotImplementedError
+
+    def advance_law(self, step):
+        pass
+
+    def law_state(self):
+        return {}
+
+    def restore_law_state(self, state):
+        pass

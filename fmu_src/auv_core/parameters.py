@@ -1,0 +1,123 @@
+"""The one table of parameter defaults, with units: the FMUs, the SSP parameter sets and the
+tests all read their numbers from here (spec sections 2, 3, 4 and 5, the paper's section 5).
+"""
+
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    default: object
+    unit: str
+    description: str
+    min: float = None
+    max: float = None
+    exclusive_min: bool = False
+
+
+def _positive(name, default, unit, description):
+    return Parameter(name, default, unit, description, min=0.0, exclusive_min=True)
+
+
+#: Rigid-body, added-mass and damping coefficients (spec section 2). The plant uses them as
+#: the true vehicle, the controllers as their nominal model.
+MODEL = (
+    _positive("m", 185.0, "kg", "vehicle mass"),
+    Parameter("zg", 0.02, "m", "metacentric offset in the restoring moment m g zg sin(theta)"),
+    _positive("g", 9.81, "m/s2", "gravitational acceleration"),
+    _positive("m11", 215.0, "kg", "surge mass including added mass, m - X_udot"),
+    _positive("m22", 265.0, "kg", "sway mass including added mass, m - Y_vdot"),
+    _positive("m33", 265.0, "kg", "heave mass including added mass, m - Z_wdot"),
+    _positive("m55", 80.0, "kg.m2", "pitch inertia including added inertia, Iyy - M_qdot"),
+    _positive("m66", 80.0, "kg.m2", "yaw inertia including added inertia, Izz - N_rdot"),
+    Parameter("Y_v", -300.0, "kg/s", "linear sway damping coefficient", max=0.0),
+    Parameter("Y_vv", -200.0, "kg/m", "quadratic sway damping coefficient", max=0.0),
+    Parameter("Z_w", -300.0, "kg/s", "linear heave damping coefficient", max=0.0),
+    Parameter("Z_ww", -200.0, "kg/m", "quadratic heave damping coefficient", max=0.0),
+    Parameter("M_q", -50.0, "kg.m2/s", "linear pitch damping coefficient", max=0.0),
+    Parameter("M_qq", -100.0, "kg.m2", "quadratic pitch damping coefficient", max=0.0),
+    Parameter("N_r", -50.0, "kg.m2/s", "linear yaw damping coefficient", max=0.0),
+    Parameter("N_rr", -100.0, "kg.m2", "quadratic yaw damping coefficient", max=0.0),
+    _positive("surge_speed", 1.0, "m/s", "constant surge velocity u"),
+)
+
+#: Initial state of the vehicle (spec section 2, default scenario).
+INITIAL_STATE = (
+    Parameter("x0", 0.0, "m", "initial north position x"),
+    Parameter("y0", 20.0, "m", "initial east position y"),
+    Parameter("z0", 0.0, "m", "initial depth z (positive down)"),
+    Parameter("theta0", 0.0, "rad", "initial pitch angle", min=-1.5, max=1.5),
+    Parameter("psi0", 0.0, "rad", "initial yaw angle"),
+    Parameter("v0", 0.0, "m/s", "initial sway velocity"),
+    Parameter("w0", 0.0, "m/s", "initial heave velocity"),
+    Parameter("q0", 0.0, "rad/s", "initial pitch rate"),
+    Parameter("r0", 0.0, "rad/s", "initial yaw rate"),
+)
+
+#: Disturbances d_q, d_r of section 5, term by term, each with its switch.
+DISTURBANCES = (
+    Parameter("disturbance_enabled", True, "", "master switch: false turns every disturbance term off"),
+    Parameter("noise_enabled", True, "", "uniform noise term A_n n(t) on"),
+    Parameter("noise_amplitude", 1.0, "N.m", "noise amplitude A_n", min=0.0),
+    Parameter("noise_seed", 1, "", "seed of the noise; the noise depends only on it and absolute time", min=0),
+    _positive("noise_slot", 0.1, "s", "the noise is held constant over slots of this length"),
+    Parameter("sinusoid_enabled", True, "", "slow sinusoid term on"),
+    Parameter("sinusoid_amplitude", 3.0, "N.m", "slow sinusoid amplitude"),
+    Parameter("sinusoid_frequency", 0.01, "rad/s", "slow sinusoid angular frequency"),
+    Parameter("bias_enabled", True, "", "constant bias term on"),
+    Parameter("bias", 1.0, "N.m", "constant bias torque"),
+    Parameter("damping_error_enabled", True, "", "internal term: damping the controller does not know"),
+    Parameter("damping_error_fraction", 0.2, "1", "fraction of d55 q (d66 r) added as disturbance"),
+)
+
+PLANT_NUMERICS = (
+    _positive("integration_step", 0.01, "s", "largest internal RK4 step; steps also split at noise slots"),
+    Parameter("plant_min_cos_theta", 0.05, "1", "|cos theta| below this is the kinematic singularity: the step is refused",
+              min=0.0, max=1.0, exclusive_min=True),
+)
+
+#: Path types of the guidance (Integer parameter ``path_type``).
+HELIX, STRAIGHT_LINE = 1, 2
+
+PATH = (
+    Parameter("path_type", HELIX, "", "1: cylindrical helix, 2: straight line", min=1, max=2),
+    Parameter("path_center_x", 0.0, "m", "helix axis, x"),
+    Parameter("path_center_y", 0.0, "m", "helix axis, y"),
+    _positive("path_radius", 30.0, "m", "helix radius R"),
+    Parameter("path_direction", -1, "", "helix turning direction sigma: -1 clockwise, +1 counter-clockwise", min=-1, max=1),
+    Parameter("path_start_depth", 10.0, "m", "helix depth z_p0 at the first path point"),
+    Parameter("path_slope", 0.05, "1", "descent dz_p/ds along arc length s (both path types)"),
+    Parameter("line_x", 0.0, "m", "straight line: a point on it, x"),
+    Parameter("line_y", 0.0, "m", "straight line: a point on it, y"),
+    Parameter("line_z", 10.0, "m", "straight line: depth at that point"),
+    Parameter("line_azimuth", 0.0, "rad", "straight line: horizontal direction psi_p"),
+)
+
+#: Gains of the singular perturbation controller (spec section 4); k8, k10 are derived.
+SP_GAINS = (
+    _positive("lambda_q", 0.003, "rad/(N.m.s)", "ESO small parameter of the pitch channel"),
+    _positive("lambda_r", 0.003, "rad/(N.m.s)", "ESO small parameter of the yaw channel"),
+    _positive("k1", 0.075, "rad/m", "depth error to pitch-error target"),
+    _positive("k2", 0.04, "rad/m", "cross-track error to yaw-error target"),
+    _positive("k3", 0.4, "1/s", "pitch-angle error gain"),
+    _positive("k4", 0.4, "1/s", "yaw-angle error gain"),
+    Parameter("k5", 0.0, "1/s", "additional pitch-angle error gain", min=0.0),
+    Parameter("k6", 0.0, "1/s", "additional yaw-angle error gain", min=0.0),
+    _positive("k7", 500.0, "N.m.s/rad", "pitch-rate error gain"),
+    _positive("k9", 600.0, "N.m.s/rad", "yaw-rate error gain"),
+)
+
+CONTROLLER_NUMERICS = (
+    Parameter("min_cos_theta", 0.5, "1", "the law's region of validity |cos theta| > this (spec section 4)",
+              min=0.0, max=1.0, exclusive_min=True),
+)
+
+
+def defaults(*tables):
+    """The defaults of ``tables`` as a namespace (attribute per parameter name)."""
+    return SimpleNamespace(**{p.name: p.default for table in tables for p in table})
+
+
+ALL_TABLES = (MODEL, INITIAL_STATE, DISTURBANCES, PLANT_NUMERICS, PATH, SP_GAINS, CONTROLLER_NUMERICS)

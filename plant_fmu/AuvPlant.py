@@ -1,0 +1,91 @@
+"""AuvPlant: the 5-DOF underactuated AUV of Lei, Li & Pang (2021) as an FMI 2.0 co-simulation
+FMU. Maps FMI variables onto ``auv_core.plant``; the math lives there."""
+
+import math
+
+from pythonfmu import DefaultExperiment
+
+from auv_core.integrator import integrate_state
+from auv_core.parameters import DISTURBANCES, INITIAL_STATE, MODEL, PLANT_NUMERICS
+from auv_core.plant import (STATE_NAMES, noise_slot_index, plant_derivatives,
+                            plant_disturbances, uniform_noise)
+from fmi_wrapper import StepRefused, TableSlave, Variable, parameter_variables
+
+STATE_UNITS = {"x": "m", "y": "m", "z": "m", "theta": "rad", "psi": "rad",
+               "v": "m/s", "w": "m/s", "q": "rad/s", "r": "rad/s"}
+STATE_DESCRIPTIONS = {
+    "x": "north position", "y": "east position", "z": "depth (positive down)",
+    "theta": "pitch angle", "psi": "yaw angle", "u": "surge velocity (constant)",
+    "v": "sway velocity", "w": "heave velocity", "q": "pitch rate", "r": "yaw rate",
+}
+OUTPUT_NAMES = ("x", "y", "z", "theta", "psi", "u", "v", "w", "q", "r")
+
+
+class AuvPlant(TableSlave):
+    description = ("5-DOF underactuated AUV (Lei, Li & Pang 2021): kinematics [1], kinetics [2], "
+                   "disturbances of section 5; RK4 landing on every communication point")
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=600.0, step_size=0.01)
+    variables = (
+        *parameter_variables(MODEL, INITIAL_STATE, DISTURBANCES, PLANT_NUMERICS),
+        Variable("tau_q", "input", 0.0, unit="N.m", description="pitch control torque"),
+        Variable("tau_r", "input", 0.0, unit="N.m", description="yaw control torque"),
+        *(Variable(name, "output", unit=STATE_UNITS.get(name, "m/s"),
+                   description=STATE_DESCRIPTIONS[name]) for name in OUTPUT_NAMES),
+        Variable("d_q", "output", unit="N.m", description="pitch disturbance torque applied"),
+        Variable("d_r", "output", unit="N.m", description="yaw disturbance torque applied"),
+    )
+
+    def initialize(self):
+        self._state = self._initial_state()
+        self._check_pitch(self._state, self._time)
+
+    def compute_outputs(self):
+        # In initialization mode the outputs follow the initial-state parameters as set.
+        state = self._state if self.stepping else self._initial_state()
+        for name, value in zip(STATE_NAMES, state):
+            setattr(self, name, value)
+        self.u = self.surge_speed
+        self.d_q, self.d_r = plant_disturbances(self, self._time, state, *self._noise(self._time))
+
+    def _initial_state(self):
+        return tuple(float(getattr(self, name + "0")) for name in STATE_NAMES)
+
+    def advance(self, time, step):
+        tau_q, tau_r = self.tau_q, self.tau_r
+
+        def derivatives_in_piece(piece_start, piece_length):
+            noise_q, noise_r = self._noise(piece_start + 0.5 * piece_length)
+            return lambda t, state: plant_derivatives(self, t, state, tau_q, tau_r, noise_q, noise_r)
+
+        state = integrate_state(self._state, derivatives_in_piece, time, step,
+                                self.integration_step, self._noise_slot_length())
+        if not all(math.isfinite(value) for value in state):
+            raise StepRefused(f"the state became non-finite in [{time:g}, {time + step:g}] s: "
+                              + ", ".join(f"{n} = {v!r}" for n, v in zip(STATE_NAMES, state)))
+        self._check_pitch(state, time + step)
+        self._state = state
+
+    def _noise_active(self):
+        return self.disturbance_enabled and self.noise_enabled
+
+    def _noise_slot_length(self):
+        return self.noise_slot if self._noise_active() else None
+
+    def _noise(self, time):
+        if not self._noise_active():
+            return 0.0, 0.0
+        slot = noise_slot_index(time, self.noise_slot)
+        return uniform_noise(self.noise_seed, 0, slot), uniform_noise(self.noise_seed, 1, slot)
+
+    def _check_pitch(self, state, time):
+        theta = state[3]
+        if abs(math.cos(theta)) < self.plant_min_cos_theta:
+            raise StepRefused(f"pitch theta = {theta!r} rad at t = {time:g} s: |cos theta| = "
+                              f"{abs(math.cos(theta)):.3g} is below plant_min_cos_theta = "
+                              f"{self.plant_min_cos_theta:g} (the kinematics [1] are singular)")
+
+    def internal_state(self):
+        return {"state": list(self._state)}
+
+    def restore_internal_state(self, state):
+        self._state = tuple(state["state"])

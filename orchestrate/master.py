@@ -1,0 +1,304 @@
+"""The master algorithm: run a ``Plan`` (orchestrate.plan) with fmpy.
+
+Read top to bottom, ``simulate`` is the whole algorithm: instantiate every FMU, apply the
+parameter bindings, initialize, move the initial outputs along the connections in
+dependency order, then at each communication point t0 + k h move values along the
+connections as the coupling scheme says, record a row, and step every FMU.
+
+The per-step loop calls the FMUs' C functions directly with value-reference and value
+arrays prepared once (``Port``), so that the master's own work per FMU and step is a few
+Python statements; a status above fmi2Warning stops the run with the FMU, function,
+status and time, after the FMU's log messages have been printed.
+"""
+
+import ctypes
+import math
+import shutil
+import sys
+import tempfile
+from ctypes import byref
+from dataclasses import dataclass, field
+
+import fmpy
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2True)
+
+from .errors import OrchestrateError
+
+STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+LOOP_TOLERANCE = 1e-12       # relative change at which a fixed-point iteration has converged
+LOOP_MAX_ITERATIONS = 100
+
+
+class FmuFailed(OrchestrateError):
+    """An FMU call returned fmi2Discard, fmi2Error or fmi2Fatal (or produced NaN/Inf)."""
+
+    def __init__(self, message, time):
+        super().__init__(message)
+        self.time = time
+
+
+@dataclass
+class Instance:
+    name: str
+    fmu: object                       # fmpy FMU2Slave
+    component: object                 # the fmi2Component handle
+    get_real: object                  # the C functions, called without fmpy's wrappers
+    set_real: object
+    do_step: object
+    log: list = field(default_factory=list)
+    recorded: object = None           # Port of the variables written to the results
+
+
+@dataclass
+class Port:
+    """Value references of one FMU and a value buffer for them, allocated once."""
+    instance: Instance
+    references: object                # ctypes array of fmi2ValueReference
+    values: object                    # ctypes array of fmi2Real
+    size: int
+    names: list                       # the variable names, for messages
+
+
+@dataclass
+class CompiledStage:
+    reads: list                       # Ports to get
+    writes: list                      # Ports to set
+    moves: list                       # (source values, index, target values, index, a, b)
+    loop: list = None                 # variable names of an algebraic loop to iterate
+
+
+def simulate(plan, writer, progress=None):
+    """Run ``plan``, writing a row per communication point to ``writer`` (results.py).
+
+    Returns the time reached. Raises FmuFailed when an FMU fails; the rows up to the
+    failure are in ``writer`` then."""
+    scratch = tempfile.mkdtemp(prefix="orchestrate_fmus_")
+    instances = {}
+    try:
+        for name, component in plan.components.items():
+            instances[name] = instantiate(component, scratch)
+        time = plan.start_time
+        apply_parameters(plan, instances)
+        initialize(plan, instances)
+
+        initial_stages = [compile_stage(stage, instances) for stage in plan.initial_stages]
+        for stage in initial_stages:
+            move(stage, time, plan.iterate_loops)
+        recorded = [instances[name].recorded for name in plan.components]
+        writer.start([f"{p.instance.name}.{name}" for p in recorded for name in p.names],
+                     [p.values for p in recorded])
+
+        if plan.algorithm == "gauss-seidel":
+            inflows = {name: compile_inflow(plan, name, instances) for name in plan.order}
+            order = [instances[name] for name in plan.order]
+        else:
+            stages = [compile_stage(stage, instances) for stage in plan.stages]
+        everyone = list(instances.values())
+
+        t0, h, steps = plan.start_time, plan.step_size, plan.steps
+        for k in range(steps + 1):
+            # the communication point from the integer k: no drift accumulates over a run
+            time = t0 + k * h
+            if plan.algorithm != "gauss-seidel" and k > 0:
+                for stage in stages:
+                    move(stage, time, plan.iterate_loops)
+            record(writer, recorded, time)
+            if progress is not None:
+                progress(k, steps)
+            if k == steps:
+                break
+            if plan.algorithm == "gauss-seidel":
+                # each FMU sees what the ones before it in the order have just produced
+                for instance in order:
+                    move(inflows[instance.name], time, False)
+                    step(instance, time, h)
+            else:
+                for instance in everyone:
+                    step(instance, time, h)
+        for instance in everyone:
+            call(instance.fmu.terminate, instance, "fmi2Terminate", time)
+        return time
+    finally:
+        for instance in instances.values():
+            release(instance)
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+# ------------------------------------------------------------------------------ set-up
+def instantiate(component, scratch):
+    if component.fmi_version != "2.0":
+        raise OrchestrateError(f"component '{component.name}': FMI {component.fmi_version} "
+                               "co-simulation is not supported yet")
+    model_description = component.model_description
+    unzip_directory = fmpy.extract(str(component.fmu_path), unzipdir=f"{scratch}/{component.name}")
+    fmu = FMU2Slave(guid=model_description.guid, unzipDirectory=unzip_directory,
+                    modelIdentifier=model_description.coSimulation.modelIdentifier,
+                    instanceName=component.name)
+    log = []
+    callbacks = logging_callbacks(component.name, log)
+    try:
+        fmu.instantiate(callbacks=callbacks, loggingOn=False)
+    except Exception:
+        fmu.freeLibrary()
+        raise FmuFailed(f"FMU '{component.name}': fmi2Instantiate failed", None) from None
+    functions = fmu.dll
+    instance = Instance(component.name, fmu, fmu.component, functions.fmi2GetReal,
+                        functions.fmi2SetReal, functions.fmi2DoStep, log)
+    instance.recorded = port(instance, component.recorded)
+    return instance
+
+
+def logging_callbacks(name, log):
+    """fmi2CallbackFunctions whose logger prints warnings and worse to stderr as they come
+    (so an FMU's explanation precedes the master's error) and keeps every message."""
+    def logger(environment, instance_name, status, category, message):
+        text = message.decode("utf-8", "replace")
+        log.append((status, text))
+        if status >= 1:
+            print(f"[{name}] {STATUS[status] if status < len(STATUS) else status}: {text}",
+                  file=sys.stderr, flush=True)
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+    from fmpy.logging import addLoggerProxy  # formats the FMU's printf-style messages
+    addLoggerProxy(byref(callbacks))
+    callbacks.keep_alive = logger
+    return callbacks
+
+
+def apply_parameters(plan, instances):
+    setters = {"Real": FMU2Slave.setReal, "Integer": FMU2Slave.setInteger,
+               "Boolean": FMU2Slave.setBoolean, "String": FMU2Slave.setString}
+    for name, variable, value in plan.parameter_values:
+        instance = instances[name]
+        call(lambda: setters[variable.type](instance.fmu, [variable.valueReference], [value]),
+             instance, f"fmi2Set{variable.type} ({variable.name} = {value!r})", plan.start_time)
+
+
+def initialize(plan, instances):
+    for instance in instances.values():
+        call(lambda: instance.fmu.setupExperiment(startTime=plan.start_time, stopTime=plan.stop_time),
+             instance, "fmi2SetupExperiment", plan.start_time)
+        call(instance.fmu.enterInitializationMode, instance, "fmi2EnterInitializationMode", plan.start_time)
+        call(instance.fmu.exitInitializationMode, instance, "fmi2ExitInitializationMode", plan.start_time)
+
+
+def call(function, instance, name, time):
+    """Call an fmpy wrapper, turning its exception into FmuFailed."""
+    try:
+        function()
+    except fmpy.fmi1.FMICallException as error:
+        check(error.status, instance, name, time)
+
+
+def release(instance):
+    try:
+        instance.fmu.freeInstance()
+    except Exception:  # a failed FMU may refuse even this; the run's error matters more
+        pass
+
+
+def port(instance, variables):
+    size = len(variables)
+    return Port(instance, (ctypes.c_uint * size)(*[v.valueReference for v in variables]),
+                (ctypes.c_double * size)(), size, [v.name for v in variables])
+
+
+def compile_stage(stage, instances):
+    """Ports and moves for one Stage: one get per source FMU, one set per target FMU."""
+    reads, writes = {}, {}
+    for link in stage.links:
+        reads.setdefault(link.source_component, {})[link.source.name] = link.source
+        writes.setdefault(link.target_component, {})[link.target.name] = link.target
+    read_ports = {name: port(instances[name], list(v.values())) for name, v in reads.items()}
+    write_ports = {name: port(instances[name], list(v.values())) for name, v in writes.items()}
+    moves = []
+    for link in stage.links:
+        source = read_ports[link.source_component]
+        target = write_ports[link.target_component]
+        moves.append((source.values, source.names.index(link.source.name),
+                      target.values, target.names.index(link.target.name),
+                      link.a, link.b, source))
+    return CompiledStage(list(read_ports.values()), list(write_ports.values()), moves, stage.loop)
+
+
+def compile_inflow(plan, name, instances):
+    from .plan import Stage
+    return compile_stage(Stage([l for l in plan.links if l.target_component == name]), instances)
+
+
+# ------------------------------------------------------------------------------ per step
+def move(stage, time, iterate):
+    """Read the stage's sources, set its targets; an algebraic loop is repeated until the
+    moved values stop changing (fixed-point iteration)."""
+    transfer(stage, time)
+    if stage.loop is None or not iterate:
+        return
+    previous = [values[i] for _, _, values, i, *_ in stage.moves]
+    for _ in range(LOOP_MAX_ITERATIONS):
+        transfer(stage, time)
+        current = [values[i] for _, _, values, i, *_ in stage.moves]
+        if all(abs(c - p) <= LOOP_TOLERANCE * max(1.0, abs(c)) for c, p in zip(current, previous)):
+            return
+        previous = current
+    raise FmuFailed(f"algebraic loop {' -> '.join(stage.loop)} did not converge in "
+                    f"{LOOP_MAX_ITERATIONS} iterations at t = {time:g} s", time)
+
+
+def transfer(stage, time):
+    for read in stage.reads:
+        instance = read.instance
+        status = instance.get_real(instance.component, read.references, read.size, read.values)
+        if status > 1:
+            check(status, instance, "fmi2GetReal", time)
+    for source, i, target, j, a, b, source_port in stage.moves:
+        value = a * source[i] + b
+        if value - value != 0.0:  # NaN or Inf: x - x is 0 only for finite x
+            report_non_finite(source_port, time)
+        target[j] = value
+    for write in stage.writes:
+        instance = write.instance
+        status = instance.set_real(instance.component, write.references, write.size, write.values)
+        if status > 1:
+            check(status, instance, "fmi2SetReal", time)
+
+
+def record(writer, recorded, time):
+    for recorded_port in recorded:
+        instance = recorded_port.instance
+        status = instance.get_real(instance.component, recorded_port.references,
+                                   recorded_port.size, recorded_port.values)
+        if status > 1:
+            check(status, instance, "fmi2GetReal", time)
+    writer.append(time)
+    for recorded_port in recorded:
+        values = recorded_port.values
+        total = sum(values)
+        if total - total != 0.0:
+            report_non_finite(recorded_port, time)
+
+
+def report_non_finite(values_port, time):
+    for name, value in zip(values_port.names, values_port.values):
+        if not math.isfinite(value):
+            raise FmuFailed(f"FMU '{values_port.instance.name}': '{name}' is {value!r} at "
+                            f"t = {time:g} s", time)
+
+
+def step(instance, time, h):
+    status = instance.do_step(instance.component, time, h, fmi2True)
+    if status > 1:
+        check(status, instance, "fmi2DoStep", time)
+
+
+def check(status, instance, function, time):
+    if status <= 1:
+        return
+    label = STATUS[status] if status < len(STATUS) else f"illegal status {status}"
+    at = "" if time is None else f" at t = {time:g} s"
+    last = next((text for level, text in reversed(instance.log) if level >= 2), None)
+    reason = f": {' '.join(last.split())[:300]}" if last else ""
+    raise FmuFailed(f"FMU '{instance.name}': {function} returned fmi2{label}{at}{reason}", time)

@@ -1,0 +1,70 @@
+"""Pack an SSD and its FMUs into an .ssp archive (SystemStructure.ssd at the root, FMUs
+under resources/), and the project's default system."""
+
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+from lxml import etree
+
+from .build import BUILD_DIR, FMU_DIR, REPOSITORY
+from .errors import OrchestrateError
+from .ssp_reader import NS, SSD_NAME, parse_xml
+
+SSP_DIR = BUILD_DIR / "ssp"
+#: The default system: SSD source -> archive.
+DEFAULT_SSD = REPOSITORY / "ssp" / "auv_sp.ssd"
+DEFAULT_SSP = SSP_DIR / "auv_sp.ssp"
+
+
+def fmu_sources(ssd_path):
+    """The ``source`` of every component in the SSD (e.g. "resources/AuvPlant.fmu")."""
+    root = parse_xml(ssd_path).getroot()
+    return [c.get("source") for c in root.iter(f"{{{NS['ssd']}}}Component")]
+
+
+def pack_ssp(ssd_path, fmu_dir, target):
+    """Write ``target`` from ``ssd_path`` and the FMUs it names, found in ``fmu_dir`` by file
+    name. The archive is written beside and renamed, so it is never seen half-written."""
+    ssd_path, fmu_dir, target = Path(ssd_path), Path(fmu_dir), Path(target)
+    members = {}
+    for source in fmu_sources(ssd_path):
+        fmu = fmu_dir / Path(source).name
+        if not fmu.is_file():
+            raise OrchestrateError(f"{ssd_path}: component source '{source}': {fmu} does not exist")
+        members[source] = fmu
+    target.parent.mkdir(parents=True, exist_ok=True)
+    handle, scratch = tempfile.mkstemp(dir=target.parent, suffix=".ssp.tmp")
+    os.close(handle)
+    try:
+        with zipfile.ZipFile(scratch, "w", zipfile.ZIP_DEFLATED) as archive:
+            archive.write(ssd_path, SSD_NAME)
+            for name, fmu in members.items():
+                archive.write(fmu, name)
+        os.replace(scratch, target)
+    finally:
+        if os.path.exists(scratch):
+            os.remove(scratch)
+    return target
+
+
+def build_default_system(rebuild=False):
+    """Build the FMUs the default system needs (all of them if ``rebuild``, else only the
+    missing ones) and pack build/ssp/auv_sp.ssp; returns its path."""
+    from .build import PROJECT_FMUS, build_project_fmus
+    needed = [Path(s).stem for s in fmu_sources(DEFAULT_SSD)]
+    unknown = [name for name in needed if name not in PROJECT_FMUS]
+    if unknown:
+        raise OrchestrateError(f"{DEFAULT_SSD}: no build recipe for {', '.join(unknown)}")
+    if rebuild:
+        build_project_fmus(FMU_DIR)
+    else:
+        missing = [name for name in needed if not (FMU_DIR / f"{name}.fmu").is_file()]
+        if missing:
+            build_project_fmus(FMU_DIR, names=missing)
+    sources = [DEFAULT_SSD] + [FMU_DIR / f"{name}.fmu" for name in needed]
+    if rebuild or not DEFAULT_SSP.is_file() or \
+            DEFAULT_SSP.stat().st_mtime < max(p.stat().st_mtime for p in sources):
+        pack_ssp(DEFAULT_SSD, FMU_DIR, DEFAULT_SSP)
+    return DEFAULT_SSP

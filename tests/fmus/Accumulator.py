@@ -1,0 +1,27 @@
+from fmi_wrapper import TableSlave, Variable
+from pythonfmu import DefaultExperiment
+
+
+class Accumulator(TableSlave):
+    description = "explicit Euler integrator: x(t + h) = x(t) + h u(t); x does not feed u through"
+    default_experiment = DefaultExperiment(0.0, 10.0, 0.1)
+    variables = (
+        Variable("x0", "parameter", 0.0, unit="m"),
+        Variable("u", "input", 0.0, unit="m/s"),
+        Variable("x", "output", unit="m"),
+    )
+
+    def initialize(self):
+        self.state = self.x0
+
+    def compute_outputs(self):
+        self.x = self.state
+
+    def advance(self, t, h):
+        self.state += h * self.u
+
+    def internal_state(self):
+        return {"state": self.state}
+
+    def restore_internal_state(self, s):
+        self.state = s["state"]

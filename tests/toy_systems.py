@@ -1,0 +1,94 @@
+"""Toy test systems for the master tests: the toy FMUs (built once per session) and a writer of small SSDs.
+
+Test modules import the fixture: ``from toy_systems import toy_fmus``."""
+
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+TESTS = Path(__file__).resolve().parent
+REPOSITORY = TESTS.parent
+for _path in (REPOSITORY, REPOSITORY / "fmu_src", TESTS):
+    if str(_path) not in sys.path:
+        sys.path.insert(0, str(_path))
+TOY_FMUS = ("Gain", "Accumulator", "Ramp", "AngleSink")
+
+SSD_HEAD = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription version="1.0" name="{name}"
+    xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">
+"""
+
+
+@pytest.fixture(scope="session")
+def project_fmus(tmp_path_factory):
+    """{model identifier: path} of the project's FMUs, freshly built for this test session."""
+    from orchestrate.build import PROJECT_FMUS, build_project_fmus
+
+    available = [name for name, (script, _) in PROJECT_FMUS.items() if script.exists()]
+    return build_project_fmus(dest_dir=tmp_path_factory.mktemp("fmu"), names=available)
+
+
+@pytest.fixture(scope="session")
+def toy_fmus(tmp_path_factory):
+    """{name: path} of the toy FMUs in tests/fmus, plus the C FMU 'Failing'."""
+    from orchestrate.build import build_python_fmu
+    sys.path.insert(0, str(TESTS / "fmus" / "failing"))
+    from build_failing import build_failing_fmu
+    folder = tmp_path_factory.mktemp("toy_fmus")
+    fmus = {name: build_python_fmu(TESTS / "fmus" / f"{name}.py", folder) for name in TOY_FMUS}
+    fmus["Failing"] = build_failing_fmu(folder)
+    return fmus
+
+
+def connector_xml(name, kind, unit=None, type_name="Real"):
+    unit_attribute = f' unit="{unit}"' if unit else ""
+    return f'<ssd:Connector name="{name}" kind="{kind}"><ssc:{type_name}{unit_attribute}/></ssd:Connector>'
+
+
+def write_ssd(folder, fmus, components, connections, name="test", experiment=None,
+              system_bindings="", units="", extra_component_xml=None):
+    """Write ``folder``/SystemStructure.ssd and copy the FMUs under ``folder``/resources.
+
+    components: {element: (fmu name, [(connector, kind, unit), ...])};
+    connections: [(start "element.connector", end "element.connector", factor, offset)] or
+    shorter tuples; experiment: (start, stop, step) or None."""
+    folder = Path(folder)
+    (folder / "resources").mkdir(parents=True, exist_ok=True)
+    parts = [SSD_HEAD.format(name=name), f'<ssd:System name="{name}">', "<ssd:Connectors/>" if False else ""]
+    parts.append("<ssd:Elements>")
+    for element, (fmu_name, connectors) in components.items():
+        shutil.copy(fmus[fmu_name], folder / "resources" / f"{fmu_name}.fmu")
+        parts.append(f'<ssd:Component name="{element}" type="application/x-fmu-sharedlibrary" '
+                     f'source="resources/{fmu_name}.fmu"><ssd:Connectors>')
+        parts += [connector_xml(*c) for c in connectors]
+        parts.append("</ssd:Connectors>")
+        if extra_component_xml and element in extra_component_xml:
+            parts.append(extra_component_xml[element])
+        parts.append("</ssd:Component>")
+    parts.append("</ssd:Elements>")
+    if connections:
+        parts.append("<ssd:Connections>")
+        for connection in connections:
+            start, end = connection[0].split("."), connection[1].split(".")
+            transformation = ""
+            if len(connection) > 2:
+                transformation = (f'<ssc:LinearTransformation factor="{connection[2]}" '
+                                  f'offset="{connection[3]}"/>')
+            parts.append(f'<ssd:Connection startElement="{start[0]}" startConnector="{start[1]}" '
+                         f'endElement="{end[0]}" endConnector="{end[1]}">{transformation}</ssd:Connection>')
+        parts.append("</ssd:Connections>")
+    parts.append(system_bindings)
+    parts.append("</ssd:System>")
+    parts.append(units)
+    if experiment:
+        start, stop, step = experiment
+        parts.append(f'<ssd:DefaultExperiment startTime="{start}" stopTime="{stop}"><ssd:Annotations>'
+                     f'<ssc:Annotation type="org.auv-cosim.experiment"><Experiment stepSize="{step}"/>'
+                     f'</ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>')
+    parts.append("</ssd:SystemStructureDescription>")
+    (folder / "SystemStructure.ssd").write_text("\n".join(parts), encoding="utf-8")
+    return folder

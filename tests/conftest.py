@@ -85,9 +85,9 @@ def write_ssd(folder, fmus, components, connections, name="test", experiment=Non
     parts.append(units)
     if experiment:
         start, stop, step = experiment
-        parts.append(f'<ssd:DefaultExperiment startTime="{start}" stopTime="{stop}"><ssc:Annotations>'
+        parts.append(f'<ssd:DefaultExperiment startTime="{start}" stopTime="{stop}"><ssd:Annotations>'
                      f'<ssc:Annotation type="org.auv-cosim.experiment"><Experiment stepSize="{step}"/>'
-                     f'</ssc:Annotation></ssc:Annotations></ssd:DefaultExperiment>')
+                     f'</ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>')
     parts.append("</ssd:SystemStructureDescription>")
     (folder / "SystemStructure.ssd").write_text("\n".join(parts), encoding="utf-8")
     return folder

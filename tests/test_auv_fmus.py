@@ -319,3 +319,26 @@ def test_step_before_initialization_is_discarded(project_fmus):
     plant.slave.setupExperiment(startTime=0.0)
     assert discarded(lambda: plant.slave.doStep(0.0, 0.01))
     assert logged(plant, "initialization must be exited first")
+
+
+# ------------------------------------------------------------------ self-contained
+@pytest.mark.parametrize("fmu", FMU_NAMES, indirect=True)
+def test_fmu_runs_on_the_code_it_carries(fmu, tmp_path):
+    """In a fresh interpreter, the model core and glue are imported from the FMU's resources,
+    not from this repository (which the editable install would otherwise provide)."""
+    import subprocess
+    import sys
+
+    script = (
+        "import sys\n"
+        "from fmpy import simulate_fmu\n"
+        f"simulate_fmu({str(fmu)!r}, stop_time=1.0, step_size=0.01, output_interval=0.01)\n"
+        "for name in ('auv_core', 'fmi_wrapper', 'pythonfmu'):\n"
+        "    print(name, sys.modules[name].__file__)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True,
+                            text=True, timeout=120, env={"PATH": "/usr/bin:/bin"})
+    assert result.returncode == 0, result.stderr
+    for line in result.stdout.splitlines():
+        name, location = line.split(" ", 1)
+        assert "/resources/" in location and not location.startswith(str(Path(__file__).parents[1])), line

@@ -146,6 +146,7 @@ def check_times(start_time, stop_time, step_size):
         raise OrchestrateError(f"step size {step_size!r} must be > 0")
     if stop_time < start_time:
         raise OrchestrateError(f"stop time {stop_time!r} is before start time {start_time!r}")
+    communication_step_count(start_time, stop_time, step_size)
 
 
 def communication_step_count(start_time, stop_time, step_size):

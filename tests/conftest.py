@@ -54,10 +54,11 @@ def write_ssd(folder, fmus, components, connections, name="test", experiment=Non
 
     components: {element: (fmu name, [(connector, kind, unit), ...])};
     connections: [(start "element.connector", end "element.connector", factor, offset)] or
-    shorter tuples; experiment: (start, stop, step) or None."""
+    shorter tuples; experiment: (start, stop, step) or None; system_bindings: the XML of
+    ssd:ParameterBindings (see ``parameter_bindings_xml``)."""
     folder = Path(folder)
     (folder / "resources").mkdir(parents=True, exist_ok=True)
-    parts = [SSD_HEAD.format(name=name), f'<ssd:System name="{name}">', "<ssd:Connectors/>" if False else ""]
+    parts = [SSD_HEAD.format(name=name), f'<ssd:System name="{name}">', system_bindings]
     parts.append("<ssd:Elements>")
     for element, (fmu_name, connectors) in components.items():
         shutil.copy(fmus[fmu_name], folder / "resources" / f"{fmu_name}.fmu")
@@ -80,7 +81,6 @@ def write_ssd(folder, fmus, components, connections, name="test", experiment=Non
             parts.append(f'<ssd:Connection startElement="{start[0]}" startConnector="{start[1]}" '
                          f'endElement="{end[0]}" endConnector="{end[1]}">{transformation}</ssd:Connection>')
         parts.append("</ssd:Connections>")
-    parts.append(system_bindings)
     parts.append("</ssd:System>")
     parts.append(units)
     if experiment:
@@ -91,3 +91,34 @@ def write_ssd(folder, fmus, components, connections, name="test", experiment=Non
     parts.append("</ssd:SystemStructureDescription>")
     (folder / "SystemStructure.ssd").write_text("\n".join(parts), encoding="utf-8")
     return folder
+
+
+def parameter_set_xml(name, values):
+    """An ssv:ParameterSet; values: {parameter name: float, int or bool}."""
+    def value_xml(value):
+        if isinstance(value, bool):
+            return f'<ssv:Boolean value="{str(value).lower()}"/>'
+        if isinstance(value, int):
+            return f'<ssv:Integer value="{value}"/>'
+        return f'<ssv:Real value="{value!r}"/>'
+    parameters = "".join(f'<ssv:Parameter name="{key}">{value_xml(value)}</ssv:Parameter>'
+                         for key, value in values.items())
+    return (f'<ssv:ParameterSet version="1.0" name="{name}"><ssv:Parameters>{parameters}'
+            f'</ssv:Parameters></ssv:ParameterSet>')
+
+
+def parameter_bindings_xml(inline=(), sources=()):
+    """ssd:ParameterBindings: inline sets [(name, values)] and .ssv files [source]."""
+    bindings = [f"<ssd:ParameterBinding><ssd:ParameterValues>{parameter_set_xml(name, values)}"
+                f"</ssd:ParameterValues></ssd:ParameterBinding>" for name, values in inline]
+    bindings += [f'<ssd:ParameterBinding source="{source}"/>' for source in sources]
+    return f"<ssd:ParameterBindings>{''.join(bindings)}</ssd:ParameterBindings>"
+
+
+def write_ssv(path, name, values):
+    """A standalone .ssv file holding one parameter set."""
+    Path(path).write_text('<?xml version="1.0" encoding="UTF-8"?>\n' + parameter_set_xml(name, values)
+                          .replace("<ssv:ParameterSet ", '<ssv:ParameterSet xmlns:ssv='
+                                   '"http://ssp-standard.org/SSP1/SystemStructureParameterValues" ', 1),
+                          encoding="utf-8")
+    return Path(path)

@@ -1,0 +1,275 @@
+"""The ``orchestrate`` command: run, info, plot, build.
+
+Every failure the user can act on ends with one line ``orchestrate: error: ...`` on stderr
+and a non-zero exit code; nothing is written for input that fails the checks.
+"""
+
+import argparse
+import math
+import sys
+import time as clock
+from pathlib import Path
+
+from .errors import OrchestrateError
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+def main(argv=None):
+    parser = argument_parser()
+    arguments = parser.parse_args(argv)
+    try:
+        return arguments.command(arguments)
+    except OrchestrateError as error:
+        print(f"orchestrate: error: {error}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("orchestrate: error: interrupted", file=sys.stderr)
+        return EXIT_FAILED
+
+
+def argument_parser():
+    parser = argparse.ArgumentParser(prog="orchestrate", description=(
+        "Co-simulate SSP systems of FMUs with fmpy (default: the AUV path-following system)."))
+    commands = parser.add_subparsers(required=True, metavar="COMMAND")
+
+    run = commands.add_parser("run", help="co-simulate a system (.ssp archive or SSD folder)")
+    run.add_argument("ssp", nargs="?", help="the .ssp archive or folder with SystemStructure.ssd "
+                     "(default: build/ssp/auv_sp.ssp, built first if missing)")
+    run.add_argument("--parameter-set", metavar="NAME", help="apply only the named parameter set")
+    run.add_argument("--start-time", type=float, metavar="S")
+    run.add_argument("--stop-time", type=float, metavar="S")
+    run.add_argument("--step-size", type=float, metavar="S", help="communication step")
+    run.add_argument("--algorithm", choices=("default", "jacobi", "gauss-seidel"), default="default",
+                     help="coupling scheme (default: feedthrough-ordered, delay-free)")
+    run.add_argument("--order", metavar="A,B,...", help="Gauss-Seidel stepping order (default: derived)")
+    run.add_argument("--iterate-loops", action="store_true",
+                     help="solve algebraic loops by fixed-point iteration")
+    run.add_argument("--output", metavar="DIR", help="results folder (default: results/<system>)")
+    run.add_argument("--format", choices=("csv", "parquet"), default="csv")
+    run.add_argument("--no-plot", action="store_true", help="write no PNG figures")
+    run.set_defaults(command=run_command)
+
+    info = commands.add_parser("info", help="describe an FMU or an SSP system")
+    info.add_argument("path", help=".fmu, .ssp or folder with SystemStructure.ssd")
+    info.set_defaults(command=info_command)
+
+    plot = commands.add_parser("plot", help="time plot of variables of a results file")
+    plot.add_argument("results", help="results.csv or results.parquet")
+    plot.add_argument("variables", nargs="+", metavar="VAR", help="component.variable or variable")
+    plot.add_argument("--output", metavar="PNG", help="default: <results>_<VAR>.png beside the results")
+    plot.set_defaults(command=plot_command)
+
+    build = commands.add_parser("build", help="build the project's FMUs and pack build/ssp/auv_sp.ssp")
+    build.set_defaults(command=build_command)
+    return parser
+
+
+# ------------------------------------------------------------------------------ run
+def run_command(arguments):
+    from . import master, results
+    from .plan import make_plan
+    from .ssp_reader import open_system
+
+    ssp_path = arguments.ssp
+    if ssp_path is None:
+        from .ssp_pack import build_default_system
+        ssp_path = build_default_system()
+    order = arguments.order.split(",") if arguments.order else None
+    with open_system(ssp_path) as system:
+        plan = make_plan(system, arguments.parameter_set, arguments.start_time, arguments.stop_time,
+                         arguments.step_size, arguments.algorithm, arguments.iterate_loops, order)
+        output = Path(arguments.output or Path("results") / system.name)
+        results_file = results.results_path(output, arguments.format)
+        writer = results.ResultWriter(results_file, arguments.format)
+        progress = progress_bar(plan) if sys.stderr.isatty() else None
+
+        status, message, reached = "ok", None, None
+        started = clock.perf_counter()
+        try:
+            reached = master.simulate(plan, writer, progress)
+        except master.FmuFailed as error:
+            status, message, reached = "failed", str(error), error.time
+        finally:
+            writer.close()
+            wall_time = clock.perf_counter() - started
+            if progress is not None:
+                progress(None, None)
+            if writer.columns is not None:
+                results.write_sidecar(results.sidecar_path(results_file), run_record(
+                    plan, ssp_path, arguments, status, message, reached, wall_time, writer))
+
+    figures = []
+    if status == "ok" and not arguments.no_plot:
+        figures = plot_results(results_file)
+    print_summary(plan, results_file, figures, status, reached, wall_time)
+    if status != "ok":
+        raise OrchestrateError(message)
+    return EXIT_OK
+
+
+def run_record(plan, ssp_path, arguments, status, message, reached, wall_time, writer):
+    from .results import tool_versions
+    return {
+        "system": plan.system.name,
+        "ssp": str(Path(ssp_path).resolve()),
+        "parameter_set": plan.parameter_set,
+        "algorithm": plan.algorithm,
+        "gauss_seidel_order": plan.order or None,
+        "iterate_loops": plan.iterate_loops,
+        "start_time": plan.start_time,
+        "stop_time": plan.stop_time,
+        "step_size": plan.step_size,
+        "format": arguments.format,
+        "rows": writer.rows_written,
+        "time_reached": reached,
+        "wall_time_s": round(wall_time, 6),
+        "status": status,
+        "error": message,
+        "tool_versions": tool_versions(),
+    }
+
+
+def progress_bar(plan):
+    """A one-line progress bar on stderr, redrawn at most a hundred times a run."""
+    every = max(1, plan.steps // 100)
+    width = 40
+
+    def show(k, steps):
+        if k is None:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+        elif k % every == 0 or k == steps:
+            done = k / steps if steps else 1.0
+            bar = "#" * int(width * done)
+            sys.stderr.write(f"\r[{bar:<{width}}] {100 * done:5.1f}%  "
+                             f"t = {plan.start_time + k * plan.step_size:g} s")
+            sys.stderr.flush()
+    return show
+
+
+def plot_results(results_file):
+    from .plots import auv_figures, is_auv_result
+    from .results import read_results
+    columns, data = read_results(results_file)
+    if not is_auv_result(columns):
+        return []
+    return auv_figures(columns, data, Path(results_file).parent)
+
+
+def print_summary(plan, results_file, figures, status, reached, wall_time):
+    simulated = (reached if reached is not None else plan.start_time) - plan.start_time
+    factor = simulated / wall_time if wall_time > 0 else math.inf
+    lines = [f"system      {plan.system.name} ({plan.algorithm}, step {plan.step_size:g} s, "
+             f"{plan.start_time:g} .. {plan.stop_time:g} s"
+             + (f", parameter set {plan.parameter_set}" if plan.parameter_set else "") + ")",
+             f"status      {status}" + (f" at t = {reached:g} s" if status != "ok" and reached is not None else ""),
+             f"wall time   {wall_time:.3f} s, real-time factor {factor:.1f}",
+             f"results     {results_file}"]
+    if figures:
+        lines.append("figures     " + ", ".join(str(f) for f in figures))
+    lines += auv_error_summary(results_file)
+    print("\n".join(lines))
+
+
+def auv_error_summary(results_file):
+    """Final and RMS e_v, e_h for an AUV result (nothing for other systems)."""
+    from .plots import column_index
+    from .results import read_results
+    try:
+        columns, data = read_results(results_file)
+    except OrchestrateError:
+        return []
+    lines = []
+    for name in ("e_v", "e_h"):
+        i = column_index(columns, name)
+        if i is not None and len(data):
+            values = data[:, i]
+            rms = math.sqrt(float((values ** 2).mean()))
+            lines.append(f"{name:<11} final {values[-1]:+.6g} m, RMS {rms:.6g} m")
+    return lines
+
+
+# ------------------------------------------------------------------------------ info
+def info_command(arguments):
+    path = Path(arguments.path)
+    if path.suffix.lower() == ".fmu":
+        print(describe_fmu(path))
+    else:
+        print(describe_system(path))
+    return EXIT_OK
+
+
+def describe_fmu(path):
+    from fmpy.model_description import read_model_description
+    if not path.is_file():
+        raise OrchestrateError(f"{path}: no such FMU")
+    try:
+        md = read_model_description(str(path))
+    except Exception as error:  # fmpy raises plain Exceptions for bad FMUs
+        raise OrchestrateError(f"{path}: not a readable FMU: {' '.join(str(error).split())}") from None
+    kinds = [kind for kind, present in (("co-simulation", md.coSimulation), ("model exchange", md.modelExchange)) if present]
+    lines = [f"{md.modelName}  FMI {md.fmiVersion}, {', '.join(kinds)}",
+             f"  {md.description}" if md.description else None]
+    if md.defaultExperiment is not None:
+        d = md.defaultExperiment
+        lines.append(f"default experiment  start {d.startTime}, stop {d.stopTime}, step {d.stepSize}")
+    lines.append(f"{'variable':<22}{'causality':<20}{'variability':<13}{'type':<9}{'start':>12}  unit")
+    for v in md.modelVariables:
+        start = "" if v.start is None else str(v.start)
+        lines.append(f"{v.name:<22}{v.causality:<20}{v.variability or '':<13}{v.type:<9}{start:>12}  {v.unit or ''}")
+    if md.outputs:
+        lines.append("output dependencies (direct feedthrough)")
+        for unknown in md.outputs:
+            if unknown.dependencies is None:
+                depends = "all inputs (not declared)"
+            else:
+                depends = ", ".join(v.name for v in unknown.dependencies) or "none"
+            lines.append(f"  {unknown.variable.name:<20} <- {depends}")
+    return "\n".join(line for line in lines if line is not None)
+
+
+def describe_system(path):
+    from .ssp_reader import open_system
+    with open_system(path) as system:
+        lines = [f"system {system.name}" + (f": {system.description}" if system.description else "")]
+        times = [f"{label} {value:g}" for label, value in (("start", system.start_time),
+                 ("stop", system.stop_time), ("step", system.step_size)) if value is not None]
+        if times:
+            lines.append("default experiment  " + ", ".join(times))
+        for component in system.components.values():
+            lines.append(f"component {component.name}  ({component.source})")
+            for c in component.connectors.values():
+                lines.append(f"  {c.kind:<8}{c.name:<20}{c.type_name or '':<9}{c.unit or ''}")
+        lines.append("connections")
+        for c in system.connections:
+            transform = "" if (c.factor, c.offset) == (1.0, 0.0) else f"  (x {c.factor:g} + {c.offset:g})"
+            lines.append(f"  {c.start} -> {c.end}{transform}")
+        lines.append("parameter sets" + ("" if system.parameter_sets else "  none (the FMUs' start values)"))
+        for s in system.parameter_sets:
+            bound = f"component {s.element}" if s.element else "system"
+            lines.append(f"  {s.name:<20}{len(s.values):>4} values, {bound}, from {s.origin}")
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------------ plot, build
+def plot_command(arguments):
+    from .plots import time_plot
+    from .results import read_results
+    results_file = Path(arguments.results)
+    columns, data = read_results(results_file)
+    stem = "_".join(name.replace(".", "-") for name in arguments.variables)
+    target = Path(arguments.output) if arguments.output else \
+        results_file.with_name(f"{results_file.stem}_{stem}.png")
+    print(time_plot(columns, data, arguments.variables, target))
+    return EXIT_OK
+
+
+def build_command(arguments):
+    from .ssp_pack import build_default_system
+    print(build_default_system(rebuild=True))
+    return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -69,6 +69,8 @@ def argument_parser():
 def run_command(arguments):
     from . import master, results
     from .plan import make_plan
+    from .plots import auv_figures, is_auv_result
+    from .results import read_results
     from .ssp_reader import open_system
 
     ssp_path = arguments.ssp
@@ -99,10 +101,11 @@ def run_command(arguments):
                 results.write_sidecar(results.sidecar_path(results_file), run_record(
                     plan, ssp_path, arguments, status, message, reached, wall_time, writer))
 
+    columns, data = read_results(results_file) if writer.columns is not None else ([], None)
     figures = []
-    if status == "ok" and not arguments.no_plot:
-        figures = plot_results(results_file)
-    print_summary(plan, results_file, figures, status, reached, wall_time)
+    if status == "ok" and not arguments.no_plot and is_auv_result(columns):
+        figures = auv_figures(columns, data, results_file.parent)
+    print_summary(plan, results_file, figures, status, reached, wall_time, columns, data)
     if status != "ok":
         raise OrchestrateError(message)
     return EXIT_OK
@@ -148,16 +151,7 @@ def progress_bar(plan):
     return show
 
 
-def plot_results(results_file):
-    from .plots import auv_figures, is_auv_result
-    from .results import read_results
-    columns, data = read_results(results_file)
-    if not is_auv_result(columns):
-        return []
-    return auv_figures(columns, data, Path(results_file).parent)
-
-
-def print_summary(plan, results_file, figures, status, reached, wall_time):
+def print_summary(plan, results_file, figures, status, reached, wall_time, columns, data):
     simulated = (reached if reached is not None else plan.start_time) - plan.start_time
     factor = simulated / wall_time if wall_time > 0 else math.inf
     lines = [f"system      {plan.system.name} ({plan.algorithm}, step {plan.step_size:g} s, "
@@ -168,18 +162,13 @@ def print_summary(plan, results_file, figures, status, reached, wall_time):
              f"results     {results_file}"]
     if figures:
         lines.append("figures     " + ", ".join(str(f) for f in figures))
-    lines += auv_error_summary(results_file)
+    lines += auv_error_summary(columns, data)
     print("\n".join(lines))
 
 
-def auv_error_summary(results_file):
+def auv_error_summary(columns, data):
     """Final and RMS e_v, e_h for an AUV result (nothing for other systems)."""
     from .plots import column_index
-    from .results import read_results
-    try:
-        columns, data = read_results(results_file)
-    except OrchestrateError:
-        return []
     lines = []
     for name in ("e_v", "e_h"):
         i = column_index(columns, name)

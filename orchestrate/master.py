@@ -135,10 +135,10 @@ def instantiate(component, scratch):
     fmu = FMU2Slave(guid=model_description.guid, unzipDirectory=unzip_directory,
                     modelIdentifier=model_description.coSimulation.modelIdentifier,
                     instanceName=component.name)
-    log = []
-    callbacks = logging_callbacks(component.name, log)
+    log = LOGS[component.name] = []
     try:
-        fmu.instantiate(callbacks=callbacks, loggingOn=False)
+        # pythonfmu FMUs send nothing, not even errors, to the logger unless logging is on
+        fmu.instantiate(callbacks=shared_callbacks(), loggingOn=True)
     except Exception:
         fmu.freeLibrary()
         raise FmuFailed(f"FMU '{component.name}': fmi2Instantiate failed", None) from None
@@ -149,24 +149,36 @@ def instantiate(component, scratch):
     return instance
 
 
-def logging_callbacks(name, log):
-    """fmi2CallbackFunctions whose logger prints warnings and worse to stderr as they come
-    (so an FMU's explanation precedes the master's error) and keeps every message."""
-    def logger(environment, instance_name, status, category, message):
-        text = message.decode("utf-8", "replace")
-        log.append((status, text))
-        if status >= 1:
-            print(f"[{name}] {STATUS[status] if status < len(STATUS) else status}: {text}",
-                  file=sys.stderr, flush=True)
+#: Every message of every FMU instance, by instance name (= component name). One logger
+#: serves all FMUs because fmpy's native proxy, which formats the FMU's printf-style
+#: messages, forwards to a single Python logger per process.
+LOGS = {}
+_callbacks = None
 
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
-    from fmpy.logging import addLoggerProxy  # formats the FMU's printf-style messages
-    addLoggerProxy(byref(callbacks))
-    callbacks.keep_alive = logger
-    return callbacks
+
+def log_message(environment, instance_name, status, category, message):
+    """Print warnings and worse to stderr as they come, so that an FMU's explanation
+    precedes the master's error line, and keep them for that line."""
+    if status < 1:
+        return
+    name = instance_name.decode("utf-8", "replace") if instance_name else "?"
+    text = message.decode("utf-8", "replace")
+    LOGS.setdefault(name, []).append((status, text))
+    label = STATUS[status] if status < len(STATUS) else status
+    print(f"[{name}] {label}: {text}", file=sys.stderr, flush=True)
+
+
+def shared_callbacks():
+    global _callbacks
+    if _callbacks is None:
+        from fmpy.logging import addLoggerProxy
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(log_message)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        addLoggerProxy(byref(callbacks))
+        _callbacks = callbacks
+    return _callbacks
 
 
 def apply_parameters(plan, instances):

@@ -117,7 +117,10 @@ def read_results(path):
         if not header:
             raise OrchestrateError(f"{path}: empty results file")
         columns = header.split(",")
-        data = np.loadtxt(file, delimiter=",", ndmin=2)
+        try:
+            data = np.loadtxt(file, delimiter=",", ndmin=2)
+        except ValueError as error:
+            raise OrchestrateError(f"{path}: not a results table: {error}") from None
     if data.size == 0:
         data = np.empty((0, len(columns)))
     return columns, data

@@ -86,10 +86,12 @@ def run_command(arguments):
         writer = results.ResultWriter(results_file, arguments.format)
         progress = progress_bar(plan) if sys.stderr.isatty() else None
 
-        status, message, reached = "ok", None, None
+        # what the sidecar says if anything but an FMU failure ends the run early
+        status, message, reached = "failed", "run ended by an unexpected error or interrupt", None
         started = clock.perf_counter()
         try:
             reached = master.simulate(plan, writer, progress)
+            status, message = "ok", None
         except master.FmuFailed as error:
             status, message, reached = "failed", str(error), error.time
         finally:

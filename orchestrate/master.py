@@ -24,6 +24,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2True)
 
 from .errors import OrchestrateError
+from .plan import Stage
 
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 LOOP_TOLERANCE = 1e-12       # relative change at which a fixed-point iteration has converged
@@ -64,7 +65,7 @@ class Port:
 class CompiledStage:
     reads: list                       # Ports to get
     writes: list                      # Ports to set
-    moves: list                       # (source values, index, target values, index, a, b)
+    moves: list                       # (source values, i, target values, j, a, b, source Port)
     loop: list = None                 # variable names of an algebraic loop to iterate
 
 
@@ -82,9 +83,8 @@ def simulate(plan, writer, progress=None):
         apply_parameters(plan, instances)
         initialize(plan, instances)
 
-        initial_stages = [compile_stage(stage, instances) for stage in plan.initial_stages]
-        for stage in initial_stages:
-            move(stage, time, plan.iterate_loops)
+        for stage in plan.initial_stages:
+            move(compile_stage(stage, instances), time, plan.iterate_loops)
         recorded = [instances[name].recorded for name in plan.components]
         writer.start([f"{p.instance.name}.{name}" for p in recorded for name in p.names],
                      [p.values for p in recorded])
@@ -238,8 +238,8 @@ def compile_stage(stage, instances):
 
 
 def compile_inflow(plan, name, instances):
-    from .plan import Stage
-    return compile_stage(Stage([l for l in plan.links if l.target_component == name]), instances)
+    """The Gauss-Seidel stage of one FMU: every link into it."""
+    return compile_stage(Stage([link for link in plan.links if link.target_component == name]), instances)
 
 
 # ------------------------------------------------------------------------------ per step

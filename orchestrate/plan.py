@@ -18,7 +18,6 @@ from .units import conversion, unit_from_fmpy
 
 ALGORITHMS = ("default", "jacobi", "gauss-seidel")
 REAL_TYPES = ("Real", "Float64", "Float32")  # FMI 2 / FMI 3 names of a real variable
-SETTABLE_CAUSALITIES = ("parameter", "input", "local", "output")
 
 
 @dataclass
@@ -280,12 +279,21 @@ def resolve_parameters(system, components, parameter_sets):
             variable = component.variables.get(variable_name)
             if variable is None:
                 raise OrchestrateError(f"{where}: component '{component_name}' has no variable '{variable_name}'")
-            if variable.causality not in SETTABLE_CAUSALITIES or variable.variability == "constant" \
-                    or variable.initial == "calculated" or variable.causality == "output" and variable.initial != "exact":
+            if not can_take_start_value(variable):
                 raise OrchestrateError(f"{where}: '{component_name}.{variable_name}' ({variable.causality}, "
                                        f"{variable.variability}) cannot be given a start value")
             values.append((component_name, variable, parameter_value(system, component, variable, parameter, where)))
     return values
+
+
+def can_take_start_value(variable):
+    """FMI: what has variability other than constant and initial exact or approx (inputs
+    and parameters are exact when initial is not given)."""
+    if variable.variability == "constant":
+        return False
+    if variable.initial is None:
+        return variable.causality in ("parameter", "input")
+    return variable.initial in ("exact", "approx")
 
 
 def split_parameter_name(parameter_set, name, components):

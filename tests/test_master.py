@@ -268,3 +268,11 @@ def test_unit_of_a_parameter_value_is_converted_to_the_fmu_unit(tmp_path, toy_fm
                        experiment=(0.0, 1.0, 0.5), system_bindings=binding, units=units)
     columns, data = run(folder)
     assert math.isclose(column(columns, data, "acc.x")[0], 1500.0)
+
+
+def test_start_value_for_a_calculated_output_is_an_error(tmp_path, toy_fmus):
+    bindings = parameter_bindings_xml(inline=[("output", {"gain.y": 1.0})])
+    folder = write_ssd(tmp_path / "output_start", toy_fmus, {"gain": ("Gain", GAIN)}, [],
+                       experiment=(0.0, 1.0, 0.5), system_bindings=bindings)
+    with open_system(folder) as system, pytest.raises(OrchestrateError, match="cannot be given a start value"):
+        make_plan(system)

@@ -5,10 +5,12 @@ parameter bindings, initialize, move the initial outputs along the connections i
 dependency order, then at each communication point t0 + k h move values along the
 connections as the coupling scheme says, record a row, and step every FMU.
 
-The per-step loop calls the FMUs' C functions directly with value-reference and value
-arrays prepared once (``Port``), so that the master's own work per FMU and step is a few
-Python statements; a status above fmi2Warning stops the run with the FMU, function,
-status and time, after the FMU's log messages have been printed.
+The per-step loop calls the FMUs' C functions directly, without fmpy's wrappers and without
+ctypes argument conversion: every argument is a ctypes object prepared once (``Port``),
+values are moved through memoryviews, so the master's own work per FMU and step is a few
+Python statements and C calls (tests/benchmark_master.py measures it). A status above
+fmi2Warning stops the run with the FMU, function, status and time, after the FMU's log
+messages have been printed.
 """
 
 import ctypes
@@ -26,6 +28,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from .errors import OrchestrateError
 from .plan import Stage
 
+NO_SET_FMU_STATE_PRIOR = ctypes.c_int(fmi2True)  # the master never rolls an FMU back
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 LOOP_TOLERANCE = 1e-12       # relative change at which a fixed-point iteration has converged
 LOOP_MAX_ITERATIONS = 100
@@ -43,8 +46,8 @@ class FmuFailed(OrchestrateError):
 class Instance:
     name: str
     fmu: object                       # fmpy FMU2Slave
-    component: object                 # the fmi2Component handle
-    get_real: object                  # the C functions, called without fmpy's wrappers
+    component: object                 # the fmi2Component handle, as a c_void_p
+    get_real: object                  # the C functions, without argtypes (see raw_function)
     set_real: object
     do_step: object
     log: list = field(default_factory=list)
@@ -56,8 +59,9 @@ class Port:
     """Value references of one FMU and a value buffer for them, allocated once."""
     instance: Instance
     references: object                # ctypes array of fmi2ValueReference
-    values: object                    # ctypes array of fmi2Real
-    size: int
+    values: object                    # ctypes array of fmi2Real, passed to the FMU
+    size: object                      # c_size_t
+    view: object                      # memoryview of ``values``: fast element access
     names: list                       # the variable names, for messages
 
 
@@ -97,6 +101,7 @@ def simulate(plan, writer, progress=None):
         everyone = list(instances.values())
 
         t0, h, steps = plan.start_time, plan.step_size, plan.steps
+        step_size = ctypes.c_double(h)
         for k in range(steps + 1):
             # the communication point from the integer k: no drift accumulates over a run
             time = t0 + k * h
@@ -112,10 +117,10 @@ def simulate(plan, writer, progress=None):
                 # each FMU sees what the ones before it in the order have just produced
                 for instance in order:
                     move(inflows[instance.name], time, False)
-                    step(instance, time, h)
+                    step(instance, time, step_size)
             else:
                 for instance in everyone:
-                    step(instance, time, h)
+                    step(instance, time, step_size)
         for instance in everyone:
             call(instance.fmu.terminate, instance, "fmi2Terminate", time)
         return time
@@ -142,9 +147,9 @@ def instantiate(component, scratch):
     except Exception:
         fmu.freeLibrary()
         raise FmuFailed(f"FMU '{component.name}': fmi2Instantiate failed", None) from None
-    functions = fmu.dll
-    instance = Instance(component.name, fmu, fmu.component, functions.fmi2GetReal,
-                        functions.fmi2SetReal, functions.fmi2DoStep, log)
+    instance = Instance(component.name, fmu, ctypes.c_void_p(fmu.component),
+                        raw_function(fmu, "fmi2GetReal"), raw_function(fmu, "fmi2SetReal"),
+                        raw_function(fmu, "fmi2DoStep"), log)
     instance.recorded = port(instance, component.recorded)
     return instance
 
@@ -213,10 +218,20 @@ def release(instance):
         pass
 
 
+def raw_function(fmu, name):
+    """A fresh handle on the FMU's C function ``name`` with no argtypes, so a call passes
+    ready ctypes objects through unconverted (half the cost of fmpy's prototyped handle)."""
+    function = fmu.dll[name]  # indexing, unlike attribute access, is not cached by ctypes
+    function.restype = ctypes.c_int
+    return function
+
+
 def port(instance, variables):
     size = len(variables)
+    values = (ctypes.c_double * size)()
     return Port(instance, (ctypes.c_uint * size)(*[v.valueReference for v in variables]),
-                (ctypes.c_double * size)(), size, [v.name for v in variables])
+                values, ctypes.c_size_t(size), memoryview(values).cast("B").cast("d"),
+                [v.name for v in variables])
 
 
 def compile_stage(stage, instances):
@@ -231,8 +246,8 @@ def compile_stage(stage, instances):
     for link in stage.links:
         source = read_ports[link.source_component]
         target = write_ports[link.target_component]
-        moves.append((source.values, source.names.index(link.source.name),
-                      target.values, target.names.index(link.target.name),
+        moves.append((source.view, source.names.index(link.source.name),
+                      target.view, target.names.index(link.target.name),
                       link.a, link.b, source))
     return CompiledStage(list(read_ports.values()), list(write_ports.values()), moves, stage.loop)
 
@@ -287,8 +302,7 @@ def record(writer, recorded, time):
             check(status, instance, "fmi2GetReal", time)
     writer.append(time)
     for recorded_port in recorded:
-        values = recorded_port.values
-        total = sum(values)
+        total = sum(recorded_port.view)
         if total - total != 0.0:
             report_non_finite(recorded_port, time)
 
@@ -300,8 +314,8 @@ def report_non_finite(values_port, time):
                             f"t = {time:g} s", time)
 
 
-def step(instance, time, h):
-    status = instance.do_step(instance.component, time, h, fmi2True)
+def step(instance, time, step_size):
+    status = instance.do_step(instance.component, ctypes.c_double(time), step_size, NO_SET_FMU_STATE_PRIOR)
     if status > 1:
         check(status, instance, "fmi2DoStep", time)
 

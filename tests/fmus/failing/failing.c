@@ -1,7 +1,9 @@
 /* A minimal FMI 2.0 co-simulation FMU whose fmi2DoStep returns a chosen status (fmi2Error by
  * default) from t = fail_time on, so the master's handling of a failing FMU can be tested
  * with a status pythonfmu cannot produce.
- * Variables: 0 fail_time (parameter), 1 y = t (output), 2 fail_status (Integer parameter). */
+ * Variables: 0 fail_time (parameter), 1 y = t (output), 2 fail_status (Integer parameter),
+ * 3 u (input), 4 echo = u (output, direct feedthrough). Being C, it also serves to measure
+ * the master's own overhead (tests/benchmark_master.py). */
 #include <stdlib.h>
 #include <string.h>
 #include "fmi2Functions.h"
@@ -9,7 +11,7 @@
 typedef struct {
     fmi2CallbackFunctions callbacks;
     fmi2String name;
-    double time, fail_time;
+    double time, fail_time, u;
     int fail_status;
 } Instance;
 
@@ -51,6 +53,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] == 0) value[i] = self->fail_time;
         else if (vr[i] == 1) value[i] = self->time;
+        else if (vr[i] == 3 || vr[i] == 4) value[i] = self->u;
         else return log_status(self, fmi2Error, "fmi2GetReal: unknown value reference");
     }
     return fmi2OK;
@@ -59,7 +62,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     Instance *self = c;
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] == 0) self->fail_time = value[i];
-        else return log_status(self, fmi2Error, "fmi2SetReal: only fail_time can be set");
+        else if (vr[i] == 3) self->u = value[i];
+        else return log_status(self, fmi2Error, "fmi2SetReal: only fail_time and u can be set");
     }
     return fmi2OK;
 }

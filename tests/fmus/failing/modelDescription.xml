@@ -17,9 +17,15 @@
     <ScalarVariable name="fail_status" valueReference="2" causality="parameter" variability="fixed" initial="exact">
       <Integer start="3"/>
     </ScalarVariable>
+    <ScalarVariable name="u" valueReference="3" causality="input" variability="continuous">
+      <Real start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="echo" valueReference="4" causality="output" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
-    <Outputs><Unknown index="2" dependencies=""/></Outputs>
-    <InitialUnknowns><Unknown index="2" dependencies=""/></InitialUnknowns>
+    <Outputs><Unknown index="2" dependencies=""/><Unknown index="5" dependencies="4"/></Outputs>
+    <InitialUnknowns><Unknown index="2" dependencies=""/><Unknown index="5" dependencies="4"/></InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

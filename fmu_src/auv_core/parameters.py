@@ -109,6 +109,18 @@ SP_GAINS = (
     _positive("k9", 600.0, "N.m.s/rad", "yaw-rate error gain"),
 )
 
+#: Gains of the backstepping controller (``backstepping``'s module docstring has the derivation).
+BACKSTEPPING_GAINS = (
+    _positive("depth_error_gain", 0.09, "rad/m", "k_1: depth error to pitch-error target theta_e* = k_1 e_v + alpha"),
+    _positive("cross_track_gain", 0.045, "rad/m", "k_2: cross-track error to yaw-error target psi_e* = -k_2 e_h - beta_h"),
+    _positive("pitch_tracking_gain", 0.4, "1/s", "k_3: pitch tracking error z_theta to virtual pitch rate q_d"),
+    _positive("yaw_tracking_gain", 0.4, "1/s", "k_4: yaw tracking error z_psi to virtual yaw rate r_d"),
+    _positive("pitch_rate_gain", 3.0, "1/s", "k_q: pitch rate error z_q = q - q_d to pitch acceleration"),
+    _positive("yaw_rate_gain", 3.0, "1/s", "k_r: yaw rate error z_r = r - r_d to yaw acceleration"),
+    _positive("pitch_integral_frequency", 3.0, "1/s", "w_q: d_q estimate' = m55 w_q^2 z_q, natural frequency of the rate loop's integral"),
+    _positive("yaw_integral_frequency", 3.0, "1/s", "w_r: d_r estimate' = m66 w_r^2 z_r, natural frequency of the rate loop's integral"),
+)
+
 CONTROLLER_NUMERICS = (
     Parameter("min_cos_theta", 0.5, "1", "the law's region of validity |cos theta| > this (spec section 4)",
               min=0.0, max=1.0, exclusive_min=True),
@@ -120,4 +132,5 @@ def defaults(*tables):
     return SimpleNamespace(**{p.name: p.default for table in tables for p in table})
 
 
-ALL_TABLES = (MODEL, INITIAL_STATE, DISTURBANCES, PLANT_NUMERICS, PATH, SP_GAINS, CONTROLLER_NUMERICS)
+ALL_TABLES = (MODEL, INITIAL_STATE, DISTURBANCES, PLANT_NUMERICS, PATH, SP_GAINS, BACKSTEPPING_GAINS,
+              CONTROLLER_NUMERICS)

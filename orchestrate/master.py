@@ -22,6 +22,7 @@ from ctypes import byref
 from dataclasses import dataclass, field
 
 import fmpy
+from fmpy.fmi3 import FMU3Slave
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2True)
 
@@ -51,6 +52,8 @@ class Instance:
     set_real: object
     do_step: object
     log: list = field(default_factory=list)
+    prefix: str = "fmi2"              # of the FMI names, for messages
+    function_names: tuple = ()        # of get_real, set_real, do_step
     recorded: object = None           # Port of the variables written to the results
 
 
@@ -122,7 +125,7 @@ def simulate(plan, writer, progress=None):
                 for instance in everyone:
                     step(instance, time, step_size)
         for instance in everyone:
-            call(instance.fmu.terminate, instance, "fmi2Terminate", time)
+            call(instance.fmu.terminate, instance, f"{instance.prefix}Terminate", time)
         return time
     finally:
         for instance in instances.values():
@@ -132,45 +135,83 @@ def simulate(plan, writer, progress=None):
 
 # ------------------------------------------------------------------------------ set-up
 def instantiate(component, scratch):
-    if component.fmi_version != "2.0":
-        raise OrchestrateError(f"component '{component.name}': FMI {component.fmi_version} "
-                               "co-simulation is not supported yet")
+    """Extract and instantiate one FMU (FMI 2 or 3 co-simulation); an Instance whose C
+    functions all take (component, ...) the FMI 2 way, whatever the FMU's version."""
     model_description = component.model_description
     unzip_directory = fmpy.extract(str(component.fmu_path), unzipdir=f"{scratch}/{component.name}")
-    fmu = FMU2Slave(guid=model_description.guid, unzipDirectory=unzip_directory,
-                    modelIdentifier=model_description.coSimulation.modelIdentifier,
-                    instanceName=component.name)
+    fmi3 = component.fmi_version == "3.0"
+    fmu = (FMU3Slave if fmi3 else FMU2Slave)(
+        guid=model_description.guid, unzipDirectory=unzip_directory,
+        modelIdentifier=model_description.coSimulation.modelIdentifier, instanceName=component.name)
     log = LOGS[component.name] = []
     try:
         # pythonfmu FMUs send nothing, not even errors, to the logger unless logging is on
-        fmu.instantiate(callbacks=shared_callbacks(), loggingOn=True)
+        if fmi3:
+            fmu.instantiate(loggingOn=True, logMessage=fmi3_logger(component.name))
+        else:
+            fmu.instantiate(callbacks=shared_callbacks(), loggingOn=True)
     except Exception:
         fmu.freeLibrary()
-        raise FmuFailed(f"FMU '{component.name}': fmi2Instantiate failed", None) from None
-    instance = Instance(component.name, fmu, ctypes.c_void_p(fmu.component),
-                        raw_function(fmu, "fmi2GetReal"), raw_function(fmu, "fmi2SetReal"),
-                        raw_function(fmu, "fmi2DoStep"), log)
+        function = "fmi3InstantiateCoSimulation" if fmi3 else "fmi2Instantiate"
+        raise FmuFailed(f"FMU '{component.name}': {function} failed", None) from None
+    handle = ctypes.c_void_p(fmu.component)
+    names = FMI3_FUNCTIONS if fmi3 else FMI2_FUNCTIONS
+    functions = fmi3_functions(fmu) if fmi3 else [raw_function(fmu, name) for name in names]
+    instance = Instance(component.name, fmu, handle, *functions, log,
+                        prefix="fmi3" if fmi3 else "fmi2", function_names=names)
     instance.recorded = port(instance, component.recorded)
     return instance
 
 
-#: Every message of every FMU instance, by instance name (= component name). One logger
-#: serves all FMUs because fmpy's native proxy, which formats the FMU's printf-style
-#: messages, forwards to a single Python logger per process.
+FMI2_FUNCTIONS = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
+FMI3_FUNCTIONS = ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep")
+
+
+def fmi3_functions(fmu):
+    """fmi3GetFloat64, fmi3SetFloat64 and fmi3DoStep behind FMI 2 signatures. fmi3DoStep's
+    event and early-return flags are not used: the master asks for neither."""
+    get_float64, set_float64, do_step = (raw_function(fmu, name) for name in FMI3_FUNCTIONS)
+    event, terminate, early = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool()
+    flags = (ctypes.pointer(event), ctypes.pointer(terminate), ctypes.pointer(early),
+             ctypes.pointer(ctypes.c_double()))
+    no_set_prior = ctypes.c_bool(True)
+
+    def get_real(instance, references, size, values):
+        return get_float64(instance, references, size, values, size)
+
+    def set_real(instance, references, size, values):
+        return set_float64(instance, references, size, values, size)
+
+    def step(instance, time, step_size, _no_set_prior):
+        return do_step(instance, time, step_size, no_set_prior, *flags)
+    return get_real, set_real, step
+
+
+#: Every warning and error of every FMU instance, by instance name (= component name).
+#: FMI 2 FMUs share one logger because fmpy's native proxy, which formats their
+#: printf-style messages, forwards to a single Python logger per process.
 LOGS = {}
 _callbacks = None
 
 
-def log_message(environment, instance_name, status, category, message):
+def keep_and_show(name, status, message):
     """Print warnings and worse to stderr as they come, so that an FMU's explanation
     precedes the master's error line, and keep them for that line."""
     if status < 1:
         return
-    name = instance_name.decode("utf-8", "replace") if instance_name else "?"
     text = message.decode("utf-8", "replace")
     LOGS.setdefault(name, []).append((status, text))
     label = STATUS[status] if status < len(STATUS) else status
     print(f"[{name}] {label}: {text}", file=sys.stderr, flush=True)
+
+
+def fmi2_logger(environment, instance_name, status, category, message):
+    keep_and_show(instance_name.decode("utf-8", "replace") if instance_name else "?", status, message)
+
+
+def fmi3_logger(name):
+    """FMI 3 log messages carry no instance name, so each instance gets its own logger."""
+    return lambda environment, status, category, message: keep_and_show(name, status, message)
 
 
 def shared_callbacks():
@@ -178,7 +219,7 @@ def shared_callbacks():
     if _callbacks is None:
         from fmpy.logging import addLoggerProxy
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(log_message)
+        callbacks.logger = fmi2CallbackLoggerTYPE(fmi2_logger)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
         addLoggerProxy(byref(callbacks))
@@ -187,20 +228,26 @@ def shared_callbacks():
 
 
 def apply_parameters(plan, instances):
-    setters = {"Real": FMU2Slave.setReal, "Integer": FMU2Slave.setInteger,
-               "Boolean": FMU2Slave.setBoolean, "String": FMU2Slave.setString}
     for name, variable, value in plan.parameter_values:
         instance = instances[name]
-        call(lambda: setters[variable.type](instance.fmu, [variable.valueReference], [value]),
-             instance, f"fmi2Set{variable.type} ({variable.name} = {value!r})", plan.start_time)
+        # fmpy's setters are named after the FMI type: setReal (FMI 2), setFloat64 (FMI 3)...
+        setter = getattr(instance.fmu, f"set{variable.type}")
+        call(lambda: setter([variable.valueReference], [value]), instance,
+             f"{instance.prefix}Set{variable.type} ({variable.name} = {value!r})", plan.start_time)
 
 
 def initialize(plan, instances):
+    start, stop = plan.start_time, plan.stop_time
     for instance in instances.values():
-        call(lambda: instance.fmu.setupExperiment(startTime=plan.start_time, stopTime=plan.stop_time),
-             instance, "fmi2SetupExperiment", plan.start_time)
-        call(instance.fmu.enterInitializationMode, instance, "fmi2EnterInitializationMode", plan.start_time)
-        call(instance.fmu.exitInitializationMode, instance, "fmi2ExitInitializationMode", plan.start_time)
+        fmu = instance.fmu
+        if instance.prefix == "fmi2":
+            call(lambda: fmu.setupExperiment(startTime=start, stopTime=stop), instance,
+                 "fmi2SetupExperiment", start)
+            call(fmu.enterInitializationMode, instance, "fmi2EnterInitializationMode", start)
+        else:
+            call(lambda: fmu.enterInitializationMode(startTime=start, stopTime=stop), instance,
+                 "fmi3EnterInitializationMode", start)
+        call(fmu.exitInitializationMode, instance, f"{instance.prefix}ExitInitializationMode", start)
 
 
 def call(function, instance, name, time):
@@ -280,7 +327,7 @@ def transfer(stage, time):
         instance = read.instance
         status = instance.get_real(instance.component, read.references, read.size, read.values)
         if status > 1:
-            check(status, instance, "fmi2GetReal", time)
+            check(status, instance, instance.function_names[0], time)
     for source, i, target, j, a, b, source_port in stage.moves:
         value = a * source[i] + b
         if value - value != 0.0:  # NaN or Inf: x - x is 0 only for finite x
@@ -290,7 +337,7 @@ def transfer(stage, time):
         instance = write.instance
         status = instance.set_real(instance.component, write.references, write.size, write.values)
         if status > 1:
-            check(status, instance, "fmi2SetReal", time)
+            check(status, instance, instance.function_names[1], time)
 
 
 def record(writer, recorded, time):
@@ -299,7 +346,7 @@ def record(writer, recorded, time):
         status = instance.get_real(instance.component, recorded_port.references,
                                    recorded_port.size, recorded_port.values)
         if status > 1:
-            check(status, instance, "fmi2GetReal", time)
+            check(status, instance, instance.function_names[0], time)
     writer.append(time)
     for recorded_port in recorded:
         total = sum(recorded_port.view)
@@ -317,7 +364,7 @@ def report_non_finite(values_port, time):
 def step(instance, time, step_size):
     status = instance.do_step(instance.component, ctypes.c_double(time), step_size, NO_SET_FMU_STATE_PRIOR)
     if status > 1:
-        check(status, instance, "fmi2DoStep", time)
+        check(status, instance, instance.function_names[2], time)
 
 
 def check(status, instance, function, time):
@@ -327,4 +374,4 @@ def check(status, instance, function, time):
     at = "" if time is None else f" at t = {time:g} s"
     last = next((text for level, text in reversed(instance.log) if level >= 2), None)
     reason = f": {' '.join(last.split())[:300]}" if last else ""
-    raise FmuFailed(f"FMU '{instance.name}': {function} returned fmi2{label}{at}{reason}", time)
+    raise FmuFailed(f"FMU '{instance.name}': {function} returned {instance.prefix}{label}{at}{reason}", time)

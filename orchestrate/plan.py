@@ -17,7 +17,13 @@ from .ssp_reader import select_parameter_sets
 from .units import conversion, unit_from_fmpy
 
 ALGORITHMS = ("default", "jacobi", "gauss-seidel")
-REAL_TYPES = ("Real", "Float64", "Float32")  # FMI 2 / FMI 3 names of a real variable
+#: Variables the master moves and records: FMI 2 Real and FMI 3 Float64 (not Float32).
+REAL_TYPES = ("Real", "Float64")
+#: The SSP type (ssc:Real, ssc:Integer, ...) of each FMI 2 and FMI 3 type.
+SSP_TYPES = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Integer": "Integer",
+             **{f"{sign}Int{bits}": "Integer" for sign in ("", "U") for bits in (8, 16, 32, 64)},
+             "Boolean": "Boolean", "String": "String", "Enumeration": "Enumeration",
+             "Binary": "Binary"}
 
 
 @dataclass
@@ -184,7 +190,7 @@ def component_plan(system, component):
         if connector.kind != variable.causality and connector.kind != "inout":
             raise OrchestrateError(f"{where}: connector '{connector.name}' has kind '{connector.kind}' "
                                    f"but the FMU variable is '{variable.causality}'")
-        fmu_type = "Real" if variable.type in REAL_TYPES else variable.type
+        fmu_type = SSP_TYPES.get(variable.type, variable.type)
         if connector.type_name is not None and connector.type_name != fmu_type:
             raise OrchestrateError(f"{where}: connector '{connector.name}' is {connector.type_name} "
                                    f"but the FMU variable is {variable.type}")
@@ -307,7 +313,7 @@ def split_parameter_name(parameter_set, name, components):
 
 
 def parameter_value(system, component, variable, parameter, where):
-    fmu_type = "Real" if variable.type in REAL_TYPES else variable.type
+    fmu_type = SSP_TYPES.get(variable.type, variable.type)
     if fmu_type != parameter.type_name:
         raise OrchestrateError(f"{where}: a {parameter.type_name} value for the {variable.type} variable '{variable.name}'")
     if fmu_type != "Real" or not parameter.unit:

@@ -14,9 +14,9 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path[:0] = [str(HERE), str(HERE / "fmus" / "failing")]
+sys.path[:0] = [str(HERE), str(HERE / "fmus" / "c")]
 
-from build_failing import build_failing_fmu  # noqa: E402
+from c_fmus import build_failing_fmu  # noqa: E402
 from conftest import parameter_bindings_xml, write_ssd  # noqa: E402
 
 from orchestrate.master import simulate  # noqa: E402

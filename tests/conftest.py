@@ -33,13 +33,14 @@ def project_fmus(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def toy_fmus(tmp_path_factory):
-    """{name: path} of the toy FMUs in tests/fmus, plus the C FMU 'Failing'."""
+    """{name: path} of the toy FMUs in tests/fmus, plus the C FMUs 'Failing' (FMI 2) and
+    'Gain3' (FMI 3) of tests/fmus/c."""
     from orchestrate.build import build_python_fmu
-    sys.path.insert(0, str(TESTS / "fmus" / "failing"))
-    from build_failing import build_failing_fmu
+    sys.path.insert(0, str(TESTS / "fmus" / "c"))
+    from c_fmus import FMI_VERSIONS, build_c_fmu
     folder = tmp_path_factory.mktemp("toy_fmus")
     fmus = {name: build_python_fmu(TESTS / "fmus" / f"{name}.py", folder) for name in TOY_FMUS}
-    fmus["Failing"] = build_failing_fmu(folder)
+    fmus.update({name: build_c_fmu(name, folder) for name in FMI_VERSIONS})
     return fmus
 
 

@@ -276,3 +276,18 @@ def test_start_value_for_a_calculated_output_is_an_error(tmp_path, toy_fmus):
                        experiment=(0.0, 1.0, 0.5), system_bindings=bindings)
     with open_system(folder) as system, pytest.raises(OrchestrateError, match="cannot be given a start value"):
         make_plan(system)
+
+
+def test_fmi3_fmu_runs_beside_fmi2_fmus_with_the_same_numbers(tmp_path, toy_fmus):
+    """The open chain with its FMI 2 gain replaced by the C FMI 3 FMU Gain3 (y = k u)."""
+    def chain(folder, gain_fmu):
+        bindings = parameter_bindings_xml(inline=[("chain", {"ramp.slope": 1.5, "gain.k": 3.0})])
+        return write_ssd(tmp_path / folder, toy_fmus,
+                         {"ramp": ("Ramp", RAMP), "gain": (gain_fmu, GAIN), "acc": ("Accumulator", ACCUMULATOR)},
+                         [("ramp.s", "gain.u"), ("gain.y", "acc.u")],
+                         experiment=(0.0, 1.0, 0.1), system_bindings=bindings)
+    columns, fmi2 = run(chain("fmi2", "Gain"))
+    for algorithm in ("default", "jacobi", "gauss-seidel"):
+        assert np.array_equal(run(chain("fmi2", "Gain"), algorithm=algorithm)[1],
+                              run(chain("fmi3", "Gain3"), algorithm=algorithm)[1])
+    assert column(columns, fmi2, "acc.x")[-1] == pytest.approx(3.0 * 1.5 * 0.01 * 10 * 9 / 2, rel=1e-12)

@@ -1,0 +1,58 @@
+"""Compile the C test FMUs in this folder (``<Name>.c`` + ``<Name>.xml``) with gcc.
+
+``Failing`` is FMI 2.0 (fmi2DoStep returns a chosen status from a chosen time on);
+``Gain3`` is FMI 3.0 (y = k u). fmpy loads every function of the FMI API when it opens an
+FMU, so the FMI 3 functions a C file does not define are generated as stubs that return
+fmi3Error: the test FMU implements only what a co-simulation master calls.
+"""
+
+import re
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+
+import fmpy
+
+HERE = Path(__file__).resolve().parent
+FMI_VERSIONS = {"Failing": "2.0", "Gain3": "3.0"}
+
+
+def build_c_fmu(name, dest_dir):
+    """Build ``name`` (a key of FMI_VERSIONS) into ``dest_dir``/<name>.fmu."""
+    dest_dir = Path(dest_dir)
+    dest_dir.mkdir(parents=True, exist_ok=True)
+    source = HERE / f"{name}.c"
+    with tempfile.TemporaryDirectory() as scratch:
+        sources = [str(source)]
+        if FMI_VERSIONS[name] == "3.0":
+            stubs = Path(scratch) / "stubs.c"
+            stubs.write_text(fmi3_stubs(source.read_text()))
+            sources.append(str(stubs))
+            platform = fmpy.platform_tuple
+        else:
+            platform = fmpy.platform
+        library = Path(scratch) / f"{name}.so"
+        headers = Path(fmpy.__file__).parent / "c-code"
+        subprocess.run(["gcc", "-shared", "-fPIC", "-O1", f"-I{headers}", *sources, "-o", str(library)],
+                       check=True)
+        target = dest_dir / f"{name}.fmu"
+        with zipfile.ZipFile(target, "w") as fmu:
+            fmu.write(HERE / f"{name}.xml", "modelDescription.xml")
+            fmu.write(library, f"binaries/{platform}/{name}.so")
+    return target
+
+
+def fmi3_stubs(defined_in):
+    """C stubs for the FMI 3 functions fmpy expects and ``defined_in`` does not define.
+    They take no declared parameters: on the C calling conventions in use a caller's
+    arguments are then simply ignored."""
+    from fmpy.fmi3 import FMU3Slave
+    wanted = [name for name in dir(FMU3Slave) if name.startswith("fmi3")]
+    defined = set(re.findall(r"\b(fmi3\w+)\s*\(", defined_in))
+    return "".join(f"int {name}() {{ return 3; /* fmi3Error */ }}\n"
+                   for name in wanted if name not in defined)
+
+
+def build_failing_fmu(dest_dir):
+    return build_c_fmu("Failing", dest_dir)

@@ -23,6 +23,9 @@ def main(argv=None):
     except OrchestrateError as error:
         print(f"orchestrate: error: {error}", file=sys.stderr)
         return EXIT_FAILED
+    except OSError as error:  # e.g. an output folder that cannot be written
+        print(f"orchestrate: error: {error}", file=sys.stderr)
+        return EXIT_FAILED
     except KeyboardInterrupt:
         print("orchestrate: error: interrupted", file=sys.stderr)
         return EXIT_FAILED
@@ -45,6 +48,10 @@ def argument_parser():
     run.add_argument("--order", metavar="A,B,...", help="Gauss-Seidel stepping order (default: derived)")
     run.add_argument("--iterate-loops", action="store_true",
                      help="solve algebraic loops by fixed-point iteration")
+    run.add_argument("--output-interval", type=float, metavar="S",
+                     help="a results row every S seconds, a multiple of the step (default: every step)")
+    run.add_argument("--variables", metavar="A.X,B.Y,...",
+                     help="record only these component.variable names (default: every connector)")
     run.add_argument("--output", metavar="DIR", help="results folder (default: results/<system>)")
     run.add_argument("--format", choices=("csv", "parquet"), default="csv")
     run.add_argument("--no-plot", action="store_true", help="write no PNG figures")
@@ -79,8 +86,10 @@ def run_command(arguments):
         ssp_path = build_default_system()
     order = arguments.order.split(",") if arguments.order else None
     with open_system(ssp_path) as system:
+        variables = arguments.variables.split(",") if arguments.variables else None
         plan = make_plan(system, arguments.parameter_set, arguments.start_time, arguments.stop_time,
-                         arguments.step_size, arguments.algorithm, arguments.iterate_loops, order)
+                         arguments.step_size, arguments.algorithm, arguments.iterate_loops, order,
+                         arguments.output_interval, variables)
         output = Path(arguments.output or Path("results") / system.name)
         results_file = results.results_path(output, arguments.format)
         writer = results.ResultWriter(results_file, arguments.format)
@@ -125,6 +134,7 @@ def run_record(plan, ssp_path, arguments, status, message, reached, wall_time, w
         "start_time": plan.start_time,
         "stop_time": plan.stop_time,
         "step_size": plan.step_size,
+        "output_interval": plan.step_size * plan.record_every,
         "format": arguments.format,
         "rows": writer.rows_written,
         "time_reached": reached,

@@ -46,8 +46,8 @@ class FmuFailed(OrchestrateError):
 @dataclass
 class Instance:
     name: str
-    fmu: object                       # fmpy FMU2Slave
-    component: object                 # the fmi2Component handle, as a c_void_p
+    fmu: object                       # fmpy FMU2Slave or FMU3Slave
+    component: object                 # the instance handle, as a c_void_p
     get_real: object                  # the C functions, without argtypes (see raw_function)
     set_real: object
     do_step: object
@@ -111,7 +111,8 @@ def simulate(plan, writer, progress=None):
             if plan.algorithm != "gauss-seidel" and k > 0:
                 for stage in stages:
                     move(stage, time, plan.iterate_loops)
-            record(writer, recorded, time)
+            if k % plan.record_every == 0 or k == steps:
+                record(writer, recorded, time)
             if progress is not None:
                 progress(k, steps)
             if k == steps:

@@ -83,6 +83,7 @@ class Plan:
     initial_stages: list = field(default_factory=list)
     stages: list = field(default_factory=list)  # default / jacobi: per communication point
     order: list = field(default_factory=list)   # gauss-seidel: component names
+    record_every: int = 1                        # a row every this many steps
 
     @property
     def steps(self):
@@ -90,7 +91,13 @@ class Plan:
 
 
 def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_size=None,
-              algorithm="default", iterate_loops=False, order=None):
+              algorithm="default", iterate_loops=False, order=None, output_interval=None,
+              variables=None):
+    """Check ``system`` against its FMUs and the options; the Plan to simulate.
+
+    ``output_interval`` (a multiple of the step, default: the step) and ``variables``
+    ("component.variable" names, default: every input and output connector) choose the
+    rows and columns of the results."""
     if algorithm not in ALGORITHMS:
         raise OrchestrateError(f"unknown algorithm '{algorithm}' (choose from {', '.join(ALGORITHMS)})")
     components = {name: component_plan(system, component)
@@ -101,8 +108,11 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
     check_single_writer(links)
     parameter_values = resolve_parameters(system, components,
                                           select_parameter_sets(system, parameter_set))
+    if variables:
+        select_recorded(components, variables)
     plan = Plan(system, components, links, parameter_values, parameter_set, start_time,
-                stop_time, step_size, algorithm, iterate_loops)
+                stop_time, step_size, algorithm, iterate_loops,
+                record_every=record_every(output_interval, step_size))
     graph = feedthrough_graph(components, links)
     plan.loops = algebraic_loops(graph)
     if plan.loops and not iterate_loops and algorithm == "default":
@@ -163,6 +173,35 @@ def communication_step_count(start_time, stop_time, step_size):
         raise OrchestrateError(f"stop time {stop_time!r} is not start time {start_time!r} plus a "
                                f"whole number of steps of {step_size!r}")
     return count
+
+
+def record_every(output_interval, step_size):
+    if output_interval is None:
+        return 1
+    if not (math.isfinite(output_interval) and output_interval > 0):
+        raise OrchestrateError(f"output interval {output_interval!r} must be a finite number > 0")
+    every = round(output_interval / step_size)
+    if every < 1 or abs(every * step_size - output_interval) > 1e-9 * output_interval:
+        raise OrchestrateError(f"output interval {output_interval!r} is not a whole number of "
+                               f"steps of {step_size!r}")
+    return every
+
+
+def select_recorded(components, names):
+    """Record only ``names`` ("component.variable"), in the order given."""
+    chosen = {name: [] for name in components}
+    for name in names:
+        component_name, _, variable_name = name.partition(".")
+        component = components.get(component_name)
+        variable = component.variables.get(variable_name) if component else None
+        if variable is None:
+            raise OrchestrateError(f"cannot record '{name}': no such component.variable "
+                                   f"(components: {', '.join(components)})")
+        if variable.type not in REAL_TYPES:
+            raise OrchestrateError(f"cannot record '{name}': only Real variables are recorded, it is {variable.type}")
+        chosen[component_name].append(variable)
+    for component_name, component in components.items():
+        component.recorded = chosen[component_name]
 
 
 # ------------------------------------------------------------------------------ FMUs

@@ -6,7 +6,6 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from lxml import etree
 
 from .build import BUILD_DIR, FMU_DIR, REPOSITORY
 from .errors import OrchestrateError

@@ -188,3 +188,25 @@ def test_auv_system_writes_results_four_figures_and_error_summary(capsys, tmp_pa
     # controller computed from the plant's state at that same point
     assert np.array_equal(data[:, columns.index("plant.tau_q")], data[:, columns.index("controller.tau_q")])
     assert np.array_equal(data[:, columns.index("plant.x")], data[:, columns.index("controller.x")])
+
+
+def test_output_interval_and_variables_choose_rows_and_columns(capsys, tmp_path, good_system):
+    output = tmp_path / "out"
+    code, _, err = run_cli(capsys, "run", good_system, "--output", output, "--stop-time", "2",
+                           "--output-interval", "1.0", "--variables", "gain.y,failing.y")
+    assert code == 0, err
+    columns, data = read_results(output / "results.csv")
+    assert columns == ["time", "failing.y", "gain.y"]  # SSD component order, each its own
+    assert list(data[:, 0]) == [0.0, 1.0, 2.0]
+    # no --parameter-set: both sets apply in document order, so "triple" (k = 3) wins
+    assert np.array_equal(data[:, 2], 3.0 * data[:, 0])
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--output-interval", "0.75"], "output interval 0.75 is not a whole number of steps of 0.5"),
+    (["--variables", "gain.nothing"], "cannot record 'gain.nothing'"),
+])
+def test_bad_output_choices_are_errors_before_the_run(capsys, tmp_path, good_system, options, message):
+    code, _, err = run_cli(capsys, "run", good_system, "--output", tmp_path / "out", *options)
+    assert code == 1 and message in err
+    assert not (tmp_path / "out").exists()

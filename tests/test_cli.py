@@ -2,8 +2,11 @@
 
 import json
 import math
+import os
 import re
 import shutil
+import subprocess
+import sys
 import zipfile
 
 import numpy as np
@@ -210,3 +213,18 @@ def test_bad_output_choices_are_errors_before_the_run(capsys, tmp_path, good_sys
     code, _, err = run_cli(capsys, "run", good_system, "--output", tmp_path / "out", *options)
     assert code == 1 and message in err
     assert not (tmp_path / "out").exists()
+
+
+def test_run_without_ssp_builds_and_runs_the_default_system(tmp_path):
+    """The README's first command, in a fresh process with an empty build folder."""
+    environment = {**os.environ, "ORCHESTRATE_BUILD_DIR": str(tmp_path / "build")}
+    result = subprocess.run([sys.executable, "-m", "orchestrate.cli", "run", "--stop-time", "0.5",
+                             "--output", str(tmp_path / "out")], cwd=REPOSITORY, env=environment,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "build" / "ssp" / "auv_sp.ssp").is_file()
+    assert sorted(p.name for p in (tmp_path / "build" / "fmu").iterdir()) == ["AuvPlant.fmu", "SpController.fmu"]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
+        "disturbances.png", "errors_velocities.png", "path.png", "results.csv", "results.json", "torques.png"]
+    assert json.loads((tmp_path / "out" / "results.json").read_text())["stop_time"] == 0.5
+    assert "e_v" in result.stdout and "e_h" in result.stdout

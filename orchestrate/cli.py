@@ -20,11 +20,8 @@ def main(argv=None):
     arguments = parser.parse_args(argv)
     try:
         return arguments.command(arguments)
-    except OrchestrateError as error:
-        print(f"orchestrate: error: {error}", file=sys.stderr)
-        return EXIT_FAILED
-    except OSError as error:  # e.g. an output folder that cannot be written
-        print(f"orchestrate: error: {error}", file=sys.stderr)
+    except (OrchestrateError, OSError) as error:  # OSError: e.g. an unwritable output folder
+        print(f"orchestrate: error: {' '.join(str(error).split())}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:
         print("orchestrate: error: interrupted", file=sys.stderr)

@@ -100,8 +100,7 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
     rows and columns of the results."""
     if algorithm not in ALGORITHMS:
         raise OrchestrateError(f"unknown algorithm '{algorithm}' (choose from {', '.join(ALGORITHMS)})")
-    components = {name: component_plan(system, component)
-                  for name, component in system.components.items()}
+    components = {name: component_plan(component) for name, component in system.components.items()}
     start_time, stop_time, step_size = experiment_times(system, components, start_time,
                                                         stop_time, step_size)
     links = [resolve_link(system, components, connection) for connection in system.connections]
@@ -205,7 +204,7 @@ def select_recorded(components, names):
 
 
 # ------------------------------------------------------------------------------ FMUs
-def component_plan(system, component):
+def component_plan(component):
     where = f"component '{component.name}' ({component.source})"
     try:
         model_description = read_model_description(str(component.fmu_path))

@@ -11,7 +11,7 @@ import stat
 import tempfile
 import zipfile
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 from lxml import etree
@@ -96,7 +96,6 @@ class System:
     stop_time: float = None
     step_size: float = None
     description: str = ""
-    extra: dict = field(default_factory=dict)
 
     def parameter_set_names(self):
         return list(dict.fromkeys(s.name for s in self.parameter_sets))

@@ -333,6 +333,9 @@ def transfer(stage, time):
         value = a * source[i] + b
         if value - value != 0.0:  # NaN or Inf: x - x is 0 only for finite x
             report_non_finite(source_port, time)
+            raise FmuFailed(f"FMU '{source_port.instance.name}': '{source_port.names[i]}' = "
+                            f"{source[i]!r} overflows to {value!r} through its connection's unit "
+                            f"conversion and transformation at t = {time:g} s", time)
         target[j] = value
     for write in stage.writes:
         instance = write.instance

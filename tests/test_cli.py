@@ -35,16 +35,20 @@ def failing_system(tmp_path, toy_fmus):
                      [("failing.y", "gain.u")], experiment=(0.0, 10.0, 0.5))
 
 
-def test_fmu_error_at_3_s_exits_non_zero_naming_fmu_and_time_with_rows_up_to_3_s(capsys, tmp_path, failing_system):
+@pytest.mark.parametrize("result_format", ["csv", "parquet"])
+def test_fmu_error_at_3_s_exits_non_zero_naming_fmu_and_time_with_rows_up_to_3_s(
+        capsys, tmp_path, failing_system, result_format):
+    if result_format == "parquet":
+        pytest.importorskip("pyarrow")
     output = tmp_path / "out"
-    code, out, err = run_cli(capsys, "run", failing_system, "--output", output)
+    code, out, err = run_cli(capsys, "run", failing_system, "--output", output, "--format", result_format)
     assert code != 0
     last_line = err.strip().splitlines()[-1]
     assert last_line.startswith("orchestrate: error: FMU 'failing': fmi2DoStep returned fmi2Error at t = 3 s")
     # the FMU's own log comes before the master's line
     assert "[failing] Error: fmi2DoStep: failing on purpose" in err.strip().splitlines()[0]
     assert "Traceback" not in err
-    columns, data = read_results(output / "results.csv")
+    columns, data = read_results(output / f"results.{result_format}")
     assert list(data[:, 0]) == [0.5 * k for k in range(7)]
     assert np.array_equal(data[:, columns.index("gain.y")], 2.0 * data[:, 0])
     sidecar = json.loads((output / "results.json").read_text())
@@ -228,3 +232,16 @@ def test_run_without_ssp_builds_and_runs_the_default_system(tmp_path):
         "disturbances.png", "errors_velocities.png", "path.png", "results.csv", "results.json", "torques.png"]
     assert json.loads((tmp_path / "out" / "results.json").read_text())["stop_time"] == 0.5
     assert "e_v" in result.stdout and "e_h" in result.stdout
+
+
+def test_progress_bar_redraws_at_most_a_hundred_times_and_ends_at_100_percent(capsys):
+    from types import SimpleNamespace
+    from orchestrate.cli import progress_bar
+    steps = 1000
+    show = progress_bar(SimpleNamespace(steps=steps, start_time=0.0, step_size=0.01))
+    for k in range(steps + 1):
+        show(k, steps)
+    show(None, None)
+    err = capsys.readouterr().err
+    assert 50 <= err.count("\r") <= 101
+    assert err.rstrip("\n").rsplit("\r", 1)[-1].startswith("[" + "#" * 40 + "] 100.0%  t = 10 s")

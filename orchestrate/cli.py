@@ -168,7 +168,7 @@ def print_summary(plan, results_file, figures, status, reached, wall_time, colum
              + (f", parameter set {plan.parameter_set}" if plan.parameter_set else "") + ")",
              f"status      {status}" + (f" at t = {reached:g} s" if status != "ok" and reached is not None else ""),
              f"wall time   {wall_time:.3f} s, real-time factor {factor:.1f}",
-             f"results     {results_file}"]
+             f"results     {results_file if columns else 'none written'}"]
     if figures:
         lines.append("figures     " + ", ".join(str(f) for f in figures))
     lines += auv_error_summary(columns, data)

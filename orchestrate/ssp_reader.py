@@ -217,9 +217,11 @@ def read_ssd(ssd_path, root, label=None):
     connections = [read_connection(element, components, where)
                    for element in system_element.iterfind(f"{q('ssd', 'Connections')}/{q('ssd', 'Connection')}")]
 
-    parameter_sets = read_bindings(system_element, None, root, where, components)
+    # components first: SSP gives bindings on a higher level precedence over lower ones
+    parameter_sets = []
     for element in system_element.iterfind(f"{q('ssd', 'Elements')}/{q('ssd', 'Component')}"):
         parameter_sets += read_bindings(element, element.get("name"), root, where, components)
+    parameter_sets += read_bindings(system_element, None, root, where, components)
 
     system = System(name=document.get("name"), ssd_path=ssd_path, components=components,
                     connections=connections, units=units, parameter_sets=parameter_sets,
@@ -385,12 +387,18 @@ def read_parameter(element, prefix, origin):
 
 
 def select_parameter_sets(system, name):
-    """The bindings to apply: all of them (plain SSP), or only those of the set ``name``."""
-    if name is None:
-        return list(system.parameter_sets)
-    chosen = [s for s in system.parameter_sets if s.name == name]
-    if not chosen:
+    """The parameter sets to apply, in order: one per element that has bindings (each
+    component, then the system, whose values take precedence): the set named ``name`` if
+    the element has one, else its first binding.
+
+    An element's bindings are thus alternatives, the first being its default; this is what
+    libcosim does (it applies the first binding of a component) and what our SSP writer
+    produces. A ``name`` that no element has is an error."""
+    if name is not None and name not in system.parameter_set_names():
         available = ", ".join(system.parameter_set_names()) or "none"
         raise OrchestrateError(f"parameter set '{name}' does not exist in system "
                                f"'{system.name}' (available: {available})")
-    return chosen
+    by_element = {}
+    for parameter_set in system.parameter_sets:
+        by_element.setdefault(parameter_set.element, []).append(parameter_set)
+    return [next((s for s in sets if s.name == name), sets[0]) for sets in by_element.values()]

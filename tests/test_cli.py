@@ -205,8 +205,8 @@ def test_output_interval_and_variables_choose_rows_and_columns(capsys, tmp_path,
     columns, data = read_results(output / "results.csv")
     assert columns == ["time", "failing.y", "gain.y"]  # SSD component order, each its own
     assert list(data[:, 0]) == [0.0, 1.0, 2.0]
-    # no --parameter-set: both sets apply in document order, so "triple" (k = 3) wins
-    assert np.array_equal(data[:, 2], 3.0 * data[:, 0])
+    # no --parameter-set: the system's first binding ("double") is its default
+    assert np.array_equal(data[:, 2], 2.0 * data[:, 0])
 
 
 @pytest.mark.parametrize("options, message", [

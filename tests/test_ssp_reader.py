@@ -7,6 +7,7 @@ import pytest
 
 from conftest import parameter_bindings_xml, write_ssd, write_ssv
 from orchestrate.errors import OrchestrateError
+from orchestrate.plan import make_plan
 from orchestrate.ssp_pack import pack_ssp
 from orchestrate.ssp_reader import SSD_NAME, open_system, select_parameter_sets
 
@@ -99,7 +100,8 @@ def test_parameter_sets_from_ssv_files_and_inline_are_named_and_selectable(tmp_p
         fast = select_parameter_sets(system, "fast")
         assert [(p.name, p.value) for s in fast for p in s.values] == [("ramp.slope", 4.0)]
         assert fast[0].origin == "resources/fast.ssv"
-        assert len(select_parameter_sets(system, None)) == 2  # plain SSP: every binding applies
+        # an element's bindings are alternatives: without a name, its first one applies
+        assert [s.name for s in select_parameter_sets(system, None)] == ["base"]
         with pytest.raises(OrchestrateError, match="'slow' does not exist .*available: base, fast"):
             select_parameter_sets(system, "slow")
 
@@ -123,3 +125,23 @@ def test_inline_parameter_set_failing_its_schema_is_refused(tmp_path, toy_fmus):
     with pytest.raises(OrchestrateError, match="SystemStructureParameterValues.xsd"):
         with open_system(folder):
             pass
+
+
+def test_each_element_applies_its_named_set_else_its_first_and_the_system_last(tmp_path, toy_fmus):
+    component_bindings = {
+        "ramp": parameter_bindings_xml(inline=[("default", {"slope": 1.0}), ("steep", {"slope": 9.0})]),
+        "gain": parameter_bindings_xml(inline=[("default", {"k": 2.0})]),
+    }
+    system_bindings = parameter_bindings_xml(inline=[("override", {"gain.k": 5.0})])
+    folder = write_ssd(tmp_path / "levels", toy_fmus, {"ramp": ("Ramp", RAMP), "gain": ("Gain", GAIN)},
+                       [("ramp.s", "gain.u")], system_bindings=system_bindings,
+                       extra_component_xml=component_bindings)
+    with open_system(folder) as system:
+        chosen = select_parameter_sets(system, "steep")
+        assert [(s.element, s.name) for s in chosen] == [("ramp", "steep"), ("gain", "default"),
+                                                         (None, "override")]
+        assert [(s.element, s.name) for s in select_parameter_sets(system, None)] == [
+            ("ramp", "default"), ("gain", "default"), (None, "override")]
+        plan = make_plan(system, parameter_set="steep", stop_time=1.0, step_size=0.5)
+    assert [(component, variable.name, value) for component, variable, value in plan.parameter_values] == [
+        ("ramp", "slope", 9.0), ("gain", "k", 2.0), ("gain", "k", 5.0)]

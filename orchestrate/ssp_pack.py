@@ -24,23 +24,32 @@ def fmu_sources(ssd_path):
 
 
 def pack_ssp(ssd_path, fmu_dir, target):
-    """Write ``target`` from ``ssd_path`` and the FMUs it names, found in ``fmu_dir`` by file
-    name. The archive is written beside and renamed, so it is never seen half-written."""
-    ssd_path, fmu_dir, target = Path(ssd_path), Path(fmu_dir), Path(target)
-    members = {}
+    """Write ``target`` from ``ssd_path`` and the FMUs it names, found in ``fmu_dir`` by file name."""
+    ssd_path, fmu_dir = Path(ssd_path), Path(fmu_dir)
+    members = {SSD_NAME: ssd_path}
     for source in fmu_sources(ssd_path):
         fmu = fmu_dir / Path(source).name
         if not fmu.is_file():
             raise OrchestrateError(f"{ssd_path}: component source '{source}': {fmu} does not exist")
         members[source] = fmu
+    return write_archive(target, members)
+
+
+def write_archive(target, members):
+    """Write the zip archive ``target`` from ``members`` ({name in the archive: a Path to
+    copy, or bytes}). It is written beside ``target`` and renamed, so it is never seen
+    half-written; returns ``target`` as a Path."""
+    target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    handle, scratch = tempfile.mkstemp(dir=target.parent, suffix=".ssp.tmp")
+    handle, scratch = tempfile.mkstemp(dir=target.parent, suffix=f"{target.suffix}.tmp")
     os.close(handle)
     try:
         with zipfile.ZipFile(scratch, "w", zipfile.ZIP_DEFLATED) as archive:
-            archive.write(ssd_path, SSD_NAME)
-            for name, fmu in members.items():
-                archive.write(fmu, name)
+            for name, content in members.items():
+                if isinstance(content, Path):
+                    archive.write(content, name)
+                else:
+                    archive.writestr(name, content)
         os.replace(scratch, target)
     finally:
         if os.path.exists(scratch):

@@ -1,0 +1,151 @@
+/* AuvPlant: the 5-DOF underactuated AUV of Lei, Li & Pang (2021), the twin of
+ * plant_fmu/AuvPlant.py. Maps the FMI variables (model_variables.h, generated from that
+ * class's ``variables``) onto plant.c and integrator.c; the math lives there. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "integrator.h"
+#include "model.h"
+
+static bool noise_active(const ModelValues *values)
+{
+    return values->disturbances.disturbance_enabled && values->disturbances.noise_enabled;
+}
+
+/* n_q, n_r of the noise slot holding ``time`` (zero when the noise is off). */
+static void noise_at(const ModelValues *values, double time, double *noise_q, double *noise_r)
+{
+    int64_t slot;
+    if (!noise_active(values)) {
+        *noise_q = *noise_r = 0.0;
+        return;
+    }
+    slot = noise_slot_index(time, values->disturbances.noise_slot);
+    *noise_q = uniform_noise(values->disturbances.noise_seed, 0, slot);
+    *noise_r = uniform_noise(values->disturbances.noise_seed, 1, slot);
+}
+
+static void initial_state(const ModelValues *values, double state[STATE_SIZE])
+{
+    const InitialStateParameters *initial = &values->initial_state;
+    state[STATE_X] = initial->x0;
+    state[STATE_Y] = initial->y0;
+    state[STATE_Z] = initial->z0;
+    state[STATE_THETA] = initial->theta0;
+    state[STATE_PSI] = initial->psi0;
+    state[STATE_V] = initial->v0;
+    state[STATE_W] = initial->w0;
+    state[STATE_Q] = initial->q0;
+    state[STATE_R] = initial->r0;
+}
+
+/* The kinematics [1] are singular at |cos theta| -> 0: refuse below plant_min_cos_theta. */
+static bool check_pitch(const ModelValues *values, const double state[STATE_SIZE], double time,
+                        char *why, size_t why_size)
+{
+    const double theta = state[STATE_THETA];
+    char theta_text[48], time_text[48], cos_text[48], bound_text[48];
+    if (!(fabs(cos(theta)) < values->plant_numerics.plant_min_cos_theta)) return true;
+    format_repr(theta, theta_text, sizeof theta_text);
+    format_g(time, "%g", time_text, sizeof time_text);
+    format_g(fabs(cos(theta)), "%.3g", cos_text, sizeof cos_text);
+    format_g(values->plant_numerics.plant_min_cos_theta, "%g", bound_text, sizeof bound_text);
+    snprintf(why, why_size, "pitch theta = %s rad at t = %s s: |cos theta| = %s is below "
+             "plant_min_cos_theta = %s (the kinematics [1] are singular)",
+             theta_text, time_text, cos_text, bound_text);
+    return false;
+}
+
+bool model_initialize(ModelInstance *instance, char *why, size_t why_size)
+{
+    initial_state(&instance->s.values, instance->s.internal.state);
+    return check_pitch(&instance->s.values, instance->s.internal.state, instance->s.time, why, why_size);
+}
+
+bool model_compute_outputs(ModelInstance *instance, char *why, size_t why_size)
+{
+    ModelValues *values = &instance->s.values;
+    double state[STATE_SIZE], noise_q, noise_r;
+    (void)why;
+    (void)why_size;
+    /* In initialization mode the outputs follow the initial-state parameters as set. */
+    if (instance->s.mode == MODE_STEPPING) {
+        memcpy(state, instance->s.internal.state, sizeof state);
+    } else {
+        initial_state(values, state);
+    }
+    values->x = state[STATE_X];
+    values->y = state[STATE_Y];
+    values->z = state[STATE_Z];
+    values->theta = state[STATE_THETA];
+    values->psi = state[STATE_PSI];
+    values->v = state[STATE_V];
+    values->w = state[STATE_W];
+    values->q = state[STATE_Q];
+    values->r = state[STATE_R];
+    values->u = values->model.surge_speed;
+    noise_at(values, instance->s.time, &noise_q, &noise_r);
+    plant_disturbances(&values->model, &values->disturbances, instance->s.time, state, noise_q, noise_r,
+                       &values->d_q, &values->d_r);
+    return true;
+}
+
+/* The right-hand side of one integration piece: the inputs held, the noise of the piece. */
+typedef struct {
+    const ModelValues *values;
+    double tau_q, tau_r, noise_q, noise_r;
+} PieceContext;
+
+static void enter_piece(void *context, double piece_start, double piece_length)
+{
+    PieceContext *piece = context;
+    noise_at(piece->values, piece_start + 0.5 * piece_length, &piece->noise_q, &piece->noise_r);
+}
+
+static void derivatives(void *context, double time, const double *state, double *rate)
+{
+    const PieceContext *piece = context;
+    plant_derivatives(&piece->values->model, &piece->values->disturbances, time, state, piece->tau_q,
+                      piece->tau_r, piece->noise_q, piece->noise_r, rate);
+}
+
+bool model_advance(ModelInstance *instance, double time, double step, char *why, size_t why_size)
+{
+    static const char *const NAMES[STATE_SIZE] = {"x", "y", "z", "theta", "psi", "v", "w", "q", "r"};
+    const ModelValues *values = &instance->s.values;
+    PieceContext piece;
+    DerivativesInPiece derivatives_in_piece;
+    double state[STATE_SIZE];
+    int i;
+    memset(&piece, 0, sizeof piece);
+    piece.values = values;
+    piece.tau_q = values->tau_q;
+    piece.tau_r = values->tau_r;
+    derivatives_in_piece.enter_piece = enter_piece;
+    derivatives_in_piece.derivatives = derivatives;
+    derivatives_in_piece.context = &piece;
+    memcpy(state, instance->s.internal.state, sizeof state);
+    integrate_state(state, STATE_SIZE, &derivatives_in_piece, time, step,
+                    values->plant_numerics.integration_step,
+                    noise_active(values) ? &values->disturbances.noise_slot : NULL);
+    for (i = 0; i < STATE_SIZE; i++) {
+        if (!isfinite(state[i])) {
+            char start_text[48], end_text[48], value_text[48];
+            size_t used;
+            format_g(time, "%g", start_text, sizeof start_text);
+            format_g(time + step, "%g", end_text, sizeof end_text);
+            used = (size_t)snprintf(why, why_size, "the state became non-finite in [%s, %s] s: ",
+                                    start_text, end_text);
+            for (i = 0; i < STATE_SIZE && used < why_size; i++) {
+                format_repr(state[i], value_text, sizeof value_text);
+                used += (size_t)snprintf(why + used, why_size - used, "%s%s = %s", i ? ", " : "", NAMES[i],
+                                         value_text);
+            }
+            return false;
+        }
+    }
+    if (!check_pitch(values, state, time + step, why, why_size)) return false;
+    memcpy(instance->s.internal.state, state, sizeof state);
+    return true;
+}

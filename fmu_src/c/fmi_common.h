@@ -1,0 +1,97 @@
+/* The FMI side shared by the FMI 2.0 and FMI 3.0 wrappers and all three models: the C twin of
+ * fmu_src/fmi_wrapper/slave.py (variables as data, validation messages, call-order checks,
+ * lazily computed direct-feedthrough outputs, FMU state).
+ *
+ * The one difference to the pythonfmu twins: pythonfmu cannot return fmi2Error, so a Python
+ * FMU logs a refusal (a NaN/Inf or out-of-range value, an initialization or output failure)
+ * with status error and only discards at the next doStep. Here the call that meets the
+ * refusal returns Error at once (set of a refused value, setupExperiment/enter-initialization
+ * with a non-finite start time, exitInitializationMode whose initialization fails, a get of
+ * outputs that cannot be computed), with the same log message; the refusal is kept as in
+ * Python, so a master that goes on anyway gets the same Discard from doStep. Illegal call
+ * sequences return Error with a message naming the call and the state (Python logs only the
+ * doStep case and returns Discard). */
+#ifndef AUV_FMI_COMMON_H
+#define AUV_FMI_COMMON_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "model_variables.h"
+
+/* Numbered as fmi2Status and fmi3Status. */
+typedef enum { STATUS_OK, STATUS_WARNING, STATUS_DISCARD, STATUS_ERROR, STATUS_FATAL } Status;
+
+/* The life-cycle states; the names are slave.py's ``_mode`` values. */
+typedef enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEPPING, MODE_TERMINATED } Mode;
+#define IN_INSTANTIATED (1u << MODE_INSTANTIATED)
+#define IN_INITIALIZATION (1u << MODE_INITIALIZATION)
+#define IN_STEPPING (1u << MODE_STEPPING)
+#define IN_TERMINATED (1u << MODE_TERMINATED)
+#define IN_ANY_STATE (IN_INSTANTIATED | IN_INITIALIZATION | IN_STEPPING | IN_TERMINATED)
+
+#define MESSAGE_SIZE 2048
+
+/* Everything that makes up the FMU's state: FMU state get/set copies it whole, serialization
+ * writes its bytes. No pointers in it. */
+typedef struct {
+    ModelValues values;
+    ModelInternal internal;
+    double time;
+    Mode mode;
+    bool outputs_stale;
+    bool refused;
+    char refusal[MESSAGE_SIZE];
+} ModelSnapshot;
+
+typedef struct ModelInstance ModelInstance;
+typedef void (*LogFunction)(ModelInstance *instance, Status status, const char *category, const char *message);
+
+struct ModelInstance {
+    ModelSnapshot s;
+    char *instance_name;
+    const char *fmi_prefix; /* "fmi2" or "fmi3": the function names in messages */
+    LogFunction log;
+    void *wrapper; /* the FMI version's callbacks */
+};
+
+ModelInstance *instance_new(const char *instance_name, const char *fmi_prefix, LogFunction log, void *wrapper);
+void instance_free(ModelInstance *instance);
+void instance_reset(ModelInstance *instance);
+
+void log_status(ModelInstance *instance, Status status, const char *format, ...);
+void refuse(ModelInstance *instance, const char *format, ...);
+bool call_allowed(ModelInstance *instance, const char *function, unsigned states);
+
+void format_repr(double value, char *text, size_t size);
+void format_g(double value, const char *format, char *text, size_t size);
+
+Status set_value(ModelInstance *instance, const char *function, unsigned reference, VariableType type,
+                 const void *value);
+Status get_value(ModelInstance *instance, const char *function, unsigned reference, VariableType type,
+                 void *value);
+
+Status setup_experiment(ModelInstance *instance, double start_time);
+Status enter_initialization_mode(ModelInstance *instance);
+Status exit_initialization_mode(ModelInstance *instance);
+Status do_step(ModelInstance *instance, double current_time, double step_size);
+
+/* Vector get/set: ``values`` is an array of double, int32_t or bool after ``type``; the
+ * status is the worst of the elements'. */
+Status get_values(ModelInstance *instance, const char *function, const unsigned *references, size_t count,
+                  VariableType type, void *values);
+Status set_values(ModelInstance *instance, const char *function, const unsigned *references, size_t count,
+                  VariableType type, const void *values);
+
+/* FMU state: a heap copy of the ModelSnapshot; serialized, a header and its bytes. */
+Status get_fmu_state(ModelInstance *instance, const char *function, void **state);
+Status set_fmu_state(ModelInstance *instance, const char *function, const void *state);
+void free_fmu_state(void **state);
+size_t serialized_state_size(void);
+Status serialize_fmu_state(ModelInstance *instance, const char *function, const void *state,
+                           unsigned char *bytes, size_t size);
+Status deserialize_fmu_state(ModelInstance *instance, const char *function, const unsigned char *bytes,
+                             size_t size, void **state);
+Status not_provided(ModelInstance *instance, const char *function, const char *reason);
+
+#endif

@@ -1,0 +1,68 @@
+/* The controllers' common FMU behaviour, the twin of PathFollowingController in
+ * controller_fmu/path_controller.py: the law's region of validity, guidance with helix angle
+ * unwrapping, the start-time references; the law itself is behind the law_* hooks. */
+#include <math.h>
+#include <stdio.h>
+
+#include "model.h"
+
+bool model_initialize(ModelInstance *instance, char *why, size_t why_size)
+{
+    PathControllerState *guidance = &instance->s.internal.guidance;
+    (void)why;
+    (void)why_size;
+    guidance->has_phi_previous = guidance->has_phi_0 = guidance->has_initial_rates = false;
+    law_initialize(instance);
+    return true;
+}
+
+bool model_compute_outputs(ModelInstance *instance, char *why, size_t why_size)
+{
+    ModelValues *values = &instance->s.values;
+    PathControllerState *guidance = &instance->s.internal.guidance;
+    PathPoint point;
+    PathErrors errors;
+    double phi;
+    if (fabs(cos(values->theta)) < values->controller_numerics.min_cos_theta) {
+        char theta_text[48], cos_text[48], bound_text[48];
+        format_repr(values->theta, theta_text, sizeof theta_text);
+        format_g(fabs(cos(values->theta)), "%.3g", cos_text, sizeof cos_text);
+        format_g(values->controller_numerics.min_cos_theta, "%g", bound_text, sizeof bound_text);
+        snprintf(why, why_size, "input theta = %s rad: |cos theta| = %s is outside the law's region "
+                 "|cos theta| > min_cos_theta = %s", theta_text, cos_text, bound_text);
+        return false;
+    }
+    if (!follow_path(&values->path, values->x, values->y, values->z, values->theta, values->psi, values->u,
+                     values->v, values->w, values->q, values->r,
+                     guidance->has_phi_previous ? &guidance->phi_previous : NULL,
+                     guidance->has_phi_0 ? &guidance->phi_0 : NULL, &point, &errors, &phi, why, why_size)) {
+        return false;
+    }
+    guidance->phi = phi;
+    values->e_v = errors.e_v;
+    values->e_h = errors.e_h;
+    values->theta_e = errors.theta_e;
+    values->psi_e = errors.psi_e;
+    /* Before the first step, the start-time references are the current inputs. */
+    law_apply(instance, &point, &errors, guidance->has_initial_rates ? guidance->q_initial : values->q,
+              guidance->has_initial_rates ? guidance->r_initial : values->r);
+    return true;
+}
+
+bool model_advance(ModelInstance *instance, double time, double step, char *why, size_t why_size)
+{
+    PathControllerState *guidance = &instance->s.internal.guidance;
+    (void)time;
+    (void)why;
+    (void)why_size;
+    if (!guidance->has_phi_0) {
+        guidance->phi_0 = guidance->phi;
+        guidance->q_initial = instance->s.values.q;
+        guidance->r_initial = instance->s.values.r;
+        guidance->has_phi_0 = guidance->has_initial_rates = true;
+    }
+    guidance->phi_previous = guidance->phi;
+    guidance->has_phi_previous = true;
+    law_advance(instance, step);
+    return true;
+}

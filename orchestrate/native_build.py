@@ -1,0 +1,421 @@
+"""Build the native (C99) FMUs of the project, FMI 2.0 and FMI 3.0, into ``build/fmu``.
+
+Entry point: ``build_native_fmus(dest_dir, fmi_versions=(2, 3), names=None) -> {name: path}``
+with names like ``AuvPlant_native`` (FMI 2.0) and ``AuvPlant_fmi3`` (FMI 3.0).
+
+Nothing about a model's interface is written twice. The Python FMU class (its ``variables``
+tuple, completed by ``fmi_wrapper.slave``'s ``to_xml``) is the one source of:
+
+- the modelDescription of the native twin: the Python FMU's own modelDescription with the
+  native model identifier, a fixed instantiation token and ``needsExecutionTool="false"``;
+  for FMI 3.0 the same variables translated to FMI 3.0 elements (plus the independent
+  variable ``time``, which FMI 3.0 requires and FMI 2.0 does not have);
+- ``model_variables.h`` / ``model_variables.c``: the C struct of all variable values, the
+  variable table (value reference = row, type, causality, variability, range) and the start
+  values, which ``fmu_src/c/fmi_common.c`` works from;
+- ``parameters.h``: one C struct per parameter table of ``auv_core.parameters``.
+
+The generated files and the FMI headers of fmpy are written into the FMU's ``sources/`` next
+to the model core's C files, so the FMU can be compiled again elsewhere (FMI 2.0 lists them
+in ``SourceFiles``, FMI 3.0 in ``sources/buildDescription.xml``).
+"""
+
+import copy
+import hashlib
+import importlib.util
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import uuid
+import zipfile
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement, indent, tostring
+
+from .build import FMU_DIR, FMU_SOURCES, PROJECT_FMUS, REPOSITORY
+
+C_SOURCES = FMU_SOURCES / "c"
+FMI_VERSIONS = (2, 3)
+SUFFIX = {2: "_native", 3: "_fmi3"}
+COMPILER_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-O2", "-fPIC", "-shared",
+                  # the same rounding as Python: no fused multiply-add, no fast-math
+                  "-ffp-contract=off", "-fvisibility=hidden")
+LIBRARIES = ("m",)
+GENERATED = ("parameters.h", "model_variables.h", "model_variables.c")
+FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+               3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
+C_TYPES = {"Real": "double", "Integer": "int32_t", "Boolean": "bool"}
+FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+
+
+class NativeBuildError(RuntimeError):
+    """The C compiler failed or warned, or a model is not buildable."""
+
+
+@dataclass(frozen=True)
+class NativeModel:
+    """The C files of one model besides the shared FMI layer (fmi_common.c and a wrapper)."""
+
+    model_sources: tuple  # the model file(s): FMI variables onto the core
+    internal_header: str  # defines ModelInternal, the state not held in FMI variables
+    core_sources: tuple  # the model core files it uses
+
+
+NATIVE_MODELS = {
+    "AuvPlant": NativeModel(("auv_plant_model.c",), "auv_plant_model.h", ("plant.c", "integrator.c")),
+    "SpController": NativeModel(("path_controller.c", "sp_controller_model.c"), "sp_controller_model.h",
+                                ("plant.c", "guidance.c", "sp_controller.c")),
+    "BacksteppingController": NativeModel(("path_controller.c", "backstepping_model.c"),
+                                          "backstepping_model.h",
+                                          ("plant.c", "guidance.c", "backstepping.c")),
+}
+
+
+# ------------------------------------------------------------------ the Python FMU as data
+@contextmanager
+def _importable(paths):
+    added = [str(p) for p in dict.fromkeys(paths) if str(p) not in sys.path]
+    sys.path[:0] = added
+    try:
+        yield
+    finally:
+        for path in added:
+            sys.path.remove(path)
+
+
+def python_fmu_class(name):
+    """The TableSlave subclass of the Python FMU ``name`` (imported from its script)."""
+    script, extra = PROJECT_FMUS[name]
+    with _importable([FMU_SOURCES, *(Path(p).resolve().parent for p in extra)]):
+        spec = importlib.util.spec_from_file_location(f"_native_build_{name}", script)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    return getattr(module, name)
+
+
+def python_model_description(fmu_class):
+    """The FMI 2.0 modelDescription the Python FMU carries (an ElementTree Element)."""
+    instance = fmu_class(instance_name="native_build", resources=str(REPOSITORY))
+    return instance.to_xml()
+
+
+def parameter_tables():
+    """{table name: table} of ``auv_core.parameters``, e.g. {'MODEL': (Parameter, ...)}."""
+    with _importable([FMU_SOURCES]):
+        from auv_core import parameters
+    names = {id(value): key for key, value in vars(parameters).items() if isinstance(value, tuple)}
+    return parameters, {names[id(table)]: table for table in parameters.ALL_TABLES}
+
+
+def _struct_name(table_name):
+    return "".join(part.capitalize() for part in table_name.split("_")) + "Parameters"
+
+
+def _type_name(value):
+    if isinstance(value, bool):
+        return "Boolean"
+    return "Integer" if isinstance(value, int) else "Real"
+
+
+def _c_literal(value):
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    return repr(float(value))
+
+
+# ------------------------------------------------------------------ generated C
+def parameters_header():
+    """parameters.h: a struct per parameter table, fields in table order, and the constants."""
+    parameters, tables = parameter_tables()
+    lines = ["/* Generated by orchestrate/native_build.py from fmu_src/auv_core/parameters.py:",
+             " * one struct per parameter table, the fields in the table's units. Do not edit. */",
+             "#ifndef AUV_PARAMETERS_H", "#define AUV_PARAMETERS_H", "",
+             "#include <stdbool.h>", "#include <stdint.h>", ""]
+    for key, value in vars(parameters).items():
+        if key.isupper() and type(value) is int:
+            lines.append(f"#define {key} {value}")
+    for table_name, table in tables.items():
+        lines += ["", "typedef struct {"]
+        for p in table:
+            unit = f" ({p.unit})" if p.unit else ""
+            lines.append(f"    {C_TYPES[_type_name(p.default)]} {p.name}; /* {p.description}{unit} */")
+        lines.append(f"}} {_struct_name(table_name)};")
+    lines += ["", "#endif", ""]
+    return "\n".join(lines)
+
+
+def _field_paths(fmu_class):
+    """{variable name: C member path in ModelValues}, and the tables the FMU embeds whole."""
+    _, tables = parameter_tables()
+    owner = {p.name: table_name for table_name, table in tables.items() for p in table}
+    paths, embedded = {}, {}
+    for variable in fmu_class.variables:
+        table_name = owner.get(variable.name) if variable.causality == "parameter" else None
+        if table_name is None:
+            paths[variable.name] = variable.name
+        else:
+            embedded[table_name] = tables[table_name]
+            paths[variable.name] = f"{table_name.lower()}.{variable.name}"
+    return paths, embedded
+
+
+def variables_header(name, fmu_class, identifier, token):
+    """model_variables.h: ModelValues (every variable's value), the table's declarations."""
+    paths, embedded = _field_paths(fmu_class)
+    model = NATIVE_MODELS[name]
+    lines = [f"/* Generated by orchestrate/native_build.py from {name}.variables: the values of",
+             " * every FMI variable of the FMU, and its variable table. Do not edit. */",
+             "#ifndef AUV_MODEL_VARIABLES_H", "#define AUV_MODEL_VARIABLES_H", "",
+             '#include "parameters.h"', '#include "variable_table.h"', "",
+             f'#define MODEL_IDENTIFIER "{identifier}"',
+             f'#define MODEL_INSTANTIATION_TOKEN "{token}"',
+             f"#define MODEL_VARIABLE_COUNT {len(fmu_class.variables)}u", "",
+             "typedef struct {"]
+    for table_name in embedded:
+        lines.append(f"    {_struct_name(table_name)} {table_name.lower()};")
+    for variable in fmu_class.variables:
+        if "." not in paths[variable.name]:
+            lines.append(f"    {C_TYPES[variable.type_name]} {variable.name}; /* {variable.causality}"
+                         f"{', ' + variable.unit if variable.unit else ''}: {variable.description} */")
+    lines += ["} ModelValues;", "",
+              "extern const VariableInfo MODEL_VARIABLES[MODEL_VARIABLE_COUNT];",
+              "extern const ModelValues MODEL_START_VALUES;", "",
+              f'#include "{model.internal_header}"', "", "#endif", ""]
+    return "\n".join(lines)
+
+
+def variables_source(name, fmu_class):
+    """model_variables.c: the variable table (value reference = row) and the start values."""
+    paths, embedded = _field_paths(fmu_class)
+    lines = [f"/* Generated by orchestrate/native_build.py from {name}.variables. Do not edit. */",
+             "#include <stddef.h>", "", '#include "model_variables.h"', "",
+             "const VariableInfo MODEL_VARIABLES[MODEL_VARIABLE_COUNT] = {"]
+    for variable in fmu_class.variables:
+        causality = {"parameter": "PARAMETER", "calculatedParameter": "CALCULATED_PARAMETER",
+                     "input": "INPUT", "output": "OUTPUT"}[variable.causality]
+        lines.append(
+            f'    {{"{variable.name}", TYPE_{variable.type_name.upper()}, CAUSALITY_{causality}, '
+            f"VARIABILITY_{variable.resolved_variability.upper()}, "
+            f"offsetof(ModelValues, {paths[variable.name]}), "
+            f"{str(variable.min is not None).lower()}, {str(bool(variable.exclusive_min)).lower()}, "
+            f"{str(variable.max is not None).lower()}, "
+            f"{repr(float(variable.min)) if variable.min is not None else '0.0'}, "
+            f"{repr(float(variable.max)) if variable.max is not None else '0.0'}}},")
+    lines += ["};", "", "const ModelValues MODEL_START_VALUES = {"]
+    for table_name, table in embedded.items():
+        fields = ", ".join(f".{p.name} = {_c_literal(p.default)}" for p in table)
+        lines.append(f"    .{table_name.lower()} = {{{fields}}},")
+    for variable in fmu_class.variables:
+        if "." not in paths[variable.name]:
+            start = 0.0 if variable.start is None else variable.start
+            lines.append(f"    .{variable.name} = {_c_literal(start)},")
+    lines += ["};", ""]
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------ modelDescription
+def instantiation_token(name, fmi_version, python_description):
+    """A fixed token: a hash of the C sources and of the Python twin's interface."""
+    digest = hashlib.sha256(f"{name} FMI {fmi_version}\0".encode())
+    for path in sorted(C_SOURCES.glob("*.[ch]")):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    interface = Element(python_description.tag, dict(python_description.attrib, guid=""))
+    interface.extend(list(python_description))
+    digest.update(tostring(interface))
+    return "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}"
+
+
+def _co_simulation_attributes(identifier, state_flag):
+    return {"modelIdentifier": identifier, "needsExecutionTool": "false",
+            "canHandleVariableCommunicationStepSize": "true",
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            f"canGetAndSet{state_flag}": "true", f"canSerialize{state_flag}": "true"}
+
+
+def fmi2_model_description(python_description, identifier, token, source_files):
+    """The Python twin's modelDescription with the native identity and the sources listed."""
+    root = Element(python_description.tag, dict(python_description.attrib))
+    root.set("guid", token)
+    root.set("generationTool", "orchestrate.native_build (C99)")
+    for child in python_description:
+        if child.tag == "CoSimulation":
+            attributes = dict(child.attrib, **_co_simulation_attributes(identifier, "FMUstate"))
+            attributes.setdefault("canNotUseMemoryManagementFunctions", "true")
+            co_simulation = SubElement(root, "CoSimulation", attributes)
+            files = SubElement(co_simulation, "SourceFiles")
+            for source in source_files:
+                SubElement(files, "File", name=source)
+        else:
+            root.append(child)
+    return root
+
+
+def fmi3_model_description(python_description, identifier, token):
+    """The same interface in FMI 3.0 terms: Float64/Int32/Boolean, value-reference based
+    ModelStructure, instantiationToken; plus the independent variable ``time``."""
+    source = python_description
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "3.0", "modelName": source.get("modelName"), "instantiationToken": token,
+        "description": source.get("description", ""), "generationTool": "orchestrate.native_build (C99)",
+        "variableNamingConvention": "structured"})
+    SubElement(root, "CoSimulation", _co_simulation_attributes(identifier, "FMUState"))
+    for tag in ("UnitDefinitions", "LogCategories", "DefaultExperiment"):
+        if source.find(tag) is not None:
+            root.append(copy.deepcopy(source.find(tag)))
+    _define_time_unit(root)
+    variables = SubElement(root, "ModelVariables")
+    scalars = list(source.find("ModelVariables"))
+    references = {str(i + 1): element.get("valueReference") for i, element in enumerate(scalars)}
+    time_reference = str(max(int(e.get("valueReference")) for e in scalars) + 1)
+    SubElement(variables, "Float64", name="time", valueReference=time_reference, causality="independent",
+               variability="continuous", description="simulation time", unit="s")
+    for element in scalars:
+        type_element = element[0]
+        attributes = {key: element.get(key) for key in ("name", "valueReference", "description", "causality",
+                                                         "variability", "initial") if element.get(key)}
+        attributes.update(type_element.attrib)
+        SubElement(variables, FMI3_TYPES[type_element.tag], attributes)
+    structure = SubElement(root, "ModelStructure")
+    for unknown in source.find("ModelStructure/Outputs") or ():
+        attributes = {"valueReference": references[unknown.get("index")],
+                      "dependencies": " ".join(references[i] for i in unknown.get("dependencies", "").split())}
+        if unknown.get("dependenciesKind"):
+            attributes["dependenciesKind"] = unknown.get("dependenciesKind")
+        SubElement(structure, "Output", attributes)
+    for unknown in source.find("ModelStructure/InitialUnknowns") or ():
+        SubElement(structure, "InitialUnknown", valueReference=references[unknown.get("index")])
+    return root
+
+
+def _define_time_unit(root):
+    """The unit 's' of ``time``, if no other variable of the FMU uses it."""
+    units = root.find("UnitDefinitions")
+    if units is None:
+        units = Element("UnitDefinitions")
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+    if "s" not in {unit.get("name") for unit in units}:
+        with _importable([FMU_SOURCES]):
+            from fmi_wrapper.units import UNITS
+        unit = SubElement(units, "Unit", name="s")
+        SubElement(unit, "BaseUnit", UNITS["s"].base_unit_attributes())
+        units[:] = sorted(units, key=lambda element: element.get("name"))
+
+
+def build_description(identifier, source_files):
+    """sources/buildDescription.xml of an FMI 3.0 FMU."""
+    root = Element("fmiBuildDescription", fmiVersion="3.0")
+    configuration = SubElement(root, "BuildConfiguration", modelIdentifier=identifier)
+    file_set = SubElement(configuration, "SourceFileSet", language="C99",
+                          compilerOptions=" ".join(f for f in COMPILER_FLAGS if f not in ("-shared", "-fPIC")))
+    for source in source_files:
+        SubElement(file_set, "SourceFile", name=source)
+    for library in LIBRARIES:
+        SubElement(configuration, "Library", name=library)
+    return root
+
+
+def _xml_bytes(root):
+    indent(root, space="\t")
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8") + b"\n"
+
+
+# ------------------------------------------------------------------ compile and pack
+def fmi_header_dir():
+    import fmpy
+    return Path(fmpy.__file__).parent / "c-code"
+
+
+def binary_platform(fmi_version):
+    import fmpy
+    return fmpy.platform if fmi_version == 2 else fmpy.platform_tuple
+
+
+def compiler():
+    return os.environ.get("CC") or shutil.which("cc") or "gcc"
+
+
+def compile_shared_library(sources_dir, c_files, output):
+    """Compile ``c_files`` of ``sources_dir`` into ``output``; any warning is an error."""
+    command = [compiler(), *COMPILER_FLAGS, "-I", str(sources_dir),
+               *(str(sources_dir / name) for name in c_files), "-o", str(output),
+               *(f"-l{library}" for library in LIBRARIES)]
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0 or result.stderr.strip():
+        raise NativeBuildError(f"{' '.join(command)}\n{result.stderr}")
+
+
+def build_native_fmu(name, fmi_version, dest_dir=FMU_DIR):
+    """Build the native FMU of the Python FMU ``name`` for FMI ``fmi_version`` (2 or 3);
+    returns the path of ``<name>_native.fmu`` (FMI 2.0) or ``<name>_fmi3.fmu`` (FMI 3.0)."""
+    if fmi_version not in FMI_VERSIONS:
+        raise NativeBuildError(f"FMI version {fmi_version!r}: expected one of {FMI_VERSIONS}")
+    model = NATIVE_MODELS[name]
+    missing = [f for f in (*model.model_sources, *model.core_sources) if not (C_SOURCES / f).exists()]
+    if missing:
+        raise NativeBuildError(f"{name}: C sources missing in {C_SOURCES}: {', '.join(missing)}")
+    identifier = name + SUFFIX[fmi_version]
+    fmu_class = python_fmu_class(name)
+    python_description = python_model_description(fmu_class)
+    token = instantiation_token(name, fmi_version, python_description)
+    c_files = (*model.core_sources, *model.model_sources, "fmi_common.c", f"fmi{fmi_version}_wrapper.c",
+               "model_variables.c")
+    dest_dir = Path(dest_dir)
+    dest_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="native_build_") as scratch:
+        root = Path(scratch) / identifier
+        sources = root / "sources"
+        sources.mkdir(parents=True)
+        for path in C_SOURCES.glob("*.h"):
+            shutil.copy(path, sources / path.name)
+        for file_name in (*model.core_sources, *model.model_sources, "fmi_common.c", f"fmi{fmi_version}_wrapper.c"):
+            shutil.copy(C_SOURCES / file_name, sources / file_name)
+        for header in FMI_HEADERS[fmi_version]:
+            shutil.copy(fmi_header_dir() / header, sources / header)
+        (sources / "parameters.h").write_text(parameters_header())
+        (sources / "model_variables.h").write_text(variables_header(name, fmu_class, identifier, token))
+        (sources / "model_variables.c").write_text(variables_source(name, fmu_class))
+        if fmi_version == 2:
+            description = fmi2_model_description(python_description, identifier, token, c_files)
+        else:
+            description = fmi3_model_description(python_description, identifier, token)
+            (sources / "buildDescription.xml").write_bytes(_xml_bytes(build_description(identifier, c_files)))
+        (root / "modelDescription.xml").write_bytes(_xml_bytes(description))
+        binaries = root / "binaries" / binary_platform(fmi_version)
+        binaries.mkdir(parents=True)
+        compile_shared_library(sources, c_files, binaries / f"{identifier}.so")
+        target = dest_dir / f"{identifier}.fmu"
+        partial = dest_dir / f".{identifier}.fmu.partial"
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+            for path in sorted(root.rglob("*")):
+                if path.is_file():
+                    archive.write(path, path.relative_to(root).as_posix())
+        partial.replace(target)
+    return target
+
+
+def buildable_models():
+    """The models whose Python FMU script and C model file both exist."""
+    return [name for name, model in NATIVE_MODELS.items()
+            if PROJECT_FMUS[name][0].exists() and all((C_SOURCES / f).exists() for f in model.model_sources)]
+
+
+def build_native_fmus(dest_dir=FMU_DIR, fmi_versions=FMI_VERSIONS, names=None):
+    """Build the native FMUs (all buildable models, or ``names``) for each FMI version;
+    returns {FMU name: path}, e.g. {'AuvPlant_native': ..., 'AuvPlant_fmi3': ...}."""
+    names = buildable_models() if names is None else list(names)
+    built = {}
+    for name in names:
+        for version in fmi_versions:
+            path = build_native_fmu(name, version, dest_dir)
+            built[path.stem] = path
+    return built
+
+
+if __name__ == "__main__":
+    for fmu_name, fmu_path in build_native_fmus().items():
+        print(f"{fmu_name}: {fmu_path}")

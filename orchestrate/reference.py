@@ -9,7 +9,6 @@ piece smooth) with that slot's noise values.
 """
 
 import math
-from types import SimpleNamespace
 
 import numpy as np
 from scipy.integrate import solve_ivp

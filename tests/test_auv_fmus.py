@@ -12,7 +12,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 from lxml import etree
 
-from auv_core.parameters import INITIAL_STATE, MODEL, SP_GAINS, defaults
+from auv_core.parameters import MODEL, SP_GAINS, defaults
 from fmpy_loop import MEASURED, Instance, closed_loop
 from reference_closed_loop import reference_errors
 

@@ -1,0 +1,27 @@
+# The two commands a newcomer runs on a fresh machine (see README.md):
+#   make run    sets up and runs the default system (orchestrate run)
+#   make test   sets up and runs the test suite
+PYTHON ?= python3
+PIP = $(PYTHON) -m pip install --quiet --disable-pip-version-check
+
+.PHONY: run test setup setup-test system-packages
+
+run: setup
+	orchestrate run
+
+test: setup-test
+	$(PYTHON) -m pytest -q
+
+setup:
+	$(PIP) -e .
+
+setup-test: system-packages
+	$(PIP) -e '.[test]'
+
+# Debian packages the interoperability tests' engines need (root on Debian, as in CI).
+SYSTEM_PACKAGES =
+system-packages:
+	@if [ -n "$(SYSTEM_PACKAGES)" ]; then \
+	  missing=$$(for p in $(SYSTEM_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	  if [ -n "$$missing" ]; then apt-get update -qq && apt-get install -y -qq $$missing; fi; \
+	fi

@@ -1,0 +1,66 @@
+"""Build the AUV SSP packages (build/ssp/auv_sp.ssp, auv_backstepping.ssp) from their
+description in ``ssp/auv_systems.py`` and the project's FMUs."""
+
+import importlib.util
+from pathlib import Path
+
+from .build import BUILD_DIR, FMU_DIR, PROJECT_FMUS, REPOSITORY
+from .errors import OrchestrateError
+from .ssp_write import write_ssp
+
+SSP_DIR = BUILD_DIR / "ssp"
+SYSTEMS_SOURCE = REPOSITORY / "ssp" / "auv_systems.py"
+#: What the archives are written from, besides the FMUs: a newer one means rewrite.
+DESCRIPTION_SOURCES = (SYSTEMS_SOURCE, REPOSITORY / "fmu_src" / "auv_core" / "parameters.py",
+                       Path(__file__), Path(__file__).with_name("ssp_write.py"))
+_module = None
+
+
+def auv_systems():
+    """The module ``ssp/auv_systems.py`` (loaded from the repository, as the FMU scripts are)."""
+    global _module
+    if _module is None:
+        spec = importlib.util.spec_from_file_location("auv_systems", SYSTEMS_SOURCE)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        _module = module
+    return _module
+
+
+def needed_fmus(name):
+    systems = auv_systems()
+    return [systems.PLANT_FMU, systems.VARIANTS[name][0]]
+
+
+def write_auv_ssp(name, fmus, target):
+    """Write the AUV system ``name`` ("auv_sp", "auv_backstepping") to ``target``;
+    ``fmus``: {model identifier: .fmu path}."""
+    systems = auv_systems()
+    if name not in systems.VARIANTS:
+        raise OrchestrateError(f"no AUV system named '{name}' (known: {', '.join(systems.VARIANTS)})")
+    return write_ssp(systems.auv_system(name, fmus), target)
+
+
+def build_auv_ssps(rebuild=False, fmu_dir=FMU_DIR, ssp_dir=SSP_DIR):
+    """Build the FMUs the AUV systems need (all if ``rebuild``, else the missing ones) and
+    write every AUV .ssp that is missing or older than its sources; {name: path}."""
+    from .build import build_project_fmus
+    fmu_dir, ssp_dir = Path(fmu_dir), Path(ssp_dir)
+    systems = auv_systems()
+    needed = list(dict.fromkeys(fmu for name in systems.VARIANTS for fmu in needed_fmus(name)))
+    unknown = [fmu for fmu in needed if fmu not in PROJECT_FMUS]
+    if unknown:
+        raise OrchestrateError(f"{SYSTEMS_SOURCE}: no build recipe for {', '.join(unknown)}")
+    missing = needed if rebuild else [fmu for fmu in needed if not (fmu_dir / f"{fmu}.fmu").is_file()]
+    if missing:
+        build_project_fmus(fmu_dir, names=missing)
+    fmus = {fmu: fmu_dir / f"{fmu}.fmu" for fmu in needed}
+    written = {}
+    for name in systems.VARIANTS:
+        target = ssp_dir / f"{name}.ssp"
+        sources = [*DESCRIPTION_SOURCES, *(fmus[fmu] for fmu in needed_fmus(name))]
+        if rebuild or not target.is_file() or \
+                target.stat().st_mtime < max(p.stat().st_mtime for p in sources):
+            write_auv_ssp(name, fmus, target)
+        written[name] = target
+    return written

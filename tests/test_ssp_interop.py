@@ -1,0 +1,234 @@
+"""auv_sp.ssp in co-simulation engines we did not write: libcosim, Ecos (Python API and
+command line) and fmpy's ``simulate_ssp``, each compared with ``orchestrate``'s Jacobi
+scheme at the same step.
+
+Jacobi is the engines' own scheme (every FMU steps from the outputs of the previous
+communication point), so where an engine's numbers differ from ours it is for a reason
+stated here, per engine:
+
+- libcosim: the same algorithm; its time-series observer samples each FMU right after that
+  FMU's step, before the new inputs are set. An input (plant.tau_q) is therefore recorded
+  one step late, and an output (controller.tau_q) as read before the controller's inputs
+  change: the torque that goes to the plant, our plant.tau_q of the same point.
+- Ecos: the same algorithm and the same recording; its clock adds the step (t += h), so
+  its time stamps carry rounding (1e-15 s here), and its command line's CSV has six decimals.
+- fmpy's simulate_ssp starts every connector at 0.0, with no propagation of the initial
+  outputs: the controller's first step sees the vehicle at x = y = 0 (on the helix axis)
+  with speed 0, the law is undefined there, the controller discards the step and fmpy
+  stops. There is no option to change that; the test asserts this failure, precisely.
+
+Engines are optional extras (``pip install .[interop]``); a missing one is a skip, not a
+pass. A pythonfmu FMU in a host that is not Python needs libpython in the process: the
+Ecos command line gets it through LD_PRELOAD, found from this interpreter.
+"""
+
+import csv
+import os
+import shutil
+import stat
+import subprocess
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrate.auv_ssp import auv_systems, write_auv_ssp
+from orchestrate.master import simulate
+from orchestrate.plan import make_plan
+from orchestrate.results import ResultWriter, read_results
+from orchestrate.ssp_reader import open_system
+
+STOP_TIME = 20.0
+STEP = 0.01
+STEPS = round(STOP_TIME / STEP)
+#: Compared: the vehicle's position and the torques the plant receives.
+POSITIONS = ("plant.x", "plant.y", "plant.z")
+TORQUES = ("tau_q", "tau_r")
+RELATIVE = 1e-9
+#: Relative errors are taken against max(|reference|, this), so that values crossing zero
+#: (z at the start, torques changing sign) are not divided by ~0.
+MAGNITUDE_FLOOR = 1e-3
+
+
+@pytest.fixture(scope="module")
+def auv_sp(project_fmus, tmp_path_factory):
+    return write_auv_ssp("auv_sp", project_fmus, tmp_path_factory.mktemp("interop") / "auv_sp.ssp")
+
+
+@pytest.fixture(scope="module")
+def jacobi(auv_sp, tmp_path_factory):
+    """orchestrate's Jacobi run: {column: array over the points t_k = k h, k = 0..STEPS}."""
+    results = tmp_path_factory.mktemp("jacobi") / "results.csv"
+    with open_system(auv_sp) as system:
+        plan = make_plan(system, None, 0.0, STOP_TIME, STEP, "jacobi")
+        writer = ResultWriter(results)
+        try:
+            simulate(plan, writer)
+        finally:
+            writer.close()
+    columns, data = read_results(results)
+    return {name: data[:, i] for i, name in enumerate(columns)}
+
+
+def relative_error(values, reference):
+    values, reference = np.asarray(values, dtype=float), np.asarray(reference, dtype=float)
+    assert values.shape == reference.shape
+    return float(np.max(np.abs(values - reference) / np.maximum(np.abs(reference), MAGNITUDE_FLOOR)))
+
+
+def assert_agrees(values, reference, what, tolerance=RELATIVE):
+    error = relative_error(values, reference)
+    assert error <= tolerance, f"{what}: relative error {error:.3g} > {tolerance:g}"
+    return error
+
+
+# ------------------------------------------------------------------------------ libcosim
+def test_libcosim_runs_auv_sp_as_orchestrate_jacobi(auv_sp, jacobi):
+    cosim = pytest.importorskip("libcosimpy.CosimExecution")
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimObserver import CosimObserver
+
+    # no step size given: libcosim takes it from the SSD's osp:FixedStepAlgorithm annotation
+    execution = cosim.CosimExecution.from_ssp_file(str(auv_sp))
+    observer = CosimObserver.create_time_series(buffer_size=STEPS + 10)
+    execution.add_observer(observer)
+    observed = {}
+    for name in (*POSITIONS, *(f"{e}.{t}" for e in ("plant", "controller") for t in TORQUES)):
+        element, variable = name.split(".")
+        index = execution.slave_index_from_instance_name(element)
+        references = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+        observed[name] = (index, references[variable])
+        assert observer.start_time_series(index, references[variable], CosimVariableType.REAL)
+    assert execution.simulate_until(round(STOP_TIME * 1e9))  # libcosim's time: integer ns
+
+    samples = {}
+    for name, (index, reference) in observed.items():
+        times, _, values = observer.time_series_real_samples(index, reference, from_step=0,
+                                                              sample_count=STEPS + 5)
+        samples[name] = np.array(values)
+    # integer nanoseconds: the communication points are exactly k h, as ours
+    times = np.array(times) * 1e-9
+    count = len(times)
+    assert count >= STEPS and np.allclose(times, np.arange(count) * STEP, rtol=0, atol=1e-12)
+    for name in POSITIONS:
+        assert_agrees(samples[name], jacobi[name][:count], f"libcosim {name}")
+    for torque in TORQUES:
+        # the controller's output as sampled is the torque the plant gets at that point...
+        assert_agrees(samples[f"controller.{torque}"], jacobi[f"plant.{torque}"][:count],
+                      f"libcosim controller.{torque}")
+        # ... and the plant's input is sampled before it is set: one point late
+        assert_agrees(samples[f"plant.{torque}"][1:], jacobi[f"plant.{torque}"][:count - 1],
+                      f"libcosim plant.{torque}, one point late")
+
+
+# ------------------------------------------------------------------------------ Ecos
+def test_ecos_python_api_runs_auv_sp_as_orchestrate_jacobi(auv_sp, jacobi):
+    ecospy = pytest.importorskip("ecospy")
+
+    names = (*POSITIONS, *(f"plant.{t}" for t in TORQUES))
+    rows = []
+    with ecospy.EcosSimulation(ssp_path=str(auv_sp), step_size=STEP) as simulation:
+        def sample(time):
+            rows.append([time] + [simulation.get_real(name.replace(".", "::")) for name in names])
+
+        class Recorder(ecospy.SimulationListener):
+            def post(self, info):
+                sample(info.time)
+
+        simulation.add_listener("recorder", Recorder())
+        assert simulation.init()
+        sample(simulation.get_time())
+        simulation.step(STEPS)  # a step count, not step_until: Ecos' clock adds up the steps
+        simulation.terminate()
+    data = np.array(rows)
+    assert data.shape == (STEPS + 1, len(names) + 1)
+    # t += h rounding, nothing more
+    assert np.allclose(data[:, 0], jacobi["time"], rtol=0, atol=1e-9)
+    for i, name in enumerate(names, start=1):
+        assert_agrees(data[:, i], jacobi[name], f"Ecos {name}")
+
+
+def libpython():
+    """The shared libpython of this interpreter, from its own build configuration."""
+    folders = [sysconfig.get_config_var(key) for key in ("LIBDIR", "LIBPL")]
+    multiarch = sysconfig.get_config_var("MULTIARCH")
+    if multiarch and folders[0]:
+        folders.append(os.path.join(folders[0], multiarch))
+    for file_name in dict.fromkeys(filter(None, (sysconfig.get_config_var("INSTSONAME"),
+                                                 sysconfig.get_config_var("LDLIBRARY")))):
+        for folder in filter(None, folders):
+            candidate = Path(folder) / file_name
+            if candidate.is_file() and ".so" in candidate.name:
+                return candidate
+    return None
+
+
+def ecos_command(tmp_path):
+    """The ecos executable of the ecospy wheel. The wheel installs it without the execute
+    bit (under <prefix>/Scripts, as on Windows), so an executable copy is made."""
+    ecospy = pytest.importorskip("ecospy")
+    shipped = Path(ecospy.__file__).parent / "binaries" / "ecos"
+    if not shipped.is_file():
+        pytest.skip(f"ecospy has no command line binary at {shipped}")
+    command = tmp_path / "ecos"
+    shutil.copy(shipped, command)
+    command.chmod(command.stat().st_mode | stat.S_IXUSR)
+    return command
+
+
+def test_ecos_command_line_runs_auv_sp_as_orchestrate_jacobi(auv_sp, jacobi, tmp_path):
+    command = ecos_command(tmp_path)
+    library = libpython()
+    assert library is not None, "this Python has no shared libpython, which pythonfmu FMUs need"
+    environment = dict(os.environ, LD_PRELOAD=str(library))
+    run = subprocess.run([str(command), "simulate", "--path", str(auv_sp), "--stepSize", str(STEP),
+                          "--stopTime", str(STOP_TIME), "--logLevel", "warn"],
+                         cwd=tmp_path, env=environment, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, f"ecos simulate failed ({run.returncode}): {run.stderr[-2000:]}"
+    with open(tmp_path / "auv_sp.csv", newline="") as file:
+        reader = csv.reader(file, skipinitialspace=True)
+        header = [name.split("[")[0] for name in next(reader)]
+        data = np.array([[float(value) for value in row] for row in reader])
+    # rows at t = 0 .. stopTime - h: the state after the last step is not written
+    assert len(data) == STEPS
+    column = {name: data[:, header.index(name)] for name in header}
+    assert np.allclose(column["time"], jacobi["time"][:STEPS], rtol=0, atol=1e-9)
+    for name in (*POSITIONS, *(f"plant.{t}" for t in TORQUES)):
+        # "%f": six decimals, so agreement to half a unit of the sixth decimal
+        reference = jacobi[name][:STEPS]
+        error = float(np.max(np.abs(column[name.replace(".", "::")] - reference)))
+        assert error <= 0.5e-6 + 1e-9 * float(np.max(np.abs(reference))), \
+            f"Ecos command line {name}: absolute error {error:.3g}"
+
+
+# ------------------------------------------------------------------------------ fmpy
+def test_fmpy_simulate_ssp_starts_connectors_at_zero_which_the_controller_refuses(auv_sp, project_fmus):
+    from fmpy.fmi1 import FMICallException
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy_loop import MEASURED, Instance
+
+    with pytest.raises(FMICallException, match=r"fmi2DoStep failed with status 2 \(discard\)"):
+        simulate_ssp(str(auv_sp), stop_time=1.0, step_size=STEP)
+    # why: fmpy instantiates without logging, so ask the controller itself, its inputs at
+    # fmpy's 0.0 as they are in fmpy's first step
+    controller = Instance(project_fmus["SpController"], "controller")
+    try:
+        controller.initialize()
+        for name in MEASURED:
+            controller.set(name, 0.0)
+        with pytest.raises(FMICallException, match="discard"):
+            controller.slave.doStep(0.0, STEP)
+    finally:
+        controller.slave.freeInstance()
+    assert any("x = 0 m, y = 0 m is on the helix axis" in message
+               for _, message in controller.messages), controller.messages
+
+
+def test_the_interop_archive_is_the_default_auv_system(auv_sp):
+    """What the engines run is auv_sp as ``orchestrate build`` writes it."""
+    systems = auv_systems()
+    with open_system(auv_sp) as system:
+        assert system.name == systems.DEFAULT_SYSTEM
+        assert (system.start_time, system.stop_time, system.step_size) == (0.0, 600.0, 0.01)
+        assert [(c.start, c.end) for c in system.connections] == systems.CONNECTIONS

@@ -1,0 +1,182 @@
+"""Writing SSP systems: the AUV packages (structure, parameter sets, schema validity) and
+the writer's checks of connections and parameter values against the FMUs."""
+
+import zipfile
+
+import pytest
+from lxml import etree
+
+from conftest import TESTS
+from orchestrate.auv_ssp import auv_systems, write_auv_ssp
+from orchestrate.errors import OrchestrateError
+from orchestrate.plan import make_plan
+from orchestrate.ssp_reader import NS, SSD_NAME, open_system, schema, select_parameter_sets
+from orchestrate.ssp_write import SystemDescription, write_folder, write_ssp
+from auv_core.parameters import ALL_TABLES
+
+DEFAULTS = {p.name: p.default for table in ALL_TABLES for p in table}
+AUV_SYSTEMS = ("auv_sp", "auv_backstepping")
+
+
+@pytest.fixture(scope="module")
+def archives(project_fmus, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("auv_ssp")
+    return {name: write_auv_ssp(name, project_fmus, folder / f"{name}.ssp") for name in AUV_SYSTEMS}
+
+
+@pytest.fixture(scope="module")
+def counter_fmu(tmp_path_factory):
+    from orchestrate.build import build_python_fmu
+    return build_python_fmu(TESTS / "fmus_ssp" / "Counter.py", tmp_path_factory.mktemp("counter"))
+
+
+@pytest.mark.parametrize("name", AUV_SYSTEMS)
+def test_every_document_of_the_auv_archives_passes_the_ssp_schemas(archives, name):
+    with zipfile.ZipFile(archives[name]) as archive:
+        members = archive.namelist()
+        assert SSD_NAME in members
+        ssvs = [m for m in members if m.endswith(".ssv")]
+        assert sorted(ssvs) == sorted(f"resources/{s}.{e}.ssv" for s in ("paper", "no_disturbance", "perturbed_model")
+                                      for e in ("plant", "controller"))
+        assert all(m.startswith("resources/") for m in members if m != SSD_NAME)
+        documents = [(SSD_NAME, "SystemStructureDescription.xsd")] + \
+                    [(m, "SystemStructureParameterValues.xsd") for m in ssvs]
+        for member, schema_file in documents:
+            tree = etree.fromstring(archive.read(member)).getroottree()
+            assert schema(schema_file).validate(tree), (member, schema(schema_file).error_log.last_error)
+
+
+@pytest.mark.parametrize("name, controller", [("auv_sp", "SpController"),
+                                              ("auv_backstepping", "BacksteppingController")])
+def test_auv_archives_hold_plant_and_controller_with_twelve_typed_connections(archives, name, controller):
+    with open_system(archives[name]) as system:
+        assert list(system.components) == ["plant", "controller"]
+        assert system.components["controller"].source == f"resources/{controller}.fmu"
+        assert len(system.connections) == 12
+        assert [(c.start, c.end) for c in system.connections] == auv_systems().CONNECTIONS
+        plant = system.components["plant"].connectors
+        assert (plant["x"].kind, plant["x"].type_name, plant["x"].unit) == ("output", "Real", "m")
+        assert (plant["tau_q"].kind, plant["tau_q"].unit) == ("input", "N.m")
+        assert system.components["controller"].connectors["q"].unit == "rad/s"
+        assert {"m", "rad", "m/s", "rad/s", "N.m"} <= set(system.units)
+        assert (system.start_time, system.stop_time, system.step_size) == (0.0, 600.0, 0.01)
+        assert system.parameter_set_names() == ["paper", "no_disturbance", "perturbed_model"]
+        # the whole system checks out against its FMUs, in every parameter set
+        for parameter_set in system.parameter_set_names():
+            make_plan(system, parameter_set)
+
+
+def test_step_size_is_also_in_the_osp_annotation_libcosim_reads(archives):
+    with zipfile.ZipFile(archives["auv_sp"]) as archive:
+        document = etree.fromstring(archive.read(SSD_NAME))
+    osp = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+    steps = document.findall(f".//{{{NS['ssd']}}}DefaultExperiment//{{{osp}}}FixedStepAlgorithm")
+    assert [s.get("baseStepSize") for s in steps] == ["0.01"]
+
+
+def applied_values(archive, parameter_set):
+    """{(component, variable): value} that orchestrate applies for ``parameter_set``."""
+    with open_system(archive) as system:
+        return {(s.element, p.name): p.value for s in select_parameter_sets(system, parameter_set)
+                for p in s.values}
+
+
+def test_paper_set_is_the_table_defaults_and_the_default_set(archives, project_fmus):
+    from fmpy.model_description import read_model_description
+    paper = applied_values(archives["auv_sp"], "paper")
+    assert applied_values(archives["auv_sp"], None) == paper
+    for element, fmu in (("plant", "AuvPlant"), ("controller", "SpController")):
+        parameters = [v.name for v in read_model_description(str(project_fmus[fmu])).modelVariables
+                      if v.causality == "parameter" and v.name in DEFAULTS]
+        assert parameters and all(paper[(element, name)] == DEFAULTS[name] for name in parameters)
+    # the controller's inputs start where the plant starts (engines that read its outputs
+    # before setting its inputs see the vehicle there)
+    assert paper[("controller", "y")] == DEFAULTS["y0"]
+    assert paper[("controller", "u")] == DEFAULTS["surge_speed"]
+
+
+def test_no_disturbance_switches_the_disturbances_off_and_changes_nothing_else(archives):
+    paper = applied_values(archives["auv_sp"], "paper")
+    calm = applied_values(archives["auv_sp"], "no_disturbance")
+    assert calm[("plant", "disturbance_enabled")] is False
+    assert {key for key in paper if paper[key] != calm[key]} == {("plant", "disturbance_enabled")}
+
+
+@pytest.mark.parametrize("name", AUV_SYSTEMS)
+def test_perturbed_model_puts_the_plant_20_percent_off_the_controllers_nominal_model(archives, name):
+    paper = applied_values(archives[name], "paper")
+    perturbed = applied_values(archives[name], "perturbed_model")
+    coefficients = ("m11", "m22", "m33", "m55", "m66", "Y_v", "Y_vv", "Z_w", "Z_ww",
+                    "M_q", "M_qq", "N_r", "N_rr")
+    for coefficient in coefficients:
+        assert perturbed[("plant", coefficient)] == pytest.approx(1.2 * DEFAULTS[coefficient], rel=1e-15)
+        # the controller keeps the nominal model
+        assert perturbed[("controller", coefficient)] == DEFAULTS[coefficient]
+    changed = {key for key in paper if paper[key] != perturbed[key]}
+    assert changed == {("plant", c) for c in coefficients}
+
+
+# ------------------------------------------------------------------------------ any FMUs
+def two_gains(toy_fmus, connections, parameter_sets=None):
+    return SystemDescription("gains", {"first": toy_fmus["Gain"], "second": toy_fmus["Gain"]},
+                             connections, parameter_sets or {}, stop_time=1.0, step_size=0.1)
+
+
+def test_a_written_system_of_any_fmus_runs(tmp_path, toy_fmus):
+    system = two_gains(toy_fmus, [("first.y", "second.u")],
+                       {"base": {"first": {"k": 3.0}, "second": {"b": 1.0}}})
+    archive = write_ssp(system, tmp_path / "gains.ssp")
+    folder = write_folder(system, tmp_path / "gains")
+    for path in (archive, folder):
+        with open_system(path) as read:
+            assert [(c.start, c.end) for c in read.connections] == [("first.y", "second.u")]
+            plan = make_plan(read)
+            assert [(c, v.name, value) for c, v, value in plan.parameter_values] == [
+                ("first", "k", 3.0), ("second", "b", 1.0)]
+            assert (plan.stop_time, plan.step_size) == (1.0, 0.1)
+
+
+@pytest.mark.parametrize("connection, message", [
+    (("first.u", "second.u"), "the start 'first.u' is an input"),
+    (("first.y", "second.y"), "the end 'second.y' is an output"),
+    (("first.nothing", "second.u"), "component 'first' has no input or output 'nothing'"),
+    (("first.k", "second.u"), "component 'first' has no input or output 'k'"),
+    (("third.y", "second.u"), "no component named 'third'"),
+], ids=["from input", "to output", "unknown connector", "parameter", "unknown component"])
+def test_bad_connection_is_refused_and_nothing_written(tmp_path, toy_fmus, connection, message):
+    target = tmp_path / "bad.ssp"
+    with pytest.raises(OrchestrateError, match=message):
+        write_ssp(two_gains(toy_fmus, [connection]), target)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("start, end, types", [
+    ("counter.count", "gain.u", "Integer -> Real"),
+    ("gain.y", "counter.enabled", "Real -> Boolean"),
+], ids=["integer to real", "real to boolean"])
+def test_connection_between_incompatible_types_is_refused(tmp_path, toy_fmus, counter_fmu, start, end, types):
+    system = SystemDescription("mixed", {"counter": counter_fmu, "gain": toy_fmus["Gain"]}, [(start, end)])
+    with pytest.raises(OrchestrateError, match=f"types differ \\({types}\\)"):
+        write_ssp(system, tmp_path / "mixed.ssp")
+
+
+@pytest.mark.parametrize("values, message", [
+    ({"gain_factor": 3.0}, "the FMU Gain.fmu has no variable 'gain_factor'"),
+    ({"y": 3.0}, "'y' \\(output, continuous\\) cannot be given a start value"),
+    ({"k": "three"}, "'k' is Real; 'three' is not a Real value"),
+    ({"k": True}, "'k' is Real; True is not a Real value"),
+], ids=["unknown", "output", "text for real", "boolean for real"])
+def test_bad_parameter_value_is_refused(tmp_path, toy_fmus, values, message):
+    system = two_gains(toy_fmus, [], {"bad": {"first": values}})
+    with pytest.raises(OrchestrateError, match=f"parameter set 'bad', component 'first': {message}"):
+        write_ssp(system, tmp_path / "bad.ssp")
+
+
+def test_typed_values_are_written_with_their_fmi_types(tmp_path, counter_fmu):
+    system = SystemDescription("typed", {"counter": counter_fmu}, [],
+                               {"start": {"counter": {"enabled": False, "level": 2.5}}})
+    folder = write_folder(system, tmp_path / "typed")
+    ssv = etree.parse(str(folder / "resources" / "start.counter.ssv"))
+    values = {p.get("name"): (etree.QName(p[0]).localname, p[0].get("value"))
+              for p in ssv.iter(f"{{{NS['ssv']}}}Parameter")}
+    assert values == {"enabled": ("Boolean", "false"), "level": ("Real", "2.5")}

@@ -16,12 +16,15 @@ setup:
 	$(PIP) -e .
 
 setup-test: system-packages
-	$(PIP) -e '.[test]'
+	$(PIP) -e '.[test,interop]'
 
 # Debian packages the interoperability tests' engines need (root on Debian, as in CI).
-SYSTEM_PACKAGES =
+SYSTEM_PACKAGES = libtbb12
 system-packages:
 	@if [ -n "$(SYSTEM_PACKAGES)" ]; then \
 	  missing=$$(for p in $(SYSTEM_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
-	  if [ -n "$$missing" ]; then apt-get update -qq && apt-get install -y -qq $$missing; fi; \
+	  if [ -z "$$missing" ]; then :; \
+	  elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    apt-get update -qq && apt-get install -y -qq $$missing; \
+	  else echo "note: install the Debian packages $$missing (as root) for the Ecos tests"; fi; \
 	fi

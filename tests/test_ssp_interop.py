@@ -17,12 +17,13 @@ stated here, per engine:
   with speed 0, the law is undefined there, the controller discards the step and fmpy
   stops. There is no option to change that; the test asserts this failure, precisely.
 
-Engines are optional extras (``pip install .[interop]``); a missing one is a skip, not a
-pass. A pythonfmu FMU in a host that is not Python needs libpython in the process: the
+Engines are optional extras (``pip install .[interop]``, which ``make test`` installs); a
+missing one is a skip, one that is installed but does not load is a failure. A pythonfmu FMU in a host that is not Python needs libpython in the process: the
 Ecos command line gets it through LD_PRELOAD, found from this interpreter.
 """
 
 import csv
+import importlib
 import os
 import shutil
 import stat
@@ -71,6 +72,18 @@ def jacobi(auv_sp, tmp_path_factory):
     return {name: data[:, i] for i, name in enumerate(columns)}
 
 
+def engine(module):
+    """Import an engine's Python package: not installed is a skip (the ``interop`` extra
+    is optional), installed but not loadable is a failure that says why."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as error:
+        pytest.skip(f"{module} is not installed (pip install .[interop]): {error}")
+    except OSError as error:  # its shared library did not load
+        pytest.fail(f"{module} is installed but its library does not load: {error} "
+                    "(Ecos needs Debian's libtbb12)")
+
+
 def relative_error(values, reference):
     values, reference = np.asarray(values, dtype=float), np.asarray(reference, dtype=float)
     assert values.shape == reference.shape
@@ -85,7 +98,7 @@ def assert_agrees(values, reference, what, tolerance=RELATIVE):
 
 # ------------------------------------------------------------------------------ libcosim
 def test_libcosim_runs_auv_sp_as_orchestrate_jacobi(auv_sp, jacobi):
-    cosim = pytest.importorskip("libcosimpy.CosimExecution")
+    cosim = engine("libcosimpy.CosimExecution")
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimObserver import CosimObserver
 
@@ -124,7 +137,7 @@ def test_libcosim_runs_auv_sp_as_orchestrate_jacobi(auv_sp, jacobi):
 
 # ------------------------------------------------------------------------------ Ecos
 def test_ecos_python_api_runs_auv_sp_as_orchestrate_jacobi(auv_sp, jacobi):
-    ecospy = pytest.importorskip("ecospy")
+    ecospy = engine("ecospy")
 
     names = (*POSITIONS, *(f"plant.{t}" for t in TORQUES))
     rows = []
@@ -167,7 +180,7 @@ def libpython():
 def ecos_command(tmp_path):
     """The ecos executable of the ecospy wheel. The wheel installs it without the execute
     bit (under <prefix>/Scripts, as on Windows), so an executable copy is made."""
-    ecospy = pytest.importorskip("ecospy")
+    ecospy = engine("ecospy")
     shipped = Path(ecospy.__file__).parent / "binaries" / "ecos"
     if not shipped.is_file():
         pytest.skip(f"ecospy has no command line binary at {shipped}")

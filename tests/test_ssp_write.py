@@ -180,3 +180,18 @@ def test_typed_values_are_written_with_their_fmi_types(tmp_path, counter_fmu):
     values = {p.get("name"): (etree.QName(p[0]).localname, p[0].get("value"))
               for p in ssv.iter(f"{{{NS['ssv']}}}Parameter")}
     assert values == {"enabled": ("Boolean", "false"), "level": ("Real", "2.5")}
+
+
+def test_backstepping_on_the_perturbed_plant_converges_onto_the_helix(archives, tmp_path, capsys):
+    from orchestrate.cli import main
+    from orchestrate.results import read_results
+    code = main(["run", str(archives["auv_backstepping"]), "--parameter-set", "perturbed_model",
+                 "--stop-time", "200", "--no-plot", "--output", str(tmp_path)])
+    assert code == 0, capsys.readouterr().err
+    columns, data = read_results(tmp_path / "results.csv")
+    settled = data[:, 0] >= 150.0
+    # the vehicle starts 10 m off the helix in depth and across its track (paper, section 5)...
+    assert abs(data[0, columns.index("controller.e_v")]) == abs(data[0, columns.index("controller.e_h")]) == 10.0
+    # ... and 150 s later it is on it, to centimetres, despite the 20 % model error
+    for error in ("controller.e_v", "controller.e_h"):
+        assert max(abs(data[settled, columns.index(error)])) < 0.05, error

@@ -117,22 +117,29 @@ def test_libcosim_runs_auv_sp_as_orchestrate_jacobi(auv_sp, jacobi):
 
     samples = {}
     for name, (index, reference) in observed.items():
-        times, _, values = observer.time_series_real_samples(index, reference, from_step=0,
-                                                              sample_count=STEPS + 5)
+        times, steps, values = time_series(observer, index, reference)
+        assert steps == list(range(STEPS + 1))
         samples[name] = np.array(values)
     # integer nanoseconds: the communication points are exactly k h, as ours
-    times = np.array(times) * 1e-9
-    count = len(times)
-    assert count >= STEPS and np.allclose(times, np.arange(count) * STEP, rtol=0, atol=1e-12)
+    assert np.array_equal(np.array(times), np.arange(STEPS + 1) * round(STEP * 1e9))
     for name in POSITIONS:
-        assert_agrees(samples[name], jacobi[name][:count], f"libcosim {name}")
+        assert_agrees(samples[name], jacobi[name], f"libcosim {name}")
     for torque in TORQUES:
         # the controller's output as sampled is the torque the plant gets at that point...
-        assert_agrees(samples[f"controller.{torque}"], jacobi[f"plant.{torque}"][:count],
+        assert_agrees(samples[f"controller.{torque}"], jacobi[f"plant.{torque}"],
                       f"libcosim controller.{torque}")
         # ... and the plant's input is sampled before it is set: one point late
-        assert_agrees(samples[f"plant.{torque}"][1:], jacobi[f"plant.{torque}"][:count - 1],
+        assert_agrees(samples[f"plant.{torque}"][1:], jacobi[f"plant.{torque}"][:-1],
                       f"libcosim plant.{torque}, one point late")
+
+
+def time_series(observer, index, reference):
+    """(times in ns, step numbers, values) at steps 0 .. STEPS. libcosimpy trims what it
+    returns by counting the step numbers that are 0, which the sample of step 0 is too: asked
+    from step 0 it drops the last sample. So step 0 and steps 1 .. STEPS are asked apart."""
+    first = observer.time_series_real_samples(index, reference, from_step=0, sample_count=2)
+    rest = observer.time_series_real_samples(index, reference, from_step=1, sample_count=STEPS)
+    return tuple(a[:1] + b for a, b in zip(first, rest))
 
 
 # ------------------------------------------------------------------------------ Ecos

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from auv_core.parameters import MODEL, defaults
 from orchestrate.auv_ssp import auv_systems, write_auv_ssp
 from orchestrate.master import simulate
 from orchestrate.plan import make_plan
@@ -167,6 +168,20 @@ def test_ecos_python_api_runs_auv_sp_as_orchestrate_jacobi(auv_sp, jacobi):
     assert np.allclose(data[:, 0], jacobi["time"], rtol=0, atol=1e-9)
     for i, name in enumerate(names, start=1):
         assert_agrees(data[:, i], jacobi[name], f"Ecos {name}")
+
+
+def test_ecos_applies_a_named_parameter_set_and_by_default_none(auv_sp):
+    """Ecos applies a binding only when asked by name; without one the FMUs keep their
+    start values, which are the paper set's values too (both come from the one table)."""
+    ecospy = engine("ecospy")
+    nominal = defaults(MODEL)
+    for parameter_set, m11 in ((None, nominal.m11), ("paper", nominal.m11),
+                               ("perturbed_model", 1.2 * nominal.m11)):
+        with ecospy.EcosSimulation(ssp_path=str(auv_sp), step_size=STEP) as simulation:
+            assert simulation.init(parameter_set=parameter_set)
+            assert simulation.get_real("plant::m11") == pytest.approx(m11, rel=1e-15)
+            assert simulation.get_real("controller::m11") == nominal.m11
+            simulation.terminate()
 
 
 def libpython():

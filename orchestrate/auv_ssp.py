@@ -35,19 +35,22 @@ def needed_fmus(name):
 def write_auv_ssp(name, fmus, target):
     """Write the AUV system ``name`` ("auv_sp", "auv_backstepping") to ``target``;
     ``fmus``: {model identifier: .fmu path}."""
-    systems = auv_systems()
-    if name not in systems.VARIANTS:
-        raise OrchestrateError(f"no AUV system named '{name}' (known: {', '.join(systems.VARIANTS)})")
-    return write_ssp(systems.auv_system(name, fmus), target)
+    return write_ssp(auv_systems().auv_system(name, fmus), target)
 
 
-def build_auv_ssps(rebuild=False, fmu_dir=FMU_DIR, ssp_dir=SSP_DIR):
-    """Build the FMUs the AUV systems need (all if ``rebuild``, else the missing ones) and
-    write every AUV .ssp that is missing or older than its sources; {name: path}."""
+def build_auv_ssps(names=None, rebuild=False, fmu_dir=FMU_DIR, ssp_dir=SSP_DIR):
+    """Write build/ssp/<name>.ssp for the AUV systems ``names`` (default: all), building
+    first the FMUs they need (all of them if ``rebuild``, else the missing ones); an archive
+    is written again when missing, older than its sources, or on ``rebuild``. {name: path}"""
     from .build import build_project_fmus
     fmu_dir, ssp_dir = Path(fmu_dir), Path(ssp_dir)
     systems = auv_systems()
-    needed = list(dict.fromkeys(fmu for name in systems.VARIANTS for fmu in needed_fmus(name)))
+    names = list(systems.VARIANTS) if names is None else list(names)
+    unknown_systems = [name for name in names if name not in systems.VARIANTS]
+    if unknown_systems:
+        raise OrchestrateError(f"no AUV system named {', '.join(unknown_systems)} "
+                               f"(known: {', '.join(systems.VARIANTS)})")
+    needed = list(dict.fromkeys(fmu for name in names for fmu in needed_fmus(name)))
     unknown = [fmu for fmu in needed if fmu not in PROJECT_FMUS]
     if unknown:
         raise OrchestrateError(f"{SYSTEMS_SOURCE}: no build recipe for {', '.join(unknown)}")
@@ -56,7 +59,7 @@ def build_auv_ssps(rebuild=False, fmu_dir=FMU_DIR, ssp_dir=SSP_DIR):
         build_project_fmus(fmu_dir, names=missing)
     fmus = {fmu: fmu_dir / f"{fmu}.fmu" for fmu in needed}
     written = {}
-    for name in systems.VARIANTS:
+    for name in names:
         target = ssp_dir / f"{name}.ssp"
         sources = [*DESCRIPTION_SOURCES, *(fmus[fmu] for fmu in needed_fmus(name))]
         if rebuild or not target.is_file() or \

@@ -219,6 +219,11 @@ def checked_connection(system_name, interfaces, start, end):
 
 
 def default_experiment(system):
+    if system.step_size is not None and not system.step_size > 0:
+        raise OrchestrateError(f"system '{system.name}': step size {system.step_size!r} must be > 0")
+    if system.stop_time is not None and not system.stop_time > system.start_time:
+        raise OrchestrateError(f"system '{system.name}': stop time {system.stop_time!r} must be after "
+                               f"the start time {system.start_time!r}")
     attributes = {"startTime": number_text(system.start_time)}
     if system.stop_time is not None:
         attributes["stopTime"] = number_text(system.stop_time)
@@ -272,3 +277,23 @@ def value_text(value, type_name, where, name):
     if type_name == "String" and isinstance(value, str):
         return value
     raise OrchestrateError(f"{where}: '{name}' is {type_name}; {value!r} is not a {type_name} value")
+
+
+def value_from_text(interface, name, text):
+    """``text`` (from a command line) as a value of the FMU variable ``name``'s type."""
+    variable = interface.variables.get(name)
+    if variable is None:
+        raise OrchestrateError(f"component '{interface.element}': the FMU {interface.fmu.name} "
+                               f"has no variable '{name}'")
+    type_name = SSP_TYPES.get(variable.type)
+    try:
+        if type_name == "Real":
+            return float(text)
+        if type_name == "Integer":
+            return int(text)
+        if type_name == "Boolean":
+            return {"true": True, "1": True, "false": False, "0": False}[text.lower()]
+    except (ValueError, KeyError):
+        raise OrchestrateError(f"component '{interface.element}': '{name}' is {type_name}; "
+                               f"'{text}' is not a {type_name} value") from None
+    return text

@@ -80,10 +80,10 @@ def parameter_sets(components):
 
 def component_defaults(element, fmu):
     """The table defaults of the FMU's parameters, and for the controller its inputs'
-    start values: the plant's initial outputs. Engines that read the controller's outputs
-    before setting its inputs (libcosim's first initialization pass, Ecos' start) then see
+    start values: the plant's initial outputs. An engine that reads the controller's
+    outputs before it has set the inputs (Ecos does, after applying a named set) then sees
     the vehicle where it starts, not at the origin, which lies on the helix axis where the
-    path is undefined."""
+    path is undefined and the controller would refuse to step."""
     variables = read_interface(fmu, element).variables
     values = {name: TABLE_DEFAULTS[name] for name, v in variables.items()
               if v.causality == "parameter" and name in TABLE_DEFAULTS}

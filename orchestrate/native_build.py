@@ -43,6 +43,8 @@ SUFFIX = {2: "_native", 3: "_fmi3"}
 COMPILER_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-O2", "-fPIC", "-shared",
                   # the same rounding as Python: no fused multiply-add, no fast-math
                   "-ffp-contract=off", "-fvisibility=hidden")
+#: A shared library may leave symbols undefined; -z defs makes a missing source a build error.
+LINKER_FLAGS = ("-Wl,-z,defs",)
 LIBRARIES = ("m",)
 GENERATED = ("parameters.h", "model_variables.h", "model_variables.c")
 FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
@@ -70,7 +72,7 @@ NATIVE_MODELS = {
                                 ("plant.c", "guidance.c", "sp_controller.c")),
     "BacksteppingController": NativeModel(("path_controller.c", "backstepping_model.c"),
                                           "backstepping_model.h",
-                                          ("plant.c", "guidance.c", "backstepping.c")),
+                                          ("plant.c", "guidance.c", "sp_controller.c", "backstepping.c")),
 }
 
 
@@ -342,7 +344,7 @@ def compiler():
 def compile_shared_library(sources_dir, c_files, output):
     """Compile ``c_files`` of ``sources_dir`` into ``output``; any warning is an error."""
     command = [compiler(), *COMPILER_FLAGS, "-I", str(sources_dir),
-               *(str(sources_dir / name) for name in c_files), "-o", str(output),
+               *(str(sources_dir / name) for name in c_files), "-o", str(output), *LINKER_FLAGS,
                *(f"-l{library}" for library in LIBRARIES)]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0 or result.stderr.strip():

@@ -1,5 +1,13 @@
 /* Path projection and path-following errors: see guidance.h. Each function is the twin of
- * the Python function of the same name in fmu_src/auv_core/guidance.py. */
+ * the Python function of the same name in fmu_src/auv_core/guidance.py.
+ *
+ * The one arithmetic difference to Python left: C99 hypot() is libm's, while CPython's
+ * math.hypot (3.8 and later) has its own more accurate algorithm, which also changes between
+ * Python versions. They differ by one ulp in about 0.06 % of calls (measured on U_1, U_2
+ * arguments here), so a closed loop may drift from the Python twin by ~1e-15 relative (the
+ * cross-check test's tolerance is 1e-9). Copying one CPython version's algorithm would pin
+ * the C core to that version's rounding, so it is not done. Everything else (sin, cos, atan,
+ * atan2, floor, ceil, remainder, pow) is libm in both and agrees bit for bit. */
 #include <math.h>
 #include <stdio.h>
 

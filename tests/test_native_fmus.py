@@ -1,0 +1,600 @@
+"""The native (C99) FMUs, FMI 2.0 and FMI 3.0 (issue 5), against their Python twins.
+
+- cross-check: for the paper, no_disturbance and perturbed_model parameter sets, every output
+  of plant and controller at every communication point of a 600 s closed loop agrees with the
+  Python FMUs' (the 600 s Python reference runs once per parameter set);
+- the modelDescription: fmpy validation, the FMI 2.0 / 3.0 XSDs, the Python twin's variables,
+  units, dependencies and InitialUnknowns, a fixed instantiation token;
+- the shared libraries link no Python; the sources the FMU carries compile on their own;
+- FMU state: get/set and serialize/deserialize reproduce a run bit for bit;
+- bad input gives the Python twin's log messages (the status is Error at once, see
+  fmu_src/c/fmi_common.h); illegal call sequences give Error naming the call and the state.
+"""
+
+import ctypes
+import math
+import re
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
+from fmpy.logging import addLoggerProxy
+from fmpy.validation import validate_fmu
+from lxml import etree
+
+from auv_core.parameters import MODEL, defaults
+from fmpy_loop import MEASURED
+
+SCHEMAS = Path(__import__("fmpy").__file__).parent / "schema"
+OK, DISCARD, ERROR = 0, 2, 3
+FMI_VERSIONS = (2, 3)
+SUFFIX = {2: "_native", 3: "_fmi3"}
+STOP_TIME, STEP = 600.0, 0.01
+RELATIVE_TOLERANCE = 1e-9
+
+#: The plant's hydrodynamics 20 % off the controller's nominal model (which keeps the table's
+#: defaults): factors applied to the parameter table's values.
+PERTURBATION = {"m11": 1.2, "m22": 1.2, "m33": 0.8, "m55": 1.2, "m66": 0.8,
+                "Y_v": 1.2, "Y_vv": 0.8, "Z_w": 0.8, "Z_ww": 1.2,
+                "M_q": 1.2, "M_qq": 0.8, "N_r": 0.8, "N_rr": 1.2}
+NOMINAL = defaults(MODEL)
+PLANT_PARAMETER_SETS = {
+    "paper": {},
+    "no_disturbance": {"disturbance_enabled": False},
+    "perturbed_model": {name: factor * getattr(NOMINAL, name) for name, factor in PERTURBATION.items()},
+}
+
+
+# ------------------------------------------------------------------ one driver for FMI 2.0 and 3.0
+#: fmpy's addLoggerProxy keeps one logger for the whole process, so every FMI 2.0 instance
+#: gets the same callback, and the componentEnvironment (a key in _DRIVERS) says whose it is.
+_DRIVERS = {}
+
+
+@fmi2CallbackLoggerTYPE
+def _fmi2_logger(environment, _name, status, _category, message):
+    _DRIVERS[environment]._log(status, message)
+
+
+class Driver:
+    """An instantiated co-simulation FMU of either FMI version, its log in ``messages``, each
+    call's status in ``statuses`` (FMICallException is caught: 0 means OK)."""
+
+    def __init__(self, fmu_path, name="instance", start_values=None, token=None):
+        self.path = Path(fmu_path)
+        self.description = read_model_description(str(fmu_path))
+        self.version = int(self.description.fmiVersion[0])
+        self.references = {v.name: v.valueReference for v in self.description.modelVariables}
+        self.types = {v.name: v.type for v in self.description.modelVariables}
+        self.outputs = [v.name for v in self.description.modelVariables if v.causality == "output"]
+        self.messages, self.statuses = [], []
+        unzipped = extract(str(fmu_path))
+        arguments = dict(guid=token or self.description.guid, unzipDirectory=unzipped,
+                         modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName=name)
+        if self.version == 2:
+            self.slave = FMU2Slave(**arguments)
+            self._callbacks = fmi2CallbackFunctions()
+            self._callbacks.logger = _fmi2_logger
+            self._callbacks.componentEnvironment = len(_DRIVERS) + 1
+            _DRIVERS[len(_DRIVERS) + 1] = self
+            self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
+            self._callbacks.freeMemory = defaultCallbacks.freeMemory
+            addLoggerProxy(ctypes.byref(self._callbacks))
+            self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        else:
+            self.slave = FMU3Slave(**arguments)
+            self._log_message = lambda _env, status, _category, message: self._log(status, message)
+            self.slave.instantiate(loggingOn=True, logMessage=self._log_message)
+        for variable, value in (start_values or {}).items():
+            self.set(variable, value)
+
+    def _log(self, status, message):
+        self.messages.append((status, message.decode(errors="replace")))
+
+    def call(self, function, *arguments):
+        try:
+            result = function(*arguments)
+            self.statuses.append(OK)
+            return result
+        except FMICallException as failed:
+            self.statuses.append(failed.status)
+            return None
+
+    def set(self, name, value):
+        kind = self.types[name]
+        if self.version == 2:
+            setter = {"Real": self.slave.setReal, "Integer": self.slave.setInteger,
+                      "Boolean": self.slave.setBoolean}[kind]
+        else:
+            setter = {"Float64": self.slave.setFloat64, "Int32": self.slave.setInt32,
+                      "Boolean": self.slave.setBoolean}[kind]
+        return self.call(setter, [self.references[name]], [value])
+
+    def get(self, *names):
+        getter = self.slave.getReal if self.version == 2 else self.slave.getFloat64
+        return self.call(getter, [self.references[n] for n in names])
+
+    def setup(self, start_time=0.0):
+        self.start_time = start_time
+        if self.version == 2:
+            return self.call(self.slave.setupExperiment, None, start_time)
+        self.statuses.append(OK)  # FMI 3.0 takes the start time in enterInitializationMode
+        return None
+
+    def enter_initialization(self):
+        if self.version == 2:
+            return self.call(self.slave.enterInitializationMode)
+        return self.call(self.slave.enterInitializationMode, None, getattr(self, "start_time", 0.0))
+
+    def exit_initialization(self):
+        return self.call(self.slave.exitInitializationMode)
+
+    def initialize(self, start_time=0.0):
+        self.setup(start_time)
+        self.enter_initialization()
+        self.exit_initialization()
+        return self
+
+    def do_step(self, time, step):
+        return self.call(self.slave.doStep, time, step)
+
+    def get_state(self):
+        return self.slave.getFMUstate() if self.version == 2 else self.slave.getFMUState()
+
+    def set_state(self, state):
+        return self.slave.setFMUstate(state) if self.version == 2 else self.slave.setFMUState(state)
+
+    def serialize(self, state):
+        return self.slave.serializeFMUstate(state) if self.version == 2 else self.slave.serializeFMUState(state)
+
+    def deserialize(self, data):
+        return self.slave.deSerializeFMUstate(data) if self.version == 2 else self.slave.deserializeFMUState(data)
+
+    def logged(self, *fragments):
+        return any(all(f in message for f in fragments) for _, message in self.messages)
+
+
+class RealPort:
+    """Prebuilt ctypes arrays for one bulk get or set of Reals: the closed loop below makes
+    360 000 FMI calls per 600 s run, so it does not rebuild them at every call."""
+
+    def __init__(self, driver, names, values=None):
+        self.driver, self.count = driver, len(names)
+        self.references = (ctypes.c_uint32 * self.count)(*(driver.references[n] for n in names))
+        self.values = values if values is not None else (ctypes.c_double * self.count)()
+        slave = driver.slave
+        self._get = slave.fmi2GetReal if driver.version == 2 else slave.fmi3GetFloat64
+        self._set = slave.fmi2SetReal if driver.version == 2 else slave.fmi3SetFloat64
+
+    def read(self):
+        arguments = (self.driver.slave.component, self.references, self.count, self.values)
+        self._get(*arguments) if self.driver.version == 2 else self._get(*arguments, self.count)
+        return self.values
+
+    def write(self):
+        arguments = (self.driver.slave.component, self.references, self.count, self.values)
+        self._set(*arguments) if self.driver.version == 2 else self._set(*arguments, self.count)
+
+
+def closed_loop(plant, controller, stop_time, step=STEP, start_time=0.0):
+    """Delay-free sampled loop (as tests/fmpy_loop.closed_loop): at each communication point
+    plant outputs -> controller inputs -> controller outputs -> plant torques, then both step.
+    Returns {output name: array over the points} for every output of both FMUs."""
+    plant_outputs = RealPort(plant, plant.outputs)
+    controller_outputs = RealPort(controller, controller.outputs)
+    position = {name: i for i, name in enumerate(plant.outputs)}
+    measured = RealPort(controller, MEASURED)
+    torques = RealPort(plant, ("tau_q", "tau_r"))
+    torque_position = [controller.outputs.index(n) for n in ("tau_q", "tau_r")]
+    steps = round((stop_time - start_time) / step)
+    recorded = np.empty((steps + 1, plant_outputs.count + controller_outputs.count))
+    plant_step, controller_step = plant.slave.doStep, controller.slave.doStep
+    for k in range(steps + 1):
+        time = start_time + k * step
+        state = plant_outputs.read()
+        for i, name in enumerate(MEASURED):
+            measured.values[i] = state[position[name]]
+        measured.write()
+        control = controller_outputs.read()
+        torques.values[0], torques.values[1] = control[torque_position[0]], control[torque_position[1]]
+        torques.write()
+        recorded[k, :plant_outputs.count] = state
+        recorded[k, plant_outputs.count:] = controller_outputs.read()
+        if k < steps:
+            plant_step(time, step)
+            controller_step(time, step)
+    names = [f"plant.{n}" for n in plant.outputs] + [f"controller.{n}" for n in controller.outputs]
+    return dict(zip(names, recorded.T))
+
+
+def pair(plant_fmu, controller_fmu, plant_values=None):
+    return (Driver(plant_fmu, "plant", plant_values).initialize(),
+            Driver(controller_fmu, "controller").initialize())
+
+
+def relative_differences(run, reference):
+    """Per output: max over the points of |run - reference|, relative to the output's largest
+    magnitude over the run (an output crossing zero has no pointwise relative error)."""
+    return {name: float(np.max(np.abs(run[name] - reference[name])) / max(np.max(np.abs(reference[name])), 1e-300))
+            for name in reference}
+
+
+# ------------------------------------------------------------------ fixtures
+@pytest.fixture(scope="session")
+def native_fmus(tmp_path_factory):
+    """{'AuvPlant_native': path, 'AuvPlant_fmi3': path, ...}, freshly built for this session."""
+    from orchestrate.native_build import build_native_fmus
+    return build_native_fmus(tmp_path_factory.mktemp("native_fmu"))
+
+
+@pytest.fixture(scope="session")
+def python_reference():
+    """The 600 s Python closed loop of each (controller, parameter set), run once per session."""
+    runs = {}
+
+    def reference(project_fmus, controller, parameter_set):
+        key = (controller, parameter_set)
+        if key not in runs:
+            plant, control = pair(project_fmus["AuvPlant"], project_fmus[controller],
+                                  PLANT_PARAMETER_SETS[parameter_set])
+            runs[key] = closed_loop(plant, control, STOP_TIME)
+        return runs[key]
+    return reference
+
+
+def native(native_fmus, name, fmi_version):
+    path = native_fmus.get(name + SUFFIX[fmi_version])
+    if path is None:
+        pytest.skip(f"{name} has no native FMU in this build")
+    return path
+
+
+CROSS_CHECK_FIGURES = {}
+
+
+# ------------------------------------------------------------------ cross-check
+@pytest.mark.parametrize("fmi_version", FMI_VERSIONS, ids=lambda v: f"native-fmi{v}")
+@pytest.mark.parametrize("controller, parameter_set", [
+    ("SpController", "paper"), ("SpController", "no_disturbance"), ("SpController", "perturbed_model"),
+    ("BacksteppingController", "paper")])
+def test_native_fmus_give_the_python_outputs_at_every_communication_point(
+        project_fmus, native_fmus, python_reference, controller, parameter_set, fmi_version):
+    if controller not in project_fmus:
+        pytest.skip(f"{controller} is not part of this build")
+    reference = python_reference(project_fmus, controller, parameter_set)
+    plant, control = pair(native(native_fmus, "AuvPlant", fmi_version), native(native_fmus, controller, fmi_version),
+                          PLANT_PARAMETER_SETS[parameter_set])
+    run = closed_loop(plant, control, STOP_TIME)
+    assert set(run) == set(reference)
+    differences = relative_differences(run, reference)
+    identical = all(np.array_equal(run[name], reference[name]) for name in reference)
+    CROSS_CHECK_FIGURES[(controller, parameter_set, fmi_version)] = (max(differences.values()), identical)
+    print(f"\n{controller} {parameter_set} FMI {fmi_version}: max relative difference "
+          f"{max(differences.values()):.3g}, bit-identical: {identical}")
+    worst = max(differences, key=differences.get)
+    assert differences[worst] <= RELATIVE_TOLERANCE, (worst, differences[worst])
+    assert not any(status for driver in (plant, control) for status in driver.statuses)
+
+
+# ------------------------------------------------------------------ modelDescription
+def model_description_xml(fmu_path, member="modelDescription.xml"):
+    with zipfile.ZipFile(fmu_path) as archive:
+        return etree.fromstring(archive.read(member))
+
+
+NAMES = ("AuvPlant", "SpController", "BacksteppingController")
+
+
+@pytest.mark.parametrize("fmi_version", FMI_VERSIONS)
+@pytest.mark.parametrize("name", NAMES)
+def test_native_model_description_is_valid(native_fmus, name, fmi_version):
+    fmu = native(native_fmus, name, fmi_version)
+    assert validate_fmu(str(fmu)) == []
+    schema = etree.XMLSchema(etree.parse(str(SCHEMAS / f"fmi{fmi_version}" / f"fmi{fmi_version}ModelDescription.xsd")))
+    assert schema.validate(model_description_xml(fmu)), schema.error_log
+    if fmi_version == 3:
+        schema = etree.XMLSchema(etree.parse(str(SCHEMAS / "fmi3" / "fmi3BuildDescription.xsd")))
+        assert schema.validate(model_description_xml(fmu, "sources/buildDescription.xml")), schema.error_log
+
+
+def canonical(element):
+    """An element as (tag, attributes, children), whitespace ignored."""
+    return element.tag, dict(element.attrib), [canonical(child) for child in element]
+
+
+def scalar_variables(document):
+    """{name: (attributes, type tag, type attributes)} of an FMI 2.0 modelDescription."""
+    return {v.get("name"): ({k: v.get(k) for k in v.keys()}, v[0].tag, dict(v[0].attrib))
+            for v in document.iter("ScalarVariable")}
+
+
+def fmi2_structure(document):
+    names = [v.get("name") for v in document.iter("ScalarVariable")]
+
+    def by_name(indices):
+        return tuple(names[int(i) - 1] for i in (indices or "").split())
+    outputs = {names[int(u.get("index")) - 1]: (by_name(u.get("dependencies")), u.get("dependenciesKind"))
+               for u in document.find("ModelStructure/Outputs")}
+    initial = {names[int(u.get("index")) - 1] for u in document.find("ModelStructure/InitialUnknowns")}
+    return outputs, initial
+
+
+def fmi3_structure(document):
+    names = {v.get("valueReference"): v.get("name") for v in document.find("ModelVariables")}
+
+    def by_name(references):
+        return tuple(names[r] for r in (references or "").split())
+    outputs = {names[u.get("valueReference")]: (by_name(u.get("dependencies")), u.get("dependenciesKind"))
+               for u in document.find("ModelStructure").iter("Output")}
+    initial = {names[u.get("valueReference")] for u in document.find("ModelStructure").iter("InitialUnknown")}
+    return outputs, initial
+
+
+@pytest.mark.parametrize("fmi_version", FMI_VERSIONS)
+@pytest.mark.parametrize("name", NAMES)
+def test_native_model_description_matches_the_python_twin(project_fmus, native_fmus, name, fmi_version):
+    if name not in project_fmus:
+        pytest.skip(f"{name} is not part of this build")
+    twin = model_description_xml(project_fmus[name])
+    document = model_description_xml(native(native_fmus, name, fmi_version))
+    co_simulation = document.find("CoSimulation")
+    state_flag = "FMUstate" if fmi_version == 2 else "FMUState"
+    assert co_simulation.get("modelIdentifier") == name + SUFFIX[fmi_version]
+    assert co_simulation.get("needsExecutionTool") == "false"
+    assert co_simulation.get(f"canGetAndSet{state_flag}") == co_simulation.get(f"canSerialize{state_flag}") == "true"
+    assert co_simulation.get("canHandleVariableCommunicationStepSize") == "true"
+    for tag in ("DefaultExperiment", "LogCategories"):
+        assert canonical(document.find(tag)) == canonical(twin.find(tag))
+    twin_units = {u.get("name"): canonical(u) for u in twin.iter("Unit")}
+    units = {u.get("name"): canonical(u) for u in document.iter("Unit")}
+    assert {k: v for k, v in units.items() if k in twin_units} == twin_units
+    expected = scalar_variables(twin)
+    if fmi_version == 2:
+        assert document.get("guid") != twin.get("guid")
+        assert scalar_variables(document) == expected
+        assert [v.get("name") for v in document.iter("ScalarVariable")] == list(expected)
+        assert fmi2_structure(document) == fmi2_structure(twin)
+        listed = {f.get("name") for f in co_simulation.iter("File")}
+        with zipfile.ZipFile(native(native_fmus, name, fmi_version)) as archive:
+            assert listed <= {Path(n).name for n in archive.namelist() if n.startswith("sources/")}
+    else:
+        fmi3_type = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+        variables = {v.get("name"): v for v in document.find("ModelVariables")}
+        time = variables.pop("time")
+        assert (time.get("causality"), time.tag) == ("independent", "Float64")
+        assert list(variables) == list(expected)
+        for variable_name, (attributes, tag, type_attributes) in expected.items():
+            element = variables[variable_name]
+            assert element.tag == fmi3_type[tag]
+            assert dict(element.attrib) == {**attributes, **type_attributes}, variable_name
+        assert fmi3_structure(document) == fmi2_structure(twin)
+
+
+def test_instantiation_token_is_fixed(native_fmus, tmp_path):
+    from orchestrate.native_build import build_native_fmu
+    again = build_native_fmu("SpController", 3, tmp_path)
+    assert (model_description_xml(again).get("instantiationToken")
+            == model_description_xml(native_fmus["SpController_fmi3"]).get("instantiationToken"))
+
+
+def test_a_wrong_token_is_refused_at_instantiation(native_fmus):
+    for fmi_version in FMI_VERSIONS:
+        with pytest.raises(Exception, match="instantiate"):
+            Driver(native(native_fmus, "AuvPlant", fmi_version), token="{00000000-0000-0000-0000-000000000000}")
+
+
+# ------------------------------------------------------------------ the shared libraries and sources
+def shared_library(fmu_path, folder):
+    with zipfile.ZipFile(fmu_path) as archive:
+        (binary,) = [n for n in archive.namelist() if n.startswith("binaries/") and n.endswith(".so")]
+        return Path(archive.extract(binary, folder))
+
+
+def test_shared_libraries_link_no_python(native_fmus, tmp_path):
+    for fmu_name, fmu_path in native_fmus.items():
+        library = shared_library(fmu_path, tmp_path / fmu_name)
+        linked = subprocess.run(["ldd", str(library)], capture_output=True, text=True, check=True).stdout
+        assert "python" not in linked.lower(), linked
+        needed = subprocess.run(["readelf", "-d", str(library)], capture_output=True, text=True, check=True).stdout
+        assert set(re.findall(r"Shared library: \[([^\]]+)\]", needed)) <= {"libm.so.6", "libc.so.6"}, needed
+        undefined = subprocess.run(["nm", "-D", "--undefined-only", str(library)], capture_output=True, text=True,
+                                   check=True).stdout
+        assert not re.search(r"\bPy", undefined), undefined
+
+
+@pytest.mark.parametrize("fmi_version", FMI_VERSIONS)
+def test_the_sources_an_fmu_carries_compile_on_their_own_without_warnings(native_fmus, tmp_path, fmi_version):
+    from orchestrate.native_build import COMPILER_FLAGS, compiler
+    fmu = native(native_fmus, "SpController", fmi_version)
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(tmp_path)
+    sources = tmp_path / "sources"
+    if fmi_version == 3:
+        listed = [f.get("name") for f in model_description_xml(fmu, "sources/buildDescription.xml").iter("SourceFile")]
+    else:
+        listed = [f.get("name") for f in model_description_xml(fmu).iter("File")]
+    result = subprocess.run([compiler(), *COMPILER_FLAGS, *(str(sources / f) for f in listed), "-o",
+                             str(tmp_path / "again.so"), "-lm"], capture_output=True, text=True)
+    assert result.returncode == 0 and result.stderr == "", result.stderr
+
+
+# ------------------------------------------------------------------ FMU state
+@pytest.mark.parametrize("fmi_version", FMI_VERSIONS)
+def test_saved_and_serialized_states_reproduce_a_run_bit_for_bit(native_fmus, fmi_version):
+    plant, control = pair(native(native_fmus, "AuvPlant", fmi_version), native(native_fmus, "SpController", fmi_version))
+    closed_loop(plant, control, 100.0)
+    saved = [driver.get_state() for driver in (plant, control)]
+    serialized = [driver.serialize(state) for driver, state in zip((plant, control), saved)]
+    first = closed_loop(plant, control, 200.0, start_time=100.0)
+    for driver, state in zip((plant, control), saved):
+        driver.set_state(state)
+    second = closed_loop(plant, control, 200.0, start_time=100.0)
+    assert all(np.array_equal(first[name], second[name]) for name in first)
+    # A fresh pair of instances, given the serialized states, continues the same run.
+    fresh = pair(native(native_fmus, "AuvPlant", fmi_version), native(native_fmus, "SpController", fmi_version))
+    for driver, data in zip(fresh, serialized):
+        driver.set_state(driver.deserialize(data))
+    third = closed_loop(*fresh, 200.0, start_time=100.0)
+    assert all(np.array_equal(first[name], third[name]) for name in first)
+
+
+def test_a_serialized_state_of_another_fmu_is_refused(native_fmus):
+    plant = Driver(native_fmus["AuvPlant_native"], "plant").initialize()
+    control = Driver(native_fmus["SpController_native"], "controller").initialize()
+    data = control.serialize(control.get_state())
+    assert plant.call(plant.deserialize, data) is None and plant.statuses[-1] == ERROR
+    assert plant.logged("fmi2DeSerializeFMUstate", "not a state of AuvPlant_native")
+
+
+# ------------------------------------------------------------------ bad input: the Python twin's messages
+def scenario_non_finite_plant_input(fmus, version, value=math.nan):
+    plant = Driver(fmus["AuvPlant"], "plant").initialize()
+    plant.do_step(0.0, 0.5)
+    plant.set("tau_q", value)
+    kept = plant.get("tau_q")
+    plant.do_step(0.5, 0.01)
+    return plant, kept
+
+
+def scenario_non_finite_controller_input(fmus, version):
+    control = Driver(fmus["SpController"], "controller").initialize()
+    control.set("y", 20.0)
+    control.set("q", math.nan)
+    control.do_step(0.0, 0.01)
+    return control, None
+
+
+def scenario_pitch_outside_the_law(fmus, version):
+    control = Driver(fmus["SpController"], "controller").initialize()
+    control.set("y", 20.0)
+    control.set("theta", 1.2)
+    control.get("tau_q")  # the native FMU returns Error here: the outputs cannot be computed
+    torque = control.get("tau_q")
+    control.do_step(0.0, 0.01)
+    return control, [math.isnan(v) for v in torque]
+
+
+def scenario_invalid_parameters(fmus, version):
+    plant = Driver(fmus["AuvPlant"], "plant", {"m55": -80.0, "integration_step": 0.0, "noise_slot": math.nan})
+    plant.initialize()
+    plant.do_step(0.0, 0.01)
+    control = Driver(fmus["SpController"], "controller", {"lambda_q": 0.0, "path_radius": -30.0, "k7": -1.0,
+                                                     "path_type": 3})
+    control.initialize()
+    control.do_step(0.0, 0.01)
+    plant.messages += control.messages
+    plant.statuses += control.statuses
+    return plant, None
+
+
+def scenario_singular_initial_pitch(fmus, version):
+    plant = Driver(fmus["AuvPlant"], "plant", {"theta0": 1.5, "plant_min_cos_theta": 0.2}).initialize()
+    plant.do_step(0.0, 0.01)
+    return plant, None
+
+
+def scenario_bad_steps(fmus, version):
+    plant = Driver(fmus["AuvPlant"], "plant").initialize()
+    for step in (0.0, -0.01, math.nan):
+        plant.do_step(0.0, step)
+    plant.do_step(0.0, 0.01)
+    plant.do_step(0.5, 0.01)
+    plant.set("m", 200.0)  # a fixed parameter after initialization
+    return plant, plant.get("x")
+
+
+SCENARIOS = {name[len("scenario_"):]: function for name, function in list(globals().items())
+             if name.startswith("scenario_")}
+
+
+@pytest.mark.parametrize("fmi_version", FMI_VERSIONS)
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_bad_input_gives_the_python_twins_messages_and_statuses(project_fmus, native_fmus, scenario, fmi_version):
+    """The same log, message for message; the same statuses, except that the native FMU
+    returns Error at once where the Python one can only log the refusal (fmi_common.h)."""
+    twin, twin_result = SCENARIOS[scenario](project_fmus, 2)
+    fmus = {name: native(native_fmus, name, fmi_version) for name in ("AuvPlant", "SpController")}
+    driver, result = SCENARIOS[scenario](fmus, fmi_version)
+    normalized = [(status, message.replace("fmi3DoStep", "fmi2DoStep")) for status, message in driver.messages]
+    assert normalized == twin.messages
+    assert result == twin_result
+    assert len(driver.statuses) == len(twin.statuses)
+    for python_status, native_status in zip(twin.statuses, driver.statuses):
+        assert python_status == native_status or (python_status, native_status) == (OK, ERROR), \
+            (twin.statuses, driver.statuses)
+    assert DISCARD in driver.statuses and ERROR in driver.statuses
+
+
+def test_refusals_return_error_at_once(native_fmus):
+    plant = Driver(native_fmus["AuvPlant_native"], "plant", {"m55": -80.0})
+    assert plant.statuses == [ERROR]
+    assert plant.logged("parameter 'm55' = -80.0 refused at t = 0 s: it must be > 0; the previous value 80.0 is kept")
+    plant.initialize()
+    plant.set("tau_r", math.inf)
+    assert plant.statuses[-1] == ERROR
+    assert plant.get("tau_r") == [0.0]
+    singular = Driver(native_fmus["AuvPlant_fmi3"], "plant", {"theta0": 1.5, "plant_min_cos_theta": 0.2})
+    singular.initialize()
+    assert singular.statuses[-1] == ERROR  # exitInitializationMode
+    assert singular.logged("initialization: pitch theta = 1.5 rad at t = 0 s", "plant_min_cos_theta = 0.2")
+
+
+# ------------------------------------------------------------------ call sequence
+@pytest.mark.parametrize("fmi_version", FMI_VERSIONS)
+def test_illegal_calls_return_error_naming_the_call_and_the_state(native_fmus, fmi_version):
+    prefix = f"fmi{fmi_version}"
+    plant = Driver(native(native_fmus, "AuvPlant", fmi_version), "plant")
+    plant.get("x")
+    assert plant.statuses[-1] == ERROR
+    get_name = "fmi2GetReal" if fmi_version == 2 else "fmi3GetFloat64"
+    assert plant.logged(f"plant: {get_name} called in state 'instantiated'")
+    plant.do_step(0.0, 0.01)
+    assert plant.statuses[-1] == ERROR
+    assert plant.logged(f"{prefix}DoStep called in state 'instantiated'; initialization must be exited first")
+    plant.exit_initialization()
+    assert plant.statuses[-1] == ERROR
+    assert plant.logged(f"{prefix}ExitInitializationMode called in state 'instantiated'; "
+                        "it is allowed in state 'initialization' only")
+    plant.initialize()
+    assert plant.statuses[-1] == OK
+    plant.enter_initialization()
+    assert plant.statuses[-1] == ERROR and plant.logged(f"{prefix}EnterInitializationMode called in state 'stepping'")
+    plant.set("x", 1.0)
+    assert plant.statuses[-1] == ERROR and plant.logged("output 'x' cannot be set")
+    plant.call(plant.slave.getReal if fmi_version == 2 else plant.slave.getFloat64, [9999])
+    assert plant.statuses[-1] == ERROR and plant.logged("value reference 9999 is not a variable of AuvPlant")
+    plant.call(plant.slave.terminate)
+    plant.do_step(0.0, 0.01)
+    assert plant.statuses[-1] == ERROR
+    assert plant.logged(f"{prefix}DoStep called in state 'terminated'; it is allowed in state 'stepping' only")
+    assert plant.get("x") == [0.0]  # values may still be read after terminate
+    plant.call(plant.slave.reset)
+    plant.initialize()
+    plant.do_step(0.0, 0.01)
+    assert plant.statuses[-1] == OK  # usable again after reset
+
+
+def test_fmi3_refuses_event_mode_and_a_mismatched_value_count(native_fmus):
+    plant = Driver(native_fmus["AuvPlant_fmi3"], "plant").initialize()
+    plant.call(plant.slave.enterEventMode)
+    assert plant.statuses[-1] == ERROR and plant.logged("fmi3EnterEventMode is not provided")
+    values = (ctypes.c_double * 1)()
+    references = (ctypes.c_uint32 * 2)(plant.references["x"], plant.references["y"])
+    plant.call(plant.slave.fmi3GetFloat64, plant.slave.component, references, 2, values, 1)
+    assert plant.statuses[-1] == ERROR and plant.logged("2 value references but 1 values")
+
+
+def test_controller_output_is_direct_feedthrough(native_fmus):
+    """Reading tau_q after setting inputs returns the law at those inputs, no step needed."""
+    control = Driver(native_fmus["SpController_fmi3"], "controller").initialize()
+    control.set("y", 20.0)
+    before = control.get("tau_r")
+    control.set("psi", 0.1)
+    assert control.get("tau_r") != before

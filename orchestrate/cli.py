@@ -40,8 +40,14 @@ def argument_parser():
     run.add_argument("--start-time", type=float, metavar="S")
     run.add_argument("--stop-time", type=float, metavar="S")
     run.add_argument("--step-size", type=float, metavar="S", help="communication step")
-    run.add_argument("--algorithm", choices=("default", "jacobi", "gauss-seidel"), default="default",
-                     help="coupling scheme (default: feedthrough-ordered, delay-free)")
+    run.add_argument("--algorithm", choices=("default", "jacobi", "gauss-seidel", "adaptive"),
+                     default="default", help="coupling scheme (default: feedthrough-ordered, "
+                     "delay-free; adaptive: the default scheme with error-controlled steps)")
+    run.add_argument("--tolerance", type=float, metavar="TOL",
+                     help="adaptive: local error bound, relative to 1 + |value| (default 1e-4)")
+    run.add_argument("--min-step", type=float, metavar="S", help="adaptive: smallest step (default 1e-6 s)")
+    run.add_argument("--max-step", type=float, metavar="S",
+                     help="adaptive: largest step (default 100 x --step-size)")
     run.add_argument("--order", metavar="A,B,...", help="Gauss-Seidel stepping order (default: derived)")
     run.add_argument("--iterate-loops", action="store_true",
                      help="solve algebraic loops by fixed-point iteration")
@@ -86,7 +92,8 @@ def run_command(arguments):
         variables = arguments.variables.split(",") if arguments.variables else None
         plan = make_plan(system, arguments.parameter_set, arguments.start_time, arguments.stop_time,
                          arguments.step_size, arguments.algorithm, arguments.iterate_loops, order,
-                         arguments.output_interval, variables)
+                         arguments.output_interval, variables, arguments.tolerance,
+                         arguments.min_step, arguments.max_step)
         output = Path(arguments.output or Path("results") / system.name)
         results_file = results.results_path(output, arguments.format)
         writer = results.ResultWriter(results_file, arguments.format)
@@ -94,9 +101,10 @@ def run_command(arguments):
 
         # what the sidecar says if anything but an FMU failure ends the run early
         status, message, reached = "failed", "run ended by an unexpected error or interrupt", None
+        statistics = {}
         started = clock.perf_counter()
         try:
-            reached = master.simulate(plan, writer, progress)
+            reached = master.simulate(plan, writer, progress, statistics)
             status, message = "ok", None
         except master.FmuFailed as error:
             status, message, reached = "failed", str(error), error.time
@@ -107,19 +115,21 @@ def run_command(arguments):
                 progress(None, None)
             if writer.columns is not None:
                 results.write_sidecar(results.sidecar_path(results_file), run_record(
-                    plan, ssp_path, arguments, status, message, reached, wall_time, writer))
+                    plan, ssp_path, arguments, status, message, reached, wall_time, writer,
+                    statistics))
 
     columns, data = read_results(results_file) if writer.columns is not None else ([], None)
     figures = []
     if status == "ok" and not arguments.no_plot and is_auv_result(columns):
         figures = auv_figures(columns, data, results_file.parent)
-    print_summary(plan, results_file, figures, status, reached, wall_time, columns, data)
+    print_summary(plan, results_file, figures, status, reached, wall_time, columns, data, statistics)
     if status != "ok":
         raise OrchestrateError(message)
     return EXIT_OK
 
 
-def run_record(plan, ssp_path, arguments, status, message, reached, wall_time, writer):
+def run_record(plan, ssp_path, arguments, status, message, reached, wall_time, writer,
+               statistics=None):
     from .results import tool_versions
     return {
         "system": plan.system.name,
@@ -138,6 +148,9 @@ def run_record(plan, ssp_path, arguments, status, message, reached, wall_time, w
         "wall_time_s": round(wall_time, 6),
         "status": status,
         "error": message,
+        "adaptive": None if plan.adaptive is None else {
+            "tolerance": plan.adaptive.tolerance, "min_step": plan.adaptive.min_step,
+            "max_step": plan.adaptive.max_step, **(statistics or {})},
         "tool_versions": tool_versions(),
     }
 
@@ -160,7 +173,8 @@ def progress_bar(plan):
     return show
 
 
-def print_summary(plan, results_file, figures, status, reached, wall_time, columns, data):
+def print_summary(plan, results_file, figures, status, reached, wall_time, columns, data,
+                  statistics=None):
     simulated = (reached if reached is not None else plan.start_time) - plan.start_time
     factor = simulated / wall_time if wall_time > 0 else math.inf
     lines = [f"system      {plan.system.name} ({plan.algorithm}, step {plan.step_size:g} s, "
@@ -169,6 +183,13 @@ def print_summary(plan, results_file, figures, status, reached, wall_time, colum
              f"status      {status}" + (f" at t = {reached:g} s" if status != "ok" and reached is not None else ""),
              f"wall time   {wall_time:.3f} s, real-time factor {factor:.1f}",
              f"results     {results_file if columns else 'none written'}"]
+    if statistics and "steps_accepted" in statistics:
+        lines.append(f"steps       {statistics['steps_accepted']} accepted, "
+                     f"{statistics['steps_rejected']} rejected"
+                     + (f", {statistics['steps_over_tolerance_at_minimum']} over tolerance at the "
+                        "minimum step" if statistics['steps_over_tolerance_at_minimum'] else "")
+                     + (f"; step {statistics['smallest_step']:.3g} .. {statistics['largest_step']:.3g} s"
+                        if statistics['steps_accepted'] else ""))
     if figures:
         lines.append("figures     " + ", ".join(str(f) for f in figures))
     lines += auv_error_summary(columns, data)

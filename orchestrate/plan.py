@@ -16,7 +16,7 @@ from .errors import OrchestrateError
 from .ssp_reader import select_parameter_sets
 from .units import conversion, unit_from_fmpy
 
-ALGORITHMS = ("default", "jacobi", "gauss-seidel")
+ALGORITHMS = ("default", "jacobi", "gauss-seidel", "adaptive")
 #: Variables the master moves and records: FMI 2 Real and FMI 3 Float64 (not Float32).
 REAL_TYPES = ("Real", "Float64")
 #: The SSP type (ssc:Real, ssc:Integer, ...) of each FMI 2 and FMI 3 type.
@@ -84,42 +84,82 @@ class Plan:
     stages: list = field(default_factory=list)  # default / jacobi: per communication point
     order: list = field(default_factory=list)   # gauss-seidel: component names
     record_every: int = 1                        # a row every this many steps
+    adaptive: object = None                      # AdaptiveStepping, for algorithm "adaptive"
 
     @property
     def steps(self):
+        if self.algorithm == "adaptive":  # step_size is the first step; a count for progress
+            return max(1, math.ceil((self.stop_time - self.start_time) / self.step_size - 1e-9))
         return communication_step_count(self.start_time, self.stop_time, self.step_size)
+
+
+@dataclass
+class AdaptiveStepping:
+    """Error control of the adaptive communication step (see master.simulate_adaptive)."""
+    tolerance: float
+    min_step: float
+    max_step: float
+
+
+def adaptive_stepping(tolerance, min_step, max_step, step_size):
+    """Check the adaptive options; defaults: min 1e-6 s, max 100 x the first step."""
+    tolerance = 1e-4 if tolerance is None else tolerance
+    min_step = 1e-6 if min_step is None else min_step
+    max_step = 100.0 * step_size if max_step is None else max_step
+    for label, value in (("tolerance", tolerance), ("minimum step", min_step),
+                         ("maximum step", max_step)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise OrchestrateError(f"{label} {value!r} must be a finite number > 0")
+    if not min_step <= step_size <= max_step:
+        raise OrchestrateError(f"the first step {step_size!r} must lie between the minimum step "
+                               f"{min_step!r} and the maximum step {max_step!r}")
+    return AdaptiveStepping(tolerance, min_step, max_step)
 
 
 def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_size=None,
               algorithm="default", iterate_loops=False, order=None, output_interval=None,
-              variables=None):
+              variables=None, tolerance=None, min_step=None, max_step=None):
     """Check ``system`` against its FMUs and the options; the Plan to simulate.
 
     ``output_interval`` (a multiple of the step, default: the step) and ``variables``
     ("component.variable" names, default: every input and output connector) choose the
-    rows and columns of the results."""
+    rows and columns of the results. For ``algorithm`` "adaptive", ``step_size`` is the first
+    step and ``tolerance``, ``min_step``, ``max_step`` control the error (AdaptiveStepping)."""
     if algorithm not in ALGORITHMS:
         raise OrchestrateError(f"unknown algorithm '{algorithm}' (choose from {', '.join(ALGORITHMS)})")
+    adaptive = algorithm == "adaptive"
+    if not adaptive and (tolerance, min_step, max_step) != (None, None, None):
+        raise OrchestrateError("--tolerance, --min-step and --max-step go with --algorithm adaptive")
     components = {name: component_plan(component) for name, component in system.components.items()}
     start_time, stop_time, step_size = experiment_times(system, components, start_time,
-                                                        stop_time, step_size)
+                                                        stop_time, step_size, whole_steps=not adaptive)
     links = [resolve_link(system, components, connection) for connection in system.connections]
     check_single_writer(links)
     parameter_values = resolve_parameters(system, components,
                                           select_parameter_sets(system, parameter_set))
     if variables:
         select_recorded(components, variables)
+    if adaptive:
+        if output_interval is not None:
+            raise OrchestrateError("--output-interval does not go with --algorithm adaptive: "
+                                   "a row is written at every accepted step")
+        refusing = [name for name, c in components.items() if not can_roll_back(c.model_description)]
+        if refusing:
+            raise OrchestrateError(f"--algorithm adaptive rolls FMUs back through their state, but "
+                                   f"{', '.join(refusing)} cannot get and set its FMU state "
+                                   f"(canGetAndSetFMUstate is false)")
     plan = Plan(system, components, links, parameter_values, parameter_set, start_time,
                 stop_time, step_size, algorithm, iterate_loops,
-                record_every=record_every(output_interval, step_size))
+                record_every=record_every(output_interval, step_size),
+                adaptive=adaptive_stepping(tolerance, min_step, max_step, step_size) if adaptive else None)
     graph = feedthrough_graph(components, links)
     plan.loops = algebraic_loops(graph)
-    if plan.loops and not iterate_loops and algorithm == "default":
+    if plan.loops and not iterate_loops and algorithm in ("default", "adaptive"):
         raise OrchestrateError("algebraic loop: " + "; ".join(" -> ".join(loop + loop[:1])
                                                               for loop in plan.loops)
                                + " (use --iterate-loops to solve it by fixed-point iteration)")
     plan.initial_stages = dependency_stages(graph, links, iterate_loops)
-    if algorithm == "default":
+    if algorithm in ("default", "adaptive"):
         plan.stages = plan.initial_stages
     elif algorithm == "jacobi":
         plan.stages = [Stage(links)]
@@ -129,7 +169,11 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
 
 
 # ------------------------------------------------------------------------------ times
-def experiment_times(system, components, start_time, stop_time, step_size):
+def can_roll_back(model_description):
+    return bool(model_description.coSimulation.canGetAndSetFMUstate)
+
+
+def experiment_times(system, components, start_time, stop_time, step_size, whole_steps=True):
     """Start, stop and step: the option, else the SSD's DefaultExperiment, else the FMUs'."""
     defaults = [c.model_description.defaultExperiment for c in components.values()]
     defaults = [d for d in defaults if d is not None]
@@ -148,11 +192,11 @@ def experiment_times(system, components, start_time, stop_time, step_size):
         raise OrchestrateError("no stop time: give --stop-time (neither the SSD nor the FMUs have a default)")
     if step_size is None:
         raise OrchestrateError("no step size: give --step-size (neither the SSD nor the FMUs have a default)")
-    check_times(start_time, stop_time, step_size)
+    check_times(start_time, stop_time, step_size, whole_steps)
     return float(start_time), float(stop_time), float(step_size)
 
 
-def check_times(start_time, stop_time, step_size):
+def check_times(start_time, stop_time, step_size, whole_steps=True):
     for label, value in (("start time", start_time), ("stop time", stop_time), ("step size", step_size)):
         if not math.isfinite(value):
             raise OrchestrateError(f"{label} {value!r} is not a finite number")
@@ -160,7 +204,8 @@ def check_times(start_time, stop_time, step_size):
         raise OrchestrateError(f"step size {step_size!r} must be > 0")
     if stop_time < start_time:
         raise OrchestrateError(f"stop time {stop_time!r} is before start time {start_time!r}")
-    communication_step_count(start_time, stop_time, step_size)
+    if whole_steps:
+        communication_step_count(start_time, stop_time, step_size)
 
 
 def communication_step_count(start_time, stop_time, step_size):

@@ -1,16 +1,18 @@
 """A hand-written fmpy co-simulation of the AUV plant and a controller, for the FMU tests.
 
-Deliberately independent of ``orchestrate``: the tests of the FMUs must not depend on the
-master they are later used with. The loop is the delay-free sampled controller: at each
-communication point plant outputs -> controller inputs -> controller torques -> plant
-inputs, then both FMUs step.
+Independent of the master's algorithm: the tests of the FMUs must not depend on the master
+they are later used with. Only the FMU log plumbing is shared with it (``orchestrate.master``
+keeps every instance's warnings and errors by instance name), because fmpy's native logger
+proxy forwards to a single Python function per process.
+
+The loop is the delay-free sampled controller: at each communication point plant outputs
+-> controller inputs -> controller torques -> plant inputs, then both FMUs step.
 """
 
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
-from ctypes import byref
+from fmpy.fmi2 import FMU2Slave
 
-from fmpy.logging import addLoggerProxy
+from orchestrate.master import LOGS, shared_callbacks
 
 MEASURED = ("x", "y", "z", "theta", "psi", "u", "v", "w", "q", "r")
 
@@ -20,22 +22,13 @@ class Instance:
 
     def __init__(self, fmu_path, name, start_values=None):
         self.description = read_model_description(str(fmu_path))
-        self.messages = []
+        self.messages = LOGS[name] = []  # (status, text) of its warnings and errors
         self.references = {v.name: v.valueReference for v in self.description.modelVariables}
         self.types = {v.name: v.type for v in self.description.modelVariables}
-
-        def log(_environment, _instance, status, category, message):
-            self.messages.append((status, message.decode(errors="replace")))
-
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(log)
-        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
-        self._callbacks.freeMemory = defaultCallbacks.freeMemory
-        addLoggerProxy(byref(self._callbacks))
         self.slave = FMU2Slave(guid=self.description.guid, unzipDirectory=extract(str(fmu_path)),
                                modelIdentifier=self.description.coSimulation.modelIdentifier,
                                instanceName=name)
-        self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.slave.instantiate(callbacks=shared_callbacks(), loggingOn=True)
         for variable, value in (start_values or {}).items():
             self.set(variable, value)
 

@@ -215,15 +215,8 @@ def read_values(recorded, stages, time, iterate_loops):
     feedthrough outputs see their inputs of that time)."""
     for stage in stages:
         move(stage, time, iterate_loops)
-    values = []
-    for recorded_port in recorded:
-        instance = recorded_port.instance
-        status = instance.get_real(instance.component, recorded_port.references,
-                                   recorded_port.size, recorded_port.values)
-        if status > 1:
-            check(status, instance, instance.function_names[0], time)
-        values.extend(recorded_port.view)
-    return values
+    get_ports(recorded, time)
+    return [value for recorded_port in recorded for value in recorded_port.view]
 
 
 def save_state(instance, time):
@@ -436,11 +429,7 @@ def move(stage, time, iterate):
 
 
 def transfer(stage, time):
-    for read in stage.reads:
-        instance = read.instance
-        status = instance.get_real(instance.component, read.references, read.size, read.values)
-        if status > 1:
-            check(status, instance, instance.function_names[0], time)
+    get_ports(stage.reads, time)
     for source, i, target, j, a, b, source_port in stage.moves:
         value = a * source[i] + b
         if value - value != 0.0:  # NaN or Inf: x - x is 0 only for finite x
@@ -456,13 +445,18 @@ def transfer(stage, time):
             check(status, instance, instance.function_names[1], time)
 
 
-def record(writer, recorded, time):
-    for recorded_port in recorded:
-        instance = recorded_port.instance
-        status = instance.get_real(instance.component, recorded_port.references,
-                                   recorded_port.size, recorded_port.values)
+def get_ports(ports, time):
+    """Fill each port's values from its FMU."""
+    for values_port in ports:
+        instance = values_port.instance
+        status = instance.get_real(instance.component, values_port.references,
+                                   values_port.size, values_port.values)
         if status > 1:
             check(status, instance, instance.function_names[0], time)
+
+
+def record(writer, recorded, time):
+    get_ports(recorded, time)
     writer.append(time)
     for recorded_port in recorded:
         total = sum(recorded_port.view)

@@ -1,7 +1,9 @@
 """Build the native (C99) FMUs of the project, FMI 2.0 and FMI 3.0, into ``build/fmu``.
 
-Entry point: ``build_native_fmus(dest_dir, fmi_versions=(2, 3), names=None) -> {name: path}``
-with names like ``AuvPlant_native`` (FMI 2.0) and ``AuvPlant_fmi3`` (FMI 3.0).
+Entry points: ``build_native_fmus(dest_dir, fmi_versions=(2, 3), names=None) -> {name: path}``
+with names like ``AuvPlant_native`` (FMI 2.0) and ``AuvPlant_fmi3`` (FMI 3.0), and
+``build_native_ssps()`` for the SSP variants of the AUV systems that use them
+(build/ssp/auv_sp_native.ssp, auv_sp_fmi3.ssp, auv_backstepping_native.ssp, ...).
 
 Nothing about a model's interface is written twice. The Python FMU class (its ``variables``
 tuple, completed by ``fmi_wrapper.slave``'s ``to_xml``) is the one source of:
@@ -418,6 +420,30 @@ def build_native_fmus(dest_dir=FMU_DIR, fmi_versions=FMI_VERSIONS, names=None):
     return built
 
 
+def build_native_ssps(fmu_dir=FMU_DIR, ssp_dir=None, fmi_versions=FMI_VERSIONS, rebuild=False):
+    """Write ``<system><suffix>.ssp`` (e.g. auv_sp_native.ssp, auv_sp_fmi3.ssp) for every AUV
+    system of ssp/auv_systems.py, with the native FMUs in place of the Python ones: the same
+    structure, connections and parameter sets. Native FMUs missing from ``fmu_dir`` are built
+    (all of them if ``rebuild``). Returns {archive name: path}."""
+    from .auv_ssp import SSP_DIR, auv_systems, needed_fmus, write_auv_ssp
+    fmu_dir, ssp_dir = Path(fmu_dir), Path(ssp_dir or SSP_DIR)
+    built, written = set(), {}
+    for version in fmi_versions:
+        for system in auv_systems().VARIANTS:
+            fmus = {}
+            for model in needed_fmus(system):
+                path = fmu_dir / f"{model}{SUFFIX[version]}.fmu"
+                if (rebuild or not path.is_file()) and path not in built:
+                    path = build_native_fmu(model, version, fmu_dir)
+                    built.add(path)
+                fmus[model] = path
+            target = ssp_dir / f"{system}{SUFFIX[version]}.ssp"
+            written[target.stem] = write_auv_ssp(system, fmus, target)
+    return written
+
+
 if __name__ == "__main__":
     for fmu_name, fmu_path in build_native_fmus().items():
         print(f"{fmu_name}: {fmu_path}")
+    for ssp_name, ssp_path in build_native_ssps().items():
+        print(f"{ssp_name}: {ssp_path}")

@@ -11,11 +11,13 @@
   fmu_src/c/fmi_common.h); illegal call sequences give Error naming the call and the state.
 """
 
+import csv
 import ctypes
 import math
+import os
 import re
-import shutil
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -24,14 +26,15 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
+from fmpy.fmi3 import FMU3Slave
 from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 from lxml import etree
 
-from auv_core.parameters import MODEL, defaults
 from fmpy_loop import MEASURED
+from ssp.auv_systems import PARAMETER_CHANGES, TABLE_DEFAULTS
 
+REPOSITORY = Path(__file__).resolve().parent.parent
 SCHEMAS = Path(__import__("fmpy").__file__).parent / "schema"
 OK, DISCARD, ERROR = 0, 2, 3
 FMI_VERSIONS = (2, 3)
@@ -39,17 +42,15 @@ SUFFIX = {2: "_native", 3: "_fmi3"}
 STOP_TIME, STEP = 600.0, 0.01
 RELATIVE_TOLERANCE = 1e-9
 
-#: The plant's hydrodynamics 20 % off the controller's nominal model (which keeps the table's
-#: defaults): factors applied to the parameter table's values.
-PERTURBATION = {"m11": 1.2, "m22": 1.2, "m33": 0.8, "m55": 1.2, "m66": 0.8,
-                "Y_v": 1.2, "Y_vv": 0.8, "Z_w": 0.8, "Z_ww": 1.2,
-                "M_q": 1.2, "M_qq": 0.8, "N_r": 0.8, "N_rr": 1.2}
-NOMINAL = defaults(MODEL)
+#: The project's parameter sets (ssp/auv_systems.py: the SSP packages use the same), as the
+#: plant's start values; the controller keeps the table's defaults, its nominal model. In
+#: perturbed_model the plant's m11..m66, Y_v..N_rr are 1.2 x the table's values.
 PLANT_PARAMETER_SETS = {
-    "paper": {},
-    "no_disturbance": {"disturbance_enabled": False},
-    "perturbed_model": {name: factor * getattr(NOMINAL, name) for name, factor in PERTURBATION.items()},
-}
+    set_name: {variable: change(TABLE_DEFAULTS[variable]) if callable(change) else change
+               for variable, change in changes.get("plant", {}).items()}
+    for set_name, changes in PARAMETER_CHANGES.items()}
+assert set(PLANT_PARAMETER_SETS) == {"paper", "no_disturbance", "perturbed_model"}
+assert not any("controller" in changes for changes in PARAMETER_CHANGES.values())
 
 
 # ------------------------------------------------------------------ one driver for FMI 2.0 and 3.0
@@ -598,3 +599,47 @@ def test_controller_output_is_direct_feedthrough(native_fmus):
     before = control.get("tau_r")
     control.set("psi", 0.1)
     assert control.get("tau_r") != before
+
+
+# ------------------------------------------------------------------ SSP variants
+@pytest.fixture(scope="session")
+def native_ssps(native_fmus, tmp_path_factory):
+    from orchestrate.native_build import build_native_ssps
+    folder = Path(next(iter(native_fmus.values()))).parent
+    return build_native_ssps(fmu_dir=folder, ssp_dir=tmp_path_factory.mktemp("native_ssp"))
+
+
+@pytest.mark.parametrize("archive", ["auv_sp_native", "auv_sp_fmi3"])
+def test_native_ssps_run_in_the_orchestrate_master(native_ssps, archive, tmp_path):
+    run = subprocess.run([sys.executable, "-m", "orchestrate.cli", "run", str(native_ssps[archive]),
+                          "--stop-time", "20", "--no-plot", "--output", str(tmp_path)],
+                         capture_output=True, text=True, cwd=REPOSITORY, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    with zipfile.ZipFile(native_ssps[archive]) as package:
+        assert f"resources/SpController{archive[len('auv_sp'):]}.fmu" in package.namelist()
+
+
+def test_ecos_command_line_runs_the_native_ssp_without_preloading_python(native_ssps, tmp_path):
+    """Issue 5: the native FMI 2.0 SSP in the Ecos command line, no LD_PRELOAD, 600 s, and
+    the vehicle on the helix (|e_v|, |e_h| < 0.05 m after 300 s, issue 2's criterion)."""
+    ecospy = pytest.importorskip("ecospy")
+    shipped = Path(ecospy.__file__).parent / "binaries" / "ecos"
+    if not shipped.is_file():
+        pytest.skip(f"ecospy has no command line binary at {shipped}")
+    command = tmp_path / "ecos"
+    command.write_bytes(shipped.read_bytes())
+    command.chmod(0o755)
+    environment = {key: value for key, value in os.environ.items() if key != "LD_PRELOAD"}
+    run = subprocess.run([str(command), "simulate", "--path", str(native_ssps["auv_sp_native"]), "--stepSize",
+                          str(STEP), "--stopTime", str(STOP_TIME), "--logLevel", "warn"],
+                         cwd=tmp_path, env=environment, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    with open(tmp_path / "auv_sp_native.csv", newline="") as file:
+        reader = csv.reader(file, skipinitialspace=True)
+        header = [name.split("[")[0] for name in next(reader)]
+        data = np.array([[float(value) for value in row] for row in reader])
+    time = data[:, header.index("time")]
+    assert time[-1] >= STOP_TIME - STEP - 1e-9
+    late = time > 300.0
+    for error in ("controller::e_v", "controller::e_h"):
+        assert np.max(np.abs(data[late, header.index(error)])) < 0.05, error

@@ -56,14 +56,14 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String in
                                           fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage)
 {
+    (void)instanceName;
     (void)instantiationToken;
     (void)resourcePath;
     (void)visible;
     (void)loggingOn;
     if (logMessage != NULL) {
         logMessage(instanceEnvironment, fmi3Error, "logStatusError",
-                   instanceName != NULL ? "fmi3InstantiateModelExchange: this is a co-simulation FMU only"
-                                        : "fmi3InstantiateModelExchange: co-simulation only");
+                   MODEL_IDENTIFIER " is a co-simulation FMU only: no model exchange, no scheduled execution");
     }
     return NULL;
 }

@@ -302,7 +302,7 @@ Status get_value(ModelInstance *instance, const char *function, unsigned referen
 
 /* ------------------------------------------------------------------ life cycle */
 
-/* TableSlave.setup_experiment; ``label`` names the call in the message. */
+/* TableSlave.setup_experiment (FMI 3.0: the start time of fmi3EnterInitializationMode). */
 Status setup_experiment(ModelInstance *instance, double start_time)
 {
     char start_text[48];

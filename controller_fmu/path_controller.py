@@ -5,7 +5,7 @@ the arc length, the rates at the start time). The math is in ``auv_core``."""
 import math
 
 from auv_core.guidance import follow_path
-from auv_core.parameters import CONTROLLER_NUMERICS, MODEL, PATH
+from auv_core.parameters import CONTROLLER_NUMERICS, INITIAL_STATE, MODEL, PATH
 from fmi_wrapper import StepRefused, TableSlave, Variable, parameter_variables
 
 MEASURED = (
@@ -34,11 +34,21 @@ TORQUE_DEPENDENCIES = {
 }
 
 
+def measured_start_values():
+    """The plant's default initial state: start values at which the law is defined, so the
+    FMU runs standalone with its inputs at their start values (at x = y = 0 the vehicle is on
+    the helix axis, where the path point is undefined, and every step would be discarded)."""
+    defaults = {p.name: p.default for p in (*MODEL, *INITIAL_STATE)}
+    return {name: float(defaults["surge_speed"] if name == "u" else defaults[name + "0"])
+            for name in INPUT_NAMES}
+
+
 def common_variables():
     """Parameters and inputs every path-following controller has."""
+    starts = measured_start_values()
     return (
         *parameter_variables(MODEL, PATH, CONTROLLER_NUMERICS),
-        *(Variable(name, "input", 0.0, unit=unit, description=f"measured {text}")
+        *(Variable(name, "input", starts[name], unit=unit, description=f"measured {text}")
           for name, unit, text in MEASURED),
     )
 

@@ -10,6 +10,7 @@ import sys
 import time as clock
 from pathlib import Path
 
+from .check import add_check_command
 from .errors import OrchestrateError
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
@@ -72,6 +73,8 @@ def argument_parser():
 
     build = commands.add_parser("build", help="build the project's FMUs and pack build/ssp/auv_sp.ssp")
     build.set_defaults(command=build_command)
+
+    add_check_command(commands)
     return parser
 
 

@@ -1,0 +1,315 @@
+"""The static checks of ``orchestrate check``: the modelDescription of an extracted FMU.
+
+First the XSD of its FMI version and fmpy's ``validate_fmu``, then the rules those miss or
+only half check: InitialUnknowns complete, ordered and depending on knowns only, Outputs
+listing exactly the outputs, every unit used defined, start values inside [min, max], and
+the causality / variability / initial table read from the attributes as written (fmpy fills
+in defaults first, so it cannot see an ``initial`` that is not allowed at all).
+
+Each check returns a list of problems (strings); an empty list is a pass.
+"""
+
+from pathlib import Path
+
+from lxml import etree
+
+REAL_TYPES = ("Real", "Float32", "Float64")
+
+#: FMI 2.0 section 2.2.7 (FMI 3.0 adds structuralParameter): causality -> legal variabilities.
+LEGAL_VARIABILITIES = {
+    "parameter": ("fixed", "tunable"),
+    "calculatedParameter": ("fixed", "tunable"),
+    "structuralParameter": ("fixed", "tunable"),
+    "input": ("discrete", "continuous"),
+    "output": ("constant", "discrete", "continuous"),
+    "local": ("constant", "fixed", "tunable", "discrete", "continuous"),
+    "independent": ("continuous",),
+}
+
+
+def legal_initials(causality, variability, fmi3):
+    """(allowed values of ``initial``, its default); () / None where it must be absent."""
+    if causality == "independent" or (causality == "input" and not fmi3):
+        return (), None
+    if causality == "input":  # FMI 3.0 states it: exact, the default
+        return ("exact",), "exact"
+    if variability == "constant" or causality in ("parameter", "structuralParameter"):
+        return ("exact",), "exact"
+    if causality in ("calculatedParameter", "local") and variability in ("fixed", "tunable"):
+        return ("calculated", "approx"), "calculated"
+    return ("calculated", "exact", "approx"), "calculated"
+
+
+# ------------------------------------------------------------------------------ reading
+class Description:
+    """The modelDescription as written (lxml tree) and as fmpy reads it."""
+
+    def __init__(self, unzip_dir):
+        from fmpy import read_model_description
+        self.path = Path(unzip_dir) / "modelDescription.xml"
+        self.tree = etree.parse(str(self.path))
+        self.root = self.tree.getroot()
+        self.version = self.root.get("fmiVersion", "")
+        self.fmi3 = self.version.startswith("3")
+        # the rules read the XML; fmpy's reading (which the behaviour checks need) may fail
+        # on the very things they report, e.g. an illegal causality / variability pair
+        try:
+            self.md, self.md_error = read_model_description(str(unzip_dir)), None
+        except Exception as error:
+            self.md, self.md_error = None, " ".join(str(error).split())
+        self.variables = self._variable_elements()
+        self.types = self._type_elements()
+
+    def _variable_elements(self):
+        """[(element, type element, attributes)] in ModelVariables order; for FMI 2.0 the type
+        element is the child Real/Integer/..., for FMI 3.0 the variable element itself."""
+        variables = []
+        for element in self.root.find("ModelVariables"):
+            if not isinstance(element.tag, str):
+                continue  # a comment
+            if self.fmi3:
+                variables.append((element, element, element.tag))
+            else:
+                type_element = next(child for child in element if isinstance(child.tag, str)
+                                    and child.tag != "Annotations")
+                variables.append((element, type_element, type_element.tag))
+        return variables
+
+    def _type_elements(self):
+        """{declared type name: (SimpleType element, the element with its attributes)}."""
+        types = {}
+        for simple_type in self.root.findall("TypeDefinitions/*"):
+            if isinstance(simple_type.tag, str):
+                type_element = simple_type if self.fmi3 else next(
+                    (c for c in simple_type if isinstance(c.tag, str)), simple_type)
+                types[simple_type.get("name")] = (simple_type, type_element)
+        return types
+
+    def resolved(self, element, type_name):
+        """(causality, variability, initial as written or None) with the XSD defaults."""
+        causality = element.get("causality", "local")
+        default_variability = "continuous" if (not self.fmi3 or type_name in REAL_TYPES) else "discrete"
+        return causality, element.get("variability", default_variability), element.get("initial")
+
+
+def xsd_problems(unzip_dir):
+    import fmpy
+    tree = etree.parse(str(Path(unzip_dir) / "modelDescription.xml"))
+    version = tree.getroot().get("fmiVersion", "")
+    if version == "2.0":
+        schema_file = Path("fmi2") / "fmi2ModelDescription.xsd"
+    elif version.startswith("3."):
+        schema_file = Path("fmi3") / "fmi3ModelDescription.xsd"
+    else:
+        return [f"fmiVersion {version!r} is neither 2.0 nor 3.x"]
+    schema = etree.XMLSchema(file=str(Path(fmpy.__file__).parent / "schema" / schema_file))
+    if schema.validate(tree):
+        return []
+    return [f"line {error.line}: {error.message}" for error in schema.error_log]
+
+
+def fmpy_problems(fmu_path):
+    from fmpy.validation import validate_fmu
+    return [" ".join(problem.split()) for problem in validate_fmu(str(fmu_path))]
+
+
+# ------------------------------------------------------------------------------ the rules
+def variable_label(element):
+    return f"'{element.get('name')}' (line {element.sourceline})"
+
+
+def combination_problems(description):
+    problems = []
+    for element, type_element, type_name in description.variables:
+        causality, variability, initial = description.resolved(element, type_name)
+        label = variable_label(element)
+        if causality not in LEGAL_VARIABILITIES:
+            problems.append(f"{label}: causality '{causality}' is not an FMI {description.version} causality")
+            continue
+        if variability not in LEGAL_VARIABILITIES[causality]:
+            problems.append(f"{label}: causality '{causality}' with variability '{variability}' is not "
+                            f"allowed (allowed: {', '.join(LEGAL_VARIABILITIES[causality])})")
+            continue
+        if variability == "continuous" and type_name not in REAL_TYPES:
+            problems.append(f"{label}: a {type_name} cannot be continuous")
+        allowed, default = legal_initials(causality, variability, description.fmi3)
+        if initial is not None and initial not in allowed:
+            problems.append(f"{label}: initial '{initial}' is not allowed for causality '{causality}', "
+                            f"variability '{variability}'"
+                            + (f" (allowed: {', '.join(allowed)})" if allowed else " (it must be absent)"))
+            continue
+        resolved_initial = initial or default
+        has_start = type_element.get("start") is not None or any(
+            isinstance(child.tag, str) and child.tag == "Start" for child in type_element)
+        if (resolved_initial in ("exact", "approx") or causality == "input") and not has_start:
+            problems.append(f"{label}: initial '{resolved_initial}' requires a start value")
+        if (resolved_initial == "calculated" or causality == "independent") and has_start:
+            problems.append(f"{label}: a start value is not allowed with "
+                            + ("causality 'independent'" if causality == "independent"
+                               else "initial 'calculated'"))
+    return problems
+
+
+def unit_problems(description):
+    """Every unit and display unit used by a variable or a type definition is defined."""
+    units = {}
+    definitions = description.root.find("UnitDefinitions")
+    for unit in (definitions if definitions is not None else ()):
+        if isinstance(unit.tag, str):
+            units[unit.get("name")] = {d.get("name") for d in unit if isinstance(d.tag, str)
+                                       and d.tag == "DisplayUnit"}
+    problems = []
+    users = [(f"type '{name}' (line {simple_type.sourceline})", type_element)
+             for name, (simple_type, type_element) in description.types.items()]
+    users += [(variable_label(element), type_element)
+              for element, type_element, _ in description.variables]
+    for label, element in users:
+        unit, display_unit = element.get("unit"), element.get("displayUnit")
+        if unit is not None and unit not in units:
+            problems.append(f"{label}: unit '{unit}' is not in UnitDefinitions")
+        elif display_unit is not None and display_unit not in units.get(unit, set()):
+            problems.append(f"{label}: display unit '{display_unit}' is not defined for unit '{unit}'")
+    return problems
+
+
+def start_range_problems(description):
+    """Numeric start values inside [min, max] (the variable's own, else its declared type's)."""
+    problems = []
+    for element, type_element, type_name in description.variables:
+        start = type_element.get("start")
+        if start is None or type_name in ("Boolean", "String", "Binary", "Clock"):
+            continue
+        base = description.types.get(type_element.get("declaredType"), (None, None))[1]
+        bounds = {}
+        for bound in ("min", "max"):
+            text = type_element.get(bound)
+            if text is None and base is not None:
+                text = base.get(bound)
+            if text is not None:
+                bounds[bound] = float(text)
+        try:
+            values = [float(token) for token in start.split()]  # FMI 3.0 arrays: a list
+        except ValueError:
+            problems.append(f"{variable_label(element)}: start '{start}' is not a number")
+            continue
+        for value in values:
+            if "min" in bounds and value < bounds["min"] or "max" in bounds and value > bounds["max"]:
+                problems.append(f"{variable_label(element)}: start {value:g} is outside "
+                                f"[{bounds.get('min', '-inf')}, {bounds.get('max', 'inf')}]")
+    return problems
+
+
+def outputs_problems(description):
+    """ModelStructure's Outputs list each output exactly once (FMI 2.0: by ascending index),
+    with dependencies on knowns at communication points only (inputs, states, time)."""
+    outputs = [i for i, (element, _, type_name) in enumerate(description.variables, start=1)
+               if description.resolved(element, type_name)[0] == "output"]
+    listed = unknown_indices(description, "Outputs", "Output")
+    problems = list_problems(description, "Outputs", listed, outputs)
+    states = {i for i, _ in unknown_indices(description, "Derivatives", "ContinuousStateDerivative")}
+    for index, unknown in listed:
+        for dependency in dependency_indices(description, unknown):
+            element, _, type_name = description.variables[dependency - 1]
+            causality = description.resolved(element, type_name)[0]
+            if causality not in ("input", "independent") and dependency not in states:
+                problems.append(f"output {name_of(description, index)} (line {unknown.sourceline}) declares a "
+                                f"dependency on {name_of(description, dependency)}, causality '{causality}': "
+                                f"at a communication point an output depends only on inputs, states and time")
+    return problems
+
+
+def initial_unknowns_problems(description):
+    """InitialUnknowns: exactly the outputs with initial approx or calculated, the calculated
+    parameters and the states and derivatives with initial approx or calculated (FMI 2.0:
+    ordered by index), each depending on knowns in initialization mode only: inputs, the
+    independent variable and variables with initial exact."""
+    resolved = []
+    for element, _, type_name in description.variables:
+        causality, variability, initial = description.resolved(element, type_name)
+        initial = initial or legal_initials(causality, variability, description.fmi3)[1]
+        resolved.append((causality, initial, element.get("clocks") is not None))
+    derivatives = unknown_indices(description, "Derivatives", "ContinuousStateDerivative")
+    continuous = {i for i, _ in derivatives}
+    for index, _ in derivatives:  # the state whose derivative it is
+        derivative_of = description.variables[index - 1][1].get("derivative")
+        if derivative_of is not None:
+            continuous.add(int(derivative_of) if not description.fmi3 else
+                           position_of_reference(description, int(derivative_of)))
+    expected = [i for i, (causality, initial, clocked) in enumerate(resolved, start=1)
+                if (causality == "output" and initial in ("approx", "calculated") and not clocked)
+                or causality == "calculatedParameter"
+                or (i in continuous and initial in ("approx", "calculated"))]
+    listed = unknown_indices(description, "InitialUnknowns", "InitialUnknown")
+    problems = list_problems(description, "InitialUnknowns", listed, expected)
+    for index, unknown in listed:
+        for dependency in dependency_indices(description, unknown):
+            causality, initial, _ = resolved[dependency - 1]
+            if causality not in ("input", "independent") and initial != "exact":
+                problems.append(f"initial unknown {name_of(description, index)} (line {unknown.sourceline}) "
+                                f"depends on {name_of(description, dependency)}, which is not known in "
+                                f"initialization mode (causality '{causality}', initial '{initial}')")
+    return problems
+
+
+# ------------------------------------------------------------------------------ ModelStructure
+def unknown_indices(description, fmi2_list, fmi3_element):
+    """[(1-based ModelVariables position, Unknown element)] of one ModelStructure list."""
+    structure = description.root.find("ModelStructure")
+    if structure is None:
+        return []
+    if description.fmi3:
+        return [(position_of_reference(description, int(e.get("valueReference"))), e)
+                for e in structure.findall(fmi3_element)]
+    container = structure.find(fmi2_list)
+    return [] if container is None else [(int(e.get("index")), e) for e in container.findall("Unknown")]
+
+
+def dependency_indices(description, unknown):
+    text = unknown.get("dependencies")
+    if not text:
+        return []
+    numbers = [int(token) for token in text.split()]
+    if description.fmi3:
+        return [position_of_reference(description, number) for number in numbers]
+    return numbers
+
+
+def position_of_reference(description, reference):
+    """1-based position in ModelVariables of the variable with ``reference`` (FMI 3.0)."""
+    for position, (element, _, _) in enumerate(description.variables, start=1):
+        if int(element.get("valueReference")) == reference:
+            return position
+    raise ValueError(f"no variable has value reference {reference}")
+
+
+def name_of(description, index):
+    if not 1 <= index <= len(description.variables):
+        return f"#{index} (no such variable)"
+    return f"'{description.variables[index - 1][0].get('name')}'"
+
+
+def list_problems(description, list_name, listed, expected):
+    problems = []
+    indices = [index for index, _ in listed]
+    missing = [i for i in expected if i not in indices]
+    extra = [i for i in dict.fromkeys(indices) if i not in expected]
+    duplicated = [i for i in dict.fromkeys(indices) if indices.count(i) > 1]
+    if missing:
+        problems.append(f"{list_name} lacks {', '.join(name_of(description, i) for i in missing)}")
+    if extra:
+        problems.append(f"{list_name} must not list {', '.join(name_of(description, i) for i in extra)}")
+    if duplicated:
+        problems.append(f"{list_name} lists {', '.join(name_of(description, i) for i in duplicated)} more than once")
+    if not description.fmi3 and indices != sorted(indices):
+        problems.append(f"{list_name} is not ordered by index: {' '.join(map(str, indices))}")
+    return problems
+
+
+#: name -> function of a Description, in the report's order (the XSD and fmpy come first).
+RULES = {
+    "InitialUnknowns": initial_unknowns_problems,
+    "Outputs": outputs_problems,
+    "units": unit_problems,
+    "start values in range": start_range_problems,
+    "causality/variability/initial": combination_problems,
+}

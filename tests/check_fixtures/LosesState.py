@@ -1,0 +1,11 @@
+"""Check fixture: the FMU state leaves out the lag's state x, so restoring it loses x."""
+
+from lag_fixture import LagFixture
+
+
+class LosesState(LagFixture):
+    def internal_state(self):
+        return {}
+
+    def restore_internal_state(self, state):
+        pass

@@ -1,0 +1,259 @@
+"""`orchestrate check` (issue 6): every FMU the project builds passes with no finding, and
+each deliberately broken fixture FMU (tests/check_fixtures) is caught by the right check
+with a message that says what is wrong.
+
+Behaviour checks run with a generous time limit (the machine is shared, and a slow check
+must not look like a hang), except for the fixture that hangs on purpose.
+"""
+
+import json
+import subprocess
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+
+import fmpy
+import pytest
+
+from orchestrate.check import check_fmu, format_report, run_check
+
+FIXTURES = Path(__file__).resolve().parent / "check_fixtures"
+GENEROUS_TIME_LIMIT = 600.0
+HANG_TIME_LIMIT = 5.0
+PYTHON_FIXTURES = ("MissingInitialUnknown", "WrongDependency", "Nondeterministic", "LosesState",
+                   "AcceptsNaN")
+#: C fixture FMU name -> (source, the BROKEN_* macro compiled in, or None for the correct one)
+C_FIXTURES = {
+    "Lag2": ("Lag2", None),
+    "Lag3": ("Lag3", None),
+    "Lag2_segfault": ("Lag2", "BROKEN_SEGFAULT_IN_DO_STEP"),
+    "Lag2_endless": ("Lag2", "BROKEN_ENDLESS_DO_STEP"),
+    "Lag2_missing_exports": ("Lag2", "BROKEN_MISSING_EXPORTS"),
+}
+
+
+def build_c_fixture(name, dest_dir):
+    """Compile C fixture ``name`` with gcc into ``dest_dir``/<name>.fmu (FMI 3.0 fixtures get
+    fmi3Error stubs for the functions they do not define, from the C test FMUs' helper)."""
+    source, broken = C_FIXTURES[name]
+    fmi3 = source.endswith("3")
+    with tempfile.TemporaryDirectory() as scratch:
+        sources = [str(FIXTURES / f"{source}.c")]
+        if fmi3:
+            sys.path.insert(0, str(Path(__file__).resolve().parent / "fmus" / "c"))
+            from c_fmus import fmi3_stubs
+            stubs = Path(scratch) / "stubs.c"
+            stubs.write_text(fmi3_stubs((FIXTURES / f"{source}.c").read_text()))
+            sources.append(str(stubs))
+        library = Path(scratch) / f"{source}.so"
+        headers = Path(fmpy.__file__).parent / "c-code"
+        macros = [f"-D{broken}"] if broken else []
+        subprocess.run(["gcc", "-shared", "-fPIC", "-O1", f"-I{headers}", *macros, *sources, "-lm",
+                        "-o", str(library)], check=True)
+        target = Path(dest_dir) / f"{name}.fmu"
+        with zipfile.ZipFile(target, "w") as fmu:
+            fmu.write(FIXTURES / f"{source}.xml", "modelDescription.xml")
+            platform = fmpy.platform_tuple if fmi3 else fmpy.platform
+            fmu.write(library, f"binaries/{platform}/{source}.so")
+    return target
+
+
+@pytest.fixture(scope="module")
+def fixture_fmus(tmp_path_factory):
+    """{name: path} of every check fixture, built for this module."""
+    from orchestrate.build import build_python_fmu
+    folder = tmp_path_factory.mktemp("check_fixtures")
+    fmus = {name: build_python_fmu(FIXTURES / f"{name}.py", folder, [FIXTURES / "lag_fixture.py"])
+            for name in PYTHON_FIXTURES}
+    fmus.update({name: build_c_fixture(name, folder) for name in C_FIXTURES})
+    return fmus
+
+
+def statuses(report):
+    return {check["name"]: check["status"] for check in report["checks"]}
+
+
+def detail(report, name):
+    return next(check["detail"] for check in report["checks"] if check["name"] == name)
+
+
+def failed_checks(report):
+    return [check["name"] for check in report["checks"] if check["status"] == "fail"]
+
+
+# ------------------------------------------------------------------------------ the project's FMUs
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["AuvPlant", "SpController", "BacksteppingController"])
+def test_project_python_fmu_passes_every_check(project_fmus, name):
+    if name not in project_fmus:
+        pytest.skip(f"{name} is not built yet")
+    report = check_fmu(project_fmus[name], GENEROUS_TIME_LIMIT)
+    assert report["failed"] == 0, format_report(report)
+    assert "skip" not in statuses(report).values(), format_report(report)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_project_native_fmus_pass_every_check(tmp_path, fmi_version):
+    native_build = pytest.importorskip("orchestrate.native_build")
+    built = native_build.build_native_fmus(tmp_path, fmi_versions=(fmi_version,))
+    assert built, "native_build built no FMUs"
+    reports = [check_fmu(path, GENEROUS_TIME_LIMIT) for path in built.values()]
+    assert sum(report["failed"] for report in reports) == 0, "\n".join(map(format_report, reports))
+
+
+@pytest.mark.parametrize("name", ["Lag2", "Lag3"])
+def test_correct_c_fixtures_pass_every_check(fixture_fmus, name):
+    """The C fixtures without a BROKEN_ macro are correct FMI 2.0 / 3.0 FMUs: this is what
+    shows that the broken variants fail for their defect alone."""
+    report = check_fmu(fixture_fmus[name], GENEROUS_TIME_LIMIT)
+    assert report["failed"] == 0, format_report(report)
+    assert report["fmiVersion"] == ("3.0" if name == "Lag3" else "2.0")
+
+
+# ------------------------------------------------------------------------------ broken fixtures
+def test_missing_initial_unknown_is_named(fixture_fmus):
+    report = check_fmu(fixture_fmus["MissingInitialUnknown"], GENEROUS_TIME_LIMIT, only=[])
+    assert statuses(report)["InitialUnknowns"] == "fail", format_report(report)
+    assert detail(report, "InitialUnknowns") == "InitialUnknowns lacks 'y'"
+
+
+def test_wrong_dependency_declaration_is_observed(fixture_fmus):
+    report = check_fmu(fixture_fmus["WrongDependency"], GENEROUS_TIME_LIMIT)
+    assert failed_checks(report) == ["dependencies"], format_report(report)
+    message = detail(report, "dependencies")
+    assert "'y' changes with input 'u'" in message and "declare no dependency" in message
+
+
+def test_segfault_in_do_step_is_a_finding_not_the_end(fixture_fmus):
+    report = check_fmu(fixture_fmus["Lag2_segfault"], GENEROUS_TIME_LIMIT)
+    message = detail(report, "call sequence")
+    assert statuses(report)["call sequence"] == "fail"
+    assert "crashed" in message and "SIGSEGV" in message, message
+    # the checker survived: the checks that take no step still ran and passed
+    assert statuses(report)["illegal call sequence"] == "pass", format_report(report)
+    assert statuses(report)["binary exports"] == "pass"
+
+
+def test_endless_loop_in_do_step_hits_the_time_limit(fixture_fmus):
+    report = check_fmu(fixture_fmus["Lag2_endless"], HANG_TIME_LIMIT,
+                       only=["call sequence", "illegal call sequence"])
+    message = detail(report, "call sequence")
+    assert statuses(report)["call sequence"] == "fail"
+    assert f"did not finish within the time limit of {HANG_TIME_LIMIT:g} s" in message, message
+    assert statuses(report)["illegal call sequence"] == "pass", format_report(report)
+
+
+def test_missing_exports_are_listed(fixture_fmus):
+    report = check_fmu(fixture_fmus["Lag2_missing_exports"], GENEROUS_TIME_LIMIT)
+    assert failed_checks(report) == ["binary exports"], format_report(report)
+    assert detail(report, "binary exports").endswith(
+        "does not export 2 required functions: fmi2Reset, fmi2CancelStep")
+    assert set(statuses(report)[name] for name in ("call sequence", "reset")) == {"skip"}
+
+
+def test_nondeterministic_output_is_caught(fixture_fmus):
+    report = check_fmu(fixture_fmus["Nondeterministic"], GENEROUS_TIME_LIMIT,
+                       only=["call sequence", "determinism"])
+    assert failed_checks(report) == ["determinism"], format_report(report)
+    message = detail(report, "determinism")
+    assert message.startswith("two runs with the same inputs differ: output 'x' at t = 0.01 s"), message
+
+
+def test_state_round_trip_that_loses_state_is_caught(fixture_fmus):
+    report = check_fmu(fixture_fmus["LosesState"], GENEROUS_TIME_LIMIT,
+                       only=["get/set FMU state", "serialized FMU state", "reset"])
+    assert failed_checks(report) == ["get/set FMU state", "serialized FMU state"], format_report(report)
+    assert "does not restore the run" in detail(report, "get/set FMU state")
+    assert "output 'x' at t = 1 s" in detail(report, "get/set FMU state")
+
+
+def test_nan_accepted_silently_is_caught(fixture_fmus):
+    report = check_fmu(fixture_fmus["AcceptsNaN"], GENEROUS_TIME_LIMIT, only=["NaN inputs"])
+    assert failed_checks(report) == ["NaN inputs"], format_report(report)
+    assert detail(report, "NaN inputs") == (
+        "input 'u' = NaN at t = 0.03 s was accepted silently: the set call and the next doStep "
+        "returned ok")
+
+
+# ------------------------------------------------------------------------------ report and CLI
+def test_json_report_and_exit_code_count_failed_checks(fixture_fmus, tmp_path):
+    report_file = tmp_path / "report.json"
+    with open(tmp_path / "report.txt", "w") as text:
+        failed = run_check([fixture_fmus["WrongDependency"], fixture_fmus["Lag2_missing_exports"],
+                            tmp_path / "missing.fmu"], report_file, GENEROUS_TIME_LIMIT,
+                           only=["dependencies"], out=text)
+    document = json.loads(report_file.read_text())
+    assert failed == document["failed"] == 3  # dependencies, binary exports, unreadable FMU
+    assert [report["failed"] for report in document["fmus"]] == [1, 1, 1]
+    first = document["fmus"][0]
+    assert first["model"] == "WrongDependency" and first["fmiVersion"] == "2.0"
+    check = next(c for c in first["checks"] if c["name"] == "dependencies")
+    assert set(check) == {"name", "kind", "status", "detail", "info", "seconds"}
+    assert check["kind"] == "behaviour" and check["status"] == "fail"
+    assert document["fmus"][2]["checks"][0]["name"] == "readable FMU"
+    text = (tmp_path / "report.txt").read_text()
+    assert "FAIL  dependencies" in text and "3 FMUs, 3 failed checks" in text
+
+
+def test_command_line_exit_code_is_the_number_of_failed_checks(fixture_fmus, tmp_path):
+    completed = subprocess.run(
+        [sys.executable, "-m", "orchestrate.cli", "check", str(fixture_fmus["MissingInitialUnknown"])],
+        capture_output=True, text=True, timeout=GENEROUS_TIME_LIMIT)
+    # InitialUnknowns, and fmpy's validate_fmu, which checks the set of InitialUnknowns too
+    assert completed.returncode == 2, completed.stdout + completed.stderr
+    assert "FAIL  InitialUnknowns: InitialUnknowns lacks 'y'" in completed.stdout
+
+
+# ------------------------------------------------------------------------------ static rules
+def lag2_description(tmp_path, *replacements):
+    """check_static's Description of Lag2.xml with (old, new) text replacements applied."""
+    from orchestrate.check_static import Description
+    text = (FIXTURES / "Lag2.xml").read_text()
+    for old, new in replacements:
+        assert old in text, old
+        text = text.replace(old, new)
+    (tmp_path / "modelDescription.xml").write_text(text)
+    return Description(tmp_path)
+
+
+def test_static_rules_pass_on_the_correct_description(tmp_path):
+    from orchestrate.check_static import RULES, xsd_problems
+    description = lag2_description(tmp_path)
+    assert xsd_problems(tmp_path) == []
+    assert {name: rule(description) for name, rule in RULES.items()} == {name: [] for name in RULES}
+
+
+def test_initial_unknowns_out_of_order_and_on_unknowns_are_findings(tmp_path):
+    from orchestrate.check_static import initial_unknowns_problems
+    description = lag2_description(tmp_path, (
+        '<Unknown index="3" dependencies="5"/>\n      <Unknown index="4" dependencies="1 2 5"/>',
+        '<Unknown index="4" dependencies="1 3"/>\n      <Unknown index="3" dependencies="5"/>'))
+    assert initial_unknowns_problems(description) == [
+        "InitialUnknowns is not ordered by index: 4 3",
+        "initial unknown 'y' (line 37) depends on 'x', which is not known in initialization mode "
+        "(causality 'output', initial 'calculated')"]
+
+
+def test_outputs_must_list_exactly_the_outputs(tmp_path):
+    from orchestrate.check_static import outputs_problems
+    description = lag2_description(tmp_path, ('<Unknown index="3" dependencies=""/>',
+                                              '<Unknown index="1" dependencies=""/>'))
+    assert outputs_problems(description) == ["Outputs lacks 'x'", "Outputs must not list 'k'"]
+
+
+def test_units_ranges_and_the_causality_table_read_as_written(tmp_path):
+    from orchestrate.check_static import combination_problems, start_range_problems, unit_problems
+    description = lag2_description(
+        tmp_path, ('<Real start="0.3" unit="s" min="0.001"/>', '<Real start="0" unit="ms" min="0.001"/>'),
+        ('causality="input" variability="continuous"', 'causality="input" variability="continuous" initial="exact"'),
+        ('causality="parameter" variability="fixed">\n      <Real start="0.5"/>',
+         'causality="parameter" variability="continuous">\n      <Real start="0.5"/>'))
+    assert unit_problems(description) == ["'T' (line 27): unit 'ms' is not in UnitDefinitions"]
+    assert start_range_problems(description) == ["'T' (line 27): start 0 is outside [0.001, inf]"]
+    assert combination_problems(description) == [
+        "'u' (line 15): initial 'exact' is not allowed for causality 'input', variability "
+        "'continuous' (it must be absent)",
+        "'x0' (line 24): causality 'parameter' with variability 'continuous' is not allowed "
+        "(allowed: fixed, tunable)"]

@@ -26,6 +26,7 @@ import copy
 import hashlib
 import importlib.util
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -329,6 +330,19 @@ def _xml_bytes(root):
 
 
 # ------------------------------------------------------------------ compile and pack
+def included_files(file_names):
+    """``file_names`` and the fmu_src/c headers they include, transitively (the generated and
+    FMI headers are not in fmu_src/c and are added apart)."""
+    found, pending = [], list(file_names)
+    while pending:
+        name = pending.pop()
+        if name in found or not (C_SOURCES / name).is_file():
+            continue
+        found.append(name)
+        pending += re.findall(r'^#include "([^"]+)"', (C_SOURCES / name).read_text(), re.MULTILINE)
+    return sorted(found)
+
+
 def fmi_header_dir():
     import fmpy
     return Path(fmpy.__file__).parent / "c-code"
@@ -374,9 +388,9 @@ def build_native_fmu(name, fmi_version, dest_dir=FMU_DIR):
         root = Path(scratch) / identifier
         sources = root / "sources"
         sources.mkdir(parents=True)
-        for path in C_SOURCES.glob("*.h"):
-            shutil.copy(path, sources / path.name)
-        for file_name in (*model.core_sources, *model.model_sources, "fmi_common.c", f"fmi{fmi_version}_wrapper.c"):
+        hand_written = (*model.core_sources, *model.model_sources, "fmi_common.c", f"fmi{fmi_version}_wrapper.c",
+                        model.internal_header, "variable_table.h")
+        for file_name in included_files(hand_written):
             shutil.copy(C_SOURCES / file_name, sources / file_name)
         for header in FMI_HEADERS[fmi_version]:
             shutil.copy(fmi_header_dir() / header, sources / header)

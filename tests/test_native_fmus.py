@@ -284,6 +284,24 @@ def test_native_fmus_give_the_python_outputs_at_every_communication_point(
     assert not any(status for driver in (plant, control) for status in driver.statuses)
 
 
+@pytest.mark.parametrize("fmi_version", FMI_VERSIONS)
+def test_a_varying_communication_step_gives_the_python_plant_outputs(project_fmus, native_fmus, fmi_version):
+    """Steps that cut noise slots anywhere (canHandleVariableCommunicationStepSize)."""
+    runs = []
+    for fmu in (project_fmus["AuvPlant"], native(native_fmus, "AuvPlant", fmi_version)):
+        plant = Driver(fmu, "plant").initialize()
+        time, outputs = 0.0, []
+        for step in (0.013, 0.05, 0.0371, 0.1, 0.0029, 1.234, 0.25):
+            plant.set("tau_q", 3.0 * math.sin(time))
+            plant.set("tau_r", -2.0)
+            plant.do_step(time, step)
+            time += step
+            outputs.append(plant.get(*plant.outputs))
+        assert not any(plant.statuses)
+        runs.append(np.array(outputs))
+    assert np.max(np.abs(runs[1] - runs[0]) / np.maximum(np.max(np.abs(runs[0]), axis=0), 1e-300)) <= RELATIVE_TOLERANCE
+
+
 # ------------------------------------------------------------------ modelDescription
 def model_description_xml(fmu_path, member="modelDescription.xml"):
     with zipfile.ZipFile(fmu_path) as archive:

@@ -4,11 +4,11 @@ description in ``ssp/auv_systems.py`` and the project's FMUs."""
 import importlib.util
 from pathlib import Path
 
-from .build import BUILD_DIR, FMU_DIR, PROJECT_FMUS, REPOSITORY
+from .build import FMU_DIR, PROJECT_FMUS, REPOSITORY, build_project_fmus
 from .errors import OrchestrateError
+from .ssp_pack import SSP_DIR
 from .ssp_write import write_ssp
 
-SSP_DIR = BUILD_DIR / "ssp"
 SYSTEMS_SOURCE = REPOSITORY / "ssp" / "auv_systems.py"
 #: What the archives are written from, besides the FMUs: a newer one means rewrite.
 DESCRIPTION_SOURCES = (SYSTEMS_SOURCE, REPOSITORY / "fmu_src" / "auv_core" / "parameters.py",
@@ -42,7 +42,6 @@ def build_auv_ssps(names=None, rebuild=False, fmu_dir=FMU_DIR, ssp_dir=SSP_DIR):
     """Write build/ssp/<name>.ssp for the AUV systems ``names`` (default: all), building
     first the FMUs they need (all of them if ``rebuild``, else the missing ones); an archive
     is written again when missing, older than its sources, or on ``rebuild``. {name: path}"""
-    from .build import build_project_fmus
     fmu_dir, ssp_dir = Path(fmu_dir), Path(ssp_dir)
     systems = auv_systems()
     names = list(systems.VARIANTS) if names is None else list(names)

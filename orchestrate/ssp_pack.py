@@ -1,20 +1,16 @@
 """Pack an SSD and its FMUs into an .ssp archive (SystemStructure.ssd at the root, FMUs
-under resources/), and the project's default system."""
+under resources/), and build the project's default system."""
 
 import os
 import tempfile
 import zipfile
 from pathlib import Path
 
-
-from .build import BUILD_DIR, FMU_DIR, REPOSITORY
+from .build import BUILD_DIR
 from .errors import OrchestrateError
 from .ssp_reader import NS, SSD_NAME, parse_xml
 
 SSP_DIR = BUILD_DIR / "ssp"
-#: The default system: SSD source -> archive.
-DEFAULT_SSD = REPOSITORY / "ssp" / "auv_sp.ssd"
-DEFAULT_SSP = SSP_DIR / "auv_sp.ssp"
 
 
 def fmu_sources(ssd_path):
@@ -58,21 +54,8 @@ def write_archive(target, members):
 
 
 def build_default_system(rebuild=False):
-    """Build the FMUs the default system needs (all of them if ``rebuild``, else only the
-    missing ones) and pack build/ssp/auv_sp.ssp; returns its path."""
-    from .build import PROJECT_FMUS, build_project_fmus
-    needed = [Path(s).stem for s in fmu_sources(DEFAULT_SSD)]
-    unknown = [name for name in needed if name not in PROJECT_FMUS]
-    if unknown:
-        raise OrchestrateError(f"{DEFAULT_SSD}: no build recipe for {', '.join(unknown)}")
-    if rebuild:
-        build_project_fmus(FMU_DIR)
-    else:
-        missing = [name for name in needed if not (FMU_DIR / f"{name}.fmu").is_file()]
-        if missing:
-            build_project_fmus(FMU_DIR, names=missing)
-    sources = [DEFAULT_SSD] + [FMU_DIR / f"{name}.fmu" for name in needed]
-    if rebuild or not DEFAULT_SSP.is_file() or \
-            DEFAULT_SSP.stat().st_mtime < max(p.stat().st_mtime for p in sources):
-        pack_ssp(DEFAULT_SSD, FMU_DIR, DEFAULT_SSP)
-    return DEFAULT_SSP
+    """Build what the default system needs (its FMUs, if missing or ``rebuild``) and write
+    build/ssp/auv_sp.ssp from ssp/auv_systems.py (orchestrate.auv_ssp); returns its path."""
+    from .auv_ssp import auv_systems, build_auv_ssps
+    default = auv_systems().DEFAULT_SYSTEM
+    return build_auv_ssps([default], rebuild=rebuild)[default]

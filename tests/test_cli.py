@@ -4,7 +4,6 @@ import json
 import math
 import os
 import re
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -13,9 +12,9 @@ import numpy as np
 import pytest
 
 from conftest import REPOSITORY, parameter_bindings_xml, write_ssd
+from orchestrate.auv_ssp import write_auv_ssp
 from orchestrate.cli import main
 from orchestrate.results import read_results
-from orchestrate.ssp_pack import pack_ssp
 
 GAIN = [("u", "input"), ("y", "output")]
 FAILING = [("y", "output", "s")]
@@ -174,14 +173,10 @@ def test_info_describes_fmu_and_system(capsys, good_system, toy_fmus):
 def test_auv_system_writes_results_four_figures_and_error_summary(capsys, tmp_path, project_fmus):
     if not {"AuvPlant", "SpController"} <= set(project_fmus):
         pytest.skip("the AUV FMUs are not built")
-    fmu_dir = tmp_path / "fmus"
-    fmu_dir.mkdir()
-    for name in ("AuvPlant", "SpController"):
-        shutil.copy(project_fmus[name], fmu_dir)
-    ssp = pack_ssp(REPOSITORY / "ssp" / "auv_sp.ssd", fmu_dir, tmp_path / "auv_sp.ssp")
+    ssp = write_auv_ssp("auv_sp", project_fmus, tmp_path / "auv_sp.ssp")
     with zipfile.ZipFile(ssp) as archive:
-        assert sorted(archive.namelist()) == ["SystemStructure.ssd", "resources/AuvPlant.fmu",
-                                              "resources/SpController.fmu"]
+        assert {"SystemStructure.ssd", "resources/AuvPlant.fmu", "resources/SpController.fmu"} <= \
+            set(archive.namelist())
     output = tmp_path / "out"
     code, out, err = run_cli(capsys, "run", ssp, "--stop-time", "3", "--output", output)
     assert code == 0, err

@@ -71,7 +71,8 @@ def argument_parser():
     plot.add_argument("--output", metavar="PNG", help="default: <results>_<VAR>.png beside the results")
     plot.set_defaults(command=plot_command)
 
-    build = commands.add_parser("build", help="build the project's FMUs and pack build/ssp/auv_sp.ssp")
+    build = commands.add_parser("build", help="build the project's FMUs and pack build/ssp/auv_sp.ssp; "
+                                "also the native (C) FMUs and their SSPs, build/ssp/auv_sp_native.ssp, auv_sp_fmi3.ssp")
     build.set_defaults(command=build_command)
 
     add_check_command(commands)
@@ -288,8 +289,13 @@ def plot_command(arguments):
 
 
 def build_command(arguments):
+    from .native_build import build_native_fmus, build_native_ssps
     from .ssp_pack import build_default_system
     print(build_default_system(rebuild=True))
+    for path in build_native_fmus().values():
+        print(path)
+    for path in build_native_ssps().values():
+        print(path)
     return EXIT_OK
 
 

@@ -39,6 +39,7 @@ from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 from .build import FMU_DIR, FMU_SOURCES, PROJECT_FMUS, REPOSITORY
+from .errors import OrchestrateError
 
 C_SOURCES = FMU_SOURCES / "c"
 FMI_VERSIONS = (2, 3)
@@ -56,8 +57,13 @@ C_TYPES = {"Real": "double", "Integer": "int32_t", "Boolean": "bool"}
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
 
 
-class NativeBuildError(RuntimeError):
-    """The C compiler failed or warned, or a model is not buildable."""
+class NativeBuildError(OrchestrateError):
+    """The C compiler failed or warned, or a model is not buildable. One line; the
+    compiler's full output is in ``diagnostics``."""
+
+    def __init__(self, message, diagnostics=""):
+        super().__init__(message)
+        self.diagnostics = diagnostics
 
 
 @dataclass(frozen=True)
@@ -362,9 +368,15 @@ def compile_shared_library(sources_dir, c_files, output):
     command = [compiler(), *COMPILER_FLAGS, "-I", str(sources_dir),
                *(str(sources_dir / name) for name in c_files), "-o", str(output), *LINKER_FLAGS,
                *(f"-l{library}" for library in LIBRARIES)]
-    result = subprocess.run(command, capture_output=True, text=True)
+    try:
+        result = subprocess.run(command, capture_output=True, text=True)
+    except FileNotFoundError:
+        raise NativeBuildError(f"no C compiler '{command[0]}' to build {output.name}: install one or set CC") from None
     if result.returncode != 0 or result.stderr.strip():
-        raise NativeBuildError(f"{' '.join(command)}\n{result.stderr}")
+        diagnostics = [line for line in result.stderr.splitlines() if line.strip()]
+        raise NativeBuildError(f"{output.name}: {command[0]} {'failed' if result.returncode else 'warned'} "
+                               f"({len(diagnostics)} lines, the first: {diagnostics[0] if diagnostics else ''})",
+                               f"{' '.join(command)}\n{result.stderr}")
 
 
 def build_native_fmu(name, fmi_version, dest_dir=FMU_DIR):

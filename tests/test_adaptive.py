@@ -2,25 +2,20 @@
 through FMU state, error control within the step bounds."""
 
 import json
-import shutil
 
 import numpy as np
 import pytest
 
-from conftest import REPOSITORY
 from fmpy_loop import MEASURED, Instance
+from orchestrate.auv_ssp import write_auv_ssp
 from orchestrate.cli import main
 from orchestrate.reference import reference_closed_loop
 from orchestrate.results import read_results
-from orchestrate.ssp_pack import pack_ssp
 
 
 @pytest.fixture(scope="module")
 def auv_sp(project_fmus, tmp_path_factory):
-    folder = tmp_path_factory.mktemp("adaptive")
-    for name in ("AuvPlant", "SpController"):
-        shutil.copy(project_fmus[name], folder)
-    return pack_ssp(REPOSITORY / "ssp" / "auv_sp.ssd", folder, folder / "auv_sp.ssp")
+    return write_auv_ssp("auv_sp", project_fmus, tmp_path_factory.mktemp("adaptive") / "auv_sp.ssp")
 
 
 def run_adaptive(ssp, output, *options):

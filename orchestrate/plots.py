@@ -9,7 +9,12 @@ from .errors import OrchestrateError
 
 #: Variables an AUV path-following result must have for the paper's figures.
 AUV_VARIABLES = ("x", "y", "z", "psi", "v", "w", "q", "r", "e_v", "e_h", "theta_e", "psi_e",
-                 "tau_q", "tau_r", "tau_q2", "tau_r2", "d_q", "d_r")
+                 "tau_q", "tau_r", "d_q", "d_r")
+#: A controller's disturbance estimate per axis: (variable, sign, label); the SP controller's
+#: is -tau_2 (its ESO), the backstepping controller's d_estimate.
+DISTURBANCE_ESTIMATES = {axis: ((f"tau_{axis}2", -1.0, f"-tau_{axis}2 (ESO estimate)"),
+                                (f"d_{axis}_estimate", 1.0, f"d_{axis}_estimate"))
+                         for axis in ("q", "r")}
 AUV_FIGURES = ("path.png", "errors_velocities.png", "torques.png", "disturbances.png")
 
 
@@ -39,7 +44,18 @@ def series(columns, data, name):
 
 
 def is_auv_result(columns):
-    return all(column_index(columns, name) is not None for name in AUV_VARIABLES)
+    return all(column_index(columns, name) is not None for name in AUV_VARIABLES) and \
+        all(disturbance_estimate(columns, None, axis) is not None for axis in DISTURBANCE_ESTIMATES)
+
+
+def disturbance_estimate(columns, data, axis):
+    """(values, label) of the controller's estimate of d_``axis``, None if it has none
+    (values None when ``data`` is)."""
+    for name, sign, label in DISTURBANCE_ESTIMATES[axis]:
+        i = column_index(columns, name)
+        if i is not None:
+            return (None if data is None else sign * data[:, i]), label
+    return None
 
 
 def path_point(columns, data):
@@ -108,9 +124,10 @@ def auv_figures(columns, data, folder):
     written.append(save(figure, folder / AUV_FIGURES[2]))
 
     figure, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    for row, (disturbance, estimate) in enumerate((("d_q", "tau_q2"), ("d_r", "tau_r2"))):
-        axes[row].plot(t, get(disturbance), linewidth=1, label=f"{disturbance} (applied)")
-        axes[row].plot(t, -get(estimate), "--", linewidth=1, label=f"-{estimate} (estimate)")
+    for row, axis in enumerate(DISTURBANCE_ESTIMATES):
+        estimate, label = disturbance_estimate(columns, data, axis)
+        axes[row].plot(t, get(f"d_{axis}"), linewidth=1, label=f"d_{axis} (applied)")
+        axes[row].plot(t, estimate, "--", linewidth=1, label=label)
         axes[row].set_ylabel("[N m]")
         axes[row].grid(True, alpha=0.3)
         axes[row].legend(fontsize=8)
@@ -118,6 +135,32 @@ def auv_figures(columns, data, folder):
     axes[1].set_xlabel("t [s]")
     written.append(save(figure, folder / AUV_FIGURES[3]))
     return written
+
+
+def controller_comparison(runs, target):
+    """One figure of several AUV runs overlaid, e.g. two controllers on the same disturbance
+    realization: e_v, e_h, tau_q, tau_r and the disturbance estimates' errors against time.
+    ``runs``: {label: (columns, data)}."""
+    plt = pyplot()
+    figure, axes = plt.subplots(3, 2, figsize=(12, 8.5), sharex=True)
+    for label, (columns, data) in runs.items():
+        t = data[:, 0]
+        panels = [(name, series(columns, data, name), unit)
+                  for name, unit in (("e_v", "m"), ("e_h", "m"), ("tau_q", "N m"), ("tau_r", "N m"))]
+        for axis in DISTURBANCE_ESTIMATES:
+            estimate = disturbance_estimate(columns, data, axis)
+            if estimate is not None:
+                panels.append((f"estimate - d_{axis}", estimate[0] - series(columns, data, f"d_{axis}"),
+                               "N m"))
+        for panel, (name, values, unit) in zip(axes.flat, panels):
+            panel.plot(t, values, linewidth=0.8, label=label)
+            panel.set_ylabel(f"{name} [{unit}]")
+    for panel in axes.flat:
+        panel.grid(True, alpha=0.3)
+        panel.legend(fontsize=7)
+    for column in range(2):
+        axes[2, column].set_xlabel("t [s]")
+    return save(figure, target)
 
 
 def time_plot(columns, data, names, target):

@@ -7,7 +7,7 @@ from pythonfmu import DefaultExperiment
 from auv_core.backstepping import backstepping_torques
 from auv_core.parameters import BACKSTEPPING_GAINS
 from fmi_wrapper import Variable, parameter_variables
-from path_controller import ERROR_OUTPUTS, PathFollowingController, common_variables
+from path_controller import ERROR_OUTPUTS, PathFollowingController, common_variables, torque_outputs
 
 #: tau_q uses every measured input but r; tau_r every one but z, and q through the derivative
 #: of the virtual yaw rate r_d = cos(theta) (...), whose theta' is q.
@@ -25,10 +25,7 @@ class BacksteppingController(PathFollowingController):
     variables = (
         *common_variables(),
         *parameter_variables(BACKSTEPPING_GAINS),
-        Variable("tau_q", "output", unit="N.m", description="pitch control torque",
-                 depends_on=TORQUE_DEPENDENCIES["tau_q"]),
-        Variable("tau_r", "output", unit="N.m", description="yaw control torque",
-                 depends_on=TORQUE_DEPENDENCIES["tau_r"]),
+        *torque_outputs(TORQUE_DEPENDENCIES),
         *ERROR_OUTPUTS,
         # The estimates are integrator states: no input feeds through to them.
         Variable("d_q_estimate", "output", unit="N.m",

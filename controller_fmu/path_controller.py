@@ -53,12 +53,13 @@ def common_variables():
     )
 
 
-def torque_outputs():
+def torque_outputs(dependencies=TORQUE_DEPENDENCIES):
+    """tau_q, tau_r, feeding through the inputs ``dependencies`` lists for each."""
     return (
         Variable("tau_q", "output", unit="N.m", description="pitch control torque",
-                 depends_on=TORQUE_DEPENDENCIES["tau_q"]),
+                 depends_on=dependencies["tau_q"]),
         Variable("tau_r", "output", unit="N.m", description="yaw control torque",
-                 depends_on=TORQUE_DEPENDENCIES["tau_r"]),
+                 depends_on=dependencies["tau_r"]),
     )
 
 

@@ -79,12 +79,14 @@ def check_fmu(fmu_path, time_limit=DEFAULT_TIME_LIMIT, only=None, progress=None)
     report = {"fmu": str(fmu_path), "model": None, "fmiVersion": None, "checks": []}
     with tempfile.TemporaryDirectory(prefix="orchestrate_check_fmu_") as scratch:
         try:
-            unzip_dir = fmpy.extract(str(fmu_path), unzipdir=scratch)
+            unzip_dir = fmpy.extract(str(fmu_path), unzipdir=Path(scratch) / "fmu")
         except Exception as error:  # no such file, not a zip archive...
             add(report, "readable FMU", "static", "fail", f"cannot extract {fmu_path}: {error}")
         else:
             if static_checks(report, fmu_path, unzip_dir):
-                behaviour_checks(report, unzip_dir, time_limit, only, progress)
+                traces = Path(scratch) / "traces"
+                traces.mkdir()
+                behaviour_checks(report, unzip_dir, time_limit, only, progress, traces)
     report["seconds"] = round(clock.perf_counter() - started, 3)
     report["failed"] = sum(check["status"] == "fail" for check in report["checks"])
     return report
@@ -138,7 +140,7 @@ def add_problems(report, name, problems):
         add(report, name, "static", "pass")
 
 
-def behaviour_checks(report, unzip_dir, time_limit, only, progress):
+def behaviour_checks(report, unzip_dir, time_limit, only, progress, traces):
     from .check_behaviour import CHECKS, run_in_subprocess
     exports = run_in_subprocess("binary exports", unzip_dir, time_limit)
     add(report, "binary exports", "static", **exports)
@@ -151,7 +153,7 @@ def behaviour_checks(report, unzip_dir, time_limit, only, progress):
         if progress is not None and progress.isatty():
             progress.write(f"\r  running {name} ...\033[K")
             progress.flush()
-        add(report, name, "behaviour", **run_in_subprocess(name, unzip_dir, time_limit))
+        add(report, name, "behaviour", **run_in_subprocess(name, unzip_dir, time_limit, traces))
     if progress is not None and progress.isatty():
         progress.write("\r\033[K")
 

@@ -20,13 +20,17 @@ What counts, decided once here:
 - The call sequence, determinism and variable-step checks run to the DefaultExperiment's
   stop time; the other comparisons (reset, FMU state, two instances) over the first
   ``COMPARISON_STEPS`` communication steps, which is where a lost or shared state shows,
-  so that one FMU's check stays within a minute.
+  so that one FMU's check stays within a minute. Determinism compares a run with the
+  call-sequence run, made in another process (a nondeterminism seeded by time, address or
+  process shows there); state that leaks between instances of one process is what the
+  two-instances check (separate runs, then side by side) catches.
 """
 
 import ctypes
 import json
 import math
 import os
+import pickle
 import signal
 import subprocess
 import sys
@@ -40,6 +44,8 @@ PROBE_AFTER_STEPS = 3
 #: Factors of the nominal step of the variable-step run (irregular, mean 2).
 VARIABLE_STEP_FACTORS = (1.0, 0.5, 3.0, 0.25, 2.25, 5.0)
 REFUSED = 2  # discard, error, fatal
+#: Environment variable naming the folder where checks of one FMU leave traces for others.
+TRACES_VARIABLE = "ORCHESTRATE_CHECK_TRACES"
 STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 FMI2_REQUIRED_FUNCTIONS = (
@@ -98,8 +104,9 @@ class Finding(Exception):
 
 
 # ------------------------------------------------------------------------------ parent side
-def run_in_subprocess(check, unzip_dir, time_limit):
-    """Run behaviour check ``check`` on the extracted FMU in a fresh process.
+def run_in_subprocess(check, unzip_dir, time_limit, traces_dir=None):
+    """Run behaviour check ``check`` on the extracted FMU in a fresh process (``traces_dir``:
+    a folder the checks of this FMU share, see ``reference_trace_file``).
 
     Returns {"status": "pass"|"fail"|"skip", "detail": str, "info": [str]}; a crash, a hang
     past ``time_limit`` seconds or a worker that dies without a result is a "fail".
@@ -111,6 +118,9 @@ def run_in_subprocess(check, unzip_dir, time_limit):
         package_root = str(Path(__file__).resolve().parent.parent)
         environment["PYTHONPATH"] = os.pathsep.join(
             [package_root] + [p for p in environment.get("PYTHONPATH", "").split(os.pathsep) if p])
+        environment.pop(TRACES_VARIABLE, None)
+        if traces_dir is not None:
+            environment[TRACES_VARIABLE] = str(traces_dir)
         with open(log_file, "wb") as log:
             # its own session, so that a hung worker and anything it started are killed together
             worker = subprocess.Popen(
@@ -203,10 +213,14 @@ class Driver:
 
     def instantiate(self):
         from . import master
-        if self.fmi3:
-            self.fmu.instantiate(loggingOn=True, logMessage=master.fmi3_logger(self.name))
-        else:
-            self.fmu.instantiate(callbacks=master.shared_callbacks(), loggingOn=True)
+        try:
+            if self.fmi3:
+                self.fmu.instantiate(loggingOn=True, logMessage=master.fmi3_logger(self.name))
+            else:
+                self.fmu.instantiate(callbacks=master.shared_callbacks(), loggingOn=True)
+        except Exception:  # fmpy raises a plain Exception when the FMU returns no instance
+            raise Finding(f"{'fmi3InstantiateCoSimulation' if self.fmi3 else 'fmi2Instantiate'} "
+                          f"of instance '{self.name}' returned no instance{self.last_message()}") from None
         self._prepare_raw_calls()
 
     def _prepare_raw_calls(self):
@@ -226,6 +240,7 @@ class Driver:
             self._readers.append((raw_function(self.fmu, f"{prefix}Get{suffix}"), arguments,
                                   values, [self.outputs.index(v) for v in variables]))
         self._flags = [ctypes.c_bool() for _ in range(3)] + [ctypes.c_double()]
+        self._flag_references = [ctypes.byref(flag) for flag in self._flags]
         self._do_step = (raw_function(self.fmu, f"{prefix}DoStep"), component)
 
     def initialize(self, start, stop, inputs=None):
@@ -247,12 +262,13 @@ class Driver:
         """One doStep from ``time``; returns its status (a refused step leaves ``self.time``)."""
         function, component = self._do_step
         if self.fmi3:
-            status = function(component, ctypes.c_double(time), ctypes.c_double(step_size), ctypes.c_bool(True),
-                              *(ctypes.byref(flag) for flag in self._flags))
-            _, terminate, early_return, last_time = (flag.value for flag in self._flags)
-            if status < REFUSED and (terminate or early_return):
+            status = function(component, ctypes.c_double(time), ctypes.c_double(step_size), True,
+                              *self._flag_references)
+            _, terminate, early_return, last_time = self._flags
+            if status < REFUSED and (terminate.value or early_return.value):
                 raise Finding(f"fmi3DoStep from t = {time!r} s by {step_size!r} s asked to "
-                              f"{'terminate' if terminate else 'return early'} at t = {last_time!r} s")
+                              f"{'terminate' if terminate.value else 'return early'} at "
+                              f"t = {last_time.value!r} s")
         else:
             status = function(component, ctypes.c_double(time), ctypes.c_double(step_size), 1)
         if status < REFUSED:
@@ -321,9 +337,15 @@ class Driver:
             raise Finding(f"{what} returned {status_name(status)}{self.last_message()}")
 
     def last_message(self):
-        from . import master
-        messages = [text for level, text in master.LOGS.get(self.name, []) if level >= REFUSED]
-        return f": {' '.join(messages[-1].split())[:300]}" if messages else ""
+        return last_logged_error(self.name)
+
+
+def last_logged_error(instance_name=None):
+    """': <the last error or discard the FMU logged>' (of one instance, or of any), or ''."""
+    from . import master
+    names = [instance_name] if instance_name else list(master.LOGS)
+    messages = [text for name in names for level, text in master.LOGS.get(name, []) if level >= REFUSED]
+    return f": {' '.join(messages[-1].split())[:300]}" if messages else ""
 
 
 def instantiated(unzip_dir, model_description, instance_name):
@@ -466,22 +488,39 @@ def check_call_sequence(unzip_dir, md):
                               f"with every input at its start value")
     driver.require(driver.status(driver.fmu.terminate), "terminate")
     driver.fmu.freeInstance()
+    reference = reference_trace_file()
+    if reference is not None:
+        with open(reference, "wb") as file:
+            pickle.dump(rows, file)
     return passed(f"{experiment.steps} steps of {experiment.step:g} s from {experiment.start:g} "
                   f"to {experiment.stop:g} s, inputs at their start values")
 
 
+def reference_trace_file():
+    """Where the call-sequence check leaves its outputs for the determinism check (a file in
+    the parent's scratch folder of this FMU), or None outside ``check_fmu``."""
+    folder = os.environ.get(TRACES_VARIABLE)
+    return Path(folder) / "call_sequence.pickle" if folder else None
+
+
 def check_determinism(unzip_dir, md):
-    """Two runs, one instance after the other in the same process, give identical outputs."""
+    """A run gives the outputs of the call-sequence run, made in another process, bit for bit
+    (without that run, e.g. when it failed: two runs here, one instance after the other)."""
     experiment = Experiment(md)
+    reference = reference_trace_file()
     traces = []
-    for attempt in ("first", "second"):
-        driver = instantiated(unzip_dir, md, f"determinism_{attempt}")
+    if reference is not None and reference.exists():
+        with open(reference, "rb") as file:
+            traces.append(pickle.load(file))
+    while len(traces) < 2:
+        driver = instantiated(unzip_dir, md, f"determinism_{len(traces) + 1}")
         traces.append(run(driver, experiment, experiment.steps))
         driver.free()
     difference = first_difference(driver, experiment, *traces)
     if difference:
         raise Finding(f"two runs with the same inputs differ: {difference}")
-    return passed(f"two runs of {experiment.steps} steps are identical")
+    where = "this process and the call-sequence run's" if reference and reference.exists() else "one process"
+    return passed(f"two runs of {experiment.steps} steps ({where}) are identical")
 
 
 def check_reset(unzip_dir, md):
@@ -742,7 +781,8 @@ def worker(check, unzip_dir, result_file):
     except Finding as finding:
         result = failed(str(finding), finding.info)
     except Exception as error:  # an fmpy error, a failed load, a missing function...
-        result = failed(f"{type(error).__name__}: {' '.join(str(error).split())[:500]}")
+        result = failed(f"{type(error).__name__}: {' '.join(str(error).split())[:500]}"
+                        f"{last_logged_error()}")
     result["seconds"] = round(clock.perf_counter() - started, 3)
     Path(result_file).write_text(json.dumps(result), encoding="utf-8")
 

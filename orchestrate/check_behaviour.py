@@ -275,6 +275,15 @@ class Driver:
             self.time = time + step_size
         return status
 
+    def time_reached(self):
+        """(the time the FMU says it reached, where that comes from); the time is None when
+        the FMU does not say (fmi2GetRealStatus(fmi2LastSuccessfulTime) is optional)."""
+        if self.fmi3:
+            return self._flags[3].value, "fmi3DoStep's lastSuccessfulTime"
+        value = ctypes.c_double()
+        status = self.fmu.dll.fmi2GetRealStatus(ctypes.c_void_p(self.fmu.component), 2, ctypes.byref(value))
+        return (value.value if status == 0 else None), "fmi2GetRealStatus(fmi2LastSuccessfulTime)"
+
     def require_step(self, time, step_size):
         status = self.step(time, step_size)
         if status >= REFUSED:
@@ -654,9 +663,15 @@ def check_variable_step(unzip_dir, md):
         smallest, largest = min(smallest, step_size), max(largest, step_size)
         time = experiment.stop if step_size == experiment.stop - time else time + step_size
         k += 1
+    reached, where = driver.time_reached()
     driver.free()
+    if reached is not None and not math.isclose(reached, experiment.stop, rel_tol=1e-12, abs_tol=1e-12):
+        raise Finding(f"after {k} irregular steps that end at the stop time {experiment.stop!r} s, "
+                      f"{where} says the FMU is at t = {reached!r} s")
     return passed(f"{k} steps of {smallest:.3g} .. {largest:.3g} s reached the stop time "
-                  f"{experiment.stop:g} s")
+                  f"{experiment.stop:g} s", [f"{where}: {reached!r} s" if reached is not None else
+                                             f"{where} is not available: the landing is not confirmed "
+                                             f"by the FMU"])
 
 
 def check_illegal_call(unzip_dir, md):

@@ -134,6 +134,10 @@ def run_in_subprocess(check, unzip_dir, time_limit, traces_dir=None):
                 worker.wait()
                 return failed(f"did not finish within the time limit of {time_limit:g} s "
                               f"(a hang?); killed{log_tail(log_file)}")
+            except BaseException:  # interrupted: leave no worker behind
+                os.killpg(worker.pid, signal.SIGKILL)
+                worker.wait()
+                raise
         if result_file.exists():
             return read_result(result_file, log_file)
         if code < 0:

@@ -30,6 +30,7 @@ C_FIXTURES = {
     "Lag2_segfault": ("Lag2", "BROKEN_SEGFAULT_IN_DO_STEP"),
     "Lag2_endless": ("Lag2", "BROKEN_ENDLESS_DO_STEP"),
     "Lag2_missing_exports": ("Lag2", "BROKEN_MISSING_EXPORTS"),
+    "Lag2_shared_state": ("Lag2", "BROKEN_SHARED_STATE"),
 }
 
 
@@ -167,6 +168,15 @@ def test_state_round_trip_that_loses_state_is_caught(fixture_fmus):
     assert failed_checks(report) == ["get/set FMU state", "serialized FMU state"], format_report(report)
     assert "does not restore the run" in detail(report, "get/set FMU state")
     assert "output 'x' at t = 1 s" in detail(report, "get/set FMU state")
+
+
+def test_instances_sharing_state_are_caught(fixture_fmus):
+    report = check_fmu(fixture_fmus["Lag2_shared_state"], GENEROUS_TIME_LIMIT,
+                       only=["determinism", "reset", "two instances"])
+    assert failed_checks(report) == ["two instances"], format_report(report)
+    assert detail(report, "two instances").startswith(
+        "the first of two instances stepped side by side (different inputs) differs from its run "
+        "alone: output 'x' at t = 0.02 s"), detail(report, "two instances")
 
 
 def test_nan_accepted_silently_is_caught(fixture_fmus):

@@ -3,6 +3,8 @@
  *   BROKEN_SEGFAULT_IN_DO_STEP  fmi2DoStep writes through a null pointer once initialized
  *   BROKEN_ENDLESS_DO_STEP      fmi2DoStep never returns once initialized
  *   BROKEN_MISSING_EXPORTS      fmi2Reset and fmi2CancelStep are not exported
+ *   BROKEN_SHARED_STATE         the lag's state lives in one static variable, shared by all
+ *                               instances (right for one instance at a time)
  * Variables (value references): 0 k, 4 x0, 5 T (parameters), 1 u (input),
  * 2 x (the lag's state), 3 y = x + k u (outputs); the model is in lag_model.h. */
 #include "lag_model.h"
@@ -148,7 +150,15 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
 #ifdef BROKEN_ENDLESS_DO_STEP
     for (volatile unsigned long spin = 0;; spin++) {}
 #endif
+#ifdef BROKEN_SHARED_STATE
+    static double x_of_every_instance;
+    if (t == 0.0) x_of_every_instance = self->v.x;
+    self->v.x = x_of_every_instance;
     lag_step(&self->v, t, h);
+    x_of_every_instance = self->v.x;
+#else
+    lag_step(&self->v, t, h);
+#endif
     return fmi2OK;
 }
 #ifndef BROKEN_MISSING_EXPORTS

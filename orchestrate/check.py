@@ -11,6 +11,7 @@ checks (capped at 255 by the shell's range).
 """
 
 import json
+import re
 import sys
 import tempfile
 import time as clock
@@ -31,7 +32,7 @@ def add_check_command(subparsers):
                             f"(default {DEFAULT_TIME_LIMIT:g})")
     check.add_argument("--checks", metavar="NAME,...",
                        help="run only these behaviour checks (default: all): "
-                            + ", ".join(behaviour_check_names()))
+                            + ", ".join(slug(name) for name in behaviour_check_names()))
     check.set_defaults(command=check_command)
     return check
 
@@ -46,16 +47,23 @@ def behaviour_check_names():
     return [name for name in CHECKS if name != "binary exports"]
 
 
+def slug(check_name):
+    """'get/set FMU state' -> 'get-set-fmu-state': how a check may be named on the command line."""
+    return re.sub(r"[^a-z0-9]+", "-", check_name.lower()).strip("-")
+
+
 def run_check(fmu_paths, json_path=None, time_limit=DEFAULT_TIME_LIMIT, only=None, out=None):
     """Check each FMU, print the text report to ``out`` (default stdout), write the JSON
     report to ``json_path`` if given; returns the number of failed checks."""
     from .errors import OrchestrateError
     out = sys.stdout if out is None else out
     if only is not None:
-        unknown = [name for name in only if name not in behaviour_check_names()]
+        by_slug = {slug(name): name for name in behaviour_check_names()}
+        unknown = [name for name in only if slug(name) not in by_slug]
         if unknown:
             raise OrchestrateError(f"unknown check {', '.join(map(repr, unknown))}; the behaviour "
-                                   f"checks are: {', '.join(behaviour_check_names())}")
+                                   f"checks are: {', '.join(map(slug, behaviour_check_names()))}")
+        only = [by_slug[slug(name)] for name in only]
     reports = []
     for path in fmu_paths:
         report = check_fmu(path, time_limit, only, progress=out)

@@ -209,7 +209,7 @@ def test_json_report_and_exit_code_count_failed_checks(fixture_fmus, tmp_path):
 
 def test_command_line_exit_code_is_the_number_of_failed_checks(fixture_fmus, tmp_path):
     completed = subprocess.run(
-        [sys.executable, "-m", "orchestrate.cli", "check", "--checks", "NaN inputs,dependencies",
+        [sys.executable, "-m", "orchestrate.cli", "check", "--checks", "nan-inputs,Dependencies",
          str(fixture_fmus["MissingInitialUnknown"])],
         capture_output=True, text=True, timeout=GENEROUS_TIME_LIMIT)
     # InitialUnknowns, and fmpy's validate_fmu, which checks the set of InitialUnknowns too

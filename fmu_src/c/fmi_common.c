@@ -238,9 +238,10 @@ Status set_value(ModelInstance *instance, const char *function, unsigned referen
                    CAUSALITY_NAMES[variable->causality], variable->name);
         return STATUS_ERROR;
     }
-    format_g(instance->s.time, "%g", time_text, sizeof time_text);
+    /* the time is formatted only for a refusal: this runs for every value a master sets */
     if (variable->causality != CAUSALITY_INPUT && instance->s.mode == MODE_STEPPING
         && variable->variability != VARIABILITY_TUNABLE) {
+        format_g(instance->s.time, "%g", time_text, sizeof time_text);
         refuse(instance, "%s '%s' is %s and cannot be set after initialization (t = %s s)",
                CAUSALITY_NAMES[variable->causality], variable->name,
                VARIABILITY_NAMES[variable->variability], time_text);
@@ -251,6 +252,7 @@ Status set_value(ModelInstance *instance, const char *function, unsigned referen
         instance->s.outputs_stale = true;
         return STATUS_OK;
     }
+    format_g(instance->s.time, "%g", time_text, sizeof time_text);
     format_value(type, value, value_text, sizeof value_text);
     format_value(type, value_address(instance, variable), previous_text, sizeof previous_text);
     refuse(instance, "%s '%s' = %s refused at t = %s s: it %s; the previous value %s is kept",
@@ -368,13 +370,15 @@ Status do_step(ModelInstance *instance, double current_time, double step_size)
         return STATUS_DISCARD;
     }
     if (instance->s.outputs_stale) refresh_outputs(instance);
-    format_g(current_time, "%g", current_text, sizeof current_text);
+    /* the time is formatted only for a message: this runs at every step */
     if (instance->s.refused) {
+        format_g(current_time, "%g", current_text, sizeof current_text);
         log_status(instance, STATUS_DISCARD, "%s at t = %s s discarded: %s", function, current_text,
                    instance->s.refusal);
         return STATUS_DISCARD;
     }
     if (!model_advance(instance, current_time, step_size, why, sizeof why)) {
+        format_g(current_time, "%g", current_text, sizeof current_text);
         log_status(instance, STATUS_DISCARD, "%s at t = %s s discarded: %s", function, current_text, why);
         return STATUS_DISCARD;
     }

@@ -8,13 +8,20 @@ connections as the coupling scheme says, record a row, and step every FMU.
 The per-step loop calls the FMUs' C functions directly, without fmpy's wrappers and without
 ctypes argument conversion: every argument is a ctypes object prepared once (``Port``),
 values are moved through memoryviews, so the master's own work per FMU and step is a few
-Python statements and C calls (tests/benchmark_master.py measures it). A status above
-fmi2Warning stops the run with the FMU, function, status and time, after the FMU's log
-messages have been printed.
+Python statements and C calls. A status above fmi2Warning stops the run with the FMU,
+function, status and time, after the FMU's log messages have been printed.
+
+For the fixed-step schemes that loop (``run_points``) also exists in C,
+orchestrate/kernel/step_loop.c, step for step the same on the same ctypes buffers, which runs
+it when a C compiler is there (``use_compiled_loop``): its results are bit-identical and its
+failures give the same messages, made by the same functions here. It cuts the master's own
+cost per FMU and step from microseconds to tens of nanoseconds
+(benchmarks/master_overhead.py measures both).
 """
 
 import ctypes
 import math
+import os
 import shutil
 import sys
 import tempfile
@@ -22,10 +29,12 @@ from ctypes import byref
 from dataclasses import dataclass, field
 
 import fmpy
+import numpy as np
 from fmpy.fmi3 import FMU3Slave
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2True)
 
+from . import kernel
 from .errors import OrchestrateError
 from .plan import Stage
 
@@ -77,12 +86,14 @@ class CompiledStage:
     loop: list = None                 # variable names of an algebraic loop to iterate
 
 
-def simulate(plan, writer, progress=None, statistics=None):
+def simulate(plan, writer, progress=None, statistics=None, loop="auto"):
     """Run ``plan``, writing a row per communication point to ``writer`` (results.py).
 
     Returns the time reached. Raises FmuFailed when an FMU fails; the rows up to the
     failure are in ``writer`` then. ``statistics``, a dict, receives the step counts of the
-    adaptive algorithm."""
+    adaptive algorithm. ``loop`` chooses who runs the fixed-step schemes' points: "python"
+    (run_points), "compiled" (the C kernel, run_points_compiled) or "auto" (the kernel when
+    it can: see use_compiled_loop); the environment's ORCHESTRATE_LOOP overrides "auto"."""
     scratch = tempfile.mkdtemp(prefix="orchestrate_fmus_")
     instances = {}
     try:
@@ -102,41 +113,118 @@ def simulate(plan, writer, progress=None, statistics=None):
                                      {} if statistics is None else statistics)
 
         if plan.algorithm == "gauss-seidel":
-            inflows = {name: compile_inflow(plan, name, instances) for name in plan.order}
-            order = [instances[name] for name in plan.order]
+            # no moves at the point itself: each FMU's inflow is moved right before it steps
+            point_stages = []
+            sweep = [(instances[name], compile_inflow(plan, name, instances)) for name in plan.order]
         else:
-            stages = [compile_stage(stage, instances) for stage in plan.stages]
-        everyone = list(instances.values())
-
-        t0, h, steps = plan.start_time, plan.step_size, plan.steps
-        step_size = ctypes.c_double(h)
-        for k in range(steps + 1):
-            # the communication point from the integer k: no drift accumulates over a run
-            time = t0 + k * h
-            if plan.algorithm != "gauss-seidel" and k > 0:
-                for stage in stages:
-                    move(stage, time, plan.iterate_loops)
-            if k % plan.record_every == 0 or k == steps:
-                record(writer, recorded, time)
-            if progress is not None:
-                progress(k, steps)
-            if k == steps:
-                break
-            if plan.algorithm == "gauss-seidel":
-                # each FMU sees what the ones before it in the order have just produced
-                for instance in order:
-                    move(inflows[instance.name], time, False)
-                    step(instance, time, step_size)
-            else:
-                for instance in everyone:
-                    step(instance, time, step_size)
-        for instance in everyone:
+            point_stages = [compile_stage(stage, instances) for stage in plan.stages]
+            sweep = [(instance, None) for instance in instances.values()]
+        if use_compiled_loop(plan, loop):
+            time = run_points_compiled(plan, point_stages, sweep, recorded, writer, progress)
+        else:
+            time = run_points(plan, point_stages, sweep, recorded, writer, progress)
+        for instance in instances.values():
             call(instance.fmu.terminate, instance, f"{instance.prefix}Terminate", time)
         return time
     finally:
         for instance in instances.values():
             release(instance)
         shutil.rmtree(scratch, ignore_errors=True)
+
+
+def run_points(plan, point_stages, sweep, recorded, writer, progress):
+    """The fixed-step schemes' loop over the communication points, in Python.
+
+    point_stages are moved at every point k > 0 (default, jacobi); ``sweep`` lists
+    (Instance, inflow stage or None) in stepping order, an inflow being moved right before
+    its FMU steps (gauss-seidel). kernel/step_loop.c is this function in C."""
+    t0, h, steps = plan.start_time, plan.step_size, plan.steps
+    step_size = ctypes.c_double(h)
+    for k in range(steps + 1):
+        # the communication point from the integer k: no drift accumulates over a run
+        time = t0 + k * h
+        if k > 0:
+            for stage in point_stages:
+                move(stage, time, plan.iterate_loops)
+        if k % plan.record_every == 0 or k == steps:
+            record(writer, recorded, time)
+        if progress is not None:
+            progress(k, steps)
+        if k == steps:
+            break
+        for instance, inflow in sweep:
+            if inflow is not None:
+                # gauss-seidel: each FMU sees what the ones before it have just produced
+                move(inflow, time, False)
+            step(instance, time, step_size)
+    return time
+
+
+def use_compiled_loop(plan, loop="auto"):
+    """Whether the C kernel runs the points. It does not iterate algebraic loops (the Python
+    loop does), and without a C compiler there is none; "auto" then falls back to Python."""
+    loop = os.environ.get("ORCHESTRATE_LOOP", "auto") if loop == "auto" else loop
+    if loop not in ("auto", "python", "compiled"):
+        raise OrchestrateError(f"unknown loop '{loop}' (choose from auto, python, compiled)")
+    iterating = plan.iterate_loops and any(stage.loop for stage in plan.stages)
+    if loop == "python" or (loop == "auto" and iterating):
+        return False
+    if loop == "compiled" and iterating:
+        raise OrchestrateError("the compiled loop does not iterate algebraic loops")
+    if loop == "compiled" and not kernel.available():
+        raise OrchestrateError(kernel.unavailable_reason())
+    return kernel.available()
+
+
+def run_points_compiled(plan, point_stages, sweep, recorded, writer, progress):
+    """run_points by kernel/step_loop.c, a block of rows at a time: each block goes to the
+    writer before the next is run, and a failure's message is made by the functions the
+    Python loop uses (check, report_non_finite, non_finite_move), from what the kernel says
+    failed where."""
+    compiled = kernel.CompiledLoop(plan, point_stages, sweep, recorded)
+    k = 0
+    while k <= plan.steps:
+        first = k
+        k, rows, failure = compiled.run(first)
+        error = None
+        if failure is not None:
+            try:
+                raise_kernel_failure(compiled, failure, plan.start_time + failure.k * plan.step_size)
+            except FmuFailed as failed:
+                error = failed
+        write_rows(writer, rows, recorded)
+        if progress is not None:
+            for point in range(first, min(k, plan.steps + 1)):
+                progress(point, plan.steps)
+        if error is not None:
+            raise error
+    return plan.start_time + plan.steps * plan.step_size
+
+
+def raise_kernel_failure(compiled, failure, time):
+    if failure.kind == kernel.FMI_STATUS:
+        instance = compiled.instances[failure.fmu]
+        check(failure.status, instance, instance.function_names[failure.function], time)
+    elif failure.kind == kernel.MOVED_VALUE_NOT_FINITE:
+        source, i, _, _, a, b, source_port = compiled.moves[failure.move]
+        non_finite_move(source_port, i, a * source[i] + b, time)
+    report_non_finite(compiled.ports[failure.port], time)
+    raise AssertionError(f"the kernel reported failure {failure.kind} that does not fail")
+
+
+def write_rows(writer, rows, recorded):
+    """Rows made by the kernel to ``writer``: in one go if it can take them (ResultWriter),
+    else row by row through its ``append`` from the recorded ports' buffers."""
+    if hasattr(writer, "append_rows"):
+        writer.append_rows(rows)
+        return
+    views = [np.ctypeslib.as_array(p.values) for p in recorded]
+    for row in rows:
+        offset = 1
+        for view in views:
+            view[:] = row[offset:offset + len(view)]
+            offset += len(view)
+        writer.append(float(row[0]))
 
 
 def simulate_adaptive(plan, instances, recorded, writer, progress, statistics):
@@ -433,16 +521,22 @@ def transfer(stage, time):
     for source, i, target, j, a, b, source_port in stage.moves:
         value = a * source[i] + b
         if value - value != 0.0:  # NaN or Inf: x - x is 0 only for finite x
-            report_non_finite(source_port, time)
-            raise FmuFailed(f"FMU '{source_port.instance.name}': '{source_port.names[i]}' = "
-                            f"{source[i]!r} overflows to {value!r} through its connection's unit "
-                            f"conversion and transformation at t = {time:g} s", time)
+            non_finite_move(source_port, i, value, time)
         target[j] = value
     for write in stage.writes:
         instance = write.instance
         status = instance.set_real(instance.component, write.references, write.size, write.values)
         if status > 1:
             check(status, instance, instance.function_names[1], time)
+
+
+def non_finite_move(source_port, i, value, time):
+    """Raise for a moved value that is NaN or Inf: the source's own, or made so by the
+    connection's unit conversion and transformation."""
+    report_non_finite(source_port, time)
+    raise FmuFailed(f"FMU '{source_port.instance.name}': '{source_port.names[i]}' = "
+                    f"{source_port.values[i]!r} overflows to {value!r} through its connection's "
+                    f"unit conversion and transformation at t = {time:g} s", time)
 
 
 def get_ports(ports, time):

@@ -73,6 +73,18 @@ class ResultWriter:
         if self._filled == BLOCK_ROWS:
             self.flush()
 
+    def append_rows(self, rows):
+        """Append whole rows (a 2-D array: time, then the values in ``start``'s order), as
+        the compiled loop makes them."""
+        done = 0
+        while done < len(rows):
+            count = min(len(rows) - done, BLOCK_ROWS - self._filled)
+            self._block[self._filled:self._filled + count] = rows[done:done + count]
+            self._filled += count
+            done += count
+            if self._filled == BLOCK_ROWS:
+                self.flush()
+
     def flush(self):
         if self.columns is None or self._filled == 0:
             return

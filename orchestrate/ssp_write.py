@@ -17,6 +17,7 @@ the SSP 1.0 schemas.
 """
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,6 +36,8 @@ SSD_SCHEMA = "SystemStructureDescription.xsd"
 SSV_SCHEMA = "SystemStructureParameterValues.xsd"
 #: The FMU variables that become SSD connectors.
 CONNECTOR_KINDS = ("input", "output")
+#: Element and parameter-set names become parts of archive member names (the .ssv files).
+FILE_NAME_PART = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]*")
 
 
 @dataclass
@@ -73,6 +76,11 @@ def write_folder(system, folder):
 
 def system_documents(system):
     """{archive member name: bytes of an XML document, or the Path of an FMU}, all checked."""
+    for what, names in (("component", system.components), ("parameter set", system.parameter_sets)):
+        for name in names:
+            if not FILE_NAME_PART.fullmatch(name):
+                raise OrchestrateError(f"system '{system.name}': {what} name '{name}': use letters, "
+                                       "digits, '_' and '-' (it becomes part of a file name)")
     interfaces = {element: read_interface(fmu, element) for element, fmu in system.components.items()}
     sources = {element: f"resources/{Path(fmu).name}" for element, fmu in system.components.items()}
     fmu_files = {}

@@ -1,6 +1,7 @@
 """Writing SSP systems: the AUV packages (structure, parameter sets, schema validity) and
 the writer's checks of connections and parameter values against the FMUs."""
 
+import re
 import zipfile
 
 import pytest
@@ -170,6 +171,18 @@ def test_bad_parameter_value_is_refused(tmp_path, toy_fmus, values, message):
     system = two_gains(toy_fmus, [], {"bad": {"first": values}})
     with pytest.raises(OrchestrateError, match=f"parameter set 'bad', component 'first': {message}"):
         write_ssp(system, tmp_path / "bad.ssp")
+
+
+@pytest.mark.parametrize("components, sets, name", [
+    ({"../up": "Gain"}, {}, "component name '../up'"),
+    ({"first": "Gain"}, {"a/b": {"first": {"k": 1.0}}}, "parameter set name 'a/b'"),
+    ({"first": "Gain"}, {"": {"first": {"k": 1.0}}}, "parameter set name ''"),
+], ids=["component", "set with slash", "empty set"])
+def test_names_that_would_make_odd_file_names_are_refused(tmp_path, toy_fmus, components, sets, name):
+    system = SystemDescription("odd", {e: toy_fmus[f] for e, f in components.items()}, [], sets)
+    with pytest.raises(OrchestrateError, match=f"{re.escape(name)}: use letters, digits"):
+        write_ssp(system, tmp_path / "odd.ssp")
+    assert not (tmp_path / "odd.ssp").exists()
 
 
 def test_typed_values_are_written_with_their_fmi_types(tmp_path, counter_fmu):

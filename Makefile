@@ -16,7 +16,7 @@ setup:
 	$(PIP) -e .
 
 setup-test: system-packages
-	$(PIP) -e '.[test,interop]'
+	$(PIP) -e '.[test,interop,sweep]'
 
 # Debian packages the interoperability tests' engines need (root on Debian, as in CI).
 SYSTEM_PACKAGES = libtbb12

@@ -11,6 +11,7 @@ import time as clock
 from pathlib import Path
 
 from .check import add_check_command
+from .sweep import add_sweep_command
 from .errors import OrchestrateError
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
@@ -76,6 +77,7 @@ def argument_parser():
     build.set_defaults(command=build_command)
 
     add_check_command(commands)
+    add_sweep_command(commands)
     return parser
 
 

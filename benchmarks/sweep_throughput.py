@@ -1,0 +1,120 @@
+"""Throughput of ``orchestrate sweep``: runs per second with 1 and 2 worker processes, side
+by side (issue 8's goal: 2 workers >= 1.8 x one).
+
+    python benchmarks/sweep_throughput.py [--runs 20] [--stop-time 300]
+
+The same study (``--runs`` noise seeds of the SP system, native FMUs when they build) runs on a
+LocalCluster of each size. The cluster is started before the clock starts and warmed up by
+one run per worker (imports, first FMU load). Two rates: of the whole sweep (reading the
+study, the runs, merging the parts, the summary plots) and of its runs phase alone (first
+submit to last row written), where the workers are what counts. On a shared machine the
+figures move with the other users' load (printed): run it on an idle one to judge the scaling.
+"""
+
+import argparse
+import logging
+import os
+import sys
+import tempfile
+import time as clock
+from pathlib import Path
+
+REPOSITORY = Path(__file__).resolve().parent.parent
+sys.path[:0] = [str(REPOSITORY), str(REPOSITORY / "fmu_src")]
+
+from orchestrate import sweep  # noqa: E402
+from orchestrate.errors import OrchestrateError  # noqa: E402
+
+STUDY = """
+description = "throughput: {runs} noise seeds"
+stop_time = {stop_time}
+step_size = 0.01
+transient = {transient}
+metrics = ["rms_e_v", "rms_e_h", "converged"]
+
+[sampling]
+method = "random"
+runs = {runs}
+seed = {seed}
+
+[parameters]
+"plant.noise_seed" = {{ seeds_from = {first_seed} }}
+"""
+
+
+def sp_system(folder):
+    """The SP system's SSP with native FMUs (built here), else the Python ones."""
+    from orchestrate.auv_ssp import write_auv_ssp
+    try:
+        from orchestrate.native_build import build_native_fmu
+        fmus = {name: build_native_fmu(name, 2, folder) for name in ("AuvPlant", "SpController")}
+        kind = "native FMI 2.0"
+    except OrchestrateError:
+        from orchestrate.build import build_project_fmus
+        fmus = build_project_fmus(folder, names=["AuvPlant", "SpController"])
+        kind = "Python (pythonfmu)"
+    return write_auv_ssp("auv_sp", fmus, folder / "auv_sp.ssp"), kind
+
+
+def write_study(folder, name, runs, stop_time, first_seed):
+    path = folder / f"{name}.toml"
+    path.write_text(STUDY.format(runs=runs, stop_time=stop_time, transient=stop_time / 2,
+                                 seed=first_seed, first_seed=first_seed), encoding="utf-8")
+    return path
+
+
+def timed_runs_phase(execute, phases):
+    """``execute`` (sweep.execute), its wall time appended to ``phases``."""
+    def timed(*arguments):
+        started = clock.perf_counter()
+        execute(*arguments)
+        phases.append(clock.perf_counter() - started)
+    return timed
+
+
+def runs_per_second(ssp, folder, workers, runs, stop_time):
+    """(runs/s of the whole sweep, runs/s of its runs phase) on a cluster of ``workers``."""
+    from dask.distributed import Client, LocalCluster
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
+        client.wait_for_workers(workers)
+        warm_up = write_study(folder, f"warm_up_{workers}", workers, stop_time, 10_000)
+        sweep.run_sweep(ssp, warm_up, scheduler=cluster.scheduler_address,
+                        output=folder / f"warm_up_{workers}", show_progress=False)
+        study = write_study(folder, f"measured_{workers}", runs, stop_time, 1)
+        phases, execute = [], sweep.execute
+        sweep.execute = timed_runs_phase(execute, phases)
+        started = clock.perf_counter()
+        try:
+            sweep.run_sweep(ssp, study, scheduler=cluster.scheduler_address,
+                            output=folder / f"measured_{workers}", show_progress=False)
+        finally:
+            sweep.execute = execute
+        return runs / (clock.perf_counter() - started), runs / phases[-1]
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=20)
+    parser.add_argument("--stop-time", type=float, default=300.0, help="s, of each run")
+    arguments = parser.parse_args()
+    load_before = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory(prefix="sweep_throughput_") as scratch:
+        folder = Path(scratch)
+        ssp, kind = sp_system(folder)
+        rates = {workers: runs_per_second(ssp, folder, workers, arguments.runs, arguments.stop_time)
+                 for workers in (1, 2)}
+    print(f"sweep throughput: {arguments.runs} runs of {arguments.stop_time:g} s (h = 0.01 s), "
+          f"SP system, {kind} FMUs; {os.cpu_count()} cores, load average before "
+          f"{load_before:.2f}, after {os.getloadavg()[0]:.2f}")
+    print(f"{'workers':>8} {'sweep runs/s':>13} {'speed-up':>9} {'runs phase runs/s':>18} {'speed-up':>9}")
+    for workers, (whole, runs_phase) in rates.items():
+        print(f"{workers:>8} {whole:>13.3f} {whole / rates[1][0]:>8.2f}x "
+              f"{runs_phase:>18.3f} {runs_phase / rates[1][1]:>8.2f}x")
+    met = rates[2][1] >= 1.8 * rates[1][1]
+    print(f"goal, runs phase: 2 workers >= 1.8x one: {'met' if met else 'not met'}")
+
+
+if __name__ == "__main__":  # the workers are spawned processes: they must not run this again
+    main()

@@ -1,0 +1,209 @@
+"""orchestrate sweep (issue 8): a small study on an embedded LocalCluster and on a cluster
+started here (`dask scheduler` + `dask worker` on 127.0.0.1) gives the same rows; a run the
+controller refuses is a failed row; an interrupted sweep resumes with the missing runs only;
+a study that does not fit the system is refused before any run."""
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("dask.distributed", reason="orchestrate sweep needs the 'sweep' extra")
+pq = pytest.importorskip("pyarrow.parquet")
+
+from orchestrate import sweep  # noqa: E402
+from orchestrate.errors import OrchestrateError  # noqa: E402
+
+#: 4 values of k1 (the last refused by the controller: gains must be > 0) by 2 noise seeds.
+SMALL_STUDY = """
+description = "test: k1 by noise seed, one k1 the controller refuses"
+stop_time = 6.0
+step_size = 0.01
+transient = 3.0
+metrics = ["rms_e_v", "max_e_h", "converged"]
+
+[sampling]
+method = "grid"
+
+[parameters]
+"controller.k1" = { values = [0.05, 0.075, 0.1, -1.0], unit = "rad/m" }
+"plant.noise_seed" = { values = [1, 2] }
+"""
+RUNS, REFUSED_K1 = 8, -1.0
+
+
+@pytest.fixture(scope="module")
+def sp_ssp(tmp_path_factory, request):
+    """The SP system with the native FMUs (10x faster), else the Python ones."""
+    from orchestrate.auv_ssp import write_auv_ssp
+    folder = tmp_path_factory.mktemp("sweep_ssp")
+    try:
+        from orchestrate.native_build import build_native_fmu
+        fmus = {name: build_native_fmu(name, 2, folder) for name in ("AuvPlant", "SpController")}
+    except OrchestrateError:
+        project_fmus = request.getfixturevalue("project_fmus")
+        fmus = {name: project_fmus[name] for name in ("AuvPlant", "SpController")}
+    return write_auv_ssp("auv_sp", fmus, folder / "auv_sp.ssp")
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    path = tmp_path_factory.mktemp("study") / "small.toml"
+    path.write_text(SMALL_STUDY, encoding="utf-8")
+    return path
+
+
+def free_port():
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def scheduler(tmp_path_factory):
+    """The address of a cluster started as the user would: a `dask scheduler` and a
+    `dask worker` of two single-threaded processes, on 127.0.0.1; stopped at the end."""
+    from dask.distributed import Client
+    folder = tmp_path_factory.mktemp("dask")
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    dask = [sys.executable, "-m", "dask"]
+    commands = [dask + ["scheduler", "--host", "127.0.0.1", "--port", str(port),
+                          "--dashboard-address", "127.0.0.1:0"],
+                dask + ["worker", address, "--host", "127.0.0.1", "--nworkers", "2", "--nthreads", "1",
+                        "--no-dashboard", "--local-directory", str(folder)]]
+    processes = []
+    try:
+        for command in commands:
+            log = open(folder / f"{command[3]}.log", "w")
+            processes.append(subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
+                                              start_new_session=True))
+        with Client(address, timeout=60) as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address
+    finally:
+        for process in reversed(processes):  # workers first, then the scheduler
+            os.killpg(process.pid, signal.SIGTERM)
+            try:
+                process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait()
+
+
+def rows(results):
+    return pq.read_table(results).to_pylist()
+
+
+def without_wall_time(table):
+    return [{k: v for k, v in row.items() if k != "wall_time_s"} for row in table]
+
+
+def test_local_cluster_and_a_separate_scheduler_give_the_same_rows(sp_ssp, study, scheduler, tmp_path):
+    local = sweep.run_sweep(sp_ssp, study, workers=2, output=tmp_path / "local")
+    remote = sweep.run_sweep(sp_ssp, study, scheduler=scheduler, output=tmp_path / "remote")
+    local_rows = rows(local)
+    assert len(local_rows) == RUNS
+    assert without_wall_time(local_rows) == without_wall_time(rows(remote))
+    assert [row["run_index"] for row in local_rows] == list(range(RUNS))
+    for row in local_rows:
+        if row["controller.k1"] == REFUSED_K1:
+            assert row["status"] == "failed" and "k1" in row["error"] and row["rms_e_v"] is None
+        else:
+            assert row["status"] == "ok" and row["error"] is None
+            assert row["time_reached"] == 6.0 and row["rms_e_v"] > 0 and row["wall_time_s"] > 0
+    # the noise seed changes the run: every ok row is its own
+    assert len({row["max_e_h"] for row in local_rows if row["status"] == "ok"}) == 6
+    assert not list((tmp_path / "local" / "parts").iterdir())
+    figures = {path.name for path in (tmp_path / "local").glob("*.png")}
+    assert figures == {"histograms.png", "heatmap_rms_e_v.png", "heatmap_max_e_h.png",
+                       "heatmap_converged.png"}
+
+
+class Interrupted(Exception):
+    pass
+
+
+def test_resume_after_an_interrupted_sweep_runs_only_the_missing_runs(sp_ssp, study, scheduler,
+                                                                      tmp_path, monkeypatch):
+    output = tmp_path / "sweep"
+    write_part = sweep.write_part
+    written = []
+
+    def interrupt_after_three(*arguments):
+        write_part(*arguments)
+        written.append(arguments[2]["run_id"])
+        if len(written) == 3:
+            raise Interrupted()
+
+    monkeypatch.setattr(sweep, "write_part", interrupt_after_three)
+    with pytest.raises(Interrupted):
+        sweep.run_sweep(sp_ssp, study, scheduler=scheduler, output=output)
+    monkeypatch.setattr(sweep, "write_part", write_part)
+    # what finished is on disk as parts; no runs.parquet yet (the sweep never got there)
+    interrupted = sweep.read_rows(output)
+    assert len(interrupted) == 3 and not (output / "runs.parquet").exists()
+
+    with pytest.raises(OrchestrateError, match="already holds a sweep"):
+        sweep.run_sweep(sp_ssp, study, scheduler=scheduler, output=output)
+    two_more = rows(sweep.run_sweep(sp_ssp, study, scheduler=scheduler, output=output,
+                                    resume=True, max_runs=2))
+    assert len(two_more) == 5
+    complete = rows(sweep.run_sweep(sp_ssp, study, scheduler=scheduler, output=output, resume=True))
+    assert [row["run_index"] for row in complete] == list(range(RUNS))
+    # the runs that had finished were not run again: their rows, wall times included, are kept
+    by_id = {row["run_id"]: row for row in complete}
+    assert all(by_id[row["run_id"]] == row for row in interrupted + two_more)
+
+
+def test_resume_refuses_another_study(sp_ssp, study, scheduler, tmp_path):
+    output = tmp_path / "sweep"
+    sweep.run_sweep(sp_ssp, study, scheduler=scheduler, output=output, max_runs=1)
+    other = tmp_path / "other.toml"
+    other.write_text(SMALL_STUDY.replace("stop_time = 6.0", "stop_time = 5.0"), encoding="utf-8")
+    with pytest.raises(OrchestrateError, match="another study"):
+        sweep.run_sweep(sp_ssp, other, scheduler=scheduler, output=output, resume=True)
+
+
+@pytest.mark.parametrize("entry, message", [
+    ('"controller.k1" = { values = [0.05], unit = "m" }', "does not convert"),
+    ('"controller.k1" = { values = [0.05] }', "give the unit"),
+    ('"controller.k1" = { values = [0.05], unit = "furlong" }', "furlong"),
+    ('"controller.nope" = { values = [1.0] }', "has no variable 'nope'"),
+    ('"plant.x" = { values = [1.0] }', "not a parameter"),
+    ('"plant.noise_seed" = { range = [1, 5], points = 2 }', "needs a Real variable"),
+    ('"plant.noise_seed" = { seeds_from = 1 }', "seeds_from gives each run its own seed"),
+    ('"plant.m55" = { factor = [1.2, 0.8], points = 3 }', "low <= high"),
+])
+def test_a_study_that_does_not_fit_the_system_is_refused_before_any_run(sp_ssp, tmp_path, entry, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(f"stop_time = 6.0\nstep_size = 0.01\ntransient = 3.0\n[parameters]\n{entry}\n",
+                    encoding="utf-8")
+    with pytest.raises(OrchestrateError, match=message):
+        sweep.run_sweep(sp_ssp, path, workers=1, output=tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_random_and_latin_hypercube_runs_are_reproducible_and_in_range(sp_ssp, tmp_path):
+    from orchestrate.plan import make_plan
+    from orchestrate.ssp_reader import open_system
+    from orchestrate.study import read_study, sample_runs, varied_parameters
+    for method in ("random", "latin_hypercube"):
+        path = tmp_path / f"{method}.toml"
+        path.write_text(f"""stop_time = 6.0\nstep_size = 0.01\n[sampling]\nmethod = "{method}"
+runs = 10\nseed = 7\n[parameters]\n"plant.noise_seed" = {{ seeds_from = 100 }}
+"plant.m55" = {{ factor = [0.8, 1.2] }}\n"controller.k1" = {{ range = [0.05, 0.1], unit = "rad/m" }}
+""", encoding="utf-8")
+        study = read_study(path)
+        with open_system(sp_ssp) as system:
+            varied = varied_parameters(study, system, make_plan(system, None, None, 6.0, 0.01))
+        runs = sample_runs(study, varied)
+        assert runs == sample_runs(study, varied)
+        assert [run["plant.noise_seed"] for run in runs] == list(range(100, 110))
+        assert all(0.8 * 80.0 <= run["plant.m55"] <= 1.2 * 80.0 for run in runs)
+        assert all(0.05 <= run["controller.k1"] <= 0.1 for run in runs)
+        if method == "latin_hypercube":  # one point in each tenth of every range
+            assert sorted(int((run["controller.k1"] - 0.05) / 0.005) for run in runs) == list(range(10))

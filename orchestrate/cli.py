@@ -6,6 +6,7 @@ and a non-zero exit code; nothing is written for input that fails the checks.
 
 import argparse
 import math
+import subprocess
 import sys
 import time as clock
 from pathlib import Path
@@ -298,6 +299,11 @@ def build_command(arguments):
         print(path)
     for path in build_native_ssps().values():
         print(path)
+    from . import kernel
+    try:  # the compiled stepping loop; without a compiler, runs use the Python loop
+        print(kernel.build())
+    except (OSError, subprocess.SubprocessError) as error:
+        print(f"no compiled stepping loop ({error}): runs use the Python loop", file=sys.stderr)
     return EXIT_OK
 
 

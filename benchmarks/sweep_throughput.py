@@ -8,7 +8,9 @@ LocalCluster of each size. The cluster is started before the clock starts and wa
 one run per worker (imports, first FMU load). Two rates: of the whole sweep (reading the
 study, the runs, merging the parts, the summary plots) and of its runs phase alone (first
 submit to last row written), where the workers are what counts. On a shared machine the
-figures move with the other users' load (printed): run it on an idle one to judge the scaling.
+figures move with the other users' load (printed): a run that takes longer in a worker with
+2 workers than with 1 means the cores were shared; "workers busy" says how much of the runs
+phase went to co-simulating, the sweep's own overhead being the rest.
 """
 
 import argparse
@@ -73,7 +75,10 @@ def timed_runs_phase(execute, phases):
 
 
 def runs_per_second(ssp, folder, workers, runs, stop_time):
-    """(runs/s of the whole sweep, runs/s of its runs phase) on a cluster of ``workers``."""
+    """(runs/s of the whole sweep, runs/s of its runs phase, mean wall time of a run in its
+    worker) on a cluster of ``workers``. A run that takes longer with more workers shows
+    cores shared with other processes, not overhead of the sweep."""
+    import pyarrow.parquet as pq
     from dask.distributed import Client, LocalCluster
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
@@ -87,11 +92,13 @@ def runs_per_second(ssp, folder, workers, runs, stop_time):
         sweep.execute = timed_runs_phase(execute, phases)
         started = clock.perf_counter()
         try:
-            sweep.run_sweep(ssp, study, scheduler=cluster.scheduler_address,
-                            output=folder / f"measured_{workers}", show_progress=False)
+            results = sweep.run_sweep(ssp, study, scheduler=cluster.scheduler_address,
+                                      output=folder / f"measured_{workers}", show_progress=False)
         finally:
             sweep.execute = execute
-        return runs / (clock.perf_counter() - started), runs / phases[-1]
+        whole = clock.perf_counter() - started
+        run_times = pq.read_table(results, columns=["wall_time_s"])["wall_time_s"].to_pylist()
+        return runs / whole, runs / phases[-1], sum(run_times) / len(run_times)
 
 
 def main():
@@ -108,10 +115,14 @@ def main():
     print(f"sweep throughput: {arguments.runs} runs of {arguments.stop_time:g} s (h = 0.01 s), "
           f"SP system, {kind} FMUs; {os.cpu_count()} cores, load average before "
           f"{load_before:.2f}, after {os.getloadavg()[0]:.2f}")
-    print(f"{'workers':>8} {'sweep runs/s':>13} {'speed-up':>9} {'runs phase runs/s':>18} {'speed-up':>9}")
-    for workers, (whole, runs_phase) in rates.items():
+    # workers busy: the share of the runs phase the workers spent co-simulating; below 100 %
+    # is the sweep's own overhead (scheduling, rows to Parquet), whatever the machine's load
+    print(f"{'workers':>8} {'sweep runs/s':>13} {'speed-up':>9} {'runs phase runs/s':>18} "
+          f"{'speed-up':>9} {'s per run in a worker':>22} {'workers busy':>13}")
+    for workers, (whole, runs_phase, run_time) in rates.items():
         print(f"{workers:>8} {whole:>13.3f} {whole / rates[1][0]:>8.2f}x "
-              f"{runs_phase:>18.3f} {runs_phase / rates[1][1]:>8.2f}x")
+              f"{runs_phase:>18.3f} {runs_phase / rates[1][1]:>8.2f}x {run_time:>22.3f} "
+              f"{100 * runs_phase * run_time / workers:>12.0f}%")
     met = rates[2][1] >= 1.8 * rates[1][1]
     print(f"goal, runs phase: 2 workers >= 1.8x one: {'met' if met else 'not met'}")
 

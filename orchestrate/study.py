@@ -40,7 +40,7 @@ from .plan import find_unit, variable_unit
 from .units import conversion
 
 METHODS = ("grid", "random", "latin_hypercube")
-STUDY_KEYS = {"description", "parameter_set", "stop_time", "step_size", "output_interval",
+STUDY_KEYS = {"name", "description", "parameter_set", "stop_time", "step_size", "output_interval",
               "transient", "settling_band", "metrics", "sampling", "parameters"}
 SAMPLING_KEYS = {"method", "runs", "seed"}
 #: What a parameter entry can say; exactly one of the first four gives its values.

@@ -15,7 +15,9 @@ Output folder:
     histograms.png   the metrics' histograms; heatmap_<metric>.png for a two-parameter grid
 """
 
+import contextlib
 import hashlib
+import io
 import json
 import math
 import os
@@ -76,7 +78,9 @@ def run_one(ssp, experiment, parameters):
 
     row = {"status": "failed", "error": None, "time_reached": None, "wall_time_s": None}
     started = clock.perf_counter()
-    with RUN_LOCK:
+    # the FMUs' log lines (the master prints them to stderr) would interleave across runs
+    # on the sweep's terminal; the one that ends a run is in its row's error
+    with RUN_LOCK, contextlib.redirect_stderr(io.StringIO()):
         try:
             with open_system(ssp) as system:
                 plan = make_plan(system, experiment["parameter_set"], None, experiment["stop_time"],

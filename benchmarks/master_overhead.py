@@ -3,22 +3,29 @@
 The system is a ring of N copies of the C test FMU ``Failing`` (which never fails here):
 each one's ``echo`` (= its input u, direct feedthrough) feeds the next one's ``u``, and the
 last one's ``y`` (= t, no feedthrough) closes the ring. The FMU does next to nothing, so
-the time per step is the master's: moving values, the C calls, recording a row.
+the time per step is the master's: moving values, the C calls, recording a row (3 values
+per FMU). Each configuration runs twice, with STEPS and with STEPS / 10 steps; the
+difference of the two, divided by the extra steps and the FMUs, is the cost per FMU and
+step without instantiation and set-up. Medians of REPEAT such pairs.
 
-    python tests/benchmark_master.py [N] [STEPS]
+    python benchmarks/master_overhead.py [N] [STEPS] [REPEAT]
 """
 
+import os
+import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-sys.path[:0] = [str(HERE), str(HERE / "fmus" / "c")]
+REPOSITORY = Path(__file__).resolve().parent.parent
+TESTS = REPOSITORY / "tests"
+sys.path[:0] = [str(REPOSITORY), str(TESTS), str(TESTS / "fmus" / "c")]
 
 from c_fmus import build_failing_fmu  # noqa: E402
 from conftest import parameter_bindings_xml, write_ssd  # noqa: E402
 
+from orchestrate import kernel  # noqa: E402
 from orchestrate.master import simulate  # noqa: E402
 from orchestrate.plan import make_plan  # noqa: E402
 from orchestrate.results import ResultWriter  # noqa: E402
@@ -37,6 +44,9 @@ class DiscardingWriter:
     def append(self, time):
         pass
 
+    def append_rows(self, rows):
+        pass
+
     def close(self):
         pass
 
@@ -51,28 +61,48 @@ def ring(folder, count):
     return write_ssd(folder / "ring", fmus, components, connections, name="ring", system_bindings=never)
 
 
-def measure(system_folder, steps, writer_factory):
+def run_time(system_folder, steps, writer_factory, loop):
+    """(wall time, CPU time) of one run, and the number of FMUs."""
     with open_system(system_folder) as system:
         plan = make_plan(system, start_time=0.0, stop_time=steps * 1e-3, step_size=1e-3)
         writer = writer_factory()
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         try:
-            simulate(plan, writer)
+            simulate(plan, writer, loop=loop)
         finally:
             writer.close()
-        return time.perf_counter() - started, len(plan.components)
+        return (time.perf_counter() - started, time.process_time() - cpu), len(plan.components)
+
+
+def per_fmu_step(system_folder, steps, writer_factory, loop, repeat):
+    """Medians over ``repeat`` of (T(steps) - T(steps / 10)) / (0.9 steps FMUs), in us, for
+    the wall and the CPU time."""
+    costs = []
+    for _ in range(repeat):
+        long_run, fmus = run_time(system_folder, steps, writer_factory, loop)
+        short_run, _ = run_time(system_folder, steps // 10, writer_factory, loop)
+        costs.append([1e6 * (a - b) / ((steps - steps // 10) * fmus) for a, b in zip(long_run, short_run)])
+    return [statistics.median(column) for column in zip(*costs)], fmus
 
 
 def main():
     count = int(sys.argv[1]) if len(sys.argv) > 1 else 2
     steps = int(sys.argv[2]) if len(sys.argv) > 2 else 20000
+    repeat = int(sys.argv[3]) if len(sys.argv) > 3 else 5
+    loops = ["python"] + (["compiled"] if kernel.available() else [])
+    if not kernel.available():
+        print(f"compiled loop not measured: {kernel.unavailable_reason()}")
+    print(f"master overhead: a ring of {count} trivial C FMUs, {steps} steps, medians of {repeat}; "
+          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average {os.getloadavg()[0]:.1f}")
+    print(f"{'loop':<10} {'results':<14} {'us per FMU per step (wall)':>27} {'(CPU)':>7}")
     with tempfile.TemporaryDirectory() as scratch:
         folder = ring(Path(scratch), count)
-        for label, factory in (("loop only", DiscardingWriter),
-                               ("with CSV rows", lambda: ResultWriter(Path(scratch) / "r.csv"))):
-            wall, fmus = measure(folder, steps, factory)
-            print(f"{label:<14} {fmus} FMUs x {steps} steps: {wall:.3f} s, "
-                  f"{1e6 * wall / (steps * fmus):.2f} us per FMU per step (set-up included)")
+        for loop in loops:
+            for label, factory in (("discarded", DiscardingWriter),
+                                   ("CSV file", lambda: ResultWriter(Path(scratch) / "r.csv")),
+                                   ("Parquet file", lambda: ResultWriter(Path(scratch) / "r.parquet", "parquet"))):
+                (wall, cpu), _ = per_fmu_step(folder, steps, factory, loop, repeat)
+                print(f"{loop:<10} {label:<14} {wall:27.2f} {cpu:7.2f}", flush=True)
 
 
 if __name__ == "__main__":

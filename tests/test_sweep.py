@@ -207,3 +207,15 @@ runs = 10\nseed = 7\n[parameters]\n"plant.noise_seed" = {{ seeds_from = 100 }}
         assert all(0.05 <= run["controller.k1"] <= 0.1 for run in runs)
         if method == "latin_hypercube":  # one point in each tenth of every range
             assert sorted(int((run["controller.k1"] - 0.05) / 0.005) for run in runs) == list(range(10))
+
+
+def test_the_command_line_sweeps_and_says_what_failed(sp_ssp, study, scheduler, tmp_path, capsys):
+    from orchestrate.cli import main
+    output = tmp_path / "cli"
+    assert main(["sweep", str(sp_ssp), str(study), "--scheduler", scheduler, "--output", str(output)]) == 0
+    printed = capsys.readouterr().out
+    assert f"runs        {RUNS}: 6 ok, 2 failed" in printed and "k1 = -1.0" in printed
+    assert main(["sweep", str(sp_ssp), str(study), "--scheduler", scheduler, "--output", str(output),
+                 "--resume"]) == 0  # nothing missing: no run, the same rows
+    assert main(["sweep", str(sp_ssp), str(study), "--scheduler", scheduler, "--workers", "2"]) == 1
+    assert "an existing cluster (--scheduler) has its own" in capsys.readouterr().err

@@ -17,10 +17,11 @@ What counts, decided once here:
   is a finding for a NaN input, since fatal leaves the instance unusable for a value a
   master can simply replace.
 - Runs are compared bit for bit (NaN equals NaN).
-- The call sequence, determinism and variable-step checks run to the DefaultExperiment's
-  stop time; the other comparisons (reset, FMU state, two instances) over the first
-  ``COMPARISON_STEPS`` communication steps, which is where a lost or shared state shows,
-  so that one FMU's check stays within a minute. Determinism compares a run with the
+- The call sequence and the variable-step run go to the DefaultExperiment's stop time; the
+  comparisons (determinism, reset, FMU state, two instances) cover the first
+  ``COMPARISON_STEPS`` communication steps, which is where a nondeterminism or a lost or
+  shared state shows, so that one FMU's check stays well within a minute on a shared
+  machine (a Python FMU's step costs about 0.1 ms). Determinism compares a run with the
   call-sequence run, made in another process (a nondeterminism seeded by time, address or
   process shows there); state that leaks between instances of one process is what the
   two-instances check (separate runs, then side by side) catches.
@@ -520,20 +521,21 @@ def check_determinism(unzip_dir, md):
     """A run gives the outputs of the call-sequence run, made in another process, bit for bit
     (without that run, e.g. when it failed: two runs here, one instance after the other)."""
     experiment = Experiment(md)
+    steps = comparison_steps(experiment)
     reference = reference_trace_file()
     traces = []
     if reference is not None and reference.exists():
         with open(reference, "rb") as file:
-            traces.append(pickle.load(file))
+            traces.append(pickle.load(file)[:steps + 1])
+    where = "this process and the call-sequence run's" if traces else "both in this process"
     while len(traces) < 2:
         driver = instantiated(unzip_dir, md, f"determinism_{len(traces) + 1}")
-        traces.append(run(driver, experiment, experiment.steps))
+        traces.append(run(driver, experiment, steps))
         driver.free()
     difference = first_difference(driver, experiment, *traces)
     if difference:
         raise Finding(f"two runs with the same inputs differ: {difference}")
-    where = "this process and the call-sequence run's" if reference and reference.exists() else "one process"
-    return passed(f"two runs of {experiment.steps} steps ({where}) are identical")
+    return passed(f"two runs of {steps} steps ({where}) are identical")
 
 
 def check_reset(unzip_dir, md):

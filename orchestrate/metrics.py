@@ -13,10 +13,12 @@ controller's estimates ``disturbance_estimate_q``, ``disturbance_estimate_r``) t
 
 import numpy as np
 
-#: Default start of the steady state, s. From the paper's initial condition both controllers
-#: bring e_v and e_h into the 0.1 m band within about 100 s (the default helix; see
-#: docs/results.md for the measured settling times); 200 s leaves a margin of that again, so
-#: the steady-state metrics do not pick up the tail of the approach.
+#: Default start of the steady state, s. From the paper's initial condition (10 m off the
+#: helix in z and sideways) both controllers bring e_v and e_h into the 0.1 m band by about
+#: 110 s (docs/results.md, 2026-12-14: 108.8 s SP, 108.4 s backstepping). 200 s leaves almost
+#: as much again, so the steady-state metrics do not pick up the tail of the approach, and
+#: the 400 s left of the paper's 600 s are four whole periods of its 0.01 Hz sinusoidal
+#: disturbance, which both controllers then meet in full.
 TRANSIENT = 200.0
 #: The band of the settling time and of "converged", m.
 SETTLING_BAND = 0.1

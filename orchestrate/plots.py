@@ -137,12 +137,14 @@ def auv_figures(columns, data, folder):
     return written
 
 
-def controller_comparison(runs, target):
+def controller_comparison(runs, target, steady_from=None):
     """One figure of several AUV runs overlaid, e.g. two controllers on the same disturbance
-    realization: e_v, e_h, tau_q, tau_r and the disturbance estimates' errors against time.
-    ``runs``: {label: (columns, data)}."""
+    realization: e_v, e_h, tau_q, tau_r and the disturbance estimates' errors against time,
+    and with ``steady_from`` (s) a last row of e_v, e_h from then on, at a scale where the
+    steady-state errors show. ``runs``: {label: (columns, data)}."""
     plt = pyplot()
-    figure, axes = plt.subplots(3, 2, figsize=(12, 8.5), sharex=True)
+    rows = 3 if steady_from is None else 4
+    figure, axes = plt.subplots(rows, 2, figsize=(12, 2.9 * rows))
     for label, (columns, data) in runs.items():
         t = data[:, 0]
         panels = [(name, series(columns, data, name), unit)
@@ -155,11 +157,15 @@ def controller_comparison(runs, target):
         for panel, (name, values, unit) in zip(axes.flat, panels):
             panel.plot(t, values, linewidth=0.8, label=label)
             panel.set_ylabel(f"{name} [{unit}]")
+        if steady_from is not None:
+            steady = t >= steady_from
+            for panel, name in zip(axes[3], ("e_v", "e_h")):
+                panel.plot(t[steady], series(columns, data, name)[steady], linewidth=0.8, label=label)
+                panel.set_ylabel(f"{name} from {steady_from:g} s [m]")
     for panel in axes.flat:
         panel.grid(True, alpha=0.3)
         panel.legend(fontsize=7)
-    for column in range(2):
-        axes[2, column].set_xlabel("t [s]")
+        panel.set_xlabel("t [s]")
     return save(figure, target)
 
 

@@ -1,0 +1,94 @@
+"""The convergence study and the paper reproduction report end to end (short runs into
+tmp_path), and the issue's accuracy target: at h = 0.01 s with disturbances off, the default
+scheme's e_v and e_h within 5 mm of the monolithic reference over the 600 s."""
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import REPOSITORY
+from orchestrate.auv_ssp import build_auv_ssps
+from orchestrate.cli import main
+from orchestrate.reference import reference_closed_loop
+from orchestrate.results import read_results
+
+BENCHMARKS = REPOSITORY / "benchmarks"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(project_fmus):
+    return Path(project_fmus["AuvPlant"]).parent
+
+
+def run_script(name, *arguments):
+    completed = subprocess.run([sys.executable, str(BENCHMARKS / name), *map(str, arguments)],
+                               capture_output=True, text=True, timeout=300)
+    assert completed.returncode == 0, completed.stderr
+    return completed.stdout
+
+
+def is_png(path):
+    return path.read_bytes()[:8] == PNG_SIGNATURE
+
+
+def test_convergence_study_runs_end_to_end_and_writes_its_tables_and_plot(fmu_dir, tmp_path):
+    run_script("convergence.py", "--stop-time", 5, "--steps", "0.1,0.05", "--tolerances", "1e-3",
+               "--output", tmp_path, "--fmu-dir", fmu_dir)
+    text = (tmp_path / "convergence.md").read_text()
+    for heading in ("## `default`", "## `jacobi`", "## `gauss-seidel`", "## Adaptive stepping"):
+        assert heading in text
+    assert is_png(tmp_path / "convergence.png")
+    # the default scheme is first order: halving h halves the deviation
+    row = next(line for line in text.splitlines() if line.startswith("| 0.05 |"))
+    orders = [float(cell) for cell in row.strip("|").split("|")[3::2]]
+    assert all(0.9 < order < 1.1 for order in orders)
+    # re-rendering from the stored measurements gives the same tables
+    again = tmp_path / "again"
+    run_script("convergence.py", "--from-json", tmp_path / "convergence.json", "--output", again)
+    assert (again / "convergence.md").read_text() == text
+
+
+def test_paper_report_runs_end_to_end_with_both_controllers(fmu_dir, tmp_path):
+    run_script("reproduce_paper.py", "--stop-time", 5, "--step-size", 0.05, "--transient", 2,
+               "--output", tmp_path, "--fmu-dir", fmu_dir)
+    text = (tmp_path / "results.md").read_text()
+    assert "| metric | SP | backstepping |" in text
+    assert "noise seed" in text
+    for folder in ("sp", "backstepping"):
+        for figure in ("path", "errors_velocities", "torques", "disturbances"):
+            path = tmp_path / "reproduction" / folder / f"{figure}.png"
+            assert is_png(path) and f"reproduction/{folder}/{figure}.png" in text
+    assert is_png(tmp_path / "reproduction" / "comparison.png")
+
+
+def test_observed_order_between_successive_steps():
+    sys.path.insert(0, str(BENCHMARKS))
+    from convergence import observed_orders
+    orders = observed_orders([0.1, 0.05, 0.01, 0.005], [4e-2, 1e-2, 4e-4, None])
+    assert orders[0] is None and orders[3] is None
+    assert orders[1] == pytest.approx(2.0) and orders[2] == pytest.approx(2.0)
+    assert observed_orders([0.1], [1.0]) == [None]
+    assert math.isclose(observed_orders([0.2, 0.1], [3.0, 1.5])[1], 1.0)
+
+
+@pytest.mark.slow  # one 600 s run at 10 ms and the reference: about 20 s each
+def test_default_scheme_within_5_mm_of_the_reference_at_10_ms_without_disturbances(fmu_dir, tmp_path):
+    ssp = build_auv_ssps(["auv_sp"], fmu_dir=fmu_dir, ssp_dir=tmp_path)["auv_sp"]
+    recorded = "plant.x,plant.y,plant.z,controller.e_v,controller.e_h"
+    assert main(["run", str(ssp), "--parameter-set", "no_disturbance", "--step-size", "0.01",
+                 "--stop-time", "600", "--no-plot", "--variables", recorded,
+                 "--output", str(tmp_path / "run")]) == 0
+    columns, data = read_results(tmp_path / "run" / "results.csv")
+    # the reference on a 50 ms grid: every fifth row; the deviations vary over seconds
+    reference = reference_closed_loop(plant_values={"disturbance_enabled": False},
+                                      stop_time=600.0, output_step=0.05)
+    rows = data[::5]
+    assert rows[:, 0] == pytest.approx(reference["time"], abs=1e-9)
+    for name in ("e_v", "e_h"):
+        deviation = np.max(np.abs(rows[:, columns.index(f"controller.{name}")] - reference[name]))
+        assert deviation < 0.005, f"{name} deviates {deviation:.4g} m from the reference"

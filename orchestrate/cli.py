@@ -12,6 +12,7 @@ import time as clock
 from pathlib import Path
 
 from .check import add_check_command
+from .pack_command import add_pack_command
 from .sweep import add_sweep_command
 from .errors import OrchestrateError
 
@@ -73,11 +74,13 @@ def argument_parser():
     plot.add_argument("--output", metavar="PNG", help="default: <results>_<VAR>.png beside the results")
     plot.set_defaults(command=plot_command)
 
-    build = commands.add_parser("build", help="build the project's FMUs and pack build/ssp/auv_sp.ssp; "
+    build = commands.add_parser("build", help="build the project's FMUs and write build/ssp/auv_sp.ssp "
+                                "and auv_backstepping.ssp; "
                                 "also the native (C) FMUs and their SSPs, build/ssp/auv_sp_native.ssp, auv_sp_fmi3.ssp")
     build.set_defaults(command=build_command)
 
     add_check_command(commands)
+    add_pack_command(commands)
     add_sweep_command(commands)
     return parser
 
@@ -293,8 +296,9 @@ def plot_command(arguments):
 
 def build_command(arguments):
     from .native_build import build_native_fmus, build_native_ssps
-    from .ssp_pack import build_default_system
-    print(build_default_system(rebuild=True))
+    from .auv_ssp import build_auv_ssps
+    for path in build_auv_ssps(rebuild=True).values():
+        print(path)
     for path in build_native_fmus().values():
         print(path)
     for path in build_native_ssps().values():

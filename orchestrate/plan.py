@@ -365,14 +365,21 @@ def resolve_parameters(system, components, parameter_sets):
             component_name, variable_name = split_parameter_name(parameter_set, parameter.name, components)
             component = components[component_name]
             where = f"parameter '{parameter.name}' in {parameter_set.origin}"
-            variable = component.variables.get(variable_name)
-            if variable is None:
-                raise OrchestrateError(f"{where}: component '{component_name}' has no variable '{variable_name}'")
-            if not can_take_start_value(variable):
-                raise OrchestrateError(f"{where}: '{component_name}.{variable_name}' ({variable.causality}, "
-                                       f"{variable.variability}) cannot be given a start value")
+            variable = start_value_variable(component.variables, component_name, variable_name, where)
             values.append((component_name, variable, parameter_value(system, component, variable, parameter, where)))
     return values
+
+
+def start_value_variable(variables, component_name, variable_name, where):
+    """The FMU variable a parameter value is for ({name: fmpy ModelVariable}), after checking
+    that it exists and can take a start value (the SSP writer checks with it too)."""
+    variable = variables.get(variable_name)
+    if variable is None:
+        raise OrchestrateError(f"{where}: component '{component_name}' has no variable '{variable_name}'")
+    if not can_take_start_value(variable):
+        raise OrchestrateError(f"{where}: '{component_name}.{variable_name}' ({variable.causality}, "
+                               f"{variable.variability}) cannot be given a start value")
+    return variable
 
 
 def can_take_start_value(variable):

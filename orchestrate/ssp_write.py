@@ -25,7 +25,7 @@ from fmpy.model_description import read_model_description
 from lxml import etree
 
 from .errors import OrchestrateError
-from .plan import SSP_TYPES, can_take_start_value, one_line, variable_unit
+from .plan import SSP_TYPES, one_line, start_value_variable, variable_unit
 from .ssp_pack import write_archive
 from .ssp_reader import EXPERIMENT_ANNOTATION, FMU_TYPE, NS, PARAMETER_SET_TYPE, SSD_NAME, validate
 from .units import BASE_UNITS, unit_from_fmpy
@@ -262,16 +262,12 @@ def ssv_document(set_name, values, interface):
                                   version="1.0", name=set_name)
     parameters = etree.SubElement(parameter_set, q("ssv", "Parameters"))
     for name, value in values.items():
-        where = f"parameter set '{set_name}', component '{interface.element}'"
-        variable = interface.variables.get(name)
-        if variable is None:
-            raise OrchestrateError(f"{where}: the FMU {interface.fmu.name} has no variable '{name}'")
-        if not can_take_start_value(variable):
-            raise OrchestrateError(f"{where}: '{name}' ({variable.causality}, {variable.variability}) "
-                                   "cannot be given a start value")
+        where = f"parameter set '{set_name}'"
+        variable = start_value_variable(interface.variables, interface.element, name, where)
         parameter = etree.SubElement(parameters, q("ssv", "Parameter"), name=name)
         type_name = SSP_TYPES.get(variable.type)
-        etree.SubElement(parameter, q("ssv", type_name), value=value_text(value, type_name, where, name))
+        etree.SubElement(parameter, q("ssv", type_name),
+                         value=value_text(value, type_name, f"{where}: component '{interface.element}'", name))
     return etree.ElementTree(parameter_set)
 
 
@@ -289,10 +285,7 @@ def value_text(value, type_name, where, name):
 
 def value_from_text(interface, name, text):
     """``text`` (from a command line) as a value of the FMU variable ``name``'s type."""
-    variable = interface.variables.get(name)
-    if variable is None:
-        raise OrchestrateError(f"component '{interface.element}': the FMU {interface.fmu.name} "
-                               f"has no variable '{name}'")
+    variable = start_value_variable(interface.variables, interface.element, name, "--parameter")
     type_name = SSP_TYPES.get(variable.type)
     try:
         if type_name == "Real":

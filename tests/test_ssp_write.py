@@ -162,14 +162,14 @@ def test_connection_between_incompatible_types_is_refused(tmp_path, toy_fmus, co
 
 
 @pytest.mark.parametrize("values, message", [
-    ({"gain_factor": 3.0}, "the FMU Gain.fmu has no variable 'gain_factor'"),
-    ({"y": 3.0}, "'y' \\(output, continuous\\) cannot be given a start value"),
-    ({"k": "three"}, "'k' is Real; 'three' is not a Real value"),
-    ({"k": True}, "'k' is Real; True is not a Real value"),
+    ({"gain_factor": 3.0}, "component 'first' has no variable 'gain_factor'"),
+    ({"y": 3.0}, "'first.y' \\(output, continuous\\) cannot be given a start value"),
+    ({"k": "three"}, "component 'first': 'k' is Real; 'three' is not a Real value"),
+    ({"k": True}, "component 'first': 'k' is Real; True is not a Real value"),
 ], ids=["unknown", "output", "text for real", "boolean for real"])
 def test_bad_parameter_value_is_refused(tmp_path, toy_fmus, values, message):
     system = two_gains(toy_fmus, [], {"bad": {"first": values}})
-    with pytest.raises(OrchestrateError, match=f"parameter set 'bad', component 'first': {message}"):
+    with pytest.raises(OrchestrateError, match=f"parameter set 'bad': {message}"):
         write_ssp(system, tmp_path / "bad.ssp")
 
 

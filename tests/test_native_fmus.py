@@ -25,13 +25,13 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
-from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 from lxml import etree
 
 from fmpy_loop import MEASURED
+from orchestrate.master import LOGS, shared_callbacks
 from ssp.auv_systems import PARAMETER_CHANGES, TABLE_DEFAULTS
 
 REPOSITORY = Path(__file__).resolve().parent.parent
@@ -54,16 +54,6 @@ assert not any("controller" in changes for changes in PARAMETER_CHANGES.values()
 
 
 # ------------------------------------------------------------------ one driver for FMI 2.0 and 3.0
-#: fmpy's addLoggerProxy keeps one logger for the whole process, so every FMI 2.0 instance
-#: gets the same callback, and the componentEnvironment (a key in _DRIVERS) says whose it is.
-_DRIVERS = {}
-
-
-@fmi2CallbackLoggerTYPE
-def _fmi2_logger(environment, _name, status, _category, message):
-    _DRIVERS[environment]._log(status, message)
-
-
 class Driver:
     """An instantiated co-simulation FMU of either FMI version, its log in ``messages``, each
     call's status in ``statuses`` (FMICallException is caught: 0 means OK)."""
@@ -75,21 +65,18 @@ class Driver:
         self.references = {v.name: v.valueReference for v in self.description.modelVariables}
         self.types = {v.name: v.type for v in self.description.modelVariables}
         self.outputs = [v.name for v in self.description.modelVariables if v.causality == "output"]
-        self.messages, self.statuses = [], []
+        self.statuses = []
         unzipped = extract(str(fmu_path))
         arguments = dict(guid=token or self.description.guid, unzipDirectory=unzipped,
                          modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName=name)
         if self.version == 2:
+            # fmpy's logger proxy has one target per process: share the master's, which keeps
+            # each instance's warnings and errors by instance name
+            self.messages = LOGS[name] = []
             self.slave = FMU2Slave(**arguments)
-            self._callbacks = fmi2CallbackFunctions()
-            self._callbacks.logger = _fmi2_logger
-            self._callbacks.componentEnvironment = len(_DRIVERS) + 1
-            _DRIVERS[len(_DRIVERS) + 1] = self
-            self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
-            self._callbacks.freeMemory = defaultCallbacks.freeMemory
-            addLoggerProxy(ctypes.byref(self._callbacks))
-            self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+            self.slave.instantiate(callbacks=shared_callbacks(), loggingOn=True)
         else:
+            self.messages = []
             self.slave = FMU3Slave(**arguments)
             self._log_message = lambda _env, status, _category, message: self._log(status, message)
             self.slave.instantiate(loggingOn=True, logMessage=self._log_message)
@@ -97,7 +84,8 @@ class Driver:
             self.set(variable, value)
 
     def _log(self, status, message):
-        self.messages.append((status, message.decode(errors="replace")))
+        if status >= 1:  # as the master's logger keeps them (FMI 2.0 above)
+            self.messages.append((status, message.decode(errors="replace")))
 
     def call(self, function, *arguments):
         try:

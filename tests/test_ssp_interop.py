@@ -143,6 +143,25 @@ def time_series(observer, index, reference):
     return tuple(a[:1] + b for a, b in zip(first, rest))
 
 
+def test_libcosim_applies_the_first_binding_of_each_component(project_fmus, tmp_path):
+    """Why ``paper`` is written first: libcosim (its C API, which libcosimpy uses) applies
+    each component's first parameter binding and offers no choice of set."""
+    cosim = engine("libcosimpy.CosimExecution")
+    from libcosimpy.CosimObserver import CosimObserver
+    from orchestrate.ssp_write import write_ssp
+
+    system = auv_systems().auv_system("auv_sp", project_fmus)
+    system.parameter_sets = {"perturbed_model": system.parameter_sets["perturbed_model"],
+                             "paper": system.parameter_sets["paper"]}
+    execution = cosim.CosimExecution.from_ssp_file(str(write_ssp(system, tmp_path / "reordered.ssp")))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    plant = execution.slave_index_from_instance_name("plant")
+    m11 = {v.name.decode(): v.reference for v in execution.slave_variables(plant)}["m11"]
+    assert execution.step(1)
+    assert observer.last_real_values(plant, [m11]) == [pytest.approx(1.2 * defaults(MODEL).m11, rel=1e-15)]
+
+
 # ------------------------------------------------------------------------------ Ecos
 def test_ecos_python_api_runs_auv_sp_as_orchestrate_jacobi(auv_sp, jacobi):
     ecospy = engine("ecospy")

@@ -169,47 +169,45 @@ class CompiledLoop:
             if id(values_port) not in port_index:
                 port_index[id(values_port)] = len(self.ports)
                 self.ports.append(values_port)
+                fmu(values_port.instance)
             return port_index[id(values_port)]
 
-        for instance, _ in sweep:
+        for instance, _ in sweep:  # the FMUs in stepping order first
             fmu(instance)
         stages, reads, writes, moves = [], [], [], []
 
         def stage(compiled):
-            entry = Stage(len(reads), len(compiled.reads), len(writes), len(compiled.writes),
-                          len(moves), len(compiled.moves))
+            """Append one CompiledStage; its index in ``stages``."""
+            stages.append(Stage(len(reads), len(compiled.reads), len(writes), len(compiled.writes),
+                                len(moves), len(compiled.moves)))
             reads.extend(port(p) for p in compiled.reads)
             writes.extend(port(p) for p in compiled.writes)
             for move in compiled.moves:
-                _, i, _, j, a, b, source = move
-                target = next(p for p in compiled.writes if p.view is move[2])
+                _, i, target_values, j, a, b, source = move
+                target = next(p for p in compiled.writes if p.view is target_values)
                 moves.append(Move(port(source), i, port(target), j, a, b))
                 self.moves.append(move)
-            for values_port in (*compiled.reads, *compiled.writes):
-                fmu(values_port.instance)
-            stages.append(entry)
             return len(stages) - 1
 
         point = [stage(compiled) for compiled in point_stages]
         steps = [Step(-1 if inflow is None else stage(inflow), fmu(instance)) for instance, inflow in sweep]
         recorded_ports = [port(p) for p in recorded]
-        for values_port in recorded:
-            fmu(values_port.instance)
 
         fmus = [Fmu(address(instance.component), *self.c_functions(instance),
                     instance.prefix == "fmi3") for instance in self.instances]
         c_ports = [Port(fmu(p.instance), address(p.references), address(p.values), p.size.value)
                    for p in self.ports]
         self.row_width = 1 + sum(p.size.value for p in recorded)
-        # the ctypes arrays are kept here: System only points at them
-        self._arrays = [array(Fmu, fmus), array(Port, c_ports), array(ctypes.c_int, reads),
-                        array(ctypes.c_int, writes), array(Move, moves), array(Stage, stages),
-                        array(ctypes.c_int, point), array(Step, steps),
-                        array(ctypes.c_int, recorded_ports)]
-        a = self._arrays
-        self.system = System(a[0], a[1], a[2], a[3], a[4], a[5], a[6], len(point), a[7], len(steps),
-                             a[8], len(recorded_ports), plan.start_time, plan.step_size,
-                             plan.steps, plan.record_every, self.row_width)
+        arrays = dict(fmus=array(Fmu, fmus), ports=array(Port, c_ports),
+                      stage_reads=array(ctypes.c_int, reads), stage_writes=array(ctypes.c_int, writes),
+                      moves=array(Move, moves), stages=array(Stage, stages),
+                      point_stages=array(ctypes.c_int, point), steps_of_a_point=array(Step, steps),
+                      recorded_ports=array(ctypes.c_int, recorded_ports))
+        self._arrays = arrays  # kept alive here: System only points at them
+        self.system = System(**arrays, point_stage_count=len(point), step_count=len(steps),
+                             recorded_count=len(recorded_ports), start_time=plan.start_time,
+                             step_size=plan.step_size, steps=plan.steps,
+                             record_every=plan.record_every, row_width=self.row_width)
         self.rows = np.empty((BLOCK_ROWS, self.row_width))
         self.rows_filled = ctypes.c_longlong()
         self.failure = Failure()

@@ -122,7 +122,7 @@ def markdown(runs, figures, comparison, output, stop_time, step_size, transient)
         f"- {stop_time:g} s, communication step h = {step_size:g} s, `default` coupling "
         "(delay-free sampled controller).",
         f"- Disturbances: sinusoid {plant.sinusoid_amplitude:g} N m at {plant.sinusoid_frequency:g} "
-        f"Hz, bias {plant.bias:g} N m, {100 * plant.damping_error_fraction:g} % damping error, "
+        f"rad/s, bias {plant.bias:g} N m, {100 * plant.damping_error_fraction:g} % damping error, "
         f"uniform noise of amplitude {plant.noise_amplitude:g} N m held over {plant.noise_slot:g} s "
         f"slots, noise seed {plant.noise_seed}. The noise is a function of the seed and the "
         "slot index only, so both controllers meet the same realization (d_q, d_r differ "

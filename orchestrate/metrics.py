@@ -16,9 +16,9 @@ import numpy as np
 #: Default start of the steady state, s. From the paper's initial condition (10 m off the
 #: helix in z and sideways) both controllers bring e_v and e_h into the 0.1 m band by about
 #: 110 s (docs/results.md, 2026-12-14: 108.8 s SP, 108.4 s backstepping). 200 s leaves almost
-#: as much again, so the steady-state metrics do not pick up the tail of the approach, and
-#: the 400 s left of the paper's 600 s are four whole periods of its 0.01 Hz sinusoidal
-#: disturbance, which both controllers then meet in full.
+#: as much again, so the steady-state metrics do not pick up the tail of the approach. The
+#: 400 s left of the paper's 600 s hold about 0.64 of a period of its slow sinusoidal
+#: disturbance (3 sin(0.01 t): 0.01 rad/s, period 628 s), from its crest to past its trough.
 TRANSIENT = 200.0
 #: The band of the settling time and of "converged", m.
 SETTLING_BAND = 0.1

@@ -4,7 +4,7 @@ the arc length, the rates at the start time). The math is in ``auv_core``."""
 
 import math
 
-from auv_core.guidance import follow_path
+from auv_core.guidance import follow_path, path_point_undefined
 from auv_core.parameters import CONTROLLER_NUMERICS, INITIAL_STATE, MODEL, PATH
 from fmi_wrapper import StepRefused, TableSlave, Variable, parameter_variables
 
@@ -37,7 +37,7 @@ TORQUE_DEPENDENCIES = {
 def measured_start_values():
     """The plant's default initial state: start values at which the law is defined, so the
     FMU runs standalone with its inputs at their start values (at x = y = 0 the vehicle is on
-    the helix axis, where the path point is undefined, and every step would be discarded)."""
+    the helix axis, where the path point is undefined, and the controller would not engage)."""
     defaults = {p.name: p.default for p in (*MODEL, *INITIAL_STATE)}
     return {name: float(defaults["surge_speed"] if name == "u" else defaults[name + "0"])
             for name in INPUT_NAMES}
@@ -64,16 +64,22 @@ def torque_outputs(dependencies=TORQUE_DEPENDENCIES):
 
 
 class PathFollowingController(TableSlave):
-    """Base: guidance and bookkeeping; subclasses implement ``apply_law`` and ``advance_law``."""
+    """Base: guidance and bookkeeping; subclasses implement ``apply_law`` and ``advance_law``.
+
+    The controller engages at its first step whose inputs have a path point: before that
+    (inputs with no path point, see ``path_point_undefined``) it warns, outputs 0 and latches
+    nothing; after it, such inputs are refused."""
 
     _phi = 0.0
     _phi_previous = None
     _phi_0 = None
     _q_initial = None
     _r_initial = None
+    _not_engaged = None  # why the last output evaluation had no path point, before start
 
     def initialize(self):
         self._phi_previous = self._phi_0 = self._q_initial = self._r_initial = None
+        self._not_engaged = None
         self.initialize_law()
 
     def compute_outputs(self):
@@ -81,6 +87,19 @@ class PathFollowingController(TableSlave):
             raise StepRefused(f"input theta = {self.theta!r} rad: |cos theta| = "
                               f"{abs(math.cos(self.theta)):.3g} is outside the law's region "
                               f"|cos theta| > min_cos_theta = {self.min_cos_theta:g}")
+        # Before its first step with a measurable state the controller is not engaged: a
+        # master that starts its connectors at zero (fmpy's simulate_ssp) puts the vehicle on
+        # the helix axis at speed 0, which is "nothing measured yet", not a state to refuse.
+        # Once engaged, the same inputs are refused by the guidance as before.
+        self._not_engaged = None
+        if self._phi_0 is None:
+            self._not_engaged = path_point_undefined(self, self.x, self.y, self.u, self.w)
+        if self._not_engaged is not None:
+            self.warn(f"inputs at t = {self._time:g} s give no path point ({self._not_engaged}): "
+                      "the controller is not engaged yet, torques are 0 and its references "
+                      "latch at the first step with a measurable state")
+            self.zero_outputs()
+            return
         point, errors, self._phi = follow_path(
             self, *(getattr(self, name) for name in INPUT_NAMES), self._phi_previous, self._phi_0)
         self.e_v, self.e_h, self.theta_e, self.psi_e = errors[:4]
@@ -90,6 +109,8 @@ class PathFollowingController(TableSlave):
         self.apply_law(point, errors, q_initial, r_initial)
 
     def advance(self, time, step):
+        if self._not_engaged is not None:
+            return  # nothing latched, no law state integrated: it engages at a later step
         if self._phi_0 is None:
             self._phi_0, self._q_initial, self._r_initial = self._phi, self.q, self.r
         self._phi_previous = self._phi

@@ -275,6 +275,58 @@ def test_controller_refuses_pitch_outside_its_region_of_validity(project_fmus):
     assert discarded(lambda: control.slave.doStep(0.0, 0.01))
 
 
+NOT_ENGAGED = ("controller: inputs at t = {t} s give no path point (vehicle on the helix axis at "
+               "x = 0 m, y = 0 m, speed 0 m/s): the controller is not engaged yet, torques are 0 "
+               "and its references latch at the first step with a measurable state")
+
+
+def start_from_zero_inputs(project_fmus):
+    """A controller whose inputs are 0 at its first step (as fmpy's simulate_ssp starts it),
+    then stepped once at the plant's initial state, x0 = (0, 20, 0): (controller, plant)."""
+    plant = Instance(project_fmus["AuvPlant"], "plant")
+    plant.initialize()
+    control = Instance(project_fmus["SpController"], "controller")
+    control.initialize()
+    for name in MEASURED:
+        control.set(name, 0.0)
+    return control, plant
+
+
+def test_zero_inputs_before_the_first_step_leave_the_controller_not_engaged(project_fmus):
+    control, plant = start_from_zero_inputs(project_fmus)
+    outputs = [v.name for v in control.description.modelVariables if v.causality == "output"]
+    assert control.get(*outputs) == [0.0] * len(outputs)
+    control.slave.doStep(0.0, 0.01)  # OK, not a discard
+    assert control.messages == [(1, NOT_ENGAGED.format(t=0))]
+    # engaged at the first step with a measurable state: the references latch there, so it
+    # gives what a controller started at that state gives (nothing was latched or integrated)
+    fresh = Instance(project_fmus["SpController"], "fresh")
+    fresh.initialize(start_time=0.01)
+    for instance in (control, fresh):
+        for name, value in zip(MEASURED, plant.get(*MEASURED)):
+            instance.set(name, value)
+    assert control.get("tau_q", "tau_r", "e_v", "tau_q2") == fresh.get("tau_q", "tau_r", "e_v", "tau_q2")
+    control.slave.doStep(0.01, 0.01)
+    fresh.slave.doStep(0.01, 0.01)
+    for instance in (control, fresh):
+        instance.set("q", 0.05)  # the initial rates of the reference law are the latched ones
+    assert control.get("tau_q", "tau_r", "e_v", "tau_q2") == fresh.get("tau_q", "tau_r", "e_v", "tau_q2")
+    assert control.get("tau_q")[0] != 0.0
+    assert len(control.messages) == 1
+
+
+def test_the_same_zero_inputs_after_the_start_are_refused_as_before(project_fmus):
+    control, plant = start_from_zero_inputs(project_fmus)
+    for name, value in zip(MEASURED, plant.get(*MEASURED)):
+        control.set(name, value)
+    control.slave.doStep(0.0, 0.01)  # engaged here
+    for name in MEASURED:
+        control.set(name, 0.0)
+    assert math.isnan(control.get("tau_q")[0])
+    assert logged(control, "outputs at t = 0.01 s: the vehicle at x = 0 m, y = 0 m is on the helix axis")
+    assert discarded(lambda: control.slave.doStep(0.01, 0.01))
+
+
 @pytest.mark.parametrize("fmu_name, parameter, value, expected", [
     ("AuvPlant", "m55", -80.0, "must be > 0"),
     ("AuvPlant", "integration_step", 0.0, "must be > 0"),

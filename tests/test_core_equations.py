@@ -400,6 +400,18 @@ def test_vehicle_on_the_helix_axis_is_refused():
     assert issubclass(guidance.GuidanceError, ValueError)
 
 
+def test_path_point_undefined_names_the_axis_and_the_zero_speed():
+    path = path_config()
+    assert guidance.path_point_undefined(path, 0.0, 0.0, 0.0, 0.0) == \
+        "vehicle on the helix axis at x = 0 m, y = 0 m, speed 0 m/s"
+    assert guidance.path_point_undefined(path, 0.0, 0.0, 1.0, 0.0) == \
+        "vehicle on the helix axis at x = 0 m, y = 0 m"
+    assert guidance.path_point_undefined(path, 0.0, 20.0, 0.0, 0.0) == "speed 0 m/s"
+    assert guidance.path_point_undefined(path, 0.0, 20.0, 0.0, -0.1) is None
+    # a straight line has no axis: only the speed matters
+    assert guidance.path_point_undefined(path_config(path_type=STRAIGHT_LINE), 0.0, 0.0, 1.0, 0.0) is None
+
+
 def test_unknown_path_type_is_refused():
     with pytest.raises(guidance.GuidanceError, match="path_type = 3"):
         guidance.path_point(path_config(path_type=3), 1.0, 1.0, 1.0, 0.0, 0.0, 0.0)

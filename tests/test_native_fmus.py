@@ -488,6 +488,23 @@ def scenario_pitch_outside_the_law(fmus, version):
     return control, [math.isnan(v) for v in torque]
 
 
+def scenario_zero_inputs_before_and_after_the_start(fmus, version):
+    """Zeros before the first step (fmpy's simulate_ssp): a warning, torques 0, no refusal;
+    the same geometry once engaged: refused as before."""
+    control = Driver(fmus["SpController"], "controller").initialize()
+    for name in MEASURED:
+        control.set(name, 0.0)
+    torques = control.get("tau_q", "tau_r")
+    control.do_step(0.0, 0.01)
+    control.set("y", 20.0)
+    control.set("u", 1.0)
+    control.do_step(0.01, 0.01)  # engaged here
+    control.set("y", 0.0)
+    control.get("tau_q")  # the native FMU returns Error here: the outputs cannot be computed
+    control.do_step(0.02, 0.01)
+    return control, torques
+
+
 def scenario_invalid_parameters(fmus, version):
     plant = Driver(fmus["AuvPlant"], "plant", {"m55": -80.0, "integration_step": 0.0, "noise_slot": math.nan})
     plant.initialize()

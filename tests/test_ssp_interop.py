@@ -12,10 +12,24 @@ stated here, per engine:
   change: the torque that goes to the plant, our plant.tau_q of the same point.
 - Ecos: the same algorithm and the same recording; its clock adds the step (t += h), so
   its time stamps carry rounding (1e-15 s here), and its command line's CSV has six decimals.
-- fmpy's simulate_ssp starts every connector at 0.0, with no propagation of the initial
-  outputs: the controller's first step sees the vehicle at x = y = 0 (on the helix axis)
-  with speed 0, the law is undefined there, the controller discards the step and fmpy
-  stops. There is no option to change that; the test asserts this failure, precisely.
+- fmpy's simulate_ssp: Jacobi too (each FMU steps from the values the connections moved
+  after the previous step), but
+  (1) every connector starts at 0.0 and the initial outputs are never moved, so the
+      controller's first step sees the vehicle at x = y = 0 (on the helix axis) at speed 0:
+      it is not engaged yet (a warning, torques 0; path_controller.py) and engages one step
+      late, latching its arc-length origin and initial rates at t = h; the plant gets zero
+      torque over [0, 2h] (the controller's output after its first step is still 0);
+  (2) a row is recorded after the step from t, with the values of t + h, stamped t; there
+      is no row of the initial values; the controller's outputs in it are read right after
+      its step, before its inputs change (as libcosim samples them);
+  (3) its clock adds the step (t += h);
+  (4) it applies no parameter set unless given one: the SSD's bindings are ignored (the
+      FMUs' start values are the paper set's anyway, both from one table).
+  Accounting for (1): our master with the connected inputs started at 0.0 and no initial
+  moves is fmpy's algorithm, and agrees to 1e-9 relative (row k + 1 of ours is fmpy's row
+  k, for (2)). Against the ordinary Jacobi run, what remains is a start one step later:
+  both follow the same path, |e_v|, |e_h| and the positions apart by less than a step's
+  travel after 10 s, and less and less so.
 
 Engines are optional extras (``pip install .[interop]``, which ``make test`` installs); a
 missing one is a skip, one that is installed but does not load is a failure. A pythonfmu FMU in a host that is not Python needs libpython in the process: the
@@ -23,6 +37,7 @@ Ecos command line gets it through LD_PRELOAD, found from this interpreter.
 """
 
 import csv
+import dataclasses
 import importlib
 import os
 import shutil
@@ -35,6 +50,7 @@ import numpy as np
 import pytest
 
 from auv_core.parameters import MODEL, defaults
+from fmpy_loop import MEASURED
 from orchestrate.auv_ssp import auv_systems, write_auv_ssp
 from orchestrate.master import simulate
 from orchestrate.plan import make_plan
@@ -61,9 +77,13 @@ def auv_sp(project_fmus, tmp_path_factory):
 @pytest.fixture(scope="module")
 def jacobi(auv_sp, tmp_path_factory):
     """orchestrate's Jacobi run: {column: array over the points t_k = k h, k = 0..STEPS}."""
-    results = tmp_path_factory.mktemp("jacobi") / "results.csv"
+    return jacobi_run(auv_sp, tmp_path_factory.mktemp("jacobi") / "results.csv")
+
+
+def jacobi_run(auv_sp, results, change_plan=lambda plan: plan):
+    """orchestrate's Jacobi run of ``auv_sp``, its plan passed through ``change_plan``."""
     with open_system(auv_sp) as system:
-        plan = make_plan(system, None, 0.0, STOP_TIME, STEP, "jacobi")
+        plan = change_plan(make_plan(system, None, 0.0, STOP_TIME, STEP, "jacobi"))
         writer = ResultWriter(results)
         try:
             simulate(plan, writer)
@@ -257,26 +277,80 @@ def test_ecos_command_line_runs_auv_sp_as_orchestrate_jacobi(auv_sp, jacobi, tmp
 
 
 # ------------------------------------------------------------------------------ fmpy
-def test_fmpy_simulate_ssp_starts_connectors_at_zero_which_the_controller_refuses(auv_sp, project_fmus):
-    from fmpy.fmi1 import FMICallException
-    from fmpy.ssp.simulation import simulate_ssp
-    from fmpy_loop import MEASURED, Instance
+#: After FMPY_SETTLED s, fmpy's run and our Jacobi run, one step apart at the start, are
+#: apart by less than a step's travel at the surge speed (U h = 0.01 m; measured at 20 s:
+#: |e_v| 5.1e-3 m, |e_h| 1.9e-3 m, x, y, z 1.7e-3, 2.7e-3, 5.7e-3 m), and less and less so.
+FMPY_SETTLED = 10.0
 
-    with pytest.raises(FMICallException, match=r"fmi2DoStep failed with status 2 \(discard\)"):
-        simulate_ssp(str(auv_sp), stop_time=1.0, step_size=STEP)
-    # why: fmpy instantiates without logging, so ask the controller itself, its inputs at
-    # fmpy's 0.0 as they are in fmpy's first step
+
+@pytest.fixture(scope="module")
+def fmpy_run(auv_sp):
+    """fmpy's simulate_ssp of auv_sp: a structured array, one row per step (see (2) above)."""
+    from fmpy.ssp.simulation import simulate_ssp
+
+    return simulate_ssp(str(auv_sp), stop_time=STOP_TIME, step_size=STEP)
+
+
+def start_connectors_at_zero(plan):
+    """The plan as fmpy starts it: every connected input set to 0.0 before initialization,
+    and no initial moves (the first step runs on those zeros)."""
+    zeros = [(link.target_component, link.target, 0.0) for link in plan.links]
+    return dataclasses.replace(plan, parameter_values=plan.parameter_values + zeros, initial_stages=[])
+
+
+def test_fmpy_simulate_ssp_is_our_jacobi_from_zero_connectors(auv_sp, fmpy_run, tmp_path):
+    ours = jacobi_run(auv_sp, tmp_path / "results.csv", start_connectors_at_zero)
+    assert len(fmpy_run) == STEPS  # rows at t = 0 .. stop - h, each the state after the step
+    assert np.allclose(fmpy_run["time"], ours["time"][:-1], rtol=0, atol=1e-9)  # t += h
+    for name in fmpy_run.dtype.names[1:]:
+        if name.startswith("plant.") or name.split(".")[1] in MEASURED:
+            assert_agrees(fmpy_run[name], ours[name][1:], f"fmpy {name}")  # (2)
+    # fmpy reads the controller's outputs right after its step, before its inputs change
+    # (as libcosim records them): the torques are those the plant gets next...
+    for torque in TORQUES:
+        assert_agrees(fmpy_run[f"controller.{torque}"], ours[f"plant.{torque}"][1:], f"fmpy controller.{torque}")
+    # ... and the guidance errors are those of the inputs of the step, our previous row.
+    # (tau_q2, tau_r2 are read with the ESO one step ahead of its inputs: no row of ours.)
+    for error in ("e_v", "e_h", "theta_e", "psi_e"):
+        assert_agrees(fmpy_run[f"controller.{error}"], ours[f"controller.{error}"][:-1], f"fmpy controller.{error}")
+    # (1): the plant got zero torque over [0, 2h]; then the engaged controller's
+    assert fmpy_run["plant.tau_q"][0] == 0.0 and fmpy_run["plant.tau_r"][0] == 0.0
+    assert fmpy_run["plant.tau_q"][1] != 0.0 and fmpy_run["plant.tau_r"][1] != 0.0
+
+
+def test_fmpy_simulate_ssp_follows_the_path_of_our_jacobi_run_one_step_late(fmpy_run, jacobi):
+    one_step_of_travel = defaults(MODEL).surge_speed * STEP
+    time = jacobi["time"][:-1]  # fmpy's row stamps; its row k holds plant values of t_(k+1)
+    later = [(time >= FMPY_SETTLED) & (time < 15.0), time >= 15.0]
+    for name in ("e_v", "e_h", *POSITIONS):
+        if name in POSITIONS:
+            theirs, ours = fmpy_run[name], jacobi[name][1:]
+        else:  # |error| at the controller's inputs: fmpy's row k, our row k (see above)
+            theirs, ours = np.abs(fmpy_run[f"controller.{name}"]), np.abs(jacobi[f"controller.{name}"][:-1])
+        differences = [float(np.max(np.abs(theirs[part] - ours[part]))) for part in later]
+        assert max(differences) < one_step_of_travel, f"fmpy {name} differs by {differences} m"
+        assert differences[1] <= differences[0], f"fmpy {name}: the difference grows {differences}"
+
+
+def test_fmpy_start_from_zero_connectors_engages_the_controller_one_step_late(project_fmus):
+    """The warning the controller gives in fmpy's first step (fmpy instantiates without a
+    logger, so the controller is asked directly with fmpy's zeros as its inputs)."""
+    from fmpy_loop import Instance
+
     controller = Instance(project_fmus["SpController"], "controller")
     try:
         controller.initialize()
         for name in MEASURED:
             controller.set(name, 0.0)
-        with pytest.raises(FMICallException, match="discard"):
-            controller.slave.doStep(0.0, STEP)
+        assert controller.get("tau_q", "tau_r") == [0.0, 0.0]
+        controller.slave.doStep(0.0, STEP)  # OK: no exception
     finally:
         controller.slave.freeInstance()
-    assert any("x = 0 m, y = 0 m is on the helix axis" in message
-               for _, message in controller.messages), controller.messages
+    assert controller.messages[0] == (1, (
+        "controller: inputs at t = 0 s give no path point (vehicle on the helix axis at x = 0 m, "
+        "y = 0 m, speed 0 m/s): the controller is not engaged yet, torques are 0 and its "
+        "references latch at the first step with a measurable state"))
+    assert all(status == 1 for status, _ in controller.messages), controller.messages
 
 
 def test_the_interop_archive_is_the_default_auv_system(auv_sp):

@@ -35,10 +35,30 @@ def unwrap_angle(previous, raw):
     return previous + wrap_angle(raw - previous)
 
 
+def on_helix_axis(path, x, y):
+    """True if the vehicle is within 1e-9 R of the helix axis, where phi is undefined."""
+    return math.hypot(x - path.path_center_x, y - path.path_center_y) < 1e-9 * path.path_radius
+
+
+def path_point_undefined(path, x, y, u, w):
+    """Why the guidance has no path point for this state, or None if it has one.
+
+    Two degenerate inputs: on the helix axis the projection (phi) is undefined, and at zero
+    speed U_v = hypot(u, w) = 0 the path pitch theta_p of eq. [5] divides by zero. A
+    controller uses this before it has engaged, to tell "not measured yet" from a refusal.
+    """
+    reasons = []
+    if path.path_type == HELIX and on_helix_axis(path, x, y):
+        reasons.append(f"vehicle on the helix axis at x = {x:g} m, y = {y:g} m")
+    if math.hypot(u, w) == 0.0:
+        reasons.append("speed 0 m/s")
+    return ", ".join(reasons) or None
+
+
 def helix_angle(path, x, y):
     """Polar angle phi (rad, not unwrapped) of the vehicle about the helix axis."""
     dx, dy = x - path.path_center_x, y - path.path_center_y
-    if math.hypot(dx, dy) < 1e-9 * path.path_radius:
+    if on_helix_axis(path, x, y):
         raise GuidanceError(f"the vehicle at x = {x:g} m, y = {y:g} m is on the helix axis, "
                             "where the path point is undefined")
     return math.atan2(dy, dx)

@@ -261,6 +261,17 @@ Status set_value(ModelInstance *instance, const char *function, unsigned referen
     return STATUS_ERROR;
 }
 
+/* TableSlave.zero_outputs: every output 0, a defined value where the model has none yet. */
+void zero_outputs(ModelInstance *instance)
+{
+    size_t i;
+    for (i = 0; i < MODEL_VARIABLE_COUNT; i++) {
+        if (MODEL_VARIABLES[i].causality == CAUSALITY_OUTPUT && MODEL_VARIABLES[i].type == TYPE_REAL) {
+            *(double *)value_address(instance, &MODEL_VARIABLES[i]) = 0.0;
+        }
+    }
+}
+
 /* TableSlave._refresh_outputs: Error if the outputs could not be computed now. */
 static Status refresh_outputs(ModelInstance *instance)
 {

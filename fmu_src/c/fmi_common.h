@@ -61,6 +61,7 @@ void instance_reset(ModelInstance *instance);
 
 void log_status(ModelInstance *instance, Status status, const char *format, ...);
 void refuse(ModelInstance *instance, const char *format, ...);
+void zero_outputs(ModelInstance *instance);
 bool call_allowed(ModelInstance *instance, const char *function, unsigned states);
 
 void format_repr(double value, char *text, size_t size);

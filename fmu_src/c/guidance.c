@@ -10,6 +10,7 @@
  * atan2, floor, ceil, remainder, pow) is libm in both and agrees bit for bit. */
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 #include "guidance.h"
 #include "plant.h"
@@ -31,12 +32,38 @@ double unwrap_angle(double previous, double raw)
     return previous + wrap_angle(raw - previous);
 }
 
+/* True if the vehicle is within 1e-9 R of the helix axis, where phi is undefined. */
+bool on_helix_axis(const PathParameters *path, double x, double y)
+{
+    return hypot(x - path->path_center_x, y - path->path_center_y) < 1e-9 * path->path_radius;
+}
+
+/* True if the guidance has no path point for this state, with why in ``why``: on the helix
+ * axis the projection (phi) is undefined, at zero speed U_v = hypot(u, w) = 0 the path pitch
+ * of eq. [5] divides by zero. Python's path_point_undefined (a reason or None). */
+bool path_point_undefined(const PathParameters *path, double x, double y, double u, double w, char *why,
+                          size_t why_size)
+{
+    const bool on_axis = path->path_type == HELIX && on_helix_axis(path, x, y);
+    const bool no_speed = hypot(u, w) == 0.0;
+    size_t used = 0;
+    if (why_size > 0) why[0] = '\0';
+    if (on_axis) {
+        snprintf(why, why_size, "vehicle on the helix axis at x = %g m, y = %g m", x, y);
+        used = strlen(why);
+    }
+    if (no_speed && used < why_size) {
+        snprintf(why + used, why_size - used, "%sspeed 0 m/s", on_axis ? ", " : "");
+    }
+    return on_axis || no_speed;
+}
+
 /* Polar angle phi (rad, not unwrapped) of the vehicle about the helix axis; false on the
  * axis, where the path point is undefined. */
 bool helix_angle(const PathParameters *path, double x, double y, double *phi, char *why, size_t why_size)
 {
     const double dx = x - path->path_center_x, dy = y - path->path_center_y;
-    if (hypot(dx, dy) < 1e-9 * path->path_radius) {
+    if (on_helix_axis(path, x, y)) {
         snprintf(why, why_size, "the vehicle at x = %g m, y = %g m is on the helix axis, "
                  "where the path point is undefined", x, y);
         return false;

@@ -26,6 +26,9 @@ typedef struct {
 
 double wrap_angle(double angle);
 double unwrap_angle(double previous, double raw);
+bool on_helix_axis(const PathParameters *path, double x, double y);
+bool path_point_undefined(const PathParameters *path, double x, double y, double u, double w, char *why,
+                          size_t why_size);
 bool helix_angle(const PathParameters *path, double x, double y, double *phi, char *why, size_t why_size);
 PathPoint helix_path_point(const PathParameters *path, double x, double y, double x_dot, double y_dot,
                            double phi, double phi_0);

@@ -12,6 +12,7 @@ bool model_initialize(ModelInstance *instance, char *why, size_t why_size)
     (void)why;
     (void)why_size;
     guidance->has_phi_previous = guidance->has_phi_0 = guidance->has_initial_rates = false;
+    guidance->not_engaged = false;
     law_initialize(instance);
     return true;
 }
@@ -31,6 +32,21 @@ bool model_compute_outputs(ModelInstance *instance, char *why, size_t why_size)
         snprintf(why, why_size, "input theta = %s rad: |cos theta| = %s is outside the law's region "
                  "|cos theta| > min_cos_theta = %s", theta_text, cos_text, bound_text);
         return false;
+    }
+    /* Before its first step with a measurable state the controller is not engaged: a master
+     * that starts its connectors at zero (fmpy's simulate_ssp) puts the vehicle on the helix
+     * axis at speed 0, which is "nothing measured yet", not a state to refuse. Once engaged,
+     * the same inputs are refused by the guidance as before. */
+    guidance->not_engaged = !guidance->has_phi_0
+        && path_point_undefined(&values->path, values->x, values->y, values->u, values->w, why, why_size);
+    if (guidance->not_engaged) {
+        char time_text[48];
+        format_g(instance->s.time, "%g", time_text, sizeof time_text);
+        log_status(instance, STATUS_WARNING, "inputs at t = %s s give no path point (%s): the controller is "
+                   "not engaged yet, torques are 0 and its references latch at the first step with a "
+                   "measurable state", time_text, why);
+        zero_outputs(instance);
+        return true;
     }
     if (!follow_path(&values->path, values->x, values->y, values->z, values->theta, values->psi, values->u,
                      values->v, values->w, values->q, values->r,
@@ -55,6 +71,9 @@ bool model_advance(ModelInstance *instance, double time, double step, char *why,
     (void)time;
     (void)why;
     (void)why_size;
+    if (guidance->not_engaged) {
+        return true; /* nothing latched, no law state integrated: it engages at a later step */
+    }
     if (!guidance->has_phi_0) {
         guidance->phi_0 = guidance->phi;
         guidance->q_initial = instance->s.values.q;

@@ -13,6 +13,7 @@
 typedef struct {
     double phi, phi_previous, phi_0, q_initial, r_initial;
     bool has_phi_previous, has_phi_0, has_initial_rates;
+    bool not_engaged; /* the last output evaluation, before start, had no path point */
 } PathControllerState;
 
 struct ModelInstance;

@@ -191,6 +191,15 @@ class TableSlave(Fmi2Slave):
             for output in self._outputs:
                 setattr(self, output.name, math.nan)
 
+    def warn(self, message):
+        """Log a warning (fmi2Warning): the FMU goes on, the master may want to know."""
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.warning)
+
+    def zero_outputs(self):
+        """Set every output to 0 (a defined value where the model has none to give yet)."""
+        for output in self._outputs:
+            setattr(self, output.name, 0.0)
+
     def _refuse(self, message):
         """Log an error now and make the next doStep return fmi2Discard."""
         self.log(f"{self.instance_name}: {message}", Fmi2Status.error)

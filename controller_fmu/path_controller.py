@@ -83,6 +83,7 @@ class PathFollowingController(TableSlave):
         self.initialize_law()
 
     def compute_outputs(self):
+        self.compute_calculated_parameters()
         if abs(math.cos(self.theta)) < self.min_cos_theta:
             raise StepRefused(f"input theta = {self.theta!r} rad: |cos theta| = "
                               f"{abs(math.cos(self.theta)):.3g} is outside the law's region "
@@ -127,6 +128,10 @@ class PathFollowingController(TableSlave):
         self.restore_law_state(state["law"])
 
     # hooks
+    def compute_calculated_parameters(self):
+        """Set the law's calculated parameters, from parameters alone: at every output
+        evaluation, engaged or not."""
+
     def initialize_law(self):
         pass
 

@@ -296,6 +296,10 @@ def test_zero_inputs_before_the_first_step_leave_the_controller_not_engaged(proj
     control, plant = start_from_zero_inputs(project_fmus)
     outputs = [v.name for v in control.description.modelVariables if v.causality == "output"]
     assert control.get(*outputs) == [0.0] * len(outputs)
+    # the calculated parameters come from parameters alone, engaged or not (spec [44])
+    p = defaults(MODEL)
+    assert control.get("k8", "k10") == [p.m11 * p.m55 * p.surge_speed / p.m33,
+                                        -p.m11 * p.m66 * p.surge_speed / p.m22]
     control.slave.doStep(0.0, 0.01)  # OK, not a discard
     assert control.messages == [(1, NOT_ENGAGED.format(t=0))]
     # engaged at the first step with a measurable state: the references latch there, so it

@@ -8,6 +8,11 @@ void law_initialize(ModelInstance *instance)
     instance->s.internal.law.estimates[0] = instance->s.internal.law.estimates[1] = 0.0;
 }
 
+void law_calculated_parameters(ModelInstance *instance)
+{
+    (void)instance; /* the backstepping law has no calculated parameter */
+}
+
 void law_apply(ModelInstance *instance, const PathPoint *point, const PathErrors *errors,
                double q_initial, double r_initial)
 {

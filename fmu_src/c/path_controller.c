@@ -24,6 +24,7 @@ bool model_compute_outputs(ModelInstance *instance, char *why, size_t why_size)
     PathPoint point;
     PathErrors errors;
     double phi;
+    law_calculated_parameters(instance);
     if (fabs(cos(values->theta)) < values->controller_numerics.min_cos_theta) {
         char theta_text[48], cos_text[48], bound_text[48];
         format_repr(values->theta, theta_text, sizeof theta_text);

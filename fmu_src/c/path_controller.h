@@ -18,6 +18,9 @@ typedef struct {
 
 struct ModelInstance;
 void law_initialize(struct ModelInstance *instance);
+/* The law's calculated parameters (SP: k8, k10), from parameters alone: set at every output
+ * evaluation, engaged or not, refused or not. */
+void law_calculated_parameters(struct ModelInstance *instance);
 void law_apply(struct ModelInstance *instance, const PathPoint *point, const PathErrors *errors,
                double q_initial, double r_initial);
 void law_advance(struct ModelInstance *instance, double step);

@@ -8,16 +8,21 @@ void law_initialize(ModelInstance *instance)
     instance->s.internal.law.xi_q = instance->s.internal.law.xi_r = 0.0;
 }
 
+void law_calculated_parameters(ModelInstance *instance)
+{
+    ModelValues *values = &instance->s.values;
+    values->k8 = pitch_cross_gain(values->model.m11, values->model.m33, values->model.m55,
+                                  values->model.surge_speed);
+    values->k10 = yaw_cross_gain(values->model.m11, values->model.m22, values->model.m66,
+                                 values->model.surge_speed);
+}
+
 void law_apply(ModelInstance *instance, const PathPoint *point, const PathErrors *errors,
                double q_initial, double r_initial)
 {
     ModelValues *values = &instance->s.values;
     SpLawState *law = &instance->s.internal.law;
     SpTorques torques;
-    values->k8 = pitch_cross_gain(values->model.m11, values->model.m33, values->model.m55,
-                                  values->model.surge_speed);
-    values->k10 = yaw_cross_gain(values->model.m11, values->model.m22, values->model.m66,
-                                 values->model.surge_speed);
     torques = sp_torques(&values->model, &values->sp_gains, values->k8, values->k10, values->theta,
                          values->u, values->v, values->w, values->q, values->r, errors, point, law->xi_q,
                          law->xi_r, q_initial, r_initial);

@@ -44,10 +44,12 @@ seed = {seed}
 """
 
 
-def sp_system(folder):
-    """The SP system's SSP with native FMUs (built here), else the Python ones."""
+def sp_system(folder, python_fmus=False):
+    """The SP system's SSP with native FMUs (built here), else (or if asked) the Python ones."""
     from orchestrate.auv_ssp import write_auv_ssp
     try:
+        if python_fmus:
+            raise OrchestrateError("the Python FMUs were asked for")
         from orchestrate.native_build import build_native_fmu
         fmus = {name: build_native_fmu(name, 2, folder) for name in ("AuvPlant", "SpController")}
         kind = "native FMI 2.0"
@@ -105,11 +107,13 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=20)
     parser.add_argument("--stop-time", type=float, default=300.0, help="s, of each run")
+    parser.add_argument("--python-fmus", action="store_true",
+                        help="the pythonfmu FMUs (longer runs, less per-run overhead) instead of the native ones")
     arguments = parser.parse_args()
     load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="sweep_throughput_") as scratch:
         folder = Path(scratch)
-        ssp, kind = sp_system(folder)
+        ssp, kind = sp_system(folder, arguments.python_fmus)
         rates = {workers: runs_per_second(ssp, folder, workers, arguments.runs, arguments.stop_time)
                  for workers in (1, 2)}
     print(f"sweep throughput: {arguments.runs} runs of {arguments.stop_time:g} s (h = 0.01 s), "

@@ -266,7 +266,8 @@ def simulate_adaptive(plan, instances, recorded, writer, progress, statistics):
                 accepted += 1
                 smallest, largest = min(smallest, trial), max(largest, trial)
                 time += trial
-                record(writer, recorded, time)
+                # the ports hold the two half steps' values at the new time (read_values)
+                write_row(writer, recorded, time)
                 growth = 2.0 if error == 0.0 else min(2.0, 0.9 / math.sqrt(error))
             else:
                 rejected += 1
@@ -551,6 +552,11 @@ def get_ports(ports, time):
 
 def record(writer, recorded, time):
     get_ports(recorded, time)
+    write_row(writer, recorded, time)
+
+
+def write_row(writer, recorded, time):
+    """Append the values the recorded ports hold now, refusing NaN and Inf."""
     writer.append(time)
     for recorded_port in recorded:
         total = sum(recorded_port.view)

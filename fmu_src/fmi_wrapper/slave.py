@@ -19,6 +19,7 @@ import math
 import traceback
 import uuid
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
@@ -45,7 +46,8 @@ class Variable:
     variability: str = None
     depends_on: tuple = ()
 
-    @property
+    # cached: problem() asks for both on every value a master sets
+    @cached_property
     def type_name(self):
         if isinstance(self.start, bool):
             return "Boolean"
@@ -53,7 +55,7 @@ class Variable:
             return "Integer"
         return "Real"
 
-    @property
+    @cached_property
     def resolved_variability(self):
         if self.variability:
             return self.variability

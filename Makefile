@@ -18,13 +18,14 @@ setup:
 setup-test: system-packages
 	$(PIP) -e '.[test,interop,sweep]'
 
-# Debian packages the interoperability tests' engines need (root on Debian, as in CI).
-SYSTEM_PACKAGES = libtbb12
+# Debian packages the tests need (root on Debian, as in CI): Ecos's shared library needs
+# libtbb12; the pythonfmu exit-guard tests run valgrind.
+SYSTEM_PACKAGES = libtbb12 valgrind
 system-packages:
 	@if [ -n "$(SYSTEM_PACKAGES)" ]; then \
 	  missing=$$(for p in $(SYSTEM_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
 	  if [ -z "$$missing" ]; then :; \
 	  elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
 	    apt-get update -qq && apt-get install -y -qq $$missing; \
-	  else echo "note: install the Debian packages $$missing (as root) for the Ecos tests"; fi; \
+	  else echo "note: install the Debian packages $$missing (as root) for the Ecos and exit-guard tests"; fi; \
 	fi

@@ -1,8 +1,9 @@
 """Build the project's FMUs (pythonfmu) into ``build/fmu``.
 
-The FMU carries what its script imports: the model core ``auv_core`` and the FMI glue
-``fmi_wrapper`` are copied under ``resources/``, next to pythonfmu's own Python files, so the
-FMU needs nothing but a Python 3 interpreter with the standard library.
+The FMU carries what its script imports: the model core ``auv_core``, the FMI glue
+``fmi_wrapper`` and ``pythonfmu_exit_guard`` are copied under ``resources/``, next to
+pythonfmu's own Python files, so the FMU needs nothing but a Python 3 interpreter with the
+standard library.
 """
 
 import os
@@ -26,7 +27,8 @@ PROJECT_FMUS = {
                                _CONTROLLER_BASE),
 }
 
-CORE_PACKAGES = ("auv_core", "fmi_wrapper")
+# packages and modules every Python FMU carries under resources/
+CORE_SOURCES = ("auv_core", "fmi_wrapper", "pythonfmu_exit_guard.py")
 
 
 def build_python_fmu(script, dest_dir, extra_project_files=()):
@@ -39,7 +41,7 @@ def build_python_fmu(script, dest_dir, extra_project_files=()):
     script = Path(script).resolve()
     dest_dir = Path(dest_dir)
     dest_dir.mkdir(parents=True, exist_ok=True)
-    project_files = [FMU_SOURCES / package for package in CORE_PACKAGES]
+    project_files = [FMU_SOURCES / name for name in CORE_SOURCES]
     project_files += [Path(p) for p in extra_project_files]
     # pythonfmu imports the script to read its interface; the core must be importable then.
     import_paths = [str(FMU_SOURCES)] + [str(Path(p).resolve().parent) for p in extra_project_files]

@@ -39,6 +39,8 @@ import tempfile
 import time as clock
 from pathlib import Path
 
+import pythonfmu_exit_guard
+
 COMPARISON_STEPS = 3000
 #: Communication steps before the dependency and NaN probes (a point in step mode).
 PROBE_AFTER_STEPS = 3
@@ -204,6 +206,7 @@ class Driver:
         self.name = instance_name
         token = model_description.instantiationToken if self.fmi3 else model_description.guid
         slave = FMU3Slave if self.fmi3 else FMU2Slave
+        pythonfmu_exit_guard.install()  # a checked pythonfmu FMU must not crash us at exit
         self.fmu = slave(guid=token, unzipDirectory=str(unzip_dir), instanceName=instance_name,
                          modelIdentifier=model_description.coSimulation.modelIdentifier)
         self.accessors = FMI3_ACCESSORS if self.fmi3 else FMI2_ACCESSORS

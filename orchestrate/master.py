@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import fmpy
 import numpy as np
+import pythonfmu_exit_guard
 from fmpy.fmi3 import FMU3Slave
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2True)
@@ -335,6 +336,7 @@ def instantiate(component, scratch):
     model_description = component.model_description
     unzip_directory = fmpy.extract(str(component.fmu_path), unzipdir=f"{scratch}/{component.name}")
     fmi3 = component.fmi_version == "3.0"
+    pythonfmu_exit_guard.install()  # any pythonfmu FMU, ours or not, may be among them
     fmu = (FMU3Slave if fmi3 else FMU2Slave)(
         guid=model_description.guid, unzipDirectory=unzip_directory,
         modelIdentifier=model_description.coSimulation.modelIdentifier, instanceName=component.name)

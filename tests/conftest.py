@@ -14,6 +14,11 @@ for _path in (REPOSITORY, REPOSITORY / "fmu_src", TESTS):
         sys.path.insert(0, str(_path))
 TOY_FMUS = ("Gain", "Accumulator", "Ramp", "AngleSink")
 
+# The tests load pythonfmu FMUs with fmpy directly, too; none may abort pytest as it exits.
+import pythonfmu_exit_guard  # noqa: E402
+
+pythonfmu_exit_guard.install()
+
 SSD_HEAD = """<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription version="1.0" name="{name}"
     xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"

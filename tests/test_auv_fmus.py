@@ -389,7 +389,7 @@ def test_fmu_runs_on_the_code_it_carries(fmu, tmp_path):
         "import sys\n"
         "from fmpy import simulate_fmu\n"
         f"simulate_fmu({str(fmu)!r}, stop_time=1.0, step_size=0.01, output_interval=0.01)\n"
-        "for name in ('auv_core', 'fmi_wrapper', 'pythonfmu'):\n"
+        "for name in ('auv_core', 'fmi_wrapper', 'pythonfmu', 'pythonfmu_exit_guard'):\n"
         "    print(name, sys.modules[name].__file__)\n"
     )
     result = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True,

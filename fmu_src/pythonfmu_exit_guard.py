@@ -1,0 +1,83 @@
+"""Keep a process that has loaded pythonfmu 0.7 FMUs from corrupting its heap when it exits.
+
+Every FMU that pythonfmu 0.7.0 builds carries the same binary. It holds the interpreter state
+in a global ``std::shared_ptr`` and also exports ``finalizePythonInterpreter``, a library
+destructor that resets that pointer. At ``exit()`` the C++ static destructor of the pointer runs
+first (it was registered with ``__cxa_atexit`` after the loader's own handler) and frees the
+control block without clearing the pointer; then the loader runs ``finalizePythonInterpreter``,
+which decrements a count inside the freed block. Whether that is harmless depends on what the
+allocator has done with the block: now and then glibc aborts with "corrupted double-linked
+list" and the process dies with SIGABRT after it has done all its work. ``dlclose`` does not
+help, since the binary's unique C++ symbols make it impossible to unload.
+
+The cure is to clear the pointer while it is still valid, i.e. to call
+``finalizePythonInterpreter`` of every loaded pythonfmu binary from a Python ``atexit``
+handler: in a Python host those run during interpreter finalization, before any C++ static
+destructor. The binary's own destructor and static destructor then find an empty pointer and do
+nothing. Live FMU instances keep their own reference to the state, so a host that exits without
+freeing its instances is unaffected.
+
+Only Linux binaries inside an FMU's ``binaries/`` folder are considered, and only a symbol that
+lies inside that very binary's mapping is called.
+"""
+
+import atexit
+import ctypes
+import os
+import sys
+
+FINALIZER = "finalizePythonInterpreter"
+_installed = False
+
+
+def loaded_fmu_binaries(maps_text):
+    """{path: (lowest, highest address)} of the shared objects mapped from an FMU's
+    ``binaries/`` folder, read from the text of ``/proc/self/maps``."""
+    ranges = {}
+    for line in maps_text.splitlines():
+        fields = line.split(maxsplit=5)
+        if len(fields) < 6:
+            continue
+        path = fields[5].removesuffix(" (deleted)")
+        if "/binaries/" not in path or not path.endswith(".so"):
+            continue
+        start, end = (int(address, 16) for address in fields[0].split("-"))
+        low, high = ranges.get(path, (start, end))
+        ranges[path] = (min(low, start), max(high, end))
+    return ranges
+
+
+def release_pythonfmu_states():
+    """Call ``finalizePythonInterpreter`` of every pythonfmu binary loaded in this process;
+    returns the paths of the binaries it was called for."""
+    try:
+        with open("/proc/self/maps") as maps:
+            binaries = loaded_fmu_binaries(maps.read())
+    except OSError:
+        return []
+    released = []
+    for path, (low, high) in binaries.items():
+        try:
+            # RTLD_NOLOAD: a handle to the copy already mapped (matched by its name, so a
+            # binary whose extraction folder was deleted is still found), never a new load
+            library = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_LAZY)
+            finalizer = getattr(library, FINALIZER)
+        except (OSError, AttributeError):
+            continue
+        # dlsym also searches the binary's dependencies; call only the binary's own function
+        if not low <= ctypes.cast(finalizer, ctypes.c_void_p).value < high:
+            continue
+        finalizer.restype = None
+        finalizer.argtypes = []
+        finalizer()
+        released.append(path)
+    return released
+
+
+def install():
+    """Register ``release_pythonfmu_states`` to run at interpreter exit (once per process)."""
+    global _installed
+    if _installed or not sys.platform.startswith("linux"):
+        return
+    atexit.register(release_pythonfmu_states)
+    _installed = True

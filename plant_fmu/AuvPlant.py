@@ -59,7 +59,7 @@ class AuvPlant(TableSlave):
 
         state = integrate_state(self._state, derivatives_in_piece, time, step,
                                 self.integration_step, self._noise_slot_length())
-        if not all(math.isfinite(value) for value in state):
+        if not all(map(math.isfinite, state)):
             raise StepRefused(f"the state became non-finite in [{time:g}, {time + step:g}] s: "
                               + ", ".join(f"{n} = {v!r}" for n, v in zip(STATE_NAMES, state)))
         self._check_pitch(state, time + step)
@@ -71,11 +71,18 @@ class AuvPlant(TableSlave):
     def _noise_slot_length(self):
         return self.noise_slot if self._noise_active() else None
 
+    _noise_key = None  # (seed, slot) of the noise values last drawn
+
     def _noise(self, time):
         if not self._noise_active():
             return 0.0, 0.0
-        slot = noise_slot_index(time, self.noise_slot)
-        return uniform_noise(self.noise_seed, 0, slot), uniform_noise(self.noise_seed, 1, slot)
+        key = (self.noise_seed, noise_slot_index(time, self.noise_slot))
+        if key != self._noise_key:
+            # a slot lasts many steps; its values depend on nothing else, so draw them once
+            seed, slot = key
+            self._noise_values = uniform_noise(seed, 0, slot), uniform_noise(seed, 1, slot)
+            self._noise_key = key
+        return self._noise_values
 
     def _check_pitch(self, state, time):
         theta = state[3]

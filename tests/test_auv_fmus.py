@@ -346,6 +346,18 @@ def test_invalid_parameter_is_refused_with_its_name_and_value(project_fmus, fmu_
     assert discarded(lambda: instance.slave.doStep(0.0, 0.01))
 
 
+@pytest.mark.parametrize("fmu_name, output", [("AuvPlant", "x"), ("SpController", "tau_q"),
+                                              ("SpController", "k8")])
+def test_setting_an_output_is_refused_and_the_value_is_not_taken(project_fmus, fmu_name, output):
+    instance = Instance(project_fmus[fmu_name], "instance")
+    instance.initialize()
+    before = instance.get(output)
+    instance.set(output, 123.0)
+    assert logged(instance, f"'{output}' is an output")
+    assert instance.get(output) == before
+    assert discarded(lambda: instance.slave.doStep(0.0, 0.01))
+
+
 def test_plant_refuses_an_initial_pitch_at_the_kinematic_singularity(project_fmus):
     plant = Instance(project_fmus["AuvPlant"], "plant", {"theta0": 1.5, "plant_min_cos_theta": 0.2})
     plant.initialize()

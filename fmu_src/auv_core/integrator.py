@@ -12,13 +12,14 @@ import math
 def rk4_step(derivatives, time, state, step):
     """One classical Runge-Kutta step of size ``step`` (s) from ``state`` at ``time``."""
     half = 0.5 * step
+    # list comprehensions: the stage states are built 60000 times a run, generators are slower
     k1 = derivatives(time, state)
-    k2 = derivatives(time + half, tuple(s + half * k for s, k in zip(state, k1)))
-    k3 = derivatives(time + half, tuple(s + half * k for s, k in zip(state, k2)))
-    k4 = derivatives(time + step, tuple(s + step * k for s, k in zip(state, k3)))
+    k2 = derivatives(time + half, [s + half * k for s, k in zip(state, k1)])
+    k3 = derivatives(time + half, [s + half * k for s, k in zip(state, k2)])
+    k4 = derivatives(time + step, [s + step * k for s, k in zip(state, k3)])
     sixth = step / 6.0
-    return tuple(s + sixth * (a + 2.0 * b + 2.0 * c + d)
-                 for s, a, b, c, d in zip(state, k1, k2, k3, k4))
+    return tuple([s + sixth * (a + 2.0 * b + 2.0 * c + d)
+                  for s, a, b, c, d in zip(state, k1, k2, k3, k4)])
 
 
 def segments(start, step, slot_length):

@@ -106,6 +106,15 @@ class TableSlave(Fmi2Slave):
         for variable in self.variables:
             setattr(self, variable.name, 0.0 if variable.start is None else variable.start)
             self._register(variable)
+        # value reference -> name, setter of the Real variables, for get_real and set_real
+        reals = {vr: var.name for vr, var in self.vars.items() if isinstance(var, Real)}
+        computed = {vr for vr, name in reals.items()
+                    if self._by_name[name].causality in ("output", "calculatedParameter")}
+        self._real_names = reals
+        # pythonfmu gives every variable a plain setter; an output's refuses instead
+        self._real_setters = {vr: self._output_setter(reals[vr]) if vr in computed
+                              else self.vars[vr].setter for vr in reals}
+        self._output_references = frozenset(computed)
 
     @property
     def stepping(self):
@@ -163,9 +172,25 @@ class TableSlave(Fmi2Slave):
             return getattr(self, name)
         return get
 
+    def _output_setter(self, name):
+        def refuse(value):
+            self._refuse(f"'{name}' is an output (or calculated parameter) and cannot be set "
+                         f"(t = {self._time:g} s)")
+        return refuse
+
     def _checked_setter(self, variable):
         name = variable.name
         is_input = variable.causality == "input"
+        if is_input and variable.type_name == "Real" and variable.min is None and variable.max is None:
+            isfinite = math.isfinite
+
+            def set_input(value):  # the one check an unbounded Real input needs, made cheap
+                if isfinite(value):
+                    setattr(self, name, value)
+                    self._outputs_stale = True
+                else:
+                    self._refuse_value(variable, value, "is not finite")
+            return set_input
 
         def set_value(value):
             if not is_input and self._mode == "stepping" and variable.resolved_variability != "tunable":
@@ -177,10 +202,33 @@ class TableSlave(Fmi2Slave):
                 setattr(self, name, value)
                 self._outputs_stale = True
             else:
-                self._refuse(f"{variable.causality} '{name}' = {value!r} refused at "
-                             f"t = {self._time:g} s: it {problem}; the previous value "
-                             f"{getattr(self, name)!r} is kept")
+                self._refuse_value(variable, value, problem)
         return set_value
+
+    def _refuse_value(self, variable, value, problem):
+        self._refuse(f"{variable.causality} '{variable.name}' = {value!r} refused at "
+                     f"t = {self._time:g} s: it {problem}; the previous value "
+                     f"{getattr(self, variable.name)!r} is kept")
+
+    # A master gets and sets Reals at every step. pythonfmu's generic get_real and set_real
+    # make an isinstance test and a getter call per value, most of the glue's time per step.
+    def get_real(self, vrs):
+        if self._outputs_stale and not self._output_references.isdisjoint(vrs):
+            self._refresh_outputs()
+        names = self._real_names
+        try:
+            return [getattr(self, names[vr]) for vr in vrs]
+        except KeyError as missing:
+            raise TypeError(f"{self.instance_name}: value reference {missing} is not a Real "
+                            "variable") from None
+
+    def set_real(self, vrs, values):
+        setters = self._real_setters
+        for vr, value in zip(vrs, values):
+            setter = setters.get(vr)
+            if setter is None:
+                raise TypeError(f"{self.instance_name}: value reference {vr} is not a Real variable")
+            setter(value)
 
     def _refresh_outputs(self):
         self._outputs_stale = False

@@ -11,6 +11,12 @@ submit to last row written), where the workers are what counts. On a shared mach
 figures move with the other users' load (printed): a run that takes longer in a worker with
 2 workers than with 1 means the cores were shared; "workers busy" says how much of the runs
 phase went to co-simulating, the sweep's own overhead being the rest.
+
+Two more columns tell the work from the waiting: the workers' CPU time per run (from their
+processes, psutil) and the share of the machine's CPU time the hypervisor stole over the
+runs phase (/proc/stat's "steal": this machine is a VM whose vCPUs wait while the host runs
+other guests). The last line gives the speed-up two fully available cores would give at the
+measured CPU cost per run.
 """
 
 import argparse
@@ -67,19 +73,47 @@ def write_study(folder, name, runs, stop_time, first_seed):
     return path
 
 
+def machine_cpu_ticks():
+    """(stolen, all) clock ticks of the machine's CPUs so far, from /proc/stat: "steal" is
+    the time the hypervisor ran something else while this machine had work (None: not Linux)."""
+    try:
+        with open("/proc/stat") as stat:
+            fields = [int(value) for value in stat.readline().split()[1:]]
+    except OSError:
+        return None
+    return fields[7], sum(fields[:8])  # user nice system idle iowait irq softirq steal
+
+
+def workers_cpu_seconds():
+    """CPU time so far of this process's descendants: the cluster's nannies and workers."""
+    import psutil
+    total = 0.0
+    for process in psutil.Process().children(recursive=True):
+        try:
+            times = process.cpu_times()
+            total += times.user + times.system
+        except psutil.Error:
+            pass
+    return total
+
+
 def timed_runs_phase(execute, phases):
-    """``execute`` (sweep.execute), its wall time appended to ``phases``."""
+    """``execute`` (sweep.execute), its (wall time, CPU time of the workers, share of the
+    machine's CPU time stolen) appended to ``phases``."""
     def timed(*arguments):
-        started = clock.perf_counter()
+        ticks, cpu, started = machine_cpu_ticks(), workers_cpu_seconds(), clock.perf_counter()
         execute(*arguments)
-        phases.append(clock.perf_counter() - started)
+        wall, cpu, now = clock.perf_counter() - started, workers_cpu_seconds() - cpu, machine_cpu_ticks()
+        stolen = None if ticks is None else (now[0] - ticks[0]) / max(1, now[1] - ticks[1])
+        phases.append((wall, cpu, stolen))
     return timed
 
 
 def runs_per_second(ssp, folder, workers, runs, stop_time):
     """(runs/s of the whole sweep, runs/s of its runs phase, mean wall time of a run in its
-    worker) on a cluster of ``workers``. A run that takes longer with more workers shows
-    cores shared with other processes, not overhead of the sweep."""
+    worker, the workers' CPU time per run, the share of CPU time stolen) on a cluster of
+    ``workers``. A run that takes longer with more workers for the same CPU time waited for
+    a core: other processes, or the hypervisor (stolen time)."""
     import pyarrow.parquet as pq
     from dask.distributed import Client, LocalCluster
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
@@ -100,7 +134,8 @@ def runs_per_second(ssp, folder, workers, runs, stop_time):
             sweep.execute = execute
         whole = clock.perf_counter() - started
         run_times = pq.read_table(results, columns=["wall_time_s"])["wall_time_s"].to_pylist()
-        return runs / whole, runs / phases[-1], sum(run_times) / len(run_times)
+        wall, cpu, stolen = phases[-1]
+        return runs / whole, runs / wall, sum(run_times) / len(run_times), cpu / runs, stolen
 
 
 def main():
@@ -120,15 +155,22 @@ def main():
           f"SP system, {kind} FMUs; {os.cpu_count()} cores, load average before "
           f"{load_before:.2f}, after {os.getloadavg()[0]:.2f}")
     # workers busy: the share of the runs phase the workers spent co-simulating; below 100 %
-    # is the sweep's own overhead (scheduling, rows to Parquet), whatever the machine's load
+    # is the sweep's own overhead (scheduling, rows to Parquet), whatever the machine's load.
+    # CPU s per run: the workers' processes' CPU time over the runs phase, per run; the same
+    # with 2 workers as with 1 means the work scaled, and a longer wall time is waiting.
     print(f"{'workers':>8} {'sweep runs/s':>13} {'speed-up':>9} {'runs phase runs/s':>18} "
-          f"{'speed-up':>9} {'s per run in a worker':>22} {'workers busy':>13}")
-    for workers, (whole, runs_phase, run_time) in rates.items():
+          f"{'speed-up':>9} {'s per run in a worker':>22} {'workers busy':>13} "
+          f"{'CPU s per run':>14} {'CPU stolen':>11}")
+    for workers, (whole, runs_phase, run_time, cpu, stolen) in rates.items():
+        stolen_text = "n/a" if stolen is None else f"{100 * stolen:.0f}%"
         print(f"{workers:>8} {whole:>13.3f} {whole / rates[1][0]:>8.2f}x "
               f"{runs_phase:>18.3f} {runs_phase / rates[1][1]:>8.2f}x {run_time:>22.3f} "
-              f"{100 * runs_phase * run_time / workers:>12.0f}%")
+              f"{100 * runs_phase * run_time / workers:>12.0f}% {cpu:>14.3f} {stolen_text:>11}")
     met = rates[2][1] >= 1.8 * rates[1][1]
     print(f"goal, runs phase: 2 workers >= 1.8x one: {'met' if met else 'not met'}")
+    cpu_scaling = rates[1][3] / rates[2][3]
+    print(f"work per run, 2 workers against 1: {1 / cpu_scaling:.2f}x the CPU time; at that cost "
+          f"two fully available cores would give {2 * cpu_scaling:.2f}x one worker's runs/s")
 
 
 if __name__ == "__main__":  # the workers are spawned processes: they must not run this again

@@ -6,3 +6,8 @@ class OrchestrateError(Exception):
 
     The message is one line and names what failed (file, FMU, variable, time, expected).
     """
+
+
+def one_line(error):
+    """An exception's (or a text's) message on one line, for a row or a one-line report."""
+    return " ".join(str(error).split()) or type(error).__name__

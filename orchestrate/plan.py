@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import fmpy
 from fmpy.model_description import read_model_description
 
-from .errors import OrchestrateError
+from .errors import OrchestrateError, one_line
 from .ssp_reader import select_parameter_sets
 from .units import conversion, unit_from_fmpy
 
@@ -292,10 +292,6 @@ def variable_unit(variable):
         return variable.unit
     declared = getattr(variable, "declaredType", None)
     return getattr(declared, "unit", None) or None
-
-
-def one_line(error):
-    return " ".join(str(error).split()) or type(error).__name__
 
 
 # ------------------------------------------------------------------------------ connections

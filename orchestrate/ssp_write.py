@@ -24,8 +24,8 @@ from pathlib import Path
 from fmpy.model_description import read_model_description
 from lxml import etree
 
-from .errors import OrchestrateError
-from .plan import SSP_TYPES, one_line, start_value_variable, variable_unit
+from .errors import OrchestrateError, one_line
+from .plan import SSP_TYPES, start_value_variable, variable_unit
 from .ssp_pack import write_archive
 from .ssp_reader import EXPERIMENT_ANNOTATION, FMU_TYPE, NS, PARAMETER_SET_TYPE, SSD_NAME, validate
 from .units import BASE_UNITS, unit_from_fmpy

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import OrchestrateError
+from .errors import OrchestrateError, one_line
 from .plan import find_unit, variable_unit
 from .units import conversion
 
@@ -66,16 +66,34 @@ class VariedParameter:
         return VALUE_TYPES[self.variable.type]
 
 
+def load_study_document(path):
+    """The mapping a study file holds: YAML for a .yaml or .yml file, TOML otherwise."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise OrchestrateError(f"{path}: no such study file") from None
+    if path.suffix.lower() in (".yaml", ".yml"):
+        import yaml
+        try:
+            study = yaml.safe_load(text)
+        except yaml.YAMLError as error:
+            raise OrchestrateError(f"{path}: not a YAML study file: {one_line(error)}") from None
+    else:
+        try:
+            study = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as error:
+            raise OrchestrateError(f"{path}: not a TOML study file: {error}") from None
+    if not isinstance(study, dict):
+        raise OrchestrateError(f"{path}: a study file holds keys and values (a TOML table or a "
+                               f"YAML mapping), not a {type(study).__name__}")
+    return study
+
+
 def read_study(path):
     """The study file at ``path`` as a dict, its keys checked (values are checked against
     the system by ``varied_parameters``)."""
     path = Path(path)
-    try:
-        study = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise OrchestrateError(f"{path}: no such study file") from None
-    except tomllib.TOMLDecodeError as error:
-        raise OrchestrateError(f"{path}: not a TOML study file: {error}") from None
+    study = load_study_document(path)
     where = str(path)
     refuse_unknown_keys(study, STUDY_KEYS, where)
     sampling = study.get("sampling", {})

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import OrchestrateError
+from .errors import OrchestrateError, one_line
 from .study import read_study, run_id, sample_runs, varied_parameters
 
 RUNS_FILE = "runs.parquet"
@@ -126,10 +126,6 @@ def run_metrics(plan, writer, experiment):
     except KeyError as error:
         raise OrchestrateError(f"metrics: the run has no output {error}") from None
     return {name: metrics.get(name) for name in experiment["metrics"]}
-
-
-def one_line(error):
-    return " ".join(str(error).split()) or type(error).__name__
 
 
 # ------------------------------------------------------------------------------ the sweep (client)

@@ -219,3 +219,39 @@ def test_the_command_line_sweeps_and_says_what_failed(sp_ssp, study, scheduler, 
                  "--resume"]) == 0  # nothing missing: no run, the same rows
     assert main(["sweep", str(sp_ssp), str(study), "--scheduler", scheduler, "--workers", "2"]) == 1
     assert "an existing cluster (--scheduler) has its own" in capsys.readouterr().err
+
+
+SMALL_STUDY_YAML = """
+description: "test: k1 by noise seed, one k1 the controller refuses"
+stop_time: 6.0
+step_size: 0.01
+transient: 3.0
+metrics: [rms_e_v, max_e_h, converged]
+sampling:
+  method: grid
+parameters:
+  controller.k1: {values: [0.05, 0.075, 0.1, -1.0], unit: rad/m}
+  plant.noise_seed: {values: [1, 2]}
+"""
+
+
+@pytest.mark.parametrize("suffix", [".yaml", ".yml"])
+def test_a_yaml_study_reads_as_the_same_toml_study(study, tmp_path, suffix):
+    from orchestrate.study import read_study
+    path = tmp_path / f"small{suffix}"
+    path.write_text(SMALL_STUDY_YAML, encoding="utf-8")
+    assert read_study(path) == read_study(study)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("stop_time: [1, 2", "not a YAML study file"),
+    ("- a list\n- not a mapping\n", "a study file holds keys and values"),
+    ("stop_time: 6.0\nstep_size: 1e-2\nparameters:\n  plant.noise_seed: {values: [1]}\n",
+     "step_size .s. is required, a number"),
+])
+def test_a_bad_yaml_study_is_refused_with_the_reason(tmp_path, text, message):
+    from orchestrate.study import read_study
+    path = tmp_path / "bad.yaml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(OrchestrateError, match=message):
+        read_study(path)

@@ -47,11 +47,15 @@ LOOP_MAX_ITERATIONS = 100
 
 
 class FmuFailed(OrchestrateError):
-    """An FMU call returned fmi2Discard, fmi2Error or fmi2Fatal (or produced NaN/Inf)."""
+    """An FMU call returned fmi2Discard, fmi2Error or fmi2Fatal (or produced NaN/Inf).
 
-    def __init__(self, message, time):
+    ``cause``: "discard", "error", "fatal" (the status returned), "non-finite" (a value the
+    master refused), "loop" (an algebraic loop that did not converge) or "instantiation"."""
+
+    def __init__(self, message, time, cause):
         super().__init__(message)
         self.time = time
+        self.cause = cause
 
 
 @dataclass
@@ -350,7 +354,7 @@ def instantiate(component, scratch):
     except Exception:
         fmu.freeLibrary()
         function = "fmi3InstantiateCoSimulation" if fmi3 else "fmi2Instantiate"
-        raise FmuFailed(f"FMU '{component.name}': {function} failed", None) from None
+        raise FmuFailed(f"FMU '{component.name}': {function} failed", None, "instantiation") from None
     handle = ctypes.c_void_p(fmu.component)
     names = FMI3_FUNCTIONS if fmi3 else FMI2_FUNCTIONS
     functions = fmi3_functions(fmu) if fmi3 else [raw_function(fmu, name) for name in names]
@@ -516,7 +520,7 @@ def move(stage, time, iterate):
             return
         previous = current
     raise FmuFailed(f"algebraic loop {' -> '.join(stage.loop)} did not converge in "
-                    f"{LOOP_MAX_ITERATIONS} iterations at t = {time:g} s", time)
+                    f"{LOOP_MAX_ITERATIONS} iterations at t = {time:g} s", time, "loop")
 
 
 def transfer(stage, time):
@@ -539,7 +543,7 @@ def non_finite_move(source_port, i, value, time):
     report_non_finite(source_port, time)
     raise FmuFailed(f"FMU '{source_port.instance.name}': '{source_port.names[i]}' = "
                     f"{source_port.values[i]!r} overflows to {value!r} through its connection's "
-                    f"unit conversion and transformation at t = {time:g} s", time)
+                    f"unit conversion and transformation at t = {time:g} s", time, "non-finite")
 
 
 def get_ports(ports, time):
@@ -570,7 +574,7 @@ def report_non_finite(values_port, time):
     for name, value in zip(values_port.names, values_port.values):
         if not math.isfinite(value):
             raise FmuFailed(f"FMU '{values_port.instance.name}': '{name}' is {value!r} at "
-                            f"t = {time:g} s", time)
+                            f"t = {time:g} s", time, "non-finite")
 
 
 def step(instance, time, step_size, no_set_prior=None):
@@ -587,4 +591,5 @@ def check(status, instance, function, time):
     at = "" if time is None else f" at t = {time:g} s"
     last = next((text for level, text in reversed(instance.log) if level >= 2), None)
     reason = f": {' '.join(last.split())[:300]}" if last else ""
-    raise FmuFailed(f"FMU '{instance.name}': {function} returned {instance.prefix}{label}{at}{reason}", time)
+    raise FmuFailed(f"FMU '{instance.name}': {function} returned {instance.prefix}{label}{at}{reason}",
+                    time, label.lower())

@@ -34,7 +34,11 @@ from .study import read_study, run_id, sample_runs, varied_parameters
 RUNS_FILE = "runs.parquet"
 PARTS = "parts"
 DESCRIPTION_FILE = "sweep.json"
-STATUSES = ("ok", "failed")
+STATUSES = ("ok", "diverged", "failed")
+#: Causes of master.FmuFailed that, once the run has left its start time, mean the trajectory
+#: reached values the FMUs or the master refuse: the system diverged (a result about it),
+#: where "failed" is a run that could not be set up or an FMU that broke (fatal).
+DIVERGENCE_CAUSES = ("discard", "error", "non-finite")
 #: One co-simulation at a time per process, whatever the worker's thread count.
 RUN_LOCK = threading.Lock()
 
@@ -77,7 +81,7 @@ def run_one(ssp, experiment, parameters):
     from .ssp_reader import open_system
 
     row = {"status": "failed", "error": None, "time_reached": None, "wall_time_s": None}
-    started = clock.perf_counter()
+    started, plan = clock.perf_counter(), None
     # the FMUs' log lines (the master prints them to stderr) would interleave across runs
     # on the sweep's terminal; the one that ends a run is in its row's error
     with RUN_LOCK, contextlib.redirect_stderr(io.StringIO()):
@@ -92,6 +96,9 @@ def run_one(ssp, experiment, parameters):
             row["status"] = "ok"
         except master.FmuFailed as error:
             row["error"], row["time_reached"] = one_line(error), error.time
+            if (error.cause in DIVERGENCE_CAUSES and error.time is not None
+                    and error.time > plan.start_time):
+                row["status"] = "diverged"
         except Exception as error:  # noqa: BLE001 (any failure of a run is its row, not the sweep's end)
             row["error"] = f"{type(error).__name__}: {one_line(error)}"
     row["wall_time_s"] = clock.perf_counter() - started
@@ -346,10 +353,16 @@ def merge_parts(output, schema):
     return target
 
 
+def status_counts(rows):
+    """{status: how many rows have it}, for every status in STATUSES' order."""
+    return {status: sum(1 for row in rows if row["status"] == status) for status in STATUSES}
+
+
 # ------------------------------------------------------------------------------ plots
 def summary_plots(results, study, output, title):
     """histograms.png of every metric over the runs that finished; for a grid over two
-    parameters, heatmap_<metric>.png on the grid (blank where a run failed)."""
+    parameters, heatmap_<metric>.png on the grid (blank, with the status, where a run did
+    not finish)."""
     import pyarrow.parquet as pq
     from matplotlib.ticker import MaxNLocator
     from .plots import pyplot, save
@@ -374,8 +387,9 @@ def summary_plots(results, study, output, title):
                 axis.xaxis.set_major_locator(MaxNLocator(4))
         for axis in list(axes.flat)[len(metrics):]:
             axis.set_visible(False)
-        failed = len(table) - len(ok)
-        figure.suptitle(f"{title}: {len(ok)} runs" + (f", {failed} failed" if failed else ""))
+        figure.suptitle(f"{title}: {len(ok)} runs" + "".join(
+            f", {count} {status}" for status, count in status_counts(table).items()
+            if status != "ok" and count))
         figure.tight_layout()
         figures.append(save(figure, output / "histograms.png"))
     names = list(study["parameters"])
@@ -392,11 +406,11 @@ def heat_maps(table, names, metrics, output):
     figures = []
     for name in metrics:
         grid = np.full((len(ys), len(xs)), np.nan)
-        failed = []
+        unfinished = []
         for row in table:
             i, j = ys.index(row[names[1]]), xs.index(row[names[0]])
             if row["status"] != "ok":
-                failed.append((i, j))
+                unfinished.append((i, j, row["status"]))
             elif row[name] is not None:
                 grid[i, j] = float(row[name])
         figure, axis = plt.subplots(figsize=(6, 4.8))
@@ -405,8 +419,8 @@ def heat_maps(table, names, metrics, output):
             for (i, j), value in np.ndenumerate(grid):
                 if np.isfinite(value):
                     axis.text(j, i, f"{value:.3g}", ha="center", va="center", fontsize=7, color="w")
-        for i, j in failed:
-            axis.text(j, i, "failed", ha="center", va="center", fontsize=7, color="0.4")
+        for i, j, status in unfinished:
+            axis.text(j, i, status, ha="center", va="center", fontsize=7, color="0.4")
         axis.set_xticks(range(len(xs)), [f"{x:.3g}" for x in xs], rotation=45)
         axis.set_yticks(range(len(ys)), [f"{y:.3g}" for y in ys])
         axis.set_xlabel(names[0])
@@ -443,13 +457,13 @@ def sweep_command(arguments):
                         arguments.output, arguments.resume)
     rows = pq.read_table(results).to_pylist()
     wall_time = clock.perf_counter() - started
-    failed = [row for row in rows if row["status"] != "ok"]
-    lines = [f"runs        {len(rows)}: {len(rows) - len(failed)} ok, {len(failed)} failed "
-             f"({wall_time:.1f} s)"]
+    counts = status_counts(rows)
+    lines = [f"runs        {len(rows)}: " + ", ".join(f"{count} {status}" for status, count in counts.items()
+                                                   if count or status == "ok") + f" ({wall_time:.1f} s)"]
     if rows and "converged" in rows[0]:
-        lines.append(f"converged   {sum(1 for row in rows if row['converged'])} of {len(rows) - len(failed)}")
-    for row in failed[:5]:
-        lines.append(f"failed      run {row['run_index']}: {row['error']}")
+        lines.append(f"converged   {sum(1 for row in rows if row['converged'])} of {counts['ok']}")
+    for row in [row for row in rows if row["status"] != "ok"][:5]:
+        lines.append(f"{row['status']:<12}run {row['run_index']}: {row['error']}")
     lines.append(f"results     {results}")
     figures = sorted(results.parent.glob("*.png"))
     if figures:

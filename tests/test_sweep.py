@@ -255,3 +255,18 @@ def test_a_bad_yaml_study_is_refused_with_the_reason(tmp_path, text, message):
     path.write_text(text, encoding="utf-8")
     with pytest.raises(OrchestrateError, match=message):
         read_study(path)
+
+
+EXPERIMENT = {"parameter_set": None, "stop_time": 2.0, "step_size": 0.01, "output_interval": None,
+              "transient": 1.0, "settling_band": 0.1, "metrics": ["rms_e_v"]}
+
+
+def test_a_run_that_leaves_the_laws_region_diverged_and_a_refused_gain_failed(sp_ssp):
+    # k1 = 0.6 rad/m (8 x the paper's) pitches the vehicle past |cos theta| = 0.5 in 0.53 s
+    diverged = sweep.run_one(str(sp_ssp), EXPERIMENT, {"controller.k1": 0.6})
+    assert diverged["status"] == "diverged", diverged
+    assert 0.0 < diverged["time_reached"] < EXPERIMENT["stop_time"]
+    assert "law's region" in diverged["error"] and "rms_e_v" not in diverged  # no metrics
+    refused = sweep.run_one(str(sp_ssp), EXPERIMENT, {"controller.k1": REFUSED_K1})
+    assert refused["status"] == "failed" and "k1" in refused["error"], refused
+    assert sweep.run_one(str(sp_ssp), EXPERIMENT, {"controller.k1": 0.075})["status"] == "ok"

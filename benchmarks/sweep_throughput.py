@@ -145,14 +145,15 @@ def main():
     parser.add_argument("--python-fmus", action="store_true",
                         help="the pythonfmu FMUs (longer runs, less per-run overhead) instead of the native ones")
     arguments = parser.parse_args()
-    load_before = os.getloadavg()[0]
+    load_before, started = os.getloadavg()[0], clock.time()
     with tempfile.TemporaryDirectory(prefix="sweep_throughput_") as scratch:
         folder = Path(scratch)
         ssp, kind = sp_system(folder, arguments.python_fmus)
         rates = {workers: runs_per_second(ssp, folder, workers, arguments.runs, arguments.stop_time)
                  for workers in (1, 2)}
     print(f"sweep throughput: {arguments.runs} runs of {arguments.stop_time:g} s (h = 0.01 s), "
-          f"SP system, {kind} FMUs; {os.cpu_count()} cores, load average before "
+          f"SP system, {kind} FMUs; {clock.strftime('%Y-%m-%d %H:%M UTC', clock.gmtime(started))}, "
+          f"{os.cpu_count()} cores, load average before "
           f"{load_before:.2f}, after {os.getloadavg()[0]:.2f}")
     # workers busy: the share of the runs phase the workers spent co-simulating; below 100 %
     # is the sweep's own overhead (scheduling, rows to Parquet), whatever the machine's load.

@@ -2,7 +2,9 @@
 (each built once per session), and a writer of small SSDs."""
 
 import shutil
+import stat
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -97,6 +99,21 @@ def write_ssd(folder, fmus, components, connections, name="test", experiment=Non
     parts.append("</ssd:SystemStructureDescription>")
     (folder / "SystemStructure.ssd").write_text("\n".join(parts), encoding="utf-8")
     return folder
+
+
+def ssp_with_extra_entry(path, folder, entry, symlink=False):
+    """Pack the system in ``folder`` (its SSD and every file under resources/) as the .ssp
+    ``path``, plus one more ``entry``: a file, or with ``symlink`` a symbolic link to a path
+    outside. The hostile archives of the SSP reader's tests."""
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.write(folder / "SystemStructure.ssd", "SystemStructure.ssd")
+        for member in sorted((folder / "resources").iterdir()):
+            archive.write(member, f"resources/{member.name}")
+        info = zipfile.ZipInfo(entry)
+        if symlink:
+            info.external_attr = (stat.S_IFLNK | 0o777) << 16
+        archive.writestr(info, "../../outside.txt" if symlink else "payload")
+    return path
 
 
 def parameter_set_xml(name, values):

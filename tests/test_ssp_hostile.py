@@ -2,13 +2,11 @@
 one-line message before any FMU is instantiated, writes no results, and extracts nothing
 outside a temporary folder that is gone afterwards."""
 
-import stat
 import tempfile
-import zipfile
 
 import pytest
 
-from conftest import TESTS, parameter_bindings_xml, write_ssd
+from conftest import TESTS, parameter_bindings_xml, ssp_with_extra_entry, write_ssd
 from orchestrate import master
 from orchestrate.cli import main
 from orchestrate.ssp_reader import SSD_NAME
@@ -57,18 +55,6 @@ def gains(tmp_path, fmus):
                      [("a.y", "b.u")], experiment=(0.0, 1.0, 0.1))
 
 
-def archive_with_entry(tmp_path, folder, entry, symlink=False):
-    path = tmp_path / "hostile.ssp"
-    with zipfile.ZipFile(path, "w") as archive:
-        archive.write(folder / SSD_NAME, SSD_NAME)
-        archive.write(folder / "resources" / "Gain.fmu", "resources/Gain.fmu")
-        info = zipfile.ZipInfo(entry)
-        if symlink:
-            info.external_attr = (stat.S_IFLNK | 0o777) << 16
-        archive.writestr(info, "../../outside.txt" if symlink else "payload")
-    return path
-
-
 @pytest.mark.parametrize("entry, symlink, message", [
     ("../outside.txt", False, "would be extracted outside the archive folder"),
     ("resources/../../../outside.txt", False, "would be extracted outside the archive folder"),
@@ -79,7 +65,7 @@ def archive_with_entry(tmp_path, folder, entry, symlink=False):
 def test_archive_entry_escaping_the_extraction_folder_is_refused(capsys, sandbox, tmp_path, gains,
                                                                  entry, symlink, message):
     entry = entry.format(root=tmp_path)
-    archive = archive_with_entry(tmp_path, gains, entry, symlink)
+    archive = ssp_with_extra_entry(tmp_path / "hostile.ssp", gains, entry, symlink)
     line = refused(capsys, sandbox, archive)
     assert message in line and "hostile.ssp" in line
     assert not (tmp_path / "outside.txt").exists()

@@ -1,11 +1,8 @@
 """Reading SSP archives and SSD folders safely, and what the reader makes of them."""
 
-import stat
-import zipfile
-
 import pytest
 
-from conftest import parameter_bindings_xml, write_ssd, write_ssv
+from conftest import parameter_bindings_xml, ssp_with_extra_entry, write_ssd, write_ssv
 from orchestrate.errors import OrchestrateError
 from orchestrate.plan import make_plan
 from orchestrate.ssp_pack import pack_ssp
@@ -19,19 +16,6 @@ RAMP = [("s", "output", "m")]
 def chain(tmp_path, toy_fmus):
     return write_ssd(tmp_path / "chain", toy_fmus, {"ramp": ("Ramp", RAMP), "gain": ("Gain", GAIN)},
                      [("ramp.s", "gain.u", 2.5, -1.0)], experiment=(1.0, 4.0, 0.25))
-
-
-def archive_with(tmp_path, chain, extra_name, symlink=False):
-    path = tmp_path / "evil.ssp"
-    with zipfile.ZipFile(path, "w") as archive:
-        archive.write(chain / SSD_NAME, SSD_NAME)
-        archive.write(chain / "resources" / "Ramp.fmu", "resources/Ramp.fmu")
-        archive.write(chain / "resources" / "Gain.fmu", "resources/Gain.fmu")
-        info = zipfile.ZipInfo(extra_name)
-        if symlink:
-            info.external_attr = (stat.S_IFLNK | 0o777) << 16
-        archive.writestr(info, "/etc/passwd" if symlink else "payload")
-    return path
 
 
 def test_archive_and_folder_read_the_same_system(tmp_path, chain):
@@ -56,7 +40,7 @@ def test_archive_and_folder_read_the_same_system(tmp_path, chain):
     ("resources/link", True, "symbolic link"),
 ], ids=["parent", "nested parent", "absolute", "symlink"])
 def test_archive_entries_escaping_the_folder_are_refused(tmp_path, chain, entry, symlink, reason):
-    archive = archive_with(tmp_path, chain, entry, symlink)
+    archive = ssp_with_extra_entry(tmp_path / "evil.ssp", chain, entry, symlink)
     with pytest.raises(OrchestrateError, match=reason):
         with open_system(archive):
             pass

@@ -93,13 +93,15 @@ def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, st
         yield plan
 
 
-def execute(plan, output=None, format="csv", progress=None, loop="auto", overwrite=False):
+def execute(plan, output=None, format="csv", progress=None, loop="auto", overwrite=False,
+            unpacked=None):
     """Run ``plan`` (from ``planned``); a Run. With ``output`` (a folder: absent or empty,
     or with ``overwrite`` an earlier run's, which is replaced whole) the rows are also
     streamed to its results.csv or .parquet (``format``), after a sidecar that says
     "running", written again when the run ends; ``progress(k, steps)`` is called at every
     communication point. The first error is the one reported: a failing cleanup after it
-    (closing the file, the sidecar on a full disk) does not replace it."""
+    (closing the file, the sidecar on a full disk) does not replace it. ``unpacked``
+    (master.instances.UnpackedFmus): FMUs extracted once for many runs (a sweep's worker)."""
     memory = MemoryWriter()
     results_file = results_path(output, format) if output is not None else None
     if output is not None:
@@ -116,7 +118,7 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
     # SIGINT and SIGTERM only set a flag while FMUs run; the loop stops at the next point
     with interrupts.deferred():
         try:
-            reached = simulate(plan, writer, progress, statistics, loop)
+            reached = simulate(plan, writer, progress, statistics, loop, unpacked)
             status = "ok"
         except interrupts.Interrupted as interrupted:
             interrupts.acknowledge()

@@ -3,8 +3,10 @@ started here (`dask scheduler` + `dask worker` on 127.0.0.1) gives the same rows
 controller refuses is a failed row; an interrupted sweep resumes with the missing runs only;
 a study that does not fit the system is refused before any run."""
 
+import contextlib
 import math
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -15,6 +17,7 @@ import pytest
 pytest.importorskip("dask.distributed", reason="orchestrate sweep needs the 'sweep' extra")
 pq = pytest.importorskip("pyarrow.parquet")
 
+from orchestrate.master import instances  # noqa: E402
 from orchestrate.sweep import runner as sweep  # noqa: E402
 from orchestrate.errors import OrchestrateError  # noqa: E402
 
@@ -63,25 +66,27 @@ def free_port():
         return probe.getsockname()[1]
 
 
-@pytest.fixture(scope="module")
-def scheduler(tmp_path_factory):
+@contextlib.contextmanager
+def dask_cluster(folder, worker_folder=None, worker_tmpdir=None):
     """The address of a cluster started as the user would: a `dask scheduler` and a
-    `dask worker` of two single-threaded processes, on 127.0.0.1; stopped at the end."""
+    `dask worker` of two single-threaded processes, on 127.0.0.1 (the worker in
+    ``worker_folder`` with TMPDIR ``worker_tmpdir`` if given); stopped on leaving."""
     from dask.distributed import Client
-    folder = tmp_path_factory.mktemp("dask")
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
     dask = [sys.executable, "-m", "dask"]
-    commands = [dask + ["scheduler", "--host", "127.0.0.1", "--port", str(port),
-                          "--dashboard-address", "127.0.0.1:0"],
-                dask + ["worker", address, "--host", "127.0.0.1", "--nworkers", "2", "--nthreads", "1",
-                        "--no-dashboard", "--local-directory", str(folder)]]
+    worker_env = dict(os.environ, **({"TMPDIR": str(worker_tmpdir)} if worker_tmpdir else {}))
+    commands = [(dask + ["scheduler", "--host", "127.0.0.1", "--port", str(port),
+                         "--dashboard-address", "127.0.0.1:0"], folder, os.environ),
+                (dask + ["worker", address, "--host", "127.0.0.1", "--nworkers", "2", "--nthreads", "1",
+                         "--no-dashboard", "--local-directory", str(worker_folder or folder)],
+                 worker_folder or folder, worker_env)]
     processes = []
     try:
-        for command in commands:
+        for command, cwd, env in commands:
             log = open(folder / f"{command[3]}.log", "w")
-            processes.append(subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
-                                              start_new_session=True))
+            processes.append(subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, cwd=cwd,
+                                              env=env, start_new_session=True))
         with Client(address, timeout=60) as client:
             client.wait_for_workers(2, timeout=60)
         yield address
@@ -95,12 +100,18 @@ def scheduler(tmp_path_factory):
                 process.wait()
 
 
+@pytest.fixture(scope="module")
+def scheduler(tmp_path_factory):
+    with dask_cluster(tmp_path_factory.mktemp("dask")) as address:
+        yield address
+
+
 def rows(results):
     return pq.read_table(results).to_pylist()
 
 
 def without_wall_time(table):
-    return [{k: v for k, v in row.items() if k != "wall_time_s"} for row in table]
+    return [{k: v for k, v in row.items() if k not in ("wall_time_s", "simulate_s")} for row in table]
 
 
 def test_local_cluster_and_a_separate_scheduler_give_the_same_rows(sp_ssp, study, scheduler, tmp_path):
@@ -115,13 +126,65 @@ def test_local_cluster_and_a_separate_scheduler_give_the_same_rows(sp_ssp, study
             assert row["status"] == "failed" and "k1" in row["error"] and row["rms_e_v"] is None
         else:
             assert row["status"] == "ok" and row["error"] is None
-            assert row["time_reached"] == 6.0 and row["rms_e_v"] > 0 and row["wall_time_s"] > 0
+            assert row["time_reached"] == 6.0 and row["rms_e_v"] > 0
+            assert 0 < row["simulate_s"] < row["wall_time_s"]
     # the noise seed changes the run: every ok row is its own
     assert len({row["max_e_h"] for row in local_rows if row["status"] == "ok"}) == 6
     assert not list((tmp_path / "local" / "parts").iterdir())
     figures = {path.name for path in (tmp_path / "local").glob("*.png")}
     assert figures == {"histograms.png", "heatmap_rms_e_v.png", "heatmap_max_e_h.png",
                        "heatmap_converged.png"}
+
+
+def test_workers_that_cannot_reach_the_ssp_get_it_through_the_cluster(sp_ssp, study, tmp_path, monkeypatch):
+    """`dask worker` processes with their own working folder and TMPDIR, and the client's
+    copy of the SSP moved away once the sweep has read it (before any run is submitted):
+    every run is done all the same, from the copy the cluster carried, extracted once per
+    worker process under the worker's TMPDIR; the rows are those of a local sweep."""
+    client_copy = tmp_path / "client" / "auv_sp.ssp"
+    client_copy.parent.mkdir()
+    shutil.copy(sp_ssp, client_copy)
+    away = tmp_path / "elsewhere" / "auv_sp.ssp"
+    away.parent.mkdir()
+    read_archive = sweep.Archive.of.__func__
+
+    def read_then_move_away(cls, ssp):
+        archive = read_archive(cls, ssp)
+        os.replace(client_copy, away)
+        return archive
+    monkeypatch.setattr(sweep.Archive, "of", classmethod(read_then_move_away))
+    worker_folder, worker_tmpdir = tmp_path / "worker", tmp_path / "worker_tmp"
+    worker_folder.mkdir()
+    worker_tmpdir.mkdir()
+    with dask_cluster(tmp_path, worker_folder, worker_tmpdir) as address:
+        remote = rows(sweep.run_sweep(client_copy, study, scheduler=address, output=tmp_path / "remote"))
+        copies = sorted(path.name for path in worker_tmpdir.glob("orchestrate_sweep_*"))
+    assert not client_copy.exists() and away.exists()
+    assert [row["status"] for row in remote].count("ok") == RUNS - 2, remote
+    assert 1 <= len(copies) <= 2  # one per worker process that ran something
+    monkeypatch.undo()
+    local = rows(sweep.run_sweep(sp_ssp, study, workers=1, output=tmp_path / "local"))
+    assert without_wall_time(remote) == without_wall_time(local)
+
+
+def test_a_worker_refuses_an_archive_that_does_not_match_its_hash(sp_ssp):
+    archive = sweep.Archive.of(sp_ssp)
+    damaged = sweep.Archive(archive.name, archive.digest, archive.data[:-1] + b"?")
+    row = sweep.run_one(damaged, EXPERIMENT, {})
+    assert row["status"] == "failed" and "does not match its SHA-256" in row["error"]
+
+
+def test_a_worker_extracts_an_archive_once_for_all_its_runs(sp_ssp, monkeypatch):
+    """The second and later runs of one archive neither extract it nor its FMUs again."""
+    archive = sweep.Archive.of(sp_ssp)
+    first = sweep.run_one(archive, EXPERIMENT, {"plant.noise_seed": 1})
+    extracted = []
+    monkeypatch.setattr(sweep, "extract_archive", lambda *a: extracted.append(a))
+    monkeypatch.setattr(instances.fmpy, "extract", lambda *a, **k: extracted.append(a))
+    again = sweep.run_one(archive, EXPERIMENT, {"plant.noise_seed": 1})
+    assert first["status"] == again["status"] == "ok" and not extracted
+    assert {k: v for k, v in again.items() if k not in ("wall_time_s", "simulate_s")} == \
+        {k: v for k, v in first.items() if k not in ("wall_time_s", "simulate_s")}
 
 
 class Interrupted(Exception):

@@ -9,7 +9,7 @@ from ..sweep.study import DEFAULT_RUN_LIMIT
 
 def add_arguments(sweep):
     """The arguments of ``orchestrate sweep``."""
-    sweep.add_argument("ssp", help="the .ssp archive or SSD folder (workers open it by this path)")
+    sweep.add_argument("ssp", help="the .ssp archive or SSD folder (sent to the workers through the cluster)")
     sweep.add_argument("study", help="the study file (TOML, see ssp/studies/)")
     sweep.add_argument("--workers", type=int, metavar="N",
                        help="processes of the embedded local cluster (default: one per core)")

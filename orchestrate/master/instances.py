@@ -2,26 +2,52 @@
 FMI 2.0 signatures the loop calls), apply the parameter values, initialize, release."""
 
 import ctypes
+from pathlib import Path
 
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 import pythonfmu_exit_guard
 
-from ..archives import extract_archive
+from ..archives import ExtractionBudget, extract_archive
 from ..fmi.driver import FMI2_ACCESSORS, FMI3_ACCESSORS, raw_function
 from ..fmi.log import LOGS, fmi3_logger, shared_callbacks
 from .steps import FMI2_VALUE_KINDS, FMI3_VALUE_KINDS, Accessor, FmuFailed, Instance, call, ports_in_order
 
 
-def instantiate(component, folder, budget=None):
-    """Extract one FMU into ``folder`` (charging ``budget``, an archives.ExtractionBudget)
-    and instantiate it (FMI 2 or 3 co-simulation); an Instance whose C functions all take
-    (component, ...) the FMI 2 way, whatever the FMU's version. The folder is the caller's
-    to name: never the component's name, which the SSD chose."""
+class UnpackedFmus:
+    """FMUs extracted once into ``folder``, for every run given this (the runs of a sweep's
+    worker share them), each component's FMU in a numbered folder of its own as in a single
+    run; the caller removes ``folder``."""
+
+    def __init__(self, folder):
+        self.folder = Path(folder)
+        self.budget = ExtractionBudget()
+        self.unpacked = {}
+
+    def unzip_directory(self, component):
+        key = (component.name, str(component.fmu_path))
+        if key not in self.unpacked:
+            self.unpacked[key] = extract_fmu(component, self.folder / f"{len(self.unpacked):05d}", self.budget)
+        return self.unpacked[key]
+
+
+def extract_fmu(component, folder, budget=None):
+    """Extract one FMU into ``folder`` (charging ``budget``, an archives.ExtractionBudget);
+    the folder, as a string."""
+    return str(extract_archive(component.fmu_path, folder, budget, kind="FMU",
+                               label=f"component '{component.name}' ({component.fmu_path})"))
+
+
+def instantiate(component, folder, budget=None, unpacked=None):
+    """Extract one FMU into ``folder`` (charging ``budget``), or take the one extracted once
+    in ``unpacked`` (an UnpackedFmus), and instantiate it (FMI 2 or 3 co-simulation); an
+    Instance whose C functions all take (component, ...) the FMI 2 way, whatever the FMU's
+    version. The folder is the caller's to name: never the component's name, which the SSD
+    chose."""
     model_description = component.model_description
-    unzip_directory = str(extract_archive(component.fmu_path, folder, budget, kind="FMU",
-                                          label=f"component '{component.name}' ({component.fmu_path})"))
+    unzip_directory = unpacked.unzip_directory(component) if unpacked is not None else \
+        extract_fmu(component, folder, budget)
     fmi3 = component.fmi_version == "3.0"
     fmu = (FMU3Slave if fmi3 else FMU2Slave)(
         guid=model_description.guid, unzipDirectory=unzip_directory,

@@ -37,20 +37,22 @@ from .steps import (VALUE_KINDS, FmuFailed, call, check, compile_inflow, compile
 POINTS_PER_CALL = 10000
 
 
-def simulate(plan, writer, progress=None, statistics=None, loop="auto"):
+def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked=None):
     """Run ``plan``, writing a row per communication point to ``writer`` (results.py).
 
     Returns the time reached. Raises FmuFailed when an FMU fails; the rows up to the
     failure are in ``writer`` then. ``statistics``, a dict, receives the step counts of the
     adaptive algorithm. ``loop`` chooses who runs the fixed-step schemes' points: "python"
     (run_points), "compiled" (the C kernel, run_points_compiled) or "auto" (the kernel when
-    it can: see use_compiled_loop); the environment's ORCHESTRATE_LOOP overrides "auto"."""
+    it can: see use_compiled_loop); the environment's ORCHESTRATE_LOOP overrides "auto".
+    ``unpacked`` (instances.UnpackedFmus): FMUs extracted there once, for many runs; by
+    default each run extracts its FMUs into a scratch folder of its own."""
     with scratch_folder("fmus") as scratch:
         # every FMU in its own numbered folder: an SSD's component names never become paths
         instances, budget = {}, ExtractionBudget()
         try:
             for index, (name, component) in enumerate(plan.components.items()):
-                instances[name] = instantiate(component, scratch / f"{index:05d}", budget)
+                instances[name] = instantiate(component, scratch / f"{index:05d}", budget, unpacked)
             time = plan.start_time
             apply_parameters(plan, instances)
             initialize(plan, instances)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from ..plots import pyplot, save
-from .status import REGION_COLUMNS, status_counts
+from .status import OUTCOME_COLUMNS, status_counts
 
 
 def summary_plots(results, study, output, title):
@@ -16,9 +16,7 @@ def summary_plots(results, study, output, title):
     from matplotlib.ticker import MaxNLocator
     table = pq.read_table(results).to_pylist()
     metrics = [name for name in pq.read_schema(results).names
-               if name not in ("run_index", "run_id", "status", "error", "time_reached", "wall_time_s",
-                               *REGION_COLUMNS)
-               and name not in study["parameters"]]
+               if name not in OUTCOME_COLUMNS and name not in study["parameters"]]
     ok = [row for row in table if row["status"] == "ok"]
     figures = []
     if ok and metrics:

@@ -4,10 +4,14 @@ row of a Parquet table.
 
 FMUs are not thread-safe and every pythonfmu FMU of a process shares one interpreter, so a
 run has a process to itself: the embedded LocalCluster has one single-threaded worker
-process per core, and a worker with more threads (an existing cluster's) still runs one
-co-simulation at a time (RUN_LOCK). With ``scheduler`` the runs go to that cluster; its
-workers open the SSP by the path given, so they must see the same file (same machine or a
-shared file system) and have this package installed.
+process per core (forked where the platform can, so it starts with this process's imports
+in well under a second), and a worker with more threads (an existing cluster's) still runs
+one co-simulation at a time (RUN_LOCK). With ``scheduler`` the runs go to that cluster,
+whose workers need this package installed and nothing else: the SSP travels to them through
+the cluster (an ``Archive``: its bytes and SHA-256, scattered once to each worker). A worker
+checks the hash, writes and extracts the archive once into its own temporary folder, reads
+the SSD once, extracts each FMU once and makes the plan of the experiment once
+(``WorkerSystem``); a run then only binds its parameters and co-simulates.
 
 Output folder:
     sweep.json       the study, the SSP and its SHA-256, tool versions (--resume checks them)
@@ -17,24 +21,33 @@ Output folder:
 """
 
 import contextlib
+import dataclasses
 import hashlib
 import io
 import itertools
 import json
 import math
+import multiprocessing
 import os
 import sys
 import threading
 import time as clock
+import weakref
+import zipfile
 from pathlib import Path
 
 from .. import api, apps
+from ..archives import ExtractionBudget, extract_archive
 from ..errors import OrchestrateError, one_line, warn
 from ..fmi.values import checked_value
+from ..master.instances import UnpackedFmus
 from ..master.plan import make_plan, split_name
 from ..paths import path_component
+from ..plots import import_in_background
 from ..results import tool_versions
-from ..ssp.reader import open_system
+from ..scratch import make_scratch, remove_scratch
+from ..ssp.reader import inspected, open_system, read_ssd
+from ..ssp.schema import SSD_NAME
 from .plots import summary_plots
 from .status import REGION_COLUMNS, region_columns
 from .study import DEFAULT_RUN_LIMIT, metric_option_keys, read_study, run_id, sample_runs, varied_parameters
@@ -46,28 +59,103 @@ DESCRIPTION_FILE = "sweep.json"
 RUN_LOCK = threading.Lock()
 #: Runs submitted ahead per worker thread: enough to keep every worker busy.
 IN_FLIGHT_PER_THREAD = 2
+#: The archives a worker process holds ready ({SHA-256: WorkerSystem}), the latest few.
+WORKER_SYSTEMS = {}
+KEPT_SYSTEMS = 4
+
+
+# ------------------------------------------------------------------------------ the archive
+@dataclasses.dataclass(frozen=True)
+class Archive:
+    """An SSP as bytes (a folder zipped), named by its SHA-256: what the workers get."""
+    name: str
+    digest: str
+    data: bytes
+
+    @classmethod
+    def of(cls, ssp):
+        ssp = Path(ssp)
+        data = ssp.read_bytes() if ssp.is_file() else zipped_folder(ssp)
+        return cls(ssp.name, hashlib.sha256(data).hexdigest(), data)
+
+
+def zipped_folder(folder):
+    """The files under ``folder`` as the bytes of a zip archive (an SSD folder sent as an SSP)."""
+    if not (folder / SSD_NAME).is_file():
+        raise OrchestrateError(f"{folder}: no such SSP archive or folder with {SSD_NAME}")
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
+        for path in sorted(folder.rglob("*")):
+            if path.is_file():
+                archive.write(path, path.relative_to(folder).as_posix())
+    return buffer.getvalue()
+
+
+class WorkerSystem:
+    """A worker's copy of an Archive, made once: the hash checked, the archive written and
+    extracted into a folder of this process's temporary folder (removed when the copy is
+    dropped or the process ends), its SSD read; its FMUs are extracted at the first run
+    (UnpackedFmus) and each experiment's plan is made once (``plan`` gives a copy)."""
+
+    def __init__(self, archive):
+        if hashlib.sha256(archive.data).hexdigest() != archive.digest:
+            raise OrchestrateError(f"{archive.name}: the archive this worker received does not match "
+                                   f"its SHA-256 {archive.digest[:16]}...")
+        self.folder = make_scratch("sweep")
+        self._remove = weakref.finalize(self, remove_scratch, self.folder)
+        packed = self.folder / "archive.ssp"  # the name is for messages: a folder's may be "system"
+        packed.write_bytes(archive.data)
+        root, budget = self.folder / "system", ExtractionBudget()
+        extract_archive(packed, root, budget, label=archive.name, kind="SSP archive")
+        # checked as open_system checks an archive: the FMUs against the same budget
+        self.system = inspected(read_ssd(root / SSD_NAME, root, label=archive.name), budget,
+                                f"{archive.name}!")
+        self.unpacked = UnpackedFmus(self.folder / "fmus")
+        self.plans = {}
+
+    def plan(self, experiment):
+        """A plan of ``experiment`` whose parameter values may be rebound (bind_parameters)."""
+        key = json.dumps(experiment, sort_keys=True)
+        if key not in self.plans:
+            self.plans[key] = make_plan(self.system, experiment["parameter_set"], None,
+                                        experiment["stop_time"], experiment["step_size"],
+                                        output_interval=experiment["output_interval"])
+        plan = self.plans[key]
+        return dataclasses.replace(plan, parameter_values=list(plan.parameter_values))
+
+
+def worker_system(archive):
+    """This process's WorkerSystem of ``archive`` (an Archive, or an SSP's path)."""
+    if not isinstance(archive, Archive):
+        archive = Archive.of(archive)
+    if archive.digest not in WORKER_SYSTEMS:
+        while len(WORKER_SYSTEMS) >= KEPT_SYSTEMS:
+            WORKER_SYSTEMS.pop(next(iter(WORKER_SYSTEMS)))
+        WORKER_SYSTEMS[archive.digest] = WorkerSystem(archive)
+    return WORKER_SYSTEMS[archive.digest]
 
 
 # ------------------------------------------------------------------------------ one run (in a worker)
-def run_one(ssp, experiment, parameters):
-    """Co-simulate ``ssp`` with ``parameters`` ({component.variable: value}) over
-    ``experiment`` (see ``experiment_of``); the row of the run: status (orchestrate.outcomes),
-    error, time reached, wall time, where it left its model's region (``left_region``) and
-    the metrics kept. Never raises: a failure is the row's error."""
-    row = {"status": "failed", "error": None, "time_reached": None, "wall_time_s": None}
+def run_one(archive, experiment, parameters):
+    """Co-simulate ``archive`` (an Archive, or an SSP's path) with ``parameters``
+    ({component.variable: value}) over ``experiment`` (see ``experiment_of``); the row of
+    the run: status (orchestrate.outcomes), error, time reached, wall time, the
+    co-simulation's own wall time (``simulate_s``: instantiation to termination; the rest of
+    ``wall_time_s`` is the run's overhead), where it left its model's region
+    (``left_region``) and the metrics kept. Never raises: a failure is the row's error."""
+    row = {"status": "failed", "error": None, "time_reached": None, "wall_time_s": None, "simulate_s": None}
     started = clock.perf_counter()
     # the FMUs' log lines (the master prints them to stderr) would interleave across runs
     # on the sweep's terminal; the one that ends a run is in its row's error
     with RUN_LOCK, contextlib.redirect_stderr(io.StringIO()):
         try:
-            with open_system(ssp) as system:
-                plan = make_plan(system, experiment["parameter_set"], None, experiment["stop_time"],
-                                 experiment["step_size"], output_interval=experiment["output_interval"])
-                bind_parameters(plan, parameters)
-                outcome = api.execute(plan)
+            copy = worker_system(archive)
+            plan = copy.plan(experiment)
+            bind_parameters(plan, parameters)
+            outcome = api.execute(plan, unpacked=copy.unpacked)
             row.update(status=outcome.status, time_reached=outcome.time_reached,
                        error=None if outcome.error is None else one_line(outcome.error),
-                       **region_columns(outcome.region))
+                       simulate_s=outcome.wall_time, **region_columns(outcome.region))
             if outcome.ok:
                 row.update(run_metrics(outcome.result, experiment))
         except Exception as error:  # noqa: BLE001 (any failure of a run is its row, not the sweep's end)
@@ -191,7 +279,7 @@ def row_schema(varied, metrics):
     fields = [("run_index", pa.int64()), ("run_id", pa.string())]
     fields += [(p.name, arrow_type[p.value_type]) for p in varied]
     fields += [("status", pa.string()), ("error", pa.string()), ("time_reached", pa.float64()),
-               ("wall_time_s", pa.float64())]
+               ("wall_time_s", pa.float64()), ("simulate_s", pa.float64())]
     fields += list(zip(REGION_COLUMNS, (pa.string(), pa.float64(), pa.string())))
     # a metric is a float, or a bool where its name says it is a yes/no (converged)
     fields += [(name, pa.bool_() if name == "converged" else pa.float64()) for name in metrics]
@@ -249,12 +337,15 @@ def execute(ssp, experiment, missing, count, schema, output, workers, scheduler,
     each row written to its part file as it comes back. Runs are submitted as others end,
     a few more than the cluster has threads at a time: a huge study is never all in memory."""
     from dask.distributed import as_completed
+    archive = Archive.of(ssp)
     with cluster_client(workers, scheduler) as client:
+        import_in_background()  # the summary plots' matplotlib, while the runs go
+        shared = client.scatter(archive, broadcast=True, hash=False)
         futures, completed = {}, as_completed()
 
         def submit_next():
             for index, parameters in itertools.islice(missing, 1):
-                future = client.submit(run_one, str(ssp), experiment, parameters, pure=False)
+                future = client.submit(run_one, shared, experiment, parameters, pure=False)
                 futures[future] = (index, parameters)
                 completed.add(future)
         threads = sum(client.nthreads().values()) or workers or os.cpu_count() or 1  # workers still starting
@@ -268,7 +359,7 @@ def execute(ssp, experiment, missing, count, schema, output, workers, scheduler,
                     outcome = future.result()
                 except Exception as error:  # noqa: BLE001 (a lost worker: the run's row says so)
                     outcome = {"status": "failed", "error": f"{type(error).__name__}: {one_line(error)}",
-                               "time_reached": None, "wall_time_s": None}
+                               "time_reached": None, "wall_time_s": None, "simulate_s": None}
                 write_part(output, schema, {"run_index": index, "run_id": run_id(parameters),
                                             **parameters, **outcome})
                 progress.update(1)
@@ -297,12 +388,18 @@ class cluster_client:
                 raise OrchestrateError(f"no dask scheduler at {self.scheduler}: {one_line(error)}") from None
             return self.client
         import logging
-        self.cluster = LocalCluster(n_workers=self.workers or os.cpu_count(), threads_per_worker=1,
-                                    processes=True, host="127.0.0.1",
-                                    # the scheduler's HTTP server (health, metrics) on a free port:
-                                    # the default 8787 may be another engineer's cluster
-                                    dashboard_address="127.0.0.1:0",
-                                    silence_logs=logging.ERROR)
+
+        import dask
+        # forked workers start with this process's imports (dask, numpy, fmpy, this package)
+        # in a fraction of the second a spawned interpreter needs to import them again
+        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+            self.cluster = LocalCluster(n_workers=self.workers or os.cpu_count(), threads_per_worker=1,
+                                        processes=True, host="127.0.0.1",
+                                        # the scheduler's HTTP server (health, metrics) on a free
+                                        # port: the default 8787 may be another engineer's cluster
+                                        dashboard_address="127.0.0.1:0",
+                                        silence_logs=logging.ERROR)
         self.client = Client(self.cluster)
         return self.client
 

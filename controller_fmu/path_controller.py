@@ -3,6 +3,7 @@ path-following error outputs, and the guidance state (helix angle unwrapping, th
 the arc length, the rates at the start time). The math is in ``auv_core``."""
 
 import math
+from operator import attrgetter
 
 from auv_core.guidance import follow_path, path_point_undefined
 from auv_core.parameters import CONTROLLER_NUMERICS, INITIAL_STATE, MODEL, PATH
@@ -15,6 +16,7 @@ MEASURED = (
     ("r", "rad/s", "yaw rate"),
 )
 INPUT_NAMES = tuple(name for name, _, _ in MEASURED)
+measured_inputs = attrgetter(*INPUT_NAMES)  # the inputs' values, in INPUT_NAMES' order
 
 #: Inputs each path-following error feeds through (helix and line alike).
 ERROR_OUTPUTS = (
@@ -110,8 +112,7 @@ class PathFollowingController(TableSlave):
                       "latch at the first step with a measurable state")
             self.zero_outputs()
             return
-        point, errors, self._phi = follow_path(
-            self, *(getattr(self, name) for name in INPUT_NAMES), self._phi_previous, self._phi_0)
+        point, errors, self._phi = follow_path(self, *measured_inputs(self), self._phi_previous, self._phi_0)
         self.e_v, self.e_h, self.theta_e, self.psi_e = errors[:4]
         # Before the first step, the start-time references are the current inputs.
         q_initial = self.q if self._q_initial is None else self._q_initial

@@ -52,15 +52,26 @@ class AuvPlant(TableSlave):
         self._applied = (0.0, 0.0)  # the spec's tau_q(0) = tau_r(0) = 0
         self._check_pitch(self._state, self._time)
 
+    _outputs_of = None  # (state, time) the state's outputs were last computed for, when stepping
+
     def compute_outputs(self):
-        # In initialization mode the outputs follow the initial-state parameters as set.
-        state = self._state if self.stepping else self._initial_state()
+        # In initialization mode the outputs follow the initial-state parameters as set. In
+        # step mode the state's outputs change only with a step: a new torque command (the
+        # controller's, every step) changes the applied torques alone.
+        if not self.stepping:
+            self._state_outputs(self._initial_state())
+            self._outputs_of = None
+        elif self._outputs_of is None or self._outputs_of[0] is not self._state or self._outputs_of[1] != self._time:
+            self._state_outputs(self._state)
+            self._outputs_of = (self._state, self._time)
+        self.tau_q_applied, self.tau_r_applied = applied_torques(self, *self._applied, self.tau_q,
+                                                                 self.tau_r, 0.0)
+
+    def _state_outputs(self, state):
         for name, value in zip(STATE_NAMES, state):
             setattr(self, name, value)
         self.u = self.surge_speed
         self.d_q, self.d_r = plant_disturbances(self, self._time, state, *self._noise(self._time))
-        self.tau_q_applied, self.tau_r_applied = applied_torques(self, *self._applied, self.tau_q,
-                                                                 self.tau_r, 0.0)
 
     def _initial_state(self):
         return tuple(float(getattr(self, name + "0")) for name in STATE_NAMES)
@@ -70,11 +81,12 @@ class AuvPlant(TableSlave):
         held = applied_torques(self, *start, *commands, 0.0)  # the torques if they do not ramp
 
         def derivatives_in_piece(piece_start, piece_length):
-            noise = self._noise(piece_start + 0.5 * piece_length)
+            noise_q, noise_r = self._noise(piece_start + 0.5 * piece_length)
             if self.rate_limit_enabled:
                 return lambda t, state: plant_derivatives(
-                    self, t, state, *applied_torques(self, *start, *commands, t - time), *noise)
-            return lambda t, state: plant_derivatives(self, t, state, *held, *noise)
+                    self, t, state, *applied_torques(self, *start, *commands, t - time), noise_q, noise_r)
+            tau_q, tau_r = held
+            return lambda t, state: plant_derivatives(self, t, state, tau_q, tau_r, noise_q, noise_r)
 
         slot = self._noise_slot_length()
         problem = integration_work_problem(step, self.integration_step, slot)

@@ -15,16 +15,42 @@ MAX_RK4_STEPS = 1_000_000
 
 
 def rk4_step(derivatives, time, state, step):
-    """One classical Runge-Kutta step of size ``step`` (s) from ``state`` at ``time``."""
-    half = 0.5 * step
-    # list comprehensions: the stage states are built 60000 times a run, generators are slower
-    k1 = derivatives(time, state)
-    k2 = derivatives(time + half, [s + half * k for s, k in zip(state, k1)])
-    k3 = derivatives(time + half, [s + half * k for s, k in zip(state, k2)])
-    k4 = derivatives(time + step, [s + step * k for s, k in zip(state, k3)])
-    sixth = step / 6.0
-    return tuple([s + sixth * (a + 2.0 * b + 2.0 * c + d)
-                  for s, a, b, c, d in zip(state, k1, k2, k3, k4)])
+    """One classical Runge-Kutta step of size ``step`` (s) from ``state`` at ``time``:
+
+        k1 = f(t, s),  k2 = f(t + h/2, s + h/2 k1),  k3 = f(t + h/2, s + h/2 k2),
+        k4 = f(t + h, s + h k3),  s(t + h) = s + h/6 (k1 + 2 k2 + 2 k3 + k4)
+    """
+    return rk4_stepper(len(state))(derivatives, time, state, step)
+
+
+_STEPPERS = {}
+
+
+def rk4_stepper(size):
+    """``rk4_step`` for states of ``size`` values, its element-wise sums written out once per
+    size (a Python loop or comprehension over the elements costs several times more, 60000
+    times a run): the same operations in the same order, so the same bits."""
+    if size not in _STEPPERS:
+        s, a, b, c, d = ([f"{letter}{i}" for i in range(size)] for letter in "sabcd")
+
+        def stage(factor, k):
+            return ", ".join(f"{si} + {factor} * {ki}" for si, ki in zip(s, k)) + ","
+        final = ", ".join(f"{si} + sixth * ({ai} + 2.0 * {bi} + 2.0 * {ci} + {di})"
+                          for si, ai, bi, ci, di in zip(s, a, b, c, d))
+        source = "\n".join((
+            "def rk4(derivatives, time, state, step):",
+            "    half = 0.5 * step",
+            f"    {', '.join(s)}, = state",
+            f"    {', '.join(a)}, = derivatives(time, state)",
+            f"    {', '.join(b)}, = derivatives(time + half, ({stage('half', a)}))",
+            f"    {', '.join(c)}, = derivatives(time + half, ({stage('half', b)}))",
+            f"    {', '.join(d)}, = derivatives(time + step, ({stage('step', c)}))",
+            "    sixth = step / 6.0",
+            f"    return ({final},)"))
+        namespace = {}
+        exec(compile(source, f"<rk4 for {size} states>", "exec"), namespace)
+        _STEPPERS[size] = namespace["rk4"]
+    return _STEPPERS[size]
 
 
 def segments(start, step, slot_length):

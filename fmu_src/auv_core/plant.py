@@ -45,19 +45,22 @@ def heave_acceleration(p, u, w, q):
     return (p.m11 * u * q - d33 * w) / p.m33
 
 
-def pitch_acceleration(p, theta, u, w, q, torque):
+def pitch_acceleration(p, theta, u, w, q, torque, d55=None):
     """q_dot (rad/s^2) = (-m g zg sin(theta) + (m33 - m11) u w - d55 q + torque) / m55, eq. [2].
 
     ``torque`` (N m) is everything applied: tau_q + d_q in the plant, tau_q1 in the ESO's
-    model part [12], which uses the same equation on the nominal parameters.
+    model part [12], which uses the same equation on the nominal parameters. ``d55``: the
+    damping coefficient at this q if the caller has it already (``quadratic_damping``).
     """
-    d55 = quadratic_damping(p.M_q, p.M_qq, q)
+    if d55 is None:
+        d55 = quadratic_damping(p.M_q, p.M_qq, q)
     return (-p.m * p.g * p.zg * math.sin(theta) + (p.m33 - p.m11) * u * w - d55 * q + torque) / p.m55
 
 
-def yaw_acceleration(p, u, v, r, torque):
+def yaw_acceleration(p, u, v, r, torque, d66=None):
     """r_dot (rad/s^2) = ((m11 - m22) u v - d66 r + torque) / m66, eq. [2] (see pitch_acceleration)."""
-    d66 = quadratic_damping(p.N_r, p.N_rr, r)
+    if d66 is None:
+        d66 = quadratic_damping(p.N_r, p.N_rr, r)
     return ((p.m11 - p.m22) * u * v - d66 * r + torque) / p.m66
 
 
@@ -157,12 +160,15 @@ def plant_disturbances(p, time, state, noise_q, noise_r):
 
 
 def plant_derivatives(p, time, state, tau_q, tau_r, noise_q, noise_r):
-    """Time derivative of the plant state, eqs. [1] and [2] with the disturbances applied."""
+    """Time derivative of the plant state, eqs. [1] and [2] with the disturbances applied
+    (the pitch and yaw damping computed once for both)."""
     x, y, z, theta, psi, v, w, q, r = state
     u = p.surge_speed
-    d_q, d_r = plant_disturbances(p, time, state, noise_q, noise_r)
+    d55 = quadratic_damping(p.M_q, p.M_qq, q)
+    d66 = quadratic_damping(p.N_r, p.N_rr, r)
+    d_q, d_r = disturbance_torques(p, time, q, r, d55, d66, noise_q, noise_r)
     return (*kinematics(u, v, w, q, r, theta, psi),
             sway_acceleration(p, u, v, r),
             heave_acceleration(p, u, w, q),
-            pitch_acceleration(p, theta, u, w, q, tau_q + d_q),
-            yaw_acceleration(p, u, v, r, tau_r + d_r))
+            pitch_acceleration(p, theta, u, w, q, tau_q + d_q, d55),
+            yaw_acceleration(p, u, v, r, tau_r + d_r, d66))

@@ -25,6 +25,7 @@ import traceback
 import uuid
 from dataclasses import dataclass
 from functools import cached_property
+from operator import attrgetter
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
@@ -133,6 +134,8 @@ class TableSlave(Fmi2Slave):
         self._variable_at = {vr: self._by_name[var.name] for vr, var in self.vars.items()}
         self._settable = [v for v in self.variables if v.causality not in ("output", "calculatedParameter")]
         self._state_checks = entry_checks(self._settable, self.internal_fields)
+        self._getters = {}        # references -> (getter, whether it reads an output)
+        self._plain_inputs = {}   # references -> their names if all are unbounded Real inputs
 
     @property
     def stepping(self):
@@ -275,20 +278,44 @@ class TableSlave(Fmi2Slave):
                 setter(value)
 
     # A master gets and sets Reals at every step. pythonfmu's generic get_real and set_real
-    # make an isinstance test and a getter call per value, most of the glue's time per step.
+    # make an isinstance test and a getter call per value, most of the glue's time per step;
+    # a master asks for the same references every step, so each list of them gets its
+    # getter (one attrgetter: the values in one C call) and its outputs test once.
     def get_real(self, vrs):
         if self._mode in _GET_STATES:
-            if self._outputs_stale and not self._output_references.isdisjoint(vrs):
-                self._refresh_outputs()
-            names = self._real_names
-            try:
-                return [getattr(self, names[vr]) for vr in vrs]
-            except KeyError:
-                pass  # a value reference that is not a Real's: refused below
+            key = tuple(vrs)
+            if key not in self._getters:
+                self._getters[key] = self._getter_of(key)
+            known = self._getters[key]
+            if known is not None:
+                getter, reads_outputs = known
+                if self._outputs_stale and reads_outputs:
+                    self._refresh_outputs()
+                values = getter(self)
+                return list(values) if len(key) != 1 else [values]
         return self._get_values("fmi2GetReal", "Real", vrs, float, math.nan)
+
+    def _getter_of(self, references):
+        """(a function of the FMU giving the values of ``references``, whether one is an
+        output), or None if one is not a Real variable's (refused by _get_values)."""
+        names = self._real_names
+        if any(vr not in names for vr in references):
+            return None
+        if not references:
+            return (lambda slave: ()), False
+        return attrgetter(*(names[vr] for vr in references)), not self._output_references.isdisjoint(references)
 
     def set_real(self, vrs, values):
         if not self._call_allowed("fmi2SetReal", _SET_STATES):
+            return
+        key = tuple(vrs)
+        if key not in self._plain_inputs:
+            self._plain_inputs[key] = self._plain_input_names(key)
+        names = self._plain_inputs[key]
+        if names and all(map(math.isfinite, values)):  # the usual case, set at once
+            for name, value in zip(names, values):
+                setattr(self, name, value)
+            self._outputs_stale = True
             return
         setters = self._real_setters
         for vr, value in zip(vrs, values):
@@ -323,6 +350,18 @@ class TableSlave(Fmi2Slave):
         # logged and not kept, as pythonfmu's C side refuses what it does not provide itself
         self.log(f"{self.instance_name}: {function} is not provided by {self.modelName}: it has no "
                  "String variables", Fmi2Status.error)
+
+    def _plain_input_names(self, references):
+        """The names of ``references`` if every one is an unbounded Real input (whose only
+        check is that the value is finite), else () (each value then goes to its setter)."""
+        names = []
+        for vr in references:
+            variable = self._by_name.get(self._real_names.get(vr))
+            if variable is None or variable.causality != "input" or variable.min is not None \
+                    or variable.max is not None:
+                return ()
+            names.append(variable.name)
+        return tuple(names)
 
     def _refresh_outputs(self):
         self._outputs_stale = False

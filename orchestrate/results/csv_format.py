@@ -8,6 +8,9 @@ exponent; the multipliers are computed here with Python's exact integers."""
 
 import ctypes
 import math
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -80,14 +83,52 @@ def unavailable_reason():
 
 
 def format_rows(block):
-    """The CSV lines (bytes, each ending in a newline) of ``block``, a 2-D array of doubles."""
+    """The CSV lines (bytes, each ending in a newline) of ``block``, a 2-D array of doubles.
+    A large block is cut at row boundaries into one share per core, formatted side by side
+    (the C code runs without the interpreter's lock)."""
     values = np.ascontiguousarray(block, dtype=np.float64).reshape(-1)
     columns = block.shape[1] if block.ndim == 2 else 1
     formatter = library()
     if formatter is None:
         return "".join(",".join(map(repr, row)) + "\n"
                        for row in values.reshape(-1, columns).tolist()).encode("ascii")
-    out = np.empty(CHARACTERS_PER_VALUE * len(values), dtype=np.uint8)
+    rows = len(values) // columns
+    shares = min(os.cpu_count() or 1, rows * columns // SHARE_VALUES)
+    if shares <= 1:
+        return format_values(formatter, values, columns)
+    bounds = [columns * (rows * k // shares) for k in range(shares + 1)]
+    parts = executor().map(lambda k: format_values(formatter, values[bounds[k]:bounds[k + 1]], columns),
+                           range(shares))
+    return b"".join(parts)
+
+
+#: Values below which a block is formatted in one piece (a thread's hand-over costs more).
+SHARE_VALUES = 8192
+_executor = None
+
+
+def executor():
+    global _executor
+    if _executor is None:
+        _executor = ThreadPoolExecutor(max_workers=os.cpu_count() or 1, thread_name_prefix="csv_format")
+    return _executor
+
+
+_buffers = threading.local()
+
+
+def scratch_buffer(size):
+    """This thread's output buffer, at least ``size`` bytes: kept from block to block (fresh
+    pages for every block would cost more than the formatting)."""
+    buffer = getattr(_buffers, "buffer", None)
+    if buffer is None or len(buffer) < size:
+        buffer = _buffers.buffer = np.empty(size, dtype=np.uint8)
+    return buffer
+
+
+def format_values(formatter, values, columns):
+    """The CSV text of whole rows ``values`` (flat), by the C code and repr where it stops."""
+    out = scratch_buffer(CHARACTERS_PER_VALUE * len(values))
     pieces, first, done = [], 0, ctypes.c_longlong()
     while first < len(values):
         written = formatter.csv_format_values(values[first:].ctypes.data, len(values) - first, columns,

@@ -68,8 +68,7 @@ class AuvPlant(TableSlave):
                                                                  self.tau_r, 0.0)
 
     def _state_outputs(self, state):
-        for name, value in zip(STATE_NAMES, state):
-            setattr(self, name, value)
+        self.__dict__.update(zip(STATE_NAMES, state))
         self.u = self.surge_speed
         self.d_q, self.d_r = plant_disturbances(self, self._time, state, *self._noise(self._time))
 

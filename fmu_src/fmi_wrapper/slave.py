@@ -313,8 +313,7 @@ class TableSlave(Fmi2Slave):
             self._plain_inputs[key] = self._plain_input_names(key)
         names = self._plain_inputs[key]
         if names and all(map(math.isfinite, values)):  # the usual case, set at once
-            for name, value in zip(names, values):
-                setattr(self, name, value)
+            self.__dict__.update(zip(names, values))  # the variables are plain attributes
             self._outputs_stale = True
             return
         setters = self._real_setters

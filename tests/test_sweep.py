@@ -11,6 +11,7 @@ import signal
 import socket
 import subprocess
 import sys
+import zipfile
 
 import pytest
 
@@ -172,6 +173,16 @@ def test_a_worker_refuses_an_archive_that_does_not_match_its_hash(sp_ssp):
     damaged = sweep.Archive(archive.name, archive.digest, archive.data[:-1] + b"?")
     row = sweep.run_one(damaged, EXPERIMENT, {})
     assert row["status"] == "failed" and "does not match its SHA-256" in row["error"]
+
+
+def test_an_ssd_folder_travels_as_an_archive_of_its_files(sp_ssp, tmp_path):
+    folder = tmp_path / "system"
+    with zipfile.ZipFile(sp_ssp) as archive:
+        archive.extractall(folder)
+    row = sweep.run_one(folder, EXPERIMENT, {"controller.k1": 0.075})
+    assert row["status"] == "ok", row
+    assert row == {**sweep.run_one(sp_ssp, EXPERIMENT, {"controller.k1": 0.075}),
+                   "wall_time_s": row["wall_time_s"], "simulate_s": row["simulate_s"]}
 
 
 def test_a_worker_extracts_an_archive_once_for_all_its_runs(sp_ssp, monkeypatch):

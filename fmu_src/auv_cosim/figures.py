@@ -30,8 +30,12 @@ def auv_figures(run, folder):
     side on the machine's cores (orchestrate.plots.draw_in_parallel); their paths. Every
     curve is drawn decimated (orchestrate.plots.drawn: each coordinate's extrema kept)."""
     folder = Path(folder)
-    drawings = (path_figure, errors_velocities_figure, torques_figure, disturbances_figure)
-    return draw_in_parallel([(partial(draw, run), folder / name) for draw, name in zip(drawings, AUV_FIGURES)])
+    drawings = dict(zip(AUV_FIGURES, (path_figure, errors_velocities_figure, torques_figure, disturbances_figure)))
+    # dealt out in turn to the processes: in this order two processes get shares of about
+    # the same cost (the 8-panel figure and the torques; the 3D path and the disturbances)
+    order = ("errors_velocities.png", "path.png", "torques.png", "disturbances.png")
+    draw_in_parallel([(partial(drawings[name], run), folder / name) for name in order])
+    return [folder / name for name in AUV_FIGURES]
 
 
 def path_figure(run, target):

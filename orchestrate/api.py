@@ -126,7 +126,7 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
             signal_number = interrupted.signal_number
         except FmuFailed as failure:
             error, reached = str(failure), failure.time
-            status, region = failure_outcome(failure, plan.start_time, models_of(plan))
+            status, region = failure_outcome(failure, plan.start_time, plan.models)
         except OSError as failure:  # writing the results: the folder, the disk
             error = f"cannot write the results to {output}: {os_error_text(failure)}"
         except BaseException:
@@ -151,11 +151,6 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
                     outcome.status = "failed"
                     outcome.error = f"cannot write {outcome.sidecar}: {os_error_text(failure)}"
     return outcome
-
-
-def models_of(plan):
-    """{component: model identifier} of the plan's system."""
-    return {name: component.model_identifier for name, component in plan.components.items()}
 
 
 def os_error_text(error):

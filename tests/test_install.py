@@ -76,7 +76,9 @@ def test_the_installed_wheel_builds_and_runs_the_default_system_from_any_folder(
     assert "status      ok" in ran and "e_v         final" in ran
     assert (work / "results" / "auv_sp" / "results.csv").is_file()
     assert (cache / "orchestrate" / "ssp" / "auv_sp_native.ssp").is_file()
-    assert sorted(p.name for p in (cache / "orchestrate" / "kernel").iterdir())[0].startswith("step_loop-")
+    # the stepping kernel and the CSV formatter, compiled from the sources the wheel carries
+    assert sorted(p.name.split("-")[0] for p in (cache / "orchestrate" / "kernel").iterdir()) == \
+        ["csv_format", "step_loop"]
     # nothing written where the package is installed, nor in the checkout
     assert snapshot(site) == installed
     assert snapshot(REPOSITORY / "build") == checkout_build

@@ -105,9 +105,14 @@ def drawn(*coordinates, buckets=None):
     return tuple(np.asarray(values)[keep] for values in coordinates)
 
 
+#: zlib's fastest level: the same pixels as the default level, a tenth of the figures' time
+#: saved for files some 10 % larger
+PNG_OPTIONS = {"compress_level": 1}
+
+
 def save(figure, target):
     figure.tight_layout()
-    figure.savefig(target, dpi=110)
+    figure.savefig(target, dpi=110, pil_kwargs=PNG_OPTIONS)
     pyplot().close(figure)
     return Path(target)
 

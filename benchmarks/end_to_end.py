@@ -120,7 +120,7 @@ def configurations(scratch, sweep_runs):
     python_ssp, native_ssp = ssp_dir() / "auv_sp.ssp", ssp_dir() / "auv_sp_native.ssp"
     study = scratch / "sweep.toml"
     study.write_text(SWEEP_STUDY.format(runs=sweep_runs), encoding="utf-8")
-    run = [*orchestrate_command(), "run"]
+    run = [*orchestrate_command(), "run", "--output", "{fresh}/results"]  # a results folder is not reused
     return {
         "orchestrate --help": [*orchestrate_command(), "--help"],
         "run, Python FMUs (default system): CSV + figures": [*run],

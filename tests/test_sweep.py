@@ -159,7 +159,7 @@ def test_workers_that_cannot_reach_the_ssp_get_it_through_the_cluster(sp_ssp, st
     worker_tmpdir.mkdir()
     with dask_cluster(tmp_path, worker_folder, worker_tmpdir) as address:
         remote = rows(sweep.run_sweep(client_copy, study, scheduler=address, output=tmp_path / "remote"))
-        copies = sorted(path.name for path in worker_tmpdir.glob("orchestrate_sweep_*"))
+        copies = sorted(path.name for path in worker_tmpdir.glob("orchestrate-sweep-*"))
     assert not client_copy.exists() and away.exists()
     assert [row["status"] for row in remote].count("ok") == RUNS - 2, remote
     assert 1 <= len(copies) <= 2  # one per worker process that ran something
@@ -190,8 +190,8 @@ def test_a_worker_extracts_an_archive_once_for_all_its_runs(sp_ssp, monkeypatch)
     archive = sweep.Archive.of(sp_ssp)
     first = sweep.run_one(archive, EXPERIMENT, {"plant.noise_seed": 1})
     extracted = []
-    monkeypatch.setattr(sweep, "extract_archive", lambda *a: extracted.append(a))
-    monkeypatch.setattr(instances.fmpy, "extract", lambda *a, **k: extracted.append(a))
+    monkeypatch.setattr(sweep, "extract_archive", lambda *a, **k: extracted.append(a))
+    monkeypatch.setattr(instances, "extract_archive", lambda *a, **k: extracted.append(a))
     again = sweep.run_one(archive, EXPERIMENT, {"plant.noise_seed": 1})
     assert first["status"] == again["status"] == "ok" and not extracted
     assert {k: v for k, v in again.items() if k not in ("wall_time_s", "simulate_s")} == \

@@ -73,6 +73,7 @@ def test_a_component_named_dot_dot_is_extracted_inside_the_runs_own_folder(capsy
 
 
 def test_a_sweep_run_of_a_component_named_dot_dot_stays_inside_its_folder(tmp_path, private_tmp, toy_fmus):
+    from orchestrate.sweep import runner
     from orchestrate.sweep.runner import run_one
     victim = private_tmp.parent / "x"
     victim.mkdir(exist_ok=True)
@@ -82,7 +83,11 @@ def test_a_sweep_run_of_a_component_named_dot_dot_stays_inside_its_folder(tmp_pa
                   "application": None, "metric_options": {}, "metrics": []}
     row = run_one(str(pack(folder, tmp_path / "escape.ssp")), experiment, {"../../x.k": 3.0})
     assert row["status"] == "ok" and row["time_reached"] == 1.0, row
-    assert list(victim.iterdir()) == [] and list(private_tmp.iterdir()) == []
+    # what stays is the worker's copy of the archive and its FMUs, kept for its next runs
+    assert list(victim.iterdir()) == []
+    assert [p.name.rsplit("-", 1)[0] for p in private_tmp.iterdir()] == ["orchestrate-sweep"]
+    runner.WORKER_SYSTEMS.clear()  # a worker dropping its copies (or ending) removes them
+    assert list(private_tmp.iterdir()) == []
 
 
 def test_an_absolute_system_name_is_refused_as_the_default_output_folder(capsys, tmp_path, private_tmp,
@@ -255,7 +260,8 @@ def test_a_sweep_worker_killed_mid_run_leaves_no_folder_once_the_next_run_starts
     worker.send_signal(signal.SIGKILL)
     worker.wait(timeout=30)
     left = sorted(p.name.rsplit("-", 1)[0] for p in private_tmp.iterdir())
-    assert left == ["orchestrate-fmus", "orchestrate-ssp"]
+    # the run's folder and the worker's copy of the archive (with its FMUs, for all its runs)
+    assert left == ["orchestrate-fmus", "orchestrate-sweep"]
     with open_system(ssp):
         assert [p.name.rsplit("-", 1)[0] for p in private_tmp.iterdir()] == ["orchestrate-ssp"]
     assert list(private_tmp.iterdir()) == []

@@ -1,6 +1,12 @@
 """The one exception type the command line turns into a one-line message and exit code."""
 
+import importlib
 import sys
+
+#: The pip requirement of each optional module the package imports where a command needs it
+#: (pyproject.toml's extras: parquet, sweep).
+OPTIONAL_PACKAGES = {"pyarrow": "pyarrow", "dask": "dask[distributed]", "distributed": "dask[distributed]",
+                     "tqdm": "tqdm", "yaml": "pyyaml"}
 
 
 class OrchestrateError(Exception):
@@ -19,3 +25,25 @@ def warn(message):
 def one_line(error):
     """An exception's (or a text's) message on one line, for a row or a one-line report."""
     return " ".join(str(error).split()) or type(error).__name__
+
+
+def missing_package(error):
+    """The pip requirement that a ModuleNotFoundError says is missing, when it is one of the
+    optional packages (OPTIONAL_PACKAGES); else None: a module of ours missing is a bug."""
+    top = (error.name or "").split(".")[0]
+    return OPTIONAL_PACKAGES.get(top)
+
+
+def require_modules(modules, what, extra):
+    """Import ``modules`` (dotted names) up front, so that a command which needs optional
+    packages says so before it starts, all of them at once, with the pip line; raises
+    OrchestrateError."""
+    missing = []
+    for module in modules:
+        try:
+            importlib.import_module(module)
+        except ModuleNotFoundError as error:
+            missing.append(missing_package(error) or module)
+    if missing:
+        raise OrchestrateError(f"{what} needs {', '.join(dict.fromkeys(missing))}, not installed here: "
+                               f"pip install 'auv-cosim[{extra}]' (or pip install {' '.join(dict.fromkeys(missing))})")

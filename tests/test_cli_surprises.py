@@ -138,3 +138,29 @@ def test_the_summary_names_the_ssp_the_parameter_sets_and_where_the_results_are(
     assert f"results     {(tmp_path / 'out' / 'results.csv').resolve()}" in out
     import json
     assert json.loads((tmp_path / "out" / "results.json").read_text())["parameter_sets_applied"] == ["single"]
+
+
+def test_a_sweep_without_its_extra_names_every_missing_package_and_the_pip_line(capsys, tmp_path, monkeypatch,
+                                                                                toy_fmus):
+    """A base install (``pip install .``) has no dask, pyarrow or tqdm: the sweep said
+    "internal error, ModuleNotFoundError: No module named 'pyarrow'"."""
+    for module in ("dask.distributed", "pyarrow", "pyarrow.parquet", "tqdm"):
+        monkeypatch.setitem(sys.modules, module, None)  # import of it raises ModuleNotFoundError
+    study = tmp_path / "study.toml"
+    study.write_text('name = "s"\nstop_time = 1.0\n[parameters]\n"gain.k" = [1.0, 2.0]\n')
+    code, _, err = run_cli(capsys, "sweep", small_system(tmp_path, toy_fmus), study, "--output", tmp_path / "out")
+    assert code == 1 and err.count("\n") == 1, err
+    assert "orchestrate sweep needs dask[distributed], pyarrow, tqdm, not installed here" in err
+    assert "pip install 'auv-cosim[sweep]'" in err and not (tmp_path / "out").exists()
+
+
+def test_a_command_that_needs_an_optional_package_says_which_and_how_to_install_it(capsys, tmp_path, monkeypatch,
+                                                                                  toy_fmus):
+    """Reading a Parquet results file needs pyarrow, which the base install lacks."""
+    assert run_cli(capsys, "run", small_system(tmp_path, toy_fmus), "--output", tmp_path / "out",
+                   "--format", "parquet")[0] == 0
+    monkeypatch.setitem(sys.modules, "pyarrow", None)
+    monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)
+    code, _, err = run_cli(capsys, "plot", tmp_path / "out" / "results.parquet", "gain.y")
+    assert code == 1 and "internal error" not in err
+    assert "needs the Python package pyarrow, which is not installed here: pip install 'pyarrow'" in err

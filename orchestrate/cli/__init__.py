@@ -14,7 +14,7 @@ import sys
 from importlib import import_module
 
 from .. import interrupts, paths
-from ..errors import OrchestrateError, one_line
+from ..errors import OrchestrateError, missing_package, one_line
 from ..version import __version__
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
@@ -55,12 +55,23 @@ def main(argv=None):
     except (OrchestrateError, OSError) as error:  # OSError: e.g. an unwritable output folder
         print(f"orchestrate: error: {one_line(error)}", file=sys.stderr)
         return EXIT_FAILED
-    except Exception as error:  # a bug of ours: still one line, the traceback on request
-        if os.environ.get(TRACEBACK_VARIABLE):
-            raise
-        print(f"orchestrate: error: internal error, {type(error).__name__}: {one_line(error)} "
-              f"({TRACEBACK_VARIABLE}=1 shows where)", file=sys.stderr)
+    except ModuleNotFoundError as error:
+        if missing_package(error) is None:  # a module of ours: a bug, as below
+            return internal_error(error)
+        print(f"orchestrate: error: this needs the Python package {missing_package(error)}, which is not "
+              f"installed here: pip install '{missing_package(error)}'", file=sys.stderr)
         return EXIT_FAILED
+    except Exception as error:  # a bug of ours: still one line, the traceback on request
+        return internal_error(error)
+
+
+def internal_error(error):
+    """A bug of ours: one line, or the traceback when TRACEBACK_VARIABLE is set."""
+    if os.environ.get(TRACEBACK_VARIABLE):
+        raise error
+    print(f"orchestrate: error: internal error, {type(error).__name__}: {one_line(error)} "
+          f"({TRACEBACK_VARIABLE}=1 shows where)", file=sys.stderr)
+    return EXIT_FAILED
 
 
 def command_named(argv):

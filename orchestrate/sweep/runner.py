@@ -38,7 +38,7 @@ from pathlib import Path
 
 from .. import api, apps
 from ..archives import ExtractionBudget, extract_archive
-from ..errors import OrchestrateError, one_line, warn
+from ..errors import OrchestrateError, one_line, require_modules, warn
 from ..fmi.values import checked_value
 from ..master.instances import UnpackedFmus
 from ..master.plan import make_plan, split_name
@@ -53,6 +53,9 @@ from .status import REGION_COLUMNS, region_columns
 from .study import DEFAULT_RUN_LIMIT, metric_option_keys, read_study, run_id, sample_runs, varied_parameters
 
 RUNS_FILE = "runs.parquet"
+#: What a sweep imports beyond the base install (pyproject.toml's extra "sweep"; yaml only
+#: for a YAML study, asked for when one is read)
+SWEEP_MODULES = ("dask.distributed", "pyarrow.parquet", "tqdm")
 PARTS = "parts"
 DESCRIPTION_FILE = "sweep.json"
 #: One co-simulation at a time per process, whatever the worker's thread count.
@@ -198,6 +201,7 @@ def run_sweep(ssp, study, workers=None, scheduler=None, output=None, resume=Fals
     ``show_progress``: a progress bar (default: when stderr is a terminal). A study
     of more than ``run_limit`` runs is refused before anything runs; the runs are made one
     at a time, and only a few more than the workers can take are submitted at once."""
+    require_modules(SWEEP_MODULES, "orchestrate sweep", "sweep")
     if workers is not None and scheduler is not None:
         raise OrchestrateError("--workers sizes the embedded cluster; an existing cluster (--scheduler) has its own")
     if workers is not None and workers < 1:
@@ -377,10 +381,7 @@ class cluster_client:
         self.workers, self.scheduler, self.cluster = workers, scheduler, None
 
     def __enter__(self):
-        try:
-            from dask.distributed import Client, LocalCluster
-        except ImportError:
-            raise OrchestrateError("orchestrate sweep needs dask.distributed: pip install 'auv-cosim[sweep]'") from None
+        from dask.distributed import Client, LocalCluster  # there: require_modules(SWEEP_MODULES)
         if self.scheduler is not None:
             try:
                 self.client = Client(self.scheduler, timeout=30)

@@ -69,23 +69,32 @@ def per_fmu_step(system_folder, steps, writer_factory, loop, repeat):
 
 
 def main():
+    count, steps, repeat, loops = settings()
+    print(f"master overhead: a ring of {count} trivial C FMUs, {steps} steps, medians of {repeat}; "
+          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average {os.getloadavg()[0]:.1f}")
+    with tempfile.TemporaryDirectory() as scratch:
+        print_costs(ring(Path(scratch), count), Path(scratch), steps, repeat, loops)
+
+
+def settings():
+    """(N, STEPS, REPEAT) from the command line, and the loops there are to measure."""
     count = int(sys.argv[1]) if len(sys.argv) > 1 else 2
     steps = int(sys.argv[2]) if len(sys.argv) > 2 else 20000
     repeat = int(sys.argv[3]) if len(sys.argv) > 3 else 5
-    loops = ["python"] + (["compiled"] if kernel.available() else [])
     if not kernel.available():
         print(f"compiled loop not measured: {kernel.unavailable_reason()}")
-    print(f"master overhead: a ring of {count} trivial C FMUs, {steps} steps, medians of {repeat}; "
-          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average {os.getloadavg()[0]:.1f}")
+    return count, steps, repeat, ["python"] + (["compiled"] if kernel.available() else [])
+
+
+def print_costs(system_folder, scratch, steps, repeat, loops):
+    """A line per loop and results writer: the cost per FMU and step (per_fmu_step)."""
     print(f"{'loop':<10} {'results':<14} {'us per FMU per step (wall)':>27} {'(CPU)':>7}")
-    with tempfile.TemporaryDirectory() as scratch:
-        folder = ring(Path(scratch), count)
-        for loop in loops:
-            for label, factory in (("discarded", DiscardingWriter),
-                                   ("CSV file", lambda: file_writer(Path(scratch) / "r.csv")),
-                                   ("Parquet file", lambda: file_writer(Path(scratch) / "r.parquet", "parquet"))):
-                (wall, cpu), _ = per_fmu_step(folder, steps, factory, loop, repeat)
-                print(f"{loop:<10} {label:<14} {wall:27.2f} {cpu:7.2f}", flush=True)
+    for loop in loops:
+        for label, factory in (("discarded", DiscardingWriter),
+                               ("CSV file", lambda: file_writer(scratch / "r.csv")),
+                               ("Parquet file", lambda: file_writer(scratch / "r.parquet", "parquet"))):
+            (wall, cpu), _ = per_fmu_step(system_folder, steps, factory, loop, repeat)
+            print(f"{loop:<10} {label:<14} {wall:27.2f} {cpu:7.2f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -7,7 +7,9 @@
 ``run`` checks everything before any FMU is instantiated (OrchestrateError), co-simulates,
 and returns a ``Run`` whether the co-simulation finished, an FMU stopped it (``status``
 "left_region", "diverged" or "failed" as orchestrate.outcomes says, ``error`` the message,
-the rows up to then in ``result``) or SIGINT or SIGTERM did (``status`` "interrupted",
+the rows up to then in ``result``), an FMU asked to terminate (``status`` "terminated",
+``terminated`` which FMU and when, the rows up to that point in ``result``) or SIGINT or
+SIGTERM did (``status`` "interrupted",
 ``signal_number`` which: see orchestrate.interrupts; a script decides whether to go on,
 ``orchestrate run`` exits with 130 or 143). With
 ``output`` it also streams the rows to ``output``/results.csv (or .parquet) and writes the
@@ -24,6 +26,7 @@ import numpy as np
 
 from . import apps, interrupts
 from .errors import OrchestrateError, one_line
+from .fmi.termination import TerminateRequested
 from .master import FmuFailed, make_plan, simulate
 from .outcomes import failure_outcome
 from .results import (MemoryWriter, Result, RunFolder, TeeWriter, check_output_folder, results_path,
@@ -35,8 +38,10 @@ from .ssp.reader import open_system
 class Run:
     """What a run gives: its ``result`` (orchestrate.results.Result), ``status`` (one of
     orchestrate.outcomes.STATUSES: "ok", "left_region", "diverged", "failed",
-    "interrupted"), ``error`` (the message, or None), ``region`` (for "left_region", the
-    outcomes.RegionExit: which variable left which bound when; else None), ``time_reached``
+    "interrupted", "terminated"), ``error`` (the message, or None), ``region`` (for
+    "left_region", the outcomes.RegionExit: which variable left which bound when; else None),
+    ``terminated`` (for "terminated", the orchestrate.fmi.termination.TerminateRequested:
+    which FMU asked in the step from which time, where the run ended), ``time_reached``
     (s), ``wall_time`` (s of the co-simulation), ``statistics`` (the adaptive steps'
     counts), where it came from (``ssp``, ``plan``), the files written (``results_file``,
     ``sidecar``: None without ``output``) and, if interrupted, the ``signal_number``."""
@@ -52,10 +57,16 @@ class Run:
     sidecar: Path = None
     region: object = None
     signal_number: int = None
+    terminated: object = None
 
     @property
     def ok(self):
         return self.status == "ok"
+
+    @property
+    def ended_cleanly(self):
+        """Whether the run reached its stop time or ended where an FMU asked it to."""
+        return self.status in ("ok", "terminated")
 
 
 def default_system():
@@ -113,7 +124,7 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
     writer = memory if output is None else \
         TeeWriter(RunFolder(output, format, describe, replace=overwrite), memory)
     status, error, reached, statistics = "failed", None, None, {}
-    region, signal_number = None, None
+    region, signal_number, terminated = None, None, None
     started = clock.perf_counter()
     # SIGINT and SIGTERM only set a flag while FMUs run; the loop stops at the next point
     with interrupts.deferred():
@@ -124,6 +135,8 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
             interrupts.acknowledge()
             status, error, reached = "interrupted", str(interrupted), interrupted.time
             signal_number = interrupted.signal_number
+        except TerminateRequested as request:
+            status, reached, terminated = "terminated", request.ended, request
         except FmuFailed as failure:
             error, reached = str(failure), failure.time
             status, region = failure_outcome(failure, plan.start_time, plan.models)
@@ -138,10 +151,10 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
             if error is None:
                 status, error = "failed", f"cannot write the results to {output}: {os_error_text(failure)}"
         wall_time = clock.perf_counter() - started
-        result = Result.of_plan(plan, writer.columns, memory.data(), writer.types) if writer.columns is not None \
-            else Result(["time"], memory.data())
+        result = Result.of_plan(plan, writer.columns, memory.data(), writer.types, memory.texts()) \
+            if writer.columns is not None else Result(["time"], memory.data())
         outcome = Run(result, status, error, reached, wall_time, plan.ssp, plan, statistics, results_file,
-                      region=region, signal_number=signal_number)
+                      region=region, signal_number=signal_number, terminated=terminated)
         if results_file is not None and writer.columns is not None:
             outcome.sidecar = sidecar_path(results_file)
             try:
@@ -190,6 +203,7 @@ def run_record(outcome, format_name):
         "status": outcome.status,
         "error": outcome.error,
         "left_region": None if outcome.region is None else outcome.region.record(),
+        "terminated": None if outcome.terminated is None else outcome.terminated.record(),
         "adaptive": None if plan.adaptive is None else {
             "tolerance": plan.adaptive.tolerance, "min_step": plan.adaptive.min_step,
             "max_step": plan.adaptive.max_step, **outcome.statistics},

@@ -14,6 +14,11 @@ validity, where (component, variable, value, bound, time).
 - ``interrupted``: SIGINT or SIGTERM ended the run at a communication point
   (orchestrate.interrupts); the rows up to it are kept. (A sweep's runs are never this: its
   workers are not signalled one by one.)
+- ``terminated``: an FMU asked to terminate (FMI 2.0 fmi2Discard with fmi2Terminated, FMI
+  3.0 terminateSimulation; orchestrate.fmi.termination says what counts), which the standard
+  allows: the run ended cleanly at the communication point that FMU's step started from, the
+  rows up to it kept, every FMU terminated. Which FMU and when: the request
+  (``TerminateRequested``: component, step_from, reached, ended).
 
 The rule is generic: which messages mean "left the region" is the application's to say.
 """
@@ -22,7 +27,7 @@ from dataclasses import asdict, dataclass
 
 from . import apps
 
-STATUSES = ("ok", "left_region", "diverged", "failed", "interrupted")
+STATUSES = ("ok", "left_region", "diverged", "failed", "interrupted", "terminated")
 #: Causes of master.FmuFailed that, once the run has left its start time, are a result about
 #: the trajectory (left_region or diverged) rather than a run that could not be made.
 DIVERGENCE_CAUSES = ("discard", "error", "non-finite")

@@ -56,14 +56,28 @@ def native_ssps(native_fmus, tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def toy_fmus(tmp_path_factory):
-    """{name: path} of the toy FMUs in tests/fmus, plus the C FMUs 'Failing' (FMI 2) and
-    'Gain3' (FMI 3) of tests/fmus/c."""
-    sys.path.insert(0, str(TESTS / "fmus" / "c"))
-    from c_fmus import FMI_VERSIONS, build_c_fmu
+    """{name: path} of the toy FMUs in tests/fmus, plus the C FMUs of tests/fmus/c: 'Failing'
+    (FMI 2), 'Gain3' (FMI 3) and 'Texts' (FMI 2, String variables)."""
+    build_c_fmu = c_fmu_builder()
+    from c_fmus import FMI_VERSIONS
     folder = tmp_path_factory.mktemp("toy_fmus")
     fmus = {name: build_python_fmu(TESTS / "fmus" / f"{name}.py", folder) for name in TOY_FMUS}
     fmus.update({name: build_c_fmu(name, folder) for name in FMI_VERSIONS})
     return fmus
+
+
+@pytest.fixture(scope="session")
+def texts_fmu(tmp_path_factory):
+    """The C FMU 'Texts' of tests/fmus/c alone (String variables, terminate requests), built
+    in a second, for tests that need no pythonfmu FMU."""
+    return c_fmu_builder()("Texts", tmp_path_factory.mktemp("texts_fmu"))
+
+
+def c_fmu_builder():
+    if str(TESTS / "fmus" / "c") not in sys.path:
+        sys.path.insert(0, str(TESTS / "fmus" / "c"))
+    from c_fmus import build_c_fmu
+    return build_c_fmu
 
 
 def connector_xml(name, kind, unit=None, type_name="Real"):

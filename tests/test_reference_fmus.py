@@ -12,12 +12,15 @@ FMUs this project did not write, the standard's own examples.
   communication point; Stair's terminate request at 9 s ends each run cleanly; Clocks
   (scheduled execution only) is checked statically, its clocks needing no start.
 - ``orchestrate pack`` + ``orchestrate run`` of a chain of Reference FMUs through Real,
-  Integer, Boolean and Enumeration connections, FMI 2.0 into FMI 3.0, against values the
-  FMUs' own documentation gives (Dahlquist's Euler solution, Stair's counter), in every
-  coupling scheme, the compiled loop equal to the Python loop byte for byte.
+  Integer, Boolean, Enumeration and String connections, FMI 2.0 into FMI 3.0, against values
+  the FMUs' own documentation gives (Dahlquist's Euler solution, Stair's counter, the text
+  of the test FMU Texts, which Feedthrough passes on), in every coupling scheme, the
+  compiled loop equal to the Python loop byte for byte; the results read back with their
+  types from CSV and Parquet.
 - each co-simulation FMU with a closed form or documented output, run alone.
 """
 
+import csv
 import shutil
 import zipfile
 
@@ -29,7 +32,6 @@ from orchestrate.check import behaviour_check_names, check_fmu, format_report
 from orchestrate.check.static import RULES
 from orchestrate.cli import main as orchestrate
 from orchestrate.master import kernel
-from orchestrate.results import read_results
 from orchestrate.results.files import read_typed_results
 
 CORPUS = REPOSITORY.parent / "shared" / "reference-fmus"
@@ -143,36 +145,62 @@ def test_clock_variables_need_no_start_value(corpus_reports):
 
 
 # ------------------------------------------------------------------------------ a system of Reference FMUs
-#: SSP connections of the chain: Dahlquist's x and Stair's counter into Feedthrough 2.0, its
-#: outputs into Feedthrough 3.0 (Float64 and Float32, Int32 and Int64, Boolean, Enumeration)
+#: SSP connections of the chain: Dahlquist's x, Stair's counter and the text of the test FMU
+#: Texts (tests/fmus/c) into Feedthrough 2.0, its outputs into Feedthrough 3.0 (Float64 and
+#: Float32, Int32 and Int64, Boolean, Enumeration, String), whose String output goes back to
+#: Texts (text_in, which Texts echoes and measures)
 CHAIN = [("dq.x", "a.Float64_continuous_input"), ("st.counter", "a.Int32_input"),
          ("a.Float64_continuous_output", "b.Float64_continuous_input"),
          ("a.Float64_continuous_output", "b.Float32_continuous_input"),
          ("a.Int32_output", "b.Int32_input"), ("a.Int32_output", "b.Int64_input"),
-         ("a.Boolean_output", "b.Boolean_input"), ("a.Enumeration_output", "b.Enumeration_input")]
+         ("a.Boolean_output", "b.Boolean_input"), ("a.Enumeration_output", "b.Enumeration_input"),
+         ("texts.text", "a.String_input"), ("a.String_output", "b.String_input"),
+         ("b.String_output", "texts.text_in")]
 CHAIN_STEP, CHAIN_STOP = 0.1, 5.0
+#: Texts' prefix: a line break, quotes, a comma and letters beyond ASCII, which CSV must quote
+#: and Parquet keep as UTF-8. Its text at t is the prefix and t in steps of 0.1 s (Texts.c).
+TEXT_PREFIX = 'Zeile 1\n"über", Ω='
+#: The chain's String inputs, in the order of ``STRING_DELAYS``
+STRING_INPUTS = ("a.String_input", "b.String_input", "texts.text_in")
+#: How many points late each of STRING_INPUTS gets the text of Texts, per scheme: default
+#: moves the chain delay-free; jacobi sets every input from the outputs before any is set,
+#: a point per FMU passed; gauss-seidel steps Texts last (Kahn's order breaks the cycle
+#: a -> b -> texts -> a at its first element, a), so a sees the text of the point before.
+STRING_DELAYS = {"default": (0, 0, 0), "jacobi": (0, 1, 2), "gauss-seidel": (1, 1, 1)}
 #: Dahlquist (FIXED_SOLVER_STEP in its config.h) integrates x' = -k x by forward Euler
 #: with this step, k = 1, x(0) = 1: x at t = n h is (1 - k h)^n.
 DAHLQUIST_SOLVER_STEP = 0.1
 
 
 @pytest.fixture(scope="module")
-def chain_ssp(tmp_path_factory):
+def chain_ssp(tmp_path_factory, texts_fmu):
     """orchestrate pack of the chain, Feedthrough 2.0's Boolean input true and its Enumeration
-    input "Option 2" (value 2)."""
+    input "Option 2" (value 2), Texts' prefix TEXT_PREFIX."""
     folder = tmp_path_factory.mktemp("chain")
     for target, (version, name) in {"Feedthrough2.fmu": (2, "Feedthrough"), "Feedthrough3.fmu": (3, "Feedthrough"),
                                     "Dahlquist.fmu": (2, "Dahlquist"), "Stair.fmu": (2, "Stair")}.items():
         shutil.copy(corpus_fmu(version, name), folder / target)
+    shutil.copy(texts_fmu, folder / "Texts.fmu")
     arguments = ["pack", str(folder / "chain.ssp"), "--component", f"dq={folder / 'Dahlquist.fmu'}",
                  "--component", f"st={folder / 'Stair.fmu'}", "--component", f"a={folder / 'Feedthrough2.fmu'}",
-                 "--component", f"b={folder / 'Feedthrough3.fmu'}",
+                 "--component", f"b={folder / 'Feedthrough3.fmu'}", "--component", f"texts={folder / 'Texts.fmu'}",
                  "--parameter", "base:a.Boolean_input=true", "--parameter", "base:a.Enumeration_input=Option 2",
+                 "--parameter", f"base:texts.prefix={TEXT_PREFIX}",
                  "--stop-time", str(CHAIN_STOP), "--step-size", str(CHAIN_STEP)]
     for start, end in CHAIN:
         arguments += ["--connect", f"{start}={end}"]
     assert orchestrate(arguments) == 0
     return folder / "chain.ssp"
+
+
+def expected_text(time):
+    """Texts' text at t (Texts.c: the prefix, then t in periods of 0.1 s)."""
+    return f"{TEXT_PREFIX}{round(time / 0.1)}"
+
+
+def delayed(values, points):
+    """``values`` ``points`` communication points late (the first row stands for those before)."""
+    return np.concatenate([values[:1].repeat(points), values[:len(values) - points]]) if points else values
 
 
 def run_chain(chain_ssp, output, algorithm, loop, monkeypatch, format_name="csv"):
@@ -182,7 +210,7 @@ def run_chain(chain_ssp, output, algorithm, loop, monkeypatch, format_name="csv"
     return output / f"results.{format_name}"
 
 
-def test_the_chain_packs_with_named_enumerations_and_validates(chain_ssp):
+def test_the_chain_packs_with_named_enumerations_and_string_connectors_and_validates(chain_ssp):
     from lxml import etree
     from orchestrate.ssp.schema import NS, schema
     with zipfile.ZipFile(chain_ssp) as archive:
@@ -192,6 +220,11 @@ def test_the_chain_packs_with_named_enumerations_and_validates(chain_ssp):
     assert [c.get("name") for c in connectors] == ["Option", "Option"]
     items = tree.findall(f"{{{NS['ssd']}}}Enumerations/{{{NS['ssc']}}}Enumeration[@name='Option']/{{{NS['ssc']}}}Item")
     assert [(i.get("name"), i.get("value")) for i in items] == [("Option 1", "1"), ("Option 2", "2")]
+    strings = tree.findall(f".//{{{NS['ssd']}}}Connector/{{{NS['ssc']}}}String/..")
+    assert {c.get("name") for c in strings} >= {"String_input", "String_output", "text", "text_in", "echo"}
+    connections = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
+                   for c in tree.iter(f"{{{NS['ssd']}}}Connection")}
+    assert ("a", "String_output", "b", "String_input") in connections
 
 
 @pytest.mark.parametrize("algorithm", ["default", "jacobi", "gauss-seidel"])
@@ -200,16 +233,29 @@ def test_the_chain_runs_in_every_scheme_with_the_compiled_loop_equal_to_the_pyth
     loops = ["python", "compiled"] if kernel.available() else ["python"]
     files = [run_chain(chain_ssp, tmp_path / loop, algorithm, loop, monkeypatch) for loop in loops]
     assert files[0].read_bytes() == files[-1].read_bytes()
-    columns, data, types = read_typed_results(files[0])
+    columns, data, types, texts = read_typed_results(files[0])
     column = {name: data[:, i] for i, name in enumerate(columns)}
     n = np.arange(len(data))
     assert np.array_equal(column["time"], n * CHAIN_STEP)
     counter = 1 + n // 10  # Stair's counter goes up by one every second
     assert np.array_equal(column["st.counter"], counter)
     assert np.allclose(column["dq.x"], (1 - DAHLQUIST_SOLVER_STEP) ** n, rtol=1e-12, atol=0)
-    integers = ("Int", "UInt", "counter", "Enumeration")
+    integers = ("Int", "UInt", "counter", "Enumeration", "length")
+    strings = {"a.String_input", "a.String_output", "b.String_input", "b.String_output", "texts.text",
+               "texts.text_in", "texts.echo"}
     assert types == {**{name: "Integer" for name in columns[1:] if name.split(".")[1].startswith(integers)},
-                     **{name: "Boolean" for name in columns if "Boolean" in name}}
+                     **{name: "Boolean" for name in columns if "Boolean" in name},
+                     **{name: "String" for name in strings}}
+    # the text moves at every point, as late as the scheme makes it; each output is its
+    # FMU's input of the point (Feedthrough's String_output, Texts' echo and byte length)
+    text = np.array([expected_text(t) for t in column["time"]], dtype=object)
+    assert list(texts["texts.text"]) == list(text)
+    for name, delay in zip(STRING_INPUTS, STRING_DELAYS[algorithm]):
+        assert list(texts[name]) == list(delayed(text, delay)), name
+    assert list(texts["a.String_output"]) == list(texts["a.String_input"])
+    assert list(texts["b.String_output"]) == list(texts["b.String_input"])
+    assert list(texts["texts.echo"]) == list(texts["texts.text_in"])
+    assert column["texts.length"].tolist() == [len(t.encode("utf-8")) for t in texts["texts.text_in"]]
     # Dahlquist and Stair feed no input, so Feedthrough 2.0 gets their values of the point in
     # every scheme. Feedthrough 3.0 gets Feedthrough 2.0's outputs of the point (default:
     # delay-free; gauss-seidel: it steps after Feedthrough 2.0, the row recorded before the
@@ -228,20 +274,47 @@ def test_the_chain_runs_in_every_scheme_with_the_compiled_loop_equal_to_the_pyth
     assert set(column["b.Enumeration_output"]) == {2.0}
 
 
+def test_the_chain_moves_its_text_delay_free_in_the_adaptive_scheme(chain_ssp, tmp_path, monkeypatch):
+    """Adaptive is the default scheme with a step it chooses: every String input gets the text
+    of the accepted point, Texts' text of that time (texts have no error to estimate)."""
+    results = run_chain(chain_ssp, tmp_path / "adaptive", "adaptive", "auto", monkeypatch)
+    columns, data, types, texts = read_typed_results(results)
+    time = data[:, columns.index("time")]
+    assert len(time) < round(CHAIN_STOP / CHAIN_STEP) + 1 and time[-1] == CHAIN_STOP  # steps grew
+    text = [expected_text(t) for t in time]
+    for name in (*STRING_INPUTS, "texts.text", "a.String_output", "b.String_output", "texts.echo"):
+        assert list(texts[name]) == text, name
+    assert np.array_equal(data[:, columns.index("st.counter")], 1 + np.floor(time + 1e-9))
+
+
 def test_the_chain_results_keep_their_types_in_parquet_and_csv(chain_ssp, tmp_path, monkeypatch):
     pyarrow = pytest.importorskip("pyarrow.parquet")
     parquet = run_chain(chain_ssp, tmp_path / "parquet", "default", "auto", monkeypatch, "parquet")
-    schema = pyarrow.read_table(parquet).schema
+    table = pyarrow.read_table(parquet)
+    schema = table.schema
     assert str(schema.field("st.counter").type) == "int64"
     assert str(schema.field("b.UInt64_output").type) == "int64"
     assert str(schema.field("b.Boolean_output").type) == "bool"
     assert str(schema.field("dq.x").type) == "double"
-    csv = run_chain(chain_ssp, tmp_path / "csv", "default", "auto", monkeypatch)
-    header, first = csv.read_text().splitlines()[:2]
-    cells = dict(zip(header.split(","), first.split(",")))
-    assert (cells["st.counter"], cells["b.Boolean_output"], cells["b.Enumeration_output"], cells["dq.x"]) == \
-        ("1", "true", "2", "1.0")
-    assert read_results(parquet)[1].tolist() == read_results(csv)[1].tolist()
+    assert str(schema.field("b.String_output").type) == "string"  # BYTE_ARRAY annotated UTF8
+    assert table["b.String_output"].to_pylist()[:2] == [expected_text(0.0), expected_text(CHAIN_STEP)]
+    results_csv = run_chain(chain_ssp, tmp_path / "csv", "default", "auto", monkeypatch)
+    # Python's csv module, RFC 4180: a String cell in quotes, its quotes doubled, its line
+    # break inside them; numbers and true / false never quoted
+    with open(results_csv, encoding="utf-8", newline="") as file:
+        header, first = list(csv.reader(file))[:2]
+    cells = dict(zip(header, first))
+    assert (cells["st.counter"], cells["b.Boolean_output"], cells["b.Enumeration_output"], cells["dq.x"],
+            cells["b.String_output"]) == ("1", "true", "2", "1.0", expected_text(0.0))
+    text = results_csv.read_text(encoding="utf-8")
+    assert ',"' + expected_text(0.0).replace('"', '""') + '",' in text and ',"1",' not in text
+    csv_file = results_csv
+    from_parquet, from_csv = read_typed_results(parquet), read_typed_results(csv_file)
+    assert from_parquet[0] == from_csv[0] and from_parquet[2] == from_csv[2]
+    assert np.array_equal(from_parquet[1], from_csv[1], equal_nan=True)  # a String column is NaN there
+    assert {name: list(values) for name, values in from_parquet[3].items()} == \
+        {name: list(values) for name, values in from_csv[3].items()}
+    assert len(from_csv[3]) == 7 and np.isnan(from_csv[1][:, from_csv[0].index("texts.text")]).all()
 
 
 # ------------------------------------------------------------------------------ FMUs alone
@@ -251,7 +324,7 @@ def run_alone(tmp_path, version, name, stop_time, step_size):
     assert orchestrate(["pack", str(ssp), "--component", f"m={corpus_fmu(version, name)}",
                         "--stop-time", str(stop_time), "--step-size", str(step_size)]) == 0
     assert orchestrate(["run", str(ssp), "--output", str(tmp_path / "out"), "--no-plot"]) == 0
-    columns, data, types = read_typed_results(tmp_path / "out" / "results.csv")
+    columns, data, types, _ = read_typed_results(tmp_path / "out" / "results.csv")
     return {column: data[:, i] for i, column in enumerate(columns)}, types
 
 

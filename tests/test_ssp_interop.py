@@ -1,6 +1,8 @@
 """auv_sp.ssp in co-simulation engines we did not write: libcosim, Ecos (Python API and
 command line) and fmpy's ``simulate_ssp``, each compared with ``orchestrate``'s Jacobi
-scheme at the same step.
+scheme at the same step; and two small systems, of Integer and Boolean connections and of a
+String connection (with a String parameter binding), in libcosim and Ecos, which both move
+all four types.
 
 Jacobi is the engines' own scheme (every FMU steps from the outputs of the previous
 communication point), so where an engine's numbers differ from ours it is for a reason
@@ -403,13 +405,14 @@ def test_integer_and_boolean_system_runs_in_orchestrate_as_derived_by_hand(modes
         assert np.array_equal(result["switch.mode"], result["switch.count"] % 3)
 
 
-def test_ecos_runs_the_integer_and_boolean_system_as_orchestrate_jacobi(modes_ssp):
+def ecos_samples(ssp, steps, getters):
+    """Ecos's run of ``ssp`` (step 0.1 s, the set "base"): [(getter(simulation) for getters)]
+    after initialization and after each of ``steps`` steps."""
     ecospy = engine("ecospy")
     rows = []
-    with ecospy.EcosSimulation(ssp_path=str(modes_ssp), step_size=0.1) as simulation:
+    with ecospy.EcosSimulation(ssp_path=str(ssp), step_size=0.1) as simulation:
         def sample():
-            rows.append((simulation.get_integer("counter::count"), simulation.get_bool("switch::enabled"),
-                         simulation.get_integer("switch::mode")))
+            rows.append(tuple(getter(simulation) for getter in getters))
 
         class Recorder(ecospy.SimulationListener):
             def post(self, info):
@@ -418,8 +421,35 @@ def test_ecos_runs_the_integer_and_boolean_system_as_orchestrate_jacobi(modes_ss
         simulation.add_listener("recorder", Recorder())
         assert simulation.init(parameter_set="base")
         sample()
-        simulation.step(MODES_STEPS)
+        simulation.step(steps)
         simulation.terminate()
+    return rows
+
+
+def libcosim_samples(ssp, steps, readers):
+    """libcosim's run of ``ssp``: after each of ``steps`` steps, [reader(observer, index of the
+    instance, its value reference) for (instance, variable, reader) in readers], read by its
+    last-value observer."""
+    cosim = engine("libcosimpy.CosimExecution")
+    from libcosimpy.CosimObserver import CosimObserver
+    execution = cosim.CosimExecution.from_ssp_file(str(ssp))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    indices = {name: execution.slave_index_from_instance_name(name) for name, _, _ in readers}
+    references = {name: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+                  for name, index in indices.items()}
+    samples = []
+    for _ in range(steps):
+        assert execution.step(1)
+        samples.append(tuple(read(observer, indices[name], [references[name][variable]])[0]
+                             for name, variable, read in readers))
+    return samples
+
+
+def test_ecos_runs_the_integer_and_boolean_system_as_orchestrate_jacobi(modes_ssp):
+    rows = ecos_samples(modes_ssp, MODES_STEPS, [lambda s: s.get_integer("counter::count"),
+                                                 lambda s: s.get_bool("switch::enabled"),
+                                                 lambda s: s.get_integer("switch::mode")])
     ours = modes_run(modes_ssp, "jacobi")
     assert [row[0] for row in rows] == ours["counter.count"].tolist()
     assert [row[1] for row in rows] == ours["switch.enabled"].tolist()
@@ -430,21 +460,57 @@ def test_libcosim_runs_the_integer_and_boolean_system_as_orchestrate_jacobi(mode
     """libcosim applies the one binding (limit 4) and samples each FMU right after its step:
     the counter's output at the point, the switch's outputs before its new input (one
     point late, as for the AUV's torques)."""
-    cosim = engine("libcosimpy.CosimExecution")
-    from libcosimpy.CosimObserver import CosimObserver
-    execution = cosim.CosimExecution.from_ssp_file(str(modes_ssp))
-    observer = CosimObserver.create_last_value()
-    execution.add_observer(observer)
-    counter, switch = (execution.slave_index_from_instance_name(name) for name in ("counter", "switch"))
-    references = {index: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
-                  for index in (counter, switch)}
-    samples = []
-    for _ in range(MODES_STEPS):
-        assert execution.step(1)
-        samples.append((observer.last_integer_values(counter, [references[counter]["count"]])[0],
-                        observer.last_boolean_values(switch, [references[switch]["enabled"]])[0],
-                        observer.last_integer_values(switch, [references[switch]["mode"]])[0]))
+    samples = libcosim_samples(modes_ssp, MODES_STEPS, [
+        ("counter", "count", lambda o, i, r: o.last_integer_values(i, r)),
+        ("switch", "enabled", lambda o, i, r: o.last_boolean_values(i, r)),
+        ("switch", "mode", lambda o, i, r: o.last_integer_values(i, r))])
     ours = modes_run(modes_ssp, "jacobi")
     assert [s[0] for s in samples] == ours["counter.count"].tolist()[1:]
     assert [s[1] for s in samples] == ours["switch.enabled"].tolist()[:-1]
     assert [s[2] for s in samples] == ours["switch.mode"].tolist()[:-1]
+
+
+# ------------------------------------------------------------------------------ String
+#: src.text (the test FMU Texts: its prefix and t in steps of 0.1 s) -> dst.text_in, which dst
+#: echoes and measures (length, Integer); the prefix (a String parameter binding) has letters
+#: beyond ASCII, quotes and a comma.
+TEXTS_PREFIX, TEXTS_STEPS = 'Ω "über", ', 5
+
+
+@pytest.fixture(scope="module")
+def texts_ssp(tmp_path_factory, texts_fmu):
+    from orchestrate.ssp.writer import SystemDescription, write_ssp
+    system = SystemDescription("texts", {"src": texts_fmu, "dst": texts_fmu}, [("src.text", "dst.text_in")],
+                               {"base": {"src": {"prefix": TEXTS_PREFIX}}}, 0.0, TEXTS_STEPS * 0.1, 0.1)
+    return write_ssp(system, tmp_path_factory.mktemp("texts") / "texts.ssp")
+
+
+def texts_run(texts_ssp):
+    """orchestrate's Jacobi run: dst gets src's text of the point (src has no input)."""
+    from orchestrate.api import run
+    outcome = run(texts_ssp, algorithm="jacobi")
+    assert outcome.status == "ok", outcome.error
+    expected = [f"{TEXTS_PREFIX}{k}" for k in range(TEXTS_STEPS + 1)]
+    assert list(outcome.result["src.text"]) == list(outcome.result["dst.text_in"]) == expected
+    return outcome.result
+
+
+def test_ecos_moves_the_string_as_orchestrate_jacobi_does(texts_ssp):
+    rows = ecos_samples(texts_ssp, TEXTS_STEPS, [lambda s: s.get_string("src::text"),
+                                                 lambda s: s.get_string("dst::text_in"),
+                                                 lambda s: s.get_string("dst::echo"),
+                                                 lambda s: s.get_integer("dst::length")])
+    ours = texts_run(texts_ssp)
+    for i, name in enumerate(("src.text", "dst.text_in", "dst.echo", "dst.length")):
+        assert [row[i] for row in rows] == list(ours[name]), name
+
+
+def test_libcosim_moves_the_string_as_orchestrate_jacobi_does(texts_ssp):
+    """libcosim samples each FMU right after its step: src's text of the point after, dst's
+    input of the point before (as for the AUV's torques)."""
+    def text(observer, index, references):
+        return [value.decode("utf-8") for value in observer.last_string_values(index, references)]
+    samples = libcosim_samples(texts_ssp, TEXTS_STEPS, [("src", "text", text), ("dst", "text_in", text)])
+    ours = texts_run(texts_ssp)
+    assert [s[0] for s in samples] == list(ours["src.text"])[1:]
+    assert [s[1] for s in samples] == list(ours["dst.text_in"])[:-1]

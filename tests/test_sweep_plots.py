@@ -35,8 +35,8 @@ def test_grid_cells_put_each_run_at_its_parameters_rank(table):
 
 def test_each_unfinished_outcome_has_its_own_colour_and_hatch():
     styles = [(to_rgba(colour), hatch) for colour, hatch, _ in UNFINISHED_STYLE.values()]
-    assert len(set(styles)) == len(styles) == 3
-    assert set(UNFINISHED_STYLE) == {"left_region", "diverged", "failed"}
+    assert len(set(styles)) == len(styles) == 4
+    assert set(UNFINISHED_STYLE) == {"left_region", "diverged", "failed", "terminated"}
 
 
 def test_the_map_draws_values_where_runs_finished_and_outcomes_where_they_did_not(table):

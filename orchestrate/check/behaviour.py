@@ -20,7 +20,9 @@ What counts, decided once here:
 - A terminate request (fmi2DoStep: fmi2Discard and fmi2Terminated; fmi3DoStep:
   terminateSimulation) is legal: a run ends there (``TerminateRequested``, caught by
   ``continue_run`` and the checks that step by themselves) and a check judges the points
-  before it.
+  before it. What counts as one is orchestrate.fmi.termination's rule, the master's too: a
+  discard the FMU explained with a logged refusal is a refusal (pythonfmu 0.7 answers
+  fmi2Terminated true after any discard).
 - Runs are compared bit for bit (NaN equals NaN).
 - The call sequence and the variable-step run go to the DefaultExperiment's stop time; the
   comparisons (determinism, reset, FMU state, two instances) cover the first
@@ -49,6 +51,8 @@ from fmpy.fmi1 import FMICallException
 from ..fmi import log
 from ..fmi.driver import (DISCARD, FATAL, FMI2_ACCESSORS, FMI3_ACCESSORS, REFUSED, FmuDriver, raw_function,
                           status_name)
+from ..fmi.termination import (TerminateRequested, fmi2_discard_asks_to_terminate, fmi2_last_successful_time,
+                               is_terminate_request)
 from .clauses import LEVELS
 from ..scratch import scratch_folder
 
@@ -121,17 +125,6 @@ class Questionable(Finding):
     """A finding that no "shall" of the standard backs: legal but questionable, a warning."""
 
     level = "warn"
-
-
-class TerminateRequested(Exception):
-    """The FMU asked to terminate (fmi2DoStep: fmi2Discard with fmi2Terminated true; fmi3DoStep:
-    terminateSimulation), which the standard allows: the run ends there, and a check judges
-    the communication points before it."""
-
-    def __init__(self, time, step_size, reached):
-        super().__init__(f"the FMU asked to terminate in the step from t = {time!r} s by "
-                         f"{step_size!r} s" + (f" (at t = {reached!r} s)" if reached is not None else ""))
-        self.time, self.reached = time, reached
 
 
 # ------------------------------------------------------------------------------ parent side
@@ -243,6 +236,7 @@ class Driver(FmuDriver):
         self.time = None
         self.terminated_at = None  # the step's start time where the FMU asked to terminate
         self.asked_to_terminate = False  # by the last step
+        self.log_mark = 0  # the messages logged before stepping began (termination's rule)
         self._readers = self._do_step = None
 
     def instantiate(self):
@@ -279,6 +273,7 @@ class Driver(FmuDriver):
             self.require(self.set_value(variable, value), f"setting input '{variable.name}' = {value!r}")
         self.require(self.exit_initialization(), "exitInitializationMode")
         self.time = start
+        self.log_mark = len(self.messages)
 
     def enter_initialization(self, start, stop):
         """Set up (FMI 2.0) and enter initialization mode: the worse of the statuses."""
@@ -291,32 +286,25 @@ class Driver(FmuDriver):
             status = function(component, ctypes.c_double(time), ctypes.c_double(step_size), True,
                               *self._flag_references)
             _, terminate, early_return, last_time = self._flags
-            self.asked_to_terminate = status < REFUSED and terminate.value
+            self.asked_to_terminate = is_terminate_request(status, terminate.value, self.messages, self.log_mark)
             if status < REFUSED and early_return.value:
                 raise Finding(f"fmi3DoStep from t = {time!r} s by {step_size!r} s returned early at "
                               f"t = {last_time.value!r} s, which the instance did not allow")
         else:
             status = function(component, ctypes.c_double(time), ctypes.c_double(step_size), 1)
-            self.asked_to_terminate = status == DISCARD and bool(self.fmi2_status(3))  # fmi2Terminated
+            self.asked_to_terminate = status == DISCARD and fmi2_discard_asks_to_terminate(
+                self.fmu.dll, self.fmu.component, self.messages, self.log_mark)
         if status < REFUSED:
             self.time = time + step_size
         return status
-
-    def fmi2_status(self, kind):
-        """fmi2GetBooleanStatus(kind): True, False, or None when the FMU does not say."""
-        value = ctypes.c_int()
-        status = self.fmu.dll.fmi2GetBooleanStatus(ctypes.c_void_p(self.fmu.component), kind,
-                                                    ctypes.byref(value))
-        return bool(value.value) if status == 0 else None
 
     def time_reached(self):
         """(the time the FMU says it reached, where that comes from); the time is None when
         the FMU does not say (fmi2GetRealStatus(fmi2LastSuccessfulTime) is optional)."""
         if self.fmi3:
             return self._flags[3].value, "fmi3DoStep's lastSuccessfulTime"
-        value = ctypes.c_double()
-        status = self.fmu.dll.fmi2GetRealStatus(ctypes.c_void_p(self.fmu.component), 2, ctypes.byref(value))
-        return (value.value if status == 0 else None), "fmi2GetRealStatus(fmi2LastSuccessfulTime)"
+        return (fmi2_last_successful_time(self.fmu.dll, self.fmu.component),
+                "fmi2GetRealStatus(fmi2LastSuccessfulTime)")
 
     def require_step(self, time, step_size):
         """A step that must succeed; a terminate request raises TerminateRequested."""
@@ -428,9 +416,7 @@ def terminated_note(driver):
     """' (the FMU asked to terminate at t = ...: legal, the run ended there)' or ''."""
     if driver.terminated_at is None:
         return ""
-    # what the FMU logged with it, if anything: pythonfmu 0.7 FMUs answer fmi2Terminated true
-    # after every discard, so a refused step of theirs reads as a request, with its reason
-    said = driver.last_message()
+    said = driver.last_message()  # what the FMU logged before stepping, if anything
     return (f"; the FMU asked to terminate in the step from t = {driver.terminated_at:g} s "
             f"(legal: the run ended there, the points before it are judged){said}")
 

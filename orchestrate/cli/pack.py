@@ -41,8 +41,9 @@ def pack_command(arguments):
     interfaces = {}
     parameter_sets = {}
     for text in arguments.parameter:
-        set_name, assignment = split_pair(text, ":", "--parameter", "SET:ELEMENT.VARIABLE=VALUE")
-        target, value = split_pair(assignment, "=", "--parameter", "SET:ELEMENT.VARIABLE=VALUE")
+        set_name, assignment = split_pair(text, ":", "--parameter", "SET:ELEMENT.VARIABLE=VALUE", keep_value=True)
+        # a String value is kept as given, blanks included (value_from_text trims the others)
+        target, value = split_pair(assignment, "=", "--parameter", "SET:ELEMENT.VARIABLE=VALUE", keep_value=True)
         element, _, variable = target.partition(".")
         if element not in components or not variable:
             raise OrchestrateError(f"--parameter {text}: '{target}' does not name a variable of a "
@@ -59,8 +60,8 @@ def pack_command(arguments):
     return 0
 
 
-def split_pair(text, separator, option, form):
+def split_pair(text, separator, option, form, keep_value=False):
     left, found, right = text.partition(separator)
-    if not found or not left or not right:
+    if not found or not left.strip() or not (right if keep_value else right.strip()):
         raise OrchestrateError(f"{option} {text}: expected {form}")
-    return left.strip(), right.strip()
+    return left.strip(), right if keep_value else right.strip()

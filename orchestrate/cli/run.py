@@ -76,14 +76,14 @@ def run_command(arguments):
                 progress(None, None)
     application = apps.application_for(outcome.result.models)
     figures, note = [], None
-    if outcome.ok and not arguments.no_plot and application is not None:
+    if outcome.ended_cleanly and not arguments.no_plot and application is not None:
         figures, note = application.figures(outcome.result, outcome.results_file.parent)
     print_summary(outcome, figures, note, application)
     if outcome.status == "interrupted":
         raise Interrupted(outcome.signal_number, outcome.time_reached)
-    if not outcome.ok:
+    if not outcome.ended_cleanly:
         raise OrchestrateError(outcome.error)
-    return 0
+    return 0  # a terminate request is a clean end, the FMU's own
 
 
 def progress_bar(plan):
@@ -118,6 +118,7 @@ def print_summary(outcome, figures, note, application):
              + (", ".join(sets) or "none (the FMUs' start values)"),
              f"status      {outcome.status}"
              + (f": {outcome.region.describe()}" if outcome.region is not None else
+                f": {outcome.terminated.describe()}" if outcome.terminated is not None else
                 f" at t = {reached:g} s" if not outcome.ok and reached is not None else ""),
              f"wall time   {outcome.wall_time:.3f} s, real-time factor {factor:.1f}",
              f"results     {Path(outcome.results_file).resolve() if rows else 'none written'}"]

@@ -56,4 +56,6 @@ def unfinished_line(row):
     if row.get("left_region_variable"):
         what = (f"{row['left_region_variable']} = {row['left_region_value']:.6g} is outside "
                 f"{row['left_region_bound']} at t = {row['time_reached']:g} s")
+    elif row.get("terminated_by"):
+        what = f"FMU '{row['terminated_by']}' asked to terminate; the run ended at t = {row['time_reached']:g} s"
     return f"{row['status']:<12}run {row['run_index']}: {what}"

@@ -11,8 +11,9 @@ REAL_TYPES = ("Real", "Float64", "Float32")
 #: FMI 3 integer types -> (bits, signed)
 INTEGER_RANGES = {f"{sign}Int{bits}": (bits, sign == "") for sign in ("", "U") for bits in (8, 16, 32, 64)}
 #: Variables the master moves along connections and records: Real, every integer type,
-#: Enumeration and Boolean, of FMI 2 and FMI 3 (String and Binary it does not move).
-MOVABLE_TYPES = (*REAL_TYPES, "Integer", *INTEGER_RANGES, "Enumeration", "Boolean")
+#: Enumeration, Boolean and String, of FMI 2 and FMI 3 (FMI 3 Binary it does not move: no
+#: results column holds bytes).
+MOVABLE_TYPES = (*REAL_TYPES, "Integer", *INTEGER_RANGES, "Enumeration", "Boolean", "String")
 #: The SSP type (ssc:Real, ssc:Integer, ...) of each FMI 2 and FMI 3 type.
 SSP_TYPES = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Integer": "Integer",
              **{f"{sign}Int{bits}": "Integer" for sign in ("", "U") for bits in (8, 16, 32, 64)},

@@ -5,6 +5,7 @@ import math
 
 import fmpy
 
+from ..fmi.termination import TerminateRequested
 from ..interrupts import check as check_interrupt
 from .steps import MAY_SET_FMU_STATE_PRIOR, call, check, compile_stage, get_ports, move, record, step, write_row
 
@@ -14,13 +15,15 @@ def simulate_adaptive(plan, instances, recorded, writer, progress, statistics):
 
     From t with step H, every FMU is saved, the system takes one step of H (values moved as
     in the default scheme), then is restored and takes two steps of H/2. The recorded
-    variables at t + H of the two give the local error estimate
+    numbers at t + H of the two (texts have no error) give the local error estimate
     max |one - two| / (tolerance (1 + |two|)). At most 1 the step is accepted, the FMUs stay
     in the two-half-step state (the more accurate one) and a row is written; above 1 the FMUs
     are restored to t and H shrinks. The coupling is a sampled hold, first order, so the
     local error goes as H^2: the next step is H (0.9 / error)^(1/2), at most twice and at
     least a fifth of H, within the minimum and maximum step. At the minimum step a step over
-    tolerance is accepted and counted, so the run always ends."""
+    tolerance is accepted and counted, so the run always ends. An FMU that asks to terminate
+    in a trial step ends the run at the last accepted point (TerminateRequested from there:
+    the rows up to it are written; master.simulate terminates the FMUs)."""
     control = plan.adaptive
     stages = [compile_stage(stage, instances) for stage in plan.stages]
     everyone = list(instances.values())
@@ -56,6 +59,10 @@ def simulate_adaptive(plan, instances, recorded, writer, progress, statistics):
                 for instance, state in zip(everyone, saved):
                     restore_state(instance, state, time)
                 growth = max(0.2, 0.9 / math.sqrt(error))
+        except TerminateRequested as request:  # the run ends at the last accepted point
+            request.ended = time
+            statistics.update(counts(accepted, rejected, forced, smallest, largest))
+            raise
         finally:
             for instance, state in zip(everyone, saved):
                 free_state(instance, state)
@@ -63,13 +70,14 @@ def simulate_adaptive(plan, instances, recorded, writer, progress, statistics):
         if progress is not None:
             progress(min(plan.steps, round((time - t0) / plan.step_size)), plan.steps)
         check_interrupt(time)
-    statistics.update(steps_accepted=accepted, steps_rejected=rejected,
-                      steps_over_tolerance_at_minimum=forced,
-                      smallest_step=smallest if accepted else None,
-                      largest_step=largest if accepted else None)
-    for instance in everyone:
-        call(instance.fmu.terminate, instance, f"{instance.prefix}Terminate", time)
+    statistics.update(counts(accepted, rejected, forced, smallest, largest))
     return time
+
+
+def counts(accepted, rejected, forced, smallest, largest):
+    """The statistics of an adaptive run."""
+    return dict(steps_accepted=accepted, steps_rejected=rejected, steps_over_tolerance_at_minimum=forced,
+                smallest_step=smallest if accepted else None, largest_step=largest if accepted else None)
 
 
 def advance(stages, everyone, time, step_size, iterate_loops):
@@ -83,12 +91,13 @@ def advance(stages, everyone, time, step_size, iterate_loops):
 
 
 def read_values(recorded, stages, time, iterate_loops):
-    """The recorded variables at ``time``, after moving values along the connections (so
-    feedthrough outputs see their inputs of that time)."""
+    """The recorded numbers at ``time``, after moving values along the connections (so
+    feedthrough outputs see their inputs of that time); a text has no error to estimate."""
     for stage in stages:
         move(stage, time, iterate_loops)
     get_ports(recorded, time)
-    return [value for recorded_port in recorded for value in recorded_port.view]
+    return [value for recorded_port in recorded if recorded_port.value_kind.move != "string"
+            for value in recorded_port.view]
 
 
 def save_state(instance, time):

@@ -12,7 +12,8 @@ import pythonfmu_exit_guard
 from ..archives import ExtractionBudget, extract_archive
 from ..fmi.driver import FMI2_ACCESSORS, FMI3_ACCESSORS, raw_function
 from ..fmi.log import LOGS, fmi3_logger, shared_callbacks
-from .steps import FMI2_VALUE_KINDS, FMI3_VALUE_KINDS, Accessor, FmuFailed, Instance, call, ports_in_order
+from .steps import (ASKED_TO_TERMINATE, FMI2_VALUE_KINDS, FMI3_VALUE_KINDS, Accessor, FmuFailed, Instance, call,
+                    ports_in_order, text_getter)
 
 
 class UnpackedFmus:
@@ -70,9 +71,11 @@ def instantiate(component, folder, budget=None, unpacked=None):
     for kind, suffix in dict((FMI3_VALUE_KINDS if fmi3 else FMI2_VALUE_KINDS).values()).items():
         accessors[kind] = accessor(fmu, prefix, suffix, fmi3)
     c_do_step = raw_function(fmu, f"{prefix}DoStep")
-    do_step = fmi3_do_step(c_do_step) if fmi3 else c_do_step
+    do_step, terminate_simulation, last_successful_time = fmi3_do_step(c_do_step) if fmi3 else \
+        (c_do_step, None, None)
     instance = Instance(component.name, fmu, handle, accessors, do_step, c_do_step, log,
-                        prefix=prefix, do_step_name=f"{prefix}DoStep")
+                        prefix=prefix, do_step_name=f"{prefix}DoStep",
+                        terminate_simulation=terminate_simulation, last_successful_time=last_successful_time)
     instance.recorded = ports_in_order(instance, component.recorded)
     return instance
 
@@ -80,31 +83,36 @@ def instantiate(component, folder, budget=None, unpacked=None):
 def accessor(fmu, prefix, suffix, fmi3):
     """The get and set functions of one FMI type (fmi2GetInteger, fmi3SetFloat32, ...), the
     FMI 3 ones behind FMI 2 signatures (without the value count, which is the size here:
-    the master moves scalars)."""
+    the master moves scalars); a String get copies the texts it is given at once."""
     get_name, set_name = f"{prefix}Get{suffix}", f"{prefix}Set{suffix}"
     c_get, c_set = raw_function(fmu, get_name), raw_function(fmu, set_name)
-    if not fmi3:
-        return Accessor(c_get, c_set, get_name, set_name, c_get, c_set)
+    if fmi3:
+        def get(instance, references, size, values):
+            return c_get(instance, references, size, values, size)
 
-    def get(instance, references, size, values):
-        return c_get(instance, references, size, values, size)
-
-    def set_values(instance, references, size, values):
-        return c_set(instance, references, size, values, size)
+        def set_values(instance, references, size, values):
+            return c_set(instance, references, size, values, size)
+    else:
+        get, set_values = c_get, c_set
+    if suffix == "String":  # the texts copied and checked at once
+        get = text_getter(c_get, fmi3)
     return Accessor(get, set_values, get_name, set_name, c_get, c_set)
 
 
 def fmi3_do_step(do_step):
-    """fmi3DoStep behind the FMI 2 signature. Its event and early-return flags are not used:
-    the master asks for neither."""
-    event, terminate, early = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool()
-    flags = (ctypes.pointer(event), ctypes.pointer(terminate), ctypes.pointer(early),
-             ctypes.pointer(ctypes.c_double()))
+    """fmi3DoStep behind the FMI 2 signature, and the c_bool and c_double it writes
+    terminateSimulation and lastSuccessfulTime to. A set terminateSimulation adds
+    ASKED_TO_TERMINATE to the status returned, so that steps.step looks further only when the
+    status is above warning; the event and early-return flags are not used: the master asks
+    for neither."""
+    event, terminate, early, last = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double()
+    flags = (ctypes.pointer(event), ctypes.pointer(terminate), ctypes.pointer(early), ctypes.pointer(last))
     promise = {True: ctypes.c_bool(True), False: ctypes.c_bool(False)}
 
     def step(instance, time, step_size, no_set_prior):
-        return do_step(instance, time, step_size, promise[bool(no_set_prior.value)], *flags)
-    return step
+        status = do_step(instance, time, step_size, promise[bool(no_set_prior.value)], *flags)
+        return status + ASKED_TO_TERMINATE if terminate.value else status
+    return step, terminate, last
 
 
 def apply_parameters(plan, instances):

@@ -7,8 +7,11 @@ connections as the coupling scheme says, record a row, and step every FMU. The p
 primitives are in ``steps``, the set-up in ``instances``, the adaptive scheme in ``adaptive``.
 
 A status above fmi2Warning stops the run with the FMU, function, status and time, after the
-FMU's log messages have been printed. A SIGINT or SIGTERM that arrived (orchestrate.interrupts)
-stops it at the next communication point with Interrupted, the rows up to there written.
+FMU's log messages have been printed. An FMU that asks to terminate (orchestrate.fmi.termination
+says what counts) ends the run at the communication point its step started from, with
+TerminateRequested: the rows up to that point are written and every FMU is terminated, as
+at the stop time. A SIGINT or SIGTERM that arrived (orchestrate.interrupts) stops it at the
+next communication point with Interrupted, the rows up to there written.
 
 For the fixed-step schemes the loop (``run_points``) also exists in C,
 orchestrate/master/kernel/step_loop.c, step for step the same on the same ctypes buffers,
@@ -21,8 +24,11 @@ cuts the master's own cost per FMU and step from microseconds to tens of nanosec
 import ctypes
 import os
 
+import numpy as np
+
 from ..archives import ExtractionBudget
 from ..errors import OrchestrateError
+from ..fmi.termination import TerminateRequested
 from ..interrupts import Interrupted, pending
 from ..interrupts import check as check_interrupt
 from ..interrupts import flag as interrupt_flag
@@ -31,7 +37,7 @@ from . import kernel
 from .adaptive import simulate_adaptive
 from .instances import apply_parameters, initialize, instantiate, release
 from .steps import (VALUE_KINDS, FmuFailed, call, check, compile_inflow, compile_stage, move,
-                    non_finite_move, record, report_non_finite, step)
+                    non_finite_move, record, refused_text, report_non_finite, step, step_failed)
 
 #: About how many points the compiled loop runs per call (see run_points_compiled).
 POINTS_PER_CALL = 10000
@@ -40,11 +46,12 @@ POINTS_PER_CALL = 10000
 def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked=None):
     """Run ``plan``, writing a row per communication point to ``writer`` (results.py).
 
-    Returns the time reached. Raises FmuFailed when an FMU fails; the rows up to the
-    failure are in ``writer`` then. ``statistics``, a dict, receives the step counts of the
-    adaptive algorithm. ``loop`` chooses who runs the fixed-step schemes' points: "python"
-    (run_points), "compiled" (the C kernel, run_points_compiled) or "auto" (the kernel when
-    it can: see use_compiled_loop); the environment's ORCHESTRATE_LOOP overrides "auto".
+    Returns the time reached. Raises FmuFailed when an FMU fails, TerminateRequested when one
+    asks to terminate (every FMU terminated then); the rows up to there are in ``writer``.
+    ``statistics``, a dict, receives the step counts of the adaptive algorithm. ``loop``
+    chooses who runs the fixed-step schemes' points: "python" (run_points), "compiled" (the
+    C kernel, run_points_compiled) or "auto" (the kernel when it can: see
+    use_compiled_loop); the environment's ORCHESTRATE_LOOP overrides "auto".
     ``unpacked`` (instances.UnpackedFmus): FMUs extracted there once, for many runs; by
     default each run extracts its FMUs into a scratch folder of its own."""
     with scratch_folder("fmus") as scratch:
@@ -63,32 +70,46 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
             writer.start([f"{p.instance.name}.{name}" for p in recorded for name in p.names],
                          [p.values for p in recorded],
                          [column_type(p.kind) for p in recorded for _ in p.names])
-            if plan.algorithm == "adaptive":
-                return simulate_adaptive(plan, instances, recorded, writer, progress,
-                                         {} if statistics is None else statistics)
-
-            if plan.algorithm == "gauss-seidel":
-                # no moves at the point itself: each FMU's inflow is moved right before it steps
-                point_stages = []
-                sweep = [(instances[name], compile_inflow(plan, name, instances)) for name in plan.order]
-            else:
-                point_stages = [compile_stage(stage, instances) for stage in plan.stages]
-                sweep = [(instance, None) for instance in instances.values()]
-            if use_compiled_loop(plan, loop):
-                time = run_points_compiled(plan, point_stages, sweep, recorded, writer, progress)
-            else:
-                time = run_points(plan, point_stages, sweep, recorded, writer, progress)
-            for instance in instances.values():
-                call(instance.fmu.terminate, instance, f"{instance.prefix}Terminate", time)
+            for instance in instances.values():  # what an FMU logs from here on goes with its steps
+                instance.log_mark = len(instance.log)
+            try:
+                time = run_steps(plan, instances, recorded, writer, progress, statistics, loop)
+            except TerminateRequested as request:
+                terminate(instances, request.ended)
+                raise
+            terminate(instances, time)
             return time
         finally:
             for instance in instances.values():
                 release(instance)
 
 
+def run_steps(plan, instances, recorded, writer, progress, statistics, loop):
+    """The communication steps of the plan's scheme, by the loop chosen; the time reached."""
+    if plan.algorithm == "adaptive":
+        return simulate_adaptive(plan, instances, recorded, writer, progress,
+                                 {} if statistics is None else statistics)
+    if plan.algorithm == "gauss-seidel":
+        # no moves at the point itself: each FMU's inflow is moved right before it steps
+        point_stages = []
+        sweep = [(instances[name], compile_inflow(plan, name, instances)) for name in plan.order]
+    else:
+        point_stages = [compile_stage(stage, instances) for stage in plan.stages]
+        sweep = [(instance, None) for instance in instances.values()]
+    if use_compiled_loop(plan, loop):
+        return run_points_compiled(plan, point_stages, sweep, recorded, writer, progress)
+    return run_points(plan, point_stages, sweep, recorded, writer, progress)
+
+
+def terminate(instances, time):
+    """fmi2Terminate / fmi3Terminate of every FMU, at the end of a run (a terminate request's too)."""
+    for instance in instances.values():
+        call(instance.fmu.terminate, instance, f"{instance.prefix}Terminate", time)
+
+
 def column_type(kind):
-    """The results column type of a value kind: "Real", "Integer" or "Boolean"."""
-    return {"real": "Real", "integer": "Integer", "boolean": "Boolean"}[VALUE_KINDS[kind].move]
+    """The results column type of a value kind: "Real", "Integer", "Boolean" or "String"."""
+    return {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}[VALUE_KINDS[kind].move]
 
 
 def run_points(plan, point_stages, sweep, recorded, writer, progress):
@@ -147,35 +168,47 @@ def run_points_compiled(plan, point_stages, sweep, recorded, writer, progress):
     # FMUs run no Python) and the writer get their turn, whatever the output interval
     rows_per_call = max(1, POINTS_PER_CALL // plan.record_every)
     k = 0
-    while k <= plan.steps:
-        first = k
-        k, rows, failure = compiled.run(first, rows_per_call)
-        error = None
-        if failure is not None and failure.kind == kernel.INTERRUPTED:
-            error = Interrupted(pending(), plan.start_time + failure.k * plan.step_size)
-        elif failure is not None:
-            try:
-                raise_kernel_failure(compiled, failure, plan.start_time + failure.k * plan.step_size)
-            except FmuFailed as failed:
-                error = failed
-        writer.append_rows(rows)
-        if progress is not None:
-            for point in range(first, min(k, plan.steps + 1)):
-                progress(point, plan.steps)
-        if error is not None:
-            raise error
+    try:
+        while k <= plan.steps:
+            first = k
+            k, rows, failure = compiled.run(first, rows_per_call)
+            error = None
+            if failure is not None and failure.kind == kernel.INTERRUPTED:
+                error = Interrupted(pending(), plan.start_time + failure.k * plan.step_size)
+            elif failure is not None:
+                try:
+                    raise_kernel_failure(compiled, failure, plan.start_time + failure.k * plan.step_size)
+                except (FmuFailed, TerminateRequested) as failed:
+                    error = failed
+            for column in compiled.text_columns:  # a text's cell: its offset -> its index
+                offsets, where = np.unique(rows[:, column], return_inverse=True)  # each text once
+                rows[:, column] = np.array([writer.text_id(compiled.text(cell)) for cell in offsets])[where]
+            writer.append_rows(rows)
+            if progress is not None:
+                for point in range(first, min(k, plan.steps + 1)):
+                    progress(point, plan.steps)
+            if error is not None:
+                raise error
+    finally:
+        compiled.close()
     return plan.start_time + plan.steps * plan.step_size
 
 
 def raise_kernel_failure(compiled, failure, time):
     if failure.kind == kernel.FMI_STATUS:
         instance = compiled.instances[failure.fmu]
-        if failure.function == kernel.DO_STEP:
-            name = instance.do_step_name
-        else:
-            accessor = compiled.ports[failure.port].accessor
-            name = accessor.get_name if failure.function == kernel.GET else accessor.set_name
-        check(failure.status, instance, name, time)
+        if failure.function == kernel.DO_STEP:  # FMI 3: the kernel read terminateSimulation
+            fmi3 = instance.prefix == "fmi3"
+            step_failed(instance, failure.status, time, compiled.step_size, bool(failure.terminate) if fmi3 else None,
+                        failure.reached if fmi3 else None)
+            raise AssertionError("a doStep the kernel reported did not fail")
+        accessor = compiled.ports[failure.port].accessor
+        check(failure.status, instance, accessor.get_name if failure.function == kernel.GET else accessor.set_name,
+              time)
+    elif failure.kind == kernel.TEXT_REFUSED:
+        refused_text(compiled.ports[failure.port], time)
+    elif failure.kind == kernel.OUT_OF_MEMORY:
+        raise MemoryError(f"the compiled loop ran out of memory copying the texts of String values at t = {time:g} s")
     elif failure.kind == kernel.MOVED_VALUE_NOT_FINITE:
         source, i, _, _, a, b, source_port, _, _ = compiled.moves[failure.move]
         non_finite_move(source_port, i, a * source[i] + b, time)

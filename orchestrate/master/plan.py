@@ -282,8 +282,8 @@ def select_recorded(components, names):
             raise OrchestrateError(f"cannot record '{name}': no such component.variable "
                                    f"(components: {', '.join(components)})")
         if variable.type not in MOVABLE_TYPES:
-            raise OrchestrateError(f"cannot record '{name}': only Real, Integer, Enumeration and Boolean "
-                                   f"variables are recorded, it is {variable.type}")
+            raise OrchestrateError(f"cannot record '{name}': only Real, Integer, Enumeration, Boolean and "
+                                   f"String variables are recorded, it is {variable.type}")
         chosen[component_name].append(variable)
     for component_name, component in components.items():
         component.recorded = chosen[component_name]

@@ -7,11 +7,17 @@ are moved through memoryviews, so the master's own work per FMU and step is a fe
 statements and C calls.
 
 A port holds values of one FMI type (``VALUE_KINDS``: Float64, Float32, the integer types,
-Boolean), got and set with that type's functions. A move carries a Real value through the
+Boolean, String), got and set with that type's functions. A move carries a Real value through the
 connection's factor and offset (in double, as SSP says), an integer as an integer (exactly,
-through 64 bits: the planner allows only widening connections) and a Boolean as true or
-false. Recorded values go to the rows as doubles: exact for every integer up to 2^53, and a
-wider Int64 / UInt64 value stops the run rather than be rounded.
+through 64 bits: the planner allows only widening connections), a Boolean as true or
+false and a String as its text. Recorded values go to the rows as doubles: exact for every integer up to 2^53, and a
+wider Int64 / UInt64 value stops the run rather than be rounded; a String goes to the
+writer as its text.
+
+A String port's buffer is an array of char pointers. What fmi2GetString / fmi3GetString
+hand back is valid only until the next call into that FMU, so the get copies every text at
+once into bytes the array itself owns (``text_getter``), and checks it: a null pointer or
+bytes that are not UTF-8 (FMI strings are UTF-8) stop the run, naming the variable.
 """
 
 import ctypes
@@ -23,12 +29,19 @@ from fmpy.fmi2 import fmi2True
 
 from ..errors import OrchestrateError
 from ..fmi.log import STATUS
+from ..fmi.termination import (DISCARD, TerminateRequested, fmi2_discard_asks_to_terminate,
+                               fmi2_last_successful_time, is_terminate_request)
 from .plan import Stage
 
 NO_SET_FMU_STATE_PRIOR = ctypes.c_int(fmi2True)  # only the adaptive algorithm rolls FMUs back
 MAY_SET_FMU_STATE_PRIOR = ctypes.c_int(0)
 LOOP_TOLERANCE = 1e-12       # relative change at which a fixed-point iteration has converged
 LOOP_MAX_ITERATIONS = 100
+#: Added to an FMI 3 doStep's status by its wrapper (instances.fmi3_do_step) when the FMU set
+#: terminateSimulation, so that ``step`` tests one number, as for FMI 2.
+ASKED_TO_TERMINATE = 16
+#: What a String port's get returns (text_getter) when a text is a null pointer or not UTF-8.
+TEXT_REFUSED = 32
 
 
 class FmuFailed(OrchestrateError):
@@ -54,8 +67,8 @@ class ValueKind:
     whether a move treats it as Real, Integer or Boolean (step_loop.c has the same codes)."""
     code: int
     ctype: object
-    view_format: str
-    move: str                         # "real", "integer" or "boolean"
+    view_format: str                  # None: the view is the ctypes array itself (String)
+    move: str                         # "real", "integer", "boolean" or "string"
     exact_in_double: bool = True      # every value converts to a double exactly
 
 
@@ -73,14 +86,17 @@ VALUE_KINDS = {
     "uint64": ValueKind(9, ctypes.c_uint64, "Q", "integer", exact_in_double=False),
     "fmi2_boolean": ValueKind(10, ctypes.c_int, "i", "boolean"),   # fmi2Boolean is an int
     "fmi3_boolean": ValueKind(11, ctypes.c_bool, "?", "boolean"),  # fmi3Boolean is a bool
+    "string": ValueKind(12, ctypes.c_char_p, None, "string"),      # fmi2String / fmi3String
 }
 #: FMI type -> (value kind, FMI function suffix), per FMI version
 FMI2_VALUE_KINDS = {"Real": ("float64", "Real"), "Integer": ("int32", "Integer"),
-                    "Enumeration": ("int32", "Integer"), "Boolean": ("fmi2_boolean", "Boolean")}
+                    "Enumeration": ("int32", "Integer"), "Boolean": ("fmi2_boolean", "Boolean"),
+                    "String": ("string", "String")}
 FMI3_VALUE_KINDS = {"Float64": ("float64", "Float64"), "Float32": ("float32", "Float32"),
                     **{f"{sign}Int{bits}": (f"{sign.lower()}int{bits}", f"{sign}Int{bits}")
                        for sign in ("", "U") for bits in (8, 16, 32, 64)},
-                    "Enumeration": ("int64", "Int64"), "Boolean": ("fmi3_boolean", "Boolean")}
+                    "Enumeration": ("int64", "Int64"), "Boolean": ("fmi3_boolean", "Boolean"),
+                    "String": ("string", "String")}
 #: The largest integer every double between -it and it represents exactly.
 EXACT_INTEGER_LIMIT = 2 ** 53
 
@@ -115,6 +131,9 @@ class Instance:
     prefix: str = "fmi2"              # of the FMI names, for messages
     do_step_name: str = "fmi2DoStep"
     recorded: list = field(default_factory=list)   # Ports of the variables written to the results
+    terminate_simulation: object = None            # FMI 3: the c_bool doStep fills in, and
+    last_successful_time: object = None            # the c_double
+    log_mark: int = 0                              # messages logged before stepping began
 
 
 @dataclass
@@ -159,7 +178,10 @@ def port(instance, variables):
     kind = kinds.pop() if kinds else "float64"
     value_kind = VALUE_KINDS[kind]
     values = (value_kind.ctype * size)()
-    view = memoryview(values).cast("B").cast(value_kind.view_format) if size else memoryview(b"")
+    if value_kind.view_format is None:  # String: indexing the array gives (a copy of) the text
+        view = values
+    else:
+        view = memoryview(values).cast("B").cast(value_kind.view_format) if size else memoryview(b"")
     return Port(instance, (ctypes.c_uint * size)(*[v.valueReference for v in variables]),
                 values, ctypes.c_size_t(size), view, [v.name for v in variables], kind,
                 instance.accessors.get(kind))
@@ -218,18 +240,26 @@ def move(stage, time, iterate):
     transfer(stage, time)
     if stage.loop is None or not iterate:
         return
-    previous = [float(values[i]) for _, _, values, i, *_ in stage.moves]
+    previous = [values[i] for _, _, values, i, *_ in stage.moves]
     for _ in range(LOOP_MAX_ITERATIONS):
         transfer(stage, time)
-        current = [float(values[i]) for _, _, values, i, *_ in stage.moves]
-        if all(abs(c - p) <= LOOP_TOLERANCE * max(1.0, abs(c)) for c, p in zip(current, previous)):
+        current = [values[i] for _, _, values, i, *_ in stage.moves]
+        if all(settled(c, p) for c, p in zip(current, previous)):
             return
         previous = current
     raise FmuFailed(f"algebraic loop {' -> '.join(stage.loop)} did not converge in "
                     f"{LOOP_MAX_ITERATIONS} iterations at t = {time:g} s", time, "loop")
 
 
-MOVE_REAL, MOVE_INTEGER, MOVE_BOOLEAN, MOVE_BOOLEAN_TO_INT = "real", "integer", "boolean", "boolean to int"
+def settled(current, previous):
+    """Whether a moved value stopped changing: a number within LOOP_TOLERANCE, a text equal."""
+    if isinstance(current, bytes) or current is None:
+        return current == previous
+    return abs(current - previous) <= LOOP_TOLERANCE * max(1.0, abs(current))
+
+
+MOVE_REAL, MOVE_INTEGER, MOVE_BOOLEAN, MOVE_BOOLEAN_TO_INT, MOVE_STRING = \
+    "real", "integer", "boolean", "boolean to int", "string"
 
 
 def move_kind(source, target):
@@ -237,7 +267,7 @@ def move_kind(source, target):
     kind = source.value_kind.move
     if kind == "boolean" and target.kind != "fmi3_boolean":
         return MOVE_BOOLEAN_TO_INT
-    return {"real": MOVE_REAL, "integer": MOVE_INTEGER, "boolean": MOVE_BOOLEAN}[kind]
+    return {"real": MOVE_REAL, "integer": MOVE_INTEGER, "boolean": MOVE_BOOLEAN, "string": MOVE_STRING}[kind]
 
 
 def transfer(stage, time):
@@ -252,8 +282,10 @@ def transfer(stage, time):
             target[j] = source[i]
         elif kind is MOVE_BOOLEAN:  # true is anything but 0
             target[j] = source[i] != 0
-        else:  # MOVE_BOOLEAN_TO_INT: to an fmi2Boolean
+        elif kind is MOVE_BOOLEAN_TO_INT:  # to an fmi2Boolean
             target[j] = int(source[i] != 0)
+        else:  # MOVE_STRING: the source's own copy of the text; the target array keeps it
+            target[j] = source[i]
     for write in stage.writes:
         instance, accessor = write.instance, write.accessor
         status = accessor.set(instance.component, write.references, write.size, write.values)
@@ -279,7 +311,50 @@ def get_ports(ports, time):
         status = accessor.get(instance.component, values_port.references,
                               values_port.size, values_port.values)
         if status > 1:
+            if status == TEXT_REFUSED and values_port.value_kind.move == "string":
+                refused_text(values_port, time)  # else an FMU's own (illegal) status
             check(status, instance, accessor.get_name, time)
+
+
+def text_getter(c_get, fmi3):
+    """fmi2GetString / fmi3GetString behind the master's get signature: the texts are copied
+    into the array's own bytes right after the call (the FMU's pointers die with its next
+    call) and checked; TEXT_REFUSED if one is a null pointer or not UTF-8."""
+    def get(component, references, size, values):
+        status = c_get(component, references, size, values, size) if fmi3 else \
+            c_get(component, references, size, values)
+        if status > 1:
+            return status
+        texts = values[:]
+        values[:] = texts  # the array now points at (and keeps) these copies
+        for text in texts:
+            if text is None or not utf8(text):
+                return TEXT_REFUSED
+        return status
+    return get
+
+
+def utf8(text):
+    try:
+        text.decode("utf-8")
+    except UnicodeDecodeError:
+        return False
+    return True
+
+
+def refused_text(values_port, time):
+    """Raise for the first text of a String port that is a null pointer or not UTF-8 (none:
+    return)."""
+    instance, function = values_port.instance, values_port.accessor.get_name
+    for name, text in zip(values_port.names, values_port.values):
+        if text is None:
+            problem = "a null pointer, not a string"
+        elif not utf8(text):
+            problem = f"{text[:80]!r}, which is not UTF-8 text (FMI strings are UTF-8)"
+        else:
+            continue
+        raise FmuFailed(f"FMU '{instance.name}': {function} gave '{name}' = {problem} at t = {time:g} s",
+                        time, "non-finite", instance.name, last_refusal(instance))
 
 
 def record(writer, recorded, time):
@@ -289,7 +364,8 @@ def record(writer, recorded, time):
 
 def write_row(writer, recorded, time):
     """Append the values the recorded ports hold now, refusing NaN and Inf, and an integer
-    a double would round (the row is kept, as the compiled loop keeps it)."""
+    a double would round (the row is kept, as the compiled loop keeps it). Texts were
+    checked when they were got."""
     writer.append(time)
     for recorded_port in recorded:
         value_kind = recorded_port.value_kind
@@ -324,7 +400,27 @@ def step(instance, time, step_size, no_set_prior=None):
     status = instance.do_step(instance.component, ctypes.c_double(time), step_size,
                               NO_SET_FMU_STATE_PRIOR if no_set_prior is None else no_set_prior)
     if status > 1:
-        check(status, instance, instance.do_step_name, time)
+        asked = instance.terminate_simulation
+        if asked is not None and asked.value:  # FMI 3: its wrapper added ASKED_TO_TERMINATE
+            step_failed(instance, status - ASKED_TO_TERMINATE, time, step_size.value, True,
+                        instance.last_successful_time.value)
+        else:
+            step_failed(instance, status, time, step_size.value)
+
+
+def step_failed(instance, status, time, step_size, asks=None, reached=None):
+    """After a doStep from ``time`` that returned ``status`` above warning or asked to
+    terminate (``asks``: FMI 3's terminateSimulation, with ``reached`` its lastSuccessfulTime;
+    FMI 2 is asked here, after a discard): raise TerminateRequested where
+    orchestrate.fmi.termination's rule says it is one, else FmuFailed."""
+    if instance.prefix == "fmi2" and status == DISCARD:
+        asks = fmi2_discard_asks_to_terminate(instance.fmu.dll, instance.component.value, instance.log,
+                                              instance.log_mark)
+    if asks and is_terminate_request(status, asks, instance.log, instance.log_mark):
+        if reached is None and instance.prefix == "fmi2":
+            reached = fmi2_last_successful_time(instance.fmu.dll, instance.component.value)
+        raise TerminateRequested(time, step_size, reached, instance.name)
+    check(status, instance, instance.do_step_name, time)
 
 
 def check(status, instance, function, time):

@@ -2,7 +2,9 @@
 folder (refused when it holds something, replaced whole with ``overwrite``)."""
 
 import csv
+import io
 import json
+import math
 import os
 import platform
 import shutil
@@ -14,7 +16,7 @@ import numpy as np
 
 from ..errors import OrchestrateError, one_line, warn
 from ..version import __version__
-from .csv_header import read_header
+from .csv_header import read_header, records
 from .parquet import truncations
 from .table import Result
 from .writers import RowWriter, file_writer
@@ -30,53 +32,93 @@ def sidecar_path(results_file):
 
 def read_results(path):
     """(columns, 2-D array) of a results file (CsvWriter, ParquetWriter); Integer and Boolean
-    columns come as exact doubles (see ``column_types``)."""
+    columns come as exact doubles, String columns as NaN (see ``read_typed_results``)."""
     return read_typed_results(path)[:2]
 
 
 def read_typed_results(path):
-    """(columns, 2-D array of doubles, {column: "Integer" or "Boolean"} of the columns that
-    are not Real) of a results file: Parquet says the types; in a CSV file an Integer is
-    written without a decimal point and a Boolean as true / false (CsvWriter)."""
+    """(columns, 2-D array of doubles, {column: "Integer", "Boolean" or "String"} of the
+    columns that are not Real, {column: object array of str} of the String columns, which
+    the array holds as NaN) of a results file: Parquet says the types; in a CSV file an
+    Integer is written without a decimal point, a Boolean as true / false and a String in
+    quotes (CsvWriter, csv_header)."""
     path = Path(path)
     if not path.is_file():
         raise OrchestrateError(f"{path}: no such results file")
     if path.suffix == ".parquet":
-        import pyarrow.types as pa_types
-        table = read_parquet(path)
-        columns = list(table.column_names)
-        types = {}
-        for field in table.schema:
-            if pa_types.is_integer(field.type):
-                types[field.name] = "Integer"
-            elif pa_types.is_boolean(field.type):
-                types[field.name] = "Boolean"
-        data = np.column_stack([table[c].to_numpy().astype(np.float64) for c in columns]) \
-            if table.num_rows else np.empty((0, len(columns)))
-        check_columns(path, columns, data.shape[1])
-        return columns, data, types
+        return read_typed_parquet(path)
     try:
         with open(path, encoding="utf-8", newline="") as file:
             columns = read_header(file)
             if not columns:
                 raise OrchestrateError(f"{path}: empty results file")
-            data = np.loadtxt(file, delimiter=",", ndmin=2, converters=csv_cell)
-        with open(path, encoding="utf-8", newline="") as file:  # the first row says the types
-            read_header(file)
-            first = file.readline().strip()
-            cells = first.split(",") if first else []
+            rows = file.read()
+        first = next(records(rows), [])
+        if any(was_quoted for _, was_quoted in first):
+            data, texts = read_text_rows(path, columns, rows, first)
+        else:
+            data, texts = np.loadtxt(io.StringIO(rows), delimiter=",", ndmin=2, converters=csv_cell), {}
     except (ValueError, csv.Error) as error:  # UnicodeDecodeError is a ValueError
         raise OrchestrateError(f"{path}: not a results table: {one_line(error)}") from None
     if data.size == 0:
         data = np.empty((0, len(columns)))
     check_columns(path, columns, data.shape[1])
     types = {}
-    for name, cell in zip(columns, cells):
-        if cell in ("true", "false"):
+    for name, (cell, was_quoted) in zip(columns, first):
+        if was_quoted:
+            types[name] = "String"
+        elif cell in ("true", "false"):
             types[name] = "Boolean"
         elif cell.lstrip("-").isdigit():
             types[name] = "Integer"
-    return columns, data, types
+    return columns, data, types, texts
+
+
+def read_text_rows(path, columns, rows, first):
+    """(data, texts) of CSV rows with String cells: a column quoted in the first row is a
+    String column and must be quoted in every row, the others never are."""
+    quoted_columns = [was_quoted for _, was_quoted in first]
+    numbers, texts = [], [[] for _ in columns]
+    for number, record in enumerate(records(rows), start=2):
+        if len(record) != len(columns):
+            raise OrchestrateError(f"{path}: the header names {len(columns)} columns but record "
+                                   f"{number} has {len(record)} values")
+        values = []
+        for name, (cell, was_quoted), text_column, kept in zip(columns, record, quoted_columns, texts):
+            if was_quoted != text_column:
+                raise OrchestrateError(f"{path}: record {number}, column '{name}': "
+                                       f"{'a text' if was_quoted else 'a number'} in a column of "
+                                       f"{'texts' if text_column else 'numbers'}")
+            if text_column:
+                kept.append(cell)
+                values.append(math.nan)
+            else:
+                values.append(csv_cell(cell))
+        numbers.append(values)
+    data = np.array(numbers, dtype=np.float64).reshape(len(numbers), len(columns))
+    return data, {name: np.array(kept, dtype=object) for name, kept, text_column
+                  in zip(columns, texts, quoted_columns) if text_column}
+
+
+def read_typed_parquet(path):
+    """read_typed_results of a Parquet file."""
+    import pyarrow.types as pa_types
+    table = read_parquet(path)
+    columns = list(table.column_names)
+    types, texts = {}, {}
+    for field in table.schema:
+        if pa_types.is_integer(field.type):
+            types[field.name] = "Integer"
+        elif pa_types.is_boolean(field.type):
+            types[field.name] = "Boolean"
+        elif pa_types.is_string(field.type) or pa_types.is_large_string(field.type):
+            types[field.name] = "String"
+            texts[field.name] = np.array(table[field.name].to_pylist(), dtype=object)
+    data = np.column_stack([np.full(table.num_rows, np.nan) if c in texts else
+                            table[c].to_numpy().astype(np.float64) for c in columns]) \
+        if table.num_rows else np.empty((0, len(columns)))
+    check_columns(path, columns, data.shape[1])
+    return columns, data, types, texts
 
 
 def csv_cell(text):
@@ -118,7 +160,7 @@ def read_parquet(path):
 def load_result(path):
     """The results file at ``path`` as a Result, with the units, causalities and models its
     sidecar records (none if it has no sidecar)."""
-    columns, data, types = read_typed_results(path)
+    columns, data, types, texts = read_typed_results(path)
     sidecar = sidecar_path(path)
     described = {}
     if sidecar.is_file():
@@ -127,7 +169,7 @@ def load_result(path):
         except ValueError:
             described = {}
     return Result(columns, data, described.get("models") or {}, described.get("units") or {},
-                  described.get("causalities") or {}, types)
+                  described.get("causalities") or {}, types, texts)
 
 
 def tool_versions():
@@ -200,7 +242,7 @@ class RunFolder(RowWriter):
         else:
             self.folder.mkdir(parents=True, exist_ok=True)
         write_sidecar(sidecar_path(self.results.path), self.describe(self.columns))
-        self.results.columns, self.results.types = self.columns, self.types
+        self.results.columns, self.results.types, self.results.strings = self.columns, self.types, self.strings
         self.results.open()
 
     def write_block(self, block):

@@ -8,8 +8,9 @@ valid footer except during that write; ``truncations`` lets a reader of a file c
 there go back to the last whole footer. ``close`` copies the groups together, without the superseded
 footers, when they take more than ``COMPACT_SHARE`` of the file.
 
-Columns are REQUIRED DOUBLE, INT64 or BOOLEAN (a results column of type Real, Integer or
-Boolean), PLAIN-encoded, uncompressed, one data page per column chunk.
+Columns are REQUIRED DOUBLE, INT64, BOOLEAN or BYTE_ARRAY annotated UTF8 / STRING (a results
+column of type Real, Integer, Boolean or String), PLAIN-encoded, uncompressed, one data page
+per column chunk.
 The metadata is encoded with the little of Thrift's compact protocol it needs
 (https://github.com/apache/parquet-format, parquet.thrift); pyarrow reads what this writes.
 """
@@ -29,12 +30,19 @@ COMPACT_SHARE = 0.01
 I32, I64, BINARY, LIST, STRUCT = 5, 6, 8, 9, 12
 # Parquet enums
 DOUBLE, REQUIRED, PLAIN, UNCOMPRESSED, DATA_PAGE, RLE = 5, 0, 0, 0, 0, 3
-BOOLEAN, INT64 = 0, 2
+BOOLEAN, INT64, BYTE_ARRAY = 0, 2, 6
+UTF8 = 0                 # ConvertedType
+STRING = 1               # the LogicalType union's field of StringType
 
 
-def plain_values(values, column_type):
+def plain_values(values, column_type, strings=None):
     """A column of the row block (doubles) PLAIN-encoded as its Parquet type: little-endian
-    doubles or 64-bit integers, Booleans one bit each, the first value in the lowest bit."""
+    doubles or 64-bit integers, Booleans one bit each, the first value in the lowest bit, a
+    String's UTF-8 bytes after their length in 4 little-endian bytes (the cell holds the
+    text's index in ``strings``)."""
+    if column_type == "String":
+        encoded = (strings[int(index)].encode("utf-8") for index in values)
+        return b"".join(len(text).to_bytes(4, "little") + text for text in encoded)
     if column_type == "Integer":
         return np.ascontiguousarray(values, dtype="<f8").astype("<i8").tobytes()
     if column_type == "Boolean":
@@ -43,7 +51,7 @@ def plain_values(values, column_type):
 
 
 #: the Parquet physical type of each results column type
-PHYSICAL_TYPES = {"Real": DOUBLE, "Integer": INT64, "Boolean": BOOLEAN}
+PHYSICAL_TYPES = {"Real": DOUBLE, "Integer": INT64, "Boolean": BOOLEAN, "String": BYTE_ARRAY}
 
 
 class Compact:
@@ -164,6 +172,12 @@ def footer(columns, types, groups, rows):
         meta.i32(1, PHYSICAL_TYPES[column_type])
         meta.i32(3, REQUIRED)
         meta.string(4, name)
+        if column_type == "String":  # text, not bytes: the old annotation and the new one
+            meta.i32(6, UTF8)
+            meta.begin(10)
+            meta.begin(STRING)
+            meta.end()
+            meta.end()
         meta.end()
     meta.i64(3, rows)
     meta.list_header(4, STRUCT, len(groups))
@@ -178,7 +192,7 @@ def footer(columns, types, groups, rows):
 
 class StreamingParquetFile:
     """Append row groups to ``path``, readable after every group; ``types``: each column's
-    "Real", "Integer" or "Boolean" (default all Real)."""
+    "Real", "Integer", "Boolean" or "String" (default all Real)."""
 
     def __init__(self, path, columns, types=None):
         self.path, self.columns = Path(path), list(columns)
@@ -191,15 +205,16 @@ class StreamingParquetFile:
         self._groups, self._chunks, self._rows = [], [], 0
         self._superseded, self._last_footer = 0, len(empty)  # bytes of footers a later one replaced
 
-    def write_group(self, block):
-        """One row group of ``block`` (rows x columns), and the footer after it."""
+    def write_group(self, block, strings=None):
+        """One row group of ``block`` (rows x columns; a String cell: the index of its text in
+        ``strings``), and the footer after it."""
         block = np.asarray(block, dtype="<f8")
         rows = len(block)
         if rows == 0:
             return
         data, chunks, offset = [], [], self._end
         for column, column_type in zip(block.T, self.types):
-            values = plain_values(column, column_type)
+            values = plain_values(column, column_type, strings)
             chunk = page_header(len(values), rows) + values
             data.append(chunk)
             chunks.append((offset, len(chunk)))

@@ -12,19 +12,23 @@ from ..errors import OrchestrateError
 class Result:
     """``columns``: "time", then "component.variable"; ``data``: a row per recorded point;
     ``models``: {component: its FMU's model identifier}; ``units`` and ``causalities``:
-    {column: the FMU variable's unit / causality} where known; ``types``: {column: "Integer"
-    or "Boolean"} for the columns that are not Real (``data`` holds them as exact doubles,
-    a column read by name comes back as int64 or bool)."""
+    {column: the FMU variable's unit / causality} where known; ``types``: {column: "Integer",
+    "Boolean" or "String"} for the columns that are not Real (``data`` holds Integer and
+    Boolean as exact doubles and a String as NaN; a column read by name comes back as int64,
+    bool or an object array of str); ``texts``: {column: object array of str} of the String
+    columns."""
     columns: list
     data: np.ndarray
     models: dict = field(default_factory=dict)
     units: dict = field(default_factory=dict)
     causalities: dict = field(default_factory=dict)
     types: dict = field(default_factory=dict)
+    texts: dict = field(default_factory=dict)
 
     @classmethod
-    def of_plan(cls, plan, columns, data, types=None):
-        """The result of a run of ``plan`` (orchestrate.master.plan) with these rows."""
+    def of_plan(cls, plan, columns, data, types=None, texts=None):
+        """The result of a run of ``plan`` (orchestrate.master.plan) with these rows (a String
+        cell of ``data`` is set to NaN: its text is in ``texts``)."""
         units, causalities = {}, {}
         # by what was recorded, not by splitting the name: a component's name may hold dots
         recorded = {f"{name}.{variable.name}": (component, variable)
@@ -34,7 +38,12 @@ class Result:
             units[column] = component.unit_of(variable.name)
             causalities[column] = variable.causality
         types = {column: kind for column, kind in zip(columns, types or ()) if kind != "Real"}
-        return cls(list(columns), np.asarray(data), plan.models, units, causalities, types)
+        data, texts = np.asarray(data), dict(texts or {})
+        string_columns = [i for i, column in enumerate(columns) if types.get(column) == "String"]
+        if string_columns and len(data):
+            data = data.copy()
+            data[:, string_columns] = np.nan
+        return cls(list(columns), data, plan.models, units, causalities, types, texts)
 
     @property
     def time(self):
@@ -49,6 +58,8 @@ class Result:
             raise OrchestrateError(f"results have no column '{name}'")
         values = self.data[:, self.columns.index(name)]
         kind = self.types.get(name)
+        if kind == "String":
+            return self.texts[name]
         if kind == "Integer":
             return values.astype(np.int64)
         if kind == "Boolean":

@@ -1,16 +1,19 @@
 """Where a run's rows go: one writer protocol, ``RowWriter``, and its kinds.
 
 The master calls ``start(columns, arrays, types)`` once (the column names after "time", the
-ctypes arrays whose current values make a row, and each column's type: "Real", "Integer" or
-"Boolean"), then ``append(time)`` for each row it
+ctypes arrays whose current values make a row, and each column's type: "Real", "Integer",
+"Boolean" or "String"), then ``append(time)`` for each row it
 records (the Python loop) or ``append_rows(rows)`` with whole rows (the compiled loop), and
 ``close()`` at the end, after a failure too. Rows are gathered in a fixed block and handed
 to ``write_block`` whenever it is full and at ``close``, so a run that stops at t = T has
 every row up to T in the writer. Rows are doubles (the master refuses an integer a double
-would round); each writer gives a column back its type: CSV writes an Integer as an integer
-and a Boolean as true / false, Parquet stores int64 and bool columns.
+would round); a String cell holds the index of its text in ``strings`` (each distinct text
+kept once, ``text_id``). Each writer gives a column back its type: CSV writes an Integer as
+an integer, a Boolean as true / false and a String as a quoted text (csv_header), Parquet
+stores int64, bool and UTF-8 columns.
 """
 
+import ctypes
 from abc import ABC, abstractmethod
 from pathlib import Path
 
@@ -18,7 +21,7 @@ import numpy as np
 
 from ..errors import OrchestrateError
 from .csv_format import format_rows
-from .csv_header import header_line
+from .csv_header import header_line, text_cell
 from .parquet import GROUP_ROWS, StreamingParquetFile
 
 BLOCK_ROWS = 1000
@@ -28,7 +31,8 @@ class RowWriter(ABC):
     """The base of every result writer; a subclass says what to do with a block of rows."""
 
     columns = None           # "time" and the recorded variables, once started
-    types = None             # each column's type: "Real", "Integer" or "Boolean"
+    types = None             # each column's type: "Real", "Integer", "Boolean" or "String"
+    strings = None           # the texts a String cell's index points into
     rows_written = 0
 
     def start(self, columns, arrays, types=None):
@@ -38,16 +42,31 @@ class RowWriter(ABC):
         self.types = ["Real", *(types if types is not None else ["Real"] * len(columns))]
         if len(self.types) != len(self.columns):
             raise ValueError(f"{len(self.columns) - 1} columns for {len(self.types) - 1} types")
-        self._views = [np.ctypeslib.as_array(array) for array in arrays]
-        self._slices, offset = [], 1
-        for view in self._views:
-            self._slices.append(slice(offset, offset + len(view)))
-            offset += len(view)
+        self._views, self._slices, self._texts, offset = [], [], [], 1
+        for array in arrays:
+            columns = slice(offset, offset + len(array))
+            if getattr(array, "_type_", None) is ctypes.c_char_p:  # String values: their texts
+                self._texts.append((array, columns))
+            else:
+                self._views.append(np.ctypeslib.as_array(array))
+                self._slices.append(columns)
+            offset += len(array)
         if offset != len(self.columns):
             raise ValueError(f"{len(self.columns) - 1} columns for {offset - 1} values")
+        self.strings, self._string_index = [], {}
+        if self._texts:  # the rows of a run without texts pay nothing for them
+            self.append = self._append_with_texts
         self._block = np.empty((BLOCK_ROWS, offset))
         self._filled = 0
         self.open()
+
+    def text_id(self, text):
+        """The index of ``text`` in ``strings`` (added the first time it comes)."""
+        index = self._string_index.get(text)
+        if index is None:
+            index = self._string_index[text] = len(self.strings)
+            self.strings.append(text)
+        return index
 
     def append(self, time):
         """One row: ``time`` and the arrays' values now."""
@@ -58,6 +77,13 @@ class RowWriter(ABC):
         self._filled += 1
         if self._filled == BLOCK_ROWS:
             self.flush()
+
+    def _append_with_texts(self, time):
+        """``append`` where String columns are: their cells get their texts' indices first."""
+        row = self._block[self._filled]
+        for texts, columns in self._texts:  # UTF-8: the master checked each when it got it
+            row[columns] = [self.text_id(text.decode("utf-8")) for text in texts]
+        RowWriter.append(self, time)
 
     def append_rows(self, rows):
         """Whole rows (a 2-D array: time, then the values in ``start``'s order)."""
@@ -142,9 +168,18 @@ class MemoryWriter(RowWriter):
         return self._blocks[0]
 
     def table(self):
-        """{column: array} of the rows kept."""
+        """{column: array} of the rows kept (a String column's texts as an object array)."""
+        data, texts = self.data(), self.texts()
+        return {name: texts[name] if name in texts else data[:, i] for i, name in enumerate(self.names)}
+
+    def texts(self):
+        """{column: object array of its texts} of the String columns kept."""
+        if self.columns is None or "String" not in self.types:
+            return {}
+        kept = range(len(self.columns)) if self.keep is None else self._indices  # column of each kept
         data = self.data()
-        return {name: data[:, i] for i, name in enumerate(self.names)}
+        return {name: np.array([self.strings[int(index)] for index in data[:, i]], dtype=object)
+                for i, (name, column) in enumerate(zip(self.names, kept)) if self.types[column] == "String"}
 
 
 class CsvWriter(RowWriter):
@@ -164,8 +199,10 @@ class CsvWriter(RowWriter):
 
     def open_formats(self):
         """One formatting function per column, by its type."""
+        strings = self.strings
         by_type = {"Real": repr, "Integer": lambda value: str(int(value)),
-                   "Boolean": lambda value: "true" if value else "false"}
+                   "Boolean": lambda value: "true" if value else "false",
+                   "String": lambda value: text_cell(strings[int(value)])}
         return [by_type[column_type] for column_type in self.types]
 
     def write_block(self, block):
@@ -204,7 +241,7 @@ class ParquetWriter(RowWriter):
 
     def _write_pending(self):
         if self._pending:
-            self._file.write_group(np.concatenate(self._pending))
+            self._file.write_group(np.concatenate(self._pending), self.strings)
             self._pending = []
 
     def finish(self):
@@ -240,7 +277,7 @@ class TeeWriter(RowWriter):
 
     def open(self):
         for writer in self.writers:
-            writer.columns, writer.types = self.columns, self.types
+            writer.columns, writer.types, writer.strings = self.columns, self.types, self.strings
             writer.open()
 
     def write_block(self, block):

@@ -344,9 +344,12 @@ def enumeration_item(variable, value, where):
 
 
 def value_from_text(interface, name, text):
-    """``text`` (from a command line) as a value of the FMU variable ``name``'s type."""
+    """``text`` (from a command line) as a value of the FMU variable ``name``'s type; a String
+    is the text as it is, blanks included, any other is read without its surrounding blanks."""
     variable = start_value_variable(interface.variables, interface.element, name, "--parameter")
     type_name = SSP_TYPES.get(variable.type)
+    if type_name != "String":
+        text = text.strip()
     try:
         if type_name == "Real":
             return float(text)

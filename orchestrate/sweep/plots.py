@@ -46,12 +46,13 @@ def summary_plots(results, study, output, title):
 
 
 #: How a grid cell of a run that did not finish is drawn: (face colour, hatch, label). Each
-#: of the three outcomes has its own, so "left the model's region" reads apart from
-#: "diverged" and "failed" (orchestrate.outcomes).
+#: outcome has its own, so "left the model's region" reads apart from "diverged", "failed"
+#: and an FMU's own request to terminate (orchestrate.outcomes).
 UNFINISHED_STYLE = {
     "left_region": ("#f4a261", "//", "left the model's region"),
     "diverged": ("#c1121f", "xx", "diverged"),
     "failed": ("0.75", "", "failed"),
+    "terminated": ("#8ecae6", "..", "an FMU asked to terminate"),
 }
 
 

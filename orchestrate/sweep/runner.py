@@ -49,7 +49,7 @@ from ..scratch import make_scratch, remove_scratch
 from ..ssp.reader import inspected, open_system, read_ssd
 from ..ssp.schema import SSD_NAME
 from .plots import summary_plots
-from .status import REGION_COLUMNS, region_columns
+from .status import REGION_COLUMNS, TERMINATED_COLUMN, region_columns
 from .study import DEFAULT_RUN_LIMIT, metric_option_keys, read_study, run_id, sample_runs, varied_parameters
 
 RUNS_FILE = "runs.parquet"
@@ -159,6 +159,8 @@ def run_one(archive, experiment, parameters):
             row.update(status=outcome.status, time_reached=outcome.time_reached,
                        error=None if outcome.error is None else one_line(outcome.error),
                        simulate_s=outcome.wall_time, **region_columns(outcome.region))
+            if outcome.terminated is not None:
+                row[TERMINATED_COLUMN] = outcome.terminated.component
             if outcome.ok:
                 row.update(run_metrics(outcome.result, experiment))
         except Exception as error:  # noqa: BLE001 (any failure of a run is its row, not the sweep's end)
@@ -285,6 +287,7 @@ def row_schema(varied, metrics):
     fields += [("status", pa.string()), ("error", pa.string()), ("time_reached", pa.float64()),
                ("wall_time_s", pa.float64()), ("simulate_s", pa.float64())]
     fields += list(zip(REGION_COLUMNS, (pa.string(), pa.float64(), pa.string())))
+    fields.append((TERMINATED_COLUMN, pa.string()))
     # a metric is a float, or a bool where its name says it is a yes/no (converged)
     fields += [(name, pa.bool_() if name == "converged" else pa.float64()) for name in metrics]
     return pa.schema(fields)

@@ -6,7 +6,9 @@
 
 ``CompiledLoop`` turns what master.simulate has prepared (Instances, CompiledStages, Ports:
 all ctypes objects already) into the C structs of step_loop.c, sharing the very value
-buffers, and runs blocks of communication points into a row buffer.
+buffers, and runs blocks of communication points into a row buffer. The kernel keeps its
+own copies of String values (freed by ``close``); a recorded text's cell holds its offset in
+the block's arena, and ``text`` reads it back.
 """
 
 import ctypes
@@ -25,7 +27,8 @@ FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-O2", "-fPIC", "-shared"
          # the same rounding as Python: no fused multiply-add, no fast-math
          "-ffp-contract=off")
 #: step_loop.c's failure kinds
-NO_FAILURE, FMI_STATUS, MOVED_VALUE_NOT_FINITE, RECORDED_VALUE_NOT_FINITE, INTERRUPTED = range(5)
+NO_FAILURE, FMI_STATUS, MOVED_VALUE_NOT_FINITE, RECORDED_VALUE_NOT_FINITE, INTERRUPTED, TEXT_REFUSED, \
+    OUT_OF_MEMORY = range(7)
 #: which call failed, for FMI_STATUS
 GET, SET, DO_STEP = range(3)
 #: rows per block: the failure of a long run still reaches the writer block by block
@@ -38,7 +41,12 @@ class Fmu(ctypes.Structure):
 class Port(ctypes.Structure):
     _fields_ = [("fmu", ctypes.c_int), ("get", ctypes.c_void_p), ("set", ctypes.c_void_p),
                 ("kind", ctypes.c_int), ("references", ctypes.c_void_p),
-                ("values", ctypes.c_void_p), ("size", ctypes.c_size_t)]
+                ("values", ctypes.c_void_p), ("size", ctypes.c_size_t),
+                ("owned", ctypes.c_void_p), ("owned_capacity", ctypes.c_void_p)]
+
+
+class Texts(ctypes.Structure):
+    _fields_ = [("arena", ctypes.c_void_p), ("capacity", ctypes.c_size_t), ("used", ctypes.c_size_t)]
 
 
 class Move(ctypes.Structure):
@@ -66,13 +74,14 @@ class System(ctypes.Structure):
                 ("recorded_ports", ctypes.POINTER(ctypes.c_int)), ("recorded_count", ctypes.c_int),
                 ("start_time", ctypes.c_double), ("step_size", ctypes.c_double),
                 ("steps", ctypes.c_longlong), ("record_every", ctypes.c_longlong),
-                ("row_width", ctypes.c_int), ("interrupted", ctypes.POINTER(ctypes.c_int))]
+                ("row_width", ctypes.c_int), ("interrupted", ctypes.POINTER(ctypes.c_int)),
+                ("texts", ctypes.POINTER(Texts))]
 
 
 class Failure(ctypes.Structure):
     _fields_ = [("kind", ctypes.c_int), ("fmu", ctypes.c_int), ("function", ctypes.c_int),
-                ("status", ctypes.c_int), ("move", ctypes.c_int), ("port", ctypes.c_int),
-                ("k", ctypes.c_longlong)]
+                ("status", ctypes.c_int), ("terminate", ctypes.c_int), ("reached", ctypes.c_double),
+                ("move", ctypes.c_int), ("port", ctypes.c_int), ("k", ctypes.c_longlong)]
 
 
 # ------------------------------------------------------------------------------ build, load
@@ -91,6 +100,8 @@ def declare(loaded):
     function.argtypes = [ctypes.POINTER(System), ctypes.c_longlong, ctypes.c_void_p,
                          ctypes.c_longlong, ctypes.POINTER(ctypes.c_longlong), ctypes.POINTER(Failure)]
     function.restype = ctypes.c_longlong
+    loaded.orchestrate_free_texts.argtypes = [ctypes.POINTER(System), ctypes.c_int]
+    loaded.orchestrate_free_texts.restype = None
 
 
 LIBRARY = compiled.Library(lambda: build(), "kernel", declare)
@@ -129,6 +140,7 @@ class CompiledLoop:
         if not 0 <= plan.steps <= MAX_STEPS:  # step_loop.c counts points in a long long
             raise OrchestrateError(f"{plan.steps} steps: the compiled loop runs 0 .. {MAX_STEPS}")
         self.instances, self.ports, self.moves = [], [], []
+        self.step_size = plan.step_size
         fmu_index, port_index = {}, {}
 
         def fmu(instance):
@@ -166,21 +178,35 @@ class CompiledLoop:
 
         fmus = [Fmu(address(instance.component), address(instance.c_do_step), instance.prefix == "fmi3")
                 for instance in self.instances]
-        c_ports = [Port(fmu(p.instance), address(p.accessor.c_get), address(p.accessor.c_set),
-                        p.value_kind.code, address(p.references), address(p.values), p.size.value)
-                   for p in self.ports]
+        owned = {}  # String ports: the kernel's copies of their texts, and the capacities
+        c_ports = []
+        for p in self.ports:
+            if p.value_kind.move == "string":
+                owned[id(p)] = ((ctypes.c_void_p * max(1, p.size.value))(),
+                                (ctypes.c_size_t * max(1, p.size.value))())
+            buffers = owned.get(id(p), (None, None))
+            c_ports.append(Port(fmu(p.instance), address(p.accessor.c_get), address(p.accessor.c_set),
+                                p.value_kind.code, address(p.references), address(p.values), p.size.value,
+                                *(address(b) if b is not None else None for b in buffers)))
         self.row_width = 1 + sum(p.size.value for p in recorded)
         arrays = dict(fmus=array(Fmu, fmus), ports=array(Port, c_ports),
                       stage_reads=array(ctypes.c_int, reads), stage_writes=array(ctypes.c_int, writes),
                       moves=array(Move, moves), stages=array(Stage, stages),
                       point_stages=array(ctypes.c_int, point), steps_of_a_point=array(Step, steps),
                       recorded_ports=array(ctypes.c_int, recorded_ports))
-        self._arrays = arrays  # kept alive here: System only points at them
+        self.texts = Texts()
+        self._arrays = (arrays, owned)  # kept alive here: System only points at them
         self.system = System(**arrays, point_stage_count=len(point), step_count=len(steps),
                              recorded_count=len(recorded_ports), start_time=plan.start_time,
                              step_size=plan.step_size, steps=plan.steps,
                              record_every=plan.record_every, row_width=self.row_width,
-                             interrupted=ctypes.pointer(interrupt_flag))
+                             interrupted=ctypes.pointer(interrupt_flag), texts=ctypes.pointer(self.texts))
+        #: the row columns of the recorded String values
+        self.text_columns, column = [], 1
+        for p in recorded:
+            if p.value_kind.move == "string":
+                self.text_columns += range(column, column + p.size.value)
+            column += p.size.value
         self.rows = np.empty((BLOCK_ROWS, self.row_width))
         self.rows_filled = ctypes.c_longlong()
         self.failure = Failure()
@@ -193,3 +219,11 @@ class CompiledLoop:
             ctypes.byref(self.rows_filled), ctypes.byref(self.failure))
         failed = self.failure.kind != NO_FAILURE
         return after, self.rows[:self.rows_filled.value], self.failure if failed else None
+
+    def text(self, cell):
+        """The recorded text whose cell (its offset in this block's arena) is ``cell``."""
+        return ctypes.string_at(self.texts.arena + int(cell)).decode("utf-8")
+
+    def close(self):
+        """Free the kernel's copies of the texts (the String ports point nowhere after)."""
+        library().orchestrate_free_texts(ctypes.byref(self.system), len(self.ports))

@@ -15,10 +15,20 @@
  * A port holds values of one FMI type (its value kind, master.steps.VALUE_KINDS), got and set
  * with that type's functions: a Real move goes through a * x + b in double (a Float32 end
  * converts as Python's memoryview does: to and from the nearest float), an integer move is
- * exact through 64 bits, a Boolean move carries true or false. */
+ * exact through 64 bits, a Boolean move carries true or false.
+ *
+ * A String port's values are char pointers. What fmi2GetString / fmi3GetString hand back is
+ * valid only until the next call into that FMU, so a get copies each text at once into the
+ * port's own buffers (Port.owned, grown with realloc, freed by orchestrate_free_texts) and
+ * points the values at them; a text that is a null pointer or not UTF-8 ends the block
+ * (TEXT_REFUSED), as master.steps.text_getter does in Python. A String move copies the text
+ * into the target port's buffer; a recorded text goes into the block's arena (Texts) and its
+ * row cell holds its offset there, which Python turns into the text. */
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
 
 /* FMI 2: fmi2Get/SetReal, Integer, Boolean; fmi2DoStep */
 typedef int (*Fmi2Values)(void *component, const unsigned *references, size_t size, void *values);
@@ -35,12 +45,13 @@ enum { GET = 0, SET = 1, DO_STEP = 2 };  /* which call failed (kernel.GET, SET, 
 
 /* master.steps.VALUE_KINDS codes */
 enum { VALUE_FLOAT64, VALUE_FLOAT32, VALUE_INT8, VALUE_UINT8, VALUE_INT16, VALUE_UINT16,
-       VALUE_INT32, VALUE_UINT32, VALUE_INT64, VALUE_UINT64, VALUE_FMI2_BOOLEAN, VALUE_FMI3_BOOLEAN };
+       VALUE_INT32, VALUE_UINT32, VALUE_INT64, VALUE_UINT64, VALUE_FMI2_BOOLEAN, VALUE_FMI3_BOOLEAN,
+       VALUE_STRING };
 
 /* What ended a block; the numbers are kernel.py's FAILURE_* constants. A recorded value is
  * "not finite" also when it is an integer beyond 2^53, which a double row would round. */
 enum { NO_FAILURE = 0, FMI_STATUS = 1, MOVED_VALUE_NOT_FINITE = 2, RECORDED_VALUE_NOT_FINITE = 3,
-       INTERRUPTED = 4 };
+       INTERRUPTED = 4, TEXT_REFUSED = 5, OUT_OF_MEMORY = 6 };
 #define EXACT_INTEGER_LIMIT 9007199254740992LL  /* 2^53 */
 
 typedef union { Fmi2Values fmi2; Fmi3Values fmi3; } Values;
@@ -59,6 +70,8 @@ typedef struct {          /* master.Port: its FMU's get and set functions of its
     const unsigned *references;
     void *values;
     size_t size;
+    char **owned;         /* VALUE_STRING: the port's copy of each text, and its capacity */
+    size_t *owned_capacity;
 } Port;
 
 typedef struct {          /* one entry of master.CompiledStage.moves */
@@ -67,6 +80,43 @@ typedef struct {          /* one entry of master.CompiledStage.moves */
 } Move;
 
 static int is_real(int kind) { return kind == VALUE_FLOAT64 || kind == VALUE_FLOAT32; }
+
+/* Whether a NUL-terminated text is UTF-8 as Python's strict decoder reads it: no overlong
+ * forms, no surrogates, nothing above U+10FFFF. */
+static int is_utf8(const unsigned char *text) {
+    while (*text) {
+        unsigned lead = *text, code, least;
+        int more;
+        if (lead < 0x80) { text++; continue; }
+        if (lead >= 0xC2 && lead <= 0xDF) { more = 1; code = lead & 0x1F; least = 0x80; }
+        else if (lead >= 0xE0 && lead <= 0xEF) { more = 2; code = lead & 0x0F; least = 0x800; }
+        else if (lead >= 0xF0 && lead <= 0xF4) { more = 3; code = lead & 0x07; least = 0x10000; }
+        else return 0;
+        for (int i = 1; i <= more; i++) {  /* a NUL is no continuation byte: never read past it */
+            if ((text[i] & 0xC0) != 0x80) return 0;
+            code = code << 6 | (text[i] & 0x3F);
+        }
+        if (code < least || code > 0x10FFFF || (code >= 0xD800 && code <= 0xDFFF)) return 0;
+        text += more + 1;
+    }
+    return 1;
+}
+
+/* Copy ``text`` (``length`` bytes and a NUL) into slot ``i`` of a String port's buffers and
+ * point the port's value there; 0 if memory ran out. */
+static int own_text(const Port *port, size_t i, const char *text, size_t length) {
+    if (length + 1 > port->owned_capacity[i]) {
+        size_t capacity = 2 * port->owned_capacity[i] > length + 1 ? 2 * port->owned_capacity[i] : length + 1;
+        char *grown = realloc(port->owned[i], capacity);
+        if (!grown) return 0;
+        port->owned[i] = grown;
+        port->owned_capacity[i] = capacity;
+    }
+    memmove(port->owned[i], text, length);
+    port->owned[i][length] = '\0';
+    ((const char **)port->values)[i] = port->owned[i];
+    return 1;
+}
 static int is_boolean(int kind) { return kind == VALUE_FMI2_BOOLEAN || kind == VALUE_FMI3_BOOLEAN; }
 
 /* An integer or Boolean value of a port, exactly (a UInt64 keeps its bits: the planner
@@ -124,6 +174,11 @@ typedef struct {          /* master.CompiledStage: index ranges into the system'
     int first_move, move_count;
 } Stage;
 
+typedef struct {          /* the recorded texts of a block, one after another, each NUL-ended */
+    char *arena;
+    size_t capacity, used;
+} Texts;
+
 typedef struct {          /* one FMU's step of the sweep; gauss-seidel moves its inflow first */
     int inflow_stage;     /* -1: none (default, jacobi) */
     int fmu;
@@ -142,13 +197,16 @@ typedef struct {
     long long steps, record_every;
     int row_width;                                    /* 1 + the recorded values */
     const volatile int *interrupted;  /* orchestrate.interrupts.flag: set by SIGINT/SIGTERM */
+    Texts *texts;                     /* the recorded texts of the block */
 } System;
 
 typedef struct {
     int kind;             /* NO_FAILURE, ... */
-    int fmu, function, status;   /* FMI_STATUS */
+    int fmu, function, status;   /* FMI_STATUS (a doStep's too when it asked to terminate) */
+    int terminate;        /* FMI_STATUS of an FMI 3 doStep: its terminateSimulation */
+    double reached;       /* ... and its lastSuccessfulTime */
     int move;             /* MOVED_VALUE_NOT_FINITE: its index in System.moves */
-    int port;             /* RECORDED_VALUE_NOT_FINITE, and FMI_STATUS of a get or set: its index in System.ports */
+    int port;             /* RECORDED_VALUE_NOT_FINITE, TEXT_REFUSED, and FMI_STATUS of a get or set: its index in System.ports */
     long long k;          /* the communication point */
 } Failure;
 
@@ -157,6 +215,7 @@ static int fail_status(Failure *failure, int fmu, int function, int status, long
     failure->fmu = fmu;
     failure->function = function;
     failure->status = status;
+    failure->terminate = 0;
     failure->k = k;
     return 0;
 }
@@ -173,6 +232,23 @@ static int exchange(const System *system, int port_index, int function, long lon
     if (status > FMI_OK_OR_WARNING) {
         failure->port = port_index;
         return fail_status(failure, port->fmu, function, status, k);
+    }
+    if (port->kind == VALUE_STRING && function == GET) {  /* copy before the FMU's next call */
+        const char **texts = (const char **)port->values;
+        for (size_t i = 0; i < port->size; i++) {
+            const char *text = texts[i];
+            if (text && !own_text(port, i, text, strlen(text))) {
+                failure->kind = OUT_OF_MEMORY;
+                failure->k = k;
+                return 0;
+            }
+            if (!text || !is_utf8((const unsigned char *)texts[i])) {
+                failure->kind = TEXT_REFUSED;
+                failure->port = port_index;
+                failure->k = k;
+                return 0;
+            }
+        }
     }
     return 1;
 }
@@ -195,6 +271,13 @@ static int transfer(const System *system, const Stage *stage, long long k, Failu
                 return 0;
             }
             set_real_value(target, move->target_index, value);
+        } else if (source->kind == VALUE_STRING) {
+            const char *text = ((const char **)source->values)[move->source_index];
+            if (!own_text(target, (size_t)move->target_index, text, strlen(text))) {
+                failure->kind = OUT_OF_MEMORY;
+                failure->k = k;
+                return 0;
+            }
         } else if (is_boolean(source->kind)) {
             set_integer_value(target, move->target_index, integer_value(source, move->source_index) != 0);
         } else {
@@ -207,15 +290,49 @@ static int transfer(const System *system, const Stage *stage, long long k, Failu
     return 1;
 }
 
+/* A recorded text into the arena; its cell is its offset there, the previous row's offset
+ * when that row of the block has the same text (``previous``: its cell, or NULL), so that
+ * Python turns each text of a block into a str once. 0 if memory ran out. */
+static int record_text(Texts *texts, const char *text, double *cell, const double *previous) {
+    if (previous && strcmp(texts->arena + (size_t)*previous, text) == 0) {
+        *cell = *previous;
+        return 1;
+    }
+    size_t length = strlen(text);
+    if (texts->used + length + 1 > texts->capacity) {
+        size_t capacity = 2 * texts->capacity > texts->used + length + 1 ? 2 * texts->capacity
+                                                                         : texts->used + length + 1 + 4096;
+        char *grown = realloc(texts->arena, capacity);
+        if (!grown) return 0;
+        texts->arena = grown;
+        texts->capacity = capacity;
+    }
+    memcpy(texts->arena + texts->used, text, length + 1);
+    *cell = (double)texts->used;
+    texts->used += length + 1;
+    return 1;
+}
+
 /* master.record: get the recorded ports, append the row, then refuse a non-finite value (the
  * row is kept, as the Python writer keeps it). */
-static int record(const System *system, double time, double *row, long long k, Failure *failure) {
+static int record(const System *system, double time, double *row, int first_of_block, long long k,
+                  Failure *failure) {
     int column = 0;
     row[column++] = time;
     for (int p = 0; p < system->recorded_count; p++) {
         const Port *port = &system->ports[system->recorded_ports[p]];
         if (!exchange(system, system->recorded_ports[p], GET, k, failure))
             return 0;
+        if (port->kind == VALUE_STRING) {
+            for (size_t i = 0; i < port->size; i++, column++)
+                if (!record_text(system->texts, ((const char **)port->values)[i], &row[column],
+                                 first_of_block ? NULL : &row[column - system->row_width])) {
+                    failure->kind = OUT_OF_MEMORY;
+                    failure->k = k;
+                    return 0;
+                }
+            continue;
+        }
         for (size_t i = 0; i < port->size; i++)
             row[column++] = real_value(port, (int)i);
     }
@@ -249,20 +366,28 @@ static int recorded_values_finite(const System *system, long long k, Failure *fa
     return 1;
 }
 
-/* master.step */
+/* master.step: a status above warning, or an FMI 3 terminateSimulation, ends the block;
+ * Python decides whether it is a terminate request (orchestrate.fmi.termination), for FMI 2
+ * by asking fmi2GetBooleanStatus after a discard. */
 static int step(const System *system, int index, double time, long long k, Failure *failure) {
     const Fmu *fmu = &system->fmus[index];
     int status;
     if (fmu->fmi3) {
-        /* the master asks for neither events nor early return; the flags are not read */
-        bool event_handling_needed, terminate_simulation, early_return;
-        double last_successful_time;
+        /* the master asks for neither events nor early return; those flags are not read */
+        bool event_handling_needed = false, terminate_simulation = false, early_return = false;
+        double last_successful_time = time;
         status = fmu->do_step.fmi3(fmu->component, time, system->step_size, true,
                                    &event_handling_needed, &terminate_simulation, &early_return,
                                    &last_successful_time);
-    } else {
-        status = fmu->do_step.fmi2(fmu->component, time, system->step_size, 1 /* fmi2True */);
+        if (status > FMI_OK_OR_WARNING || terminate_simulation) {
+            fail_status(failure, index, DO_STEP, status, k);
+            failure->terminate = terminate_simulation;
+            failure->reached = last_successful_time;
+            return 0;
+        }
+        return 1;
     }
+    status = fmu->do_step.fmi2(fmu->component, time, system->step_size, 1 /* fmi2True */);
     return status > FMI_OK_OR_WARNING ? fail_status(failure, index, DO_STEP, status, k) : 1;
 }
 
@@ -276,6 +401,7 @@ long long orchestrate_run_points(const System *system, long long first, double *
                                  long long row_capacity, long long *rows_filled, Failure *failure) {
     failure->kind = NO_FAILURE;
     *rows_filled = 0;
+    system->texts->used = 0;  /* the texts of this block's rows only: Python has read the last */
     for (long long k = first; k <= system->steps; k++) {
         /* the communication point from the integer k: no drift accumulates over a run */
         double time = system->start_time + (double)k * system->step_size;
@@ -286,7 +412,7 @@ long long orchestrate_run_points(const System *system, long long first, double *
         int recording = k % system->record_every == 0 || k == system->steps;
         if (recording) {
             double *row = rows + *rows_filled * system->row_width;
-            if (!record(system, time, row, k, failure))
+            if (!record(system, time, row, *rows_filled == 0, k, failure))
                 return k;
             ++*rows_filled;
             if (!recorded_values_finite(system, k, failure))
@@ -312,4 +438,22 @@ long long orchestrate_run_points(const System *system, long long first, double *
             return k + 1;
     }
     return system->steps + 1;
+}
+
+/* Free what the String ports and the arena hold; their values point nowhere after. */
+void orchestrate_free_texts(const System *system, int port_count) {
+    for (int p = 0; p < port_count; p++) {
+        const Port *port = &system->ports[p];
+        if (port->kind != VALUE_STRING)
+            continue;
+        for (size_t i = 0; i < port->size; i++) {
+            free(port->owned[i]);
+            port->owned[i] = NULL;
+            port->owned_capacity[i] = 0;
+            ((const char **)port->values)[i] = NULL;
+        }
+    }
+    free(system->texts->arena);
+    system->texts->arena = NULL;
+    system->texts->capacity = system->texts->used = 0;
 }

@@ -1,7 +1,8 @@
 """Compile the C test FMUs in this folder (``<Name>.c`` + ``<Name>.xml``) with gcc.
 
 ``Failing`` is FMI 2.0 (fmi2DoStep returns a chosen status from a chosen time on);
-``Gain3`` is FMI 3.0 (y = k u). fmpy loads every function of the FMI API when it opens an
+``Gain3`` is FMI 3.0 (y = k u); ``Texts`` is FMI 2.0, String variables (and terminate
+requests: see Texts.c). fmpy loads every function of the FMI API when it opens an
 FMU, so the FMI 3 functions a C file does not define are generated as stubs that return
 fmi3Error: the test FMU implements only what a co-simulation master calls.
 """
@@ -15,7 +16,7 @@ from pathlib import Path
 import fmpy
 
 HERE = Path(__file__).resolve().parent
-FMI_VERSIONS = {"Failing": "2.0", "Gain3": "3.0"}
+FMI_VERSIONS = {"Failing": "2.0", "Gain3": "3.0", "Texts": "2.0"}
 
 
 def build_c_fmu(name, dest_dir):

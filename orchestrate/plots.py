@@ -110,9 +110,36 @@ def drawn(*coordinates, buckets=None):
 PNG_OPTIONS = {"compress_level": 1}
 
 
+#: The PNGs' resolution, pixels per inch.
+DPI = 110
+#: The mark of a quantity without a unit (dimensionless, or none declared: FMI's "1" or no
+#: unit attribute) on an axis or a colour bar: ``name [-]``.
+DIMENSIONLESS = "-"
+
+
+def axis_label(name, unit):
+    """``name [unit]``, ``name [-]`` where ``unit`` is None, empty or FMI's "1"."""
+    return f"{name} [{unit if unit not in (None, '', '1') else DIMENSIONLESS}]"
+
+
+def fixed_layout(figure, left=0.8, right=0.25, bottom=0.55, top=0.4, wgap=0.0, hgap=0.0):
+    """Place the figure's grid of subplots with margins and gaps between panels given in
+    inches: room made for the tick labels and axis labels each figure has, fixed rather than
+    measured (tight_layout measures every text of the figure before it is drawn, a fifth of
+    the drawing time of the AUV figures). tests/test_figure_layout.py draws every figure and
+    checks that its texts neither overlap nor leave the canvas."""
+    width, height = figure.get_size_inches()
+    rows, columns = next(axes.get_subplotspec().get_gridspec().get_geometry() for axes in figure.axes
+                         if axes.get_subplotspec() is not None)
+    panel_width = (width - left - right - (columns - 1) * wgap) / columns
+    panel_height = (height - bottom - top - (rows - 1) * hgap) / rows
+    figure.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height,
+                           top=1 - top / height, wspace=wgap / panel_width, hspace=hgap / panel_height)
+
+
 def save(figure, target):
-    figure.tight_layout()
-    figure.savefig(target, dpi=110, pil_kwargs=PNG_OPTIONS)
+    """Write ``figure`` (laid out by its maker, e.g. ``fixed_layout``) to ``target`` as a PNG."""
+    figure.savefig(target, dpi=DPI, pil_kwargs=PNG_OPTIONS)
     pyplot().close(figure)
     return Path(target)
 
@@ -125,8 +152,8 @@ def time_plot(result, names, target):
                                 squeeze=False)
     for axis, column in zip(axes[:, 0], columns):
         axis.plot(*drawn(result.time, result[column]), linewidth=1)
-        unit = result.units.get(column)
-        axis.set_ylabel(f"{column} [{unit}]" if unit else column)
+        axis.set_ylabel(axis_label(column, result.units.get(column)))
         axis.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("t [s]")
+    fixed_layout(figure, left=0.95, hgap=0.15, top=0.25)
     return save(figure, target)

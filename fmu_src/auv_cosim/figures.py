@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrate.plots import draw_in_parallel, drawn, pyplot, save
+from orchestrate.plots import DIMENSIONLESS, draw_in_parallel, drawn, fixed_layout, pyplot, save
 
 #: Outputs an AUV run must have for the paper's four figures.
 AUV_VARIABLES = ("x", "y", "z", "psi", "v", "w", "q", "r", "e_v", "e_h", "theta_e", "psi_e",
@@ -44,16 +44,20 @@ def path_figure(run, target):
     x, y, z = run["x"], run["y"], run["z"]
     x_p, y_p, z_p = path_point(run)
     figure = plt.figure(figsize=(13, 4.5))
-    axes = figure.add_subplot(1, 3, 1, projection="3d")
+    # a fixed grid, the 3D panel the wider (its cube is drawn inside its box)
+    grid = figure.add_gridspec(1, 3, width_ratios=(1.1, 1, 1), left=0.0, right=0.985, bottom=0.12,
+                               top=0.92, wspace=0.3)
+    axes = figure.add_subplot(grid[0, 0], projection="3d")
     axes.plot(*drawn(x_p, y_p, z_p), "k--", linewidth=1, label="reference path")
     axes.plot(*drawn(x, y, z), "b", linewidth=1.2, label="AUV")
     axes.invert_zaxis()  # z is positive down
     axes.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", title="3D path")
+    axes.xaxis.labelpad = axes.yaxis.labelpad = 7  # clear of the tick labels at the cube's corner
     axes.legend(loc="upper left", fontsize=8)
     for position, (a, b, a_p, b_p, labels, title) in enumerate((
             (x, y, x_p, y_p, ("x [m]", "y [m]"), "horizontal projection"),
             (x, z, x_p, z_p, ("x [m]", "z [m]"), "vertical projection")), start=2):
-        axes = figure.add_subplot(1, 3, position)
+        axes = figure.add_subplot(grid[0, position - 1])
         axes.plot(*drawn(a_p, b_p), "k--", linewidth=1, label="reference path")
         axes.plot(*drawn(a, b), "b", linewidth=1.2, label="AUV")
         axes.set(xlabel=labels[0], ylabel=labels[1], title=title)
@@ -81,6 +85,7 @@ def errors_velocities_figure(run, target):
     axes[0, 1].set_title("velocities")
     for column in range(2):
         axes[3, column].set_xlabel("t [s]")
+    fixed_layout(figure, left=0.85, right=0.2, top=0.35, wgap=0.95, hgap=0.2)
     return save(figure, target)
 
 
@@ -93,6 +98,7 @@ def torques_figure(run, target):
         axes[row].grid(True, alpha=0.3)
     axes[0].set_title("control torques")
     axes[1].set_xlabel("t [s]")
+    fixed_layout(figure, left=0.85, right=0.2, top=0.35, hgap=0.2)
     return save(figure, target)
 
 
@@ -112,6 +118,7 @@ def disturbances_figure(run, target):
                                         if run.controller_model.estimates else
                                         f" ({run.controller_model.name} declares no estimate)"))
     axes[1].set_xlabel("t [s]")
+    fixed_layout(figure, left=0.85, right=0.2, top=0.35, hgap=0.2)
     return save(figure, target)
 
 
@@ -143,6 +150,7 @@ def controller_comparison(runs, target, steady_from=None):
         panel.grid(True, alpha=0.3)
         panel.legend(fontsize=7)
         panel.set_xlabel("t [s]")
+    fixed_layout(figure, left=0.85, right=0.2, top=0.2, wgap=0.95, hgap=0.6)
     return save(figure, target)
 
 
@@ -174,6 +182,7 @@ def actuator_figure(runs, limit, target, until=None):
         axes[0, column].set_title(f"{label}: commanded and applied (limit +/- {limit:g} N m)", fontsize=10)
         for panel in axes[:, column]:
             panel.grid(True, alpha=0.3)
+    fixed_layout(figure, left=0.9, right=0.2, top=0.35, wgap=1.0, hgap=0.2)
     return save(figure, target)
 
 
@@ -196,8 +205,9 @@ def noise_study_figure(summaries, no_noise, paper_slot, target):
         panel.axvline(paper_slot, color="0.4", linestyle=":", linewidth=0.9, label=f"spec's hold, {paper_slot:g} s")
         panel.set_xscale("log")
         panel.set_xlabel("noise hold time (slot) [s]")
-        panel.set_ylabel(f"total variation of {torque}: SP / backstepping")
+        panel.set_ylabel(f"total variation of {torque}, SP / backstepping [{DIMENSIONLESS}]")
         panel.set_title(f"{torque}: above 1 the SP torque is the rougher one", fontsize=10)
         panel.grid(True, alpha=0.3, which="both")
         panel.legend(fontsize=7)
+    fixed_layout(figure, left=0.85, right=0.2, top=0.35, wgap=0.95)
     return save(figure, target)

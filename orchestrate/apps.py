@@ -56,6 +56,12 @@ class Application:
         """The names ``metrics`` gives (a study's ``metrics`` list chooses among them)."""
         return []
 
+    def metric_units(self):
+        """{name: unit} of the metrics ``metrics`` gives, as FMI writes units ("m", "N.m",
+        "1" or "" for a dimensionless one); the sweep keeps them in its table and its
+        figures label their axes with them."""
+        return {}
+
     def fit_metric_options(self, options, given, stop_time, where):
         """Make ``options`` (the defaults, with the study's values for the keys in ``given``)
         fit runs that stop at ``stop_time``: refuse a given value that cannot work, change a

@@ -247,3 +247,175 @@ def test_the_time_plot_has_no_overlapping_labels_and_the_variables_units(recorde
     assert_laid_out(recorded, figure)
     assert [axes.get_ylabel() for axes in figure.axes] == ["plant.x [m]", "controller.tau_q [N.m]",
                                                            "controller.e_h [m]"]
+
+
+# ------------------------------------------------------------------------------ the sweep figures
+K1, K2 = "controller.k1", "controller.k2"
+SWEEP_UNITS = {K1: "rad/m", K2: "rad/m", "rms_e_v": "m", "settling_time": "s", "total_variation_tau_q": "N.m",
+               "converged": "1"}
+GRID_STUDY = {"parameters": {K1: {}, K2: {}}, "sampling": {"method": "grid"}}
+
+
+def write_table(path, rows, units=SWEEP_UNITS):
+    """A runs.parquet as the runner writes it: its rows, each metric and parameter column
+    with its unit in the field metadata (orchestrate.sweep.units)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    from orchestrate.sweep.units import unit_metadata
+    types = {"status": pa.string(), "time_reached": pa.float64(), "run_index": pa.int64(), "converged": pa.bool_()}
+    fields = [pa.field(name, types.get(name, pa.float64()), metadata=unit_metadata(units.get(name)))
+              for name in rows[0]]
+    pq.write_table(pa.Table.from_pylist(rows, schema=pa.schema(fields)), path)
+    return path
+
+
+def grid_rows(k1s=(0.0375, 0.075, 0.15, 0.3), k2s=(0.02, 0.04, 0.08), constant=None):
+    """A k1 x k2 grid's rows: most finished, two never settled, one diverged, one left the
+    region, one failed; ``total_variation_tau_q`` the same in every run if ``constant``."""
+    rows = []
+    unfinished = {(0.3, 0.08): ("diverged", 0.53), (0.3, 0.02): ("left_region", 2.2), (0.15, 0.08): ("failed", None)}
+    for index, (k1, k2) in enumerate((k1, k2) for k2 in k2s for k1 in k1s):
+        status, reached = unfinished.get((k1, k2), ("ok", 600.0))
+        finished = status == "ok"
+        settled = finished and (k1, k2) not in ((0.0375, 0.02), (0.0375, 0.04))
+        rows.append({"run_index": index, K1: k1, K2: k2, "status": status, "time_reached": reached,
+                     "rms_e_v": 0.01 * k1 / k2 if finished else None,
+                     "settling_time": 100.0 + 200 * k2 if settled else None,
+                     "total_variation_tau_q": (constant if constant is not None else 50 + 100 * k1) if finished else None,
+                     "converged": settled if finished else None})
+    return rows
+
+
+def test_the_sweep_heat_maps_and_histograms_have_no_overlapping_labels_and_the_units(recorded, tmp_path):
+    results = write_table(tmp_path / "runs.parquet", grid_rows())
+    written = sweep_plots.summary_plots(results, GRID_STUDY, tmp_path, "k1_k2_grid on auv_sp_native")
+    assert {path.name for path in written} == {"histograms.png", "heatmap_rms_e_v.png", "heatmap_settling_time.png",
+                                               "heatmap_total_variation_tau_q.png", "heatmap_converged.png"}
+    assert len(recorded.texts) == 5
+    for figure in recorded.texts:
+        assert_laid_out(recorded, figure)
+    histogram = next(figure for figure in recorded.texts if len(figure.axes) > 2)
+    assert [axes.get_xlabel() for axes in histogram.axes if axes.get_visible()] == \
+        ["rms_e_v [m]", "settling_time [s]", "total_variation_tau_q [N.m]", "converged [-]"]
+    maps = {figure.axes[0].get_title(): figure for figure in recorded.texts if figure is not histogram}
+    assert maps["rms_e_v"].axes[0].get_xlabel() == "controller.k1 [rad/m]"
+    assert maps["rms_e_v"].axes[0].get_ylabel() == "controller.k2 [rad/m]"
+    assert maps["settling_time"].axes[1].get_ylabel() == "settling_time [s]"  # the colour bar
+
+
+def test_a_large_grid_and_a_long_title_still_fit(recorded, tmp_path):
+    """12 x 12 cells (no values written in them), parameters of many digits, every kind of
+    marking, a long study name: the texts stay apart and on the canvas."""
+    k1s = tuple(0.0123456 * 1.3 ** k for k in range(12))
+    k2s = tuple(1.5e-05 * 2 ** k for k in range(12))
+    rows = [{**row, K1: k1s[k % 12], K2: k2s[k // 12]} for k, row in
+            enumerate(grid_rows(k1s=k1s, k2s=k2s))]
+    for k, status in ((5, "diverged"), (17, "left_region"), (40, "failed"), (99, "no value"), (120, "not run")):
+        if status == "no value":
+            rows[k]["settling_time"] = None
+        else:
+            rows[k] = {**rows[k], "status": status, "rms_e_v": None, "settling_time": None,
+                       "total_variation_tau_q": None, "converged": None}
+    rows = [row for row in rows if row["status"] != "not run"]
+    results = write_table(tmp_path / "runs.parquet", rows)
+    sweep_plots.summary_plots(results, GRID_STUDY, tmp_path,
+                              "a study of the guidance gains over a wide grid on auv_backstepping_fmi3")
+    settling = next(figure for figure in recorded.texts if figure.axes[0].get_title() == "settling_time")
+    assert len(settling.legends[0].get_texts()) == 5
+    for figure in recorded.texts:
+        assert_laid_out(recorded, figure)
+
+
+def test_a_metric_no_finished_run_has_gets_no_panel_and_no_map_but_a_note(recorded, tmp_path, capsys):
+    rows = [{**row, "settling_time": None} for row in grid_rows()]
+    rows[0]["rms_e_v"] = float("nan")  # NaN is no value either
+    results = write_table(tmp_path / "runs.parquet", rows)
+    written = sweep_plots.summary_plots(results, GRID_STUDY, tmp_path, "k1_k2_grid")
+    assert "heatmap_settling_time.png" not in {path.name for path in written}
+    assert "heatmap_settling_time.png not drawn: no finished run has a value of settling_time" in capsys.readouterr().err
+    histogram = next(figure for figure in recorded.texts if len(figure.axes) > 2)
+    labels = [axes.get_xlabel() for axes in histogram.axes if axes.get_visible()]
+    assert labels == ["rms_e_v [m]", "total_variation_tau_q [N.m]", "converged [-]"]
+    assert not [axes for axes in histogram.axes if axes.get_visible() and not axes.patches]  # no empty panel
+    assert any("no finished run has a value of settling_time" in text.get_text() for text in histogram.texts)
+    rms = histogram.axes[0]
+    finished = sum(1 for row in rows if row["status"] == "ok")
+    assert sum(patch.get_height() for patch in rms.patches) == finished - 1
+    assert rms.get_title() == f"1 of {finished} runs without a value"
+    assert_laid_out(recorded, histogram)
+
+
+def test_a_constant_metric_gets_a_colour_bar_of_its_one_value(recorded, tmp_path):
+    results = write_table(tmp_path / "runs.parquet", grid_rows(constant=42.5))
+    sweep_plots.summary_plots(results, GRID_STUDY, tmp_path, "k1_k2_grid")
+    [figure] = [figure for figure in recorded.texts if figure.axes[0].get_title().startswith("total_variation_tau_q")]
+    axis, bar = figure.axes
+    assert axis.get_title() == "total_variation_tau_q: the same in every finished run"
+    assert list(bar.get_yticks()) == [42.5] and [t.get_text() for t in bar.get_yticklabels()] == ["42.5"]
+    low, high = axis.images[0].norm.vmin, axis.images[0].norm.vmax
+    assert low < 42.5 < high and high - low == pytest.approx(0.85)  # a finite scale around the value
+    assert_laid_out(recorded, figure)
+    histogram = next(figure for figure in recorded.texts if len(figure.axes) > 2)
+    constant = histogram.axes[2]
+    assert [t.get_text() for t in constant.get_xticklabels()] == ["42.5"]
+    assert [patch.get_height() for patch in constant.patches] == [9]  # one bar of every finished run
+
+
+def test_each_cell_without_a_value_has_its_marking_in_the_legend(recorded, tmp_path):
+    """Finished without a value (never settled), diverged, left the region, failed, and a
+    point of the grid that has no run (a sweep cut short)."""
+    rows = [row for row in grid_rows() if (row[K1], row[K2]) != (0.075, 0.08)]
+    table = write_table(tmp_path / "runs.parquet", rows)
+    sweep_plots.summary_plots(table, GRID_STUDY, tmp_path, "k1_k2_grid")
+    [figure] = [figure for figure in recorded.texts if figure.axes[0].get_title() == "settling_time"]
+    axis = figure.axes[0]
+    legend = [text.get_text() for text in figure.legends[0].get_texts()]
+    assert legend == ["left the model's region", "diverged", "failed", "finished, no value", "not run"]
+    marked = {(round(p.get_x() + 0.5), round(p.get_y() + 0.5)): p.get_label() for p in axis.patches}
+    assert marked == {(0, 0): "no_value", (0, 1): "no_value", (3, 0): "left_region", (3, 2): "diverged",
+                      (2, 2): "failed", (1, 2): "not_run"}
+    assert_laid_out(recorded, figure)
+
+
+def test_a_real_sweep_keeps_the_units_in_its_table_and_labels_its_figures_with_them(
+        recorded, native_ssps, tmp_path, capsys):
+    """A 2 x 2 grid of the SP controller's gains, 4 s each: the parameters' units from the
+    FMU, the metrics' from the AUV application; settling_time has no value in 4 s, so its
+    map is not drawn."""
+    import pyarrow.parquet as pq
+    from orchestrate.sweep import run_sweep
+    from orchestrate.sweep.units import column_units
+    study = tmp_path / "gains.toml"
+    study.write_text('stop_time = 4.0\nstep_size = 0.01\nmetrics = ["rms_e_v", "settling_time", "converged"]\n'
+                     '[sampling]\nmethod = "grid"\n[parameters]\n'
+                     '"controller.k1" = { values = [0.075, 0.15], unit = "rad/m" }\n'
+                     '"controller.k2" = { values = [0.04, 0.08], unit = "rad/m" }\n')
+    results = run_sweep(native_ssps["auv_sp_native"], study, workers=1, output=tmp_path / "sweep",
+                        show_progress=False)
+    assert column_units(pq.read_schema(results)) == {K1: "rad/m", K2: "rad/m", "rms_e_v": "m",
+                                                     "settling_time": "s", "converged": "1"}
+    assert sorted(path.name for path in (tmp_path / "sweep").glob("*.png")) == \
+        ["heatmap_converged.png", "heatmap_rms_e_v.png", "histograms.png"]
+    assert "heatmap_settling_time.png not drawn" in capsys.readouterr().err
+    maps = {figure.axes[0].get_title(): figure for figure in recorded.texts if len(figure.axes) == 2}
+    assert maps["rms_e_v"].axes[0].get_xlabel() == "controller.k1 [rad/m]"
+    assert maps["rms_e_v"].axes[1].get_ylabel() == "rms_e_v [m]"
+    for figure in recorded.texts:
+        assert_laid_out(recorded, figure)
+
+
+def test_every_auv_metric_declares_its_unit_the_fmus_unit_where_it_is_a_signals(auv_runs):
+    """The application's units, against the controller FMU's modelDescription (a run's
+    Result.units): an RMS or maximum of an error, a total variation of a torque, keep the
+    signal's unit; an integral of it over time multiplies it by s."""
+    from auv_cosim.app import APPLICATION
+    from auv_cosim.metrics import metric_names
+    units = APPLICATION.metric_units()
+    assert set(units) == set(metric_names())
+    signal_unit = auv_runs["SP", None].result.units
+    for error in ("e_v", "e_h"):
+        assert units[f"rms_{error}"] == units[f"max_{error}"] == signal_unit[f"controller.{error}"] == "m"
+        assert units[f"iae_{error}"] == f"{signal_unit[f'controller.{error}']}.s"
+    for torque in ("tau_q", "tau_r"):
+        assert units[f"total_variation_{torque}"] == signal_unit[f"controller.{torque}"] == "N.m"
+    assert units["settling_time"] == "s" and units["converged"] == "1"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
 
-from orchestrate.sweep.plots import UNFINISHED_STYLE, grid_cells, heat_map, heat_maps
+from orchestrate.sweep.plots import EMPTY_CELL_STYLE, UNFINISHED_STYLE, grid_cells, heat_map, heat_maps
 
 NAMES = ["controller.k1", "controller.k2"]
 #: (k1, k2, status, time reached, settling time), in no particular order.
@@ -46,17 +46,18 @@ def test_the_map_draws_values_where_runs_finished_and_outcomes_where_they_did_no
     assert image[0, 0] == 108.76
     assert np.isnan(image.filled(np.nan)[1, 0])  # ok but not settled: no colour, the word
     cells = {(round(p.get_x() + 0.5), round(p.get_y() + 0.5)): p for p in axis.patches}
-    expected = {(1, 0): "left_region", (2, 0): "diverged", (1, 1): "failed", (2, 1): "left_region"}
-    assert set(cells) == set(expected)  # none over a finished run
+    expected = {(1, 0): "left_region", (2, 0): "diverged", (1, 1): "failed", (2, 1): "left_region",
+                (0, 1): "no_value"}
+    assert set(cells) == set(expected)  # none over a finished run with a value
     for (j, i), status in expected.items():
-        colour, hatch, _ = UNFINISHED_STYLE[status]
+        colour, hatch, _ = {**UNFINISHED_STYLE, **EMPTY_CELL_STYLE}[status]
         assert cells[(j, i)].get_facecolor() == pytest.approx(to_rgba(colour))
         assert (cells[(j, i)].get_hatch() or "") == hatch
     texts = {text.get_text() for text in axis.texts}
     assert {"109", "none", "left region\nt = 2.2 s", "diverged\nt = 0.53 s", "failed",
             "left region\nt = 0.6 s"} <= texts
-    assert [t.get_text() for t in axis.get_legend().get_texts()] == \
-        ["left the model's region", "diverged", "failed"]
+    assert [t.get_text() for t in figure.legends[0].get_texts()] == \
+        ["left the model's region", "diverged", "failed", "finished, no value"]
 
 
 def test_heat_maps_write_one_png_per_metric(table, tmp_path):

@@ -69,6 +69,9 @@ class AuvApplication(Application):
     def metric_names(self):
         return metrics.metric_names()
 
+    def metric_units(self):
+        return dict(metrics.METRIC_UNITS)
+
     def fit_metric_options(self, options, given, stop_time, where):
         notes = []
         if not options["transient"] < stop_time:

@@ -111,6 +111,19 @@ def actuator_metrics(time, command, applied, limit):
             "max_command": largest, "command_to_limit": largest / limit}
 
 
+#: The unit of every metric ``path_following_metrics`` gives, as FMI writes units ("1":
+#: dimensionless; ``converged`` is a yes/no).
+METRIC_UNITS = {
+    **{f"{kind}_{name}": unit for name in ERRORS
+       for kind, unit in (("rms", "m"), ("iae", "m.s"), ("max", "m"), ("settling_time", "s"))},
+    "settling_time": "s",
+    **{f"integral_{name}_squared": "N2.m2.s" for name in TORQUES},
+    **{f"total_variation_{name}": "N.m" for name in TORQUES},
+    **{f"rms_disturbance_estimate_error_{axis}": "N.m" for axis in AXES},
+    "converged": "1",
+}
+
+
 def metric_columns(run):
     """{name: array} of an AuvRun for ``path_following_metrics``: the errors, torques and
     applied disturbances, and the controller's estimates where it declares them."""

@@ -40,6 +40,7 @@ from .. import api, apps
 from ..archives import ExtractionBudget, extract_archive
 from ..errors import OrchestrateError, one_line, require_modules, warn
 from ..fmi.values import checked_value
+from ..fmi.variables import variable_unit
 from ..master.instances import UnpackedFmus
 from ..master.plan import make_plan, split_name
 from ..paths import path_component
@@ -51,6 +52,7 @@ from ..ssp.schema import SSD_NAME
 from .plots import summary_plots
 from .status import REGION_COLUMNS, TERMINATED_COLUMN, region_columns
 from .study import DEFAULT_RUN_LIMIT, metric_option_keys, read_study, run_id, sample_runs, varied_parameters
+from .units import unit_metadata
 
 RUNS_FILE = "runs.parquet"
 #: What a sweep imports beyond the base install (pyproject.toml's extra "sweep"; yaml only
@@ -253,7 +255,8 @@ def prepare(ssp, study):
                   "step_size": float(study["step_size"]), "output_interval": study.get("output_interval"),
                   "application": application.name if application else None,
                   **metric_settings(study, application)}
-    return sample_runs(study, varied), experiment, row_schema(varied, experiment["metrics"]), system_name
+    units = application.metric_units() if application else {}
+    return sample_runs(study, varied), experiment, row_schema(varied, experiment["metrics"], units), system_name
 
 
 def metric_settings(study, application):
@@ -279,17 +282,21 @@ def metric_settings(study, application):
     return {"metrics": metrics, "metric_options": values}
 
 
-def row_schema(varied, metrics):
+def row_schema(varied, metrics, metric_units=None):
+    """The table's columns: the outcome's, each varied parameter's (with its FMU variable's
+    unit) and each metric's (with ``metric_units``' unit, the application's): see units."""
     import pyarrow as pa
     arrow_type = {float: pa.float64(), int: pa.int64(), bool: pa.bool_()}
     fields = [("run_index", pa.int64()), ("run_id", pa.string())]
-    fields += [(p.name, arrow_type[p.value_type]) for p in varied]
+    fields += [pa.field(p.name, arrow_type[p.value_type], metadata=unit_metadata(variable_unit(p.variable)))
+               for p in varied]
     fields += [("status", pa.string()), ("error", pa.string()), ("time_reached", pa.float64()),
                ("wall_time_s", pa.float64()), ("simulate_s", pa.float64())]
     fields += list(zip(REGION_COLUMNS, (pa.string(), pa.float64(), pa.string())))
     fields.append((TERMINATED_COLUMN, pa.string()))
     # a metric is a float, or a bool where its name says it is a yes/no (converged)
-    fields += [(name, pa.bool_() if name == "converged" else pa.float64()) for name in metrics]
+    fields += [pa.field(name, pa.bool_() if name == "converged" else pa.float64(),
+                        metadata=unit_metadata((metric_units or {}).get(name))) for name in metrics]
     return pa.schema(fields)
 
 

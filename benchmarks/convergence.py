@@ -33,7 +33,7 @@ import numpy as np
 from auv_runs import REFERENCE_PLANT_VALUES, REPOSITORY, auv_ssps, cosimulate
 from orchestrate.errors import OrchestrateError
 from orchestrate.numerics import observed_orders
-from orchestrate.plots import fixed_layout, pyplot, save
+from orchestrate.plots import Y_LABEL_ROOM, fixed_layout, pyplot, save
 from auv_cosim.reference import reference_closed_loop
 
 STEP_SIZES = (0.1, 0.05, 0.02, 0.01, 0.005, 0.002, 0.001)
@@ -264,7 +264,7 @@ def plot(study, target):
         axes.grid(True, which="both", alpha=0.3)
     by_step.legend(fontsize=6, ncol=3)
     by_wall.legend(fontsize=7)
-    fixed_layout(figure, left=0.85, right=0.6, top=0.35, wgap=0.95)  # right: the annotations past the last point
+    fixed_layout(figure, right=0.6, top=0.35, wgap=Y_LABEL_ROOM)  # right: the annotations past the last point
     return save(figure, target)
 
 

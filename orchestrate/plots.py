@@ -122,7 +122,12 @@ def axis_label(name, unit):
     return f"{name} [{unit if unit not in (None, '', '1') else DIMENSIONLESS}]"
 
 
-def fixed_layout(figure, left=0.8, right=0.25, bottom=0.55, top=0.4, wgap=0.0, hgap=0.0):
+#: Room left of a panel, inches, for y tick labels of up to seven characters ("-0.0015")
+#: and the y label: a figure's left margin, and the gap between its columns (plus a little).
+Y_LABEL_ROOM = 1.05
+
+
+def fixed_layout(figure, left=Y_LABEL_ROOM, right=0.25, bottom=0.55, top=0.4, wgap=0.0, hgap=0.0):
     """Place the figure's grid of subplots with margins and gaps between panels given in
     inches: room made for the tick labels and axis labels each figure has, fixed rather than
     measured (tight_layout measures every text of the figure before it is drawn, a fifth of
@@ -155,5 +160,5 @@ def time_plot(result, names, target):
         axis.set_ylabel(axis_label(column, result.units.get(column)))
         axis.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("t [s]")
-    fixed_layout(figure, left=0.95, hgap=0.15, top=0.25)
+    fixed_layout(figure, hgap=0.15, top=0.25)
     return save(figure, target)

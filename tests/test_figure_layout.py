@@ -187,12 +187,14 @@ def recorded(monkeypatch):
 
 @pytest.fixture(scope="module")
 def auv_runs(native_ssps):
-    """A minute of each controller on the paper's scenario, and of each with the
-    ``saturated`` actuators (the native systems, through the public API)."""
+    """Each controller's default run (600 s of the paper's scenario: the README shows the SP
+    one's path), and a minute of each with the ``saturated`` actuators (the native systems,
+    through the public API)."""
     runs = {}
     for controller, ssp in (("SP", "auv_sp_native"), ("backstepping", "auv_backstepping_native")):
         for parameter_set in (None, "saturated"):
-            run = orchestrate.run(native_ssps[ssp], stop_time=60.0, parameter_set=parameter_set)
+            run = orchestrate.run(native_ssps[ssp], parameter_set=parameter_set,
+                                  stop_time=None if parameter_set is None else 60.0)
             assert run.ok, run.error
             runs[controller, parameter_set] = AuvRun.of(run.result)
     return runs
@@ -203,19 +205,21 @@ def drawn_figures(recorded):
 
 
 # ------------------------------------------------------------------------------ the AUV figures
+@pytest.mark.parametrize("case", [("SP", None), ("backstepping", None), ("SP", "saturated")],
+                         ids=["SP", "backstepping", "SP-saturated"])
 @pytest.mark.parametrize("name", figures.AUV_FIGURES)
 def test_the_paper_figures_of_a_run_have_no_overlapping_labels_and_units_on_every_axis(
-        recorded, auv_runs, tmp_path, name):
+        recorded, auv_runs, tmp_path, name, case):
     drawings = dict(zip(figures.AUV_FIGURES, (figures.path_figure, figures.errors_velocities_figure,
                                               figures.torques_figure, figures.disturbances_figure)))
-    drawings[name](auv_runs["SP", None], tmp_path / name)
+    drawings[name](auv_runs[case], tmp_path / name)
     [figure] = drawn_figures(recorded)
     assert_laid_out(recorded, figure)
 
 
 def test_the_controller_comparison_has_no_overlapping_labels(recorded, auv_runs, tmp_path):
     figures.controller_comparison({"SP": auv_runs["SP", None], "backstepping": auv_runs["backstepping", None]},
-                                  tmp_path / "comparison.png", steady_from=30.0)
+                                  tmp_path / "comparison.png", steady_from=200.0)
     [figure] = drawn_figures(recorded)
     assert_laid_out(recorded, figure)
 

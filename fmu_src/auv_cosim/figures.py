@@ -7,13 +7,15 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrate.plots import DIMENSIONLESS, draw_in_parallel, drawn, fixed_layout, pyplot, save
+from orchestrate.plots import DIMENSIONLESS, Y_LABEL_ROOM, draw_in_parallel, drawn, fixed_layout, pyplot, save
 
 #: Outputs an AUV run must have for the paper's four figures.
 AUV_VARIABLES = ("x", "y", "z", "psi", "v", "w", "q", "r", "e_v", "e_h", "theta_e", "psi_e",
                  "tau_q", "tau_r", "d_q", "d_r")
 AXES = ("q", "r")
 AUV_FIGURES = ("path.png", "errors_velocities.png", "torques.png", "disturbances.png")
+#: The gap between two columns of panels, inches: the right one's y tick labels and y label.
+COLUMN_GAP = Y_LABEL_ROOM + 0.1
 
 
 def path_point(run):
@@ -85,7 +87,7 @@ def errors_velocities_figure(run, target):
     axes[0, 1].set_title("velocities")
     for column in range(2):
         axes[3, column].set_xlabel("t [s]")
-    fixed_layout(figure, left=0.85, right=0.2, top=0.35, wgap=0.95, hgap=0.2)
+    fixed_layout(figure, right=0.2, top=0.35, wgap=COLUMN_GAP, hgap=0.2)
     return save(figure, target)
 
 
@@ -98,7 +100,7 @@ def torques_figure(run, target):
         axes[row].grid(True, alpha=0.3)
     axes[0].set_title("control torques")
     axes[1].set_xlabel("t [s]")
-    fixed_layout(figure, left=0.85, right=0.2, top=0.35, hgap=0.2)
+    fixed_layout(figure, right=0.2, top=0.35, hgap=0.2)
     return save(figure, target)
 
 
@@ -118,7 +120,7 @@ def disturbances_figure(run, target):
                                         if run.controller_model.estimates else
                                         f" ({run.controller_model.name} declares no estimate)"))
     axes[1].set_xlabel("t [s]")
-    fixed_layout(figure, left=0.85, right=0.2, top=0.35, hgap=0.2)
+    fixed_layout(figure, right=0.2, top=0.35, hgap=0.2)
     return save(figure, target)
 
 
@@ -150,7 +152,7 @@ def controller_comparison(runs, target, steady_from=None):
         panel.grid(True, alpha=0.3)
         panel.legend(fontsize=7)
         panel.set_xlabel("t [s]")
-    fixed_layout(figure, left=0.85, right=0.2, top=0.2, wgap=0.95, hgap=0.6)
+    fixed_layout(figure, right=0.2, top=0.2, wgap=COLUMN_GAP, hgap=0.6)
     return save(figure, target)
 
 
@@ -182,7 +184,7 @@ def actuator_figure(runs, limit, target, until=None):
         axes[0, column].set_title(f"{label}: commanded and applied (limit +/- {limit:g} N m)", fontsize=10)
         for panel in axes[:, column]:
             panel.grid(True, alpha=0.3)
-    fixed_layout(figure, left=0.9, right=0.2, top=0.35, wgap=1.0, hgap=0.2)
+    fixed_layout(figure, right=0.2, top=0.35, wgap=COLUMN_GAP, hgap=0.2)
     return save(figure, target)
 
 
@@ -209,5 +211,5 @@ def noise_study_figure(summaries, no_noise, paper_slot, target):
         panel.set_title(f"{torque}: above 1 the SP torque is the rougher one", fontsize=10)
         panel.grid(True, alpha=0.3, which="both")
         panel.legend(fontsize=7)
-    fixed_layout(figure, left=0.85, right=0.2, top=0.35, wgap=0.95)
+    fixed_layout(figure, right=0.2, top=0.35, wgap=COLUMN_GAP)
     return save(figure, target)

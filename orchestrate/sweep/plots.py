@@ -6,7 +6,7 @@ import textwrap
 import numpy as np
 
 from ..errors import warn
-from ..plots import axis_label, fixed_layout, pyplot, save
+from ..plots import Y_LABEL_ROOM, axis_label, fixed_layout, pyplot, save
 from .status import OUTCOME_COLUMNS, status_counts
 from .units import column_units
 
@@ -224,5 +224,6 @@ def heat_map(table, names, name, units=None):
         axis.set_title(name)
     if not len(values):
         bar.set_visible(False)
-    fixed_layout(figure, left=1.0, right=0.95, bottom=1.05 + (0.4 if shown else 0.0), top=0.4, wgap=0.15)
+    # the colour bar's tick labels and label take the room of a y axis's, right of it
+    fixed_layout(figure, right=Y_LABEL_ROOM, bottom=1.05 + (0.4 if shown else 0.0), top=0.4, wgap=0.15)
     return figure

@@ -18,7 +18,6 @@ them (a tick label thousands of pixels off the canvas)."""
 import math
 import os
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest

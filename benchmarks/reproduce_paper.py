@@ -184,13 +184,10 @@ def run_report(stop_time, step_size, transient, output, fmu_dir=None, workers=No
                                 "rates": (study_files["rates"], list(CONTROLLERS)),
                                 "k1_k2": (study_files["k1_k2"], ["auv_sp"])}, scratch / "sweeps", workers, log)
         figures_dir.mkdir(parents=True, exist_ok=True)
-        rate_maps = {}
-        for system in CONTROLLERS:
-            target = figures_dir / f"actuator_rates_{CONTROLLERS[system][1]}.png"
-            shutil.copyfile(scratch / "sweeps" / f"rates_{system}" / "heatmap_settling_time.png", target)
-            rate_maps[system] = target
-        k1_k2_map = output / "sweep_k1_k2_settling_time.png"
-        shutil.copyfile(scratch / "sweeps" / "k1_k2_auv_sp" / "heatmap_settling_time.png", k1_k2_map)
+        rate_maps = {system: settling_map(scratch / "sweeps" / f"rates_{system}",
+                                          figures_dir / f"actuator_rates_{CONTROLLERS[system][1]}.png")
+                     for system in CONTROLLERS}
+        k1_k2_map = settling_map(scratch / "sweeps" / "k1_k2_auv_sp", output / "sweep_k1_k2_settling_time.png")
 
     measured = assemble(runs, swept, transient)
     written = []
@@ -212,8 +209,25 @@ def run_report(stop_time, step_size, transient, output, fmu_dir=None, workers=No
     report.write_text(markdown(measured, runs, output, stop_time, step_size, transient,
                                {"comparison": comparison, "noise": noise_figure, "actuators": actuators,
                                 "rates": rate_maps, "k1_k2": k1_k2_map}))
-    return [report, figures_dir / "measurements.json", comparison, noise_figure, actuators, k1_k2_map,
-            *rate_maps.values(), *written]
+    maps = [path for path in (k1_k2_map, *rate_maps.values()) if path is not None]
+    return [report, figures_dir / "measurements.json", comparison, noise_figure, actuators, *maps, *written]
+
+
+def settling_map(sweep_folder, target):
+    """The sweep's settling-time heat map copied to ``target``; None where the sweep drew
+    none (no run of its grid settled within the stop time: a map would be an empty panel)."""
+    drawn = sweep_folder / "heatmap_settling_time.png"
+    if not drawn.exists():
+        return None
+    shutil.copyfile(drawn, target)
+    return target
+
+
+def figure_line(alt, path):
+    """A figure of the report, or the sentence that says why it is not there."""
+    if path is None:
+        return f"*{alt}: no map, since no run of the grid settled within its stop time.*"
+    return f"![{alt}]({path})"
 
 
 def assemble(runs, swept, transient):
@@ -313,9 +327,9 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
         "",
     ]
     lines += noise_section(measured, relative(figures["noise"]))
-    lines += region_section(measured, runs, relative(figures["k1_k2"]))
+    lines += region_section(measured, runs, figures["k1_k2"] and relative(figures["k1_k2"]))
     lines += actuator_section(measured, runs, relative(figures["actuators"]),
-                              {s: relative(p) for s, p in figures["rates"].items()})
+                              {s: p and relative(p) for s, p in figures["rates"].items()})
     lines += [
         "## Scenario",
         "",
@@ -442,7 +456,7 @@ def region_section(measured, runs, figure):
         + ", ".join(f"({k:g} rad/m, {t:g} s)" for k, t in grid["left_region"][:8])
         + (" ..." if len(grid["left_region"]) > 8 else "") + ".",
         "",
-        f"![k1 x k2: settling time, and how each run that did not finish ended]({figure})",
+        figure_line("k1 x k2: settling time, and how each run that did not finish ended", figure),
         "",
         f"At k1 = {k1:g} rad/m (twice the paper's) the run {how_it_ended(steep)}; with the bound relaxed to "
         f"min_cos_theta = {RELAXED_BOUND:g} (the plant's singularity bound) it {how_it_ended(relaxed)}, "
@@ -520,7 +534,7 @@ def actuator_section(measured, runs, figure, rate_maps):
         "",
     ]
     for system, path in rate_maps.items():
-        lines += [f"![{CONTROLLERS[system][0]}: settling time over the rate limits]({path})", ""]
+        lines += [figure_line(f"{CONTROLLERS[system][0]}: settling time over the rate limits", path), ""]
     return lines
 
 

@@ -106,9 +106,16 @@ def test_paper_report_runs_end_to_end_with_its_claims_studies_and_actuator_secti
     assert "(0.6 rad/m, 0.55 s)" in text
     # the actuator section: each controller with each limit, the windup figure
     assert text.count("| both: the `saturated` set |") == 2
-    for figure in ("noise_study", "actuators", "actuator_rates_sp", "actuator_rates_backstepping", "comparison"):
+    for figure in ("noise_study", "actuators", "comparison"):
         assert is_png(output / "reproduction" / f"{figure}.png") and f"reproduction/{figure}.png" in text
-    assert is_png(output / "sweep_k1_k2_settling_time.png") and "(sweep_k1_k2_settling_time.png)" in text
+    # no run of the 5 s grids settles: their settling-time maps would be empty panels, so the
+    # report says there is none where each would be
+    for alt, figure in (("k1 x k2", output / "sweep_k1_k2_settling_time.png"),
+                        ("SP", output / "reproduction" / "actuator_rates_sp.png"),
+                        ("backstepping", output / "reproduction" / "actuator_rates_backstepping.png")):
+        assert not figure.exists() and figure.name not in text
+        assert any(line.startswith(f"*{alt}") and line.endswith("no map, since no run of the grid settled "
+                                                                "within its stop time.*") for line in lines)
     for folder in ("sp", "backstepping"):
         for figure in ("path", "errors_velocities", "torques", "disturbances"):
             path = output / "reproduction" / folder / f"{figure}.png"

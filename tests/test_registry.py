@@ -3,6 +3,7 @@ Python FMU, an AUV system with the plant, a closed-loop run with the paper's fig
 the summary, the sweep's metrics, and a native build that says the model has no C twin."""
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -10,9 +11,9 @@ import pytest
 
 from auv_cosim import registry
 from auv_cosim.app import APPLICATION
-from auv_cosim.build import build_model_fmu
+from auv_cosim.build import build_model_fmu, model_fmu_is_up_to_date
 from auv_cosim.native_build import build_native_ssps, native_models
-from auv_cosim.systems import write_auv_ssp
+from auv_cosim.systems import build_auv_ssps, write_auv_ssp
 from conftest import TESTS
 from orchestrate import api
 from orchestrate.cli import main
@@ -70,3 +71,19 @@ def test_a_controller_without_a_c_twin_is_built_as_a_python_fmu_and_said_so(toy,
                      "auv_toy.ssp"]
     # no native system can be made of it: none is written
     assert build_native_ssps(fmu_dir=tmp_path / "build" / "fmu", ssp_dir=tmp_path / "ssp") == {}
+
+
+def test_a_python_fmu_older_than_its_sources_is_built_again_before_a_run(tmp_path):
+    """A checkout changed by a pull kept running its old FMUs: build_auv_ssps built only
+    the missing ones (an old plant then lacked the parameters of a newer set)."""
+    fmu_dir, ssp_dir = tmp_path / "fmu", tmp_path / "ssp"
+    build_auv_ssps(["auv_sp"], fmu_dir=fmu_dir, ssp_dir=ssp_dir)
+    plant = fmu_dir / "AuvPlant.fmu"
+    built = plant.stat().st_mtime_ns
+    build_auv_ssps(["auv_sp"], fmu_dir=fmu_dir, ssp_dir=ssp_dir)
+    assert plant.stat().st_mtime_ns == built  # up to date: not built again
+    os.utime(plant, (0, 0))  # older than the core it carries, as after a pull
+    build_auv_ssps(["auv_sp"], fmu_dir=fmu_dir, ssp_dir=ssp_dir)
+    assert plant.stat().st_mtime > 0
+    assert model_fmu_is_up_to_date(registry.MODELS["AuvPlant"], fmu_dir)
+    assert (ssp_dir / "auv_sp.ssp").stat().st_mtime >= plant.stat().st_mtime  # the archive follows

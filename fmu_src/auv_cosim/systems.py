@@ -15,7 +15,7 @@ from orchestrate.ssp import writer
 from orchestrate.ssp.writer import SystemDescription, read_interface, write_ssp
 
 from . import registry
-from .build import build_python_fmus
+from .build import build_python_fmus, model_fmu_is_up_to_date
 
 #: What the archives are written from, besides the FMUs: a newer one means rewrite.
 DESCRIPTION_SOURCES = (Path(auv_systems.__file__), Path(auv_core.parameters.__file__),
@@ -73,9 +73,9 @@ def write_auv_ssp(name, fmus, target):
 
 def build_auv_ssps(names=None, rebuild=False, fmu_dir=None, ssp_dir=None):
     """Write <ssp_dir>/<name>.ssp for the AUV systems ``names`` (default: all), building
-    first the Python FMUs they need (all of them if ``rebuild``, else the missing ones); an
-    archive is written again when missing, older than its sources, or on ``rebuild``.
-    {name: path}"""
+    first the Python FMUs they need (all of them if ``rebuild``, else those missing or older
+    than their sources); an archive is written again when missing, older than its sources,
+    or on ``rebuild``. {name: path}"""
     fmu_dir, ssp_dir = Path(fmu_dir or paths.fmu_dir()), Path(ssp_dir or paths.ssp_dir())
     known = registry.systems()
     names = list(known) if names is None else list(names)
@@ -83,7 +83,8 @@ def build_auv_ssps(names=None, rebuild=False, fmu_dir=None, ssp_dir=None):
     if unknown:
         raise OrchestrateError(f"no AUV system named {', '.join(unknown)} (known: {', '.join(known)})")
     needed = list(dict.fromkeys(model for name in names for model in needed_models(name)))
-    missing = needed if rebuild else [m for m in needed if not (fmu_dir / f"{m}.fmu").is_file()]
+    missing = needed if rebuild else [m for m in needed
+                                      if not model_fmu_is_up_to_date(registry.MODELS[m], fmu_dir)]
     if missing:
         build_python_fmus(fmu_dir, names=missing)
     fmus = {model: fmu_dir / f"{model}.fmu" for model in needed}

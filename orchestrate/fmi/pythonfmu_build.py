@@ -41,6 +41,26 @@ def importable(paths):
             sys.path.remove(path)
 
 
+def carried_sources(script, project_files=()):
+    """Every file a Python FMU of ``script`` is built from: the script, the glue and
+    ``project_files`` (folders walked; compiled bytecode left out)."""
+    files = []
+    for path in (Path(script), *GLUE_FILES, *(Path(p) for p in project_files)):
+        files += sorted(f for f in path.rglob("*") if f.is_file() and "__pycache__" not in f.parts) \
+            if path.is_dir() else [path]
+    return files
+
+
+def is_up_to_date(fmu, script, project_files=()):
+    """Whether ``fmu`` exists and is newer than every file it is built from (a checkout
+    changed by a pull, or an edit, builds its FMUs again rather than run the old ones)."""
+    fmu = Path(fmu)
+    if not fmu.is_file():
+        return False
+    built = fmu.stat().st_mtime
+    return all(source.stat().st_mtime <= built for source in carried_sources(script, project_files))
+
+
 def build_python_fmu(script, dest_dir, project_files=(), capabilities=TABLE_SLAVE_CAPABILITIES):
     """Write ``dest_dir``/<model identifier>.fmu from ``script``; returns its path.
 

@@ -45,7 +45,7 @@ class BacksteppingController(PathFollowingController):
         self._estimates = (0.0, 0.0)
 
     def apply_law(self, point, errors, q_initial, r_initial):
-        torques = backstepping_torques(self, self.theta, self.u, self.v, self.w, self.q, self.r,
+        torques = backstepping_torques(self, self._kinetics, self.theta, self.u, self.v, self.w, self.q, self.r,
                                        errors, point, *self._estimates)
         self.tau_q, self.tau_r = torques.tau_q, torques.tau_r
         self.d_q_estimate, self.d_r_estimate = self._estimates

@@ -38,11 +38,12 @@ class SpController(PathFollowingController):
         self._xi_q = self._xi_r = 0.0
 
     def compute_calculated_parameters(self):
+        super().compute_calculated_parameters()
         self.k8 = pitch_cross_gain(self.m11, self.m33, self.m55, self.surge_speed)
         self.k10 = yaw_cross_gain(self.m11, self.m22, self.m66, self.surge_speed)
 
     def apply_law(self, point, errors, q_initial, r_initial):
-        torques = sp_torques(self, self.k8, self.k10, self.theta, self.u, self.v, self.w, self.q,
+        torques = sp_torques(self, self._kinetics, self.k8, self.k10, self.theta, self.u, self.v, self.w, self.q,
                              self.r, errors, point, self._xi_q, self._xi_r, q_initial, r_initial)
         self.tau_q, self.tau_r = torques.tau_q, torques.tau_r
         self.tau_q2, self.tau_r2 = torques.tau_q2, torques.tau_r2

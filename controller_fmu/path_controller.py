@@ -6,6 +6,7 @@ import math
 from operator import attrgetter
 
 from auv_core.guidance import follow_path, path_point_undefined
+from auv_core.plant import kinetics_constants
 from auv_core.parameters import CONTROLLER_NUMERICS, INITIAL_STATE, MODEL, PATH
 from fmi_wrapper import InternalField, StepRefused, TableSlave, Variable, parameter_variables
 
@@ -93,8 +94,12 @@ class PathFollowingController(TableSlave):
         self._not_engaged = None
         self.initialize_law()
 
-    def compute_outputs(self):
+    def parameters_changed(self):
         self.compute_calculated_parameters()
+
+    def compute_outputs(self):
+        if not self.stepping:  # in step mode parameters_changed keeps them
+            self.compute_calculated_parameters()
         if abs(math.cos(self.theta)) < self.min_cos_theta:
             raise StepRefused(f"input theta = {self.theta!r} rad: |cos theta| = "
                               f"{abs(math.cos(self.theta)):.3g} is outside the law's region "
@@ -128,9 +133,13 @@ class PathFollowingController(TableSlave):
         self.advance_law(step)
 
     # hooks
+    _kinetics = None  # plant.kinetics_constants of the nominal model
+
     def compute_calculated_parameters(self):
-        """Set the law's calculated parameters, from parameters alone: at every output
-        evaluation, engaged or not."""
+        """Set what the law takes from parameters alone (its calculated parameters among it):
+        at every output evaluation in initialization mode, engaged or not, and whenever the
+        parameters may have changed in step mode."""
+        self._kinetics = kinetics_constants(self)
 
     def initialize_law(self):
         pass

@@ -2,14 +2,15 @@
 FMU. Maps FMI variables onto ``auv_core.plant``; the math lives there."""
 
 import math
+from functools import partial
 
 from pythonfmu import DefaultExperiment
 
 from auv_core.actuators import applied_torques, torque_kinks
 from auv_core.integrator import integrate_state, integration_work_problem
 from auv_core.parameters import ACTUATORS, DISTURBANCES, INITIAL_STATE, MODEL, PLANT_NUMERICS
-from auv_core.plant import (STATE_NAMES, noise_slot_index, noise_slot_problem, noise_values, plant_derivatives,
-                            plant_disturbances)
+from auv_core.plant import (STATE_NAMES, kinetics_constants, noise_slot_index, noise_slot_problem, noise_values,
+                            plant_derivatives, plant_disturbances)
 from fmi_wrapper import InternalField, StepRefused, TableSlave, Variable, parameter_variables
 
 STATE_UNITS = {"x": "m", "y": "m", "z": "m", "theta": "rad", "psi": "rad",
@@ -47,6 +48,11 @@ class AuvPlant(TableSlave):
     _state = (0.0,) * len(STATE_NAMES)
     _applied = (0.0, 0.0)  # the applied torques at the current time: the rate limiter's state
 
+    _kinetics = None  # kinetics_constants of the parameters, in step mode
+
+    def parameters_changed(self):
+        self._kinetics = kinetics_constants(self)
+
     def initialize(self):
         self._state = self._initial_state()
         self._applied = (0.0, 0.0)  # the spec's tau_q(0) = tau_r(0) = 0
@@ -77,15 +83,15 @@ class AuvPlant(TableSlave):
 
     def advance(self, time, step):
         commands, start = (self.tau_q, self.tau_r), self._applied
+        rate_limited, kinetics = self.rate_limit_enabled, self._kinetics
         held = applied_torques(self, *start, *commands, 0.0)  # the torques if they do not ramp
 
         def derivatives_in_piece(piece_start, piece_length):
             noise_q, noise_r = self._noise(piece_start + 0.5 * piece_length)
-            if self.rate_limit_enabled:
+            if rate_limited:
                 return lambda t, state: plant_derivatives(
-                    self, t, state, *applied_torques(self, *start, *commands, t - time), noise_q, noise_r)
-            tau_q, tau_r = held
-            return lambda t, state: plant_derivatives(self, t, state, tau_q, tau_r, noise_q, noise_r)
+                    self, kinetics, *applied_torques(self, *start, *commands, t - time), noise_q, noise_r, t, state)
+            return partial(plant_derivatives, self, kinetics, *held, noise_q, noise_r)
 
         slot = self._noise_slot_length()
         problem = integration_work_problem(step, self.integration_step, slot)
@@ -93,14 +99,14 @@ class AuvPlant(TableSlave):
             problem = noise_slot_problem(time, slot) or noise_slot_problem(time + step, slot)
         if problem is not None:
             raise StepRefused(problem)
-        state = integrate_state(self._state, derivatives_in_piece, time, step, self.integration_step, slot,
-                                torque_kinks(self, *start, *commands, step))
+        kinks = torque_kinks(self, *start, *commands, step) if rate_limited else ()
+        state = integrate_state(self._state, derivatives_in_piece, time, step, self.integration_step, slot, kinks)
         if not all(map(math.isfinite, state)):
             raise StepRefused(f"the state became non-finite in [{time:g}, {time + step:g}] s: "
                               + ", ".join(f"{n} = {v!r}" for n, v in zip(STATE_NAMES, state)))
         self._check_pitch(state, time + step)
         self._state = state
-        self._applied = applied_torques(self, *start, *commands, step)
+        self._applied = applied_torques(self, *start, *commands, step) if rate_limited else held
 
     def _noise_active(self):
         return self.disturbance_enabled and self.noise_enabled

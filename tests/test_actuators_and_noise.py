@@ -217,8 +217,9 @@ def test_rate_limited_plant_agrees_with_an_adaptive_reference_integration(projec
     p = parameters.defaults(parameters.MODEL, parameters.DISTURBANCES)
     p.disturbance_enabled = False
     start = [getattr(parameters.defaults(parameters.INITIAL_STATE), name + "0") for name in plant.STATE_NAMES]
+    kinetics = plant.kinetics_constants(p)
     reference = integrate.solve_ivp(
-        lambda t, state: plant.plant_derivatives(p, t, state, tau_q(t), tau_r(t), 0.0, 0.0),
+        lambda t, state: plant.plant_derivatives(p, kinetics, tau_q(t), tau_r(t), 0.0, 0.0, t, state),
         (0.0, 3.0), start, method="DOP853", rtol=1e-12, atol=1e-12, max_step=0.01)
     state = dict(zip(plant.STATE_NAMES, reference.y[:, -1]))
     _, got = rate_limited_run(project_fmus, [0.01] * 300, "reference")[3.0]

@@ -16,7 +16,7 @@ from auv_core.backstepping import (backstepping_torques, disturbance_estimate_ra
 from auv_core.guidance import follow_path
 from auv_core.parameters import (BACKSTEPPING_GAINS, DISTURBANCES, MODEL, PATH, STRAIGHT_LINE,
                                  defaults)
-from auv_core.plant import heave_acceleration, plant_derivatives, sway_acceleration
+from auv_core.plant import body_accelerations, damping_coefficients, kinetics_constants, plant_derivatives
 from fmpy_loop import MEASURED, Instance, closed_loop
 
 
@@ -59,10 +59,14 @@ def test_torques_invert_the_nominal_rate_equations():
     c = defaults(MODEL)
     # theta = w = 0, q = 0.1: d55 = 50 + 100 * 0.1 = 60, F_q / m55 = -6 / 80 = -0.075,
     # tau_q = 80 (0.5 + 0.075) - 2 = 44
-    assert pitch_torque(c, 0.0, 1.0, 0.0, 0.1, 0.5, 2.0) == pytest.approx(44.0)
+    assert pitch_torque(c, -0.075, 0.5, 2.0) == pytest.approx(44.0)
     # v = 0, r = -0.2: d66 = 50 + 20 = 70, F_r / m66 = 14 / 80 = 0.175,
     # tau_r = 80 (0.1 - 0.175) + 1 = -5
-    assert yaw_torque(c, 1.0, 0.0, -0.2, 0.1, -1.0) == pytest.approx(-5.0)
+    assert yaw_torque(c, 0.175, 0.1, -1.0) == pytest.approx(-5.0)
+    # the torque-free accelerations above are those of [2]
+    free = body_accelerations(kinetics_constants(c), 1.0, 0.0, 0.0, 0.1, -0.2, 0.0,
+                              damping_coefficients(c, 0.0, 0.0, 0.1, -0.2), 0.0, 0.0)
+    assert free[2:] == pytest.approx((-0.075, 0.175))
 
 
 def test_disturbance_estimate_integrates_the_rate_error_with_inertia_times_frequency_squared():
@@ -99,8 +103,10 @@ def sample_state(c, along, cross, depth_offset, psi_e, q, r, theta=None):
     state = (along * math.cos(a) - cross * math.sin(a), along * math.sin(a) + cross * math.cos(a),
              c.line_z + depth_offset, math.atan2(w, u) if theta is None else theta, a + psi_e,
              v, w, q, r)
-    assert heave_acceleration(c, u, w, q) == pytest.approx(0.0, abs=1e-12)
-    assert sway_acceleration(c, u, v, r) == pytest.approx(0.0, abs=1e-12)
+    sway, heave, _, _ = body_accelerations(kinetics_constants(c), u, v, w, q, r, 0.0,
+                                           damping_coefficients(c, v, w, q, r), 0.0, 0.0)
+    assert heave == pytest.approx(0.0, abs=1e-12)
+    assert sway == pytest.approx(0.0, abs=1e-12)
     return state
 
 
@@ -118,7 +124,7 @@ def law_at(c, state, d_q_estimate=0.0, d_r_estimate=0.0):
     """(error coordinates, law output) of the controller at ``state``."""
     x, y, z, theta, psi, v, w, q, r = state
     point, errors, _ = follow_path(c, x, y, z, theta, psi, c.surge_speed, v, w, q, r)
-    law = backstepping_torques(c, theta, c.surge_speed, v, w, q, r, errors, point,
+    law = backstepping_torques(c, kinetics_constants(c), theta, c.surge_speed, v, w, q, r, errors, point,
                                d_q_estimate, d_r_estimate)
     k1, k2 = c.depth_error_gain, c.cross_track_gain
     coordinates = {
@@ -136,7 +142,7 @@ def closed_loop_rates(c, state, d_q_estimate=0.0, d_r_estimate=0.0, dt=1e-6):
     """Time derivatives of the error coordinates along the plant [1], [2] under the law, by
     central differences; and the law at ``state``."""
     coordinates, errors, law = law_at(c, state, d_q_estimate, d_r_estimate)
-    f = plant_derivatives(c, 0.0, state, law.tau_q, law.tau_r, 0.0, 0.0)
+    f = plant_derivatives(c, kinetics_constants(c), law.tau_q, law.tau_r, 0.0, 0.0, 0.0, state)
     ahead = law_at(c, tuple(s + dt * k for s, k in zip(state, f)), d_q_estimate, d_r_estimate)[0]
     behind = law_at(c, tuple(s - dt * k for s, k in zip(state, f)), d_q_estimate, d_r_estimate)[0]
     rates = {name: (ahead[name] - behind[name]) / (2.0 * dt) for name in coordinates}

@@ -45,10 +45,23 @@ def path_config(**overrides):
     return namespace(parameters.PATH, **overrides)
 
 
-def damping_coefficients(p, v, w, q, r):
-    """d22, d33, d55, d66 of spec section 2 at the velocities v, w, q, r."""
-    return (plant.quadratic_damping(p.Y_v, p.Y_vv, v), plant.quadratic_damping(p.Z_w, p.Z_ww, w),
-            plant.quadratic_damping(p.M_q, p.M_qq, q), plant.quadratic_damping(p.N_r, p.N_rr, r))
+damping_coefficients = plant.damping_coefficients
+
+
+def accelerations(p, theta, u, v, w, q, r, torque_q=0.0, torque_r=0.0):
+    """v', w', q', r' of eq. [2] with the damping at this state."""
+    return plant.body_accelerations(plant.kinetics_constants(p), u, v, w, q, r, math.sin(theta),
+                                    damping_coefficients(p, v, w, q, r), torque_q, torque_r)
+
+
+def plant_rates(p, time, state, tau_q, tau_r, noise_q, noise_r):
+    """plant.plant_derivatives for the parameters ``p``."""
+    return plant.plant_derivatives(p, plant.kinetics_constants(p), tau_q, tau_r, noise_q, noise_r, time, state)
+
+
+def disturbance_terms(d, time, q, r, d55, d66, noise_q, noise_r):
+    """d_q, d_r of spec section 5, the time-only terms and the damping error together."""
+    return plant.disturbance_torques(d, plant.external_disturbances(d, time, noise_q, noise_r), q, r, d55, d66)
 
 
 def central_difference(function, step=FD_STEP):
@@ -116,14 +129,14 @@ def test_default_parameters_are_the_papers_section_5_values():
 
 # ------------------------------------------------------------------- plant: damping
 
-@pytest.mark.parametrize("linear, quadratic, velocity, expected", [
-    (-300.0, -200.0, 0.0, 300.0),    # d22 at rest: only the linear part
-    (-300.0, -200.0, -0.5, 400.0),   # 300 + 200 * 0.5, sign of the velocity irrelevant
-    (-300.0, -200.0, 0.5, 400.0),
-    (-50.0, -100.0, 0.2, 70.0),      # d55 at q = 0.2: 50 + 100 * 0.2
+@pytest.mark.parametrize("velocities, expected", [
+    # defaults: Y_v = Z_w = -300, Y_vv = Z_ww = -200, M_q = N_r = -50, M_qq = N_rr = -100
+    ((0.0, 0.0, 0.0, 0.0), (300.0, 300.0, 50.0, 50.0)),    # at rest: only the linear parts
+    ((-0.5, 0.5, 0.2, -0.2), (400.0, 400.0, 70.0, 70.0)),  # 300 + 200 * 0.5, 50 + 100 * 0.2
+    ((0.5, -0.25, -0.1, 0.4), (400.0, 350.0, 60.0, 90.0)),  # the sign of a velocity irrelevant
 ])
-def test_damping_coefficient_is_linear_plus_quadratic_times_speed(linear, quadratic, velocity, expected):
-    assert plant.quadratic_damping(linear, quadratic, velocity) == pytest.approx(expected, rel=1e-15)
+def test_damping_coefficients_are_linear_plus_quadratic_times_speed(velocities, expected):
+    assert plant.damping_coefficients(vehicle(), *velocities) == pytest.approx(expected, rel=1e-15)
 
 
 # ------------------------------------------------------------------- plant: kinematics [1]
@@ -175,21 +188,21 @@ def test_body_accelerations_at_a_hand_worked_state():
     #   rdot = ((215 - 265)*1*0.1 - 70*(-0.2) - 1) / 80 = 8/80
     p = vehicle(disturbance_enabled=False)
     state = (5.0, -3.0, 7.0, 0.0, 0.0, 0.1, 0.1, 0.1, -0.2)
-    rates = plant.plant_derivatives(p, 12.0, state, 2.0, -1.0, 0.9, -0.9)
+    rates = plant_rates(p, 12.0, state, 2.0, -1.0, 0.9, -0.9)
     assert rates == pytest.approx((1.0, 0.1, 0.1, 0.1, -0.2, 11 / 265, -10.5 / 265, 1 / 80, 0.1),
                                   rel=1e-13, abs=1e-16)
 
 
 def test_pitch_restoring_moment_is_m_g_zg_sin_theta():
     # theta = pi/6, everything else zero: qdot = -185 * 9.81 * 0.02 * 0.5 / 80 = -18.1485/80
-    assert plant.pitch_acceleration(vehicle(), PI / 6, 1.0, 0.0, 0.0, 0.0) == pytest.approx(
+    assert accelerations(vehicle(), PI / 6, 1.0, 0.0, 0.0, 0.0, 0.0)[2] == pytest.approx(
         -18.1485 / 80, rel=1e-14)
 
 
 def test_plant_torques_add_the_disturbance_to_the_control_torque():
     # At rest with theta = 0, t = 0 and the noise values (0.5, -0.25): d_q = 0.5 + 0 + 1 + 0,
     # d_r = -0.25 + 3 + 1 + 0, so qdot = (2 + 1.5)/80 and rdot = (-1 + 3.75)/80.
-    rates = plant.plant_derivatives(vehicle(), 0.0, (0.0,) * 9, 2.0, -1.0, 0.5, -0.25)
+    rates = plant_rates(vehicle(), 0.0, (0.0,) * 9, 2.0, -1.0, 0.5, -0.25)
     assert rates[7:] == pytest.approx((3.5 / 80, 2.75 / 80), rel=1e-14)
 
 
@@ -207,7 +220,7 @@ ONLY = dict(noise_enabled=False, sinusoid_enabled=False, bias_enabled=False, dam
 ])
 def test_each_disturbance_term_alone_equals_its_formula(term, expected):
     d = vehicle(**{**ONLY, term: True})
-    assert plant.disturbance_torques(d, 100.0, 0.1, -0.2, 60.0, 70.0, 0.3, -0.6) == pytest.approx(
+    assert disturbance_terms(d, 100.0, 0.1, -0.2, 60.0, 70.0, 0.3, -0.6) == pytest.approx(
         expected, rel=1e-14)
 
 
@@ -216,14 +229,14 @@ def test_disturbance_terms_add_and_scale_with_their_sizes():
     # fraction 0.1: d_q = 2*0.3 + 0.5*0.84147... - 3 + 0.1*60*0.1
     d = vehicle(noise_amplitude=2.0, sinusoid_amplitude=0.5, sinusoid_frequency=0.02, bias=-3.0,
                 damping_error_fraction=0.1)
-    d_q, d_r = plant.disturbance_torques(d, 50.0, 0.1, -0.2, 60.0, 70.0, 0.3, -0.6)
+    d_q, d_r = disturbance_terms(d, 50.0, 0.1, -0.2, 60.0, 70.0, 0.3, -0.6)
     assert d_q == pytest.approx(0.6 + 0.5 * 0.8414709848078965 - 3.0 + 0.6, rel=1e-14)
     assert d_r == pytest.approx(-1.2 + 0.5 * 0.5403023058681398 - 3.0 - 1.4, rel=1e-14)
 
 
 def test_master_switch_off_gives_no_disturbance_whatever_the_terms():
     d = vehicle(disturbance_enabled=False)
-    assert plant.disturbance_torques(d, 100.0, 0.1, -0.2, 60.0, 70.0, 0.3, -0.6) == (0.0, 0.0)
+    assert disturbance_terms(d, 100.0, 0.1, -0.2, 60.0, 70.0, 0.3, -0.6) == (0.0, 0.0)
 
 
 def test_plant_disturbances_use_the_true_damping_at_the_state_rates():
@@ -610,12 +623,10 @@ def test_closed_loop_of_core_law_and_plant_is_the_reduced_fast_subsystem_without
         k8 = sp_controller.pitch_cross_gain(c.m11, c.m33, c.m55, u)
         k10 = sp_controller.yaw_cross_gain(c.m11, c.m22, c.m66, u)
         w_bar, v_bar = sp_controller.heave_target(c.m11, u, q_bar, d33), sp_controller.sway_target(c.m11, u, r_bar, d22)
-        tau_q1 = sp_controller.stabilizing_pitch_torque(c, k8, theta, u, w, q, q_bar, w_bar)
-        tau_r1 = sp_controller.stabilizing_yaw_torque(c, k10, u, v, r, r_bar, v_bar)
+        tau_q1 = sp_controller.stabilizing_pitch_torque(c, k8, math.sin(theta), u, w, q, q_bar, w_bar, d55)
+        tau_r1 = sp_controller.stabilizing_yaw_torque(c, k10, u, v, r, r_bar, v_bar, d66)
         tilde = (v - v_bar, w - w_bar, q - q_bar, r - r_bar)
-        tilde_rates = (plant.sway_acceleration(c, u, v, r), plant.heave_acceleration(c, u, w, q),
-                       plant.pitch_acceleration(c, theta, u, w, q, tau_q1),
-                       plant.yaw_acceleration(c, u, v, r, tau_r1))
+        tilde_rates = accelerations(c, theta, u, v, w, q, r, tau_q1, tau_r1)
         expected = -(d22 / c.m22 * tilde[0] ** 2 + d33 / c.m33 * tilde[1] ** 2
                      + (d55 + c.k7) / c.m55 * tilde[2] ** 2 + (d66 + c.k9) / c.m66 * tilde[3] ** 2)
         assert lyapunov_rate(tilde, tilde_rates) == pytest.approx(expected, rel=1e-9, abs=1e-12)
@@ -645,15 +656,17 @@ def test_quasi_steady_heave_and_sway_make_their_accelerations_vanish():
     p = vehicle()
     assert sp_controller.heave_target(215.0, 1.0, 32 / 215, 320.0) == pytest.approx(0.1, rel=1e-14)
     assert sp_controller.sway_target(215.0, 1.0, 32 / 215, 320.0) == pytest.approx(-0.1, rel=1e-14)
-    assert plant.heave_acceleration(p, 1.0, 0.1, 32 / 215) == pytest.approx(0.0, abs=1e-15)
-    assert plant.sway_acceleration(p, 1.0, -0.1, 32 / 215) == pytest.approx(0.0, abs=1e-15)
+    assert accelerations(p, 0.0, 1.0, 0.0, 0.1, 32 / 215, 0.0)[1] == pytest.approx(0.0, abs=1e-15)
+    assert accelerations(p, 0.0, 1.0, -0.1, 0.0, 0.0, 32 / 215)[0] == pytest.approx(0.0, abs=1e-15)
     # Random: w solving (300 + 200|w|) w = 215 u q_bar (quadratic, by hand), then w_bar == w.
     rng = random.Random(46)
     for _ in range(100):
         u, q_bar, r_bar = rng.uniform(0.3, 2.0), rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3)
         for rate, target, acceleration, sign in (
-                (q_bar, sp_controller.heave_target, plant.heave_acceleration, 1.0),
-                (r_bar, sp_controller.sway_target, plant.sway_acceleration, -1.0)):
+                (q_bar, sp_controller.heave_target, lambda p, u, w, q: accelerations(p, 0.0, u, 0.0, w, q, 0.0)[1],
+                 1.0),
+                (r_bar, sp_controller.sway_target, lambda p, u, v, r: accelerations(p, 0.0, u, v, 0.0, 0.0, r)[0],
+                 -1.0)):
             load = sign * 215.0 * u * rate  # = d(x) x for the velocity x at rest in [2]
             x = math.copysign((-300 + math.sqrt(300 ** 2 + 4 * 200 * abs(load))) / 400, load)
             d = 300.0 + 200.0 * abs(x)
@@ -669,9 +682,9 @@ def test_stabilizing_torques_hand_values():
     # tau_r1 = 70*(-0.1) - 600*(0.2 + 0.1) - k10*(-0.15) - (215 - 265)*1*(-0.1)
     #        = -7 - 180 - 516/53 - 5 = -10692/53
     c = controller()
-    assert sp_controller.stabilizing_pitch_torque(c, float(K8_DEFAULT), 0.0, 1.0, 0.1, 0.1, 0.3, 0.2) == \
+    assert sp_controller.stabilizing_pitch_torque(c, float(K8_DEFAULT), 0.0, 1.0, 0.1, 0.1, 0.3, 0.2, 60.0) == \
         pytest.approx(float(Fraction(6333, 53)), rel=1e-13)
-    assert sp_controller.stabilizing_yaw_torque(c, -float(K8_DEFAULT), 1.0, -0.1, 0.2, -0.1, 0.05) == \
+    assert sp_controller.stabilizing_yaw_torque(c, -float(K8_DEFAULT), 1.0, -0.1, 0.2, -0.1, 0.05, 70.0) == \
         pytest.approx(float(Fraction(-10692, 53)), rel=1e-13)
 
 
@@ -684,10 +697,10 @@ def test_stabilizing_torques_stop_the_rates_on_the_quasi_steady_manifold():
         theta, u = rng.uniform(-1.0, 1.0), rng.uniform(0.3, 2.0)
         w, q, v, r = (rng.uniform(-0.3, 0.3) for _ in range(4))
         k8, k10 = rng.uniform(-100, 100), rng.uniform(-100, 100)
-        tau_q1 = sp_controller.stabilizing_pitch_torque(c, k8, theta, u, w, q, q, w)
-        tau_r1 = sp_controller.stabilizing_yaw_torque(c, k10, u, v, r, r, v)
-        assert plant.pitch_acceleration(c, theta, u, w, q, tau_q1) == pytest.approx(0.0, abs=1e-13)
-        assert plant.yaw_acceleration(c, u, v, r, tau_r1) == pytest.approx(0.0, abs=1e-13)
+        _, _, d55, d66 = damping_coefficients(c, v, w, q, r)
+        tau_q1 = sp_controller.stabilizing_pitch_torque(c, k8, math.sin(theta), u, w, q, q, w, d55)
+        tau_r1 = sp_controller.stabilizing_yaw_torque(c, k10, u, v, r, r, v, d66)
+        assert accelerations(c, theta, u, v, w, q, r, tau_q1, tau_r1)[2:] == pytest.approx((0.0, 0.0), abs=1e-13)
 
 
 # ------------------------------------------------------------------- controller: ESO [11]-[12]
@@ -702,14 +715,15 @@ def closed_loop(p, c, path, noise, phi_reference, phi_0, initial_rates):
     """Derivative of (plant state, xi_q, xi_r) in the closed loop of the core functions."""
     k8 = sp_controller.pitch_cross_gain(c.m11, c.m33, c.m55, c.surge_speed)
     k10 = sp_controller.yaw_cross_gain(c.m11, c.m22, c.m66, c.surge_speed)
+    kinetics = plant.kinetics_constants(c)
 
     def derivatives(time, state):
         x, y, z, theta, psi, v, w, q, r, xi_q, xi_r = state
         point, errors, _ = guidance.follow_path(path, x, y, z, theta, psi, p.surge_speed, v, w, q, r,
                                                 phi_reference, phi_0)
-        torques = sp_controller.sp_torques(c, k8, k10, theta, p.surge_speed, v, w, q, r, errors, point,
+        torques = sp_controller.sp_torques(c, kinetics, k8, k10, theta, p.surge_speed, v, w, q, r, errors, point,
                                            xi_q, xi_r, *initial_rates)
-        return (*plant.plant_derivatives(p, time, state[:9], torques.tau_q, torques.tau_r, *noise),
+        return (*plant_rates(p, time, state[:9], torques.tau_q, torques.tau_r, *noise),
                 torques.xi_q_rate, torques.xi_r_rate)
 
     return derivatives
@@ -751,7 +765,8 @@ def test_sp_torques_at_the_default_start_hand_values():
     # ESO at its start (xi = 0, q = q0, r = r0): tau_2 = 0; xi rates = tau_1 / 80 (state at rest).
     c, path = controller(), path_config()
     point, errors, _ = guidance.follow_path(path, 0.0, 20.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
-    torques = sp_controller.sp_torques(c, float(K8_DEFAULT), -float(K8_DEFAULT), 0.0, 1.0, 0.0, 0.0, 0.0,
+    torques = sp_controller.sp_torques(c, plant.kinetics_constants(c), float(K8_DEFAULT), -float(K8_DEFAULT),
+                                       0.0, 1.0, 0.0, 0.0, 0.0,
                                        0.0, errors, point, 0.0, 0.0, 0.0, 0.0)
     q_bar = -0.3 - 0.4 * math.atan(0.075)
     tau_q1 = float(Fraction(94846, 159)) * q_bar
@@ -777,7 +792,8 @@ def test_sp_torques_evaluate_damping_at_the_measured_velocities():
     point, errors, _ = guidance.follow_path(path, 0.0, 2.0, 12.0, 0.0, 0.0, 1.0, -0.1, 0.1, 0.1, 0.2)
     assert (errors.e_v, errors.e_h, errors.theta_e, errors.psi_e) == pytest.approx((2.0, 2.0, 0.0, 0.0), abs=1e-15)
     assert (errors.alpha, errors.beta_h) == pytest.approx((math.atan(0.1), -math.atan(0.1)), rel=1e-14)
-    torques = sp_controller.sp_torques(c, float(K8_DEFAULT), -float(K8_DEFAULT), 0.0, 1.0, -0.1, 0.1, 0.1,
+    torques = sp_controller.sp_torques(c, plant.kinetics_constants(c), float(K8_DEFAULT), -float(K8_DEFAULT),
+                                       0.0, 1.0, -0.1, 0.1, 0.1,
                                        0.2, errors, point, 0.0, 0.0, 0.1, 0.2)
     cross = float(K8_DEFAULT * Fraction(215, 320))
     q_bar, r_bar = 0.06 + 0.4 * math.atan(0.1), -0.032 + 0.4 * math.atan(0.1)
@@ -792,13 +808,14 @@ def test_sp_torques_add_the_integral_part_and_use_the_nominal_model_for_the_eso(
     c = controller()
     point, errors, _ = guidance.follow_path(path_config(), 5.0, 25.0, 3.0, 0.1, 0.2, 1.0, 0.05, -0.02,
                                             0.004, -0.01)
-    torques = sp_controller.sp_torques(c, float(K8_DEFAULT), -float(K8_DEFAULT), 0.1, 1.0, 0.05, -0.02,
+    torques = sp_controller.sp_torques(c, plant.kinetics_constants(c), float(K8_DEFAULT), -float(K8_DEFAULT),
+                                       0.1, 1.0, 0.05, -0.02,
                                        0.004, -0.01, errors, point, 0.01, 0.0, 0.001, -0.01)
     assert torques.tau_q2 == pytest.approx(7 / 3, rel=1e-12)
     assert torques.tau_r2 == pytest.approx(0.0, abs=1e-12)
     assert (torques.tau_q, torques.tau_r) == pytest.approx(
         (torques.tau_q1 + 7 / 3, torques.tau_r1), rel=1e-14)
-    rates = plant.plant_derivatives(vehicle(disturbance_enabled=False), 0.0,
+    rates = plant_rates(vehicle(disturbance_enabled=False), 0.0,
                                     (5.0, 25.0, 3.0, 0.1, 0.2, 0.05, -0.02, 0.004, -0.01),
                                     torques.tau_q1, torques.tau_r1, 0.0, 0.0)
     assert (torques.xi_q_rate, torques.xi_r_rate) == pytest.approx(rates[7:], rel=1e-14)

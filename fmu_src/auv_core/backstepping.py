@@ -16,7 +16,7 @@ equations [2] form two strict-feedback chains, one for each torque:
                   r' = (F_r(v, r) + tau_r + d_r) / m66
 
 with F_q = -m g zg sin(theta) + (m33 - m11) u w - d55 q and F_r = (m11 - m22) u v - d66 r
-(``plant.pitch_acceleration``, ``plant.yaw_acceleration`` with zero torque give F / m).
+(``plant.body_accelerations`` with zero torques gives F / m).
 The gains are named below as k_1 = depth_error_gain, k_3 = pitch_tracking_gain,
 k_q = pitch_rate_gain, w_q = pitch_integral_frequency, and k_2, k_4, k_r, w_r likewise for
 the cross-track chain.
@@ -135,7 +135,7 @@ import math
 from collections import namedtuple
 
 from .guidance import cross_track_error_rate, depth_error_rate, pitch_error_rate, yaw_error_rate
-from .plant import pitch_acceleration, yaw_acceleration
+from .plant import body_accelerations, damping_coefficients
 from .sp_controller import pitch_error_target, yaw_error_target
 
 BacksteppingTorques = namedtuple(
@@ -219,16 +219,18 @@ def yaw_acceleration_command(r_d_rate, z_psi, z_r, k_r, theta):
     return r_d_rate - z_psi / math.cos(theta) - k_r * z_r
 
 
-def pitch_torque(c, theta, u, w, q, nu_q, d_q_estimate):
+def pitch_torque(c, free_pitch_acceleration, nu_q, d_q_estimate):
     """tau_q = m55 (nu_q - F_q / m55) - d_q_estimate (N m): inverts q' of [2] on the
-    nominal model so that q' = nu_q + (d_q - d_q_estimate) / m55."""
-    return c.m55 * (nu_q - pitch_acceleration(c, theta, u, w, q, 0.0)) - d_q_estimate
+    nominal model so that q' = nu_q + (d_q - d_q_estimate) / m55. ``free_pitch_acceleration``
+    is F_q / m55, q' of [2] without torque (``plant.body_accelerations``)."""
+    return c.m55 * (nu_q - free_pitch_acceleration) - d_q_estimate
 
 
-def yaw_torque(c, u, v, r, nu_r, d_r_estimate):
+def yaw_torque(c, free_yaw_acceleration, nu_r, d_r_estimate):
     """tau_r = m66 (nu_r - F_r / m66) - d_r_estimate (N m): inverts r' of [2] on the
-    nominal model so that r' = nu_r + (d_r - d_r_estimate) / m66."""
-    return c.m66 * (nu_r - yaw_acceleration(c, u, v, r, 0.0)) - d_r_estimate
+    nominal model so that r' = nu_r + (d_r - d_r_estimate) / m66 (F_r / m66: r' of [2]
+    without torque)."""
+    return c.m66 * (nu_r - free_yaw_acceleration) - d_r_estimate
 
 
 def disturbance_estimate_rate(inertia, integral_frequency, rate_error):
@@ -241,11 +243,12 @@ def disturbance_estimate_rate(inertia, integral_frequency, rate_error):
     return inertia * integral_frequency ** 2 * rate_error
 
 
-def backstepping_torques(c, theta, u, v, w, q, r, errors, point, d_q_estimate, d_r_estimate):
+def backstepping_torques(c, kinetics, theta, u, v, w, q, r, errors, point, d_q_estimate, d_r_estimate):
     """The backstepping law: torques and update rates for the measured state.
 
-    ``errors`` (guidance.PathErrors) and ``point`` (guidance.PathPoint) come from the
-    guidance; ``d_q_estimate``, ``d_r_estimate`` (N m) are the disturbance estimates.
+    ``kinetics`` is ``plant.kinetics_constants(c)``; ``errors`` (guidance.PathErrors) and
+    ``point`` (guidance.PathPoint) come from the guidance; ``d_q_estimate``, ``d_r_estimate``
+    (N m) are the disturbance estimates.
     """
     q_p, r_p = point.pitch_rate, point.psi_rate
     e_v_rate = depth_error_rate(errors.U_1, errors.theta_e, errors.alpha)
@@ -265,9 +268,11 @@ def backstepping_torques(c, theta, u, v, w, q, r, errors, point, d_q_estimate, d
     z_r = r - r_d
     nu_r = yaw_acceleration_command(r_d_rate, z_psi, z_r, c.yaw_rate_gain, theta)
 
+    _, _, free_q, free_r = body_accelerations(kinetics, u, v, w, q, r, math.sin(theta),
+                                              damping_coefficients(c, v, w, q, r), 0.0, 0.0)
     return BacksteppingTorques(
-        tau_q=pitch_torque(c, theta, u, w, q, nu_q, d_q_estimate),
-        tau_r=yaw_torque(c, u, v, r, nu_r, d_r_estimate),
+        tau_q=pitch_torque(c, free_q, nu_q, d_q_estimate),
+        tau_r=yaw_torque(c, free_r, nu_r, d_r_estimate),
         pitch_rate_command=q_d, yaw_rate_command=r_d,
         pitch_rate_error=z_q, yaw_rate_error=z_r,
         d_q_estimate_rate=disturbance_estimate_rate(c.m55, c.pitch_integral_frequency, z_q),

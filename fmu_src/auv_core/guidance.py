@@ -77,13 +77,13 @@ def helix_path_point(path, x, y, x_dot, y_dot, phi, phi_0):
     sigma, radius = path.path_direction, path.path_radius
     arc_length = sigma * radius * (phi - phi_0)
     return PathPoint(
-        x=path.path_center_x + radius * math.cos(phi),
-        y=path.path_center_y + radius * math.sin(phi),
-        z=path.path_start_depth + path.path_slope * arc_length,
-        psi=phi + sigma * 0.5 * math.pi,
-        z_dot=path.path_slope * sigma * radius * phi_rate,
-        psi_rate=phi_rate,
-        pitch_rate=0.0,
+        path.path_center_x + radius * math.cos(phi),  # x
+        path.path_center_y + radius * math.sin(phi),  # y
+        path.path_start_depth + path.path_slope * arc_length,  # z
+        phi + sigma * 0.5 * math.pi,  # psi
+        path.path_slope * sigma * radius * phi_rate,  # z_dot
+        phi_rate,  # psi_rate
+        0.0,  # pitch_rate
     )
 
 
@@ -174,12 +174,13 @@ def path_following_errors(x, y, z, theta, psi, u, v, w, point):
     """The errors [3], [5], [7] and helper angles of the vehicle relative to ``point``."""
     U_v, alpha, U_1, theta_p = vertical_plane_speeds(u, w, theta, point.z_dot)
     U_2, beta_h = horizontal_plane_speeds(U_v, v, theta, alpha)
+    x_p, y_p, z_p, psi_p = point[:4]
     return PathErrors(
-        e_v=depth_error(z, point.z),
-        e_h=cross_track_error(x, y, point.x, point.y, point.psi),
-        theta_e=theta - theta_p,
-        psi_e=wrap_angle(psi - point.psi),
-        alpha=alpha, beta_h=beta_h, theta_p=theta_p, U_1=U_1, U_2=U_2,
+        depth_error(z, z_p),  # e_v
+        cross_track_error(x, y, x_p, y_p, psi_p),  # e_h
+        theta - theta_p,  # theta_e
+        wrap_angle(psi - psi_p),  # psi_e
+        alpha, beta_h, theta_p, U_1, U_2,
     )
 
 
@@ -190,10 +191,12 @@ def follow_path(path, x, y, z, theta, psi, u, v, w, q, r, phi_previous=None, phi
     ``phi_0`` is the angle where the arc length s starts (None: here). Straight lines ignore
     both and return phi = 0.
     """
-    x_dot, y_dot = kinematics(u, v, w, q, r, theta, psi)[:2]
-    phi = 0.0
+    x_dot, y_dot, _, _, _ = kinematics(u, v, w, q, r, theta, psi)
     if path.path_type == HELIX:
         raw = helix_angle(path, x, y)
         phi = raw if phi_previous is None else unwrap_angle(phi_previous, raw)
-    point = path_point(path, x, y, x_dot, y_dot, phi, phi if phi_0 is None else phi_0)
+        point = helix_path_point(path, x, y, x_dot, y_dot, phi, phi if phi_0 is None else phi_0)
+    else:
+        phi = 0.0
+        point = path_point(path, x, y, x_dot, y_dot, phi, phi if phi_0 is None else phi_0)
     return point, path_following_errors(x, y, z, theta, psi, u, v, w, point), phi

@@ -62,10 +62,12 @@ def segments(start, step, slot_length):
     """
     end = start + step
     if slot_length is None:
-        return [(start, step)]
+        return ((start, step),)
     tolerance = 1e-9 * slot_length
-    cuts = [start]
     boundary = (math.floor(start / slot_length + 1e-9) + 1) * slot_length
+    if not boundary < end - tolerance:
+        return ((start, end - start),)  # the usual case: no boundary inside the step
+    cuts = [start]
     while boundary < end - tolerance:
         if boundary > start + tolerance:
             cuts.append(boundary)
@@ -94,12 +96,21 @@ def integrate_state(state, derivatives_in_piece, start, step, max_step, slot_len
     ``kinks``: moments (s after ``start``, ascending, inside (0, step)) where f has a kink
     besides the noise slots; the step is cut there first, then each part at the slots.
     """
+    rk4 = rk4_stepper(len(state))
+    if not kinks:  # the usual case, without the loop over the parts
+        return _integrate_part(rk4, state, derivatives_in_piece, start + 0.0, step - 0.0, max_step, slot_length)
     offsets = (0.0, *kinks, step)
     for part_start, part_end in zip(offsets, offsets[1:]):
-        for piece_start, piece_length in segments(start + part_start, part_end - part_start, slot_length):
-            f = derivatives_in_piece(piece_start, piece_length)
-            count = max(1, math.ceil(piece_length / max_step - 1e-9))
-            substep = piece_length / count
-            for i in range(count):
-                state = rk4_step(f, piece_start + i * substep, state, substep)
+        state = _integrate_part(rk4, state, derivatives_in_piece, start + part_start, part_end - part_start,
+                                max_step, slot_length)
+    return state
+
+
+def _integrate_part(rk4, state, derivatives_in_piece, start, length, max_step, slot_length):
+    for piece_start, piece_length in segments(start, length, slot_length):
+        f = derivatives_in_piece(piece_start, piece_length)
+        count = max(1, math.ceil(piece_length / max_step - 1e-9))
+        substep = piece_length / count
+        for i in range(count):
+            state = rk4(f, piece_start + i * substep, state, substep)
     return state

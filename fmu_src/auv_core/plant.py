@@ -6,6 +6,7 @@ The state is the tuple (x, y, z, theta, psi, v, w, q, r); the surge speed u is c
 """
 
 import math
+from collections import namedtuple
 
 from .parameters import NOISE_GAUSSIAN, NOISE_UNIFORM
 
@@ -14,54 +15,68 @@ STATE_NAMES = ("x", "y", "z", "theta", "psi", "v", "w", "q", "r")
 _MASK64 = (1 << 64) - 1
 
 
-def quadratic_damping(linear, quadratic, velocity):
-    """Damping coefficient d = -X - X_|x| |velocity| (spec section 2: d22, d33, d55, d66).
+def damping_coefficients(p, v, w, q, r):
+    """d22, d33 (kg/s), d55, d66 (kg m^2/s), the diagonal of D(nu) (spec section 2):
 
-    ``linear`` and ``quadratic`` are the (negative) hydrodynamic derivatives, e.g. Y_v in kg/s
-    and Y_vv in kg/m for d22 in kg/s. Returns the positive coefficient multiplying velocity.
+        d22 = -Y_v - Y_vv |v|,  d33 = -Z_w - Z_ww |w|,  d55 = -M_q - M_qq |q|,  d66 = -N_r - N_rr |r|
+
+    from the (negative) hydrodynamic derivatives of ``p`` and the body velocities v, w (m/s)
+    and rates q, r (rad/s): the positive coefficients multiplying each velocity in eq. [2].
     """
-    return -linear - quadratic * abs(velocity)
+    return (-p.Y_v - p.Y_vv * abs(v), -p.Z_w - p.Z_ww * abs(w),
+            -p.M_q - p.M_qq * abs(q), -p.N_r - p.N_rr * abs(r))
 
 
 def kinematics(u, v, w, q, r, theta, psi):
     """Rates of x, y, z (m/s), theta, psi (rad/s) from body velocities, eq. [1] (roll = 0)."""
-    cos_theta, sin_theta = math.cos(theta), math.sin(theta)
-    cos_psi, sin_psi = math.cos(psi), math.sin(psi)
-    x_dot = u * cos_psi * cos_theta - v * sin_psi + w * cos_psi * sin_theta
-    y_dot = u * sin_psi * cos_theta + v * cos_psi + w * sin_psi * sin_theta
-    z_dot = -u * sin_theta + w * cos_theta
-    return x_dot, y_dot, z_dot, q, r / cos_theta
+    return rotated_kinematics(u, v, w, q, r, math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi))
 
 
-def sway_acceleration(p, u, v, r):
-    """v_dot (m/s^2) = (-m11 u r - d22 v) / m22, eq. [2]."""
-    d22 = quadratic_damping(p.Y_v, p.Y_vv, v)
-    return (-p.m11 * u * r - d22 * v) / p.m22
+def rotated_kinematics(u, v, w, q, r, cos_theta, sin_theta, cos_psi, sin_psi):
+    """Eq. [1] as ``kinematics``, given the cosines and sines of theta and psi:
 
-
-def heave_acceleration(p, u, w, q):
-    """w_dot (m/s^2) = (m11 u q - d33 w) / m33, eq. [2]."""
-    d33 = quadratic_damping(p.Z_w, p.Z_ww, w)
-    return (p.m11 * u * q - d33 * w) / p.m33
-
-
-def pitch_acceleration(p, theta, u, w, q, torque, d55=None):
-    """q_dot (rad/s^2) = (-m g zg sin(theta) + (m33 - m11) u w - d55 q + torque) / m55, eq. [2].
-
-    ``torque`` (N m) is everything applied: tau_q + d_q in the plant, tau_q1 in the ESO's
-    model part [12], which uses the same equation on the nominal parameters. ``d55``: the
-    damping coefficient at this q if the caller has it already (``quadratic_damping``).
+        x' = u cos(psi) cos(theta) - v sin(psi) + w cos(psi) sin(theta)
+        y' = u sin(psi) cos(theta) + v cos(psi) + w sin(psi) sin(theta)
+        z' = -u sin(theta) + w cos(theta),  theta' = q,  psi' = r / cos(theta)
     """
-    if d55 is None:
-        d55 = quadratic_damping(p.M_q, p.M_qq, q)
-    return (-p.m * p.g * p.zg * math.sin(theta) + (p.m33 - p.m11) * u * w - d55 * q + torque) / p.m55
+    return (u * cos_psi * cos_theta - v * sin_psi + w * cos_psi * sin_theta,
+            u * sin_psi * cos_theta + v * cos_psi + w * sin_psi * sin_theta,
+            -u * sin_theta + w * cos_theta, q, r / cos_theta)
 
 
-def yaw_acceleration(p, u, v, r, torque, d66=None):
-    """r_dot (rad/s^2) = ((m11 - m22) u v - d66 r + torque) / m66, eq. [2] (see pitch_acceleration)."""
-    if d66 is None:
-        d66 = quadratic_damping(p.N_r, p.N_rr, r)
-    return ((p.m11 - p.m22) * u * v - d66 * r + torque) / p.m66
+KineticsConstants = namedtuple("KineticsConstants", "minus_m11 m11 restoring m33_minus_m11 m11_minus_m22 "
+                               "m22 m33 m55 m66")
+KineticsConstants.__doc__ = """The parameters' factors of eq. [2] (``kinetics_constants``):
+-m11, m11, -m g zg (kg m), m33 - m11, m11 - m22, m22, m33 (kg), m55, m66 (kg m^2)."""
+
+
+def kinetics_constants(p):
+    """The factors of eq. [2] that depend on the parameters alone (``KineticsConstants``),
+    computed once per parameter set: each is the leading factor of its term of eq. [2],
+    evaluated in the order written there, so ``body_accelerations`` gives the same bits."""
+    return KineticsConstants(-p.m11, p.m11, -p.m * p.g * p.zg, p.m33 - p.m11, p.m11 - p.m22,
+                             p.m22, p.m33, p.m55, p.m66)
+
+
+def body_accelerations(kinetics, u, v, w, q, r, sin_theta, damping, torque_q, torque_r):
+    """v', w' (m/s^2), q', r' (rad/s^2), eq. [2]:
+
+        v' = (-m11 u r - d22 v) / m22
+        w' = (m11 u q - d33 w) / m33
+        q' = (-m g zg sin(theta) + (m33 - m11) u w - d55 q + torque_q) / m55
+        r' = ((m11 - m22) u v - d66 r + torque_r) / m66
+
+    ``kinetics``: the parameters' factors (``kinetics_constants``); ``damping``: (d22, d33,
+    d55, d66) at this state (``damping_coefficients``); the torques (N m) are everything
+    applied: tau + d in the plant, tau_1 in the ESO's model part [12], which uses the same
+    equation on the nominal parameters.
+    """
+    d22, d33, d55, d66 = damping
+    minus_m11, m11, restoring, m33_minus_m11, m11_minus_m22, m22, m33, m55, m66 = kinetics
+    return ((minus_m11 * u * r - d22 * v) / m22,
+            (m11 * u * q - d33 * w) / m33,
+            (restoring * sin_theta + m33_minus_m11 * u * w - d55 * q + torque_q) / m55,
+            (m11_minus_m22 * u * v - d66 * r + torque_r) / m66)
 
 
 def uniform_noise(seed, channel, slot):
@@ -124,14 +139,14 @@ def noise_slot_index(time, slot_length):
     return math.floor(time / slot_length + 1e-9)
 
 
-def disturbance_torques(d, time, q, r, d55, d66, noise_q, noise_r):
-    """d_q, d_r (N m), spec section 5:
+def external_disturbances(d, time, noise_q, noise_r):
+    """The parts of d_q, d_r (N m) that depend on time alone, spec section 5:
 
-        d_q = A_n n_q + A_s sin(omega t) + b + f d55 q
-        d_r = A_n n_r + A_s cos(omega t) + b + f d66 r
+        A_n n_q + A_s sin(omega t) + b,   A_n n_r + A_s cos(omega t) + b
 
-    ``d`` has the attributes of ``parameters.DISTURBANCES``; ``noise_q``, ``noise_r`` are the
-    noise values of the current slot (``noise_values``); d55, d66 (the true damping) in N m s/rad.
+    each term as switched on in ``d`` (the attributes of ``parameters.DISTURBANCES``);
+    ``noise_q``, ``noise_r``: the noise values of the current slot (``noise_values``).
+    ``disturbance_torques`` adds the damping error.
     """
     if not d.disturbance_enabled:
         return 0.0, 0.0
@@ -145,7 +160,20 @@ def disturbance_torques(d, time, q, r, d55, d66, noise_q, noise_r):
     if d.bias_enabled:
         d_q += d.bias
         d_r += d.bias
-    if d.damping_error_enabled:
+    return d_q, d_r
+
+
+def disturbance_torques(d, external, q, r, d55, d66):
+    """d_q, d_r (N m), spec section 5:
+
+        d_q = A_n n_q + A_s sin(omega t) + b + f d55 q
+        d_r = A_n n_r + A_s cos(omega t) + b + f d66 r
+
+    ``external``: the first three terms (``external_disturbances``); the last, the damping
+    error, from the true damping d55, d66 (N m s/rad) and q, r (rad/s).
+    """
+    d_q, d_r = external
+    if d.disturbance_enabled and d.damping_error_enabled:
         d_q += d.damping_error_fraction * d55 * q
         d_r += d.damping_error_fraction * d66 * r
     return d_q, d_r
@@ -154,21 +182,19 @@ def disturbance_torques(d, time, q, r, d55, d66, noise_q, noise_r):
 def plant_disturbances(p, time, state, noise_q, noise_r):
     """The disturbance torques acting on the plant in ``state`` at ``time`` (N m)."""
     q, r = state[7], state[8]
-    d55 = quadratic_damping(p.M_q, p.M_qq, q)
-    d66 = quadratic_damping(p.N_r, p.N_rr, r)
-    return disturbance_torques(p, time, q, r, d55, d66, noise_q, noise_r)
+    _, _, d55, d66 = damping_coefficients(p, state[5], state[6], q, r)
+    return disturbance_torques(p, external_disturbances(p, time, noise_q, noise_r), q, r, d55, d66)
 
 
-def plant_derivatives(p, time, state, tau_q, tau_r, noise_q, noise_r):
-    """Time derivative of the plant state, eqs. [1] and [2] with the disturbances applied
-    (the pitch and yaw damping computed once for both)."""
+def plant_derivatives(p, kinetics, tau_q, tau_r, noise_q, noise_r, time, state):
+    """Time derivative of the plant state at ``time`` (s), eqs. [1] and [2] with the
+    disturbances applied, for the torques tau_q, tau_r (N m) and the noise values of the slot
+    (the leading arguments, with ``kinetics_constants(p)``, so that ``functools.partial`` can
+    hold them over a piece)."""
     x, y, z, theta, psi, v, w, q, r = state
     u = p.surge_speed
-    d55 = quadratic_damping(p.M_q, p.M_qq, q)
-    d66 = quadratic_damping(p.N_r, p.N_rr, r)
-    d_q, d_r = disturbance_torques(p, time, q, r, d55, d66, noise_q, noise_r)
-    return (*kinematics(u, v, w, q, r, theta, psi),
-            sway_acceleration(p, u, v, r),
-            heave_acceleration(p, u, w, q),
-            pitch_acceleration(p, theta, u, w, q, tau_q + d_q, d55),
-            yaw_acceleration(p, u, v, r, tau_r + d_r, d66))
+    cos_theta, sin_theta = math.cos(theta), math.sin(theta)
+    damping = damping_coefficients(p, v, w, q, r)
+    d_q, d_r = disturbance_torques(p, external_disturbances(p, time, noise_q, noise_r), q, r, damping[2], damping[3])
+    return (rotated_kinematics(u, v, w, q, r, cos_theta, sin_theta, math.cos(psi), math.sin(psi))
+            + body_accelerations(kinetics, u, v, w, q, r, sin_theta, damping, tau_q + d_q, tau_r + d_r))

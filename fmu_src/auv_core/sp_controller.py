@@ -9,7 +9,7 @@ kg, kg m^2, N m.
 import math
 from collections import namedtuple
 
-from .plant import pitch_acceleration, quadratic_damping, yaw_acceleration
+from .plant import body_accelerations, damping_coefficients
 
 SpTorques = namedtuple("SpTorques", "tau_q tau_r tau_q1 tau_r1 tau_q2 tau_r2 xi_q_rate xi_r_rate")
 SpTorques.__doc__ = """Total, stabilizing and integral torques (N m), and the ESO states'
@@ -58,22 +58,24 @@ def sway_target(m11, u, r_bar, d22):
     return -m11 * u * r_bar / d22
 
 
-def stabilizing_pitch_torque(c, k8, theta, u, w, q, q_bar, w_bar):
+def stabilizing_pitch_torque(c, k8, sin_theta, u, w, q, q_bar, w_bar, d55):
     """tau_q1 (N m), eqs. [18], [45]:
 
         d55 q_bar - k7 (q - q_bar) - k8 (w - w_bar) + m g zg sin(theta) - (m33 - m11) u w
+
+    ``d55``: the nominal damping at q (``plant.damping_coefficients``).
     """
-    d55 = quadratic_damping(c.M_q, c.M_qq, q)
     return (d55 * q_bar - c.k7 * (q - q_bar) - k8 * (w - w_bar)
-            + c.m * c.g * c.zg * math.sin(theta) - (c.m33 - c.m11) * u * w)
+            + c.m * c.g * c.zg * sin_theta - (c.m33 - c.m11) * u * w)
 
 
-def stabilizing_yaw_torque(c, k10, u, v, r, r_bar, v_bar):
+def stabilizing_yaw_torque(c, k10, u, v, r, r_bar, v_bar, d66):
     """tau_r1 (N m), eqs. [18], [45]:
 
         d66 r_bar - k9 (r - r_bar) - k10 (v - v_bar) - (m11 - m22) u v
+
+    ``d66``: the nominal damping at r (``plant.damping_coefficients``).
     """
-    d66 = quadratic_damping(c.N_r, c.N_rr, r)
     return d66 * r_bar - c.k9 * (r - r_bar) - k10 * (v - v_bar) - (c.m11 - c.m22) * u * v
 
 
@@ -86,26 +88,24 @@ def integral_torque(xi, rate, initial_rate, lam):
     return (xi - (rate - initial_rate)) / lam
 
 
-def sp_torques(c, k8, k10, theta, u, v, w, q, r, errors, point, xi_q, xi_r, q_initial, r_initial):
+def sp_torques(c, kinetics, k8, k10, theta, u, v, w, q, r, errors, point, xi_q, xi_r, q_initial, r_initial):
     """The singular perturbation law: torques and ESO rates for the measured state.
 
-    ``errors`` (guidance.PathErrors) and ``point`` (guidance.PathPoint) come from the
-    guidance; ``xi_q``, ``xi_r`` are the ESO states and ``q_initial``, ``r_initial`` the
-    rates at the start time.
+    ``kinetics`` is ``plant.kinetics_constants(c)``; ``errors`` (guidance.PathErrors) and
+    ``point`` (guidance.PathPoint) come from the guidance; ``xi_q``, ``xi_r`` are the ESO states and
+    ``q_initial``, ``r_initial`` the rates at the start time.
     """
     q_bar = pitch_rate_target(c.k3, c.k5, pitch_error_target(c.k1, errors.e_v, errors.alpha),
                               errors.theta_e, point.pitch_rate)
     r_bar = yaw_rate_target(c.k4, c.k6, yaw_error_target(c.k2, errors.e_h, errors.beta_h),
                             errors.psi_e, point.psi_rate, theta)
-    w_bar = heave_target(c.m11, u, q_bar, quadratic_damping(c.Z_w, c.Z_ww, w))
-    v_bar = sway_target(c.m11, u, r_bar, quadratic_damping(c.Y_v, c.Y_vv, v))
-    tau_q1 = stabilizing_pitch_torque(c, k8, theta, u, w, q, q_bar, w_bar)
-    tau_r1 = stabilizing_yaw_torque(c, k10, u, v, r, r_bar, v_bar)
+    damping = d22, d33, d55, d66 = damping_coefficients(c, v, w, q, r)
+    sin_theta = math.sin(theta)
+    w_bar = heave_target(c.m11, u, q_bar, d33)
+    v_bar = sway_target(c.m11, u, r_bar, d22)
+    tau_q1 = stabilizing_pitch_torque(c, k8, sin_theta, u, w, q, q_bar, w_bar, d55)
+    tau_r1 = stabilizing_yaw_torque(c, k10, u, v, r, r_bar, v_bar, d66)
     tau_q2 = integral_torque(xi_q, q, q_initial, c.lambda_q)
     tau_r2 = integral_torque(xi_r, r, r_initial, c.lambda_r)
-    return SpTorques(
-        tau_q=tau_q1 + tau_q2, tau_r=tau_r1 + tau_r2,
-        tau_q1=tau_q1, tau_r1=tau_r1, tau_q2=tau_q2, tau_r2=tau_r2,
-        xi_q_rate=pitch_acceleration(c, theta, u, w, q, tau_q1),
-        xi_r_rate=yaw_acceleration(c, u, v, r, tau_r1),
-    )
+    _, _, xi_q_rate, xi_r_rate = body_accelerations(kinetics, u, v, w, q, r, sin_theta, damping, tau_q1, tau_r1)
+    return SpTorques(tau_q1 + tau_q2, tau_r1 + tau_r2, tau_q1, tau_r1, tau_q2, tau_r2, xi_q_rate, xi_r_rate)

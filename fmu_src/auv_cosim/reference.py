@@ -17,7 +17,8 @@ from scipy.integrate import solve_ivp
 from auv_core.guidance import follow_path, helix_angle
 from auv_core.parameters import (CONTROLLER_NUMERICS, DISTURBANCES, HELIX, INITIAL_STATE, MODEL,
                                  PATH, PLANT_NUMERICS, defaults)
-from auv_core.plant import STATE_NAMES, noise_slot_index, plant_derivatives, plant_disturbances, uniform_noise
+from auv_core.plant import (STATE_NAMES, kinetics_constants, noise_slot_index, plant_derivatives, plant_disturbances,
+                            uniform_noise)
 
 from . import registry
 
@@ -53,6 +54,7 @@ def reference_closed_loop(controller="SpController", plant_values=None, controll
     p = _namespace((MODEL, INITIAL_STATE, DISTURBANCES, PLANT_NUMERICS), plant_values)
     c = _namespace((MODEL, PATH, CONTROLLER_NUMERICS, *model.gains), controller_values)
     start_state = [float(getattr(p, name + "0")) for name in STATE_NAMES]
+    kinetics = kinetics_constants(p)
     law = model.reference_law(c, p)
     phi_0 = helix_angle(c, p.x0, p.y0) if c.path_type == HELIX else 0.0
     noise_on = p.disturbance_enabled and p.noise_enabled
@@ -69,7 +71,7 @@ def reference_closed_loop(controller="SpController", plant_values=None, controll
     def rhs_with(noise):
         def rhs(time, y):
             plant_state, point, _, tau_q, tau_r, rate_q, rate_r, _, _ = evaluate(time, y, noise)
-            return (*plant_derivatives(p, time, plant_state, tau_q, tau_r, *noise),
+            return (*plant_derivatives(p, kinetics, tau_q, tau_r, *noise, time, plant_state),
                     rate_q, rate_r, point.psi_rate)
         return rhs
 

@@ -149,6 +149,12 @@ class TableSlave(Fmi2Slave):
     def compute_outputs(self):
         """Set the output attributes from the current inputs and internal state."""
 
+    def parameters_changed(self):
+        """Called in step mode whenever parameter values may have changed: when initialization
+        ends (before ``initialize``), after an FMU state is restored and after a tunable
+        parameter is set, so that what follows from the parameters alone is computed once,
+        not at every step."""
+
     def advance(self, time, step):
         """Advance internal state from ``time`` by ``step``; raise StepRefused to discard."""
         raise NotImplementedError
@@ -224,6 +230,8 @@ class TableSlave(Fmi2Slave):
             if problem is None:
                 setattr(self, name, value)
                 self._outputs_stale = True
+                if not is_input and self._mode == "stepping":
+                    self._parameters_changed()
             else:
                 self._refuse_value(variable, value, problem)
         return set_value
@@ -366,12 +374,7 @@ class TableSlave(Fmi2Slave):
         self._outputs_stale = False
         if self._refusal is not None:
             return
-        try:
-            self.compute_outputs()
-        except _REFUSALS as refused:
-            self._refuse(f"outputs at t = {self._time:g} s: {refused}")
-        except Exception:  # never let an exception out: pythonfmu would make it fmi2Fatal
-            self._refuse(f"outputs at t = {self._time:g} s failed:\n{traceback.format_exc()}")
+        self._call_refusing(self.compute_outputs, "outputs")
         if self._refusal is not None:
             for output in self._outputs:
                 setattr(self, output.name, math.nan)
@@ -412,6 +415,7 @@ class TableSlave(Fmi2Slave):
             self._refuse(f"invalid parameters: {problem}")
         if self._refusal is None:
             try:
+                self.parameters_changed()
                 self.initialize()
             except _REFUSALS as refused:
                 self._refuse(f"initialization: {refused}")
@@ -501,6 +505,20 @@ class TableSlave(Fmi2Slave):
         self._refusal = state["refusal"]
         self.restore_internal_state(state["internal"])
         self._outputs_stale = True
+        if self._mode == "stepping":
+            self._parameters_changed()
+
+    def _parameters_changed(self):
+        self._call_refusing(self.parameters_changed, "parameters")
+
+    def _call_refusing(self, hook, what):
+        """Call ``hook``; what it raises refuses the FMU ("{what} at t = ...: why")."""
+        try:
+            hook()
+        except _REFUSALS as refused:
+            self._refuse(f"{what} at t = {self._time:g} s: {refused}")
+        except Exception:  # never let an exception out: pythonfmu would make it fmi2Fatal
+            self._refuse(f"{what} at t = {self._time:g} s failed:\n{traceback.format_exc()}")
 
     # pythonfmu calls these two on the class: what is not a state is refused when it is set
     @staticmethod

@@ -43,11 +43,10 @@ class SpController(PathFollowingController):
         self.k10 = yaw_cross_gain(self.m11, self.m22, self.m66, self.surge_speed)
 
     def apply_law(self, point, errors, q_initial, r_initial):
-        torques = sp_torques(self, self._kinetics, self.k8, self.k10, self.theta, self.u, self.v, self.w, self.q,
-                             self.r, errors, point, self._xi_q, self._xi_r, q_initial, r_initial)
-        self.tau_q, self.tau_r = torques.tau_q, torques.tau_r
-        self.tau_q2, self.tau_r2 = torques.tau_q2, torques.tau_r2
-        self._rates = (torques.xi_q_rate, torques.xi_r_rate)
+        self.tau_q, self.tau_r, _, _, self.tau_q2, self.tau_r2, xi_q_rate, xi_r_rate = sp_torques(  # SpTorques
+            self, self._kinetics, self.k8, self.k10, self.theta, self.u, self.v, self.w, self.q, self.r, errors, point,
+            self._xi_q, self._xi_r, q_initial, r_initial)
+        self._rates = (xi_q_rate, xi_r_rate)
 
     def advance_law(self, step):
         # The controller samples its inputs: the ESO integrates them held over the step.

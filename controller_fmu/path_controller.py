@@ -98,7 +98,7 @@ class PathFollowingController(TableSlave):
         self.compute_calculated_parameters()
 
     def compute_outputs(self):
-        if not self.stepping:  # in step mode parameters_changed keeps them
+        if self._mode != "stepping":  # in step mode parameters_changed keeps them
             self.compute_calculated_parameters()
         if abs(math.cos(self.theta)) < self.min_cos_theta:
             raise StepRefused(f"input theta = {self.theta!r} rad: |cos theta| = "

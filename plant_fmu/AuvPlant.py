@@ -50,8 +50,13 @@ class AuvPlant(TableSlave):
 
     _kinetics = None  # kinetics_constants of the parameters, in step mode
 
+    _slot = None  # the noise slot length in step mode, None without noise
+    _work_problems = None  # {step: integration_work_problem} in step mode
+
     def parameters_changed(self):
         self._kinetics = kinetics_constants(self)
+        self._slot = self._noise_slot_length()
+        self._work_problems = {}
 
     def initialize(self):
         self._state = self._initial_state()
@@ -64,49 +69,54 @@ class AuvPlant(TableSlave):
         # In initialization mode the outputs follow the initial-state parameters as set. In
         # step mode the state's outputs change only with a step: a new torque command (the
         # controller's, every step) changes the applied torques alone.
-        if not self.stepping:
-            self._state_outputs(self._initial_state())
+        if self._mode != "stepping":
+            self._state_outputs(self._initial_state(), kinetics_constants(self), self._noise_slot_length())
             self._outputs_of = None
         elif self._outputs_of is None or self._outputs_of[0] is not self._state or self._outputs_of[1] != self._time:
-            self._state_outputs(self._state)
+            self._state_outputs(self._state, self._kinetics, self._slot)
             self._outputs_of = (self._state, self._time)
         self.tau_q_applied, self.tau_r_applied = applied_torques(self, *self._applied, self.tau_q,
                                                                  self.tau_r, 0.0)
 
-    def _state_outputs(self, state):
-        self.__dict__.update(zip(STATE_NAMES, state))
+    def _state_outputs(self, state, kinetics, slot):
+        self.x, self.y, self.z, self.theta, self.psi, self.v, self.w, self.q, self.r = state  # STATE_NAMES
         self.u = self.surge_speed
-        self.d_q, self.d_r = plant_disturbances(self, self._time, state, *self._noise(self._time))
+        self.d_q, self.d_r = plant_disturbances(self, kinetics, self._time, state, *self._noise(self._time, slot))
 
     def _initial_state(self):
         return tuple(float(getattr(self, name + "0")) for name in STATE_NAMES)
 
     def advance(self, time, step):
-        commands, start = (self.tau_q, self.tau_r), self._applied
-        rate_limited, kinetics = self.rate_limit_enabled, self._kinetics
-        held = applied_torques(self, *start, *commands, 0.0)  # the torques if they do not ramp
-
-        def derivatives_in_piece(piece_start, piece_length):
-            noise_q, noise_r = self._noise(piece_start + 0.5 * piece_length)
-            if rate_limited:
-                return lambda t, state: plant_derivatives(
-                    self, kinetics, *applied_torques(self, *start, *commands, t - time), noise_q, noise_r, t, state)
-            return partial(plant_derivatives, self, kinetics, *held, noise_q, noise_r)
-
-        slot = self._noise_slot_length()
-        problem = integration_work_problem(step, self.integration_step, slot)
+        start, tau_q, tau_r = self._applied, self.tau_q, self.tau_r
+        slot, kinetics = self._slot, self._kinetics
+        problem = self._work_problems.get(step, False)
+        if problem is False:  # the same for every step of this size: checked once
+            problem = self._work_problems[step] = integration_work_problem(step, self.integration_step, slot)
         if problem is None and slot is not None:
             problem = noise_slot_problem(time, slot) or noise_slot_problem(time + step, slot)
         if problem is not None:
             raise StepRefused(problem)
-        kinks = torque_kinks(self, *start, *commands, step) if rate_limited else ()
+        if self.rate_limit_enabled:
+            def derivatives_in_piece(piece_start, piece_length):
+                noise = self._noise(piece_start + 0.5 * piece_length, slot)
+                return lambda t, state: plant_derivatives(
+                    self, kinetics, *applied_torques(self, *start, tau_q, tau_r, t - time), *noise, t, state)
+            kinks = torque_kinks(self, *start, tau_q, tau_r, step)
+            applied = applied_torques(self, *start, tau_q, tau_r, step)
+        else:  # the torques do not ramp: the saturated commands over the whole step
+            applied = applied_torques(self, *start, tau_q, tau_r, 0.0)
+
+            def derivatives_in_piece(piece_start, piece_length):
+                noise = self._noise(piece_start + 0.5 * piece_length, slot)
+                return partial(plant_derivatives, self, kinetics, *applied, *noise)
+            kinks = ()
         state = integrate_state(self._state, derivatives_in_piece, time, step, self.integration_step, slot, kinks)
         if not all(map(math.isfinite, state)):
             raise StepRefused(f"the state became non-finite in [{time:g}, {time + step:g}] s: "
                               + ", ".join(f"{n} = {v!r}" for n, v in zip(STATE_NAMES, state)))
         self._check_pitch(state, time + step)
         self._state = state
-        self._applied = applied_torques(self, *start, *commands, step) if rate_limited else held
+        self._applied = applied
 
     def _noise_active(self):
         return self.disturbance_enabled and self.noise_enabled
@@ -116,13 +126,14 @@ class AuvPlant(TableSlave):
 
     _noise_key = None  # (distribution, seed, slot) of the noise values last drawn
 
-    def _noise(self, time):
-        if not self._noise_active():
+    def _noise(self, time, slot):
+        """The noise values at ``time`` for noise slots of ``slot`` (s; None: no noise)."""
+        if slot is None:
             return 0.0, 0.0
-        problem = noise_slot_problem(time, self.noise_slot)
+        problem = noise_slot_problem(time, slot)
         if problem is not None:
             raise StepRefused(problem)
-        key = (self.noise_distribution, self.noise_seed, noise_slot_index(time, self.noise_slot))
+        key = (self.noise_distribution, self.noise_seed, noise_slot_index(time, slot))
         if key != self._noise_key:
             # a slot lasts many steps; its values depend on nothing else, so draw them once
             self._noise_values = noise_values(*key)

@@ -65,7 +65,7 @@ def test_torques_invert_the_nominal_rate_equations():
     assert yaw_torque(c, 0.175, 0.1, -1.0) == pytest.approx(-5.0)
     # the torque-free accelerations above are those of [2]
     free = body_accelerations(kinetics_constants(c), 1.0, 0.0, 0.0, 0.1, -0.2, 0.0,
-                              damping_coefficients(c, 0.0, 0.0, 0.1, -0.2), 0.0, 0.0)
+                              damping_coefficients(kinetics_constants(c), 0.0, 0.0, 0.1, -0.2), 0.0, 0.0)
     assert free[2:] == pytest.approx((-0.075, 0.175))
 
 
@@ -104,7 +104,7 @@ def sample_state(c, along, cross, depth_offset, psi_e, q, r, theta=None):
              c.line_z + depth_offset, math.atan2(w, u) if theta is None else theta, a + psi_e,
              v, w, q, r)
     sway, heave, _, _ = body_accelerations(kinetics_constants(c), u, v, w, q, r, 0.0,
-                                           damping_coefficients(c, v, w, q, r), 0.0, 0.0)
+                                           damping_coefficients(kinetics_constants(c), v, w, q, r), 0.0, 0.0)
     assert heave == pytest.approx(0.0, abs=1e-12)
     assert sway == pytest.approx(0.0, abs=1e-12)
     return state

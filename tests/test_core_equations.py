@@ -45,7 +45,9 @@ def path_config(**overrides):
     return namespace(parameters.PATH, **overrides)
 
 
-damping_coefficients = plant.damping_coefficients
+def damping_coefficients(p, v, w, q, r):
+    """d22, d33, d55, d66 of spec section 2 for the parameters ``p``."""
+    return plant.damping_coefficients(plant.kinetics_constants(p), v, w, q, r)
 
 
 def accelerations(p, theta, u, v, w, q, r, torque_q=0.0, torque_r=0.0):
@@ -136,7 +138,7 @@ def test_default_parameters_are_the_papers_section_5_values():
     ((0.5, -0.25, -0.1, 0.4), (400.0, 350.0, 60.0, 90.0)),  # the sign of a velocity irrelevant
 ])
 def test_damping_coefficients_are_linear_plus_quadratic_times_speed(velocities, expected):
-    assert plant.damping_coefficients(vehicle(), *velocities) == pytest.approx(expected, rel=1e-15)
+    assert damping_coefficients(vehicle(), *velocities) == pytest.approx(expected, rel=1e-15)
 
 
 # ------------------------------------------------------------------- plant: kinematics [1]
@@ -244,7 +246,8 @@ def test_plant_disturbances_use_the_true_damping_at_the_state_rates():
     # only the damping-error term on: (0.2*60*0.1, 0.2*70*(-0.2)).
     d = vehicle(**{**ONLY, "damping_error_enabled": True})
     state = (0.0, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0, 0.1, -0.2)
-    assert plant.plant_disturbances(d, 3.0, state, 0.0, 0.0) == pytest.approx((1.2, -2.8), rel=1e-14)
+    assert plant.plant_disturbances(d, plant.kinetics_constants(d), 3.0, state, 0.0, 0.0) == pytest.approx(
+        (1.2, -2.8), rel=1e-14)
 
 
 # ------------------------------------------------------------------- plant: noise
@@ -748,7 +751,7 @@ def test_integral_torque_rate_in_closed_loop_is_minus_estimate_error_over_lambda
                     sp_controller.integral_torque(s[10], s[8], initial_rates[1], c.lambda_r))
 
         tau_q2, tau_r2 = estimates(0.0)
-        d_q, d_r = plant.plant_disturbances(p, time, state[:9], *noise)
+        d_q, d_r = plant.plant_disturbances(p, plant.kinetics_constants(p), time, state[:9], *noise)
         assert central_difference(lambda dt: estimates(dt)[0], 1e-5) == pytest.approx(
             -(tau_q2 + d_q) / (c.lambda_q * c.m55), rel=1e-6, abs=1e-6)
         assert central_difference(lambda dt: estimates(dt)[1], 1e-5) == pytest.approx(

@@ -269,7 +269,7 @@ def backstepping_torques(c, kinetics, theta, u, v, w, q, r, errors, point, d_q_e
     nu_r = yaw_acceleration_command(r_d_rate, z_psi, z_r, c.yaw_rate_gain, theta)
 
     _, _, free_q, free_r = body_accelerations(kinetics, u, v, w, q, r, math.sin(theta),
-                                              damping_coefficients(c, v, w, q, r), 0.0, 0.0)
+                                              damping_coefficients(kinetics, v, w, q, r), 0.0, 0.0)
     return BacksteppingTorques(
         tau_q=pitch_torque(c, free_q, nu_q, d_q_estimate),
         tau_r=yaw_torque(c, free_r, nu_r, d_r_estimate),

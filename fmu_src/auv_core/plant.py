@@ -15,16 +15,17 @@ STATE_NAMES = ("x", "y", "z", "theta", "psi", "v", "w", "q", "r")
 _MASK64 = (1 << 64) - 1
 
 
-def damping_coefficients(p, v, w, q, r):
+def damping_coefficients(kinetics, v, w, q, r):
     """d22, d33 (kg/s), d55, d66 (kg m^2/s), the diagonal of D(nu) (spec section 2):
 
         d22 = -Y_v - Y_vv |v|,  d33 = -Z_w - Z_ww |w|,  d55 = -M_q - M_qq |q|,  d66 = -N_r - N_rr |r|
 
-    from the (negative) hydrodynamic derivatives of ``p`` and the body velocities v, w (m/s)
-    and rates q, r (rad/s): the positive coefficients multiplying each velocity in eq. [2].
+    from the (negative) hydrodynamic derivatives in ``kinetics`` (``kinetics_constants``) and
+    the body velocities v, w (m/s) and rates q, r (rad/s): the positive coefficients
+    multiplying each velocity in eq. [2].
     """
-    return (-p.Y_v - p.Y_vv * abs(v), -p.Z_w - p.Z_ww * abs(w),
-            -p.M_q - p.M_qq * abs(q), -p.N_r - p.N_rr * abs(r))
+    _, _, _, _, _, _, _, _, _, minus_Y_v, Y_vv, minus_Z_w, Z_ww, minus_M_q, M_qq, minus_N_r, N_rr = kinetics
+    return (minus_Y_v - Y_vv * abs(v), minus_Z_w - Z_ww * abs(w), minus_M_q - M_qq * abs(q), minus_N_r - N_rr * abs(r))
 
 
 def kinematics(u, v, w, q, r, theta, psi):
@@ -45,17 +46,21 @@ def rotated_kinematics(u, v, w, q, r, cos_theta, sin_theta, cos_psi, sin_psi):
 
 
 KineticsConstants = namedtuple("KineticsConstants", "minus_m11 m11 restoring m33_minus_m11 m11_minus_m22 "
-                               "m22 m33 m55 m66")
-KineticsConstants.__doc__ = """The parameters' factors of eq. [2] (``kinetics_constants``):
--m11, m11, -m g zg (kg m), m33 - m11, m11 - m22, m22, m33 (kg), m55, m66 (kg m^2)."""
+                               "m22 m33 m55 m66 minus_Y_v Y_vv minus_Z_w Z_ww minus_M_q M_qq minus_N_r N_rr")
+KineticsConstants.__doc__ = """The parameters' factors of eq. [2] and of the damping
+(``kinetics_constants``): -m11, m11, -m g zg (kg m), m33 - m11, m11 - m22, m22, m33 (kg),
+m55, m66 (kg m^2), then -Y_v (kg/s), Y_vv (kg/m), -Z_w, Z_ww, -M_q (kg m^2/s), M_qq (kg m^2),
+-N_r, N_rr."""
 
 
 def kinetics_constants(p):
-    """The factors of eq. [2] that depend on the parameters alone (``KineticsConstants``),
-    computed once per parameter set: each is the leading factor of its term of eq. [2],
-    evaluated in the order written there, so ``body_accelerations`` gives the same bits."""
+    """The factors of eq. [2] and of ``damping_coefficients`` that depend on the parameters
+    alone (``KineticsConstants``), computed once per parameter set: each is the leading
+    factor of its term, evaluated in the order written there, so that the equations give the
+    same bits as from the parameters themselves."""
     return KineticsConstants(-p.m11, p.m11, -p.m * p.g * p.zg, p.m33 - p.m11, p.m11 - p.m22,
-                             p.m22, p.m33, p.m55, p.m66)
+                             p.m22, p.m33, p.m55, p.m66,
+                             -p.Y_v, p.Y_vv, -p.Z_w, p.Z_ww, -p.M_q, p.M_qq, -p.N_r, p.N_rr)
 
 
 def body_accelerations(kinetics, u, v, w, q, r, sin_theta, damping, torque_q, torque_r):
@@ -72,7 +77,7 @@ def body_accelerations(kinetics, u, v, w, q, r, sin_theta, damping, torque_q, to
     equation on the nominal parameters.
     """
     d22, d33, d55, d66 = damping
-    minus_m11, m11, restoring, m33_minus_m11, m11_minus_m22, m22, m33, m55, m66 = kinetics
+    minus_m11, m11, restoring, m33_minus_m11, m11_minus_m22, m22, m33, m55, m66, _, _, _, _, _, _, _, _ = kinetics
     return ((minus_m11 * u * r - d22 * v) / m22,
             (m11 * u * q - d33 * w) / m33,
             (restoring * sin_theta + m33_minus_m11 * u * w - d55 * q + torque_q) / m55,
@@ -179,10 +184,11 @@ def disturbance_torques(d, external, q, r, d55, d66):
     return d_q, d_r
 
 
-def plant_disturbances(p, time, state, noise_q, noise_r):
-    """The disturbance torques acting on the plant in ``state`` at ``time`` (N m)."""
+def plant_disturbances(p, kinetics, time, state, noise_q, noise_r):
+    """The disturbance torques acting on the plant in ``state`` at ``time`` (N m);
+    ``kinetics`` is ``kinetics_constants(p)``."""
     q, r = state[7], state[8]
-    _, _, d55, d66 = damping_coefficients(p, state[5], state[6], q, r)
+    _, _, d55, d66 = damping_coefficients(kinetics, state[5], state[6], q, r)
     return disturbance_torques(p, external_disturbances(p, time, noise_q, noise_r), q, r, d55, d66)
 
 
@@ -194,7 +200,7 @@ def plant_derivatives(p, kinetics, tau_q, tau_r, noise_q, noise_r, time, state):
     x, y, z, theta, psi, v, w, q, r = state
     u = p.surge_speed
     cos_theta, sin_theta = math.cos(theta), math.sin(theta)
-    damping = damping_coefficients(p, v, w, q, r)
+    damping = damping_coefficients(kinetics, v, w, q, r)
     d_q, d_r = disturbance_torques(p, external_disturbances(p, time, noise_q, noise_r), q, r, damping[2], damping[3])
     return (rotated_kinematics(u, v, w, q, r, cos_theta, sin_theta, math.cos(psi), math.sin(psi))
             + body_accelerations(kinetics, u, v, w, q, r, sin_theta, damping, tau_q + d_q, tau_r + d_r))

@@ -95,11 +95,10 @@ def sp_torques(c, kinetics, k8, k10, theta, u, v, w, q, r, errors, point, xi_q, 
     ``point`` (guidance.PathPoint) come from the guidance; ``xi_q``, ``xi_r`` are the ESO states and
     ``q_initial``, ``r_initial`` the rates at the start time.
     """
-    q_bar = pitch_rate_target(c.k3, c.k5, pitch_error_target(c.k1, errors.e_v, errors.alpha),
-                              errors.theta_e, point.pitch_rate)
-    r_bar = yaw_rate_target(c.k4, c.k6, yaw_error_target(c.k2, errors.e_h, errors.beta_h),
-                            errors.psi_e, point.psi_rate, theta)
-    damping = d22, d33, d55, d66 = damping_coefficients(c, v, w, q, r)
+    e_v, e_h, theta_e, psi_e, alpha, beta_h, _, _, _ = errors
+    q_bar = pitch_rate_target(c.k3, c.k5, pitch_error_target(c.k1, e_v, alpha), theta_e, point.pitch_rate)
+    r_bar = yaw_rate_target(c.k4, c.k6, yaw_error_target(c.k2, e_h, beta_h), psi_e, point.psi_rate, theta)
+    damping = d22, d33, d55, d66 = damping_coefficients(kinetics, v, w, q, r)
     sin_theta = math.sin(theta)
     w_bar = heave_target(c.m11, u, q_bar, d33)
     v_bar = sway_target(c.m11, u, r_bar, d22)

@@ -98,20 +98,20 @@ def reference_closed_loop(controller="SpController", plant_values=None, controll
             raise RuntimeError(f"reference solve failed in [{piece_start}, {piece_end}] s: "
                                f"{solution.message}")
         for column, index in enumerate(inside):
-            _record(recorded, index, times[index], solution.y[:, column], evaluate, p, noise)
+            _record(recorded, index, times[index], solution.y[:, column], evaluate, p, kinetics, noise)
         state = solution.y[:, -1]
     recorded["time"] = times
     return recorded
 
 
-def _record(recorded, index, time, y, evaluate, p, noise):
+def _record(recorded, index, time, y, evaluate, p, kinetics, noise):
     plant_state, _, errors, tau_q, tau_r, _, _, estimate_q, estimate_r = evaluate(time, y, noise)
     for name, value in zip(STATE_NAMES, plant_state):
         recorded[name][index] = value
     recorded["tau_q"][index], recorded["tau_r"][index] = tau_q, tau_r
     recorded["e_v"][index], recorded["e_h"][index] = errors.e_v, errors.e_h
     recorded["theta_e"][index], recorded["psi_e"][index] = errors.theta_e, errors.psi_e
-    recorded["d_q"][index], recorded["d_r"][index] = plant_disturbances(p, time, plant_state, *noise)
+    recorded["d_q"][index], recorded["d_r"][index] = plant_disturbances(p, kinetics, time, plant_state, *noise)
     recorded["disturbance_estimate_q"][index] = estimate_q
     recorded["disturbance_estimate_r"][index] = estimate_r
 

@@ -22,6 +22,7 @@ discard the next doStep the same way.
 import hashlib
 import math
 import traceback
+import types
 import uuid
 from dataclasses import dataclass
 from functools import cached_property
@@ -102,12 +103,34 @@ _MASK = 0xFFFFFFFF  # pythonfmu hands value references over as C int: show them 
 _REFUSALS = (StepRefused, ValueError, ArithmeticError)
 
 
+#: The methods a master calls at every step, with what they call on every step. CPython
+#: (3.11 on) specializes attribute access per code object, for the class it meets: a plant and
+#: a controller in one process sharing one code object keep missing those caches, so each
+#: subclass gets a copy of its own (measured: some 1.7 us a step for the pair).
+PER_STEP_METHODS = ("get_real", "set_real", "do_step", "_refresh_outputs", "_call_refusing")
+
+
+def own_copy(function):
+    """``function`` with a code object of its own (the same code: the same behaviour)."""
+    copy = types.FunctionType(function.__code__.replace(), function.__globals__, function.__name__,
+                              function.__defaults__, function.__closure__)
+    copy.__kwdefaults__, copy.__qualname__, copy.__doc__ = (function.__kwdefaults__, function.__qualname__,
+                                                          function.__doc__)
+    return copy
+
+
 class TableSlave(Fmi2Slave):
     """Base of the project's Python FMUs: maps FMI calls onto a model core."""
 
     variables = ()
     #: The internal state (InternalField declarations): saved, restored and checked from this.
     internal_fields = ()
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        for name in PER_STEP_METHODS:
+            if name not in vars(cls):
+                setattr(cls, name, own_copy(getattr(cls, name)))
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -428,18 +451,10 @@ class TableSlave(Fmi2Slave):
             self._mode = "terminated"
 
     def do_step(self, current_time, step_size):
-        if self._mode in MODES[:2]:
-            self._refuse(f"fmi2DoStep called in state '{self._mode}'; initialization must be exited first")
-            return False
-        if not self._call_allowed("fmi2DoStep", _STEPPING):
-            return False
-        if not (math.isfinite(step_size) and step_size > 0.0):
-            self.log(f"{self.instance_name}: fmi2DoStep at t = {current_time!r} s: step size "
-                     f"{step_size!r} refused, it must be finite and > 0", Fmi2Status.discard)
-            return False
-        if not math.isclose(current_time, self._time, rel_tol=1e-12, abs_tol=1e-12):
-            self.log(f"{self.instance_name}: fmi2DoStep from t = {current_time!r} s, but the FMU "
-                     f"is at t = {self._time!r} s", Fmi2Status.discard)
+        # the usual call (in step mode, at the FMU's time, a finite positive step) passes the
+        # checks of _step_allowed without making them
+        if not (self._mode == "stepping" and current_time == self._time and 0.0 < step_size < math.inf) \
+                and not self._step_allowed(current_time, step_size):
             return False
         if self._outputs_stale:
             self._refresh_outputs()
@@ -459,6 +474,24 @@ class TableSlave(Fmi2Slave):
             return False
         self._time = current_time + step_size
         self._outputs_stale = True
+        return True
+
+    def _step_allowed(self, current_time, step_size):
+        """Whether fmi2DoStep may step from ``current_time`` by ``step_size``; else it is
+        refused or discarded, and logged."""
+        if self._mode in MODES[:2]:
+            self._refuse(f"fmi2DoStep called in state '{self._mode}'; initialization must be exited first")
+            return False
+        if not self._call_allowed("fmi2DoStep", _STEPPING):
+            return False
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            self.log(f"{self.instance_name}: fmi2DoStep at t = {current_time!r} s: step size "
+                     f"{step_size!r} refused, it must be finite and > 0", Fmi2Status.discard)
+            return False
+        if not math.isclose(current_time, self._time, rel_tol=1e-12, abs_tol=1e-12):
+            self.log(f"{self.instance_name}: fmi2DoStep from t = {current_time!r} s, but the FMU "
+                     f"is at t = {self._time!r} s", Fmi2Status.discard)
+            return False
         return True
 
     # ----------------------------------------------------------------- FMU state

@@ -20,6 +20,11 @@ PathErrors.__doc__ = """Depth and cross-track errors (m), pitch and yaw errors (
 attack alpha, sideslip beta_h and path pitch theta_p (rad), speeds U_1, U_2 (m/s)."""
 
 
+#: Builds a named tuple from a tuple of its fields in one C call (the class's own __new__ is a
+#: Python function: three of them a step cost the controller some 0.4 us).
+new_record = tuple.__new__
+
+
 class GuidanceError(ValueError):
     """The vehicle is where the path point is undefined (e.g. on the helix axis)."""
 
@@ -76,7 +81,7 @@ def helix_path_point(path, x, y, x_dot, y_dot, phi, phi_0):
     phi_rate = (dx * y_dot - dy * x_dot) / (dx * dx + dy * dy)
     sigma, radius = path.path_direction, path.path_radius
     arc_length = sigma * radius * (phi - phi_0)
-    return PathPoint(
+    return new_record(PathPoint, (
         path.path_center_x + radius * math.cos(phi),  # x
         path.path_center_y + radius * math.sin(phi),  # y
         path.path_start_depth + path.path_slope * arc_length,  # z
@@ -84,7 +89,7 @@ def helix_path_point(path, x, y, x_dot, y_dot, phi, phi_0):
         path.path_slope * sigma * radius * phi_rate,  # z_dot
         phi_rate,  # psi_rate
         0.0,  # pitch_rate
-    )
+    ))
 
 
 def line_path_point(path, x, y, x_dot, y_dot):
@@ -175,13 +180,13 @@ def path_following_errors(x, y, z, theta, psi, u, v, w, point):
     U_v, alpha, U_1, theta_p = vertical_plane_speeds(u, w, theta, point.z_dot)
     U_2, beta_h = horizontal_plane_speeds(U_v, v, theta, alpha)
     x_p, y_p, z_p, psi_p = point[:4]
-    return PathErrors(
+    return new_record(PathErrors, (
         depth_error(z, z_p),  # e_v
         cross_track_error(x, y, x_p, y_p, psi_p),  # e_h
         theta - theta_p,  # theta_e
         wrap_angle(psi - psi_p),  # psi_e
         alpha, beta_h, theta_p, U_1, U_2,
-    )
+    ))
 
 
 def follow_path(path, x, y, z, theta, psi, u, v, w, q, r, phi_previous=None, phi_0=None):

@@ -9,6 +9,7 @@ kg, kg m^2, N m.
 import math
 from collections import namedtuple
 
+from .guidance import new_record
 from .plant import body_accelerations, damping_coefficients
 
 SpTorques = namedtuple("SpTorques", "tau_q tau_r tau_q1 tau_r1 tau_q2 tau_r2 xi_q_rate xi_r_rate")
@@ -107,4 +108,4 @@ def sp_torques(c, kinetics, k8, k10, theta, u, v, w, q, r, errors, point, xi_q, 
     tau_q2 = integral_torque(xi_q, q, q_initial, c.lambda_q)
     tau_r2 = integral_torque(xi_r, r, r_initial, c.lambda_r)
     _, _, xi_q_rate, xi_r_rate = body_accelerations(kinetics, u, v, w, q, r, sin_theta, damping, tau_q1, tau_r1)
-    return SpTorques(tau_q1 + tau_q2, tau_r1 + tau_r2, tau_q1, tau_r1, tau_q2, tau_r2, xi_q_rate, xi_r_rate)
+    return new_record(SpTorques, (tau_q1 + tau_q2, tau_r1 + tau_r2, tau_q1, tau_r1, tau_q2, tau_r2, xi_q_rate, xi_r_rate))

@@ -1,5 +1,6 @@
-"""Run ``orchestrate check`` on a corpus of FMUs (default: the Reference FMUs beside the
-repository, ../shared/reference-fmus) and write into docs/compliance.md the clause of every
+"""Run ``orchestrate check`` on a corpus of FMUs (default: the Reference FMUs,
+orchestrate.paths.reference_fmus_dir: ../shared/reference-fmus beside the repository or
+$ORCHESTRATE_REFERENCE_FMUS) and write into docs/compliance.md the clause of every
 check (from orchestrate/check/clauses.py) and the corpus' verdicts, with when, where and
 at what load they were measured.
 
@@ -21,10 +22,11 @@ from pathlib import Path
 REPOSITORY = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPOSITORY))
 
+from orchestrate import paths  # noqa: E402
 from orchestrate.check import check_fmu  # noqa: E402
 from orchestrate.check.clauses import CLAUSES  # noqa: E402
 
-DEFAULT_CORPUS = REPOSITORY.parent / "shared" / "reference-fmus"
+DEFAULT_CORPUS = paths.reference_fmus_dir()
 
 
 def clauses_table():

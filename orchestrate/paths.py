@@ -15,7 +15,17 @@ from pathlib import Path
 from .errors import OrchestrateError
 
 BUILD_DIR_VARIABLE = "ORCHESTRATE_BUILD_DIR"
+REFERENCE_FMUS_VARIABLE = "ORCHESTRATE_REFERENCE_FMUS"
 CHECKOUT = Path(__file__).resolve().parent.parent
+
+
+def reference_fmus_dir():
+    """Where the Modelica Association's Reference FMUs (the corpus the compliance tests and
+    benchmarks/compliance_corpus.py check, with fmi2/ and fmi3/ folders) are: the folder
+    ``ORCHESTRATE_REFERENCE_FMUS`` names, else ``../shared/reference-fmus`` beside the
+    checkout. Not shipped: they are others' binaries."""
+    chosen = os.environ.get(REFERENCE_FMUS_VARIABLE)
+    return Path(chosen).expanduser().resolve() if chosen else CHECKOUT.parent / "shared" / "reference-fmus"
 
 
 def source_checkout():

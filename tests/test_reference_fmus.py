@@ -27,15 +27,15 @@ import zipfile
 import numpy as np
 import pytest
 
-from conftest import REPOSITORY
+from orchestrate import paths
 from orchestrate.check import behaviour_check_names, check_fmu, format_report
 from orchestrate.check.static import RULES
 from orchestrate.cli import main as orchestrate
 from orchestrate.master import kernel
 from orchestrate.results.files import read_typed_results
 
-CORPUS = REPOSITORY.parent / "shared" / "reference-fmus"
-pytestmark = pytest.mark.skipif(not CORPUS.is_dir(), reason=f"no Reference FMUs corpus at {CORPUS}")
+CORPUS = paths.reference_fmus_dir()
+pytestmark = pytest.mark.skipif(not CORPUS.is_dir(), reason=f"no Reference FMUs corpus at {CORPUS} (set {paths.REFERENCE_FMUS_VARIABLE})")
 TIME_LIMIT = 120.0
 
 #: (FMI major version, model) of every FMU of the corpus

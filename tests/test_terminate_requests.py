@@ -15,8 +15,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import REPOSITORY
-from orchestrate import api
+from orchestrate import api, paths
 from orchestrate.cli import main as orchestrate
 from orchestrate.cli.sweep import unfinished_line
 from orchestrate.fmi import log
@@ -26,7 +25,7 @@ from orchestrate.master import kernel
 from orchestrate.results.files import read_typed_results
 from orchestrate.sweep.runner import run_one
 
-CORPUS = REPOSITORY.parent / "shared" / "reference-fmus"
+CORPUS = paths.reference_fmus_dir()
 STEP, STOP = 0.1, 10.0
 #: Stair's counter reaches 10 at t = 9 s, where it asks to terminate (its documentation):
 #: the step from 8.9 s asks, so the run ends there, at point 89.
@@ -37,7 +36,7 @@ LOOPS = ["python", "compiled"] if kernel.available() else ["python"]
 def stair_fmu(version):
     path = CORPUS / f"fmi{version}" / "Stair.fmu"
     if not path.is_file():
-        pytest.skip(f"no Reference FMUs corpus at {CORPUS}")
+        pytest.skip(f"no Reference FMUs corpus at {CORPUS} (set {paths.REFERENCE_FMUS_VARIABLE})")
     return path
 
 

@@ -12,6 +12,7 @@ import pytest
 
 from auv_cosim.build import build_python_fmus
 from auv_cosim.native_build import build_native_fmus, build_native_ssps
+from orchestrate.cli import main as orchestrate_main
 from orchestrate.fmi.pythonfmu_build import build_python_fmu
 
 TESTS = Path(__file__).resolve().parent
@@ -85,6 +86,19 @@ def connector_xml(name, kind, unit=None, type_name="Real"):
     return f'<ssd:Connector name="{name}" kind="{kind}"><ssc:{type_name}{unit_attribute}/></ssd:Connector>'
 
 
+#: The connectors of the toy FMUs as write_ssd takes them: Gain (y = k u + b) and Failing
+#: (its y in s).
+GAIN = [("u", "input"), ("y", "output")]
+FAILING = [("y", "output", "s")]
+
+
+def run_cli(capsys, *arguments):
+    """``orchestrate`` run in this process with ``arguments``: (exit code, stdout, stderr)."""
+    code = orchestrate_main([str(a) for a in arguments])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
 def write_ssd(folder, fmus, components, connections, name="test", experiment=None,
               system_bindings="", units="", extra_component_xml=None):
     """Write ``folder``/SystemStructure.ssd and copy the FMUs under ``folder``/resources.
@@ -132,8 +146,7 @@ def write_ssd(folder, fmus, components, connections, name="test", experiment=Non
 
 def gain_system(folder, fmus, name="test"):
     """The smallest system: one toy Gain FMU "a" (y = k u + b), 0 .. 1 s in steps of 0.5 s."""
-    return write_ssd(folder, fmus, {"a": ("Gain", [("u", "input"), ("y", "output")])}, [], name=name,
-                     experiment=(0.0, 1.0, 0.5))
+    return write_ssd(folder, fmus, {"a": ("Gain", GAIN)}, [], name=name, experiment=(0.0, 1.0, 0.5))
 
 
 @pytest.fixture

@@ -11,19 +11,10 @@ import zipfile
 import numpy as np
 import pytest
 
-from conftest import REPOSITORY, alternative_sets_xml, parameter_bindings_xml, write_ssd, write_ssv
+from conftest import (FAILING, GAIN, REPOSITORY, alternative_sets_xml, parameter_bindings_xml, run_cli, write_ssd,
+                      write_ssv)
 from auv_cosim.systems import write_auv_ssp
-from orchestrate.cli import main
 from orchestrate.results import read_results
-
-GAIN = [("u", "input"), ("y", "output")]
-FAILING = [("y", "output", "s")]
-
-
-def run_cli(capsys, *arguments):
-    code = main([str(a) for a in arguments])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.fixture

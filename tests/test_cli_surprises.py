@@ -6,17 +6,8 @@ import stat
 import subprocess
 import sys
 
-from conftest import parameter_bindings_xml, write_ssd
+from conftest import FAILING, GAIN, parameter_bindings_xml, run_cli, write_ssd
 from orchestrate.cli import main
-
-GAIN = [("u", "input"), ("y", "output")]
-FAILING = [("y", "output", "s")]
-
-
-def run_cli(capsys, *arguments):
-    code = main([str(a) for a in arguments])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def small_system(tmp_path, toy_fmus, bindings=""):

@@ -14,7 +14,7 @@ import zipfile
 
 import pytest
 
-from conftest import REPOSITORY, gain_system, write_ssd
+from conftest import GAIN, REPOSITORY, gain_system, write_ssd
 from zip_bombs import write_zip
 from orchestrate import scratch
 from orchestrate.cli import main
@@ -22,7 +22,6 @@ from orchestrate.errors import OrchestrateError
 from orchestrate.results import read_results
 from orchestrate.ssp.reader import open_system
 
-GAIN = [("u", "input"), ("y", "output")]
 TEN_GIB = 10 * 1024 ** 3
 
 

@@ -14,7 +14,6 @@ from conftest import gain_system, write_ssd
 from orchestrate.cli import main
 from orchestrate.errors import OrchestrateError
 
-GAIN = [("u", "input"), ("y", "output")]
 RAMP = [("s", "output", "m")]
 
 

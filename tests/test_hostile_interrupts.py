@@ -15,11 +15,9 @@ import numpy as np
 import pytest
 
 from signalled_runs import interrupt_trial
-from conftest import write_ssd
+from conftest import GAIN, write_ssd
 from orchestrate import api
 from orchestrate.errors import OrchestrateError
-
-GAIN = [("u", "input"), ("y", "output")]
 
 
 @pytest.fixture(scope="module")

@@ -10,13 +10,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from conftest import write_ssd
+from conftest import GAIN, write_ssd
 from orchestrate.cli import main
 from orchestrate.errors import OrchestrateError
 from orchestrate.master.plan import check_column_names
 from orchestrate.results import load_result, read_results
 
-GAIN = [("u", "input"), ("y", "output")]
 RAMP = [("s", "output", "m")]
 # as the SSD holds them (XML character references) and as they are
 HOSTILE = {"ramp,1": "ramp,1", "gain&#10;next": "gain\nnext", "say &quot;hi&quot;": 'say "hi"',

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from conftest import gain_system, write_ssd
+from conftest import FAILING, GAIN, gain_system, write_ssd
 from orchestrate.cli import main
 from orchestrate.errors import OrchestrateError
 from orchestrate.master import kernel
@@ -15,8 +15,6 @@ from orchestrate.master.plan import make_plan
 from orchestrate.results import read_results
 from orchestrate.ssp.reader import open_system
 
-FAILING = [("y", "output", "s")]
-GAIN = [("u", "input"), ("y", "output")]
 INT32_MAX = 2 ** 31 - 1
 EXPERIMENT = {"parameter_set": None, "stop_time": 5.0, "step_size": 0.5, "output_interval": None,
               "application": None, "metric_options": {}, "metrics": []}

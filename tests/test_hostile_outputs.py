@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import write_ssd
+from conftest import GAIN, write_ssd
 from orchestrate import api
 from orchestrate.cli import main
 from orchestrate.errors import OrchestrateError
@@ -21,7 +21,6 @@ from orchestrate.results import read_results
 from orchestrate.results.parquet import GROUP_ROWS
 
 RAMP = [("s", "output", "m")]
-GAIN = [("u", "input"), ("y", "output")]
 
 
 @pytest.fixture

@@ -6,7 +6,7 @@ import subprocess
 
 import pytest
 
-from conftest import parameter_bindings_xml, write_ssd
+from conftest import FAILING, GAIN, parameter_bindings_xml, write_ssd
 from orchestrate.master import loop as master
 from orchestrate.master import kernel
 from auv_cosim.systems import write_auv_ssp
@@ -17,10 +17,8 @@ from orchestrate.master.plan import make_plan
 from orchestrate.results import file_writer, read_results
 from orchestrate.ssp.reader import open_system
 
-GAIN = [("u", "input"), ("y", "output")]
 ACCUMULATOR = [("u", "input", "m/s"), ("x", "output", "m")]
 RAMP = [("s", "output", "m")]
-FAILING = [("y", "output", "s")]
 SCHEMES = ("default", "jacobi", "gauss-seidel")
 
 pytestmark = pytest.mark.skipif(not kernel.available(), reason=f"{kernel.unavailable_reason()}")

@@ -8,14 +8,13 @@ from fmpy import extract
 from fmpy.fmi2 import FMU2Slave
 from fmpy.model_description import read_model_description
 
-from conftest import parameter_bindings_xml, write_ssd
+from conftest import GAIN, parameter_bindings_xml, write_ssd
 from orchestrate.errors import OrchestrateError
 from orchestrate.master import FmuFailed, simulate
 from orchestrate.master.plan import make_plan
 from orchestrate.results import file_writer, read_results
 from orchestrate.ssp.reader import open_system
 
-GAIN = [("u", "input"), ("y", "output")]
 ACCUMULATOR = [("u", "input", "m/s"), ("x", "output", "m")]
 RAMP = [("s", "output", "m")]
 

@@ -12,7 +12,7 @@ from dataclasses import replace
 
 import pytest
 
-from conftest import parameter_bindings_xml, write_ssd
+from conftest import FAILING, parameter_bindings_xml, write_ssd
 from auv_cosim.native_build import build_native_fmu
 from auv_cosim.systems import auv_system
 from orchestrate import api, apps
@@ -22,8 +22,6 @@ from orchestrate.cli.sweep import unfinished_line
 from orchestrate.errors import OrchestrateError
 from orchestrate.outcomes import RegionExit
 from orchestrate.ssp.writer import write_ssp
-
-FAILING = [("y", "output", "s")]
 
 
 class FailsOnPurpose(Application):

@@ -9,14 +9,10 @@ import zipfile
 import pytest
 from lxml import etree
 
-from orchestrate.cli import main
+from conftest import run_cli
 from orchestrate.ssp.reader import open_system, select_parameter_sets
 from orchestrate.ssp.schema import SSD_NAME, schema
 
-def run_cli(capsys, *arguments):
-    code = main([str(a) for a in arguments])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 def test_pack_writes_an_archive_that_runs(capsys, tmp_path, toy_fmus):
     target = tmp_path / "chain.ssp"

@@ -6,12 +6,11 @@ import tempfile
 
 import pytest
 
-from conftest import TESTS, parameter_bindings_xml, ssp_with_extra_entry, write_ssd
+from conftest import GAIN, TESTS, parameter_bindings_xml, ssp_with_extra_entry, write_ssd
 from orchestrate.master import loop as master
 from orchestrate.cli import main
 from orchestrate.ssp.schema import SSD_NAME
 
-GAIN = [("u", "input"), ("y", "output")]
 COUNTER = [("enabled", "input", None, "Boolean"), ("count", "output", None, "Integer"),
            ("level", "input", "m"), ("level_out", "output", "m")]
 

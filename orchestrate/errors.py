@@ -38,12 +38,12 @@ def require_modules(modules, what, extra):
     """Import ``modules`` (dotted names) up front, so that a command which needs optional
     packages says so before it starts, all of them at once, with the pip line; raises
     OrchestrateError."""
-    missing = []
+    missing = {}  # the requirements, each once, in the order found
     for module in modules:
         try:
             importlib.import_module(module)
         except ModuleNotFoundError as error:
-            missing.append(missing_package(error) or module)
+            missing[missing_package(error) or module] = None
     if missing:
-        raise OrchestrateError(f"{what} needs {', '.join(dict.fromkeys(missing))}, not installed here: "
-                               f"pip install 'auv-cosim[{extra}]' (or pip install {' '.join(dict.fromkeys(missing))})")
+        raise OrchestrateError(f"{what} needs {', '.join(missing)}, not installed here: "
+                               f"pip install 'auv-cosim[{extra}]' (or pip install {' '.join(missing)})")

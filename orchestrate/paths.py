@@ -19,6 +19,16 @@ REFERENCE_FMUS_VARIABLE = "ORCHESTRATE_REFERENCE_FMUS"
 CHECKOUT = Path(__file__).resolve().parent.parent
 
 
+def is_up_to_date(target, sources):
+    """Whether the built file ``target`` exists and no file of ``sources`` is newer (an edit
+    or a pull since it was built means build it again)."""
+    target = Path(target)
+    if not target.is_file():
+        return False
+    built = target.stat().st_mtime
+    return all(Path(source).stat().st_mtime <= built for source in sources)
+
+
 def reference_fmus_dir():
     """Where the Modelica Association's Reference FMUs (the corpus the compliance tests and
     benchmarks/compliance_corpus.py check, with fmi2/ and fmi3/ folders) are: the folder

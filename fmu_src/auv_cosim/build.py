@@ -10,7 +10,7 @@ from pathlib import Path
 
 import auv_core
 from orchestrate import paths
-from orchestrate.fmi.pythonfmu_build import build_python_fmu, is_up_to_date
+from orchestrate.fmi.pythonfmu_build import build_python_fmu, carried_sources
 
 from . import registry
 
@@ -28,7 +28,7 @@ def model_fmu_is_up_to_date(model, dest_dir=None):
     """Whether ``model``'s Python FMU in ``dest_dir`` is newer than its script, the core and
     what it carries."""
     fmu = Path(dest_dir or paths.fmu_dir()) / f"{model.name}.fmu"
-    return is_up_to_date(fmu, model.script, [*CORE_FILES, *model.carries])
+    return paths.is_up_to_date(fmu, carried_sources(model.script, [*CORE_FILES, *model.carries]))
 
 
 def build_python_fmus(dest_dir=None, names=None):

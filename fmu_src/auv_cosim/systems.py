@@ -92,8 +92,7 @@ def build_auv_ssps(names=None, rebuild=False, fmu_dir=None, ssp_dir=None):
     for name in names:
         target = ssp_dir / f"{name}.ssp"
         sources = [*DESCRIPTION_SOURCES, *(fmus[model] for model in needed_models(name))]
-        if rebuild or not target.is_file() or \
-                target.stat().st_mtime < max(p.stat().st_mtime for p in sources):
+        if rebuild or not paths.is_up_to_date(target, sources):
             write_auv_ssp(name, fmus, target)
         written[name] = target
     return written

@@ -56,10 +56,11 @@ def main(argv=None):
         print(f"orchestrate: error: {one_line(error)}", file=sys.stderr)
         return EXIT_FAILED
     except ModuleNotFoundError as error:
-        if missing_package(error) is None:  # a module of ours: a bug, as below
+        package = missing_package(error)
+        if package is None:  # a module of ours: a bug, as below
             return internal_error(error)
-        print(f"orchestrate: error: this needs the Python package {missing_package(error)}, which is not "
-              f"installed here: pip install '{missing_package(error)}'", file=sys.stderr)
+        print(f"orchestrate: error: this needs the Python package {package}, which is not "
+              f"installed here: pip install '{package}'", file=sys.stderr)
         return EXIT_FAILED
     except Exception as error:  # a bug of ours: still one line, the traceback on request
         return internal_error(error)

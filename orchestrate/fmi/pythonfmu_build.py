@@ -51,16 +51,6 @@ def carried_sources(script, project_files=()):
     return files
 
 
-def is_up_to_date(fmu, script, project_files=()):
-    """Whether ``fmu`` exists and is newer than every file it is built from (a checkout
-    changed by a pull, or an edit, builds its FMUs again rather than run the old ones)."""
-    fmu = Path(fmu)
-    if not fmu.is_file():
-        return False
-    built = fmu.stat().st_mtime
-    return all(source.stat().st_mtime <= built for source in carried_sources(script, project_files))
-
-
 def build_python_fmu(script, dest_dir, project_files=(), capabilities=TABLE_SLAVE_CAPABILITIES):
     """Write ``dest_dir``/<model identifier>.fmu from ``script``; returns its path.
 

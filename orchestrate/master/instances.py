@@ -67,9 +67,10 @@ def instantiate(component, folder, budget=None, unpacked=None):
         raise FmuFailed(f"FMU '{component.name}': {function} failed", None, "instantiation") from None
     handle = ctypes.c_void_p(fmu.component)
     prefix = "fmi3" if fmi3 else "fmi2"
-    accessors = {}
-    for kind, suffix in dict((FMI3_VALUE_KINDS if fmi3 else FMI2_VALUE_KINDS).values()).items():
-        accessors[kind] = accessor(fmu, prefix, suffix, fmi3)
+    suffixes = FMI3_ACCESSORS if fmi3 else FMI2_ACCESSORS
+    suffix_of_kind = {kind: suffixes[fmi_type] for fmi_type, kind in
+                      (FMI3_VALUE_KINDS if fmi3 else FMI2_VALUE_KINDS).items()}
+    accessors = {kind: accessor(fmu, prefix, suffix, fmi3) for kind, suffix in suffix_of_kind.items()}
     c_do_step = raw_function(fmu, f"{prefix}DoStep")
     do_step, terminate_simulation, last_successful_time = fmi3_do_step(c_do_step) if fmi3 else \
         (c_do_step, None, None)

@@ -88,22 +88,21 @@ VALUE_KINDS = {
     "fmi3_boolean": ValueKind(11, ctypes.c_bool, "?", "boolean"),  # fmi3Boolean is a bool
     "string": ValueKind(12, ctypes.c_char_p, None, "string"),      # fmi2String / fmi3String
 }
-#: FMI type -> (value kind, FMI function suffix), per FMI version
-FMI2_VALUE_KINDS = {"Real": ("float64", "Real"), "Integer": ("int32", "Integer"),
-                    "Enumeration": ("int32", "Integer"), "Boolean": ("fmi2_boolean", "Boolean"),
-                    "String": ("string", "String")}
-FMI3_VALUE_KINDS = {"Float64": ("float64", "Float64"), "Float32": ("float32", "Float32"),
-                    **{f"{sign}Int{bits}": (f"{sign.lower()}int{bits}", f"{sign}Int{bits}")
+#: FMI type -> value kind, per FMI version (the function suffix: fmi.driver's FMI2_ACCESSORS /
+#: FMI3_ACCESSORS)
+FMI2_VALUE_KINDS = {"Real": "float64", "Integer": "int32", "Enumeration": "int32",
+                    "Boolean": "fmi2_boolean", "String": "string"}
+FMI3_VALUE_KINDS = {"Float64": "float64", "Float32": "float32",
+                    **{f"{sign}Int{bits}": f"{sign.lower()}int{bits}"
                        for sign in ("", "U") for bits in (8, 16, 32, 64)},
-                    "Enumeration": ("int64", "Int64"), "Boolean": ("fmi3_boolean", "Boolean"),
-                    "String": ("string", "String")}
+                    "Enumeration": "int64", "Boolean": "fmi3_boolean", "String": "string"}
 #: The largest integer every double between -it and it represents exactly.
 EXACT_INTEGER_LIMIT = 2 ** 53
 
 
-def value_kind_of(fmi_version, fmi_type):
-    """(ValueKind name, function suffix) of an FMI type, or None if the master cannot move it."""
-    return (FMI3_VALUE_KINDS if fmi_version.startswith("3") else FMI2_VALUE_KINDS).get(fmi_type)
+def value_kind_of(prefix, fmi_type):
+    """The ValueKind name of an FMI type for an instance of ``prefix`` ("fmi2" or "fmi3")."""
+    return (FMI3_VALUE_KINDS if prefix == "fmi3" else FMI2_VALUE_KINDS)[fmi_type]
 
 
 @dataclass
@@ -173,7 +172,7 @@ def call(function, instance, name, time):
 def port(instance, variables):
     """A Port of ``variables``, all of one value kind, of ``instance``."""
     size = len(variables)
-    kinds = {value_kind_of(instance.prefix[3:], v.type)[0] for v in variables}
+    kinds = {value_kind_of(instance.prefix, v.type) for v in variables}
     assert len(kinds) <= 1, kinds
     kind = kinds.pop() if kinds else "float64"
     value_kind = VALUE_KINDS[kind]
@@ -191,7 +190,7 @@ def ports_in_order(instance, variables):
     """Ports of ``variables`` in their order, one per run of variables of one value kind."""
     runs = []
     for variable in variables:
-        kind = value_kind_of(instance.prefix[3:], variable.type)[0]
+        kind = value_kind_of(instance.prefix, variable.type)
         if runs and runs[-1][0] == kind:
             runs[-1][1].append(variable)
         else:
@@ -203,25 +202,22 @@ def compile_stage(stage, instances):
     """Ports and moves for one Stage: one get per source FMU and value kind, one set per
     target FMU and value kind. A move is (source view, i, target view, j, a, b, source Port,
     target Port, how the value moves: MOVE_REAL, MOVE_INTEGER or MOVE_BOOLEAN)."""
-    reads, writes = {}, {}
+    reads, writes, keys = {}, {}, []
     for link in stage.links:
-        version = instances[link.source_component].prefix[3:]
-        reads.setdefault((link.source_component, value_kind_of(version, link.source.type)[0]),
-                         {})[link.source.name] = link.source
-        version = instances[link.target_component].prefix[3:]
-        writes.setdefault((link.target_component, value_kind_of(version, link.target.type)[0]),
-                          {})[link.target.name] = link.target
+        # the ports by (component, value kind), found by key, not by search: near-linear in links
+        source_key = (link.source_component, value_kind_of(instances[link.source_component].prefix,
+                                                            link.source.type))
+        target_key = (link.target_component, value_kind_of(instances[link.target_component].prefix,
+                                                            link.target.type))
+        reads.setdefault(source_key, {})[link.source.name] = link.source
+        writes.setdefault(target_key, {})[link.target.name] = link.target
+        keys.append((source_key, target_key))
     read_ports = {key: port(instances[key[0]], list(v.values())) for key, v in reads.items()}
     write_ports = {key: port(instances[key[0]], list(v.values())) for key, v in writes.items()}
     moves = []
     index = {id(p): {name: i for i, name in enumerate(p.names)}
              for p in (*read_ports.values(), *write_ports.values())}
-    for link in stage.links:
-        # the ports by (component, value kind), found by key, not by search: near-linear in links
-        source_key = (link.source_component, value_kind_of(instances[link.source_component].prefix[3:],
-                                                            link.source.type)[0])
-        target_key = (link.target_component, value_kind_of(instances[link.target_component].prefix[3:],
-                                                            link.target.type)[0])
+    for link, (source_key, target_key) in zip(stage.links, keys):
         source, target = read_ports[source_key], write_ports[target_key]
         moves.append((source.view, index[id(source)][link.source.name],
                       target.view, index[id(target)][link.target.name],

@@ -19,7 +19,7 @@ from ..version import __version__
 from .csv_header import read_header, records
 from .parquet import truncations
 from .table import Result
-from .writers import RowWriter, file_writer
+from .writers import TeeWriter, file_writer
 
 
 def results_path(directory, format_name):
@@ -225,7 +225,7 @@ def replace_folder(folder):
     folder.mkdir(parents=True, exist_ok=True)
 
 
-class RunFolder(RowWriter):
+class RunFolder(TeeWriter):
     """A run's results folder, made when the first row comes (so a run that fails before
     leaves an earlier folder as it was): the folder (replaced if ``replace``), then the
     sidecar ``describe(columns)`` (status "running"), then the results file, in that order;
@@ -235,6 +235,7 @@ class RunFolder(RowWriter):
     def __init__(self, folder, format_name, describe, replace=False):
         self.folder, self.describe, self.replace = Path(folder), describe, replace
         self.results = file_writer(results_path(folder, format_name), format_name)
+        super().__init__(self.results)
 
     def open(self):
         if self.replace:
@@ -242,12 +243,4 @@ class RunFolder(RowWriter):
         else:
             self.folder.mkdir(parents=True, exist_ok=True)
         write_sidecar(sidecar_path(self.results.path), self.describe(self.columns))
-        self.results.columns, self.results.types, self.results.strings = self.columns, self.types, self.strings
-        self.results.open()
-
-    def write_block(self, block):
-        self.results.write_block(block)
-        self.results.rows_written += len(block)
-
-    def finish(self):
-        self.results.finish()
+        super().open()

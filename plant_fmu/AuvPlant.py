@@ -79,6 +79,10 @@ class AuvPlant(TableSlave):
                                                                  self.tau_r, 0.0)
 
     def _state_outputs(self, state, kinetics, slot):
+        # advance checks the slots of the times it integrates over; the outputs' time is checked here
+        problem = None if slot is None else noise_slot_problem(self._time, slot)
+        if problem is not None:
+            raise StepRefused(problem)
         self.x, self.y, self.z, self.theta, self.psi, self.v, self.w, self.q, self.r = state  # STATE_NAMES
         self.u = self.surge_speed
         self.d_q, self.d_r = plant_disturbances(self, kinetics, self._time, state, *self._noise(self._time, slot))
@@ -127,12 +131,10 @@ class AuvPlant(TableSlave):
     _noise_key = None  # (distribution, seed, slot) of the noise values last drawn
 
     def _noise(self, time, slot):
-        """The noise values at ``time`` for noise slots of ``slot`` (s; None: no noise)."""
+        """The noise values at ``time`` for noise slots of ``slot`` (s; None: no noise); the
+        caller has checked ``noise_slot_problem`` for ``time``."""
         if slot is None:
             return 0.0, 0.0
-        problem = noise_slot_problem(time, slot)
-        if problem is not None:
-            raise StepRefused(problem)
         key = (self.noise_distribution, self.noise_seed, noise_slot_index(time, slot))
         if key != self._noise_key:
             # a slot lasts many steps; its values depend on nothing else, so draw them once

@@ -201,7 +201,7 @@ def follow_path(path, x, y, z, theta, psi, u, v, w, q, r, phi_previous=None, phi
         raw = helix_angle(path, x, y)
         phi = raw if phi_previous is None else unwrap_angle(phi_previous, raw)
         point = helix_path_point(path, x, y, x_dot, y_dot, phi, phi if phi_0 is None else phi_0)
-    else:
+    else:  # a line (path_point refuses any other type): no angle
         phi = 0.0
-        point = path_point(path, x, y, x_dot, y_dot, phi, phi if phi_0 is None else phi_0)
+        point = path_point(path, x, y, x_dot, y_dot, phi, phi)
     return point, path_following_errors(x, y, z, theta, psi, u, v, w, point), phi

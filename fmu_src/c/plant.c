@@ -104,7 +104,6 @@ void noise_values(int32_t distribution, int64_t seed, int64_t slot, double *nois
     *noise_r = uniform_noise(seed, 1, slot);
 }
 
-/* Index of the noise slot holding ``time`` (s); slot k is [k L, (k+1) L). */
 /* True, and why, if ``time`` (s) has no noise slot of ``slot_length`` (s) to index. */
 bool noise_slot_problem(double time, double slot_length, char *why, size_t why_size)
 {
@@ -114,6 +113,7 @@ bool noise_slot_problem(double time, double slot_length, char *why, size_t why_s
     return true;
 }
 
+/* Index of the noise slot holding ``time`` (s); slot k is [k L, (k+1) L). */
 int64_t noise_slot_index(double time, double slot_length)
 {
     /* A communication point on a boundary computed as k*h may fall a rounding error short. */

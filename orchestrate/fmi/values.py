@@ -10,18 +10,15 @@ and a Real must be a finite number (a Float32 one within float32's range).
 import math
 
 from ..errors import OrchestrateError
+from .variables import INTEGER_RANGES, integer_range as type_range, variable_type
 
-INTEGER_RANGES = {"Integer": 32, "Int32": 32, "Int8": 8, "Int16": 16, "Int64": 64}
-INTEGER_RANGES = {name: (-2 ** (bits - 1), 2 ** (bits - 1) - 1) for name, bits in INTEGER_RANGES.items()}
-INTEGER_RANGES.update({f"UInt{bits}": (0, 2 ** bits - 1) for bits in (8, 16, 32, 64)})
 REAL_LIMITS = {"Real": math.inf, "Float64": math.inf, "Float32": 3.4028234663852886e38}
 
 
 def integer_range(variable, fmi3=False):
     """(lowest, highest) value of an integer-valued FMU variable (fmpy ModelVariable), or None."""
-    if variable.type == "Enumeration":  # FMI 2: an int; FMI 3: an Int64
-        return INTEGER_RANGES["Int64" if fmi3 else "Integer"]
-    return INTEGER_RANGES.get(variable.type)
+    fmi_type = variable_type(variable, "3.0" if fmi3 else "2.0")  # Integer, Enumeration: IntN
+    return type_range(fmi_type) if fmi_type in INTEGER_RANGES else None
 
 
 def checked_value(variable, value, where, fmi3=False):

@@ -49,8 +49,7 @@ import pythonfmu_exit_guard
 from fmpy.fmi1 import FMICallException
 
 from ..fmi import log
-from ..fmi.driver import (DISCARD, FATAL, FMI2_ACCESSORS, FMI3_ACCESSORS, REFUSED, FmuDriver, raw_function,
-                          status_name)
+from ..fmi.driver import DISCARD, FATAL, REFUSED, FmuDriver, raw_function, status_name
 from ..fmi.termination import (TerminateRequested, fmi2_discard_asks_to_terminate, fmi2_last_successful_time,
                                is_terminate_request)
 from .clauses import LEVELS
@@ -97,10 +96,6 @@ FMI3_REQUIRED_FUNCTIONS = (
     "fmi3EnterStepMode", "fmi3GetOutputDerivatives", "fmi3DoStep",
 )
 
-#: The getter of every variable type, for the readable-variables check: the driver's
-#: accessors, String and Binary included, which no check drives. Clocks are read only in
-#: event mode, so not here.
-FMI2_READERS, FMI3_READERS = FMI2_ACCESSORS, FMI3_ACCESSORS
 REAL_TYPES = ("Real", "Float32", "Float64")
 #: (prefix, accessor suffix) -> the C type of one value
 C_TYPES = {("fmi2", "Real"): ctypes.c_double, ("fmi2", "Integer"): ctypes.c_int,
@@ -523,7 +518,9 @@ def check_readable_variables(unzip_dir, md):
     communication point. A refusal names the variable, its value reference and the call."""
     experiment = Experiment(md)
     driver = instantiated(unzip_dir, md, "readable_variables")
-    readers = FMI3_READERS if driver.fmi3 else FMI2_READERS
+    # the getter of every type (the driver's accessors), String and Binary included, which
+    # no other check reads; clocks are read only in event mode, so not here
+    readers = driver.accessors
     readable, not_read = [], {}
     for variable in md.modelVariables:
         if getattr(variable, "dimensions", None):

@@ -17,8 +17,8 @@ def summary_plots(results, study, output, title):
     not finish). Axes and colour bars carry the table's units (see units); a metric no
     finished run has a value of gets no panel and no map (said in the figure, or on stderr)."""
     import pyarrow.parquet as pq
-    schema = pq.read_schema(results)
-    table = pq.read_table(results).to_pylist()
+    data = pq.read_table(results)  # its schema keeps the fields' units
+    schema, table = data.schema, data.to_pylist()
     units = column_units(schema)
     metrics = [name for name in schema.names
                if name not in OUTCOME_COLUMNS and name not in study["parameters"]]

@@ -8,16 +8,10 @@ import zipfile
 from fmpy import read_model_description
 
 from .platforms import carried_platforms
+from .variables import variable_unit
 
 SECTIONS = (("input", "Inputs"), ("output", "Outputs"), ("parameter", "Parameters"),
             ("calculatedParameter", "Calculated parameters"))
-
-
-def unit_of(variable):
-    if variable.unit:
-        return variable.unit
-    declared = getattr(variable, "declaredType", None)
-    return getattr(declared, "unit", None) or ""
 
 
 def cell(text):
@@ -41,8 +35,8 @@ def interface_tables(fmu_path, heading_level=4):
             continue
         rows = ["| name | type | unit | start | range | description |", "|---|---|---|---|---|---|"]
         for v in variables:
-            start = "" if v.start is None else v.start
-            rows.append(f"| `{v.name}` | {v.type} | {cell(unit_of(v))} | {cell(start)} | {value_range(v)} | "
+            start, unit = "" if v.start is None else v.start, variable_unit(v) or ""
+            rows.append(f"| `{v.name}` | {v.type} | {cell(unit)} | {cell(start)} | {value_range(v)} | "
                         f"{cell(v.description or '')} |")
         parts.append(f"{'#' * heading_level} {title} ({len(variables)})\n\n" + "\n".join(rows))
     return "\n\n".join(parts)

@@ -8,7 +8,7 @@ from fmpy.model_description import read_model_description
 
 from ..archives import inspect_archive
 from ..errors import OrchestrateError, one_line
-from ..fmi.platforms import carried_platforms
+from ..fmi.platforms import carried_platforms, carries_c_sources
 from ..ssp.reader import open_system
 
 
@@ -59,8 +59,7 @@ def fmu_platforms_line(path, md):
     with zipfile.ZipFile(path) as archive:
         names = archive.namelist()
     platforms = list(dict.fromkeys(p for identifier in identifiers for p in carried_platforms(names, identifier)))
-    sources = any(name.startswith("sources/") and name.endswith(".c") for name in names)
-    return f"platforms  {', '.join(platforms) or 'no binaries'}" + ("; C sources" if sources else "")
+    return f"platforms  {', '.join(platforms) or 'no binaries'}" + ("; C sources" if carries_c_sources(names) else "")
 
 
 def describe_system(path):

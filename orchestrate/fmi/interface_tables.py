@@ -7,7 +7,7 @@ import zipfile
 
 from fmpy import read_model_description
 
-from .platforms import carried_platforms
+from .platforms import carried_platforms, carries_c_sources
 from .variables import variable_unit
 
 SECTIONS = (("input", "Inputs"), ("output", "Outputs"), ("parameter", "Parameters"),
@@ -50,6 +50,6 @@ def platforms_table(fmus):
         with zipfile.ZipFile(path) as archive:
             names = archive.namelist()
         folders = carried_platforms(names, md.coSimulation.modelIdentifier)
-        sources = any(n.startswith("sources/") and n.endswith(".c") for n in names)
-        rows.append(f"| `{name}.fmu` | {md.fmiVersion} | {', '.join(folders)} | {'yes' if sources else 'no'} |")
+        sources = "yes" if carries_c_sources(names) else "no"
+        rows.append(f"| `{name}.fmu` | {md.fmiVersion} | {', '.join(folders)} | {sources} |")
     return "\n".join(rows)

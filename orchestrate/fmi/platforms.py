@@ -146,3 +146,8 @@ def carried_platforms(member_names, model_identifier):
                 and parts[2] in {model_identifier + suffix for suffix in (".so", ".dll", ".dylib")}):
             found.append(parts[1])
     return found
+
+
+def carries_c_sources(member_names):
+    """Whether an archive's namelist ``member_names`` holds C files under ``sources/``."""
+    return any(name.startswith("sources/") and name.endswith(".c") for name in member_names)

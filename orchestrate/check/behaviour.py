@@ -52,7 +52,9 @@ from ..fmi import log
 from ..fmi.driver import DISCARD, FATAL, REFUSED, FmuDriver, raw_function, status_name
 from ..fmi.termination import (TerminateRequested, fmi2_discard_asks_to_terminate, fmi2_last_successful_time,
                                is_terminate_request)
+from ..fmi.variables import REAL_TYPES
 from .clauses import LEVELS
+from .static import TYPES_WITHOUT_START
 from ..scratch import scratch_folder
 
 COMPARISON_STEPS = 3000
@@ -96,7 +98,6 @@ FMI3_REQUIRED_FUNCTIONS = (
     "fmi3EnterStepMode", "fmi3GetOutputDerivatives", "fmi3DoStep",
 )
 
-REAL_TYPES = ("Real", "Float32", "Float64")
 #: (prefix, accessor suffix) -> the C type of one value
 C_TYPES = {("fmi2", "Real"): ctypes.c_double, ("fmi2", "Integer"): ctypes.c_int,
            ("fmi2", "Boolean"): ctypes.c_int, ("fmi3", "Float64"): ctypes.c_double,
@@ -881,7 +882,7 @@ def check_start_values(unzip_dir, md):
     experiment = Experiment(md)
     fmi3 = md.fmiVersion.startswith("3")
     exact = [v for v in md.modelVariables if v.initial == "exact" and v.start is not None
-             and v.type not in ("Clock",)]
+             and v.type not in TYPES_WITHOUT_START]
     if not exact:
         return skipped("no variable has an exact start value")
     driver = instantiated(unzip_dir, md, "start_values")

@@ -15,7 +15,8 @@ from pathlib import Path
 
 from lxml import etree
 
-REAL_TYPES = ("Real", "Float32", "Float64")
+from ..fmi.variables import REAL_TYPES
+
 #: FMI 3.0 variable kinds whose XSD type has no start (fmi3Clock extends fmi3TypedVariable
 #: without one): the start-value rules of the causality/initial table do not apply to them.
 TYPES_WITHOUT_START = ("Clock",)

@@ -33,9 +33,14 @@ def make_scratch(kind):
     ``remove_scratch``; orphans of dead processes are removed first."""
     remove_orphans()
     folder = Path(tempfile.mkdtemp(prefix=f"{PREFIX}{kind}-"))
-    descriptor = os.open(folder / OWNER_FILE, os.O_CREAT | os.O_RDWR | getattr(os, "O_CLOEXEC", 0), 0o600)
+    # locked under another name, then renamed: another process's remove_orphans that opened
+    # an .owner between its creation and its lock would take a free lock and remove the
+    # folder of a live owner (two sweep workers starting their first runs together did)
+    unlocked = folder / f"{OWNER_FILE}.new"
+    descriptor = os.open(unlocked, os.O_CREAT | os.O_RDWR | getattr(os, "O_CLOEXEC", 0), 0o600)
     if fcntl is not None:
         fcntl.flock(descriptor, fcntl.LOCK_EX)
+    os.replace(unlocked, folder / OWNER_FILE)
     _live[folder] = (descriptor, os.getpid())
     return folder
 
@@ -77,7 +82,7 @@ def remove_orphans(parent=None):
             continue
         try:
             descriptor = os.open(Path(entry.path) / OWNER_FILE, os.O_RDWR | getattr(os, "O_CLOEXEC", 0))
-        except OSError:  # no owner file (not ours, or in its first microseconds), not ours to open
+        except OSError:  # no owner file (not ours, or in its first microseconds): not ours to open
             continue
         try:
             fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -236,6 +236,25 @@ def test_a_killed_process_folder_is_removed_by_the_next_and_a_live_ones_never(pr
     assert list(private_tmp.iterdir()) == []
 
 
+def test_a_folder_being_made_is_never_taken_for_an_orphan_by_another_process(private_tmp, monkeypatch):
+    """Two processes making their first folders at once (two sweep workers): the other's
+    orphan sweep, run in the instant between the owner file's creation and its lock, must
+    not see a free lock on a live owner's folder."""
+    import fcntl
+    take_lock, swept = fcntl.flock, []
+
+    def the_other_process_sweeps_first(descriptor, operation):
+        if operation == fcntl.LOCK_EX:  # make_scratch's blocking lock, not the sweep's LOCK_NB
+            swept.extend(scratch.remove_orphans())
+        take_lock(descriptor, operation)
+    monkeypatch.setattr(fcntl, "flock", the_other_process_sweeps_first)
+    with scratch.scratch_folder("young") as folder:
+        assert swept == [] and (folder / scratch.OWNER_FILE).is_file()
+        monkeypatch.undo()
+        (folder / "payload").write_text("x")  # still there to write into
+    assert list(private_tmp.iterdir()) == []
+
+
 KILLED_WORKER = """
 import sys
 from orchestrate.sweep import runner

@@ -161,7 +161,8 @@ def test_workers_that_cannot_reach_the_ssp_get_it_through_the_cluster(sp_ssp, st
         remote = rows(sweep.run_sweep(client_copy, study, scheduler=address, output=tmp_path / "remote"))
         copies = sorted(path.name for path in worker_tmpdir.glob("orchestrate-sweep-*"))
     assert not client_copy.exists() and away.exists()
-    assert [row["status"] for row in remote].count("ok") == RUNS - 2, remote
+    assert [row["status"] for row in remote].count("ok") == RUNS - 2, \
+        [(row["run_index"], row["status"], row["error"]) for row in remote]
     assert 1 <= len(copies) <= 2  # one per worker process that ran something
     monkeypatch.undo()
     local = rows(sweep.run_sweep(sp_ssp, study, workers=1, output=tmp_path / "local"))

@@ -26,12 +26,17 @@ TIME_RESOLUTION = 1e-6
 MAX_STEPS = 2 ** 53
 
 
+def smallest_resolved_step(start_time, stop_time):
+    """The smallest step [s] the doubles near the run's times resolve (see TIME_RESOLUTION)."""
+    return math.ulp(max(abs(start_time), abs(stop_time))) / TIME_RESOLUTION
+
+
 def check_time_resolution(start_time, stop_time, step, what="step size"):
     """Refuse a step the doubles near the run's times cannot resolve: at t = 1e15 s doubles
     are 0.125 s apart, so steps of 0.01 s would give repeated time stamps and FMUs stepping
     from points they never reach."""
-    spacing = math.ulp(max(abs(start_time), abs(stop_time)))
-    if spacing > TIME_RESOLUTION * step:
+    if step < smallest_resolved_step(start_time, stop_time):
+        spacing = math.ulp(max(abs(start_time), abs(stop_time)))
         raise OrchestrateError(
             f"{what} {step!r} is too fine for times up to {max(abs(start_time), abs(stop_time))!r} s: "
             f"doubles there are {spacing:.3g} s apart, more than {TIME_RESOLUTION:g} of a step, so "

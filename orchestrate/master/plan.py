@@ -20,7 +20,8 @@ from ..fmi.variables import (MOVABLE_TYPES, REAL_TYPES, SSP_TYPES, connection_pr
                              variable_unit)
 from ..ssp.reader import select_parameter_sets
 from ..results.table import resolve_name
-from ..times import MAX_STEPS, TIME_RESOLUTION, check_time_resolution, check_times, communication_step_count
+from ..times import (MAX_STEPS, check_time_resolution, check_times, communication_step_count,
+                     smallest_resolved_step)
 from ..units import checked_unit, conversion, unit_from_fmpy
 
 #: The coupling schemes, each with what the command line says of it.
@@ -136,7 +137,7 @@ def adaptive_stepping(tolerance, min_step, max_step, step_size, start_time=0.0, 
     the run's times resolve, if larger), max 100 x the first step."""
     tolerance = 1e-4 if tolerance is None else tolerance
     if min_step is None:
-        min_step = max(1e-6, math.ulp(max(abs(start_time), abs(stop_time))) / TIME_RESOLUTION)
+        min_step = max(1e-6, smallest_resolved_step(start_time, stop_time))
     elif math.isfinite(min_step) and min_step > 0.0:  # the smallest step must still move the time on
         check_time_resolution(start_time, stop_time, min_step, "minimum step")
     max_step = 100.0 * step_size if max_step is None else max_step

@@ -48,9 +48,9 @@ def build_c_fixture(name, dest_dir):
         sources = [str(FIXTURES / f"{source}.c")]
         if fmi3:
             sys.path.insert(0, str(Path(__file__).resolve().parent / "fmus" / "c"))
-            from c_fmus import fmi3_stubs
+            from c_fmus import missing_function_stubs
             stubs = Path(scratch) / "stubs.c"
-            stubs.write_text(fmi3_stubs((FIXTURES / f"{source}.c").read_text()))
+            stubs.write_text(missing_function_stubs((FIXTURES / f"{source}.c").read_text(), "3.0"))
             sources.append(str(stubs))
         library = Path(scratch) / f"{source}.so"
         headers = Path(fmpy.__file__).parent / "c-code"

@@ -3,8 +3,8 @@
 ``Failing`` is FMI 2.0 (fmi2DoStep returns a chosen status from a chosen time on);
 ``Gain3`` is FMI 3.0 (y = k u); ``Texts`` is FMI 2.0, String variables (and terminate
 requests: see Texts.c). fmpy loads every function of the FMI API when it opens an
-FMU, so the FMI 3 functions a C file does not define are generated as stubs that return
-fmi3Error: the test FMU implements only what a co-simulation master calls.
+FMU, so the functions a C file does not define are generated as stubs that return
+fmi2Error / fmi3Error: the test FMU implements only what a co-simulation master calls.
 """
 
 import re
@@ -25,14 +25,10 @@ def build_c_fmu(name, dest_dir):
     dest_dir.mkdir(parents=True, exist_ok=True)
     source = HERE / f"{name}.c"
     with tempfile.TemporaryDirectory() as scratch:
-        sources = [str(source)]
-        if FMI_VERSIONS[name] == "3.0":
-            stubs = Path(scratch) / "stubs.c"
-            stubs.write_text(fmi3_stubs(source.read_text()))
-            sources.append(str(stubs))
-            platform = fmpy.platform_tuple
-        else:
-            platform = fmpy.platform
+        stubs = Path(scratch) / "stubs.c"
+        stubs.write_text(missing_function_stubs(source.read_text(), FMI_VERSIONS[name]))
+        sources = [str(source), str(stubs)]
+        platform = fmpy.platform_tuple if FMI_VERSIONS[name] == "3.0" else fmpy.platform
         library = Path(scratch) / f"{name}.so"
         headers = Path(fmpy.__file__).parent / "c-code"
         subprocess.run(["gcc", "-shared", "-fPIC", "-O1", f"-I{headers}", *sources, "-o", str(library)],
@@ -44,14 +40,17 @@ def build_c_fmu(name, dest_dir):
     return target
 
 
-def fmi3_stubs(defined_in):
-    """C stubs for the FMI 3 functions fmpy expects and ``defined_in`` does not define.
-    They take no declared parameters: on the C calling conventions in use a caller's
-    arguments are then simply ignored."""
+def missing_function_stubs(defined_in, fmi_version):
+    """C stubs for the functions of FMI ``fmi_version`` ("2.0" or "3.0") that fmpy expects
+    and ``defined_in`` does not define, each returning Error (3 in both versions). They take
+    no declared parameters: on the C calling conventions in use a caller's arguments are then
+    simply ignored."""
+    from fmpy.fmi2 import FMU2Slave
     from fmpy.fmi3 import FMU3Slave
-    wanted = [name for name in dir(FMU3Slave) if name.startswith("fmi3")]
-    defined = set(re.findall(r"\b(fmi3\w+)\s*\(", defined_in))
-    return "".join(f"int {name}() {{ return 3; /* fmi3Error */ }}\n"
+    prefix, slave = {"2.0": ("fmi2", FMU2Slave), "3.0": ("fmi3", FMU3Slave)}[fmi_version]
+    wanted = [name for name in dir(slave) if name.startswith(prefix)]
+    defined = set(re.findall(rf"\b({prefix}\w+)\s*\(", defined_in))
+    return "".join(f"int {name}() {{ return 3; /* {prefix}Error */ }}\n"
                    for name in wanted if name not in defined)
 
 

@@ -35,12 +35,14 @@ def make_scratch(kind):
     folder = Path(tempfile.mkdtemp(prefix=f"{PREFIX}{kind}-"))
     # locked under another name, then renamed: another process's remove_orphans that opened
     # an .owner between its creation and its lock would take a free lock and remove the
-    # folder of a live owner (two sweep workers starting their first runs together did)
-    unlocked = folder / f"{OWNER_FILE}.new"
-    descriptor = os.open(unlocked, os.O_CREAT | os.O_RDWR | getattr(os, "O_CLOEXEC", 0), 0o600)
+    # folder of a live owner (two sweep workers starting their first runs together did).
+    # Without fcntl there is neither a lock nor an orphan sweep, and Windows cannot rename
+    # a file that is open.
+    owner = folder / (OWNER_FILE if fcntl is None else f"{OWNER_FILE}.new")
+    descriptor = os.open(owner, os.O_CREAT | os.O_RDWR | getattr(os, "O_CLOEXEC", 0), 0o600)
     if fcntl is not None:
         fcntl.flock(descriptor, fcntl.LOCK_EX)
-    os.replace(unlocked, folder / OWNER_FILE)
+        os.replace(owner, folder / OWNER_FILE)
     _live[folder] = (descriptor, os.getpid())
     return folder
 

@@ -255,6 +255,19 @@ def test_a_folder_being_made_is_never_taken_for_an_orphan_by_another_process(pri
     assert list(private_tmp.iterdir()) == []
 
 
+def test_without_fcntl_a_folder_is_made_without_renaming_its_open_owner_file(private_tmp, monkeypatch):
+    """Where there is no fcntl (Windows), there is no lock to take before the name, and an open
+    file cannot be renamed: the owner file is made under its own name, and the folder is
+    still removed when its task ends."""
+    def open_files_cannot_be_renamed(*paths):
+        raise PermissionError(13, "The process cannot access the file because it is being used", str(paths[0]))
+    monkeypatch.setattr(scratch, "fcntl", None)
+    monkeypatch.setattr(os, "replace", open_files_cannot_be_renamed)
+    with scratch.scratch_folder("windows") as folder:
+        assert [path.name for path in folder.iterdir()] == [scratch.OWNER_FILE]
+    assert list(private_tmp.iterdir()) == []
+
+
 KILLED_WORKER = """
 import sys
 from orchestrate.sweep import runner

@@ -26,6 +26,7 @@ import os
 import stat
 import zipfile
 import zlib
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
@@ -129,14 +130,21 @@ def open_zip(archive, label, kind):
         raise OrchestrateError(f"{label}: cannot read the {kind}: {error.strerror or one_line(error)}") from None
 
 
+@contextmanager
+def checked_zip(archive, budget, label, kind):
+    """``archive`` open, its whole central directory checked and charged to ``budget``
+    before anything is read from it: (the ZipFile, its entries)."""
+    with open_zip(archive, label, kind) as zip_file:
+        entries, total = checked_entries(zip_file, label, budget.limits)
+        budget.charge(label, total, len(entries))
+        yield zip_file, entries
+
+
 def inspect_archive(archive, budget=None, label=None, kind="archive"):
     """Check ``archive`` as ``extract_archive`` would, writing nothing; charges ``budget``
     (default: a fresh one) and returns the entry names."""
     label = label or str(archive)
-    budget = budget or ExtractionBudget()
-    with open_zip(archive, label, kind) as zip_file:
-        entries, total = checked_entries(zip_file, label, budget.limits)
-        budget.charge(label, total, len(entries))
+    with checked_zip(archive, budget or ExtractionBudget(), label, kind) as (_, entries):
         return [entry.filename for entry in entries]
 
 
@@ -146,10 +154,7 @@ def extract_archive(archive, folder, budget=None, label=None, kind="archive"):
     ``label`` names the archive in messages (an FMU inside an SSP: "x.ssp!resources/a.fmu")."""
     label = label or str(archive)
     folder = Path(folder)
-    budget = budget or ExtractionBudget()
-    with open_zip(archive, label, kind) as zip_file:
-        entries, total = checked_entries(zip_file, label, budget.limits)
-        budget.charge(label, total, len(entries))
+    with checked_zip(archive, budget or ExtractionBudget(), label, kind) as (zip_file, entries):
         try:
             folder.mkdir(parents=True, exist_ok=True)
             for entry in entries:

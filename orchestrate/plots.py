@@ -9,6 +9,7 @@ the drawing time: matplotlib's cost grows with the points (the legend's placemen
 the path itself)."""
 
 import os
+import re
 import sys
 import threading
 import traceback
@@ -117,9 +118,22 @@ DPI = 110
 DIMENSIONLESS = "-"
 
 
+#: Exponent digits as a figure shows them: "m2" is drawn m².
+SUPERSCRIPTS = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def display_unit(unit):
+    """An FMI unit name as every figure writes it: the product dot as a middle dot and
+    exponents raised ("N.m/s" -> "N·m/s", "N2.m2.s" -> "N²·m²·s"), so one quantity reads
+    the same in every figure whichever FMU or metric it came from."""
+    raised = re.sub(r"(?<=[A-Za-z)])-?\d+", lambda match: match.group().translate(SUPERSCRIPTS), unit)
+    return raised.replace(".", "·")
+
+
 def axis_label(name, unit):
-    """``name [unit]``, ``name [-]`` where ``unit`` is None, empty or FMI's "1"."""
-    return f"{name} [{unit if unit not in (None, '', '1') else DIMENSIONLESS}]"
+    """``name [unit]`` in the figures' unit style (display_unit), ``name [-]`` where ``unit``
+    is None, empty or FMI's "1"."""
+    return f"{name} [{display_unit(unit) if unit not in (None, '', '1') else DIMENSIONLESS}]"
 
 
 #: Room left of a panel, inches, for y tick labels of up to seven characters ("-0.0015")

@@ -216,6 +216,58 @@ def test_the_paper_figures_of_a_run_have_no_overlapping_labels_and_units_on_ever
     assert_laid_out(recorded, figure)
 
 
+@pytest.mark.parametrize("name", figures.AUV_FIGURES)
+def test_each_paper_figure_names_its_controller_and_parameter_set(recorded, auv_runs, tmp_path, name):
+    drawings = dict(zip(figures.AUV_FIGURES, (figures.path_figure, figures.errors_velocities_figure,
+                                              figures.torques_figure, figures.disturbances_figure)))
+    titles = {}
+    for case in (("SP", None), ("backstepping", None), ("SP", "saturated")):
+        drawings[name](auv_runs[case], tmp_path / name)
+        titles[case] = drawn_figures(recorded)[-1].get_suptitle()
+    assert titles["SP", None].startswith("singular-perturbation controller (SpController_native)")
+    assert titles["backstepping", None].startswith("backstepping controller (BacksteppingController_native)")
+    assert titles["SP", None].endswith("parameter set paper")
+    assert titles["SP", "saturated"].endswith("parameter set paper, saturated")
+
+
+def test_the_path_figure_draws_the_reference_over_the_track_and_marks_start_and_end(recorded, auv_runs, tmp_path):
+    run = auv_runs["SP", None]
+    figures.path_figure(run, tmp_path / "path.png")
+    [figure] = drawn_figures(recorded)
+    for axes in figure.axes:
+        lines = {line.get_label(): line for line in axes.get_lines()}
+        assert lines["reference path"].get_zorder() > lines["AUV"].get_zorder()
+        assert lines["reference path"].get_linewidth() < lines["AUV"].get_linewidth()
+        assert {f"start, t = 0 s", f"end, t = {run.time[-1]:g} s"} <= set(lines)
+    for axes, vertical in zip(figure.axes[1:], ("y", "z")):  # the projections, x against y and z
+        lines = {line.get_label(): line for line in axes.get_lines()}
+        start, end = lines["start, t = 0 s"], lines[f"end, t = {run.time[-1]:g} s"]
+        assert (start.get_xdata()[0], start.get_ydata()[0]) == (run["x"][0], run[vertical][0])
+        assert (end.get_xdata()[0], end.get_ydata()[0]) == (run["x"][-1], run[vertical][-1])
+
+
+def test_the_torques_opening_seconds_have_their_own_panel_so_the_steady_scale_shows_them_small(
+        recorded, auv_runs, tmp_path):
+    run = auv_runs["SP", None]
+    figures.torques_figure(run, tmp_path / "torques.png")
+    [figure] = drawn_figures(recorded)
+    opening_q, steady_q = figure.axes[0], figure.axes[1]
+    assert opening_q.get_xlim()[1] <= figures.TORQUE_TRANSIENT + 1.0
+    steady = run.time >= figures.TORQUE_TRANSIENT
+    # the steady panel's scale follows the steady torques (a few N m), not the opening spike
+    low, high = steady_q.get_ylim()
+    assert high - low < 0.2 * (run["tau_q"].max() - run["tau_q"].min())
+    assert low <= run["tau_q"][steady].min() and run["tau_q"][steady].max() <= high
+
+
+def test_every_figure_writes_units_in_one_style():
+    assert plots.display_unit("N.m") == "N\u00b7m"
+    assert plots.display_unit("N.m/s") == "N\u00b7m/s"
+    assert plots.display_unit("N2.m2.s") == "N\u00b2\u00b7m\u00b2\u00b7s"
+    assert plots.display_unit("s-1") == "s\u207b\u00b9"
+    assert plots.axis_label("k", "1") == "k [-]"
+
+
 def test_the_controller_comparison_has_no_overlapping_labels(recorded, auv_runs, tmp_path):
     figures.controller_comparison({"SP": auv_runs["SP", None], "backstepping": auv_runs["backstepping", None]},
                                   tmp_path / "comparison.png", steady_from=200.0)
@@ -248,7 +300,7 @@ def test_the_time_plot_has_no_overlapping_labels_and_the_variables_units(recorde
     plots.time_plot(result, ["plant.x", "controller.tau_q", "e_h"], tmp_path / "plot.png")
     [figure] = drawn_figures(recorded)
     assert_laid_out(recorded, figure)
-    assert [axes.get_ylabel() for axes in figure.axes] == ["plant.x [m]", "controller.tau_q [N.m]",
+    assert [axes.get_ylabel() for axes in figure.axes] == ["plant.x [m]", "controller.tau_q [N·m]",
                                                            "controller.e_h [m]"]
 
 

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrate.plots import DIMENSIONLESS, Y_LABEL_ROOM, draw_in_parallel, drawn, fixed_layout, pyplot, save
+from orchestrate.plots import (DIMENSIONLESS, Y_LABEL_ROOM, axis_label, display_unit, draw_in_parallel, drawn, fixed_layout, pyplot,
+                               save)
 
 #: Outputs an AUV run must have for the paper's four figures.
 AUV_VARIABLES = ("x", "y", "z", "psi", "v", "w", "q", "r", "e_v", "e_h", "theta_e", "psi_e",
@@ -40,87 +41,134 @@ def auv_figures(run, folder):
     return [folder / name for name in AUV_FIGURES]
 
 
+#: The torques' opening seconds get a panel of their own: the initial errors command torques
+#: some ten times the steady ones, which would flatten the rest at a shared scale.
+TORQUE_TRANSIENT = 10.0
+#: Room above the panels for a figure's title line (controller and parameter set), inches.
+TITLE_ROOM = 0.3
+
+
+def title(run):
+    """Which run a figure shows: the controller (its registry label and FMU) and the
+    parameter sets applied, so figures of two runs are never mistaken for each other."""
+    model = run.controller_model
+    sets = ", ".join(run.result.parameter_sets) or "none"
+    return f"{model.label or model.name} ({run.result.models[run.controller]}), parameter set {sets}"
+
+
+def output_label(run, name):
+    """``name [unit]`` with the unit the FMU declares for that output."""
+    return axis_label(name, run.unit(name))
+
+
+def titled(figure, run):
+    figure.suptitle(title(run), fontsize=11, y=1.0 - 0.08 / figure.get_size_inches()[1], va="top")
+
+
 def path_figure(run, target):
-    """The 3D path with its horizontal and vertical projections and the reference path."""
+    """The 3D path with its horizontal and vertical projections: the AUV's track, the
+    reference path drawn over it (thinner, so it shows where the two coincide), the start
+    and the end marked."""
     plt = pyplot()
     x, y, z = run["x"], run["y"], run["z"]
     x_p, y_p, z_p = path_point(run)
-    figure = plt.figure(figsize=(13, 4.5))
+    t = run.time
+    figure = plt.figure(figsize=(13, 4.8))
     # a fixed grid, the 3D panel the wider (its cube is drawn inside its box)
     grid = figure.add_gridspec(1, 3, width_ratios=(1.1, 1, 1), left=0.0, right=0.985, bottom=0.12,
-                               top=0.92, wspace=0.3)
+                               top=0.86, wspace=0.3)
+    ends = (f"start, t = {t[0]:g} s", f"end, t = {t[-1]:g} s")
+
+    def draw(axes, auv, reference):
+        axes.plot(*auv, color="tab:blue", linewidth=2.0, label="AUV", zorder=2)
+        axes.plot(*reference, color="k", linestyle="--", linewidth=0.8, label="reference path", zorder=3)
+        axes.plot(*[[c[0]] for c in auv], "o", color="tab:green", markersize=6, label=ends[0], zorder=4)
+        axes.plot(*[[c[-1]] for c in auv], "s", color="tab:red", markersize=6, label=ends[1], zorder=4)
+
     axes = figure.add_subplot(grid[0, 0], projection="3d")
-    axes.plot(*drawn(x_p, y_p, z_p), "k--", linewidth=1, label="reference path")
-    axes.plot(*drawn(x, y, z), "b", linewidth=1.2, label="AUV")
+    draw(axes, drawn(x, y, z), drawn(x_p, y_p, z_p))
     axes.invert_zaxis()  # z is positive down
-    axes.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", title="3D path")
+    axes.set(xlabel=output_label(run, "x"), ylabel=output_label(run, "y"), zlabel=output_label(run, "z"),
+             title="3D path")
     axes.xaxis.labelpad = axes.yaxis.labelpad = 7  # clear of the tick labels at the cube's corner
-    axes.legend(loc="upper left", fontsize=8)
-    for position, (a, b, a_p, b_p, labels, title) in enumerate((
-            (x, y, x_p, y_p, ("x [m]", "y [m]"), "horizontal projection"),
-            (x, z, x_p, z_p, ("x [m]", "z [m]"), "vertical projection")), start=2):
+    axes.legend(loc="upper left", fontsize=7)
+    for position, (a, b, a_p, b_p, names, panel_title) in enumerate((
+            (x, y, x_p, y_p, ("x", "y"), "horizontal projection"),
+            (x, z, x_p, z_p, ("x", "z"), "vertical projection")), start=2):
         axes = figure.add_subplot(grid[0, position - 1])
-        axes.plot(*drawn(a_p, b_p), "k--", linewidth=1, label="reference path")
-        axes.plot(*drawn(a, b), "b", linewidth=1.2, label="AUV")
-        axes.set(xlabel=labels[0], ylabel=labels[1], title=title)
+        draw(axes, drawn(a, b), drawn(a_p, b_p))
+        axes.set(xlabel=output_label(run, names[0]), ylabel=output_label(run, names[1]), title=panel_title)
         if position == 2:
             axes.set_aspect("equal", adjustable="datalim")
         else:
             axes.invert_yaxis()
         axes.grid(True, alpha=0.3)
-        axes.legend(fontsize=8)
+        axes.legend(fontsize=7)
+    titled(figure, run)
     return save(figure, target)
 
 
 def errors_velocities_figure(run, target):
     """e_v, e_h, theta_e, psi_e beside v, w, q, r."""
     t = run.time
-    figure, axes = pyplot().subplots(4, 2, figsize=(12, 10), sharex=True)
-    for row, (error, unit_e, velocity, unit_v) in enumerate((
-            ("e_v", "m", "v", "m/s"), ("e_h", "m", "w", "m/s"),
-            ("theta_e", "rad", "q", "rad/s"), ("psi_e", "rad", "r", "rad/s"))):
-        for column, (name, unit) in enumerate(((error, unit_e), (velocity, unit_v))):
+    figure, axes = pyplot().subplots(4, 2, figsize=(12, 10.3), sharex=True)
+    for row, (error, velocity) in enumerate((("e_v", "v"), ("e_h", "w"), ("theta_e", "q"), ("psi_e", "r"))):
+        for column, name in enumerate((error, velocity)):
             axes[row, column].plot(*drawn(t, run[name]), linewidth=1)
-            axes[row, column].set_ylabel(f"{name} [{unit}]")
+            axes[row, column].set_ylabel(output_label(run, name))
             axes[row, column].grid(True, alpha=0.3)
     axes[0, 0].set_title("path-following errors")
     axes[0, 1].set_title("velocities")
     for column in range(2):
         axes[3, column].set_xlabel("t [s]")
-    fixed_layout(figure, right=0.2, top=0.35, wgap=COLUMN_GAP, hgap=0.2)
+    fixed_layout(figure, right=0.2, top=0.35 + TITLE_ROOM, wgap=COLUMN_GAP, hgap=0.2)
+    titled(figure, run)
     return save(figure, target)
 
 
 def torques_figure(run, target):
-    """tau_q, tau_r."""
-    figure, axes = pyplot().subplots(2, 1, figsize=(9, 6), sharex=True)
+    """tau_q, tau_r: the first TORQUE_TRANSIENT seconds in a narrow panel of their own, the
+    rest beside it at the scale of the steady torques (where their smoothness shows)."""
+    t = run.time
+    split = min(TORQUE_TRANSIENT, 0.25 * (t[-1] - t[0])) + t[0]
+    opening, rest = t <= split, t >= split
+    figure, axes = pyplot().subplots(2, 2, figsize=(10, 6.3), width_ratios=(1, 3))
     for row, name in enumerate(("tau_q", "tau_r")):
-        axes[row].plot(*drawn(run.time, run[name]), linewidth=1)
-        axes[row].set_ylabel(f"{name} [N m]")
-        axes[row].grid(True, alpha=0.3)
-    axes[0].set_title("control torques")
-    axes[1].set_xlabel("t [s]")
-    fixed_layout(figure, right=0.2, top=0.35, hgap=0.2)
+        values = run[name]
+        for column, shown in enumerate((opening, rest)):
+            axes[row, column].plot(*drawn(t[shown], values[shown]), linewidth=1)
+            axes[row, column].grid(True, alpha=0.3)
+            axes[row, column].set_ylabel(output_label(run, name))
+    axes[0, 0].set_title(f"first {split - t[0]:g} s", fontsize=10)
+    axes[0, 1].set_title(f"from {split:g} s on", fontsize=10)
+    for column in range(2):
+        axes[1, column].set_xlabel("t [s]")
+        axes[0, column].sharex(axes[1, column])
+        axes[0, column].tick_params(labelbottom=False)
+    fixed_layout(figure, right=0.2, top=0.35 + TITLE_ROOM, wgap=COLUMN_GAP, hgap=0.2)
+    titled(figure, run)
     return save(figure, target)
 
 
 def disturbances_figure(run, target):
     """d_q, d_r against the controller's estimates, where it declares them."""
     t = run.time
-    figure, axes = pyplot().subplots(2, 1, figsize=(9, 6), sharex=True)
+    controller = run.controller_model.label or run.controller_model.name
+    figure, axes = pyplot().subplots(2, 1, figsize=(9, 6.3), sharex=True)
     for row, axis in enumerate(AXES):
-        axes[row].plot(*drawn(t, run[f"d_{axis}"]), linewidth=1, label=f"d_{axis} (applied)")
+        axes[row].plot(*drawn(t, run[f"d_{axis}"]), linewidth=1, label=f"d_{axis}, applied by the plant")
         estimate = run.estimate(axis)
         if estimate is not None:
-            axes[row].plot(*drawn(t, estimate[0]), "--", linewidth=1, label=estimate[1])
-        axes[row].set_ylabel(f"d_{axis} [N m]")
+            axes[row].plot(*drawn(t, estimate[0]), "--", linewidth=1, label=f"the {controller}'s estimate")
+        axes[row].set_ylabel(output_label(run, f"d_{axis}"))
         axes[row].grid(True, alpha=0.3)
         axes[row].legend(fontsize=8)
     axes[0].set_title("disturbances" + (" and the controller's estimates"
                                         if run.controller_model.estimates else
-                                        f" ({run.controller_model.name} declares no estimate)"))
+                                        f" (the {controller} declares no estimate)"), fontsize=10)
     axes[1].set_xlabel("t [s]")
-    fixed_layout(figure, right=0.2, top=0.35, hgap=0.2)
+    fixed_layout(figure, right=0.2, top=0.35 + TITLE_ROOM, hgap=0.2)
+    titled(figure, run)
     return save(figure, target)
 
 
@@ -134,15 +182,14 @@ def controller_comparison(runs, target, steady_from=None):
     figure, axes = plt.subplots(rows, 2, figsize=(12, 2.9 * rows))
     for label, run in runs.items():
         t = run.time
-        panels = [(name, run[name], unit)
-                  for name, unit in (("e_v", "m"), ("e_h", "m"), ("tau_q", "N m"), ("tau_r", "N m"))]
+        panels = [(name, run[name], run.unit(name)) for name in ("e_v", "e_h", "tau_q", "tau_r")]
         for axis in AXES:
             estimate = run.estimate(axis)
             if estimate is not None:
-                panels.append((f"estimate - d_{axis}", estimate[0] - run[f"d_{axis}"], "N m"))
+                panels.append((f"estimate - d_{axis}", estimate[0] - run[f"d_{axis}"], run.unit(f"d_{axis}")))
         for panel, (name, values, unit) in zip(axes.flat, panels):
             panel.plot(t, values, linewidth=0.8, label=label)
-            panel.set_ylabel(f"{name} [{unit}]")
+            panel.set_ylabel(axis_label(name, unit))
         if steady_from is not None:
             steady = t >= steady_from
             for panel, name in zip(axes[3], ("e_v", "e_h")):
@@ -174,14 +221,14 @@ def actuator_figure(runs, limit, target, until=None):
             for sign in (-1, 1):
                 panel.axhline(sign * limit, color="k", linestyle=":", linewidth=0.8)
             panel.set_yscale("symlog", linthresh=limit)
-            panel.set_ylabel(f"tau_{axis} [N m]")
+            panel.set_ylabel(output_label(run, f"tau_{axis}"))
             panel.legend(fontsize=7, loc="upper right")
         for name in ("e_v", "e_h"):
             axes[2, column].plot(t[shown], run[name][shown], linewidth=1, label=name)
         axes[2, column].set_ylabel("error [m]")
         axes[2, column].set_xlabel("t [s]")
         axes[2, column].legend(fontsize=7)
-        axes[0, column].set_title(f"{label}: commanded and applied (limit +/- {limit:g} N m)", fontsize=10)
+        axes[0, column].set_title(f"{label}: commanded and applied (limit ±{limit:g} {display_unit('N.m')})", fontsize=10)
         for panel in axes[:, column]:
             panel.grid(True, alpha=0.3)
     fixed_layout(figure, right=0.2, top=0.35, wgap=COLUMN_GAP, hgap=0.2)

@@ -41,7 +41,8 @@ class Model:
     """One model. ``name`` is its Python FMU's model identifier and the class in ``script``;
     ``carries``: project files the script imports besides the core (auv_core, fmi_wrapper);
     ``estimates``: {axis: (output, sign)}, sign x output estimates the disturbance d_axis;
-    ``system``, ``description``: the AUV system of a controller with the plant;
+    ``system``, ``description``: the AUV system of a controller with the plant; ``label``:
+    what figures and reports call it (its name if empty);
     ``reference_law``: reference_laws-style maker; ``gains``: its gain tables."""
     name: str
     role: str
@@ -51,6 +52,7 @@ class Model:
     estimates: dict = field(default_factory=dict)
     system: str = None
     description: str = ""
+    label: str = ""
     reference_law: object = None
     gains: tuple = ()
 
@@ -121,6 +123,7 @@ register(Model(
     estimates={"q": ("tau_q2", -1.0), "r": ("tau_r2", -1.0)},
     system="auv_sp",
     description="Underactuated AUV, 3D helix following, singular-perturbation controller",
+    label="singular-perturbation controller",
     reference_law=reference_laws.sp_law, gains=(SP_GAINS,)))
 
 register(Model(
@@ -131,4 +134,5 @@ register(Model(
     estimates={"q": ("d_q_estimate", 1.0), "r": ("d_r_estimate", 1.0)},
     system="auv_backstepping",
     description="Underactuated AUV, 3D helix following, backstepping controller",
+    label="backstepping controller",
     reference_law=reference_laws.backstepping_law, gains=(BACKSTEPPING_GAINS,)))

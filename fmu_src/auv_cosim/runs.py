@@ -67,6 +67,10 @@ class AuvRun:
                                    f"'{self.controller}'")
         return self.result[column]
 
+    def unit(self, name):
+        """The unit the FMU declares for output ``name`` (None if it declares none)."""
+        return self.result.units.get(self.column(name))
+
     def estimate(self, axis):
         """(values, label) of the controller's estimate of d_``axis``: sign x its output, as
         the registry declares; None if it declares none or the run did not record it."""

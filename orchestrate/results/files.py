@@ -169,7 +169,8 @@ def load_result(path):
         except ValueError:
             described = {}
     return Result(columns, data, described.get("models") or {}, described.get("units") or {},
-                  described.get("causalities") or {}, types, texts)
+                  described.get("causalities") or {}, types, texts,
+                  list(described.get("parameter_sets_applied") or []))
 
 
 def tool_versions():

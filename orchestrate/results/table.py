@@ -16,7 +16,7 @@ class Result:
     "Boolean" or "String"} for the columns that are not Real (``data`` holds Integer and
     Boolean as exact doubles and a String as NaN; a column read by name comes back as int64,
     bool or an object array of str); ``texts``: {column: object array of str} of the String
-    columns."""
+    columns; ``parameter_sets``: the names of the parameter sets the run applied, in order."""
     columns: list
     data: np.ndarray
     models: dict = field(default_factory=dict)
@@ -24,6 +24,7 @@ class Result:
     causalities: dict = field(default_factory=dict)
     types: dict = field(default_factory=dict)
     texts: dict = field(default_factory=dict)
+    parameter_sets: list = field(default_factory=list)
 
     @classmethod
     def of_plan(cls, plan, columns, data, types=None, texts=None):
@@ -43,7 +44,7 @@ class Result:
         if string_columns and len(data):
             data = data.copy()
             data[:, string_columns] = np.nan
-        return cls(list(columns), data, plan.models, units, causalities, types, texts)
+        return cls(list(columns), data, plan.models, units, causalities, types, texts, list(plan.applied_sets))
 
     @property
     def time(self):

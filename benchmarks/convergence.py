@@ -281,6 +281,15 @@ def numbers(text, kind=float):
     return tuple(kind(item) for item in text.split(",") if item)
 
 
+def report_folder(arguments):
+    """Where the report goes: --output, else docs/ (the committed report) for a full study and
+    build/convergence-quick/ for --quick or a shortened one."""
+    if arguments.output:
+        return arguments.output
+    shortened = arguments.quick or arguments.stop_time not in (None, 600.0)
+    return str(REPOSITORY / ("build/convergence-quick" if shortened else "docs"))
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true",
@@ -292,7 +301,9 @@ def main(argv=None):
     parser.add_argument("--tolerances", type=numbers, default=TOLERANCES, metavar="TOL,...",
                         help="adaptive tolerances (empty string: none)")
     parser.add_argument("--parameter-set", default="no_disturbance", choices=list(REFERENCE_PLANT_VALUES))
-    parser.add_argument("--output", default=str(REPOSITORY / "docs"), metavar="DIR")
+    parser.add_argument("--output", metavar="DIR",
+                        help="default docs/ for the full study; build/convergence-quick/ with --quick, "
+                             "so a quick look never replaces the committed report")
     parser.add_argument("--name", default="convergence",
                         help="base name of the files written (default convergence)")
     parser.add_argument("--fmu-dir", metavar="DIR", help="the FMUs (default build/fmu, built if missing)")
@@ -310,7 +321,7 @@ def main(argv=None):
                           log=lambda text: print(text, flush=True))
         study["command"] = shlex.join(["python", "benchmarks/convergence.py",
                                        *(sys.argv[1:] if argv is None else argv)])
-    for path in write_report(study, arguments.output, arguments.name):
+    for path in write_report(study, report_folder(arguments), arguments.name):
         print(path)
     return 0
 

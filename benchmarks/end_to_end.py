@@ -133,18 +133,27 @@ def configurations(scratch, sweep_runs):
     }
 
 
-def csv_cost(repeat):
+def default_columns():
+    """The results columns of the default scenario (time and every recorded variable), from its plan."""
+    from orchestrate.api import planned
+    with planned(ssp_dir() / "auv_sp_native.ssp") as plan:
+        return 1 + sum(len(component.recorded) for component in plan.components.values())
+
+
+def csv_cost(repeat, columns):
     """(us per value by the CSV writer, us per value by repr, whether every value read back
-    exactly): 60001 rows x 33 columns of doubles like a run's, written to a file."""
+    exactly): 60001 rows x ``columns`` columns of doubles like a run's, written to a file."""
     rng = np.random.default_rng(17)
-    rows = np.column_stack([np.arange(60001) * 0.01, np.cumsum(rng.standard_normal((60001, 32)), axis=0) * 1e-3])
+    variables = columns - 1
+    rows = np.column_stack([np.arange(60001) * 0.01,
+                            np.cumsum(rng.standard_normal((60001, variables)), axis=0) * 1e-3])
     with tempfile.TemporaryDirectory() as scratch:
         path = Path(scratch) / "results.csv"
         ours, theirs = [], []
         for _ in range(repeat):
             writer = CsvWriter(path)
             started = time.perf_counter()
-            writer.start([f"c.v{i}" for i in range(32)], [(ctypes.c_double * 32)()])
+            writer.start([f"c.v{i}" for i in range(variables)], [(ctypes.c_double * variables)()])
             writer.append_rows(rows)
             writer.close()
             ours.append(time.perf_counter() - started)
@@ -198,7 +207,7 @@ def main():
             floors.append(floor.run_time(null_system, 600.0, "jacobi")[:2])
             pythons.append(floor.run_time(ssp_dir() / "auv_sp.ssp", 600.0, "default")[:2])
         sweep = sweep_figures(next(runs for label, runs in results.items() if label.startswith("sweep")))
-        csv_us, repr_us, exact = csv_cost(arguments.repeat)
+        csv_us, repr_us, exact = csv_cost(arguments.repeat, default_columns())
         mc = monte_carlo(arguments.monte_carlo, scratch) if arguments.monte_carlo else None
     load_after = os.getloadavg()
     report = render(arguments, results, floors, pythons, (csv_us, repr_us, exact), sweep, mc,
@@ -231,7 +240,7 @@ def render(arguments, results, floors, pythons, csv, sweep, mc, started_at, load
              f"{load_before[0]:.2f} before, {load_after[0]:.2f} after (1 min; the machine is shared). "
              f"Medians of {arguments.repeat} rounds, each running every configuration once, in turn, as a "
              "fresh process (`orchestrate ...` in a scratch folder, bytecode cached as an installed "
-             "package has it). The default scenario: 600 s at h = 0.01 s, 60001 rows of 33 columns.", "",
+             f"package has it). The default scenario: 600 s at h = 0.01 s, 60001 rows of {default_columns()} columns.", "",
              "| command | process wall s | process CPU s | its co-simulation s |", "|---|---:|---:|---:|"]
     walls = {}
     for label, runs in results.items():
@@ -252,7 +261,7 @@ def render(arguments, results, floors, pythons, csv, sweep, mc, started_at, load
               f"| pythonfmu null pair (computes nothing), simulate phase | {floor_wall:.2f} s wall, "
               f"{floor_cpu:.2f} s CPU, {1e6 * floor_cpu / 60000:.1f} us per step |",
               f"| Python AUV FMUs / null pair (CPU) | {python_cpu / floor_cpu:.2f} x |",
-              f"| CSV writer, per value (33 columns x 60001 rows, to a file) | {1e3 * csv_us:.0f} ns "
+              f"| CSV writer, per value ({default_columns()} columns x 60001 rows, to a file) | {1e3 * csv_us:.0f} ns "
               f"(repr: {1e3 * repr_us:.0f} ns, {repr_us / csv_us:.1f} x); every value read back "
               f"{'exactly' if exact else 'NOT exactly'} |",
               f"| sweep: cluster start to first result (fixed cost) | {fixed:.2f} s |",

@@ -147,3 +147,23 @@ def test_default_scheme_within_5_mm_of_the_reference_at_10_ms_without_disturbanc
     for name in ("e_v", "e_h"):
         deviation = np.max(np.abs(rows[:, columns.index(f"controller.{name}")] - reference[name]))
         assert deviation < 0.005, f"{name} deviates {deviation:.4g} m from the reference"
+
+
+def test_a_quick_or_shortened_convergence_study_never_replaces_the_committed_report():
+    import argparse
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("convergence_benchmark", BENCHMARKS / "convergence.py")
+    convergence = importlib.util.module_from_spec(spec)
+    sys.path.insert(0, str(BENCHMARKS))  # the script's own helper modules, as when it runs
+    try:
+        spec.loader.exec_module(convergence)
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+
+    def folder(**given):
+        options = dict(output=None, quick=False, stop_time=None, from_json=None) | given
+        return Path(convergence.report_folder(argparse.Namespace(**options)))
+    assert folder() == REPOSITORY / "docs"
+    assert folder(quick=True) == REPOSITORY / "build" / "convergence-quick"
+    assert folder(stop_time=60.0) == REPOSITORY / "build" / "convergence-quick"
+    assert folder(quick=True, output="elsewhere") == Path("elsewhere")

@@ -75,8 +75,8 @@ def run_command(arguments):
             if progress is not None:
                 progress(None, None)
     application = apps.application_for(outcome.result.models)
-    figures, note = [], None
-    if outcome.ended_cleanly and not arguments.no_plot and application is not None:
+    figures, note = [], figures_not_drawn(outcome, arguments.no_plot, application)
+    if note is None:
         figures, note = application.figures(outcome.result, outcome.results_file.parent)
     print_summary(outcome, figures, note, application)
     if outcome.status == "interrupted":
@@ -84,6 +84,17 @@ def run_command(arguments):
     if not outcome.ended_cleanly:
         raise OrchestrateError(outcome.error)
     return 0  # a terminate request is a clean end, the FMU's own
+
+
+def figures_not_drawn(outcome, no_plot, application):
+    """Why a run gets no figures, for its summary; None when they are to be drawn."""
+    if no_plot:
+        return "not drawn (--no-plot)"
+    if application is None:
+        return "no installed application draws figures of these FMUs (orchestrate plot draws any variable)"
+    if not outcome.ended_cleanly:
+        return f"not drawn: the run ended {outcome.status}"
+    return None
 
 
 def progress_bar(plan):

@@ -13,9 +13,11 @@ test: setup-test
 	$(PYTHON) -m pytest -q
 
 setup:
+	@echo "setup: pip install -e . (a first install downloads numpy, scipy, matplotlib, fmpy and lxml: a minute or more)"
 	$(PIP) -e .
 
 setup-test: system-packages
+	@echo "setup: pip install -e '.[test,interop,sweep]' (a first install downloads the test, interop and sweep packages too)"
 	$(PIP) -e '.[test,interop,sweep]'
 
 # Debian packages the tests need (root on Debian, as in CI): Ecos's shared library needs
@@ -30,6 +32,7 @@ system-packages:
 	  missing=$$(for p in $(SYSTEM_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
 	  if [ -z "$$missing" ]; then :; \
 	  elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "setup: installing the Debian packages the tests need with apt-get (as root): $$missing"; \
 	    apt-get update -qq && apt-get install -y -qq --no-install-recommends $$missing; \
 	  else echo "note: install the Debian packages $$missing (as root) for the tests that need them"; fi; \
 	fi

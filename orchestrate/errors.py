@@ -1,5 +1,6 @@
 """The one exception type the command line turns into a one-line message and exit code."""
 
+import difflib
 import importlib
 import sys
 
@@ -20,6 +21,20 @@ def warn(message):
     """Say on stderr, in one line, what was done about something that was wrong and is
     not an error (a torn results file read up to its last whole part, say)."""
     print(f"orchestrate: warning: {one_line(message)}", file=sys.stderr)
+
+
+#: Above this many candidates a mistyped name gets no "did you mean": the comparison costs
+#: a fraction of a millisecond per candidate, and a message must come at once.
+MOST_SUGGESTION_CANDIDATES = 20000
+
+
+def did_you_mean(name, candidates):
+    """" (did you mean 'x'?)" for the candidates closest to a mistyped ``name``, or ""."""
+    candidates = list(candidates)
+    if len(candidates) > MOST_SUGGESTION_CANDIDATES:
+        return ""
+    close = difflib.get_close_matches(name, candidates, n=3, cutoff=0.6)
+    return f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
 
 
 def one_line(error):

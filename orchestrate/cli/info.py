@@ -41,9 +41,10 @@ def describe_fmu(path):
     if md.defaultExperiment is not None:
         d = md.defaultExperiment
         lines.append(f"default experiment  start {d.startTime}, stop {d.stopTime}, step {d.stepSize}")
-    lines += aligned([("variable", "causality", "variability", "type", "start", "unit")]
+    lines += aligned([("variable", "causality", "variability", "type", "start", "unit", "description")]
                      + [(v.name, v.causality, v.variability or "", v.type,
-                         "" if v.start is None else str(v.start), v.unit or "") for v in md.modelVariables])
+                         "" if v.start is None else str(v.start), v.unit or "", " ".join((v.description or "").split()))
+                        for v in md.modelVariables])
     if md.outputs:
         lines.append("output dependencies (direct feedthrough)")
         lines += aligned([(unknown.variable.name, "<- " + ("all inputs (not declared)" if unknown.dependencies is None

@@ -4,7 +4,7 @@ writer checks an archive with these rules before writing it, the planner checks 
 with them before running it: one rule, one place.
 """
 
-from ..errors import OrchestrateError
+from ..errors import OrchestrateError, did_you_mean
 
 #: The Real variables of FMI 2 (Real) and FMI 3 (Float64, Float32).
 REAL_TYPES = ("Real", "Float64", "Float32")
@@ -39,12 +39,20 @@ def can_take_start_value(variable):
     return variable.initial in ("exact", "approx")
 
 
+def named_variable(variables, component_name, variable_name, where):
+    """The FMU variable ``variable_name`` of ``variables`` ({name: fmpy ModelVariable});
+    a name it does not have is an error that suggests the closest ones."""
+    variable = variables.get(variable_name)
+    if variable is None:
+        raise OrchestrateError(f"{where}: component '{component_name}' has no variable '{variable_name}'"
+                               + did_you_mean(variable_name, variables))
+    return variable
+
+
 def start_value_variable(variables, component_name, variable_name, where):
     """The FMU variable a parameter value is for ({name: fmpy ModelVariable}), after checking
     that it exists and can take a start value."""
-    variable = variables.get(variable_name)
-    if variable is None:
-        raise OrchestrateError(f"{where}: component '{component_name}' has no variable '{variable_name}'")
+    variable = named_variable(variables, component_name, variable_name, where)
     if not can_take_start_value(variable):
         raise OrchestrateError(f"{where}: '{component_name}.{variable_name}' ({variable.causality}, "
                                f"{variable.variability}) cannot be given a start value")

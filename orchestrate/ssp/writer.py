@@ -34,7 +34,7 @@ from fmpy.model_description import read_model_description
 from lxml import etree
 
 from ..archives import inspect_archive
-from ..errors import OrchestrateError, one_line
+from ..errors import OrchestrateError, did_you_mean, one_line
 from ..fmi.variables import SSP_TYPES, connection_problem, start_value_variable, variable_unit
 from ..times import communication_step_count
 from ..units import BASE_UNITS, unit_from_fmpy
@@ -256,10 +256,13 @@ def checked_connection(system_name, interfaces, start, end):
     for endpoint in (start, end):
         element, _, connector = endpoint.partition(".")
         if element not in interfaces:
-            raise OrchestrateError(f"{text}: no component named '{element}'")
-        variable = interfaces[element].variables.get(connector)
+            raise OrchestrateError(f"{text}: no component named '{element}'" + did_you_mean(element, interfaces))
+        variables = interfaces[element].variables
+        variable = variables.get(connector)
         if variable is None or variable.causality not in CONNECTOR_KINDS:
-            raise OrchestrateError(f"{text}: component '{element}' has no input or output '{connector}'")
+            connectors = [name for name, v in variables.items() if v.causality in CONNECTOR_KINDS]
+            raise OrchestrateError(f"{text}: component '{element}' has no input or output '{connector}'"
+                                   + did_you_mean(connector, connectors))
         ends.append((element, connector, variable))
     (start_element, start_connector, source), (end_element, end_connector, target) = ends
     problem = connection_problem(start, source, end, target)

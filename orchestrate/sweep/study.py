@@ -38,7 +38,7 @@ import numpy as np
 from .. import apps
 from ..errors import OrchestrateError, one_line
 from ..fmi.values import checked_value
-from ..fmi.variables import variable_unit
+from ..fmi.variables import named_variable, variable_unit
 from ..master.plan import find_unit, split_name
 from ..units import conversion
 
@@ -175,9 +175,7 @@ def varied_parameters(study, system, plan):
         if component is None:
             raise OrchestrateError(f"{where}: not 'component.variable' with a component of "
                                    f"{', '.join(plan.components)}")
-        variable = component.variables.get(variable_name)
-        if variable is None:
-            raise OrchestrateError(f"{where}: component '{component_name}' has no variable '{variable_name}'")
+        variable = named_variable(component.variables, component_name, variable_name, where)
         if variable.causality != "parameter" or variable.variability not in ("fixed", "tunable"):
             raise OrchestrateError(f"{where}: '{name}' is a {variable.variability} {variable.causality}, "
                                    f"not a parameter a run can be given")

@@ -95,7 +95,7 @@ def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, st
     are extracted for as long). Times default to the SSD's DefaultExperiment, then to the
     FMUs'; ``variables``: the "component.variable" names to record (default: every
     connector); the rest as ``orchestrate run --help`` says."""
-    ssp = Path(ssp) if ssp is not None else default_system()
+    ssp = apps.find_system(ssp) if ssp is not None else default_system()
     with open_system(ssp) as system:
         plan = make_plan(system, parameter_set, start_time, stop_time, step_size, algorithm,
                          iterate_loops, order, output_interval, variables, tolerance, min_step,

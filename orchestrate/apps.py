@@ -11,8 +11,10 @@ program), and asked in turn; the arrows point from the application to this layer
 
 import sys
 from importlib.metadata import entry_points
+from pathlib import Path
 
-from .errors import one_line
+from . import paths
+from .errors import OrchestrateError, did_you_mean, one_line
 
 ENTRY_POINT_GROUP = "orchestrate.applications"
 _registered = []
@@ -32,6 +34,20 @@ class Application:
         """The SSP ``orchestrate run`` runs when none is given, built first if needed; None
         if the application has none."""
         return None
+
+    def system_names(self):
+        """The names of the systems the application ships (each found by name from anywhere:
+        ``orchestrate run NAME``), whether built yet or not."""
+        return []
+
+    def system(self, name):
+        """The SSP of the system ``name`` (one of ``system_names``), built first if missing
+        or stale."""
+        raise KeyError(name)
+
+    def studies(self):
+        """{name: path} of the study files the application ships (``orchestrate sweep SYSTEM NAME``)."""
+        return {}
 
     def build(self, report):
         """Build everything the application ships (``orchestrate build``); ``report(line)``
@@ -128,3 +144,63 @@ def default_system():
         if system is not None:
             return system
     return None
+
+
+def shipped_systems():
+    """{name: application} of every system an application ships, the first one's where two share a name."""
+    found = {}
+    for app in applications():
+        for name in app.system_names():
+            found.setdefault(name, app)
+    return found
+
+
+def shipped_studies():
+    """{name: path} of every study file an application ships, the first one's where two share a name."""
+    found = {}
+    for app in applications():
+        for name, path in app.studies().items():
+            found.setdefault(name, Path(path))
+    return found
+
+
+def named_as_shipped(path, folder):
+    """Whether ``path`` names a shipped file by its bare name or as the docs spell it in a
+    checkout (``folder``/name): any other folder is the user's, and a file missing there is
+    an error, never silently another."""
+    return path.parent == Path(".") or path.parent.as_posix().endswith(folder)
+
+
+def find_system(given):
+    """The SSP ``given`` names: an existing archive or folder, else a system an application
+    ships (by name: ``auv_sp_native``, also spelled ``auv_sp_native.ssp`` or as the path of
+    its archive in the build folder), else the file of that name in the build folder."""
+    path = Path(given)
+    if path.exists():
+        return path
+    name = path.stem if path.suffix.lower() == ".ssp" else path.name
+    shipped = shipped_systems()
+    if name in shipped and named_as_shipped(path, "build/ssp"):
+        return Path(shipped[name].system(name))
+    built = paths.ssp_dir() / f"{name}.ssp"
+    if path.parent == Path(".") and built.is_file():
+        return built
+    known = ", ".join(shipped) or "none"
+    raise OrchestrateError(f"{given}: no such SSP archive or folder, nor a system known by name "
+                           f"(known: {known}; orchestrate list shows where each is)"
+                           + did_you_mean(name, shipped))
+
+
+def find_study(given):
+    """The study file ``given`` names: an existing file, else a study an application ships
+    (by name: ``monte_carlo``, also as ``monte_carlo.toml`` or the path it has in a checkout)."""
+    path = Path(given)
+    if path.exists():
+        return path
+    studies = shipped_studies()
+    if path.stem in studies and path.suffix.lower() in ("", ".toml", ".yaml", ".yml") \
+            and named_as_shipped(path, "ssp/studies"):
+        return studies[path.stem]
+    raise OrchestrateError(f"{given}: no such study file, nor a study known by name (known: "
+                           f"{', '.join(studies) or 'none'}; orchestrate list shows where each is)"
+                           + did_you_mean(path.stem, studies))

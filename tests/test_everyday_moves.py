@@ -32,3 +32,74 @@ def test_a_mistyped_connector_or_parameter_gets_the_closest_names(capsys, tmp_pa
                            "--parameter", "s:a.kk=2")
     assert code == 1
     assert "has no variable 'kk' (did you mean 'k'?)" in err, err
+
+
+# ------------------------------------------------------------------------------ found by name
+def test_a_shipped_system_and_study_are_found_by_name_from_any_folder(tmp_path, monkeypatch):
+    from orchestrate import apps, paths
+    monkeypatch.chdir(tmp_path)  # an empty folder: no build/ or ssp/ below it
+    assert apps.find_system("auv_sp") == paths.ssp_dir() / "auv_sp.ssp"
+    assert apps.find_system("build/ssp/auv_sp.ssp") == paths.ssp_dir() / "auv_sp.ssp"  # as the docs spell it
+    assert apps.find_study("monte_carlo").name == "monte_carlo.toml"
+    assert apps.find_study("ssp/studies/monte_carlo.toml") == apps.find_study("monte_carlo")
+
+
+def test_a_missing_file_in_a_folder_of_the_users_is_never_taken_for_a_shipped_one(tmp_path, monkeypatch):
+    import pytest
+    from orchestrate import apps
+    from orchestrate.errors import OrchestrateError
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(OrchestrateError, match="mine/auv_sp.ssp: no such SSP archive or folder"):
+        apps.find_system("mine/auv_sp.ssp")
+    with pytest.raises(OrchestrateError, match=r"no such study file.*did you mean 'monte_carlo'"):
+        apps.find_study("monte_carl")
+
+
+def test_list_names_every_shipped_system_and_study_and_where_it_is(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, out, _ = run_cli(capsys, "list")
+    assert code == 0
+    systems, studies = out.split("studies (")
+    for name in ("auv_sp", "auv_backstepping", "auv_sp_native", "auv_sp_fmi3"):
+        assert f"\n  {name} " in systems
+    built = next(line for line in systems.splitlines() if line.startswith("  auv_sp "))
+    assert ("auv_sp.ssp" in built and "parameter sets: paper" in built) or "not built yet" in built
+    assert "monte_carlo" in studies and "monte_carlo.toml" in studies
+
+
+def test_orchestrates_own_options_are_taken_after_the_subcommand(capsys, tmp_path):
+    code, out, _ = run_cli(capsys, "list", "--build-dir", tmp_path / "elsewhere")
+    assert code == 0
+    assert f"built into {tmp_path / 'elsewhere' / 'ssp'}" in out
+
+
+# ------------------------------------------------------------------------------ no compiler
+def without_binaries(fmu, target):
+    """A copy of ``fmu`` with its binaries/ left out: what a build without this machine's C
+    compiler writes."""
+    import zipfile
+    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(target, "w") as copy:
+        for item in source.infolist():
+            if not item.filename.startswith("binaries/"):
+                copy.writestr(item, source.read(item))
+    return target
+
+
+def test_build_fails_naming_each_fmu_it_wrote_without_a_binary_for_this_machine(capsys, tmp_path, monkeypatch,
+                                                                                 toy_fmus):
+    from orchestrate import apps
+    from orchestrate.apps import Application
+    stripped = without_binaries(toy_fmus["Gain3"], tmp_path / "Gain3.fmu")
+
+    class Shipping(Application):
+        def build(self, report):
+            report(str(stripped))
+            return [stripped, toy_fmus["Gain3"]]
+    monkeypatch.setattr(apps, "applications", lambda: [Shipping()])
+    code, _, err = run_cli(capsys, "build", "--output", tmp_path / "build")
+    assert code == 1
+    assert f"1 FMU written without a binary for this machine" in err and str(stripped) in err
+    assert str(toy_fmus["Gain3"]) not in err
+    code, out, _ = run_cli(capsys, "build", "--output", tmp_path / "build", "--sources-only")
+    assert code == 0
+    assert f"note: {stripped} carries no binary for this machine" in out

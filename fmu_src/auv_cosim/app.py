@@ -9,9 +9,21 @@ from orchestrate.errors import OrchestrateError
 from . import metrics, registry, systems
 from .build import build_python_fmus
 from .figures import AUV_VARIABLES, auv_figures
-from .native_build import NativeBuildError, build_native_fmus, build_native_ssps, native_models, platform_notes
+from .native_build import (FMI_VERSIONS, SUFFIX, NativeBuildError, build_native_fmus, build_native_ssps, native_models,
+                           platform_notes)
 from .runs import AuvRun
 from .validity import law_region_exit
+
+
+#: The study files the application ships (ssp/studies/ in a checkout).
+STUDIES = registry.package_folder("auv_cosim.ssp") / "studies"
+
+
+def native_systems():
+    """{archive name: FMI version} of the native twins of the AUV systems (auv_sp_native,
+    auv_sp_fmi3, ...): every system whose models all have a C twin."""
+    return {f"{system}{SUFFIX[version]}": version for version in FMI_VERSIONS for system in registry.systems()
+            if all(registry.MODELS[model].native is not None for model in systems.needed_models(system))}
 
 
 class AuvApplication(Application):
@@ -23,6 +35,18 @@ class AuvApplication(Application):
 
     def default_system(self):
         return systems.default_system()
+
+    def system_names(self):
+        return [*registry.systems(), *native_systems()]
+
+    def system(self, name):
+        if name in registry.systems():
+            return systems.build_auv_ssps([name])[name]
+        version = native_systems()[name]
+        return build_native_ssps(fmi_versions=(version,))[name]
+
+    def studies(self):
+        return {path.stem: path for path in sorted(STUDIES.iterdir()) if path.suffix in (".toml", ".yaml", ".yml")}
 
     def build(self, report):
         written = []

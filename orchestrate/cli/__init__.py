@@ -30,6 +30,7 @@ COMMANDS = {
     "check": "compliance checks of FMUs: modelDescription and behaviour",
     "pack": "write an .ssp archive of any FMUs and connections",
     "sweep": "parameter study on dask.distributed: one co-simulation per run, metrics to Parquet",
+    "list": "the systems and studies the installed applications ship, and where they are",
 }
 #: Options of ``orchestrate`` itself that take a value (skipped when finding the command).
 GLOBAL_OPTIONS_WITH_VALUE = ("--build-dir",)
@@ -103,6 +104,11 @@ def argument_parser(argv=()):
         command = commands.add_parser(name, help=what)
         if name == chosen:
             import_module(f".{name}", __name__).add_arguments(command)
+            # orchestrate's own options are taken after the subcommand too (orchestrate build
+            # --build-dir DIR); SUPPRESS: not given there, the value before it stands
+            command.add_argument("--build-dir", metavar="DIR", default=argparse.SUPPRESS,
+                                 help=f"where FMUs, SSPs and the compiled kernel are built (default: "
+                                      f"{paths.build_dir()})")
     return parser
 
 

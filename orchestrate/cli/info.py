@@ -6,6 +6,7 @@ from pathlib import Path
 
 from fmpy.model_description import read_model_description
 
+from .. import apps
 from ..archives import inspect_archive
 from ..errors import OrchestrateError, one_line
 from ..fmi.platforms import carried_platforms, carries_c_sources
@@ -14,7 +15,7 @@ from ..ssp.reader import open_system
 
 def add_arguments(info):
     """The arguments of ``orchestrate info``."""
-    info.add_argument("path", help=".fmu, .ssp or folder with SystemStructure.ssd")
+    info.add_argument("path", help=".fmu, .ssp or folder with SystemStructure.ssd, or a shipped system's name")
     info.set_defaults(command=info_command)
 
 
@@ -23,7 +24,7 @@ def info_command(arguments):
     if path.suffix.lower() == ".fmu":
         print(describe_fmu(path))
     else:
-        print(describe_system(path))
+        print(describe_system(apps.find_system(path)))
     return 0
 
 

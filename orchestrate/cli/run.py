@@ -15,8 +15,9 @@ from ..results import FORMATS, check_output_folder
 
 def add_arguments(run):
     """The arguments of ``orchestrate run``."""
-    run.add_argument("ssp", nargs="?", help="the .ssp archive or folder with SystemStructure.ssd "
-                     "(default: the application's default system, built first if missing)")
+    run.add_argument("ssp", nargs="?", help="the .ssp archive or folder with SystemStructure.ssd, or the name "
+                     "of a shipped system (orchestrate list; default: the application's default system, "
+                     "built first if missing)")
     run.add_argument("--parameter-set", metavar="NAME", help="apply only the named parameter set")
     run.add_argument("--start-time", type=float, metavar="S",
                      help="start of the run (default: the SSD's DefaultExperiment, else 0)")

@@ -2,6 +2,7 @@
 
 import time as clock
 
+from .. import apps
 from ..sweep.runner import read_rows_of, run_sweep
 from ..sweep.status import status_counts
 from ..sweep.study import DEFAULT_RUN_LIMIT
@@ -9,8 +10,9 @@ from ..sweep.study import DEFAULT_RUN_LIMIT
 
 def add_arguments(sweep):
     """The arguments of ``orchestrate sweep``."""
-    sweep.add_argument("ssp", help="the .ssp archive or SSD folder (sent to the workers through the cluster)")
-    sweep.add_argument("study", help="the study file (TOML, see ssp/studies/)")
+    sweep.add_argument("ssp", help="the .ssp archive or SSD folder, or a shipped system's name (sent to the "
+                                   "workers through the cluster)")
+    sweep.add_argument("study", help="the study file (TOML or YAML), or a shipped study's name (orchestrate list)")
     sweep.add_argument("--workers", type=int, metavar="N",
                        help="processes of the embedded local cluster (default: one per core)")
     sweep.add_argument("--scheduler", metavar="ADDRESS",
@@ -30,7 +32,8 @@ def add_arguments(sweep):
 
 def sweep_command(arguments):
     started = clock.perf_counter()
-    results = run_sweep(arguments.ssp, arguments.study, arguments.workers, arguments.scheduler,
+    results = run_sweep(apps.find_system(arguments.ssp), apps.find_study(arguments.study),
+                        arguments.workers, arguments.scheduler,
                         arguments.output, arguments.resume, max_runs=arguments.max_runs,
                         run_limit=arguments.run_limit, stop_time=arguments.stop_time)
     rows = read_rows_of(results)

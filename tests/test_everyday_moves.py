@@ -1,7 +1,19 @@
 """What an FMI user does every day, coming from fmpy, cosim-cli or OMSimulator: run a system
 and read its summary, find what the docs show."""
 
+import zipfile
+
+import fmpy
+import numpy as np
+import pytest
+
+import orchestrate
 from conftest import gain_system, run_cli
+from orchestrate import apps, paths
+from orchestrate.apps import Application
+from orchestrate.errors import OrchestrateError
+from orchestrate.paths import reference_fmus_dir
+from orchestrate.results import read_results
 
 
 def test_the_summary_says_why_no_figures_were_drawn(capsys, tmp_path, toy_fmus):
@@ -36,7 +48,6 @@ def test_a_mistyped_connector_or_parameter_gets_the_closest_names(capsys, tmp_pa
 
 # ------------------------------------------------------------------------------ found by name
 def test_a_shipped_system_and_study_are_found_by_name_from_any_folder(tmp_path, monkeypatch):
-    from orchestrate import apps, paths
     monkeypatch.chdir(tmp_path)  # an empty folder: no build/ or ssp/ below it
     assert apps.find_system("auv_sp") == paths.ssp_dir() / "auv_sp.ssp"
     assert apps.find_system("build/ssp/auv_sp.ssp") == paths.ssp_dir() / "auv_sp.ssp"  # as the docs spell it
@@ -45,9 +56,6 @@ def test_a_shipped_system_and_study_are_found_by_name_from_any_folder(tmp_path, 
 
 
 def test_a_missing_file_in_a_folder_of_the_users_is_never_taken_for_a_shipped_one(tmp_path, monkeypatch):
-    import pytest
-    from orchestrate import apps
-    from orchestrate.errors import OrchestrateError
     monkeypatch.chdir(tmp_path)
     with pytest.raises(OrchestrateError, match="mine/auv_sp.ssp: no such SSP archive or folder"):
         apps.find_system("mine/auv_sp.ssp")
@@ -77,7 +85,6 @@ def test_orchestrates_own_options_are_taken_after_the_subcommand(capsys, tmp_pat
 def without_binaries(fmu, target):
     """A copy of ``fmu`` with its binaries/ left out: what a build without this machine's C
     compiler writes."""
-    import zipfile
     with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(target, "w") as copy:
         for item in source.infolist():
             if not item.filename.startswith("binaries/"):
@@ -87,8 +94,6 @@ def without_binaries(fmu, target):
 
 def test_build_fails_naming_each_fmu_it_wrote_without_a_binary_for_this_machine(capsys, tmp_path, monkeypatch,
                                                                                  toy_fmus):
-    from orchestrate import apps
-    from orchestrate.apps import Application
     stripped = without_binaries(toy_fmus["Gain3"], tmp_path / "Gain3.fmu")
 
     class Shipping(Application):
@@ -103,3 +108,27 @@ def test_build_fails_naming_each_fmu_it_wrote_without_a_binary_for_this_machine(
     code, out, _ = run_cli(capsys, "build", "--output", tmp_path / "build", "--sources-only")
     assert code == 0
     assert f"note: {stripped} carries no binary for this machine" in out
+
+
+# ------------------------------------------------------------------------------ one FMU alone
+def test_one_fmu_runs_alone_and_the_summary_says_so(capsys, tmp_path, toy_fmus):
+    code, out, _ = run_cli(capsys, "run", toy_fmus["Gain3"], "--stop-time", "1", "--step-size", "0.25",
+                           "--output", tmp_path / "alone")
+    assert code == 0, out
+    assert "the FMU Gain3.fmu alone (its inputs and outputs recorded)" in out
+    columns, data = read_results(tmp_path / "alone" / "results.csv")[:2]
+    assert columns[0] == "time" and len(data) == 5
+    assert {column.split(".", 1)[1] for column in columns[1:]} >= {"u", "y"}
+
+
+@pytest.mark.parametrize("name, step", [("Dahlquist", 0.1), ("VanDerPol", 0.01), ("BouncingBall", 0.01)])
+def test_a_reference_fmu_run_alone_equals_fmpys_simulate_fmu(name, step):
+    fmu = reference_fmus_dir() / "fmi2" / f"{name}.fmu"
+    if not fmu.is_file():
+        pytest.skip(f"the Reference FMUs corpus is not at {reference_fmus_dir()}")
+    ours = orchestrate.run(fmu, step_size=step)
+    theirs = fmpy.simulate_fmu(str(fmu), fmi_type="CoSimulation", step_size=step, output_interval=step)
+    assert ours.ok, ours.error
+    assert np.array_equal(ours.result.time, theirs["time"])
+    for variable in theirs.dtype.names[1:]:
+        assert np.array_equal(ours.result[f"{name}.{variable}"], theirs[variable]), variable

@@ -15,9 +15,9 @@ from ..results import FORMATS, check_output_folder
 
 def add_arguments(run):
     """The arguments of ``orchestrate run``."""
-    run.add_argument("ssp", nargs="?", help="the .ssp archive or folder with SystemStructure.ssd, or the name "
-                     "of a shipped system (orchestrate list; default: the application's default system, "
-                     "built first if missing)")
+    run.add_argument("ssp", nargs="?", help="the .ssp archive or folder with SystemStructure.ssd, the name "
+                     "of a shipped system (orchestrate list), or one .fmu alone (as fmpy simulate runs it); "
+                     "default: the application's default system, built first if missing")
     run.add_argument("--parameter-set", metavar="NAME", help="apply only the named parameter set")
     run.add_argument("--start-time", type=float, metavar="S",
                      help="start of the run (default: the SSD's DefaultExperiment, else 0)")
@@ -124,7 +124,9 @@ def print_summary(outcome, figures, note, application):
     factor = simulated / outcome.wall_time if outcome.wall_time > 0 else math.inf
     rows = len(outcome.result.data)
     sets = plan.applied_sets
-    lines = [f"system      {plan.system.name}, from {Path(plan.ssp).resolve()}",
+    origin = f"from {Path(plan.ssp).resolve()}" if plan.system.ssd_path is not None else \
+        f"{plan.system.description}, from {Path(plan.ssp).resolve()}"
+    lines = [f"system      {plan.system.name}, {origin}",
              f"run         {plan.algorithm} scheme, step {plan.step_size:g} s, {plan.start_time:g} .. "
              f"{plan.stop_time:g} s, parameter set{'s' if len(sets) > 1 else ''} "
              + (", ".join(sets) or "none (the FMUs' start values)"),

@@ -13,10 +13,11 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
+from fmpy.model_description import read_model_description
 from lxml import etree
 
 from ..archives import ExtractionBudget, extract_archive, inspect_archive
-from ..errors import OrchestrateError
+from ..errors import OrchestrateError, one_line
 from ..scratch import scratch_folder
 from ..units import BASE_UNITS, Unit, checked_unit
 from .schema import (ALTERNATIVE_SETS_ANNOTATION, EXPERIMENT_ANNOTATION, FMU_TYPE, NS,
@@ -106,12 +107,35 @@ def open_system(path):
     if not path.exists():
         raise OrchestrateError(f"{path}: no such SSP archive or folder")
     budget = ExtractionBudget()
+    if path.is_file() and path.suffix.lower() == ".fmu":
+        inspect_archive(path, budget, kind="FMU")
+        yield single_fmu_system(path)
+        return
     if path.is_dir():
         yield inspected(read_ssd(path / SSD_NAME, path), budget, f"{path}/")
         return
     with scratch_folder("ssp") as scratch:
         extract_archive(path, scratch, budget, kind="SSP archive")
         yield inspected(read_ssd(scratch / SSD_NAME, scratch, label=path), budget, f"{path}!")
+
+
+def single_fmu_system(path):
+    """The system of one FMU, as ``fmpy simulate`` runs it: a component named by its model
+    identifier, every input and output a connector (so recorded), no connections, the
+    FMU's own default experiment and start values."""
+    try:
+        md = read_model_description(str(path), validate=False)
+    except Exception as error:  # fmpy raises plain Exceptions for bad FMUs
+        raise OrchestrateError(f"{path}: not a readable FMU: {one_line(error)}") from None
+    interface = md.coSimulation or md.modelExchange
+    if interface is None:
+        raise OrchestrateError(f"{path}: the FMU declares neither co-simulation nor model exchange")
+    name = interface.modelIdentifier
+    connectors = {v.name: Connector(v.name, v.causality) for v in md.modelVariables
+                  if v.causality in ("input", "output")}
+    return System(name=name, ssd_path=None, components={name: Component(name, path.name, path, connectors)},
+                  connections=[], units={}, parameter_sets=[], alternative_sets=[],
+                  description=f"the FMU {path.name} alone (its inputs and outputs recorded)")
 
 
 def inspected(system, budget, where):

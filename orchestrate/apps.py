@@ -78,10 +78,12 @@ class Application:
         figures label their axes with them."""
         return {}
 
-    def fit_metric_options(self, options, given, stop_time, where):
+    def fit_metric_options(self, options, given, stop_time, where, study_stop_time=None):
         """Make ``options`` (the defaults, with the study's values for the keys in ``given``)
-        fit runs that stop at ``stop_time``: refuse a given value that cannot work, change a
-        default that does not fit; returns a line for each default changed."""
+        fit runs that stop at ``stop_time``: change a default that does not fit, and a value
+        the study gave for its own stop time ``study_stop_time`` when --stop-time replaced it
+        (None: it did not); refuse a value the study gave for runs of this stop time that
+        cannot work. Returns a line for each value changed."""
         return []
 
     def metrics(self, result, options):

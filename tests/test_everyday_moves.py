@@ -132,3 +132,27 @@ def test_a_reference_fmu_run_alone_equals_fmpys_simulate_fmu(name, step):
     assert np.array_equal(ours.result.time, theirs["time"])
     for variable in theirs.dtype.names[1:]:
         assert np.array_equal(ours.result[f"{name}.{variable}"], theirs[variable]), variable
+
+
+# ------------------------------------------------------------------------------ studies shortened
+def test_a_studys_own_transient_is_kept_in_proportion_when_stop_time_shortens_it():
+    from auv_cosim.app import APPLICATION
+    options = {"transient": 200.0, "settling_band": 0.1}
+    notes = APPLICATION.fit_metric_options(options, {"transient": 200.0}, 100.0, "monte_carlo", 600.0)
+    assert options["transient"] == pytest.approx(100.0 / 3.0)
+    assert "chosen for runs of 600 s" in notes[0] and "the same fraction of the run" in notes[0]
+
+
+def test_a_study_whose_own_transient_outlasts_its_runs_is_refused_with_the_remedy():
+    from auv_cosim.app import APPLICATION
+    with pytest.raises(OrchestrateError, match="must end before the stop time .*set a shorter transient"):
+        APPLICATION.fit_metric_options({"transient": 700.0, "settling_band": 0.1}, {"transient": 700.0},
+                                       600.0, "long")
+
+
+def test_a_shipped_study_shortened_from_the_command_line_runs(capsys, tmp_path, native_ssps):
+    pytest.importorskip("dask.distributed")
+    code, _, err = run_cli(capsys, "sweep", native_ssps["auv_sp_native"], "monte_carlo", "--workers", "1",
+                           "--max-runs", "1", "--stop-time", "30", "--output", tmp_path / "sweep")
+    assert code == 0, err
+    assert "its transient of 200 s, chosen for runs of 600 s" in err and "steady state from 10 s" in err

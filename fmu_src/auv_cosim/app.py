@@ -96,17 +96,26 @@ class AuvApplication(Application):
     def metric_units(self):
         return dict(metrics.METRIC_UNITS)
 
-    def fit_metric_options(self, options, given, stop_time, where):
+    def fit_metric_options(self, options, given, stop_time, where, study_stop_time=None):
         notes = []
-        if not options["transient"] < stop_time:
-            if "transient" in given:
-                raise OrchestrateError(f"study '{where}': the transient ({options['transient']:g} s) "
-                                       f"must end before the stop time ({stop_time:g} s)")
-            # the default suits the paper's 600 s; a shorter run gets half of itself as transient
-            notes.append(f"study '{where}': the default transient of {options['transient']:g} s does not "
-                         f"end before the stop time {stop_time:g} s; the metrics take the steady state "
-                         f"from {stop_time / 2:g} s (half the run; set transient in the study to choose)")
-            options["transient"] = stop_time / 2
+        transient = options["transient"]
+        if not transient < stop_time:
+            if "transient" not in given:
+                # the default suits the paper's 600 s; a shorter run gets half of itself as transient
+                options["transient"] = stop_time / 2
+                notes.append(f"study '{where}': the default transient of {transient:g} s does not end before "
+                             f"the stop time {stop_time:g} s; the metrics take the steady state from "
+                             f"{stop_time / 2:g} s (half the run; set transient in the study to choose)")
+            elif study_stop_time is not None and transient < study_stop_time:
+                # the study's own choice for its own length, kept as the same fraction of the run
+                options["transient"] = transient * stop_time / study_stop_time
+                notes.append(f"study '{where}': its transient of {transient:g} s, chosen for runs of "
+                             f"{study_stop_time:g} s, does not end before --stop-time {stop_time:g} s; the "
+                             f"metrics take the steady state from {options['transient']:g} s (the same "
+                             "fraction of the run)")
+            else:
+                raise OrchestrateError(f"study '{where}': the transient ({transient:g} s) must end before the "
+                                       f"stop time ({stop_time:g} s): set a shorter transient in the study")
         if not (math.isfinite(options["settling_band"]) and options["settling_band"] > 0):
             raise OrchestrateError(f"study '{where}': settling_band {options['settling_band']!r} "
                                    "must be a finite number > 0 (m)")

@@ -217,7 +217,7 @@ def run_sweep(ssp, study, workers=None, scheduler=None, output=None, resume=Fals
             raise OrchestrateError(f"--stop-time {stop_time!r} must be a finite number > 0 (s)")
         warn(f"study '{study['name']}': its stop time {study['stop_time']:g} s is replaced by --stop-time "
              f"{stop_time:g} s")
-        study["stop_time"] = float(stop_time)
+        study["stop_time_of_study"], study["stop_time"] = study["stop_time"], float(stop_time)
     if max_runs is not None and max_runs < 1:
         raise OrchestrateError(f"--max-runs {max_runs}: need at least one run")
     runs, experiment, columns, system_name = prepare(ssp, study)
@@ -277,7 +277,8 @@ def metric_settings(study, application):
         raise OrchestrateError(f"study '{study['name']}': unknown metric {', '.join(unknown)} ({gives})")
     values = {key: float(given.get(key, default)) for key, (default, _) in options.items()}
     if application is not None:
-        for note in application.fit_metric_options(values, given, float(study["stop_time"]), study["name"]):
+        for note in application.fit_metric_options(values, given, float(study["stop_time"]), study["name"],
+                                                    study.get("stop_time_of_study")):
             warn(note)
     return {"metrics": metrics, "metric_options": values}
 

@@ -44,7 +44,7 @@ QUICK_STOP_TIME = 60.0
 ADAPTIVE_FIRST_STEP = 0.01
 #: The reference's output grid: every fixed step size of the study is a multiple of it.
 REFERENCE_GRID = 0.001
-#: The issue's target deviation for adaptive stepping, in metres.
+#: The deviation adaptive stepping must reach to pay (docs/numerics.md), in metres.
 ADAPTIVE_TARGET = 1e-4
 SYSTEM = "auv_sp"
 QUANTITIES = ("e_v", "e_h", "position")
@@ -205,7 +205,7 @@ def adaptive_section(study):
 
 
 def target_verdict(study):
-    """The issue's target: adaptive reaching 1e-4 m in less wall time than fixed 1 ms."""
+    """The target: adaptive reaching 1e-4 m in less wall time than fixed 1 ms."""
     fixed = [r for r in fixed_runs(study, "default") if r["status"] == "ok" and
              math.isclose(r["step_size"], 0.001)]
     reaching = [r for r in adaptive_runs(study) if r["status"] == "ok" and

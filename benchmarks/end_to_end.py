@@ -18,7 +18,7 @@ fixed cost (cluster start to first result) and per-run overhead outside the co-s
 many runs of ssp/studies/monte_carlo.toml on the native system, timed whole.
 
 The table goes to ``--output`` (docs/performance.md) with the date, the machine and its load
-average before and after, and to stdout; the targets of issue 17 are checked beside it.
+average before and after, and to stdout; the project's targets for them are checked beside it.
 """
 
 import argparse
@@ -235,7 +235,7 @@ def sweep_figures(runs):
 
 def render(arguments, results, floors, pythons, csv, sweep, mc, started_at, load_before, load_after):
     lines = ["# Performance: the user's commands, end to end", "",
-             "Written by `python benchmarks/end_to_end.py` (issue 17); do not edit by hand.", "",
+             "Written by `python benchmarks/end_to_end.py`; do not edit by hand.", "",
              f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', started_at)} on {machine()}; load average "
              f"{load_before[0]:.2f} before, {load_after[0]:.2f} after (1 min; the machine is shared). "
              f"Medians of {arguments.repeat} rounds, each running every configuration once, in turn, as a "
@@ -282,7 +282,7 @@ def render(arguments, results, floors, pythons, csv, sweep, mc, started_at, load
     ]
     if mc is not None:
         checks.append((f"{arguments.monte_carlo}-run Monte Carlo < 240 s", mc[0], 240.0))
-    lines += ["", "Targets (issue 17):", ""]
+    lines += ["", "Targets (the project's, for these commands on this machine):", ""]
     for label, value, bound in checks:
         lines.append(f"- {label}: {value:.2f}, {'met' if value <= bound else 'NOT met'}")
     return "\n".join(lines) + "\n"

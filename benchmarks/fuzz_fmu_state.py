@@ -1,4 +1,4 @@
-"""Fuzzing counts of the FMU state deserializers (issue 13, class 3): mutated valid states
+"""Fuzzing counts of the FMU state deserializers (docs/fmus.md): mutated valid states
 (bit flips, truncation and extension, hostile and plausible field values, broken record heads
 and headers, broken JSON structure and identity) handed to every native FMU (FMI 2.0 and 3.0,
 under AddressSanitizer and UndefinedBehaviorSanitizer, and a share under valgrind) and every

@@ -1,7 +1,7 @@
 """Interrupt ``orchestrate run`` many times (not a test): for the Python (pythonfmu) and the
 native AUV FMUs, SIGINT and SIGTERM, each TRIALS times, a signal once rows stream; counts
-how the runs ended (issue 13's example: Ctrl-C with the Python FMUs blamed an FMU in 12 of
-15 tries and crashed at exit in 4). A trial is clean when the exit code is 130 / 143, the
+how the runs ended (an unguarded master, on Ctrl-C with the Python FMUs, blames an FMU in 12
+of 15 tries and crashes at exit in 4). A trial is clean when the exit code is 130 / 143, the
 last line says "interrupted by SIG... at t = ...", nothing blames an FMU, the sidecar says
 "interrupted" with the rows and the time of the last row, and the temporary folder is empty.
 

@@ -8,7 +8,7 @@ feedthrough of its input ``u``) feeds the next one's ``u``, so the feedthrough g
 path of 2N - 1 edges, and one more connection closes it into a ring: an algebraic loop of
 2N variables, planned with --iterate-loops. Each size is planned with the default scheme and
 with Gauss-Seidel (whose order is derived from the connections). Medians of REPEAT runs, in
-one process; the target (issue 13) is 1000 components in under 2 s.
+one process; the target is 1000 components in under 2 s.
 
     python benchmarks/planning.py [--write FILE] [REPEAT] [N ...]
 

@@ -1,6 +1,6 @@
 """What a pair of pythonfmu FMUs costs when they compute nothing (not a test).
 
-Issue 7 asks for the default scenario (600 s at h = 0.01 s: 60000 communication steps) in
+The project aims at the default scenario (600 s at h = 0.01 s: 60000 communication steps) in
 <= 2 s with the Python FMUs. This script measures the floor under that figure: two pythonfmu
 FMUs, ``NullPlant`` and ``NullController``, with exactly the AUV FMUs' inputs and outputs,
 wired by the same twelve connections and recorded the same way, whose ``do_step`` does

@@ -399,7 +399,8 @@ def noise_section(measured, figure):
         "## The noise the smoothness verdict depends on",
         "",
         "The paper gives the noise only as \"zero-mean random noise with amplitude of 1\" (`rand(1)`); the "
-        f"spec reads it as {noise['label']}. `ssp/studies/noise_hold.toml` sweeps the hold time from every "
+        f"project reads it as {noise['label']} ([docs/model.md](model.md#noise)). "
+        "`ssp/studies/noise_hold.toml` sweeps the hold time from every "
         f"communication step ({finest:g} s) to {holds[-1]:g} s over seeds {study['seeds']} and the "
         f"distributions ({', '.join(distributions)}, the same variance), on both controllers "
         f"({', '.join(f'{n} runs of {label}' for label, n in study['runs'].items())}; not finished: "
@@ -411,14 +412,14 @@ def noise_section(measured, figure):
         "",
         f"With the {spec} noise held for one communication step ({finest:g} s) the SP controller's tau_q "
         f"varies {at('tau_q', spec, finest)} times as much as the backstepping controller's (median, range "
-        f"over the seeds), tau_r {at('tau_r', spec, finest)} times; held {noise['slot']:g} s (the spec) "
+        f"over the seeds), tau_r {at('tau_r', spec, finest)} times; held {noise['slot']:g} s (the default) "
         f"{at('tau_q', spec, noise['slot'])} and {at('tau_r', spec, noise['slot'])}. The median ratio "
         f"reaches 1 {flip('tau_q', spec)} for tau_q and {flip('tau_r', spec)} for tau_r"
         + "".join(f" ({distribution} noise: {flip('tau_q', distribution)} and {flip('tau_r', distribution)})"
                   for distribution in distributions if distribution != spec)
         + f"; without noise it is {study['no_noise']['tau_q']:.2f} and {study['no_noise']['tau_r']:.2f}."
         + (" So the paper's \"smoother\" holds for a noise held at least that long (or none), and the "
-           "opposite holds for a faster noise" + (", the spec's reading of `rand(1)` included."
+           "opposite holds for a faster noise" + (", the project's reading of `rand(1)` included."
                                                   if all(study[t][spec]["flip"] > noise["slot"] for t in ("tau_q", "tau_r"))
                                                   else ".")
            if rougher_fast and smoother_slow else ""),
@@ -445,7 +446,8 @@ def region_section(measured, runs, figure):
         "",
         "A run's status (`orchestrate/outcomes.py`, in `orchestrate run`'s summary and results.json and in "
         "a sweep's rows) is `ok`, `left_region` (a controller refused a pitch outside its law's region "
-        "|cos theta| > `min_cos_theta`, a parameter of both controllers, 0.5 by default: spec section 4), "
+        "|cos theta| > `min_cos_theta`, a parameter of both controllers, 0.5 by default: "
+        "[docs/model.md](model.md#gains-and-region-of-validity)), "
         "`diverged` (a value the models or the master refuse for another reason: the plant's kinematic "
         "singularity, a pitch past pi/2, NaN) or `failed` (it could not start).",
         "",

@@ -1,4 +1,4 @@
-"""The default scenario's speed in our master and in other engines, side by side (issue 7).
+"""The default scenario's speed in our master and in other engines, side by side.
 
     python benchmarks/speed.py [--repeat N] [--only NAME,...]
 

@@ -1,5 +1,5 @@
 """Throughput of ``orchestrate sweep``: runs per second with 1 and 2 worker processes, side
-by side (issue 8's goal: 2 workers >= 1.8 x one).
+by side (the goal: 2 workers >= 1.8 x one).
 
     python benchmarks/sweep_throughput.py [--runs 20] [--stop-time 300]
 

@@ -60,7 +60,7 @@ class AuvPlant(TableSlave):
 
     def initialize(self):
         self._state = self._initial_state()
-        self._applied = (0.0, 0.0)  # the spec's tau_q(0) = tau_r(0) = 0
+        self._applied = (0.0, 0.0)  # the paper's tau_q(0) = tau_r(0) = 0
         self._check_pitch(self._state, self._time)
 
     _outputs_of = None  # (state, time) the state's outputs were last computed for, when stepping

@@ -1,6 +1,6 @@
-"""An independent monolithic solve of the spec's closed loop (plant + SP controller) with scipy.
+"""An independent monolithic solve of the closed loop of docs/model.md (plant + SP controller) with scipy.
 
-Written from the spec (sections 2-4) directly, without ``auv_core``, so that it can check the
+Written from docs/model.md's equations directly, without ``auv_core``, so that it can check the
 FMUs: one ODE in the state (x, y, z, theta, psi, v, w, q, r, xi_q, xi_r, phi), the controller
 acting continuously, solved by DOP853 at tight tolerance. Only the numbers come from the
 parameter table. Disturbances are off (the reference is the nominal closed loop).

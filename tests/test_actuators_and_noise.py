@@ -1,4 +1,5 @@
-"""The plant's actuator limits and noise options (issue 16) against independent truths.
+"""The plant's actuator limits and noise options (docs/model.md#actuator-limits, #noise) against
+independent truths.
 
 Core laws (fmu_src/auv_core/actuators.py, plant.gaussian_noise_pair, noise_values) against
 hand-worked numbers, scipy's distributions and an exact quadrature; the Python plant FMU's

@@ -1,4 +1,4 @@
-"""The AuvPlant and SpController FMUs (issue 2): modelDescription, closed-loop behaviour against
+"""The AuvPlant and SpController FMUs (docs/fmus.md): modelDescription, closed-loop behaviour against
 an independent reference, the ESO, FMU state, grid independence and bad input."""
 
 import math
@@ -164,7 +164,7 @@ def test_eso_estimate_tracks_the_deterministic_disturbances_within_ten_percent(p
 
 def test_eso_estimate_is_the_first_order_lag_of_the_full_disturbance(project_fmus):
     """With noise on, -tau_q2 cannot follow noise that jumps every 0.1 s (its time constant is
-    lambda_q m55 = 0.24 s); the spec's claim is tau_q2' = -(tau_q2 + d_q) / (lambda_q m55):
+    lambda_q m55 = 0.24 s); the paper's [16]-[17] make it tau_q2' = -(tau_q2 + d_q) / (lambda_q m55):
     -tau_q2 is d_q through that first-order lag, which is what is checked here."""
     run = eso_run(project_fmus)
     p = defaults(MODEL, SP_GAINS)
@@ -301,7 +301,7 @@ def test_zero_inputs_before_the_first_step_leave_the_controller_not_engaged(proj
     control, plant = start_from_zero_inputs(project_fmus)
     outputs = [v.name for v in control.description.modelVariables if v.causality == "output"]
     assert control.get(*outputs) == [0.0] * len(outputs)
-    # the calculated parameters come from parameters alone, engaged or not (spec [44])
+    # the calculated parameters come from parameters alone, engaged or not (eq. [44])
     p = defaults(MODEL)
     assert control.get("k8", "k10") == [p.m11 * p.m55 * p.surge_speed / p.m33,
                                         -p.m11 * p.m66 * p.surge_speed / p.m22]

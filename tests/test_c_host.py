@@ -1,4 +1,4 @@
-"""Issue 11: the native FMUs in a host of the project's own, without Python, on each platform.
+"""The native FMUs in a host of the project's own, without Python, on each platform.
 
 tests/host/fmu_host.c, compiled for x86_64 Linux, x86_64 Windows and aarch64 Linux, loads the
 plant and the controller FMU from their unpacked folders (dlopen / LoadLibrary), runs the

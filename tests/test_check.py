@@ -1,4 +1,4 @@
-"""`orchestrate check` (issue 6): every FMU the project builds passes with no finding, and
+"""`orchestrate check` (docs/compliance.md): every FMU the project builds passes with no finding, and
 each deliberately broken fixture FMU (tests/check_fixtures) is caught by the right check
 with a message that says what is wrong.
 
@@ -197,7 +197,8 @@ def test_nan_accepted_silently_is_a_warning_not_a_failure(fixture_fmus):
 
 
 def test_a_declared_independent_variable_the_getter_refuses_is_named(fixture_fmus):
-    """Issue 11: the FMI 3.0 twins refused fmi3GetFloat64 on 'time', and the checker passed them."""
+    """An FMU whose getter refuses its declared independent variable ('time' through
+    fmi3GetFloat64) fails 'readable variables': a tool that reads time could not run it."""
     report = check_fmu(fixture_fmus["Lag3_unreadable_time"], GENEROUS_TIME_LIMIT, only=["readable variables"])
     assert failed_checks(report) == ["readable variables"], format_report(report)
     assert detail(report, "readable variables") == (

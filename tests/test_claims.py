@@ -1,4 +1,4 @@
-"""The pieces behind the claims table (issue 16) against hand computations: the response time
+"""The pieces behind the claims table of docs/results.md against hand computations: the response time
 and the actuator metrics (auv_cosim.metrics), the studies' pairing, crossing and thresholds
 (auv_cosim.studies), the angle helpers and the verdict rules (auv_cosim.claims)."""
 

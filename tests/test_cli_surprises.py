@@ -1,5 +1,5 @@
-"""The command line without surprises (issue 14): each test pins one behaviour a newcomer
-tripped over, and failed on the behaviour before."""
+"""The command line without surprises: each test pins one behaviour a newcomer would trip
+over, and fails if the command line surprises in that way."""
 
 import os
 import stat

@@ -1,9 +1,9 @@
 """Each equation of the model core (fmu_src/auv_core) against an independent truth.
 
-Spec: ../shared/spec/auv-model-and-control.md (equation numbers in brackets). No test
+The equations: docs/model.md (the paper's equation numbers in brackets). No test
 re-implements a core formula in the same form: the expected values are hand-derived numbers
-(worked out in the comments, exact fractions where possible), identities the spec states
-([5], the k8/k10 cross-term cancellation of [42]-[44], the closed-loop ESO of section 4),
+(worked out in the comments, exact fractions where possible), identities docs/model.md states
+([5], the k8/k10 cross-term cancellation of [42]-[44], the closed-loop ESO [16]-[17]),
 finite differences of the errors along the plant's kinematics, or properties (ranges,
 reproducibility, statistics, exactness and order of RK4).
 """
@@ -46,7 +46,7 @@ def path_config(**overrides):
 
 
 def damping_coefficients(p, v, w, q, r):
-    """d22, d33, d55, d66 of spec section 2 for the parameters ``p``."""
+    """d22, d33, d55, d66 of eq. [2] for the parameters ``p``."""
     return plant.damping_coefficients(plant.kinetics_constants(p), v, w, q, r)
 
 
@@ -62,7 +62,7 @@ def plant_rates(p, time, state, tau_q, tau_r, noise_q, noise_r):
 
 
 def disturbance_terms(d, time, q, r, d55, d66, noise_q, noise_r):
-    """d_q, d_r of spec section 5, the time-only terms and the damping error together."""
+    """d_q, d_r of the paper's section 5, the time-only terms and the damping error together."""
     return plant.disturbance_torques(d, plant.external_disturbances(d, time, noise_q, noise_r), q, r, d55, d66)
 
 

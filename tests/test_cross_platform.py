@@ -1,4 +1,4 @@
-"""Issue 11: the native FMUs go where the tools are.
+"""The native FMUs go where the tools are.
 
 - every native FMU carries a binary for x86_64 Linux, x86_64 Windows and (FMI 3.0) aarch64
   Linux, each in its standard folder (FMI 2.0 names linux64 and win64, and no folder for

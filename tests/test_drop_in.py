@@ -1,4 +1,4 @@
-"""docs/drop-in.md (issue 11): its tables are what docs/make_drop_in.py writes from the FMUs
+"""docs/drop-in.md: its tables are what docs/make_drop_in.py writes from the FMUs
 the project builds now, and its reference trajectory is what a fresh `orchestrate run` of
 the default closed loop gives (to 1e-9, relative to the value's size where it exceeds 1)."""
 

@@ -1,4 +1,4 @@
-"""The layout of every figure the project draws (issue 14): drawn on short real runs (the
+"""The layout of every figure the project draws: drawn on short real runs (the
 native AUV systems through orchestrate.run) and on small sweep tables, each figure's texts
 (tick labels, axis labels, offsets, titles, legends, colour bar labels, notes) are measured
 as matplotlib draws them into the PNG, and

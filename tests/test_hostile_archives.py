@@ -1,4 +1,4 @@
-"""Hostile archives (issue 13, classes 1 and 2): names from an SSD never become paths, an
+"""Hostile archives (docs/guarantees.md): names from an SSD never become paths, an
 archive inside an archive is held to the same limits before anything is written, and no
 temporary folder outlives its run, however the run ends."""
 
@@ -121,7 +121,7 @@ def test_a_system_name_that_is_not_one_folder_name_is_refused_for_the_default_sw
 # ------------------------------------------------------------------------------ class 2: nesting
 @pytest.fixture
 def bomb_ssp(tmp_path, toy_fmus):
-    """The issue's example: an SSP of a few hundred KB whose FMU holds a 10 GiB entry of zeros."""
+    """A zip bomb: an SSP of a few hundred KB whose FMU holds a 10 GiB entry of zeros."""
     with zipfile.ZipFile(toy_fmus["Gain"]) as gain:
         files = {name: gain.read(name) for name in gain.namelist() if not name.endswith("/")}
     fmu = write_zip(tmp_path / "Bomb.fmu", files, zeros=("resources/zeros.bin", TEN_GIB))

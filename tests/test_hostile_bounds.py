@@ -1,4 +1,4 @@
-"""Work with bounds (issue 13, class 9): a study is made one run at a time, with a limit on
+"""Work with bounds (docs/guarantees.md): a study is made one run at a time, with a limit on
 its runs that the user can raise; planning is near-linear in the components and connections
 (benchmarks/planning.py measures it; here, that the linear-time orderings give what the
 rules say)."""
@@ -14,7 +14,7 @@ from conftest import gain_system
 from orchestrate.errors import OrchestrateError
 from orchestrate.master.plan import cycle_through, gauss_seidel_order
 
-#: the issue's example: a 10^5 x 10^5 grid took 4.9 GB before anything ran
+#: a 10^5 x 10^5 grid: planned all at once, it would take some 4.9 GB before anything ran
 HUGE_GRID = """stop_time = 1.0
 step_size = 0.5
 [parameters]

@@ -1,4 +1,4 @@
-"""One line, the real reason, no traceback (issue 13, class 8): each of the issue's examples
+"""One line, the real reason, no traceback (docs/guarantees.md): each of the examples below
 ends in one line naming the file, value or folder; the first error wins over a failing
 cleanup; --resume redoes what it cannot read, with a warning. (Corrupt deflate data is in
 test_hostile_archives.py, --stop-time 1e308 and --step-size 5e-324 in

@@ -1,11 +1,11 @@
-"""Hostile FMU states (issue 13, class 3): a serialized state, or a state pointer, that no live
+"""Hostile FMU states (docs/fmus.md): a serialized state, or a state pointer, that no live
 instance of the FMU could hold is refused before any of it is taken, for the Python FMUs
 (FMI 2.0) and the native ones (FMI 2.0 and 3.0), each of the three models.
 
-Each hostile state is built here from a valid one: a valid header with a corrupt mode (the
-issue's example: the next doStep read out of bounds and crashed), truncated or extended
-data, another model's state, a parameter outside the range its setter enforces (the issue's
-other example: a negative mass), a NaN in the integrator state, a non-finite time, a broken
+Each hostile state is built here from a valid one: a valid header with a corrupt mode (taken
+unchecked, the next doStep would read out of bounds and crash), truncated or extended
+data, another model's state, a parameter outside the range its setter enforces (a negative
+mass, which no setter lets through), a NaN in the integrator state, a non-finite time, a broken
 refusal text. The refusal names the field; the FMU keeps its own state, its next doStep is
 discarded with the refusal (as for a refused value), and a good state set afterwards runs.
 The native FMUs return Error from the deserialization; pythonfmu cannot return Error, so the

@@ -1,10 +1,10 @@
-"""Interrupts (issue 13, class 4): SIGINT and SIGTERM end a run of the Python (pythonfmu) or
+"""Interrupts (docs/guarantees.md): SIGINT and SIGTERM end a run of the Python (pythonfmu) or
 native FMUs as "interrupted", exit code 130 / 143, every row up to the point reached kept,
 that point in results.json, the temporary folder gone, no FMU blamed, no crash at exit.
 
-The issue's example: Ctrl-C during a run of the Python FMUs was reported in 12 of 15 tries
-as "FMU 'plant': fmi2DoStep returned fmi2Fatal ... KeyboardInterrupt", and 4 of 15 ended in
-a segmentation fault. Repeated trials here, few and short (benchmarks/interrupt_trials.py
+What an unguarded master does: Ctrl-C during a run of the Python FMUs is reported in 12 of
+15 tries as "FMU 'plant': fmi2DoStep returned fmi2Fatal ... KeyboardInterrupt", and 4 of 15 end
+in a segmentation fault. Repeated trials here, few and short (benchmarks/interrupt_trials.py
 runs many)."""
 
 import os

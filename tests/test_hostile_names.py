@@ -1,4 +1,4 @@
-"""Names that would corrupt the output format (issue 13, class 6): a component named with a
+"""Names that would corrupt the output format (docs/guarantees.md): a component named with a
 comma, a line break, a quote or a carriage return is written quoted (RFC 4180), so the
 header reads back to the same columns, in our reader and in others; a name is never
 resolved to another column than the one it names."""
@@ -88,7 +88,7 @@ def test_plot_draws_the_named_column_and_never_falls_back_to_another(capsys, tmp
 
 def test_a_header_that_does_not_fit_its_rows_is_refused(tmp_path):
     broken = tmp_path / "results.csv"
-    broken.write_text("time,a,b.y,c.y\n0.0,1.0,2.0\n")  # the old unquoted header of "a,b" and "c"
+    broken.write_text("time,a,b.y,c.y\n0.0,1.0,2.0\n")  # "a,b" and "c" in a header left unquoted
     with pytest.raises(OrchestrateError, match="the header names 4 columns but the rows have 3 values"):
         read_results(broken)
     twice = tmp_path / "twice.csv"

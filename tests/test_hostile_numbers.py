@@ -1,4 +1,4 @@
-"""The edges of the number types (issue 13, class 5): a value is checked against its FMI type
+"""The edges of the number types (docs/guarantees.md): a value is checked against its FMI type
 before it crosses into an FMU, times must be representable at the step, and step counts
 must be in range; each refusal names the reason."""
 
@@ -59,7 +59,7 @@ def test_seeds_running_past_int32_are_refused_before_any_run(tmp_path, failing):
 
 
 @pytest.mark.parametrize("options, message", [
-    # the issue's example: 1001 rows with 81 distinct time stamps
+    # unrefused, this grid would write 1001 rows with 81 distinct time stamps
     (["--start-time", "1e15", "--stop-time", "1000000000000010", "--step-size", "0.01"],
      "step size 0.01 is too fine for times up to 1000000000000010.0 s: doubles there are 0.125 s apart"),
     (["--stop-time", "1e308"], "step size 0.5 is too fine for times up to 1e+308 s"),

@@ -1,4 +1,4 @@
-"""The sidecar and the data never disagree (issue 13, class 7): results.json is written
+"""The sidecar and the data never disagree (docs/guarantees.md): results.json is written
 first, saying "running", and again at the end; a run into a folder that holds anything is
 refused, naming it and --overwrite, or with --overwrite replaces it whole; a Parquet run
 killed mid-way leaves its finished row groups readable."""

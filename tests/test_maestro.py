@@ -1,9 +1,9 @@
-"""Issue 11: two Python FMUs (plant + singular-perturbation controller) in a JVM co-simulation
+"""Two Python FMUs (plant + singular-perturbation controller) in a JVM co-simulation
 master, INTO-CPS Maestro 3.1.1, and the JVM exits cleanly in 5 of 5 runs.
 
-Maestro unloads the FMUs after a complete run; with two pythonfmu FMUs that unload once hung
-the JVM forever (pythonfmu_exit_guard called the dynamic loader from the interpreter's
-finalization, which runs while dlclose holds the loader's lock). Nothing is preloaded: the
+Maestro unloads the FMUs after a complete run; with two pythonfmu FMUs that unload hangs the
+JVM forever if anything calls the dynamic loader from the interpreter's finalization, which
+runs while dlclose holds the loader's lock (pythonfmu_exit_guard must not). Nothing is preloaded: the
 Python FMUs' binaries find libpython themselves. Maestro needs
 ``-Dfmi.instantiate.with.empty.authority=true`` for pythonfmu FMUs (pythonfmu 0.7 strips only
 ``file://`` from the resource URI, not the ``file:/`` form FMI 2.0.3 allows).
@@ -12,7 +12,7 @@ Maestro's fixed-step algorithm is Jacobi-type (every input set from the outputs 
 before any is set), so its trajectory is checked against `orchestrate run --algorithm jacobi`
 of the same FMUs. The jar comes from Maven Central (``mvn dependency:get``) into the build
 folder once; the test skips where Java or, for a first fetch, Maven is not installed.
-A few simulated seconds suffice: the hang came at unload. One run generates the
+A few simulated seconds suffice: the hang would come at unload. One run generates the
 specification and interprets it, the other four interpret it again (each a fresh JVM).
 """
 

@@ -1,4 +1,4 @@
-"""The master algorithm (issue 3) on toy systems whose results are known in closed form."""
+"""The master algorithm on toy systems whose results are known in closed form."""
 
 import math
 

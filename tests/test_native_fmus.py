@@ -1,4 +1,4 @@
-"""The native (C99) FMUs, FMI 2.0 and FMI 3.0 (issue 5), against their Python twins.
+"""The native (C99) FMUs, FMI 2.0 and FMI 3.0, against their Python twins.
 
 - cross-check: for the paper, no_disturbance, perturbed_model and saturated parameter sets
   and for Gaussian noise held for one communication step, every output of plant and
@@ -573,8 +573,9 @@ def test_native_ssps_run_in_the_orchestrate_master(native_ssps, archive, tmp_pat
 
 
 def test_ecos_command_line_runs_the_native_ssp_without_preloading_python(native_ssps, tmp_path):
-    """Issue 5: the native FMI 2.0 SSP in the Ecos command line, no LD_PRELOAD, 600 s, and
-    the vehicle on the helix (|e_v|, |e_h| < 0.05 m after 300 s, issue 2's criterion)."""
+    """The native FMI 2.0 SSP in the Ecos command line, no LD_PRELOAD, 600 s, and the vehicle
+    on the helix (|e_v|, |e_h| < 0.05 m after 300 s, the bound the Python closed loop of
+    test_auv_fmus.py is held to)."""
     ecospy = pytest.importorskip("ecospy")
     shipped = Path(ecospy.__file__).parent / "binaries" / "ecos"
     if not shipped.is_file():

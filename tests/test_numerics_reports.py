@@ -1,5 +1,5 @@
 """The convergence study and the paper reproduction report end to end (short runs into
-tmp_path), and the issue's accuracy target: at h = 0.01 s with disturbances off, the default
+tmp_path), and the accuracy docs/numerics.md claims: at h = 0.01 s with disturbances off, the default
 scheme's e_v and e_h within 5 mm of the monolithic reference over the 600 s."""
 
 import json

@@ -1,4 +1,4 @@
-"""How a run ended (orchestrate.outcomes, issue 16): a run an FMU stopped because a value left
+"""How a run ended (orchestrate.outcomes): a run an FMU stopped because a value left
 its model's region of validity is ``left_region``, with the variable, its value, the bound and
 the time; one that went where the models or numerics cannot is ``diverged``; one that never
 started is ``failed``. The generic layer knows no model: the application says which FMU

@@ -1,5 +1,5 @@
 """The monolithic reference of the Python API (auv_cosim.reference) against the independent
-solve written from the spec in the tests, and against its own invariants."""
+solve written from docs/model.md in the tests, and against its own invariants."""
 
 import numpy as np
 import pytest

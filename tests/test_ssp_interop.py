@@ -252,7 +252,7 @@ def ecos_command(tmp_path):
 
 def test_ecos_command_line_runs_auv_sp_as_orchestrate_jacobi(auv_sp, jacobi, tmp_path):
     command = ecos_command(tmp_path)
-    # nothing preloaded: the Python FMUs' binaries find libpython themselves (issue 11)
+    # nothing preloaded: the Python FMUs' binaries find libpython themselves (linked to it when built)
     environment = {key: value for key, value in os.environ.items() if key != "LD_PRELOAD"}
     run = subprocess.run([str(command), "simulate", "--path", str(auv_sp), "--stepSize", str(STEP),
                           "--stopTime", str(STOP_TIME), "--logLevel", "warn"],

@@ -1,4 +1,4 @@
-"""orchestrate sweep (issue 8): a small study on an embedded LocalCluster and on a cluster
+"""orchestrate sweep (docs/sweeps.md): a small study on an embedded LocalCluster and on a cluster
 started here (`dask scheduler` + `dask worker` on 127.0.0.1) gives the same rows; a run the
 controller refuses is a failed row; an interrupted sweep resumes with the missing runs only;
 a study that does not fit the system is refused before any run."""

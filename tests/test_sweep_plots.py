@@ -1,4 +1,4 @@
-"""The sweep's heat map of a two-parameter grid (orchestrate.sweep.plots, issue 16): a finished
+"""The sweep's heat map of a two-parameter grid (orchestrate.sweep.plots): a finished
 run shows its metric, and a run that did not finish shows its outcome, each of left_region,
 diverged and failed in its own colour and hatch, with when it stopped."""
 

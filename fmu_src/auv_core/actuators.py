@@ -17,7 +17,7 @@ same torque), and it is not a staircase whose steps depend on h. The end of a ra
 of the plant's right-hand side: ``torque_kinks`` gives the integrator the moments to cut the
 step at, so each RK4 piece is smooth and keeps its fourth order. The limiter's state carried
 from step to step (and saved with the FMU state) is the applied torque at the communication
-point; it starts at 0, the spec's tau_q(0) = tau_r(0) = 0. Without the rate limit the
+point; it starts at 0, the paper's tau_q(0) = tau_r(0) = 0. Without the rate limit the
 applied torque is the saturated command of the moment, with no state.
 
 ``a`` is any object with the attributes of ``parameters.ACTUATORS`` (a namespace, an FMU).

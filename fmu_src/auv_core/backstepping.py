@@ -1,8 +1,8 @@
 """A backstepping path-following controller on the model and error variables of the SP
-controller (spec sections 2-4); the paper compares against one but gives no law, so this is
-our own derivation. ``c`` is any object with the attributes of ``parameters.MODEL`` (the
-nominal model, never the disturbed plant) and ``parameters.BACKSTEPPING_GAINS``. Units: m,
-rad, m/s, rad/s, kg, kg m^2, N m.
+controller; the paper compares against one but gives no law, so this is our own derivation
+(docs/model.md#backstepping-baseline). ``c`` is any object with the attributes of
+``parameters.MODEL`` (the nominal model, never the disturbed plant) and
+``parameters.BACKSTEPPING_GAINS``. Units: m, rad, m/s, rad/s, kg, kg m^2, N m.
 
 Derivation
 ==========

@@ -1,4 +1,4 @@
-"""Path projection and path-following errors, eqs. [3]-[9] (spec section 3).
+"""Path projection and path-following errors, eqs. [3]-[9] (docs/model.md#guidance).
 
 The path point followed is the orthogonal projection of the vehicle onto the path. Two path
 types: the cylindrical helix (the default) and a straight line. ``path`` is any object with
@@ -70,7 +70,7 @@ def helix_angle(path, x, y):
 
 
 def helix_path_point(path, x, y, x_dot, y_dot, phi, phi_0):
-    """Projection onto the helix (spec section 3), ``phi`` unwrapped continuously in time:
+    """Projection onto the helix (docs/model.md#path-projection), ``phi`` unwrapped in time:
 
         x_p = x_c + R cos(phi),  y_p = y_c + R sin(phi),  psi_p = phi + sigma pi/2
         phi' = ((x - x_c) y' - (y - y_c) x') / rho^2

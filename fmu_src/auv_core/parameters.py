@@ -1,5 +1,5 @@
 """The one table of parameter defaults, with units: the FMUs, the SSP parameter sets and the
-tests all read their numbers from here (spec sections 2, 3, 4 and 5, the paper's section 5).
+tests all read their numbers from here (the paper's section 5; docs/model.md#choices marks the rest).
 """
 
 from dataclasses import dataclass
@@ -21,7 +21,7 @@ def _positive(name, default, unit, description):
     return Parameter(name, default, unit, description, min=0.0, exclusive_min=True)
 
 
-#: Rigid-body, added-mass and damping coefficients (spec section 2). The plant uses them as
+#: Rigid-body, added-mass and damping coefficients (docs/model.md#kinetics). The plant uses them as
 #: the true vehicle, the controllers as their nominal model.
 MODEL = (
     _positive("m", 185.0, "kg", "vehicle mass"),
@@ -43,7 +43,7 @@ MODEL = (
     _positive("surge_speed", 1.0, "m/s", "constant surge velocity u"),
 )
 
-#: Initial state of the vehicle (spec section 2, default scenario).
+#: Initial state of the vehicle (the paper's section 5, docs/model.md#initial-state).
 INITIAL_STATE = (
     Parameter("x0", 0.0, "m", "initial north position x"),
     Parameter("y0", 20.0, "m", "initial east position y"),
@@ -57,7 +57,8 @@ INITIAL_STATE = (
 )
 
 #: Distributions of the noise n(t) (Integer parameter ``noise_distribution``): uniform on
-#: [-1, 1), the spec's reading of the paper's ``rand``, and a Gaussian of the same variance 1/3.
+#: [-1, 1), the project's reading of the paper's ``rand`` (docs/model.md#noise), and a
+#: Gaussian of the same variance 1/3.
 NOISE_UNIFORM, NOISE_GAUSSIAN = 1, 2
 
 #: Disturbances d_q, d_r of section 5, term by term, each with its switch.
@@ -65,7 +66,7 @@ DISTURBANCES = (
     Parameter("disturbance_enabled", True, "", "master switch: false turns every disturbance term off"),
     Parameter("noise_enabled", True, "", "noise term A_n n(t) on"),
     Parameter("noise_distribution", NOISE_UNIFORM, "",
-              "distribution of n(t): 1 uniform on [-1, 1) (the paper's rand, spec section 2), "
+              "distribution of n(t): 1 uniform on [-1, 1) (the paper's zero-mean rand, docs/model.md#noise), "
               "2 Gaussian with the same variance 1/3 (unbounded: |n| > 1 in 8.3 % of the slots)",
               min=NOISE_UNIFORM, max=NOISE_GAUSSIAN),
     Parameter("noise_amplitude", 1.0, "N.m", "noise amplitude A_n", min=0.0),
@@ -138,7 +139,8 @@ PATH = (
     Parameter("line_azimuth", 0.0, "rad", "straight line: horizontal direction psi_p"),
 )
 
-#: Gains of the singular perturbation controller (spec section 4); k8, k10 are derived.
+#: Gains of the singular perturbation controller (the paper's section 5,
+#: docs/model.md#gains-and-region-of-validity); k8, k10 are derived.
 SP_GAINS = (
     _positive("lambda_q", 0.003, "rad/(N.m.s)", "ESO small parameter of the pitch channel"),
     _positive("lambda_r", 0.003, "rad/(N.m.s)", "ESO small parameter of the yaw channel"),
@@ -165,7 +167,7 @@ BACKSTEPPING_GAINS = (
 )
 
 CONTROLLER_NUMERICS = (
-    Parameter("min_cos_theta", 0.5, "1", "the law's region of validity |cos theta| > this (spec section 4)",
+    Parameter("min_cos_theta", 0.5, "1", "the law's region of validity |cos theta| > this (the paper's section 5)",
               min=0.0, max=1.0, exclusive_min=True),
 )
 

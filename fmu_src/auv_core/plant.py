@@ -1,5 +1,5 @@
 """The 5-DOF underactuated AUV: kinematics [1], kinetics [2], damping and disturbances
-(spec section 2). SI units throughout: m, s, rad, m/s, rad/s, kg, kg m^2, N m.
+(docs/model.md#kinetics). SI units throughout: m, s, rad, m/s, rad/s, kg, kg m^2, N m.
 
 ``p`` is any object with the attributes of ``parameters.MODEL`` (a namespace, or an FMU).
 The state is the tuple (x, y, z, theta, psi, v, w, q, r); the surge speed u is constant.
@@ -16,7 +16,7 @@ _MASK64 = (1 << 64) - 1
 
 
 def damping_coefficients(kinetics, v, w, q, r):
-    """d22, d33 (kg/s), d55, d66 (kg m^2/s), the diagonal of D(nu) (spec section 2):
+    """d22, d33 (kg/s), d55, d66 (kg m^2/s), the diagonal of D(nu) (eq. [2]):
 
         d22 = -Y_v - Y_vv |v|,  d33 = -Z_w - Z_ww |w|,  d55 = -M_q - M_qq |q|,  d66 = -N_r - N_rr |r|
 
@@ -88,7 +88,7 @@ def uniform_noise(seed, channel, slot):
     """Noise value on [-1, 1) for a noise slot: a counter-based generator (splitmix64).
 
     It depends only on (seed, channel, slot index), never on call order, so the disturbance
-    is a function of absolute time and the seed (spec section 2's reproducible ``rand``).
+    is a function of absolute time and the seed (the reproducible ``rand`` of docs/model.md#noise).
     """
     z = (seed * 0x9E3779B97F4A7C15 + (slot * 2 + channel) * 0xBF58476D1CE4E5B9 + 1) & _MASK64
     z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
@@ -116,7 +116,7 @@ def gaussian_noise_pair(seed, slot):
 
 def noise_values(distribution, seed, slot):
     """n_q, n_r of a noise slot: ``distribution`` is parameters.NOISE_UNIFORM (each uniform
-    on [-1, 1), spec section 2) or NOISE_GAUSSIAN (``gaussian_noise_pair``)."""
+    on [-1, 1), docs/model.md#noise) or NOISE_GAUSSIAN (``gaussian_noise_pair``)."""
     if distribution == NOISE_UNIFORM:
         return uniform_noise(seed, 0, slot), uniform_noise(seed, 1, slot)
     if distribution == NOISE_GAUSSIAN:
@@ -145,7 +145,7 @@ def noise_slot_index(time, slot_length):
 
 
 def external_disturbances(d, time, noise_q, noise_r):
-    """The parts of d_q, d_r (N m) that depend on time alone, spec section 5:
+    """The parts of d_q, d_r (N m) that depend on time alone, the paper's section 5:
 
         A_n n_q + A_s sin(omega t) + b,   A_n n_r + A_s cos(omega t) + b
 
@@ -169,7 +169,7 @@ def external_disturbances(d, time, noise_q, noise_r):
 
 
 def disturbance_torques(d, external, q, r, d55, d66):
-    """d_q, d_r (N m), spec section 5:
+    """d_q, d_r (N m), the paper's section 5 (docs/model.md#disturbances):
 
         d_q = A_n n_q + A_s sin(omega t) + b + f d55 q
         d_r = A_n n_r + A_s cos(omega t) + b + f d66 r

@@ -1,4 +1,4 @@
-"""The singular perturbation controller, spec section 4: an integral ESO [11]-[12] and the
+"""The singular perturbation controller (docs/model.md#sp-controller): an integral ESO [11]-[12] and the
 three-time-scale stabilizing law [18], [28], [36], [37], [41], [45].
 
 ``c`` is any object with the attributes of ``parameters.MODEL`` (the controller's nominal

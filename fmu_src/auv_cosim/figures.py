@@ -239,7 +239,7 @@ def noise_study_figure(summaries, no_noise, paper_slot, target):
     """The smoothness ratio against the noise's hold time: for each torque of ``summaries``
     ({torque: studies.ratio_summary}), SP / backstepping total variation, the median over the
     seeds (line) and their range (band) for each distribution, the ratio 1 (the verdict
-    flips), the ratio without noise (``no_noise``: {torque: ratio}) and the spec's hold
+    flips), the ratio without noise (``no_noise``: {torque: ratio}) and the default hold
     ``paper_slot`` (s)."""
     plt = pyplot()
     figure, axes = plt.subplots(1, len(summaries), figsize=(6.2 * len(summaries), 4.4), squeeze=False)
@@ -251,7 +251,7 @@ def noise_study_figure(summaries, no_noise, paper_slot, target):
         panel.axhline(1.0, color="k", linewidth=0.8)
         panel.axhline(no_noise[torque], color="0.4", linestyle="--", linewidth=0.9,
                       label=f"without noise ({no_noise[torque]:.2f})")
-        panel.axvline(paper_slot, color="0.4", linestyle=":", linewidth=0.9, label=f"spec's hold, {paper_slot:g} s")
+        panel.axvline(paper_slot, color="0.4", linestyle=":", linewidth=0.9, label=f"default hold, {paper_slot:g} s")
         panel.set_xscale("log")
         panel.set_xlabel("noise hold time (slot) [s]")
         panel.set_ylabel(f"total variation of {torque}, SP / backstepping [{DIMENSIONLESS}]")

@@ -1,4 +1,4 @@
-"""The monolithic reference: the spec's closed loop (plant + controller) as one ODE, solved by
+"""The monolithic reference: the closed loop of docs/model.md (plant + controller) as one ODE, solved by
 scipy's ``solve_ivp`` at tight tolerance.
 
 Built from the same model core as the FMUs (``auv_core``, through the controller's

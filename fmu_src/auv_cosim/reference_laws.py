@@ -21,7 +21,7 @@ def sp_law(c, p):
     def law(theta, u, v, w, q, r, errors, point, xi_q, xi_r):
         torques = sp_torques(c, kinetics, k8, k10, theta, u, v, w, q, r, errors, point, xi_q, xi_r,
                              p.q0, p.r0)
-        # -tau_2 is the SP controller's disturbance estimate (spec section 4)
+        # -tau_2 is the SP controller's disturbance estimate (docs/model.md#integral-eso)
         return (torques.tau_q, torques.tau_r, torques.xi_q_rate, torques.xi_r_rate,
                 -torques.tau_q2, -torques.tau_r2)
     return law

@@ -119,7 +119,7 @@ register(Model(
     "SpController", CONTROLLER, _CONTROLLER_SCRIPTS / "SpController.py", carries=(_PATH_CONTROLLER,),
     native=NativeTwin(("path_controller.c", "sp_controller_model.c"), "sp_controller_model.h",
                       ("plant.c", "guidance.c", "sp_controller.c")),
-    # the ESO's integral torque: -tau_2 estimates the disturbance (spec section 4)
+    # the ESO's integral torque: -tau_2 estimates the disturbance (docs/model.md#integral-eso)
     estimates={"q": ("tau_q2", -1.0), "r": ("tau_r2", -1.0)},
     system="auv_sp",
     description="Underactuated AUV, 3D helix following, singular-perturbation controller",

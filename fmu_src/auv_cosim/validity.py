@@ -1,8 +1,9 @@
 """Which controller messages mean that the vehicle left the control law's region of validity.
 
-Both controllers refuse a pitch outside the law's region |cos theta| > min_cos_theta (spec
-section 4; 0.5 by default), the Python FMUs (controller_fmu/path_controller.py) and their C
-twins (fmu_src/c/path_controller.c) with the same words:
+Both controllers refuse a pitch outside the law's region |cos theta| > min_cos_theta (0.5 by
+default; docs/model.md#gains-and-region-of-validity), the Python FMUs
+(controller_fmu/path_controller.py) and their C twins (fmu_src/c/path_controller.c) with the
+same words:
 
     input theta = -1.0635428997945653 rad: |cos theta| = 0.486 is outside the law's region
     |cos theta| > min_cos_theta = 0.5

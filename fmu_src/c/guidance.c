@@ -72,7 +72,7 @@ bool helix_angle(const PathParameters *path, double x, double y, double *phi, ch
     return true;
 }
 
-/* Projection onto the helix (spec section 3), ``phi`` unwrapped continuously in time:
+/* Projection onto the helix (docs/model.md#path-projection), ``phi`` unwrapped in time:
  *     x_p = x_c + R cos(phi),  y_p = y_c + R sin(phi),  psi_p = phi + sigma pi/2
  *     phi' = ((x - x_c) y' - (y - y_c) x') / rho^2
  *     s = sigma R (phi - phi_0),  z_p = z_p0 + slope s,  zdot_p = slope sigma R phi'

@@ -1,4 +1,4 @@
-/* Path projection and path-following errors, eqs. [3]-[9] (spec section 3): the C twin of
+/* Path projection and path-following errors, eqs. [3]-[9] (docs/model.md#guidance): the C twin of
  * fmu_src/auv_core/guidance.py. Two path types, the cylindrical helix (default) and a
  * straight line. Units: m, rad, m/s, rad/s.
  *

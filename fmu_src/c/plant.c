@@ -1,4 +1,4 @@
-/* The AUV plant, spec section 2: see plant.h. Each function is the twin of the Python
+/* The AUV plant (docs/model.md#kinetics): see plant.h. Each function is the twin of the Python
  * function of the same name in fmu_src/auv_core/plant.py; keep their arithmetic in step
  * (the native/Python cross-check test pins them together to 1e-9 relative). */
 #include <math.h>
@@ -10,7 +10,7 @@
 #define M_PI 3.14159265358979323846
 #endif
 
-/* Damping coefficient d = -X - X_|x| |velocity| (spec section 2: d22, d33, d55, d66).
+/* Damping coefficient d = -X - X_|x| |velocity| (eq. [2]: d22, d33, d55, d66).
  * ``linear`` and ``quadratic`` are the (negative) hydrodynamic derivatives, e.g. Y_v in kg/s
  * and Y_vv in kg/m for d22 in kg/s; the result is the positive coefficient of velocity. */
 double quadratic_damping(double linear, double quadratic, double velocity)
@@ -65,7 +65,7 @@ double yaw_acceleration(const ModelParameters *p, double u, double v, double r, 
 
 /* Noise value on [-1, 1) for a noise slot: a counter-based generator (splitmix64).
  * It depends only on (seed, channel, slot index), never on call order, so the disturbance is
- * a function of absolute time and the seed (spec section 2's reproducible ``rand``). The
+ * a function of absolute time and the seed (the reproducible ``rand`` of docs/model.md#noise). The
  * unsigned 64-bit wrap-around is Python's ``& _MASK64``, negative slots included (two's
  * complement). */
 double uniform_noise(int64_t seed, int channel, int64_t slot)
@@ -92,7 +92,7 @@ void gaussian_noise_pair(int64_t seed, int64_t slot, double *noise_q, double *no
 }
 
 /* n_q, n_r of a noise slot: ``distribution`` NOISE_GAUSSIAN gives gaussian_noise_pair, any
- * other the uniform values on [-1, 1) of spec section 2. (Python refuses a distribution that
+ * other the uniform values on [-1, 1) of docs/model.md#noise. (Python refuses a distribution that
  * is neither 1 nor 2; the FMU's range [1, 2] keeps such a value from reaching either.) */
 void noise_values(int32_t distribution, int64_t seed, int64_t slot, double *noise_q, double *noise_r)
 {
@@ -120,7 +120,7 @@ int64_t noise_slot_index(double time, double slot_length)
     return (int64_t)floor(time / slot_length + 1e-9);
 }
 
-/* d_q, d_r (N m), spec section 5:
+/* d_q, d_r (N m), the paper's section 5 (docs/model.md#disturbances):
  *     d_q = A_n n_q + A_s sin(omega t) + b + f d55 q
  *     d_r = A_n n_r + A_s cos(omega t) + b + f d66 r
  * ``noise_q``, ``noise_r`` are the noise values of the current slot (noise_values); d55, d66 (the true

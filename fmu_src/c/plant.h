@@ -1,5 +1,5 @@
 /* The 5-DOF underactuated AUV: kinematics [1], kinetics [2], damping and disturbances
- * (spec section 2); the C twin of fmu_src/auv_core/plant.py, function for function, with the
+ * (docs/model.md#kinetics); the C twin of fmu_src/auv_core/plant.py, function for function, with the
  * same argument order and the same arithmetic order, so both agree to rounding.
  * SI units throughout: m, s, rad, m/s, rad/s, kg, kg m^2, N m.
  *

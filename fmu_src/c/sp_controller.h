@@ -1,4 +1,4 @@
-/* The singular perturbation controller, spec section 4: an integral ESO [11]-[12] and the
+/* The singular perturbation controller (docs/model.md#sp-controller): an integral ESO [11]-[12] and the
  * three-time-scale stabilizing law [18], [28], [36], [37], [41], [45]. The C twin of
  * fmu_src/auv_core/sp_controller.py; where Python reads ``c`` (nominal MODEL plus SP_GAINS
  * attributes), C takes the two parameter structs ``c`` and ``gains``. Units: m, rad, m/s,

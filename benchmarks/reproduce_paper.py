@@ -308,7 +308,7 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
         "## The paper's claims, checked",
         "",
         "Each claim of the paper's section 5 (its simulation results, Figs. 5-8 and the text), the "
-        f"metric that tests it, our value for each controller on the paper's scenario ({stop_time:g} s, the "
+        f"metric that tests it, our value for each controller on the default scenario ({stop_time:g} s, the "
         "disturbances of section 5, noise seed 1; the scenario is below) and the verdict. The claims "
         "are about the proposed (SP) controller: its value decides, except where a claim compares the two. "
         "The rules and thresholds are `auv_cosim/claims.py`'s.",
@@ -334,8 +334,9 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
         "## Scenario",
         "",
         f"- Systems `auv_sp` (AuvPlant + SpController) and `auv_backstepping` (AuvPlant + "
-        f"BacksteppingController), parameter set `{PARAMETER_SET}` (the paper's section 5: the "
-        "default helix, initial state and disturbances), run by the master's Python API with the Python "
+        f"BacksteppingController), parameter set `{PARAMETER_SET}` (the vehicle, gains, initial state "
+        "and disturbances of the paper's section 5, on the project's helix and with its reading of the "
+        "noise: [docs/model.md](model.md#choices) tells which is which), run by the master's Python API with the Python "
         "FMUs (what `orchestrate run build/ssp/<system>.ssp --parameter-set paper` does); the studies "
         "are `orchestrate sweep`s of their study files on the native twins.",
         f"- {stop_time:g} s, communication step h = {step_size:g} s, `default` coupling "

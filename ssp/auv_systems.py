@@ -29,7 +29,8 @@ HYDRODYNAMIC_COEFFICIENTS = ("m11", "m22", "m33", "m55", "m66", "Y_v", "Y_vv", "
 PERTURBATION_FACTOR = 1.2
 
 #: Changes to the defaults, per set and component: {variable: value or function of default}.
-#: The first set, ``paper`` (the paper's section 5), is the default of every engine.
+#: The first set, ``paper`` (the paper's section 5 where it fixes a value, docs/model.md#choices
+#: where the project does), is the default of every engine.
 PARAMETER_CHANGES = {
     "paper": {},
     "no_disturbance": {"plant": {"disturbance_enabled": False}},

@@ -186,7 +186,7 @@ def recorded(monkeypatch):
 
 @pytest.fixture(scope="module")
 def auv_runs(native_ssps):
-    """Each controller's default run (600 s of the paper's scenario: the README shows the SP
+    """Each controller's default run (600 s of the default scenario: the README shows the SP
     one's path), and a minute of each with the ``saturated`` actuators (the native systems,
     through the public API)."""
     runs = {}

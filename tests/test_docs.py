@@ -6,6 +6,8 @@
   ``docs/model.md#`` and the section's anchor) is a heading of docs/model.md, and every link
   in docs/model.md reaches a file of the repository, with the function or class its label
   names defined in it.
+- The values docs/model.md quotes (the vehicle, the gains, parameters named) are the
+  defaults of auv_core/parameters.py.
 - The README's documentation list links docs/model.md.
 """
 
@@ -132,6 +134,55 @@ def test_every_link_of_model_md_reaches_the_file_and_the_function_its_label_name
 ])
 def test_defines_tells_a_definition_from_a_use(source, name, expected):
     assert defines(source, name) is expected
+
+
+def model_sections():
+    """{heading title: its text up to the next heading} of docs/model.md."""
+    parts = re.split(r"^#{1,6}\s+(.+?)\s*$", MODEL_DOC.read_text(), flags=re.MULTILINE)
+    return dict(zip(parts[1::2], parts[2::2]))
+
+
+def stated_values(text):
+    """{name: value} of every "a = b = 0.4" in ``text``: each name left of the number."""
+    values = {}
+    for match in re.finditer(r"((?:\b[A-Za-z_]\w* = )+)(-?\d+(?:\.\d+)?)\b", re.sub(r"\s+", " ", text)):
+        for name in match.group(1).split(" = ")[:-1]:
+            values[name] = float(match.group(2))
+    return values
+
+
+def test_stated_values_reads_chains_and_ignores_expressions():
+    assert stated_values("gains k3 = k4 = 0.4 1/s, k7 =\n500 N m s/rad; q_bar = (k3 + k5) e") == {
+        "k3": 0.4, "k4": 0.4, "k7": 500.0}
+
+
+def test_the_values_model_md_quotes_are_the_defaults_of_parameters_py():
+    """The vehicle's table, the SP and backstepping gains and every parameter quoted by name
+    in docs/model.md, against auv_core.parameters (whose descriptions name the backstepping
+    gains' symbols, "k_1: ...")."""
+    from auv_core import parameters
+
+    defaults = parameters.defaults(*parameters.ALL_TABLES)
+    sections, text = model_sections(), MODEL_DOC.read_text()
+    table = [line for line in sections["Kinetics"].splitlines() if line.startswith("| ")]
+    names = [cell.strip() for cell in table[0].strip("|").split("|")]
+    quoted = {name: float(cell.split()[0]) for name, cell in zip(names, table[1].strip("|").split("|"))}
+    assert len(quoted) == 15 and all(value == getattr(defaults, name) for name, value in quoted.items()), quoted
+
+    sp = stated_values(sections["Gains and region of validity"])
+    sp_names = {p.name for p in parameters.SP_GAINS}
+    assert sp_names <= set(sp), f"docs/model.md leaves out {sorted(sp_names - set(sp))}"
+    assert {name: sp[name] for name in sp_names} == {name: getattr(defaults, name) for name in sp_names}
+
+    symbols = {p.description.split(":")[0]: p.name for p in parameters.BACKSTEPPING_GAINS}
+    backstepping = {symbols[name]: value for name, value in stated_values(sections["Backstepping baseline"]).items()
+                    if name in symbols}
+    assert set(backstepping) == set(symbols.values())
+    assert backstepping == {name: getattr(defaults, name) for name in symbols.values()}
+
+    by_name = {match[1]: float(match[2]) for match in re.finditer(r"`(\w+)`[, ]*\(?(-?\d+(?:\.\d+)?)", text)
+               if hasattr(defaults, match[1])}
+    assert len(by_name) >= 4 and by_name == {name: getattr(defaults, name) for name in by_name}
 
 
 def test_the_readme_links_docs_model_md():

@@ -336,7 +336,8 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
         f"- Systems `auv_sp` (AuvPlant + SpController) and `auv_backstepping` (AuvPlant + "
         f"BacksteppingController), parameter set `{PARAMETER_SET}` (the vehicle, gains, initial state "
         "and disturbances of the paper's section 5, on the project's helix and with its reading of the "
-        "noise: [docs/model.md](model.md#choices) tells which is which), run by the master's Python API with the Python "
+        "noise: [docs/model.md](model.md#choices) tells which is which), run by the master's Python API "
+        "with the Python "
         "FMUs (what `orchestrate run build/ssp/<system>.ssp --parameter-set paper` does); the studies "
         "are `orchestrate sweep`s of their study files on the native twins.",
         f"- {stop_time:g} s, communication step h = {step_size:g} s, `default` coupling "

@@ -1,4 +1,5 @@
-"""An independent monolithic solve of the closed loop of docs/model.md (plant + SP controller) with scipy.
+"""An independent monolithic solve of the closed loop of docs/model.md (plant + SP controller)
+with scipy.
 
 Written from docs/model.md's equations directly, without ``auv_core``, so that it can check the
 FMUs: one ODE in the state (x, y, z, theta, psi, v, w, q, r, xi_q, xi_r, phi), the controller

@@ -1,6 +1,6 @@
-"""The backstepping controller (docs/model.md#backstepping-baseline): the law's functions against hand-derived numbers,
-its designed error dynamics and Lyapunov decrease on the nominal plant, and the FMU following
-the default helix with every disturbance on."""
+"""The backstepping controller (docs/model.md#backstepping-baseline): the law's functions
+against hand-derived numbers, its designed error dynamics and Lyapunov decrease on the
+nominal plant, and the FMU following the default helix with every disturbance on."""
 
 import math
 

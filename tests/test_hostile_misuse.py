@@ -1,5 +1,6 @@
-"""Misuse of the FMUs (docs/fmus.md, error handling): every misuse below is driven on the Python FMU (FMI
-2.0) and on its native twins (FMI 2.0 and 3.0), for all three models, and the answers compared.
+"""Misuse of the FMUs (docs/fmus.md, error handling): every misuse below is driven on the
+Python FMU (FMI 2.0) and on its native twins (FMI 2.0 and 3.0), for all three models, and the
+answers compared.
 
 The rule both implementations follow (fmu_src/c/fmi_common.h, fmu_src/fmi_wrapper/slave.py):
 a misused call (a value set on an output or a calculated parameter, a value reference that is

@@ -1,5 +1,6 @@
 """The one table of parameter defaults, with units: the FMUs, the SSP parameter sets and the
-tests all read their numbers from here (the paper's section 5; docs/model.md#choices marks the rest).
+tests all read their numbers from here (the paper's section 5; docs/model.md#choices marks the
+project's own).
 """
 
 from dataclasses import dataclass
@@ -167,7 +168,8 @@ BACKSTEPPING_GAINS = (
 )
 
 CONTROLLER_NUMERICS = (
-    Parameter("min_cos_theta", 0.5, "1", "the law's region of validity |cos theta| > this (the paper's section 5)",
+    Parameter("min_cos_theta", 0.5, "1",
+              "the law's region of validity |cos theta| > this (the paper's section 5)",
               min=0.0, max=1.0, exclusive_min=True),
 )
 

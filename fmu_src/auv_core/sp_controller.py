@@ -1,5 +1,5 @@
-"""The singular perturbation controller (docs/model.md#sp-controller): an integral ESO [11]-[12] and the
-three-time-scale stabilizing law [18], [28], [36], [37], [41], [45].
+"""The singular perturbation controller (docs/model.md#sp-controller): an integral ESO
+[11]-[12] and the three-time-scale stabilizing law [18], [28], [36], [37], [41], [45].
 
 ``c`` is any object with the attributes of ``parameters.MODEL`` (the controller's nominal
 model, never the disturbed plant) and ``parameters.SP_GAINS``. Units: m, rad, m/s, rad/s,

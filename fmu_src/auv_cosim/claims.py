@@ -71,7 +71,8 @@ def run_measurements(run, guidance_gains, transient=TRANSIENT, band=SETTLING_BAN
     k1, k2 = guidance_gains
     series = {name: np.asarray(run[name], float) for name in (*ERRORS, *ANGLE_ERRORS, *VELOCITIES)}
     series["beta_h"] = beta_h
-    # the angle errors' distance to the targets the slow loop gives them (docs/model.md#three-time-scale-law)
+    # the angle errors' distance to the targets the slow loop gives them
+    # (docs/model.md#three-time-scale-law)
     to_target = {"theta_e_to_target": series["theta_e"] - pitch_error_target(k1, series["e_v"], alpha),
                  "psi_e_to_target": series["psi_e"] - yaw_error_target(k2, series["e_h"], beta_h)}
     theta = np.asarray(run["theta"], float)

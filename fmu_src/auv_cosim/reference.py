@@ -1,5 +1,5 @@
-"""The monolithic reference: the closed loop of docs/model.md (plant + controller) as one ODE, solved by
-scipy's ``solve_ivp`` at tight tolerance.
+"""The monolithic reference: the closed loop of docs/model.md (plant + controller) as one ODE,
+solved by scipy's ``solve_ivp`` at tight tolerance.
 
 Built from the same model core as the FMUs (``auv_core``, through the controller's
 ``reference_law`` in the registry), but with the controller acting

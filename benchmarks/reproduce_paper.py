@@ -308,7 +308,7 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
         "## The paper's claims, checked",
         "",
         "Each claim of the paper's section 5 (its simulation results, Figs. 5-8 and the text), the "
-        f"metric that tests it, our value for each controller on the paper's scenario ({stop_time:g} s, the "
+        f"metric that tests it, our value for each controller on the default scenario ({stop_time:g} s, the "
         "disturbances of section 5, noise seed 1; the scenario is below) and the verdict. The claims "
         "are about the proposed (SP) controller: its value decides, except where a claim compares the two. "
         "The rules and thresholds are `auv_cosim/claims.py`'s.",
@@ -334,8 +334,10 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
         "## Scenario",
         "",
         f"- Systems `auv_sp` (AuvPlant + SpController) and `auv_backstepping` (AuvPlant + "
-        f"BacksteppingController), parameter set `{PARAMETER_SET}` (the paper's section 5: the "
-        "default helix, initial state and disturbances), run by the master's Python API with the Python "
+        f"BacksteppingController), parameter set `{PARAMETER_SET}` (the vehicle, gains, initial state "
+        "and disturbances of the paper's section 5, on the project's helix and with its reading of the "
+        "noise: [docs/model.md](model.md#choices) tells which is which), run by the master's Python API "
+        "with the Python "
         "FMUs (what `orchestrate run build/ssp/<system>.ssp --parameter-set paper` does); the studies "
         "are `orchestrate sweep`s of their study files on the native twins.",
         f"- {stop_time:g} s, communication step h = {step_size:g} s, `default` coupling "
@@ -399,7 +401,8 @@ def noise_section(measured, figure):
         "## The noise the smoothness verdict depends on",
         "",
         "The paper gives the noise only as \"zero-mean random noise with amplitude of 1\" (`rand(1)`); the "
-        f"spec reads it as {noise['label']}. `ssp/studies/noise_hold.toml` sweeps the hold time from every "
+        f"project reads it as {noise['label']} ([docs/model.md](model.md#noise)). "
+        "`ssp/studies/noise_hold.toml` sweeps the hold time from every "
         f"communication step ({finest:g} s) to {holds[-1]:g} s over seeds {study['seeds']} and the "
         f"distributions ({', '.join(distributions)}, the same variance), on both controllers "
         f"({', '.join(f'{n} runs of {label}' for label, n in study['runs'].items())}; not finished: "
@@ -411,14 +414,14 @@ def noise_section(measured, figure):
         "",
         f"With the {spec} noise held for one communication step ({finest:g} s) the SP controller's tau_q "
         f"varies {at('tau_q', spec, finest)} times as much as the backstepping controller's (median, range "
-        f"over the seeds), tau_r {at('tau_r', spec, finest)} times; held {noise['slot']:g} s (the spec) "
+        f"over the seeds), tau_r {at('tau_r', spec, finest)} times; held {noise['slot']:g} s (the default) "
         f"{at('tau_q', spec, noise['slot'])} and {at('tau_r', spec, noise['slot'])}. The median ratio "
         f"reaches 1 {flip('tau_q', spec)} for tau_q and {flip('tau_r', spec)} for tau_r"
         + "".join(f" ({distribution} noise: {flip('tau_q', distribution)} and {flip('tau_r', distribution)})"
                   for distribution in distributions if distribution != spec)
         + f"; without noise it is {study['no_noise']['tau_q']:.2f} and {study['no_noise']['tau_r']:.2f}."
         + (" So the paper's \"smoother\" holds for a noise held at least that long (or none), and the "
-           "opposite holds for a faster noise" + (", the spec's reading of `rand(1)` included."
+           "opposite holds for a faster noise" + (", the project's reading of `rand(1)` included."
                                                   if all(study[t][spec]["flip"] > noise["slot"] for t in ("tau_q", "tau_r"))
                                                   else ".")
            if rougher_fast and smoother_slow else ""),
@@ -445,7 +448,8 @@ def region_section(measured, runs, figure):
         "",
         "A run's status (`orchestrate/outcomes.py`, in `orchestrate run`'s summary and results.json and in "
         "a sweep's rows) is `ok`, `left_region` (a controller refused a pitch outside its law's region "
-        "|cos theta| > `min_cos_theta`, a parameter of both controllers, 0.5 by default: spec section 4), "
+        "|cos theta| > `min_cos_theta`, a parameter of both controllers, 0.5 by default: "
+        "[docs/model.md](model.md#gains-and-region-of-validity)), "
         "`diverged` (a value the models or the master refuse for another reason: the plant's kinematic "
         "singularity, a pitch past pi/2, NaN) or `failed` (it could not start).",
         "",

@@ -1,4 +1,4 @@
-"""The layout of every figure the project draws (issue 14): drawn on short real runs (the
+"""The layout of every figure the project draws: drawn on short real runs (the
 native AUV systems through orchestrate.run) and on small sweep tables, each figure's texts
 (tick labels, axis labels, offsets, titles, legends, colour bar labels, notes) are measured
 as matplotlib draws them into the PNG, and
@@ -186,7 +186,7 @@ def recorded(monkeypatch):
 
 @pytest.fixture(scope="module")
 def auv_runs(native_ssps):
-    """Each controller's default run (600 s of the paper's scenario: the README shows the SP
+    """Each controller's default run (600 s of the default scenario: the README shows the SP
     one's path), and a minute of each with the ``saturated`` actuators (the native systems,
     through the public API)."""
     runs = {}

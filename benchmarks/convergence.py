@@ -32,12 +32,15 @@ import numpy as np
 
 from auv_runs import REFERENCE_PLANT_VALUES, REPOSITORY, auv_ssps, cosimulate
 from orchestrate.errors import OrchestrateError
+from orchestrate.master.schemes import SCHEMES as COUPLING_SCHEMES
 from orchestrate.numerics import observed_orders
 from orchestrate.plots import Y_LABEL_ROOM, fixed_layout, pyplot, save
 from auv_cosim.reference import reference_closed_loop
 
 STEP_SIZES = (0.1, 0.05, 0.02, 0.01, 0.005, 0.002, 0.001)
-SCHEMES = ("default", "jacobi", "gauss-seidel")
+#: The fixed-step coupling schemes of the registry; the AUV system has no algebraic loop, so
+#: a scheme that iterates loops would repeat the default one.
+SCHEMES = tuple(scheme.name for scheme in COUPLING_SCHEMES if scheme.own_loop is None and not scheme.iterates_loops)
 TOLERANCES = (1e-3, 1e-4, 1e-5, 1e-6)
 QUICK_STOP_TIME = 60.0
 #: The first step of an adaptive run (it then grows or shrinks by the error control).
@@ -229,7 +232,7 @@ def target_verdict(study):
 def plot(study, target):
     plt = pyplot()
     figure, (by_step, by_wall) = plt.subplots(1, 2, figsize=(12, 4.8))
-    colors = dict(zip(SCHEMES, ("tab:blue", "tab:orange", "tab:green")))
+    colors = dict(zip(SCHEMES, ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")))
     for scheme in SCHEMES:
         runs = [r for r in fixed_runs(study, scheme) if r["status"] == "ok"]
         if not runs:

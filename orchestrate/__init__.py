@@ -3,6 +3,7 @@
 The public API:
 
 - ``run(ssp, **options) -> Run``: co-simulate a system, get the results back (``api``);
+- ``coupling_schemes()``: {name: description} of the schemes ``run(algorithm=...)`` takes;
 - ``open_system(ssp)``, ``make_plan(system, ...)``, ``simulate(plan, writer)``: the same in
   steps (read the SSP, check and plan it, run the plan into a ``results`` writer);
 - ``load_result(path)``: a results file written by ``orchestrate run`` as a ``Result``;
@@ -20,7 +21,7 @@ from .errors import OrchestrateError
 from .version import __version__
 
 #: Public name -> the module that defines it.
-_PUBLIC = {"Run": "api", "default_system": "api", "run": "api", "FmuFailed": "master",
+_PUBLIC = {"Run": "api", "coupling_schemes": "api", "default_system": "api", "run": "api", "FmuFailed": "master",
            "make_plan": "master", "simulate": "master", "Result": "results",
            "load_result": "results", "open_system": "ssp"}
 

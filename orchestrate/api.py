@@ -27,7 +27,7 @@ import numpy as np
 from . import apps, interrupts
 from .errors import OrchestrateError, one_line
 from .fmi.termination import TerminateRequested
-from .master import FmuFailed, make_plan, simulate
+from .master import SCHEMES, FmuFailed, make_plan, simulate
 from .outcomes import failure_outcome
 from .results import (MemoryWriter, Result, RunFolder, TeeWriter, check_output_folder, results_path,
                       sidecar_path, tool_versions, write_sidecar)
@@ -67,6 +67,11 @@ class Run:
     def ended_cleanly(self):
         """Whether the run reached its stop time or ended where an FMU asked it to."""
         return self.status in ("ok", "terminated")
+
+
+def coupling_schemes():
+    """{name: what it does} of every coupling scheme, the ``algorithm`` a run takes."""
+    return {scheme.name: scheme.description for scheme in SCHEMES}
 
 
 def default_system():

@@ -12,7 +12,8 @@ import pytest
 
 from conftest import gain_system
 from orchestrate.errors import OrchestrateError
-from orchestrate.master.plan import cycle_through, gauss_seidel_order
+from orchestrate.master.plan import cycle_through
+from orchestrate.master.schemes.gauss_seidel import gauss_seidel_order
 
 #: a 10^5 x 10^5 grid: planned all at once, it would take some 4.9 GB before anything ran
 HUGE_GRID = """stop_time = 1.0

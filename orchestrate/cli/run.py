@@ -8,7 +8,7 @@ from pathlib import Path
 from .. import api, apps, plots
 from ..errors import OrchestrateError
 from ..interrupts import Interrupted
-from ..master.plan import ALGORITHMS
+from ..master.schemes import SCHEMES
 from ..paths import path_component
 from ..results import FORMATS, check_output_folder
 
@@ -26,16 +26,18 @@ def add_arguments(run):
                      "DefaultExperiment, else the FMUs')")
     run.add_argument("--step-size", type=float, metavar="S",
                      help="communication step (default: the SSD's DefaultExperiment, else the FMUs' smallest)")
-    run.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="default",
-                     help="coupling scheme: " + "; ".join(f"{name}: {what}" for name, what in ALGORITHMS.items()))
+    run.add_argument("--algorithm", choices=[scheme.name for scheme in SCHEMES], default="default",
+                     help="coupling scheme: " + "; ".join(f"{s.name}: {s.description}" for s in SCHEMES))
     run.add_argument("--tolerance", type=float, metavar="TOL",
                      help="adaptive: local error bound, relative to 1 + |value| (default 1e-4)")
     run.add_argument("--min-step", type=float, metavar="S", help="adaptive: smallest step (default 1e-6 s)")
     run.add_argument("--max-step", type=float, metavar="S",
                      help="adaptive: largest step (default 100 x --step-size)")
-    run.add_argument("--order", metavar="A,B,...", help="Gauss-Seidel stepping order (default: derived)")
+    run.add_argument("--order", metavar="A,B,...", help="gauss-seidel: stepping order (default: derived)")
     run.add_argument("--iterate-loops", action="store_true",
-                     help="solve algebraic loops by fixed-point iteration")
+                     help="solve algebraic loops by fixed-point iteration: the default scheme becomes "
+                          "iterate-loops; jacobi and gauss-seidel iterate the initial outputs' loops, "
+                          "adaptive every point's")
     run.add_argument("--output-interval", type=float, metavar="S",
                      help="a results row every S seconds, a multiple of the step (default: every step)")
     run.add_argument("--variables", metavar="A.X,B.Y,...",

@@ -4,7 +4,8 @@ Read top to bottom, ``simulate`` is the whole algorithm: instantiate every FMU, 
 parameter bindings, initialize, move the initial outputs along the connections in
 dependency order, then at each communication point t0 + k h move values along the
 connections as the coupling scheme says, record a row, and step every FMU. The per-step
-primitives are in ``steps``, the set-up in ``instances``, the adaptive scheme in ``adaptive``.
+primitives are in ``steps``, the set-up in ``instances``, the coupling schemes (what moves
+when, in which order the FMUs step, or a loop of their own) in ``schemes``.
 
 A status above fmi2Warning stops the run with the FMU, function, status and time, after the
 FMU's log messages have been printed. An FMU that asks to terminate (orchestrate.fmi.termination
@@ -34,10 +35,9 @@ from ..interrupts import check as check_interrupt
 from ..interrupts import flag as interrupt_flag
 from ..scratch import scratch_folder
 from . import kernel
-from .adaptive import simulate_adaptive
 from .instances import apply_parameters, initialize, instantiate, release
-from .steps import (VALUE_KINDS, FmuFailed, call, check, compile_inflow, compile_stage, move,
-                    non_finite_move, record, refused_text, report_non_finite, step, step_failed)
+from .steps import (VALUE_KINDS, FmuFailed, call, compile_stage, move, non_finite_move, raise_if_failed, record,
+                    refused_text, report_non_finite, step, step_failed)
 
 #: About how many points the compiled loop runs per call (see run_points_compiled).
 POINTS_PER_CALL = 10000
@@ -86,19 +86,14 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
 
 def run_steps(plan, instances, recorded, writer, progress, statistics, loop):
     """The communication steps of the plan's scheme, by the loop chosen; the time reached."""
-    if plan.algorithm == "adaptive":
-        return simulate_adaptive(plan, instances, recorded, writer, progress,
-                                 {} if statistics is None else statistics)
-    if plan.algorithm == "gauss-seidel":
-        # no moves at the point itself: each FMU's inflow is moved right before it steps
-        point_stages = []
-        sweep = [(instances[name], compile_inflow(plan, name, instances)) for name in plan.order]
-    else:
-        point_stages = [compile_stage(stage, instances) for stage in plan.stages]
-        sweep = [(instance, None) for instance in instances.values()]
+    scheme = plan.scheme
+    if scheme.own_loop is not None:  # a scheme that chooses its steps itself (adaptive)
+        return scheme.own_loop(plan, instances, recorded, writer, progress, {} if statistics is None else statistics)
+    point_stages = scheme.point_stages(plan, instances)
+    stepping_order = scheme.stepping_order(plan, instances)
     if use_compiled_loop(plan, loop):
-        return run_points_compiled(plan, point_stages, sweep, recorded, writer, progress)
-    return run_points(plan, point_stages, sweep, recorded, writer, progress)
+        return run_points_compiled(plan, point_stages, stepping_order, recorded, writer, progress)
+    return run_points(plan, point_stages, stepping_order, recorded, writer, progress)
 
 
 def terminate(instances, time):
@@ -112,12 +107,13 @@ def column_type(kind):
     return {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}[VALUE_KINDS[kind].move]
 
 
-def run_points(plan, point_stages, sweep, recorded, writer, progress):
+def run_points(plan, point_stages, stepping_order, recorded, writer, progress):
     """The fixed-step schemes' loop over the communication points, in Python.
 
-    point_stages are moved at every point k > 0 (default, jacobi); ``sweep`` lists
-    (Instance, inflow stage or None) in stepping order, an inflow being moved right before
-    its FMU steps (gauss-seidel). kernel/step_loop.c is this function in C."""
+    point_stages are moved at every point k > 0; ``stepping_order`` lists (Instance, inflow
+    stage or None) in the order the FMUs step, an inflow being moved right before its FMU
+    steps (the scheme's Scheme.point_stages and stepping_order say which). kernel/step_loop.c
+    is this function in C."""
     t0, h, steps = plan.start_time, plan.step_size, plan.steps
     step_size = ctypes.c_double(h)
     for k in range(steps + 1):
@@ -134,36 +130,37 @@ def run_points(plan, point_stages, sweep, recorded, writer, progress):
             break
         if interrupt_flag.value:
             check_interrupt(time)
-        for instance, inflow in sweep:
+        for instance, inflow in stepping_order:
             if inflow is not None:
-                # gauss-seidel: each FMU sees what the ones before it have just produced
+                # each FMU sees what the ones before it have just produced (gauss-seidel)
                 move(inflow, time, False)
             step(instance, time, step_size)
     return time
 
 
 def use_compiled_loop(plan, loop="auto"):
-    """Whether the C kernel runs the points. It does not iterate algebraic loops (the Python
-    loop does), and without a C compiler there is none; "auto" then falls back to Python."""
+    """Whether the C kernel runs the points. It runs what the plan's scheme allows
+    (Scheme.kernel_refusal: not the iteration of algebraic loops), and without a C compiler
+    there is none; "auto" then falls back to Python."""
     loop = os.environ.get("ORCHESTRATE_LOOP", "auto") if loop == "auto" else loop
     if loop not in ("auto", "python", "compiled"):
         raise OrchestrateError(f"unknown loop '{loop}' (choose from auto, python, compiled)")
-    iterating = plan.iterate_loops and any(stage.loop for stage in plan.stages)
-    if loop == "python" or (loop == "auto" and iterating):
+    refusal = plan.scheme.kernel_refusal(plan)
+    if loop == "python" or (loop == "auto" and refusal is not None):
         return False
-    if loop == "compiled" and iterating:
-        raise OrchestrateError("the compiled loop does not iterate algebraic loops")
+    if loop == "compiled" and refusal is not None:
+        raise OrchestrateError(refusal)
     if loop == "compiled" and not kernel.available():
         raise OrchestrateError(kernel.unavailable_reason())
     return kernel.available()
 
 
-def run_points_compiled(plan, point_stages, sweep, recorded, writer, progress):
+def run_points_compiled(plan, point_stages, stepping_order, recorded, writer, progress):
     """run_points by kernel/step_loop.c, a block of rows at a time: each block goes to the
     writer before the next is run, and a failure's message is made by the functions the
-    Python loop uses (check, report_non_finite, non_finite_move), from what the kernel says
+    Python loop uses (raise_if_failed, report_non_finite, non_finite_move), from what the kernel says
     failed where."""
-    compiled = kernel.CompiledLoop(plan, point_stages, sweep, recorded)
+    compiled = kernel.CompiledLoop(plan, point_stages, stepping_order, recorded)
     # back in Python every POINTS_PER_CALL points or so: a signal's Python handler (native
     # FMUs run no Python) and the writer get their turn, whatever the output interval
     rows_per_call = max(1, POINTS_PER_CALL // plan.record_every)
@@ -203,8 +200,8 @@ def raise_kernel_failure(compiled, failure, time):
                         failure.reached if fmi3 else None)
             raise AssertionError("a doStep the kernel reported did not fail")
         accessor = compiled.ports[failure.port].accessor
-        check(failure.status, instance, accessor.get_name if failure.function == kernel.GET else accessor.set_name,
-              time)
+        raise_if_failed(failure.status, instance,
+                        accessor.get_name if failure.function == kernel.GET else accessor.set_name, time)
     elif failure.kind == kernel.TEXT_REFUSED:
         refused_text(compiled.ports[failure.port], time)
     elif failure.kind == kernel.OUT_OF_MEMORY:

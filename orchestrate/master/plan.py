@@ -6,7 +6,6 @@ parameter values for variables that do not exist or cannot be set, and algebraic
 The result (``Plan``) is what ``orchestrate.master`` runs.
 """
 
-import heapq
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -20,18 +19,10 @@ from ..fmi.variables import (MOVABLE_TYPES, REAL_TYPES, SSP_TYPES, connection_pr
                              variable_unit)
 from ..ssp.reader import select_parameter_sets
 from ..results.table import resolve_name
-from ..times import (MAX_STEPS, check_time_resolution, check_times, communication_step_count,
-                     smallest_resolved_step)
+from ..times import MAX_STEPS, check_times
 from ..units import checked_unit, conversion, unit_from_fmpy
-
-#: The coupling schemes, each with what the command line says of it.
-ALGORITHMS = {
-    "default": "values move in the order of the declared direct feedthrough, then every FMU "
-               "steps (delay-free)",
-    "jacobi": "every FMU's inputs are set from the outputs before any is set (a step of delay)",
-    "gauss-seidel": "the FMUs step one after another, each seeing its predecessors' new outputs",
-    "adaptive": "the default scheme with an error-controlled communication step",
-}
+from .schemes import chosen
+from .steps import Stage
 
 
 @dataclass
@@ -76,14 +67,6 @@ class Link:
 
 
 @dataclass
-class Stage:
-    """Links moved together: read all sources, then set all targets. ``loop`` stages are
-    repeated until their values settle (fixed-point iteration)."""
-    links: list
-    loop: list = None        # the variables of the algebraic loop, in cycle order
-
-
-@dataclass
 class Plan:
     system: object
     components: dict         # name -> ComponentPlan, in SSD order
@@ -93,11 +76,11 @@ class Plan:
     start_time: float
     stop_time: float
     step_size: float
-    algorithm: str
+    scheme: object           # the coupling scheme (orchestrate.master.schemes)
     iterate_loops: bool
     loops: list = field(default_factory=list)   # each a list of "component.variable"
     initial_stages: list = field(default_factory=list)
-    stages: list = field(default_factory=list)  # default / jacobi: per communication point
+    stages: list = field(default_factory=list)  # moved at each communication point
     order: list = field(default_factory=list)   # gauss-seidel: component names
     record_every: int = 1                        # a row every this many steps
     adaptive: object = None                      # AdaptiveStepping, for algorithm "adaptive"
@@ -113,42 +96,18 @@ class Plan:
         return self._links_into.get(name, [])
 
     @property
+    def algorithm(self):
+        """The coupling scheme's name."""
+        return self.scheme.name
+
+    @property
     def steps(self):
-        if self.algorithm == "adaptive":  # step_size is the first step; a count for progress
-            return max(1, math.ceil((self.stop_time - self.start_time) / self.step_size - 1e-9))
-        return communication_step_count(self.start_time, self.stop_time, self.step_size)
+        return self.scheme.step_count(self)
 
     @property
     def models(self):
         """{component: its FMU's model identifier} (what an application recognizes a system by)."""
         return {name: component.model_identifier for name, component in self.components.items()}
-
-
-@dataclass
-class AdaptiveStepping:
-    """Error control of the adaptive communication step (see master.simulate_adaptive)."""
-    tolerance: float
-    min_step: float
-    max_step: float
-
-
-def adaptive_stepping(tolerance, min_step, max_step, step_size, start_time=0.0, stop_time=0.0):
-    """Check the adaptive options; defaults: min 1e-6 s (or the smallest step the doubles of
-    the run's times resolve, if larger), max 100 x the first step."""
-    tolerance = 1e-4 if tolerance is None else tolerance
-    if min_step is None:
-        min_step = max(1e-6, smallest_resolved_step(start_time, stop_time))
-    elif math.isfinite(min_step) and min_step > 0.0:  # the smallest step must still move the time on
-        check_time_resolution(start_time, stop_time, min_step, "minimum step")
-    max_step = 100.0 * step_size if max_step is None else max_step
-    for label, value in (("tolerance", tolerance), ("minimum step", min_step),
-                         ("maximum step", max_step)):
-        if not (math.isfinite(value) and value > 0.0):
-            raise OrchestrateError(f"{label} {value!r} must be a finite number > 0")
-    if not min_step <= step_size <= max_step:
-        raise OrchestrateError(f"the first step {step_size!r} must lie between the minimum step "
-                               f"{min_step!r} and the maximum step {max_step!r}")
-    return AdaptiveStepping(tolerance, min_step, max_step)
 
 
 def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_size=None,
@@ -160,15 +119,13 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
     ("component.variable" names, default: every input and output connector) choose the
     rows and columns of the results. For ``algorithm`` "adaptive", ``step_size`` is the first
     step and ``tolerance``, ``min_step``, ``max_step`` control the error (AdaptiveStepping)."""
-    if algorithm not in ALGORITHMS:
-        raise OrchestrateError(f"unknown algorithm '{algorithm}' (choose from {', '.join(ALGORITHMS)})")
-    adaptive = algorithm == "adaptive"
-    if not adaptive and (tolerance, min_step, max_step) != (None, None, None):
-        raise OrchestrateError("--tolerance, --min-step and --max-step go with --algorithm adaptive")
+    scheme_options = dict(order=order, iterate_loops=iterate_loops, output_interval=output_interval,
+                          tolerance=tolerance, min_step=min_step, max_step=max_step)
+    scheme = chosen(algorithm, scheme_options)
     described = {}
     components = {name: component_plan(component, described) for name, component in system.components.items()}
-    start_time, stop_time, step_size = experiment_times(system, components, start_time,
-                                                        stop_time, step_size, whole_steps=not adaptive)
+    start_time, stop_time, step_size = experiment_times(system, components, start_time, stop_time, step_size,
+                                                        whole_steps=scheme.own_loop is None)
     links = [resolve_link(system, components, connection) for connection in system.connections]
     check_single_writer(links)
     applied_sets = select_parameter_sets(system, parameter_set)
@@ -176,42 +133,19 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
     if variables:
         select_recorded(components, variables)
     check_column_names(components)
-    if adaptive:
-        if output_interval is not None:
-            raise OrchestrateError("--output-interval does not go with --algorithm adaptive: "
-                                   "a row is written at every accepted step")
-        refusing = [name for name, c in components.items() if not can_roll_back(c.model_description)]
-        if refusing:
-            raise OrchestrateError(f"--algorithm adaptive rolls FMUs back through their state, but "
-                                   f"{', '.join(refusing)} cannot get and set its FMU state "
-                                   f"(canGetAndSetFMUstate is false)")
+    iterate_loops = iterate_loops or scheme.iterates_loops
     plan = Plan(system, components, links, parameter_values, parameter_set, start_time,
-                stop_time, step_size, algorithm, iterate_loops,
+                stop_time, step_size, scheme, iterate_loops,
                 record_every=record_every(output_interval, step_size),
-                adaptive=adaptive_stepping(tolerance, min_step, max_step, step_size, start_time,
-                                           stop_time) if adaptive else None,
                 applied_sets=list(dict.fromkeys(s.name for s in applied_sets)))
     graph = feedthrough_graph(components, links)
     plan.loops = algebraic_loops(graph)
-    if plan.loops and not iterate_loops and algorithm in ("default", "adaptive"):
-        raise OrchestrateError("algebraic loop: " + "; ".join(" -> ".join(loop + loop[:1])
-                                                              for loop in plan.loops)
-                               + " (use --iterate-loops to solve it by fixed-point iteration)")
     plan.initial_stages = dependency_stages(graph, links, iterate_loops)
-    if algorithm in ("default", "adaptive"):
-        plan.stages = plan.initial_stages
-    elif algorithm == "jacobi":
-        plan.stages = [Stage(links)]
-    else:
-        plan.order = gauss_seidel_order(components, links, order)
+    scheme.plan(plan, scheme_options)
     return plan
 
 
 # ------------------------------------------------------------------------------ times
-def can_roll_back(model_description):
-    return bool(model_description.coSimulation.canGetAndSetFMUstate)
-
-
 def experiment_times(system, components, start_time, stop_time, step_size, whole_steps=True):
     """Start, stop and step: the option, else the SSD's DefaultExperiment, else the FMUs'."""
     defaults = [c.model_description.defaultExperiment for c in components.values()]
@@ -604,45 +538,3 @@ def dependency_stages(graph, links, iterate_loops):
         loop = cycle_through(graph, sccs[key[2]]) if is_loop and iterate_loops else None
         result.append(Stage(stages[key], loop))
     return result
-
-
-def gauss_seidel_order(components, links, given):
-    """The stepping order: ``given`` (all component names), or derived from the connections:
-    a component goes after those that feed it, a cycle is broken at the first SSD element."""
-    names = list(components)
-    if given:
-        unknown = [n for n in given if n not in components]
-        if unknown or sorted(given) != sorted(names):
-            raise OrchestrateError(f"--order must name every component once: {', '.join(names)} "
-                                   f"(got {', '.join(given)})")
-        return list(given)
-    # Kahn's algorithm, the ready component first in SSD order; with none ready (a cycle),
-    # the first not yet placed goes next
-    position = {name: i for i, name in enumerate(names)}
-    feeders = {name: set() for name in names}
-    fed = {name: [] for name in names}
-    for link in links:
-        source, target = link.source_component, link.target_component
-        if source != target and source not in feeders[target]:
-            feeders[target].add(source)
-            fed[source].append(target)
-    waiting = {name: len(feeders[name]) for name in names}
-    ready = [position[name] for name in names if waiting[name] == 0]
-    heapq.heapify(ready)
-    placed, order, first_unplaced = set(), [], 0
-    while len(order) < len(names):
-        while ready and names[ready[0]] in placed:
-            heapq.heappop(ready)
-        if ready:
-            name = names[heapq.heappop(ready)]
-        else:
-            while names[first_unplaced] in placed:
-                first_unplaced += 1
-            name = names[first_unplaced]
-        placed.add(name)
-        order.append(name)
-        for target in fed[name]:
-            waiting[target] -= 1
-            if waiting[target] == 0 and target not in placed:
-                heapq.heappush(ready, position[target])
-    return order

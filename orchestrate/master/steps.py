@@ -31,7 +31,6 @@ from ..errors import OrchestrateError
 from ..fmi.log import STATUS
 from ..fmi.termination import (DISCARD, TerminateRequested, fmi2_discard_asks_to_terminate,
                                fmi2_last_successful_time, is_terminate_request)
-from .plan import Stage
 
 NO_SET_FMU_STATE_PRIOR = ctypes.c_int(fmi2True)  # only the adaptive algorithm rolls FMUs back
 MAY_SET_FMU_STATE_PRIOR = ctypes.c_int(0)
@@ -154,6 +153,14 @@ class Port:
 
 
 @dataclass
+class Stage:
+    """Links moved together: read all sources, then set all targets. ``loop`` stages are
+    repeated until their values settle (fixed-point iteration)."""
+    links: list
+    loop: list = None        # the variables of the algebraic loop, in cycle order
+
+
+@dataclass
 class CompiledStage:
     reads: list                       # Ports to get
     writes: list                      # Ports to set
@@ -166,7 +173,7 @@ def call(function, instance, name, time):
     try:
         function()
     except fmpy.fmi1.FMICallException as error:
-        check(error.status, instance, name, time)
+        raise_if_failed(error.status, instance, name, time)
 
 
 def port(instance, variables):
@@ -225,11 +232,6 @@ def compile_stage(stage, instances):
     return CompiledStage(list(read_ports.values()), list(write_ports.values()), moves, stage.loop)
 
 
-def compile_inflow(plan, name, instances):
-    """The Gauss-Seidel stage of one FMU: every link into it."""
-    return compile_stage(Stage(plan.links_into(name)), instances)
-
-
 def move(stage, time, iterate):
     """Read the stage's sources, set its targets; an algebraic loop is repeated until the
     moved values stop changing (fixed-point iteration)."""
@@ -286,7 +288,7 @@ def transfer(stage, time):
         instance, accessor = write.instance, write.accessor
         status = accessor.set(instance.component, write.references, write.size, write.values)
         if status > 1:
-            check(status, instance, accessor.set_name, time)
+            raise_if_failed(status, instance, accessor.set_name, time)
 
 
 def non_finite_move(source_port, i, value, time):
@@ -309,7 +311,7 @@ def get_ports(ports, time):
         if status > 1:
             if status == TEXT_REFUSED and values_port.value_kind.move == "string":
                 refused_text(values_port, time)  # else an FMU's own (illegal) status
-            check(status, instance, accessor.get_name, time)
+            raise_if_failed(status, instance, accessor.get_name, time)
 
 
 def text_getter(c_get, fmi3):
@@ -416,10 +418,12 @@ def step_failed(instance, status, time, step_size, asks=None, reached=None):
         if reached is None and instance.prefix == "fmi2":
             reached = fmi2_last_successful_time(instance.fmu.dll, instance.component.value)
         raise TerminateRequested(time, step_size, reached, instance.name)
-    check(status, instance, instance.do_step_name, time)
+    raise_if_failed(status, instance, instance.do_step_name, time)
 
 
-def check(status, instance, function, time):
+def raise_if_failed(status, instance, function, time):
+    """Raise FmuFailed for a status above fmi2Warning of ``function``, naming the FMU, the
+    status, the time and the FMU's own last refusal."""
     if status <= 1:
         return
     label = STATUS[status] if status < len(STATUS) else f"illegal status {status}"

@@ -132,11 +132,12 @@ def array(kind, items):
 class CompiledLoop:
     """One run's system in step_loop.c's structs.
 
-    point_stages: the CompiledStages moved at every point k > 0 (default, jacobi);
-    sweep: [(Instance, inflow CompiledStage or None)] in stepping order (an inflow is moved
-    right before its FMU steps: gauss-seidel); recorded: the Ports of a row."""
+    point_stages: the CompiledStages moved at every point k > 0; stepping_order:
+    [(Instance, inflow CompiledStage or None)] in the order the FMUs step (an inflow is
+    moved right before its FMU steps), as the plan's scheme gives them
+    (Scheme.point_stages, Scheme.stepping_order); recorded: the Ports of a row."""
 
-    def __init__(self, plan, point_stages, sweep, recorded):
+    def __init__(self, plan, point_stages, stepping_order, recorded):
         if not 0 <= plan.steps <= MAX_STEPS:  # step_loop.c counts points in a long long
             raise OrchestrateError(f"{plan.steps} steps: the compiled loop runs 0 .. {MAX_STEPS}")
         self.instances, self.ports, self.moves = [], [], []
@@ -156,7 +157,7 @@ class CompiledLoop:
                 fmu(values_port.instance)
             return port_index[id(values_port)]
 
-        for instance, _ in sweep:  # the FMUs in stepping order first
+        for instance, _ in stepping_order:  # the FMUs in stepping order first
             fmu(instance)
         stages, reads, writes, moves = [], [], [], []
 
@@ -173,7 +174,7 @@ class CompiledLoop:
             return len(stages) - 1
 
         point = [stage(compiled) for compiled in point_stages]
-        steps = [Step(-1 if inflow is None else stage(inflow), fmu(instance)) for instance, inflow in sweep]
+        steps = [Step(-1 if inflow is None else stage(inflow), fmu(instance)) for instance, inflow in stepping_order]
         recorded_ports = [port(p) for p in recorded]
 
         fmus = [Fmu(address(instance.component), address(instance.c_do_step), instance.prefix == "fmi3")

@@ -1,4 +1,6 @@
-/* The fixed-step loop of orchestrate.master.simulate (default, jacobi, gauss-seidel) in C.
+/* The fixed-step loop of orchestrate.master.simulate in C: it runs every coupling scheme whose
+ * points are stages moved at the point and stages moved right before an FMU steps
+ * (orchestrate/master/schemes: Scheme.point_stages, Scheme.stepping_order).
  *
  * Python prepares everything (orchestrate/master/kernel/__init__.py): it loads and instantiates the FMUs
  * with fmpy, applies parameters, initializes, resolves the plan, and hands this file the
@@ -179,8 +181,8 @@ typedef struct {          /* the recorded texts of a block, one after another, e
     size_t capacity, used;
 } Texts;
 
-typedef struct {          /* one FMU's step of the sweep; gauss-seidel moves its inflow first */
-    int inflow_stage;     /* -1: none (default, jacobi) */
+typedef struct {          /* one FMU's step in the stepping order, after its inflow (gauss-seidel) */
+    int inflow_stage;     /* -1: none */
     int fmu;
 } Step;
 
@@ -191,7 +193,7 @@ typedef struct {
     const Move *moves;
     const Stage *stages;
     const int *point_stages; int point_stage_count;   /* moved at every point k > 0 */
-    const Step *steps_of_a_point; int step_count;     /* the sweep after the row */
+    const Step *steps_of_a_point; int step_count;     /* the stepping order after the row */
     const int *recorded_ports; int recorded_count;
     double start_time, step_size;
     long long steps, record_every;
@@ -426,12 +428,12 @@ long long orchestrate_run_points(const System *system, long long first, double *
             return k;
         }
         for (int s = 0; s < system->step_count; s++) {
-            const Step *sweep = &system->steps_of_a_point[s];
-            /* gauss-seidel: each FMU sees what the ones before it have just produced */
-            if (sweep->inflow_stage >= 0
-                    && !transfer(system, &system->stages[sweep->inflow_stage], k, failure))
+            const Step *next = &system->steps_of_a_point[s];
+            /* each FMU sees what the ones before it have just produced (gauss-seidel) */
+            if (next->inflow_stage >= 0
+                    && !transfer(system, &system->stages[next->inflow_stage], k, failure))
                 return k;
-            if (!step(system, sweep->fmu, time, k, failure))
+            if (!step(system, next->fmu, time, k, failure))
                 return k;
         }
         if (recording && *rows_filled == row_capacity)

@@ -1,13 +1,73 @@
-"""The adaptive communication step: step doubling with rollback through FMU state."""
+"""The adaptive communication step: step doubling with rollback through FMU state, the
+default scheme's moves within each step. It steps by itself (``own_loop``, in Python only)
+and takes ``--tolerance``, ``--min-step`` and ``--max-step``; a row is written at every
+accepted step, so it takes no ``--output-interval``."""
 
 import ctypes
 import math
+from dataclasses import dataclass
 
 import fmpy
 
-from ..fmi.termination import TerminateRequested
-from ..interrupts import check as check_interrupt
-from .steps import MAY_SET_FMU_STATE_PRIOR, call, check, compile_stage, get_ports, move, record, step, write_row
+from ...errors import OrchestrateError
+from ...fmi.termination import TerminateRequested
+from ...interrupts import check as check_interrupt
+from ...times import check_time_resolution, smallest_resolved_step
+from ..steps import (MAY_SET_FMU_STATE_PRIOR, call, compile_stage, get_ports, move, raise_if_failed, record,
+                     step, write_row)
+from .base import Scheme
+
+
+class Adaptive(Scheme):
+    name = "adaptive"
+    description = "the default scheme with an error-controlled communication step"
+    options = frozenset({"iterate_loops", "tolerance", "min_step", "max_step"})
+    refusals = {"output_interval": "a row is written at every accepted step"}
+
+    def plan(self, plan, options):
+        refusing = [name for name, c in plan.components.items()
+                    if not c.model_description.coSimulation.canGetAndSetFMUstate]
+        if refusing:
+            raise OrchestrateError(f"--algorithm adaptive rolls FMUs back through their state, but "
+                                   f"{', '.join(refusing)} cannot get and set its FMU state "
+                                   f"(canGetAndSetFMUstate is false)")
+        plan.adaptive = adaptive_stepping(options["tolerance"], options["min_step"], options["max_step"],
+                                          plan.step_size, plan.start_time, plan.stop_time)
+        super().plan(plan, options)
+
+    def step_count(self, plan):
+        """For the progress bar: the steps of the first step's size (the step varies)."""
+        return max(1, math.ceil((plan.stop_time - plan.start_time) / plan.step_size - 1e-9))
+
+    def own_loop(self, plan, instances, recorded, writer, progress, statistics):
+        return simulate_adaptive(plan, instances, recorded, writer, progress, statistics)
+
+
+@dataclass
+class AdaptiveStepping:
+    """Error control of the adaptive communication step (see simulate_adaptive)."""
+    tolerance: float
+    min_step: float
+    max_step: float
+
+
+def adaptive_stepping(tolerance, min_step, max_step, step_size, start_time=0.0, stop_time=0.0):
+    """Check the adaptive options; defaults: min 1e-6 s (or the smallest step the doubles of
+    the run's times resolve, if larger), max 100 x the first step."""
+    tolerance = 1e-4 if tolerance is None else tolerance
+    if min_step is None:
+        min_step = max(1e-6, smallest_resolved_step(start_time, stop_time))
+    elif math.isfinite(min_step) and min_step > 0.0:  # the smallest step must still move the time on
+        check_time_resolution(start_time, stop_time, min_step, "minimum step")
+    max_step = 100.0 * step_size if max_step is None else max_step
+    for label, value in (("tolerance", tolerance), ("minimum step", min_step),
+                         ("maximum step", max_step)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise OrchestrateError(f"{label} {value!r} must be a finite number > 0")
+    if not min_step <= step_size <= max_step:
+        raise OrchestrateError(f"the first step {step_size!r} must lie between the minimum step "
+                               f"{min_step!r} and the maximum step {max_step!r}")
+    return AdaptiveStepping(tolerance, min_step, max_step)
 
 
 def simulate_adaptive(plan, instances, recorded, writer, progress, statistics):
@@ -105,7 +165,7 @@ def save_state(instance, time):
     try:
         return getattr(instance.fmu, name)()
     except fmpy.fmi1.FMICallException as error:
-        check(error.status, instance, f"{instance.prefix}GetFMU{name[6:]}", time)
+        raise_if_failed(error.status, instance, f"{instance.prefix}GetFMU{name[6:]}", time)
 
 
 def restore_state(instance, state, time):
@@ -118,3 +178,6 @@ def free_state(instance, state):
         getattr(instance.fmu, "freeFMUState" if instance.prefix == "fmi3" else "freeFMUstate")(state)
     except Exception:  # a failure to free is no reason to hide the run's own error
         pass
+
+
+ADAPTIVE = Adaptive()

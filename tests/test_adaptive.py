@@ -91,7 +91,7 @@ def test_adaptive_run_meets_its_error_bound_against_the_reference(auv_sp, tmp_pa
 
 def test_adaptive_options_are_checked_before_the_run(auv_sp, tmp_path, capsys):
     assert main(["run", str(auv_sp), "--tolerance", "1e-4", "--output", str(tmp_path / "a")]) != 0
-    assert "go with --algorithm adaptive" in capsys.readouterr().err
+    assert "--tolerance does not go with --algorithm default: it is an option of adaptive" in capsys.readouterr().err
     assert main(["run", str(auv_sp), "--algorithm", "adaptive", "--tolerance", "-1",
                  "--output", str(tmp_path / "b")]) != 0
     assert "tolerance -1.0 must be" in capsys.readouterr().err

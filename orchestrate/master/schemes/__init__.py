@@ -19,7 +19,8 @@ from .jacobi import JACOBI
 #: Every coupling scheme, in the order the command line and the docs list them.
 SCHEMES = [DEFAULT, ITERATE_LOOPS, JACOBI, GAUSS_SEIDEL, ADAPTIVE]
 
-__all__ = ["SCHEMES", "SCHEME_OPTIONS", "Scheme", "chosen", "named"]
+__all__ = ["ADAPTIVE", "DEFAULT", "GAUSS_SEIDEL", "ITERATE_LOOPS", "JACOBI", "SCHEMES", "SCHEME_OPTIONS", "Scheme",
+           "chosen", "named"]
 
 
 def named(name):
@@ -31,16 +32,14 @@ def named(name):
 
 
 def chosen(name, options):
-    """The scheme ``name`` with ``options`` (make_plan's SCHEME_OPTIONS) as given: with
-    iterate_loops, the scheme that ``--iterate-loops`` makes of it; an option the scheme
-    does not take is refused, saying which schemes take it."""
+    """The scheme ``name`` with ``options`` (make_plan's SCHEME_OPTIONS) as given: an option
+    the scheme does not take is refused, saying which schemes take it; with iterate_loops,
+    the scheme is the one ``--iterate-loops`` makes of it."""
     scheme = named(name)
-    if options.get("iterate_loops") and "iterate_loops" in scheme.options:
-        scheme = scheme.with_loops_iterated()
     for option, value in options.items():
         if value in (None, False, []) or option in scheme.options:
             continue
         takers = [s.name for s in SCHEMES if option in s.options]
         reason = scheme.refusals.get(option, f"it is an option of {', '.join(takers)}")
         raise OrchestrateError(f"{SCHEME_OPTIONS[option]} does not go with --algorithm {scheme.name}: {reason}")
-    return scheme
+    return scheme.with_loops_iterated() if options.get("iterate_loops") else scheme

@@ -14,12 +14,14 @@ from orchestrate import compiled
 from orchestrate.errors import OrchestrateError
 from orchestrate.master import FmuFailed, simulate
 from orchestrate.master.plan import make_plan
+from orchestrate.master.schemes import SCHEMES as COUPLING_SCHEMES
 from orchestrate.results import file_writer, read_results
 from orchestrate.ssp.reader import open_system
 
 ACCUMULATOR = [("u", "input", "m/s"), ("x", "output", "m")]
 RAMP = [("s", "output", "m")]
-SCHEMES = ("default", "jacobi", "gauss-seidel")
+#: The fixed-step schemes of the registry: the kernel runs their points.
+SCHEMES = [scheme.name for scheme in COUPLING_SCHEMES if scheme.own_loop is None]
 
 pytestmark = pytest.mark.skipif(not kernel.available(), reason=f"{kernel.unavailable_reason()}")
 

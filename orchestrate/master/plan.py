@@ -117,8 +117,10 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
 
     ``output_interval`` (a multiple of the step, default: the step) and ``variables``
     ("component.variable" names, default: every input and output connector) choose the
-    rows and columns of the results. For ``algorithm`` "adaptive", ``step_size`` is the first
-    step and ``tolerance``, ``min_step``, ``max_step`` control the error (AdaptiveStepping)."""
+    rows and columns of the results. ``algorithm`` names the coupling scheme
+    (orchestrate.master.schemes.SCHEMES), which says which of ``order``, ``iterate_loops``,
+    ``output_interval``, ``tolerance``, ``min_step`` and ``max_step`` it takes and fills in
+    its part of the plan; for "adaptive", ``step_size`` is the first step."""
     scheme_options = dict(order=order, iterate_loops=iterate_loops, output_interval=output_interval,
                           tolerance=tolerance, min_step=min_step, max_step=max_step)
     scheme = chosen(algorithm, scheme_options)

@@ -1,13 +1,14 @@
 """What every coupling scheme is: ``Scheme``, whose methods are the delay-free default
 scheme's; a scheme overrides what it does differently.
 
-A scheme is asked, in this order: what ``--iterate-loops`` makes of it
-(``with_loops_iterated``), whether it takes the options given (``options``, checked by the
-registry), how to fill in the plan (``plan``: its stages, stepping order, step control),
-how many steps a plan of it has (``step_count``), and, at run time, either its own loop
-(``own_loop``) or what the master's fixed-step loop moves at each communication point
-(``point_stages``), in what order the FMUs step and what each sees just before
-(``stepping_order``), and whether the compiled kernel can run that (``kernel_refusal``).
+A scheme is asked, in this order: whether it takes the options given (``options``,
+checked by the registry), what ``--iterate-loops`` makes of it (``with_loops_iterated``),
+whether its steps are the points t0 + k h (``own_loop`` None), how to fill in the plan
+(``plan``: its stages, stepping order, step control), how many steps a plan of it has
+(``step_count``), and, at run time, either its own loop (``own_loop``) or what the master's
+fixed-step loop moves at each communication point (``point_stages``), in what order the
+FMUs step and what each sees just before (``stepping_order``), and whether the compiled
+kernel can run that (``kernel_refusal``).
 """
 
 from ...errors import OrchestrateError

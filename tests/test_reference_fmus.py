@@ -259,7 +259,7 @@ def test_the_chain_runs_in_every_scheme_with_the_compiled_loop_equal_to_the_pyth
     # Dahlquist and Stair feed no input, so Feedthrough 2.0 gets their values of the point in
     # every scheme. Feedthrough 3.0 gets Feedthrough 2.0's outputs of the point (default:
     # delay-free; gauss-seidel: it steps after Feedthrough 2.0, the row recorded before the
-    # sweep), or the outputs as they were before the point's inputs were set (jacobi: one
+    # FMUs step), or the outputs as they were before the point's inputs were set (jacobi: one
     # point late; the first row from the initial moves).
     def late(values):
         return np.concatenate([values[:1], values[:-1]]) if algorithm == "jacobi" else values

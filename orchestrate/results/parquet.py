@@ -10,12 +10,15 @@ footers, when they take more than ``COMPACT_SHARE`` of the file.
 
 Columns are REQUIRED DOUBLE, INT64, BOOLEAN or BYTE_ARRAY annotated UTF8 / STRING (a results
 column of type Real, Integer, Boolean or String), PLAIN-encoded, uncompressed, one data page
-per column chunk.
+per column chunk, whose header carries the CRC-32 of the page's bytes: a reader that checks
+it (pyarrow's ``page_checksum_verification``) refuses a page damaged on disk instead of
+reading its bytes as values.
 The metadata is encoded with the little of Thrift's compact protocol it needs
 (https://github.com/apache/parquet-format, parquet.thrift); pyarrow reads what this writes.
 """
 
 import os
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -116,11 +119,14 @@ class Compact:
         self._last.pop()
 
 
-def page_header(size, rows):
+def page_header(values, rows):
+    """The PageHeader of a data page holding ``values`` (its bytes) of ``rows`` rows."""
+    size, crc = len(values), zlib.crc32(values)
     header = Compact()
     header.i32(1, DATA_PAGE)
     header.i32(2, size)
     header.i32(3, size)
+    header.i32(4, crc - (1 << 32) if crc >= 1 << 31 else crc)  # Thrift's i32 is signed
     header.begin(5)          # DataPageHeader
     header.i32(1, rows)
     header.i32(2, PLAIN)
@@ -215,7 +221,7 @@ class StreamingParquetFile:
         data, chunks, offset = [], [], self._end
         for column, column_type in zip(block.T, self.types):
             values = plain_values(column, column_type, strings)
-            chunk = page_header(len(values), rows) + values
+            chunk = page_header(values, rows) + values
             data.append(chunk)
             chunks.append((offset, len(chunk)))
             offset += len(chunk)

@@ -126,8 +126,8 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
     def describe(columns):  # the sidecar of the run before its first row
         empty = Result.of_plan(plan, columns, np.empty((0, len(columns))))
         return run_record(Run(empty, "running", None, None, 0.0, plan.ssp, plan, {}, results_file), format)
-    writer = memory if output is None else \
-        TeeWriter(RunFolder(output, format, describe, replace=overwrite), memory)
+    folder = None if output is None else RunFolder(output, format, describe, replace=overwrite)
+    writer = memory if folder is None else TeeWriter(folder, memory)
     status, error, reached, statistics = "failed", None, None, {}
     region, signal_number, terminated = None, None, None
     started = clock.perf_counter()
@@ -163,7 +163,7 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
         if results_file is not None and writer.columns is not None:
             outcome.sidecar = sidecar_path(results_file)
             try:
-                write_sidecar(outcome.sidecar, run_record(outcome, format))
+                write_sidecar(outcome.sidecar, run_record(outcome, format, folder.results.record()))
             except OSError as failure:
                 if outcome.error is None:
                     outcome.status = "failed"
@@ -186,8 +186,10 @@ def quietly(cleanup):
         pass
 
 
-def run_record(outcome, format_name):
-    """The JSON sidecar of a run: what ran, how, how it ended, and what the columns are."""
+def run_record(outcome, format_name, results_file=None):
+    """The JSON sidecar of a run: what ran, how, how it ended, what the columns are and,
+    once it ended, ``results_file``: the results file's name, rows and (CSV) SHA-256, which
+    its readers check (none while it runs: a killed run's file is read as it is)."""
     plan = outcome.plan
     return {
         "system": plan.system.name,
@@ -203,6 +205,7 @@ def run_record(outcome, format_name):
         "output_interval": plan.step_size * plan.record_every,
         "format": format_name,
         "rows": len(outcome.result.data),
+        "results_file": results_file,
         "time_reached": outcome.time_reached,
         "wall_time_s": round(outcome.wall_time, 6),
         "status": outcome.status,

@@ -10,6 +10,7 @@ import platform
 import shutil
 import sys
 import time
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -41,18 +42,76 @@ def read_typed_results(path):
     columns that are not Real, {column: object array of str} of the String columns, which
     the array holds as NaN) of a results file: Parquet says the types; in a CSV file an
     Integer is written without a decimal point, a Boolean as true / false and a String in
-    quotes (CsvWriter, csv_header)."""
+    quotes (CsvWriter, csv_header). A file whose sidecar says its run ended must hold the
+    rows (and, CSV, the bytes) the sidecar records: one that does not was damaged since."""
     path = Path(path)
     if not path.is_file():
         raise OrchestrateError(f"{path}: no such results file")
+    written = written_record(path)
     if path.suffix == ".parquet":
-        return read_typed_parquet(path)
+        columns, data, types, texts = read_typed_parquet(path, written)
+    else:
+        columns, data, types, texts = read_typed_csv(path, written)
+    if written is not None and written.get("rows") != len(data):
+        raise OrchestrateError(f"{path} holds {len(data)} rows where {sidecar_path(path).name} records "
+                               f"{written.get('rows')}: it was cut short or damaged after its run wrote it")
+    return columns, data, types, texts
+
+
+def written_record(path):
+    """What the sidecar of results file ``path`` records of it once its run ended (name,
+    rows, a CSV file's blocks: CsvWriter.record, ParquetWriter.record), or None: no sidecar,
+    one of a killed run (status "running": its file is read as it is), of another file, or
+    a record of another shape."""
     try:
-        with open(path, encoding="utf-8", newline="") as file:
-            columns = read_header(file)
-            if not columns:
-                raise OrchestrateError(f"{path}: empty results file")
-            rows = file.read()
+        described = json.loads(sidecar_path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return None
+    record = described.get("results_file") if isinstance(described, dict) else None
+    if not isinstance(record, dict) or record.get("name") != path.name or type(record.get("rows")) is not int:
+        return None
+    try:
+        blocks = [tuple(int(n) for n in block.split(" ")) for block in record.get("blocks", [])]
+    except (TypeError, ValueError, AttributeError):
+        return None
+    if not all(len(block) == 3 for block in blocks):
+        return None
+    return {**record, "blocks": blocks}
+
+
+def check_csv_bytes(path, raw, written):
+    """Refuse CSV bytes ``raw`` of ``path`` that are not those its run wrote: of another
+    length than ``written``'s blocks (written_record) say, or a block whose CRC-32 differs,
+    named by its rows."""
+    blocks = written.get("blocks")
+    if not blocks:
+        return
+    sidecar, end = sidecar_path(path).name, blocks[-1][0]
+    if len(raw) != end:
+        whole = max((rows for block_end, rows, _ in blocks if block_end <= len(raw)), default=0)
+        where = f" (cut short after row {whole}?)" if len(raw) < end else ""
+        raise OrchestrateError(f"{path}: damaged: it holds {len(raw)} bytes where {sidecar} records {end}{where}")
+    data, start, before = memoryview(raw), 0, 0
+    for block_end, rows, crc in blocks:
+        if zlib.crc32(data[start:block_end]) != crc:
+            place = "the header" if rows == 0 else f"rows {before + 1} to {rows}"
+            raise OrchestrateError(f"{path}: damaged: {place} (bytes {start} to {block_end}) are not what "
+                                   f"its run wrote (their CRC-32 differs from the one {sidecar} records)")
+        start, before = block_end, rows
+
+
+def read_typed_csv(path, written=None):
+    """read_typed_results of a CSV file; its bytes checked against the blocks ``written``
+    (written_record) records."""
+    raw = path.read_bytes()
+    if written is not None:
+        check_csv_bytes(path, raw, written)
+    try:
+        file = io.StringIO(raw.decode("utf-8"), newline="")
+        columns = read_header(file)
+        if not columns:
+            raise OrchestrateError(f"{path}: empty results file")
+        rows = file.read()
         first = next(records(rows), [])
         if any(was_quoted for _, was_quoted in first):
             data, texts = read_text_rows(path, columns, rows, first)
@@ -100,10 +159,10 @@ def read_text_rows(path, columns, rows, first):
                   in zip(columns, texts, quoted_columns) if text_column}
 
 
-def read_typed_parquet(path):
-    """read_typed_results of a Parquet file."""
+def read_typed_parquet(path, written=None):
+    """read_typed_results of a Parquet file (``written``: see read_parquet)."""
     import pyarrow.types as pa_types
-    table = read_parquet(path)
+    table = read_parquet(path, written)
     columns = list(table.column_names)
     types, texts = {}, {}
     for field in table.schema:
@@ -137,24 +196,60 @@ def check_columns(path, columns, width):
         raise OrchestrateError(f"{path}: the header names {', '.join(map(repr, twice))} more than once")
 
 
-def read_parquet(path):
-    """The table of a Parquet file; one cut short (a killed run's, results/parquet.py) is
-    read up to its last whole footer, with a warning."""
+def read_parquet(path, written=None):
+    """The table of a Parquet file, every page's checksum checked (checked_table). One cut
+    short after a footer (a killed run's, results/parquet.py) is read up to its last whole
+    footer with a warning, unless its sidecar records it ``written`` whole (written_record):
+    then it was cut short since, and is refused."""
     import pyarrow as pa
     import pyarrow.parquet as pq
     try:
-        return pq.read_table(path)
+        pq.read_metadata(path)
     except (OSError, ValueError) as error:  # pyarrow's ArrowInvalid is a ValueError
         failure = one_line(error)
+    else:
+        return checked_table(path, path)
+    if written is not None:
+        raise OrchestrateError(f"{path} is cut short: no footer at its end, though "
+                               f"{sidecar_path(path).name} records its run wrote {written.get('rows')} rows")
     for candidate in truncations(Path(path).read_bytes()):
         try:
-            table = pq.read_table(pa.BufferReader(candidate))
+            pq.read_metadata(pa.BufferReader(candidate))
         except (OSError, ValueError):
             continue
+        table = checked_table(candidate, path)
         warn(f"{path} was cut short (a killed run?): read its first {table.num_rows} rows, "
              f"up to its last whole row group")
         return table
     raise OrchestrateError(f"{path}: not a readable Parquet file: {failure}")
+
+
+def checked_table(source, path):
+    """The table of the Parquet file ``source`` (its path, or its bytes), each page's
+    checksum checked where it has one: a file that does not read back is refused with one
+    line naming ``path`` and, when its footer reads, the column and the row group that do not."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    def opened():
+        return pa.BufferReader(source) if isinstance(source, bytes) else source
+    try:
+        return pq.read_table(opened(), page_checksum_verification=True)
+    except (OSError, ValueError) as error:  # pyarrow's ArrowInvalid is a ValueError
+        failure = one_line(error)
+    try:
+        file = pq.ParquetFile(opened(), page_checksum_verification=True)
+    except (OSError, ValueError):
+        raise OrchestrateError(f"{path}: not a readable Parquet file: {failure}") from None
+    groups = file.metadata.num_row_groups
+    for group in range(groups):
+        for name in file.schema_arrow.names:
+            try:
+                file.read_row_group(group, columns=[name])
+            except (OSError, ValueError) as error:
+                raise OrchestrateError(f"{path}: damaged: column '{name}' of row group {group + 1} (of "
+                                       f"{groups}) does not read back: {one_line(error)}") from None
+    raise OrchestrateError(f"{path}: damaged: {failure}")
 
 
 def load_result(path):

@@ -243,6 +243,11 @@ class StreamingParquetFile:
         self._last_footer = len(tail)
         self._end = offset + len(tail)
 
+    @property
+    def rows(self):
+        """The rows of the groups written (the file's last footer describes them)."""
+        return self._rows
+
     def close(self):
         """Finish the file: a file with no group gets its empty footer; superseded footers
         taking more than COMPACT_SHARE of it are dropped (the groups copied together)."""

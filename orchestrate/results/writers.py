@@ -14,6 +14,7 @@ stores int64, bool and UTF-8 columns.
 """
 
 import ctypes
+import zlib
 from abc import ABC, abstractmethod
 from pathlib import Path
 
@@ -185,17 +186,33 @@ class MemoryWriter(RowWriter):
 class CsvWriter(RowWriter):
     """A CSV file: a header line (names quoted where they need it, csv_header), then one
     line per row. A Real value is written as ``repr`` writes it, by compiled code
-    (csv_format): it reads back as exactly the double the FMU returned."""
+    (csv_format): it reads back as exactly the double the FMU returned. Each write's end,
+    rows so far and CRC-32 go into ``record`` for the sidecar, so a reader can tell a
+    damaged file and where it is damaged."""
 
     def __init__(self, path):
         self.path = Path(path)
         self._file = None
+        self._blocks = None
 
     def open(self):
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "wb")
-        self._file.write(header_line(self.columns).encode("utf-8"))
-        self._file.flush()
+        self._blocks, self._end = [], 0
+        self._write(header_line(self.columns).encode("utf-8"), 0)
+
+    def _write(self, data, rows):
+        """Write and flush ``data``, which ends the file's first ``rows`` rows; after a failed
+        write the file's bytes are unknown, so it gets no record."""
+        try:
+            self._file.write(data)
+            self._file.flush()
+        except OSError:
+            self._blocks = None
+            raise
+        if self._blocks is not None:
+            self._end += len(data)
+            self._blocks.append(f"{self._end} {rows} {zlib.crc32(data)}")
 
     def open_formats(self):
         """One formatting function per column, by its type."""
@@ -207,28 +224,36 @@ class CsvWriter(RowWriter):
 
     def write_block(self, block):
         if all(column_type == "Real" for column_type in self.types):
-            self._file.write(format_rows(block))
+            self._write(format_rows(block), self.rows_written + len(block))
         else:
             formats = self.open_formats()
             lines = (",".join(f(value) for f, value in zip(formats, row)) for row in block.tolist())
-            self._file.write("".join(line + "\n" for line in lines).encode("utf-8"))
-        self._file.flush()
+            self._write("".join(line + "\n" for line in lines).encode("utf-8"), self.rows_written + len(block))
 
     def finish(self):
         if self._file is not None:
             self._file.close()
             self._file = None
 
+    def record(self):
+        """What the sidecar says of the finished file: its name, rows and, per write, "the
+        byte it ends at, the rows up to there, the CRC-32 of its bytes" (one line each in
+        the sidecar; None when a write failed: what is on disk is then not known)."""
+        if self._blocks is None:
+            return None
+        return {"name": self.path.name, "rows": self.rows_written, "blocks": self._blocks}
+
 
 class ParquetWriter(RowWriter):
     """A Parquet file streamed in row groups of parquet.GROUP_ROWS rows, each followed by a
-    footer (results/parquet.py): a run killed mid-way leaves every finished group readable.
-    Written without pyarrow; reading it back needs pyarrow."""
+    footer (results/parquet.py): a run killed mid-way leaves every finished group readable;
+    each page carries its CRC-32. Written without pyarrow; reading it back needs pyarrow."""
 
     def __init__(self, path):
         self.path = Path(path)
         self._file = None
         self._pending = []
+        self._rows_on_disk = 0
 
     def open(self):
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -251,10 +276,15 @@ class ParquetWriter(RowWriter):
             self._write_pending()
         except BaseException:
             self._file.abandon()  # what is on disk stays readable; the first error is raised
-            self._file = None
+            self._rows_on_disk, self._file = self._file.rows, None
             raise
         self._file.close()
-        self._file = None
+        self._rows_on_disk, self._file = self._file.rows, None
+
+    def record(self):
+        """What the sidecar says of the finished file: its name and rows (the pages carry
+        their own checksums)."""
+        return {"name": self.path.name, "rows": self._rows_on_disk}
 
 
 FILE_WRITERS = {"csv": CsvWriter, "parquet": ParquetWriter}

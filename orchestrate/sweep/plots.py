@@ -7,6 +7,7 @@ import numpy as np
 
 from ..errors import warn
 from ..plots import Y_LABEL_ROOM, axis_label, fixed_layout, pyplot, save
+from ..results.files import checked_table
 from .status import OUTCOME_COLUMNS, status_counts
 from .units import column_units
 
@@ -16,8 +17,7 @@ def summary_plots(results, study, output, title):
     parameters, heatmap_<metric>.png on the grid (blank, with the status, where a run did
     not finish). Axes and colour bars carry the table's units (see units); a metric no
     finished run has a value of gets no panel and no map (said in the figure, or on stderr)."""
-    import pyarrow.parquet as pq
-    data = pq.read_table(results)  # its schema keeps the fields' units
+    data = checked_table(results, results)  # its schema keeps the fields' units
     schema, table = data.schema, data.to_pylist()
     units = column_units(schema)
     metrics = [name for name in schema.names

@@ -46,6 +46,7 @@ from ..master.plan import make_plan, split_name
 from ..paths import path_component
 from ..plots import import_in_background
 from ..results import tool_versions
+from ..results.files import checked_table
 from ..scratch import make_scratch, remove_scratch
 from ..ssp.reader import inspected, open_system, read_ssd
 from ..ssp.schema import SSD_NAME
@@ -429,11 +430,16 @@ def progress_bar(total, show):
 def write_part(output, schema, row):
     """One finished run's row as its own Parquet file, in place at once (written aside,
     then renamed): a part is either whole or absent."""
+    write_in_place([row], schema, output / PARTS / f"run-{row['run_index']:06d}-{row['run_id']}.parquet")
+
+
+def write_in_place(rows, schema, target):
+    """``rows`` (dicts) as the Parquet file ``target``, written aside and then renamed, so
+    that it is whole or absent; its pages carry checksums, which checked_table checks."""
     import pyarrow as pa
     import pyarrow.parquet as pq
-    target = output / PARTS / f"run-{row['run_index']:06d}-{row['run_id']}.parquet"
     scratch = target.with_name(target.name + ".tmp")
-    pq.write_table(pa.Table.from_pylist([row], schema=schema), scratch)
+    pq.write_table(pa.Table.from_pylist(rows, schema=schema), scratch, write_page_checksum=True)
     os.replace(scratch, target)
 
 
@@ -454,26 +460,20 @@ def read_rows(output):
 def readable_rows(path):
     """The table of a runs file or part, or None (moved aside to <name>.unreadable) if it
     cannot be read."""
-    import pyarrow.parquet as pq
     try:
-        return pq.read_table(path)
-    except (OSError, ValueError) as error:  # pyarrow's ArrowInvalid is a ValueError
+        return checked_table(path, path)
+    except OrchestrateError as error:
         aside = path.with_name(path.name + ".unreadable")
         os.replace(path, aside)
-        warn(f"{path} is not readable ({one_line(error)}): moved to {aside.name}; "
-             "its runs will be run again")
+        warn(f"{one_line(error)}: moved to {aside.name}; its runs will be run again")
         return None
 
 
 def merge_parts(output, schema):
     """runs.parquet from the earlier rows and the parts, then the parts removed."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
     parts = sorted((output / PARTS).glob("*.parquet"))
     target = output / RUNS_FILE
-    scratch = target.with_name(target.name + ".tmp")
-    pq.write_table(pa.Table.from_pylist(read_rows(output), schema=schema), scratch)
-    os.replace(scratch, target)
+    write_in_place(read_rows(output), schema, target)
     for part in parts:
         part.unlink()
     return target
@@ -481,5 +481,4 @@ def merge_parts(output, schema):
 
 def read_rows_of(results):
     """The rows of a runs.parquet, as dicts."""
-    import pyarrow.parquet as pq
-    return pq.read_table(results).to_pylist()
+    return checked_table(results, results).to_pylist()

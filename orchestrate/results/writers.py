@@ -253,11 +253,11 @@ class ParquetWriter(RowWriter):
         self.path = Path(path)
         self._file = None
         self._pending = []
-        self._rows_on_disk = 0
+        self._stream = None      # the file, kept for its row count once closed
 
     def open(self):
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = StreamingParquetFile(self.path, self.columns, self.types)
+        self._file = self._stream = StreamingParquetFile(self.path, self.columns, self.types)
 
     def write_block(self, block):
         self._pending.append(block.copy())
@@ -276,15 +276,15 @@ class ParquetWriter(RowWriter):
             self._write_pending()
         except BaseException:
             self._file.abandon()  # what is on disk stays readable; the first error is raised
-            self._rows_on_disk, self._file = self._file.rows, None
+            self._file = None
             raise
         self._file.close()
-        self._rows_on_disk, self._file = self._file.rows, None
+        self._file = None
 
     def record(self):
-        """What the sidecar says of the finished file: its name and rows (the pages carry
-        their own checksums)."""
-        return {"name": self.path.name, "rows": self._rows_on_disk}
+        """What the sidecar says of the finished file: its name and the rows its last footer
+        describes, after a failed write too (the pages carry their own checksums)."""
+        return {"name": self.path.name, "rows": self._stream.rows if self._stream is not None else 0}
 
 
 FILE_WRITERS = {"csv": CsvWriter, "parquet": ParquetWriter}

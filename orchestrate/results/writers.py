@@ -120,6 +120,11 @@ class RowWriter(ABC):
     def finish(self):
         """Called by ``close`` after the last block."""
 
+    def record(self):
+        """After ``close``: what the sidecar records of the file written (``results_file``),
+        for its readers to check it against; None: nothing to check."""
+        return None
+
 
 class DiscardingWriter(RowWriter):
     """Keeps nothing: the loop without result I/O (benchmarks)."""

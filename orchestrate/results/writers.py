@@ -152,11 +152,6 @@ class MemoryWriter(RowWriter):
         self._indices = [self.columns.index(name) for name in wanted]
         self.kept_columns = wanted
 
-    @property
-    def kept_types(self):
-        """{column: type} of the columns kept."""
-        return {name: self.types[self.columns.index(name)] for name in self.names or ()}
-
     def write_block(self, block):
         self._blocks.append(block[:, self._indices].copy())
 

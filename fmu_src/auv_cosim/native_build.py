@@ -59,7 +59,6 @@ COMPILER_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-O2",
                   # the same rounding as Python: no fused multiply-add, no fast-math
                   "-ffp-contract=off", "-fvisibility=hidden")
 LIBRARIES = ("m",)
-GENERATED = ("parameters.h", "model_variables.h", "model_variables.c")
 #: The FMI side every model shares, besides the FMI version's wrapper.
 FMI_LAYER_SOURCES = ("fmi_common.c", "fmu_state.c")
 FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),

@@ -85,7 +85,6 @@ class FmuDriver:
             except Exception:
                 scratch.remove_scratch(self._extracted)
                 raise
-        self.unzip_dir = Path(unzip_dir)
         self.slave = (FMU3Slave if self.fmi3 else FMU2Slave)(
             guid=token or (self.description.instantiationToken if self.fmi3 else self.description.guid),
             unzipDirectory=str(unzip_dir), instanceName=name,

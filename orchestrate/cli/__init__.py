@@ -17,7 +17,7 @@ from .. import interrupts, paths
 from ..errors import OrchestrateError, missing_package, one_line
 from ..version import __version__
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_FAILED = 0, 1  # a malformed command line: argparse exits with 2
 TRACEBACK_VARIABLE = "ORCHESTRATE_TRACEBACK"
 #: The subcommands (each the module of that name, with ``add_arguments(parser)``), in the
 #: order ``--help`` lists them, with what each does.

@@ -111,11 +111,37 @@ def test_a_damaged_parquet_page_is_refused_naming_its_column_and_row_group(writt
     assert "CRC checksum" in line
 
 
+FOOTER_REFUSAL = ("orchestrate: error: {path}: damaged: its footer (its last {length} bytes: the columns and "
+                  "where their pages are) is not what its run wrote (cut short, or its CRC-32 differs from "
+                  "the one results.json records)")
+
+
+def footer_length(data):
+    """The bytes of a Parquet file's footer: its metadata, their length, "PAR1"."""
+    return int.from_bytes(data[-8:-4], "little") + 8
+
+
 def test_a_finished_runs_parquet_file_cut_short_is_refused_not_read_in_part(written, tmp_path, capsys):
     pytest.importorskip("pyarrow")
     path, _ = damaged_copy(written["parquet"], tmp_path, "cut")
-    assert refused_by_plot(capsys, path) == (f"orchestrate: error: {path} is cut short: no footer at its end, "
-                                             f"though results.json records its run wrote {ROWS} rows")
+    length = footer_length(written["parquet"].read_bytes())
+    assert refused_by_plot(capsys, path) == FOOTER_REFUSAL.format(path=path, length=length)
+
+
+def test_a_column_renamed_in_a_parquet_footer_is_refused(written, tmp_path, capsys):
+    """A byte flipped in a column's name leaves a footer any reader takes: only the CRC-32
+    the sidecar records of the footer tells."""
+    pytest.importorskip("pyarrow")
+    folder = tmp_path / "renamed"
+    shutil.copytree(written["parquet"].parent, folder)
+    path = folder / "results.parquet"
+    data = bytearray(path.read_bytes())
+    length = footer_length(data)
+    name = data.rindex(b"gain.y")
+    assert name > len(data) - length  # in the footer
+    data[name + 5] ^= ord("y") ^ ord("z")  # gain.y becomes gain.z
+    path.write_bytes(bytes(data))
+    assert refused_by_plot(capsys, path) == FOOTER_REFUSAL.format(path=path, length=length)
 
 
 @pytest.mark.parametrize("how", ["zeroed", "flipped"])

@@ -62,7 +62,7 @@ def written_record(path):
     """What the sidecar of results file ``path`` records of it once its run ended (name,
     rows, a CSV file's blocks: CsvWriter.record, ParquetWriter.record), or None: no sidecar,
     one of a killed run (status "running": its file is read as it is), of another file, or
-    a record of another shape."""
+    a record of another shape. Its "n n ..." texts come as tuples of integers."""
     try:
         described = json.loads(sidecar_path(path).read_text(encoding="utf-8"))
     except (OSError, ValueError, RecursionError):
@@ -71,19 +71,26 @@ def written_record(path):
     if not isinstance(record, dict) or record.get("name") != path.name or type(record.get("rows")) is not int:
         return None
     try:
-        blocks = [tuple(int(n) for n in block.split(" ")) for block in record.get("blocks", [])]
+        blocks = [numbers(block, 3) for block in record.get("blocks", [])]
+        footer = numbers(record["footer"], 2) if "footer" in record else None
     except (TypeError, ValueError, AttributeError):
         return None
-    if not all(len(block) == 3 for block in blocks):
-        return None
-    return {**record, "blocks": blocks}
+    return {**record, "blocks": blocks, "footer": footer}
+
+
+def numbers(text, count):
+    """The ``count`` integers of a sidecar's "n n ..." text (ValueError if it holds others)."""
+    values = tuple(int(n) for n in text.split(" "))
+    if len(values) != count:
+        raise ValueError(text)
+    return values
 
 
 def check_csv_bytes(path, raw, written):
     """Refuse CSV bytes ``raw`` of ``path`` that are not those its run wrote: of another
     length than ``written``'s blocks (written_record) say, or a block whose CRC-32 differs,
     named by its rows."""
-    blocks = written.get("blocks")
+    blocks = written["blocks"]
     if not blocks:
         return
     sidecar, end = sidecar_path(path).name, blocks[-1][0]
@@ -203,6 +210,8 @@ def read_parquet(path, written=None):
     then it was cut short since, and is refused."""
     import pyarrow as pa
     import pyarrow.parquet as pq
+    if written is not None and written["footer"] is not None:
+        check_parquet_footer(path, *written["footer"])
     try:
         pq.read_metadata(path)
     except (OSError, ValueError) as error:  # pyarrow's ArrowInvalid is a ValueError
@@ -210,8 +219,8 @@ def read_parquet(path, written=None):
     else:
         return checked_table(path, path)
     if written is not None:
-        raise OrchestrateError(f"{path} is cut short: no footer at its end, though "
-                               f"{sidecar_path(path).name} records its run wrote {written.get('rows')} rows")
+        raise OrchestrateError(f"{path}: damaged: its footer does not read ({failure}), though "
+                               f"{sidecar_path(path).name} records its run wrote {written['rows']} rows")
     for candidate in truncations(Path(path).read_bytes()):
         try:
             pq.read_metadata(pa.BufferReader(candidate))
@@ -222,6 +231,19 @@ def read_parquet(path, written=None):
              f"up to its last whole row group")
         return table
     raise OrchestrateError(f"{path}: not a readable Parquet file: {failure}")
+
+
+def check_parquet_footer(path, length, crc):
+    """Refuse a Parquet file whose last ``length`` bytes, its footer, have another CRC-32
+    than its sidecar records (the format checksums its pages, not its footer)."""
+    with open(path, "rb") as file:
+        size = file.seek(0, os.SEEK_END)
+        file.seek(max(0, size - length))
+        tail = file.read()
+    if len(tail) != length or zlib.crc32(tail) != crc:
+        raise OrchestrateError(f"{path}: damaged: its footer (its last {length} bytes: the columns and where "
+                               f"their pages are) is not what its run wrote (cut short, or its CRC-32 differs "
+                               f"from the one {sidecar_path(path).name} records)")
 
 
 def checked_table(source, path):

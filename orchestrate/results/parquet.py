@@ -210,6 +210,7 @@ class StreamingParquetFile:
         self._end = len(MAGIC) + len(empty)  # where the next group goes
         self._groups, self._chunks, self._rows = [], [], 0
         self._superseded, self._last_footer = 0, len(empty)  # bytes of footers a later one replaced
+        self.last_footer = empty  # the bytes the file ends in
 
     def write_group(self, block, strings=None):
         """One row group of ``block`` (rows x columns; a String cell: the index of its text in
@@ -242,6 +243,7 @@ class StreamingParquetFile:
         self._superseded += self._last_footer
         self._last_footer = len(tail)
         self._end = offset + len(tail)
+        self.last_footer = tail
 
     @property
     def rows(self):
@@ -277,11 +279,12 @@ class StreamingParquetFile:
         fails (a full disk), the file as it is stays, readable."""
         scratch = self.path.with_name(self.path.name + ".compact")
         try:
-            self._copy_groups(scratch)
+            tail = self._copy_groups(scratch)
         except OSError:
             scratch.unlink(missing_ok=True)
             return
         os.replace(scratch, self.path)
+        self.last_footer = tail
 
     def _copy_groups(self, scratch):
         groups, position = [], len(MAGIC)
@@ -295,7 +298,9 @@ class StreamingParquetFile:
                     moved.append((position, size))
                     position += size
                 groups.append(row_group_metadata(self.columns, self.types, moved, rows))
-            target.write(footer(self.columns, self.types, groups, self._rows))
+            tail = footer(self.columns, self.types, groups, self._rows)
+            target.write(tail)
+        return tail
 
 
 def truncations(data):

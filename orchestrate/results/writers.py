@@ -282,9 +282,14 @@ class ParquetWriter(RowWriter):
         self._file = None
 
     def record(self):
-        """What the sidecar says of the finished file: its name and the rows its last footer
-        describes, after a failed write too (the pages carry their own checksums)."""
-        return {"name": self.path.name, "rows": self._stream.rows if self._stream is not None else 0}
+        """What the sidecar says of the finished file, after a failed write too: its name,
+        the rows its last footer describes and "that footer's length and CRC-32" (the
+        format checksums pages, not the footer: the column names, types and where each page
+        is)."""
+        if self._stream is None:
+            return None
+        tail = self._stream.last_footer
+        return {"name": self.path.name, "rows": self._stream.rows, "footer": f"{len(tail)} {zlib.crc32(tail)}"}
 
 
 FILE_WRITERS = {"csv": CsvWriter, "parquet": ParquetWriter}

@@ -161,20 +161,23 @@ def test_a_finished_runs_csv_file_cut_short_is_refused_naming_the_rows_kept(writ
                                              f"results.json records {size} (cut short after row {first - 1}?)")
 
 
-def test_a_killed_runs_csv_file_has_no_record_to_check_and_reads_as_it_is(written, tmp_path):
-    """A sidecar that says "running" (a run killed outright) records no blocks: the rows
-    on disk are read, as the killed-run guarantee says."""
+def test_a_killed_runs_csv_file_cut_mid_line_reads_up_to_its_last_whole_line_with_a_warning(
+        written, tmp_path, capsys):
+    """A sidecar that says "running" (a run killed outright, here inside the write of a
+    block) records no blocks: the whole rows on disk are read, as the killed-run guarantee says."""
     import json
     path, offset = damaged_copy(written["csv"], tmp_path, "cut")
     sidecar = path.with_suffix(".json")
     described = json.loads(sidecar.read_text())
-    described.update(status="running", results_file=None)
+    described.update(status="running", results_file=None)  # the sidecar of a run that runs
     sidecar.write_text(json.dumps(described))
-    data = path.read_bytes()
-    path.write_bytes(data[:data.rfind(b"\n") + 1])  # what a killed writer leaves: whole lines
+    assert not path.read_bytes().endswith(b"\n")  # cut inside a line
     result = load_result(path)
-    kept = data[:offset].count(b"\n") - 1
+    kept = written["csv"].read_bytes()[:offset].count(b"\n") - 1  # whole lines but the header
     assert len(result.data) == kept and np.array_equal(result.data[:, 0], STEP * np.arange(kept))
+    assert np.array_equal(result.data[:, result.columns.index("gain.y")], 2 * result.data[:, 0])
+    assert capsys.readouterr().err.strip() == (f"orchestrate: warning: {path} was cut short (a killed run?): read "
+                                               "its rows up to its last whole line")
 
 
 def test_a_damaged_sweep_runs_file_is_refused_naming_its_column_and_row_group(tmp_path, gain_study):

@@ -47,27 +47,34 @@ def read_typed_results(path):
     path = Path(path)
     if not path.is_file():
         raise OrchestrateError(f"{path}: no such results file")
-    written = written_record(path)
+    described = described_by_sidecar(path)
+    written = written_record(path, described)
     if path.suffix == ".parquet":
         columns, data, types, texts = read_typed_parquet(path, written)
     else:
-        columns, data, types, texts = read_typed_csv(path, written)
+        columns, data, types, texts = read_typed_csv(path, written, killed=described.get("status") == "running")
     if written is not None and written.get("rows") != len(data):
         raise OrchestrateError(f"{path} holds {len(data)} rows where {sidecar_path(path).name} records "
                                f"{written.get('rows')}: it was cut short or damaged after its run wrote it")
     return columns, data, types, texts
 
 
-def written_record(path):
-    """What the sidecar of results file ``path`` records of it once its run ended (name,
-    rows, a CSV file's blocks: CsvWriter.record, ParquetWriter.record), or None: no sidecar,
-    one of a killed run (status "running": its file is read as it is), of another file, or
-    a record of another shape. Its "n n ..." texts come as tuples of integers."""
+def described_by_sidecar(path):
+    """The sidecar of results file ``path``, a dict ({} if it has none, or one of another shape)."""
     try:
         described = json.loads(sidecar_path(path).read_text(encoding="utf-8"))
     except (OSError, ValueError, RecursionError):
-        return None
-    record = described.get("results_file") if isinstance(described, dict) else None
+        return {}
+    return described if isinstance(described, dict) else {}
+
+
+def written_record(path, described):
+    """What sidecar ``described`` records of results file ``path`` once its run ended
+    (name, rows, a Parquet file's footer, a CSV file's blocks: CsvWriter.record,
+    ParquetWriter.record), or None: no sidecar, one of a killed run (status "running": its
+    file is read as it is), of another file, or a record of another shape. Its "n n ..."
+    texts come as tuples of integers."""
+    record = described.get("results_file")
     if not isinstance(record, dict) or record.get("name") != path.name or type(record.get("rows")) is not int:
         return None
     try:
@@ -107,12 +114,17 @@ def check_csv_bytes(path, raw, written):
         start, before = block_end, rows
 
 
-def read_typed_csv(path, written=None):
+def read_typed_csv(path, written=None, killed=False):
     """read_typed_results of a CSV file; its bytes checked against the blocks ``written``
-    (written_record) records."""
+    (written_record) records. The file of a run ``killed`` outright (its sidecar says
+    "running") may end inside the write of a block: it is read up to its last whole line,
+    with a warning."""
     raw = path.read_bytes()
     if written is not None:
         check_csv_bytes(path, raw, written)
+    elif killed and raw and not raw.endswith(b"\n"):
+        raw = raw[:raw.rfind(b"\n") + 1]
+        warn(f"{path} was cut short (a killed run?): read its rows up to its last whole line")
     try:
         file = io.StringIO(raw.decode("utf-8"), newline="")
         columns = read_header(file)

@@ -1,8 +1,9 @@
 """The results' Parquet writer (orchestrate/results/parquet.py) beside pyarrow's
 ``pyarrow.parquet.ParquetWriter``: the time to write a run's rows, the file's size, and
-what a reader gets back from a writer killed with SIGKILL after some row groups.
+what a reader gets back from a writer killed with SIGKILL after some row groups; and what
+the CRC-32 that both results formats carry costs per value.
 
-    python benchmarks/parquet_writers.py [--rows 200000] [--columns 33] [--repeat 3]
+    python benchmarks/results_writers.py [--rows 200000] [--columns 33] [--repeat 3]
 
 Both write the same rows in row groups of parquet.GROUP_ROWS rows. pyarrow is timed as it
 would be used for results (uncompressed, PLAIN, no dictionary, page checksums) and with its
@@ -18,6 +19,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -82,6 +84,38 @@ def timed(writer, block, repeat):
         return statistics.median(times), path.stat().st_size, exact
 
 
+def crc_cost(block, repeat):
+    """(ns per value of the CSV writer, of its CRC-32 alone; of the Parquet writer, of its
+    CRC-32 alone): the writers on ``block`` to a file, the CRC-32 over the bytes each writes."""
+    import ctypes
+    from orchestrate.results.csv_format import format_rows
+    from orchestrate.results.parquet import plain_values
+    from orchestrate.results.writers import BLOCK_ROWS, CsvWriter
+    values = block.size
+    csv_lines = [format_rows(block[start:start + BLOCK_ROWS]) for start in range(0, len(block), BLOCK_ROWS)]
+    pages = [plain_values(column, "Real") for column in block.T]
+    figures = {"csv": [], "csv crc": [], "parquet": [], "parquet crc": []}
+    with tempfile.TemporaryDirectory() as scratch:
+        for _ in range(repeat):
+            writer, started = CsvWriter(Path(scratch) / "results.csv"), time.perf_counter()
+            writer.start(names(block.shape[1])[1:], [(ctypes.c_double * (block.shape[1] - 1))()])
+            writer.append_rows(block)
+            writer.close()
+            figures["csv"].append(time.perf_counter() - started)
+            started = time.perf_counter()
+            for lines in csv_lines:
+                zlib.crc32(lines)
+            figures["csv crc"].append(time.perf_counter() - started)
+            started = time.perf_counter()
+            write_ours(Path(scratch) / "results.parquet", block)
+            figures["parquet"].append(time.perf_counter() - started)
+            started = time.perf_counter()
+            for page in pages:
+                zlib.crc32(page)
+            figures["parquet crc"].append(time.perf_counter() - started)
+    return {name: 1e9 * statistics.median(times) / values for name, times in figures.items()}
+
+
 def child(writer, path, rows, columns):
     """Write groups until killed, a line on stdout after each."""
     block = rows_like_a_run(rows, columns)
@@ -132,6 +166,10 @@ def main():
     for writer in WRITERS:
         seconds, size, exact = timed(writer, block, arguments.repeat)
         print(f"| {writer} | {1e9 * seconds / values:.1f} | {size / 1e6:.1f} | {exact} |")
+    cost = crc_cost(block, arguments.repeat)
+    print(f"\nCRC-32 per value: CSV writer {cost['csv']:.1f} ns, of which the CRC {cost['csv crc']:.1f} ns "
+          f"({100 * cost['csv crc'] / cost['csv']:.0f} %); Parquet writer {cost['parquet']:.1f} ns, of which "
+          f"the CRC {cost['parquet crc']:.1f} ns ({100 * cost['parquet crc'] / cost['parquet']:.0f} %)")
     print(f"\nSIGKILL once 3 groups are written:\n| writer | rows written | file bytes | pyarrow reads "
           f"| orchestrate reads |\n|---|---:|---:|---|---|")
     for writer in WRITERS:

@@ -195,3 +195,20 @@ def test_a_damaged_sweep_runs_file_is_refused_naming_its_column_and_row_group(tm
         read_rows_of(runs)
     assert str(refusal.value).startswith(f"{runs}: damaged: column 'time_reached' of row group 1 (of 1) "
                                          "does not read back: ")
+
+
+@pytest.mark.parametrize("format_name", ["csv", "parquet"])
+def test_a_file_holding_other_rows_than_its_sidecar_records_is_refused(written, tmp_path, capsys, format_name):
+    """The last check, behind the CRCs: the rows read against the rows recorded (here the
+    record says one row more than the run wrote)."""
+    import json
+    if format_name == "parquet":
+        pytest.importorskip("pyarrow")
+    folder = tmp_path / "recount"
+    shutil.copytree(written[format_name].parent, folder)
+    path, sidecar = folder / written[format_name].name, folder / "results.json"
+    described = json.loads(sidecar.read_text())
+    described["results_file"]["rows"] += 1
+    sidecar.write_text(json.dumps(described))
+    assert refused_by_plot(capsys, path) == (f"orchestrate: error: {path}: damaged: it holds {ROWS} rows where "
+                                             f"results.json records {ROWS + 1}")

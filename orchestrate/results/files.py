@@ -43,7 +43,8 @@ def read_typed_results(path):
     the array holds as NaN) of a results file: Parquet says the types; in a CSV file an
     Integer is written without a decimal point, a Boolean as true / false and a String in
     quotes (CsvWriter, csv_header). A file whose sidecar says its run ended must hold the
-    rows (and, CSV, the bytes) the sidecar records: one that does not was damaged since."""
+    rows and bytes (a CSV file's blocks, a Parquet file's footer) the sidecar records: one
+    that does not was damaged since."""
     path = Path(path)
     if not path.is_file():
         raise OrchestrateError(f"{path}: no such results file")
@@ -53,9 +54,9 @@ def read_typed_results(path):
         columns, data, types, texts = read_typed_parquet(path, written)
     else:
         columns, data, types, texts = read_typed_csv(path, written, killed=described.get("status") == "running")
-    if written is not None and written.get("rows") != len(data):
-        raise OrchestrateError(f"{path} holds {len(data)} rows where {sidecar_path(path).name} records "
-                               f"{written.get('rows')}: it was cut short or damaged after its run wrote it")
+    if written is not None and written["rows"] != len(data):
+        raise OrchestrateError(f"{path}: damaged: it holds {len(data)} rows where {sidecar_path(path).name} "
+                               f"records {written['rows']}")
     return columns, data, types, texts
 
 

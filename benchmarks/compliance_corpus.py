@@ -1,10 +1,11 @@
 """Run ``orchestrate check`` on a corpus of FMUs (default: the Reference FMUs,
 orchestrate.paths.reference_fmus_dir: ../shared/reference-fmus beside the repository or
-$ORCHESTRATE_REFERENCE_FMUS) and write into docs/compliance.md the clause of every
-check (from orchestrate/check/clauses.py) and the corpus' verdicts, with when, where and
-at what load they were measured.
+$ORCHESTRATE_REFERENCE_FMUS) and write into docs/compliance.md the level rules and clauses
+of every check (from their declarations, orchestrate/check/registry.py) and the corpus'
+verdicts, with when, where and at what load they were measured.
 
     python benchmarks/compliance_corpus.py [CORPUS] [--output docs/compliance.md] [--json FILE]
+    python benchmarks/compliance_corpus.py --tables-only    # the declarations' tables alone
 
 The tables go between the ``<!-- generated: NAME -->`` and ``<!-- end: NAME -->`` markers of
 the output file; everything else in it is left as it is.
@@ -15,7 +16,6 @@ import datetime
 import json
 import os
 import platform
-import re
 import sys
 from pathlib import Path
 
@@ -24,15 +24,9 @@ sys.path.insert(0, str(REPOSITORY))
 
 from orchestrate import paths  # noqa: E402
 from orchestrate.check import check_fmu  # noqa: E402
-from orchestrate.check.clauses import CLAUSES  # noqa: E402
+from orchestrate.check.tables import SECTION, checks_tables, replace_section  # noqa: E402
 
 DEFAULT_CORPUS = paths.reference_fmus_dir()
-
-
-def clauses_table():
-    lines = ["| check | FMI 2.0 | FMI 3.0 |", "|---|---|---|"]
-    lines += [f"| {name} | {fmi2} | {fmi3} |" for name, (fmi2, fmi3) in CLAUSES.items()]
-    return "\n".join(lines)
 
 
 def corpus_table(reports, corpus, started, seconds):
@@ -58,19 +52,18 @@ def corpus_table(reports, corpus, started, seconds):
     return "\n".join(lines)
 
 
-def replace_section(text, name, content):
-    pattern = re.compile(rf"(<!-- generated: {name} -->\n).*?(<!-- end: {name} -->)", re.S)
-    if not pattern.search(text):
-        raise SystemExit(f"no '<!-- generated: {name} -->' ... '<!-- end: {name} -->' markers in the output file")
-    return pattern.sub(lambda match: match.group(1) + content + "\n" + match.group(2), text)
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("corpus", nargs="?", type=Path, default=DEFAULT_CORPUS)
     parser.add_argument("--output", type=Path, default=REPOSITORY / "docs" / "compliance.md")
     parser.add_argument("--json", type=Path, help="also write the reports as JSON")
+    parser.add_argument("--tables-only", action="store_true",
+                        help="rewrite only the tables of the checks' declarations; check no FMU")
     arguments = parser.parse_args()
+    text = replace_section(arguments.output.read_text(encoding="utf-8"), SECTION, checks_tables())
+    if arguments.tables_only:
+        arguments.output.write_text(text, encoding="utf-8")
+        return
     fmus = sorted(arguments.corpus.rglob("*.fmu"))
     if not fmus:
         raise SystemExit(f"no .fmu files under {arguments.corpus}")
@@ -80,8 +73,6 @@ def main():
         print(f"checking {fmu.relative_to(arguments.corpus)}", file=sys.stderr)
         reports.append(check_fmu(fmu))
     seconds = (datetime.datetime.now(datetime.timezone.utc) - started).total_seconds()
-    text = arguments.output.read_text(encoding="utf-8")
-    text = replace_section(text, "clauses", clauses_table())
     text = replace_section(text, "corpus", corpus_table(reports, arguments.corpus, started, seconds))
     arguments.output.write_text(text, encoding="utf-8")
     if arguments.json:

@@ -26,7 +26,7 @@ from fmpy import extract
 from lxml import etree
 
 from orchestrate.fmi import platforms as fmi_platforms
-from orchestrate.check.behaviour import FMI2_REQUIRED_FUNCTIONS
+from orchestrate.check.sequence import FMI2_REQUIRED_FUNCTIONS
 from auv_cosim.native_build import fmi_header_dir
 from test_native_fmus import NAMES, SUFFIX, Driver, closed_loop
 

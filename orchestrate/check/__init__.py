@@ -2,19 +2,19 @@
 that checks behaviour, not only XML.
 
 Per FMU: the static checks of ``static`` (XSD, fmpy's validate_fmu, the rules they
-miss), then the behaviour checks of ``behaviour``, each in its own process with a time
-limit, so a crash or a hang is a finding and the next check still runs. Every check ends as
+miss), then the behaviour checks (``sequence``, ``state``, ``variables``), each in its own
+process with a time limit (``isolation``), so a crash or a hang is a finding and the next check still runs. Every check ends as
 "pass", "fail" (a finding, with its detail) or "skip" (not declared by the FMU, or not
 runnable because an earlier check failed); "info" lines are observations that are not
-failures. Every check carries the clause of the standard it enforces and a level
-(``clauses``): FAIL only where a "shall" / "must" of the standard or its XSD is violated,
-WARN for what is legal but questionable, skip for what the FMU's flags exclude. The exit
+failures. Every check is declared once (``declare``; the list is ``registry``) with the
+clause of the standard it enforces and its level rules: FAIL only where a "shall" / "must"
+of the standard or its XSD is violated, WARN for what is legal but questionable, skip for
+what the FMU's flags exclude. The exit
 code is the number of failed checks (capped at 255 by the shell's range); warnings do not
 count.
 """
 
 import json
-import re
 import sys
 import time as clock
 from pathlib import Path
@@ -22,9 +22,11 @@ from pathlib import Path
 from ..archives import extract_archive
 from ..errors import OrchestrateError, one_line
 from ..scratch import scratch_folder
-from .behaviour import CHECKS, run_in_subprocess
-from .clauses import clause
-from .static import RULES, Description, fmpy_problems, xsd_problems
+from . import static
+from .declare import slug
+from .isolation import run_in_subprocess
+from .registry import BEHAVIOUR, BINARY_EXPORTS, BY_NAME
+from .static import Description, fmpy_problems, xsd_problems
 
 #: Seconds one behaviour check may take before it counts as a hang. Generous: the project's
 #: slowest check (two 60000-step runs of a Python FMU) takes about 10 s on a quiet machine.
@@ -32,12 +34,7 @@ DEFAULT_TIME_LIMIT = 120.0
 
 
 def behaviour_check_names():
-    return [name for name in CHECKS if name != "binary exports"]
-
-
-def slug(check_name):
-    """'get/set FMU state' -> 'get-set-fmu-state': how a check may be named on the command line."""
-    return re.sub(r"[^a-z0-9]+", "-", check_name.lower()).strip("-")
+    return [check.name for check in BEHAVIOUR]
 
 
 def run_check(fmu_paths, json_path=None, time_limit=DEFAULT_TIME_LIMIT, only=None, out=None):
@@ -45,11 +42,11 @@ def run_check(fmu_paths, json_path=None, time_limit=DEFAULT_TIME_LIMIT, only=Non
     report to ``json_path`` if given; returns the number of failed checks."""
     out = sys.stdout if out is None else out
     if only is not None:
-        by_slug = {slug(name): name for name in behaviour_check_names()}
+        by_slug = {check.slug: check for check in BEHAVIOUR}
         unknown = [name for name in only if slug(name) not in by_slug]
         if unknown:
             raise OrchestrateError(f"unknown check {', '.join(map(repr, unknown))}; the behaviour "
-                                   f"checks are: {', '.join(map(slug, behaviour_check_names()))}")
+                                   f"checks are: {', '.join(by_slug)}")
         only = [by_slug[slug(name)] for name in only]
     reports = []
     for path in fmu_paths:
@@ -77,28 +74,28 @@ def check_fmu(fmu_path, time_limit=DEFAULT_TIME_LIMIT, only=None, progress=None)
         try:
             unzip_dir = extract_archive(fmu_path, scratch / "fmu", kind="FMU")
         except OrchestrateError as error:  # no such file, not a zip archive, past the limits...
-            add(report, "readable FMU", "static", "fail", f"cannot extract: {one_line(error)}")
+            add(report, static.READABLE_FMU, "fail", f"cannot extract: {one_line(error)}")
         else:
             if not (Path(unzip_dir) / "modelDescription.xml").is_file():
                 # what the user gave is not an FMU at all: say that, not an XSD finding
                 held = "SystemStructure.ssd: an SSP archive (orchestrate info shows it)" \
                     if (Path(unzip_dir) / "SystemStructure.ssd").is_file() else "no modelDescription.xml"
-                add(report, "readable FMU", "static", "fail", f"{fmu_path.name} is not an FMU: it holds {held}")
+                add(report, static.READABLE_FMU, "fail", f"{fmu_path.name} is not an FMU: it holds {held}")
             elif static_checks(report, fmu_path, unzip_dir):
                 traces = scratch / "traces"
                 traces.mkdir()
                 behaviour_checks(report, unzip_dir, time_limit, only, progress, traces)
     fmi3 = (report["fmiVersion"] or "").startswith("3")
     for check in report["checks"]:
-        check["clause"] = clause(check["name"], fmi3)
+        check["clause"] = BY_NAME[check["name"]].clause(fmi3)
     report["seconds"] = round(clock.perf_counter() - started, 3)
     report["failed"] = sum(check["status"] == "fail" for check in report["checks"])
     report["warned"] = sum(check["status"] == "warn" for check in report["checks"])
     return report
 
 
-def add(report, name, kind, status, detail="", info=(), seconds=None):
-    report["checks"].append({"name": name, "kind": kind, "status": status, "detail": detail,
+def add(report, check, status, detail="", info=(), seconds=None):
+    report["checks"].append({"name": check.name, "kind": check.kind, "status": status, "detail": detail,
                              "info": list(info), "seconds": seconds})
 
 
@@ -107,60 +104,60 @@ def static_checks(report, fmu_path, unzip_dir):
     try:
         problems = xsd_problems(unzip_dir)
     except Exception as error:  # no modelDescription.xml, not XML at all
-        add(report, "XSD", "static", "fail", f"modelDescription.xml cannot be read: {error}")
+        add(report, static.XSD, "fail", f"modelDescription.xml cannot be read: {error}")
         return False
-    add_problems(report, "XSD", problems)
-    add_problems(report, "fmpy validate_fmu", fmpy_problems(fmu_path))
+    add_problems(report, static.XSD, problems)
+    add_problems(report, static.FMPY_VALIDATION, fmpy_problems(fmu_path))
     try:
         description = Description(unzip_dir)
     except Exception as error:  # not well-formed, no ModelVariables...
-        add(report, "modelDescription readable", "static", "fail", f"cannot be read: {error}")
+        add(report, static.READABLE_DESCRIPTION, "fail", f"cannot be read: {error}")
         return False
     report["model"] = description.root.get("modelName")
     report["fmiVersion"] = description.version
     if description.version != "2.0" and not description.fmi3:
-        add(report, "FMI version", "static", "fail",
+        add(report, static.FMI_VERSION, "fail",
             f"FMI {description.version} is not checked: only FMI 2.0 and 3.0 co-simulation FMUs are")
         return False
-    for name, rule in RULES.items():
+    for rule in static.RULES.values():
         try:
-            add_problems(report, name, rule(description))
+            add_problems(report, rule, rule.run(description))
         except Exception as error:  # a structure too broken for the rule (the XSD says why)
-            add(report, name, "static", "fail", f"could not be checked: {type(error).__name__}: {error}")
+            add(report, rule, "fail", f"could not be checked: {type(error).__name__}: {error}")
     if description.md is None:
-        add(report, "modelDescription readable", "static", "fail",
+        add(report, static.READABLE_DESCRIPTION, "fail",
             f"fmpy cannot read it, so no behaviour check can run: {description.md_error}")
         return False
     if description.md.coSimulation is None:
         interfaces = [name for name in ("modelExchange", "scheduledExecution")
                       if getattr(description.md, name, None) is not None]
-        add(report, "co-simulation", "static", "skip",
+        add(report, static.CO_SIMULATION, "skip",
             "the FMU has no co-simulation interface (it offers "
             + (", ".join(interfaces) if interfaces else "none") + "), so no behaviour check applies")
         return False
     return True
 
 
-def add_problems(report, name, problems):
+def add_problems(report, check, problems):
     if problems:
-        add(report, name, "static", "fail", "; ".join(problems))
+        add(report, check, "fail", "; ".join(problems))
     else:
-        add(report, name, "static", "pass")
+        add(report, check, "pass")
 
 
 def behaviour_checks(report, unzip_dir, time_limit, only, progress, traces):
-    exports = run_in_subprocess("binary exports", unzip_dir, time_limit)
-    add(report, "binary exports", "static", **exports)
-    for name in CHECKS:
-        if name == "binary exports" or (only is not None and name not in only):
+    exports = run_in_subprocess(BINARY_EXPORTS.name, unzip_dir, time_limit)
+    add(report, BINARY_EXPORTS, **exports)
+    for check in BEHAVIOUR:
+        if only is not None and check not in only:
             continue
         if exports["status"] == "fail":
-            add(report, name, "behaviour", "skip", "not run: the binary cannot be used (binary exports)")
+            add(report, check, "skip", f"not run: the binary cannot be used ({BINARY_EXPORTS.name})")
             continue
         if progress is not None and progress.isatty():
-            progress.write(f"\r  running {name} ...\033[K")
+            progress.write(f"\r  running {check.name} ...\033[K")
             progress.flush()
-        add(report, name, "behaviour", **run_in_subprocess(name, unzip_dir, time_limit, traces))
+        add(report, check, **run_in_subprocess(check.name, unzip_dir, time_limit, traces))
     if progress is not None and progress.isatty():
         progress.write("\r\033[K")
 

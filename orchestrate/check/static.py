@@ -16,6 +16,7 @@ from pathlib import Path
 from lxml import etree
 
 from ..fmi.variables import REAL_TYPES
+from .declare import Check, static_rule
 
 #: FMI 3.0 variable kinds whose XSD type has no start (fmi3Clock extends fmi3TypedVariable
 #: without one): the start-value rules of the causality/initial table do not apply to them.
@@ -124,6 +125,15 @@ def variable_label(element):
     return f"'{element.get('name')}' (line {element.sourceline})"
 
 
+@static_rule(
+    "causality/variability/initial",
+    fmi2="FMI 2.0.3 §2.2.7: the table of legal causality, variability and initial, and when a start"
+         " value is required or forbidden",
+    fmi3="FMI 3.0 'Definition of Model Variables' (causality, variability, initial, start; "
+         "fmi3ModelDescription.xsd: Clock, Binary and String have no start attribute)",
+    fails="a causality, a variability or an initial that is not legal (alone or together), a "
+          "continuous variable that is not Real, a start value missing where it is required or "
+          "present where it is forbidden")
 def combination_problems(description):
     problems = []
     for element, type_element, type_name in description.variables:
@@ -158,6 +168,11 @@ def combination_problems(description):
     return problems
 
 
+@static_rule(
+    "units",
+    fmi2="FMI 2.0.3 §2.2.2, §2.2.7: a unit or displayUnit used is defined in UnitDefinitions",
+    fmi3="FMI 3.0 'Definition of Units', 'Definition of Model Variables': a unit used is defined",
+    fails="a unit or display unit that a variable or type uses is not defined")
 def unit_problems(description):
     """Every unit and display unit used by a variable or a type definition is defined."""
     units = {}
@@ -180,6 +195,12 @@ def unit_problems(description):
     return problems
 
 
+@static_rule(
+    "start values in range",
+    fmi2="FMI 2.0.3 §2.2.7: min <= start <= max",
+    fmi3="FMI 3.0 'Definition of Model Variables': min <= start <= max",
+    fails="a numeric start value is outside [min, max] (the variable's own, else its type's) or not"
+          " a number")
 def start_range_problems(description):
     """Numeric start values inside [min, max] (the variable's own, else its declared type's)."""
     problems = []
@@ -207,6 +228,14 @@ def start_range_problems(description):
     return problems
 
 
+@static_rule(
+    "Outputs",
+    fmi2="FMI 2.0.3 §2.2.8 ModelStructure/Outputs: every output once, by index; dependencies on "
+         "inputs, states and time only",
+    fmi3="FMI 3.0 'Model Structure' Output: every output once; dependencies on inputs, states, "
+         "clocks and time only",
+    fails="an output is missing, extra or listed twice, out of index order (FMI 2.0), or depends on"
+          " a variable other than an input, a state or time")
 def outputs_problems(description):
     """ModelStructure's Outputs list each output exactly once (FMI 2.0: by ascending index),
     with dependencies on knowns at communication points only (inputs, states, time)."""
@@ -226,6 +255,14 @@ def outputs_problems(description):
     return problems
 
 
+@static_rule(
+    "InitialUnknowns",
+    fmi2="FMI 2.0.3 §2.2.8 ModelStructure/InitialUnknowns: exactly the listed kinds of unknowns, "
+         "ordered by index, depending on knowns only",
+    fmi3="FMI 3.0 'Model Structure' InitialUnknown: exactly the listed kinds of unknowns, depending"
+         " on knowns only",
+    fails="an initial unknown is missing, extra or listed twice, out of index order (FMI 2.0), or "
+          "depends on a variable not known in initialization mode")
 def initial_unknowns_problems(description):
     """InitialUnknowns: exactly the outputs with initial approx or calculated, the calculated
     parameters and the states and derivatives with initial approx or calculated (FMI 2.0:
@@ -313,11 +350,50 @@ def list_problems(description, list_name, listed, expected):
     return problems
 
 
-#: name -> function of a Description, in the report's order (the XSD and fmpy come first).
-RULES = {
-    "InitialUnknowns": initial_unknowns_problems,
-    "Outputs": outputs_problems,
-    "units": unit_problems,
-    "start values in range": start_range_problems,
-    "causality/variability/initial": combination_problems,
-}
+#: name -> rule, in the report's order (the XSD and fmpy come first).
+RULES = {rule.name: rule for rule in (initial_unknowns_problems, outputs_problems, unit_problems,
+                                      start_range_problems, combination_problems)}
+
+
+# ------------------------------------------------------------------------------ the runner's own
+#: The checks the runner makes itself, before and between the rules (see orchestrate.check).
+READABLE_FMU = Check(
+    "readable FMU",
+    fmi2="FMI 2.0.3 §2.3: an FMU is a zip file",
+    fmi3="FMI 3.0 'FMU Distribution': an FMU is a zip file",
+    fails="the file cannot be extracted (no such file, not a zip archive, past the archive limits) "
+          "or holds no modelDescription.xml",
+    kind="static")
+XSD = Check(
+    "XSD",
+    fmi2="FMI 2.0.3 §2.2: modelDescription.xml is valid against fmi2ModelDescription.xsd",
+    fmi3="FMI 3.0 'FMI Description Schema': valid against fmi3ModelDescription.xsd",
+    fails="modelDescription.xml cannot be parsed, or is not valid against the XSD of its FMI "
+          "version",
+    kind="static")
+FMPY_VALIDATION = Check(
+    "fmpy validate_fmu",
+    fmi2="FMI 2.0.3 §2.2.7, §2.2.8 as fmpy.validation reads them (ModelVariables and ModelStructure"
+         " consistency, e.g. dependencies and dependenciesKind of equal length)",
+    fmi3="FMI 3.0 'Definition of Model Variables', 'Model Structure' as fmpy.validation reads them",
+    fails="fmpy.validation reports a problem",
+    kind="static")
+READABLE_DESCRIPTION = Check(
+    "modelDescription readable",
+    fmi2="FMI 2.0.3 §2.2",
+    fmi3="FMI 3.0 'FMI Description Schema'",
+    fails="the modelDescription cannot be read (not well-formed, no ModelVariables), or fmpy cannot"
+          " read it, so no behaviour check can run",
+    kind="static")
+FMI_VERSION = Check(
+    "FMI version",
+    fmi2="FMI 2.0.3 §2.2.1 fmiVersion",
+    fmi3="FMI 3.0 'Definition of an FMU' fmiVersion",
+    fails="fmiVersion is neither 2.0 nor 3.x: no other version is checked",
+    kind="static")
+CO_SIMULATION = Check(
+    "co-simulation",
+    fmi2="FMI 2.0.3 §4.3.1: the CoSimulation element",
+    fmi3="FMI 3.0 'FMI for Co-Simulation': the CoSimulation element",
+    skips="the FMU has no co-simulation interface, so no behaviour check applies",
+    kind="static")

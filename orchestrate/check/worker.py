@@ -1,10 +1,10 @@
 """``python -m orchestrate.check.worker CHECK UNZIP_DIR RESULT_FILE``: one behaviour check in
-a process of its own (see ``behaviour.run_in_subprocess``)."""
+a process of its own (see ``isolation.run_in_subprocess``)."""
 
 import os
 import sys
 
-from .behaviour import worker
+from .isolation import worker
 
 worker(*sys.argv[1:4])
 sys.stdout.flush()

@@ -1,6 +1,7 @@
 """``orchestrate check``: the compliance suite on FMUs (orchestrate.check)."""
 
-from ..check import DEFAULT_TIME_LIMIT, behaviour_check_names, run_check, slug
+from ..check import DEFAULT_TIME_LIMIT, run_check
+from ..check.registry import BEHAVIOUR
 
 
 def add_arguments(check):
@@ -12,12 +13,10 @@ def add_arguments(check):
                             f"(default {DEFAULT_TIME_LIMIT:g})")
     check.add_argument("--checks", metavar="NAME,...",
                        help="run only these behaviour checks (default: all): "
-                            + ", ".join(slug(name) for name in behaviour_check_names()))
+                            + ", ".join(check.slug for check in BEHAVIOUR))
     check.set_defaults(command=check_command)
 
 
 def check_command(arguments):
     only = [name.strip() for name in arguments.checks.split(",")] if arguments.checks else None
     return min(255, run_check(arguments.fmus, arguments.json, arguments.time_limit, only))
-
-

@@ -1,5 +1,5 @@
 """Terminate requests: when a doStep asks the master to end the simulation, one rule for the
-master (orchestrate.master) and the compliance checks (orchestrate.check.behaviour).
+master (orchestrate.master) and the compliance checks (orchestrate.check.driver).
 
 The standards: FMI 2.0.3 §4.2.3, fmi2DoStep returns fmi2Discard and
 fmi2GetBooleanStatus(fmi2Terminated) answers fmi2True (the slave wants the simulation to

@@ -18,7 +18,7 @@ import pytest
 
 from auv_cosim import registry
 from auv_cosim.native_build import native_models
-from orchestrate.check import check_fmu, format_report, run_check
+from orchestrate.check import check_fmu, format_report, run_check, variables
 
 FIXTURES = Path(__file__).resolve().parent / "check_fixtures"
 GENEROUS_TIME_LIMIT = 600.0
@@ -92,9 +92,9 @@ def failed_checks(report):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", list(registry.MODELS))
 def test_project_python_fmu_passes_every_check(project_fmus, name):
+    """The verdict the README's tour promises: every check passes, none warns or skips."""
     report = check_fmu(project_fmus[name], GENEROUS_TIME_LIMIT)
-    assert report["failed"] == 0, format_report(report)
-    assert "skip" not in statuses(report).values(), format_report(report)
+    assert set(statuses(report).values()) == {"pass"}, format_report(report)
 
 
 @pytest.mark.slow
@@ -104,7 +104,42 @@ def test_project_native_fmus_pass_every_check(native_fmus, fmi_version):
     built = {name: path for name, path in native_fmus.items() if name.endswith(suffix)}
     assert sorted(built) == sorted(name + suffix for name in native_models())
     reports = [check_fmu(path, GENEROUS_TIME_LIMIT) for path in built.values()]
-    assert sum(report["failed"] for report in reports) == 0, "\n".join(map(format_report, reports))
+    assert {status for report in reports for status in statuses(report).values()} == {"pass"}, \
+        "\n".join(map(format_report, reports))
+
+
+@pytest.mark.parametrize("name", [model.name for model in registry.controllers()])
+def test_project_controllers_show_their_declared_dependencies_off_the_symmetric_start(project_fmus, name):
+    """At the controllers' start values (x = 0, every angle and side speed 0: the vehicle on a
+    radius of the helix) the partial derivatives of e_v and psi_e in y, of theta_e in v and w,
+    vanish: the helix angle atan2(y, x) does not move with y there, and v and w enter through
+    sin(psi) and sin(theta). Their declared dependencies show with the inputs moved off that
+    point, so the check passes without a warning."""
+    report = check_fmu(project_fmus[name], GENEROUS_TIME_LIMIT, only=[variables.dependencies])
+    dependencies = next(c for c in report["checks"] if c["name"] == "dependencies")
+    assert dependencies["status"] == "pass", format_report(report)
+    (shown_off_start,) = dependencies["info"]
+    assert "showed only with the Real inputs moved off their start values" in shown_off_start
+    assert all(pair in shown_off_start for pair in ("'e_v' on 'y'", "'psi_e' on 'y'", "'theta_e' on 'v'",
+                                                    "'theta_e' on 'w'"))
+
+
+def test_a_declared_dependency_absent_everywhere_is_still_a_warning(tmp_path):
+    """Lag2's state output x does not feed through its input u: declared, the dependency
+    shows neither at the start values nor off them."""
+    correct = build_c_fixture("Lag2", tmp_path)
+    declared_wrongly = tmp_path / "Lag2_overdeclared.fmu"
+    with zipfile.ZipFile(correct) as source, zipfile.ZipFile(declared_wrongly, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'<Unknown index="3" dependencies=""/>', b'<Unknown index="3" dependencies="2"/>', 1)
+            target.writestr(item, data)
+    report = check_fmu(declared_wrongly, GENEROUS_TIME_LIMIT, only=[variables.dependencies])
+    dependencies = next(c for c in report["checks"] if c["name"] == "dependencies")
+    assert dependencies["status"] == "warn", format_report(report)
+    assert dependencies["info"] == ["'x' declares a dependency on 'u' that did not show at t = 0.03 s, with the "
+                                    "Real inputs moved off their start values (it may be inactive there)"]
 
 
 @pytest.mark.parametrize("name", ["Lag2", "Lag3"])

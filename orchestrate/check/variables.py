@@ -146,12 +146,18 @@ def nan_inputs(unzip_dir, md):
          "listed one that does not show is a warning)",
     fmi3="FMI 3.0 'Model Structure' Output dependencies: an output depends on no input it does not "
          "list",
-    fails="an output changes with an input it declares no dependency on",
-    warns="a declared dependency does not show at the probe point",
+    fails="an output changes with an input it declares no dependency on, at the start values or "
+          "with the Real inputs moved off them",
+    warns="a declared dependency shows neither at the start values nor with the Real inputs moved "
+          "off them",
     skips="the FMU has no inputs or no outputs, or asks to terminate before the probe point")
 def dependencies(unzip_dir, md):
     """Perturb each input at a communication point and see which outputs change before the
-    next step; a change the Outputs dependencies do not declare is a finding."""
+    next step; a change the Outputs dependencies do not declare is a finding. A declared
+    dependency that does not show with the inputs at their start values is probed again with
+    every Real input moved off its start value (``off_start_point``): start values are often
+    a point of symmetry (zero angles and side speeds, a vehicle on a radius of its path),
+    where a partial derivative vanishes that does not vanish anywhere near it."""
     experiment = Experiment(md)
     driver = Driver(unzip_dir, md, "dependencies")
     if not driver.input_variables or not driver.output_variables:
@@ -162,9 +168,41 @@ def dependencies(unzip_dir, md):
     if driver.terminated_at is not None:
         return skipped(f"the FMU asked to terminate before t = {experiment.time(PROBE_AFTER_STEPS):g} s")
     time = experiment.time(PROBE_AFTER_STEPS)
+    starts = start_values(driver.input_variables)
+    undeclared, hidden = compare_dependencies(declared, observed_changes(driver, starts))
+    shown_off_start = []
+    if hidden and not undeclared:
+        moved = off_start_point(starts)
+        set_inputs(driver, moved, "off its start value")
+        undeclared, still_hidden = compare_dependencies(declared, observed_changes(driver, moved))
+        set_inputs(driver, starts, "back to its start value")
+        shown_off_start = [pair for pair in hidden if pair not in still_hidden]
+        hidden = [pair for pair in hidden if pair in still_hidden]
+        where = f"at t = {time:g} s, with the Real inputs moved off their start values"
+    else:
+        where = f"at t = {time:g} s"
+    driver.free()
+    info = [f"'{output}' declares a dependency on '{input_name}' that did not show {where} "
+            f"(it may be inactive there)" for output, input_name in hidden]
+    if shown_off_start:
+        info.append(f"{len(shown_off_start)} declared dependenc{'ies' if len(shown_off_start) > 1 else 'y'} "
+                    f"showed only with the Real inputs moved off their start values: "
+                    + ", ".join(f"'{output}' on '{input_name}'" for output, input_name in shown_off_start))
+    if undeclared:
+        raise Finding(f"{where}, outputs change with inputs they declare no dependency on "
+                      f"(a master would order them wrongly): {'; '.join(undeclared)}", info)
+    if hidden:
+        return warned(f"every output change observed at t = {time:g} s is declared, but "
+                      f"{len(hidden)} declared dependenc{'ies' if len(hidden) > 1 else 'y'} did not show", info)
+    return passed(f"every output change observed at t = {time:g} s is declared", info)
+
+
+def observed_changes(driver, point):
+    """{input: names of the outputs that change when it alone moves by 1e-3 either way}, the
+    inputs being at ``point`` ({variable: value}) and set back to it after each move."""
     baseline = driver.read_outputs()
-    undeclared, info = [], []
-    for variable, value in start_values(driver.input_variables).items():
+    changes = {}
+    for variable, value in point.items():
         changed = set()
         for scale in (1e-3, -1e-3):
             moved = perturbed(variable, value, scale)
@@ -174,23 +212,40 @@ def dependencies(unzip_dir, md):
             changed |= {o.name for o, a, b in zip(driver.output_variables, baseline, driver.read_outputs())
                         if not same_value(a, b)}
             driver.require(driver.set_value(variable, value), f"setting input '{variable.name}' back")
-        for output in driver.output_variables:
-            depends = declared.get(output.name)
+        changes[variable] = changed
+    return changes
+
+
+def compare_dependencies(declared, changes):
+    """(the changes no dependency declares, as sentences; the declared (output, input) pairs
+    that did not change), ``declared`` as ``declared_dependencies`` gives it."""
+    undeclared, hidden = [], []
+    for variable, changed in changes.items():
+        for output, depends in declared.items():
             if depends is None:
                 continue  # no dependency list: the output may depend on every input
-            if output.name in changed and variable.name not in depends:
-                undeclared.append(f"'{output.name}' changes with input '{variable.name}'")
-            elif output.name not in changed and variable.name in depends:
-                info.append(f"'{output.name}' declares a dependency on '{variable.name}' that did not "
-                            f"show at t = {time:g} s (it may be inactive there)")
-    driver.free()
-    if undeclared:
-        raise Finding(f"at t = {time:g} s, outputs change with inputs they declare no dependency on "
-                        f"(a master would order them wrongly): {'; '.join(undeclared)}", info)
-    if info:
-        return warned(f"every output change observed at t = {time:g} s is declared, but "
-                      f"{len(info)} declared dependenc{'ies' if len(info) > 1 else 'y'} did not show", info)
-    return passed(f"every output change observed at t = {time:g} s is declared")
+            if output in changed and variable.name not in depends:
+                undeclared.append(f"'{output}' changes with input '{variable.name}'")
+            elif output not in changed and variable.name in depends:
+                hidden.append((output, variable.name))
+    return undeclared, hidden
+
+
+def off_start_point(starts):
+    """The start values with each Real input moved by 1 % to 2 % of its size (at least 0.01),
+    a different amount for each, inside its range: a point of no symmetry near the start."""
+    point = dict(starts)
+    reals = [variable for variable in starts if variable.type in REAL_TYPES]
+    for position, variable in enumerate(reals):
+        moved = perturbed(variable, starts[variable], 0.01 * (1 + position / len(reals)))
+        if moved is not None:
+            point[variable] = moved
+    return point
+
+
+def set_inputs(driver, point, what):
+    for variable, value in point.items():
+        driver.require(driver.set_value(variable, value), f"setting input '{variable.name}' {what} ({value!r})")
 
 
 def declared_dependencies(md):

@@ -6,6 +6,7 @@ Behaviour checks run with a generous time limit (the machine is shared, and a sl
 must not look like a hang), except for the fixture that hangs on purpose.
 """
 
+import io
 import json
 import subprocess
 import sys
@@ -280,6 +281,38 @@ def test_json_report_and_exit_code_count_failed_checks(fixture_fmus, tmp_path):
     assert document["fmus"][2]["checks"][0]["name"] == "readable FMU"
     text = (tmp_path / "report.txt").read_text()
     assert "FAIL  dependencies" in text and "3 FMUs, 3 failed checks, 0 warnings" in text
+
+
+@pytest.mark.parametrize("name", ["Lag2_segfault", "Lag2_shared_state", "Lag3"])
+def test_checks_forked_from_a_warm_worker_give_the_verdicts_of_one_interpreter_per_check(fixture_fmus, name):
+    """A crash, a finding and a pass: the same verdicts, details included, either way."""
+    warm = check_fmu(fixture_fmus[name], GENEROUS_TIME_LIMIT, warm=True)
+    cold = check_fmu(fixture_fmus[name], GENEROUS_TIME_LIMIT, warm=False)
+    def verdicts(report):
+        return [(c["name"], c["status"], c["detail"], c["info"]) for c in report["checks"]]
+    assert verdicts(warm) == verdicts(cold), format_report(warm) + "\n" + format_report(cold)
+
+
+def test_fmus_checked_at_once_report_as_one_at_a_time_in_the_order_given(fixture_fmus, tmp_path):
+    fmus = [fixture_fmus["WrongDependency"], tmp_path / "missing.fmu", fixture_fmus["Lag2"]]
+    documents, texts = [], []
+    for jobs in (1, 3):
+        text = io.StringIO()
+        failed = run_check(fmus, tmp_path / f"{jobs}.json", GENEROUS_TIME_LIMIT, only=["dependencies", "reset"],
+                           out=text, jobs=jobs)
+        assert failed == 2  # WrongDependency's dependencies, the missing FMU
+        documents.append(json.loads((tmp_path / f"{jobs}.json").read_text()))
+        texts.append(text.getvalue())
+    def verdicts(document):
+        return [(report["fmu"], [(c["name"], c["status"], c["detail"]) for c in report["checks"]])
+                for report in document["fmus"]]
+    assert verdicts(documents[0]) == verdicts(documents[1])
+    assert [report["fmu"] for report in documents[1]["fmus"]] == [str(path) for path in fmus]
+    summary = texts[1].splitlines()[-5:]
+    assert summary[0].split() == ["FMU", "FMI", "pass", "FAIL", "WARN", "skip", "seconds"]
+    assert summary[1].split()[:6] == [str(fmus[0]), "2.0", "9", "1", "0", "0"]
+    assert summary[2].split()[:6] == [str(fmus[1]), "-", "0", "1", "0", "0"]
+    assert summary[4] == "3 FMUs, 2 failed checks, 0 warnings"
 
 
 def test_command_line_exit_code_is_the_number_of_failed_checks(fixture_fmus, tmp_path):

@@ -1,22 +1,25 @@
-"""``orchestrate check FMU... [--json FILE]``: an FMI 2.0 / 3.0 co-simulation compliance suite
-that checks behaviour, not only XML.
+"""``orchestrate check FMU... [--json FILE] [--jobs N]``: an FMI 2.0 / 3.0 co-simulation
+compliance suite that checks behaviour, not only XML.
 
-Per FMU: the static checks of ``static`` (XSD, fmpy's validate_fmu, the rules they
-miss), then the behaviour checks (``sequence``, ``state``, ``variables``), each in its own
-process with a time limit (``isolation``), so a crash or a hang is a finding and the next check still runs. Every check ends as
-"pass", "fail" (a finding, with its detail) or "skip" (not declared by the FMU, or not
-runnable because an earlier check failed); "info" lines are observations that are not
-failures. Every check is declared once (``declare``; the list is ``registry``) with the
-clause of the standard it enforces and its level rules: FAIL only where a "shall" / "must"
-of the standard or its XSD is violated, WARN for what is legal but questionable, skip for
-what the FMU's flags exclude. The exit
-code is the number of failed checks (capped at 255 by the shell's range); warnings do not
+Per FMU: the static checks of ``static`` (XSD, fmpy's validate_fmu, the rules they miss),
+then the behaviour checks (``sequence``, ``state``, ``variables``), each in a process of its
+own with a time limit (``isolation``: forked from one warm worker per FMU), so a crash or a
+hang is a finding and the next check still runs. Several FMUs are checked at once, one per
+core. Every check ends as "pass", "fail" (a finding, with its detail) or "skip" (not
+declared by the FMU, or not runnable because an earlier check failed); "info" lines are
+observations that are not failures. Every check is declared once (``declare``; the list
+is ``registry``) with the clause of the standard it enforces and its level rules: FAIL
+only where a "shall" / "must" of the standard or its XSD is violated, WARN for what is
+legal but questionable, skip for what the FMU's flags exclude. The exit code is the number
+of failed checks of all the FMUs (capped at 255 by the shell's range); warnings do not
 count.
 """
 
 import json
+import os
 import sys
 import time as clock
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from ..archives import extract_archive
@@ -24,7 +27,7 @@ from ..errors import OrchestrateError, one_line
 from ..scratch import scratch_folder
 from . import static
 from .declare import slug
-from .isolation import run_in_subprocess
+from .isolation import isolated_runner, stop_every_worker
 from .registry import BEHAVIOUR, BINARY_EXPORTS, BY_NAME
 from .static import Description, fmpy_problems, xsd_problems
 
@@ -37,9 +40,11 @@ def behaviour_check_names():
     return [check.name for check in BEHAVIOUR]
 
 
-def run_check(fmu_paths, json_path=None, time_limit=DEFAULT_TIME_LIMIT, only=None, out=None):
-    """Check each FMU, print the text report to ``out`` (default stdout), write the JSON
-    report to ``json_path`` if given; returns the number of failed checks."""
+def run_check(fmu_paths, json_path=None, time_limit=DEFAULT_TIME_LIMIT, only=None, out=None, jobs=None):
+    """Check each FMU, ``jobs`` at a time (default: one per core), print the text reports
+    to ``out`` (default stdout) in the order given, and for several FMUs a summary table;
+    write the JSON report of all to ``json_path`` if given. Returns the number of failed
+    checks of all the FMUs."""
     out = sys.stdout if out is None else out
     if only is not None:
         by_slug = {check.slug: check for check in BEHAVIOUR}
@@ -48,15 +53,17 @@ def run_check(fmu_paths, json_path=None, time_limit=DEFAULT_TIME_LIMIT, only=Non
             raise OrchestrateError(f"unknown check {', '.join(map(repr, unknown))}; the behaviour "
                                    f"checks are: {', '.join(by_slug)}")
         only = [by_slug[slug(name)] for name in only]
+    if jobs is not None and jobs < 1:
+        raise OrchestrateError(f"--jobs {jobs}: at least one FMU must be checked at a time")
     reports = []
-    for path in fmu_paths:
-        report = check_fmu(path, time_limit, only, progress=out)
+    for report in checked_in_order(fmu_paths, time_limit, only, out, jobs):
         reports.append(report)
         out.write(format_report(report) + "\n")
         out.flush()
     failed = sum(report["failed"] for report in reports)
     warned = sum(report["warned"] for report in reports)
     if len(reports) > 1:
+        out.write(summary_table(reports) + "\n")
         out.write(f"{len(reports)} FMUs, {failed} failed check{'s' if failed != 1 else ''}, "
                   f"{warned} warning{'s' if warned != 1 else ''}\n")
     if json_path:
@@ -65,12 +72,53 @@ def run_check(fmu_paths, json_path=None, time_limit=DEFAULT_TIME_LIMIT, only=Non
     return failed
 
 
-def check_fmu(fmu_path, time_limit=DEFAULT_TIME_LIMIT, only=None, progress=None):
-    """All checks of one FMU; returns its report (a JSON-able dict)."""
+def checked_in_order(fmu_paths, time_limit, only, progress, jobs):
+    """The reports of ``fmu_paths``, in their order, as each is ready: checked ``jobs`` at a
+    time in threads (each FMU's checks run in processes, so threads suffice), or one after
+    the other, showing progress, where one at a time is asked or processes cannot fork."""
+    fmu_paths = list(fmu_paths)
+    jobs = min(len(fmu_paths), jobs or os.cpu_count() or 1)
+    if jobs <= 1 or not hasattr(os, "fork"):
+        for path in fmu_paths:
+            yield check_fmu(path, time_limit, only, progress=progress)
+        return
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(check_fmu, path, time_limit, only) for path in fmu_paths]
+        try:
+            for future in futures:
+                yield future.result()
+        except BaseException:  # interrupted: the threads must not wait on their checks
+            for future in futures:
+                future.cancel()
+            stop_every_worker()
+            raise
+
+
+def summary_table(reports):
+    """One line per FMU (as it was named): its verdict counts and time."""
+    width = max(len("FMU"), *(len(report["fmu"]) for report in reports))
+    lines = [f"{'FMU':<{width}}  FMI  pass  FAIL  WARN  skip  seconds"]
+    for report in reports:
+        lines.append(f"{report['fmu']:<{width}}  {report['fmiVersion'] or '-':<3}  "
+                     + "  ".join(f"{count:>4}" for count in verdict_counts(report).values())
+                     + f"  {report['seconds']:>7.1f}")
+    return "\n".join(lines)
+
+
+def verdict_counts(report):
+    """{level: how many checks of ``report`` ended so}, in the order pass, fail, warn, skip."""
+    return {status: sum(check["status"] == status for check in report["checks"])
+            for status in ("pass", "fail", "warn", "skip")}
+
+
+def check_fmu(fmu_path, time_limit=DEFAULT_TIME_LIMIT, only=None, progress=None, warm=None):
+    """All checks of one FMU; returns its report (a JSON-able dict). ``warm``: whether the
+    isolated checks fork from one warm worker (default: where the system can fork)."""
     started = clock.perf_counter()
     fmu_path = Path(fmu_path)
     report = {"fmu": str(fmu_path), "model": None, "fmiVersion": None, "checks": []}
-    with scratch_folder("check-fmu") as scratch:
+    # the worker starts first, so that its imports overlap the extraction and static checks
+    with isolated_runner(warm) as run_isolated, scratch_folder("check-fmu") as scratch:
         try:
             unzip_dir = extract_archive(fmu_path, scratch / "fmu", kind="FMU")
         except OrchestrateError as error:  # no such file, not a zip archive, past the limits...
@@ -84,7 +132,7 @@ def check_fmu(fmu_path, time_limit=DEFAULT_TIME_LIMIT, only=None, progress=None)
             elif static_checks(report, fmu_path, unzip_dir):
                 traces = scratch / "traces"
                 traces.mkdir()
-                behaviour_checks(report, unzip_dir, time_limit, only, progress, traces)
+                behaviour_checks(report, unzip_dir, time_limit, only, progress, traces, run_isolated)
     fmi3 = (report["fmiVersion"] or "").startswith("3")
     for check in report["checks"]:
         check["clause"] = BY_NAME[check["name"]].clause(fmi3)
@@ -145,8 +193,8 @@ def add_problems(report, check, problems):
         add(report, check, "pass")
 
 
-def behaviour_checks(report, unzip_dir, time_limit, only, progress, traces):
-    exports = run_in_subprocess(BINARY_EXPORTS.name, unzip_dir, time_limit)
+def behaviour_checks(report, unzip_dir, time_limit, only, progress, traces, run_isolated):
+    exports = run_isolated(BINARY_EXPORTS.name, unzip_dir, time_limit)
     add(report, BINARY_EXPORTS, **exports)
     for check in BEHAVIOUR:
         if only is not None and check not in only:
@@ -157,7 +205,7 @@ def behaviour_checks(report, unzip_dir, time_limit, only, progress, traces):
         if progress is not None and progress.isatty():
             progress.write(f"\r  running {check.name} ...\033[K")
             progress.flush()
-        add(report, check, **run_in_subprocess(check.name, unzip_dir, time_limit, traces))
+        add(report, check, **run_isolated(check.name, unzip_dir, time_limit, traces))
     if progress is not None and progress.isatty():
         progress.write("\r\033[K")
 
@@ -175,8 +223,7 @@ def format_report(report):
         lines += [f"        info: {line}" for line in check["info"]]
         if check["status"] in ("fail", "warn") and check.get("clause"):
             lines.append(f"        clause: {check['clause']}")
-    counts = {status: sum(c["status"] == status for c in report["checks"])
-              for status in ("pass", "fail", "warn", "skip")}
+    counts = verdict_counts(report)
     lines.append(f"  {counts['pass']} passed, {counts['fail']} failed, {counts['warn']} warned, "
                  f"{counts['skip']} skipped in {report['seconds']:.1f} s")
     return "\n".join(lines)

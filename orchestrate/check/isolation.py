@@ -1,14 +1,20 @@
-"""Each behaviour check in a process of its own: ``run_in_subprocess`` on the parent's side,
-``worker`` in the process (``python -m orchestrate.check.worker``).
+"""Each check that runs the FMU's binary in a process of its own, so that a crash (a signal)
+or a hang (the time limit) is a finding about that check, and the checker itself survives.
 
-A crash (a signal) or a hang (the time limit) is then a finding about that check, and the
-checker itself survives. The parent extracts the FMU once and passes the folder; the worker
-loads it with fmpy, runs the check and writes its verdict as JSON to a file (not stdout,
-which the FMU may write to).
+Where the system can fork, one warm worker per FMU (``WarmWorker``: ``python -m
+orchestrate.check.worker --serve``, with fmpy and the checks imported once) forks a fresh
+child for each check, which loads the FMU, runs the check and exits: every check still has
+a process of its own, whose FMU no other check touched, without paying an interpreter
+start-up and the imports each time. Elsewhere each check starts its own interpreter
+(``run_in_subprocess``). Either way the parent extracts the FMU once and passes the folder,
+and the process writes its verdict as JSON to a file (not stdout, which the FMU may write
+to, and which goes to a log whose tail a failure quotes).
 """
 
+import contextlib
 import json
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -24,10 +30,42 @@ from .driver import last_logged_error
 from .registry import BY_NAME
 from .runs import TRACES_VARIABLE
 
+#: Seconds a warm worker may take to start (its imports) or to report a child it forked.
+WORKER_START_LIMIT = 120.0
+#: The warm workers alive in this process (several when FMUs are checked in parallel).
+LIVE_WORKERS = set()
+
+
+@contextlib.contextmanager
+def isolated_runner(warm=None):
+    """``run(check_name, unzip_dir, time_limit, traces_dir)`` -> verdict, for the checks of
+    one FMU: a warm worker's when the system can fork (``warm``: force one way or the other),
+    else one interpreter per check."""
+    if warm is None:
+        warm = hasattr(os, "fork")
+    if not warm:
+        yield run_in_subprocess
+        return
+    with WarmWorker() as worker:
+        yield worker.run
+
+
+def worker_environment(traces_dir=None):
+    """The environment of a worker: it imports this very orchestrate (and exit guard),
+    installed or not; ``traces_dir`` the folder the checks of one FMU share."""
+    environment = dict(os.environ)
+    roots = [str(Path(__file__).resolve().parents[2]), str(Path(pythonfmu_exit_guard.__file__).parent)]
+    environment["PYTHONPATH"] = os.pathsep.join(
+        dict.fromkeys(roots + [p for p in environment.get("PYTHONPATH", "").split(os.pathsep) if p]))
+    environment.pop(TRACES_VARIABLE, None)
+    if traces_dir is not None:
+        environment[TRACES_VARIABLE] = str(traces_dir)
+    return environment
+
 
 def run_in_subprocess(check, unzip_dir, time_limit, traces_dir=None):
-    """Run check ``check`` (its name) on the extracted FMU in a fresh process (``traces_dir``:
-    a folder the checks of this FMU share, see ``reference_trace_file``).
+    """Run check ``check`` (its name) on the extracted FMU in a fresh interpreter
+    (``traces_dir``: a folder the checks of this FMU share, see ``reference_trace_file``).
 
     Returns {"status": "pass"|"fail"|"skip", "detail": str, "info": [str]}; a crash, a hang
     past ``time_limit`` seconds or a worker that dies without a result is a "fail".
@@ -35,38 +73,177 @@ def run_in_subprocess(check, unzip_dir, time_limit, traces_dir=None):
     with scratch_folder("check") as scratch:
         result_file = scratch / "result.json"
         log_file = scratch / "log.txt"
-        environment = dict(os.environ)
-        # the worker imports this very orchestrate (and exit guard), installed or not
-        roots = [str(Path(__file__).resolve().parents[2]), str(Path(pythonfmu_exit_guard.__file__).parent)]
-        environment["PYTHONPATH"] = os.pathsep.join(
-            dict.fromkeys(roots + [p for p in environment.get("PYTHONPATH", "").split(os.pathsep) if p]))
-        environment.pop(TRACES_VARIABLE, None)
-        if traces_dir is not None:
-            environment[TRACES_VARIABLE] = str(traces_dir)
         with open(log_file, "wb") as log:
             # its own session, so that a hung worker and anything it started are killed together
             worker = subprocess.Popen(
                 [sys.executable, "-m", "orchestrate.check.worker", check, str(unzip_dir),
                  str(result_file)], stdin=subprocess.DEVNULL, stdout=log, stderr=log,
-                env=environment, start_new_session=True)
+                env=worker_environment(traces_dir), start_new_session=True)
             try:
                 code = worker.wait(timeout=time_limit)
             except subprocess.TimeoutExpired:
                 os.killpg(worker.pid, signal.SIGKILL)
                 worker.wait()
-                return failed(f"did not finish within the time limit of {time_limit:g} s "
-                              f"(a hang?); killed{log_tail(log_file)}")
+                return hung(time_limit, log_file)
             except BaseException:  # interrupted: leave no worker behind
                 os.killpg(worker.pid, signal.SIGKILL)
                 worker.wait()
                 raise
-        if result_file.exists():
-            return read_result(result_file, log_file)
-        if code < 0:
-            return failed(f"the process running the FMU crashed: killed by "
-                          f"{signal_name(-code)}{log_tail(log_file)}")
-        return failed(f"the process running the FMU exited with code {code} without a "
-                      f"result{log_tail(log_file)}")
+        return ended(code, result_file, log_file)
+
+
+def hung(time_limit, log_file):
+    return failed(f"did not finish within the time limit of {time_limit:g} s "
+                  f"(a hang?); killed{log_tail(log_file)}")
+
+
+def ended(code, result_file, log_file):
+    """The verdict of a check's process that ended with exit code ``code`` (negative: the
+    signal that killed it)."""
+    if result_file.exists():
+        return read_result(result_file, log_file)
+    if code < 0:
+        return failed(f"the process running the FMU crashed: killed by "
+                      f"{signal_name(-code)}{log_tail(log_file)}")
+    return failed(f"the process running the FMU exited with code {code} without a "
+                  f"result{log_tail(log_file)}")
+
+
+class WarmWorker:
+    """A worker process that forks one child per check (``serve`` is its side). Requests
+    and replies are lines on its stdin and stdout: the parent sends a check as JSON, the
+    worker answers the child's pid, then its exit code once it has ended."""
+
+    def __init__(self):
+        self._pending = b""
+        self._resources = contextlib.ExitStack()
+        self.log_file = self._resources.enter_context(scratch_folder("check-worker")) / "worker.txt"
+        try:
+            with open(self.log_file, "wb") as log:
+                self.process = subprocess.Popen(
+                    [sys.executable, "-m", "orchestrate.check.worker", "--serve"], stdin=subprocess.PIPE,
+                    stdout=subprocess.PIPE, stderr=log, env=worker_environment(), start_new_session=True)
+        except BaseException:
+            self._resources.close()
+            raise
+        self.child = None  # the pid of the child running a check, while one does
+        self._resources.callback(self._stop)
+        LIVE_WORKERS.add(self)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exception):
+        self._resources.close()
+
+    def _stop(self):
+        # it holds nothing to save (each child has ended, or been killed), and may still be
+        # importing when the FMU turned out to need no behaviour check
+        LIVE_WORKERS.discard(self)
+        kill_group(self.process.pid)
+        self.process.wait()
+        self.process.stdin.close()
+        self.process.stdout.close()
+
+    def run(self, check, unzip_dir, time_limit, traces_dir=None):
+        """As ``run_in_subprocess``, in a child forked from this worker."""
+        with scratch_folder("check") as scratch:
+            result_file = scratch / "result.json"
+            log_file = scratch / "log.txt"
+            request = {"check": check, "unzip_dir": str(unzip_dir), "result_file": str(result_file),
+                       "log_file": str(log_file), "traces_dir": None if traces_dir is None else str(traces_dir)}
+            try:
+                self.process.stdin.write((json.dumps(request) + "\n").encode())
+                self.process.stdin.flush()
+            except OSError:
+                return self.lost()
+            child = self.child = self._reply(WORKER_START_LIMIT)
+            if child is None:
+                return self.lost()
+            try:
+                code = self._reply(time_limit)
+                if code is None and self.process.poll() is None:  # the child hangs: kill it
+                    kill_group(child)
+                    self._reply(WORKER_START_LIMIT)
+                    return hung(time_limit, log_file)
+            except BaseException:  # interrupted: leave no child behind
+                kill_group(child)
+                raise
+            finally:
+                self.child = None
+            if code is None:  # the worker ended: its child must not outlive it
+                kill_group(child)
+                return self.lost()
+            return ended(code, result_file, log_file)
+
+    def _reply(self, seconds):
+        """The worker's next reply (an int), or None after ``seconds`` or at its end."""
+        deadline = clock.monotonic() + seconds
+        stream = self.process.stdout.fileno()
+        while b"\n" not in self._pending:
+            remaining = deadline - clock.monotonic()
+            if remaining <= 0 or not select.select([stream], [], [], remaining)[0]:
+                return None
+            data = os.read(stream, 4096)
+            if not data:
+                return None
+            self._pending += data
+        line, self._pending = self._pending.split(b"\n", 1)
+        return int(line)
+
+    def lost(self):
+        return failed(f"the checker's worker process ended unexpectedly{log_tail(self.log_file)}")
+
+
+def stop_every_worker():
+    """Kill every warm worker and the check it runs: what an interrupt leaves to do while
+    other threads wait on them (each then returns at once, its worker lost)."""
+    for worker in list(LIVE_WORKERS):
+        if worker.child is not None:
+            kill_group(worker.child)
+        kill_group(worker.process.pid)
+
+
+def kill_group(pid):
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(pid, signal.SIGKILL)
+
+
+def serve():
+    """The warm worker: for each request line on stdin, fork a child that runs the check,
+    and answer its pid, then its exit code (negative: the signal that killed it)."""
+    import fmpy.fmi2  # noqa: F401  (what every child needs, imported once here)
+    import fmpy.fmi3  # noqa: F401
+    replies = os.dup(1)
+    os.dup2(os.open(os.devnull, os.O_WRONLY), 1)  # nothing but replies goes to the parent
+    for line in sys.stdin:
+        request = json.loads(line)
+        child = os.fork()
+        if child == 0:
+            run_child(request, replies)
+        os.write(replies, f"{child}\n".encode())
+        _, status = os.waitpid(child, 0)
+        os.write(replies, f"{os.waitstatus_to_exitcode(status)}\n".encode())
+
+
+def run_child(request, replies):
+    """In a forked child: a session of its own (so that a hang and what it started are
+    killed together), stdout and stderr into the check's log, the check, and the end."""
+    try:
+        os.setsid()
+        os.close(replies)
+        log = os.open(request["log_file"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        os.dup2(log, 1)
+        os.dup2(log, 2)
+        os.dup2(os.open(os.devnull, os.O_RDONLY), 0)
+        os.environ.pop(TRACES_VARIABLE, None)
+        if request["traces_dir"] is not None:
+            os.environ[TRACES_VARIABLE] = request["traces_dir"]
+        worker(request["check"], request["unzip_dir"], request["result_file"])
+        sys.stdout.flush()
+    finally:
+        # skip interpreter teardown: some FMUs (pythonfmu's) do not survive it gracefully
+        os._exit(0)
 
 
 def read_result(result_file, log_file):

@@ -14,9 +14,11 @@ def add_arguments(check):
     check.add_argument("--checks", metavar="NAME,...",
                        help="run only these behaviour checks (default: all): "
                             + ", ".join(check.slug for check in BEHAVIOUR))
+    check.add_argument("--jobs", type=int, metavar="N",
+                       help="check N FMUs at a time (default: one per core)")
     check.set_defaults(command=check_command)
 
 
 def check_command(arguments):
     only = [name.strip() for name in arguments.checks.split(",")] if arguments.checks else None
-    return min(255, run_check(arguments.fmus, arguments.json, arguments.time_limit, only))
+    return min(255, run_check(arguments.fmus, arguments.json, arguments.time_limit, only, jobs=arguments.jobs))

@@ -19,6 +19,7 @@ import signal
 import subprocess
 import sys
 import time as clock
+import traceback
 from pathlib import Path
 
 import pythonfmu_exit_guard
@@ -215,7 +216,7 @@ def serve():
     import fmpy.fmi2  # noqa: F401  (what every child needs, imported once here)
     import fmpy.fmi3  # noqa: F401
     replies = os.dup(1)
-    os.dup2(os.open(os.devnull, os.O_WRONLY), 1)  # nothing but replies goes to the parent
+    redirect(1, os.devnull, os.O_WRONLY)  # nothing but replies goes to the parent
     for line in sys.stdin:
         request = json.loads(line)
         child = os.fork()
@@ -228,22 +229,36 @@ def serve():
 
 def run_child(request, replies):
     """In a forked child: a session of its own (so that a hang and what it started are
-    killed together), stdout and stderr into the check's log, the check, and the end."""
+    killed together), stdout and stderr into the check's log, the check, and the end, with
+    the exit code an interpreter of its own would have had."""
+    code = 0
     try:
         os.setsid()
         os.close(replies)
-        log = os.open(request["log_file"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-        os.dup2(log, 1)
-        os.dup2(log, 2)
-        os.dup2(os.open(os.devnull, os.O_RDONLY), 0)
+        redirect(0, os.devnull, os.O_RDONLY)
+        redirect(1, request["log_file"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC)
+        os.dup2(1, 2)
         os.environ.pop(TRACES_VARIABLE, None)
         if request["traces_dir"] is not None:
             os.environ[TRACES_VARIABLE] = request["traces_dir"]
         worker(request["check"], request["unzip_dir"], request["result_file"])
-        sys.stdout.flush()
+    except SystemExit as request_to_exit:
+        code = request_to_exit.code if isinstance(request_to_exit.code, int) else 1
+    except BaseException:
+        traceback.print_exc()
+        code = 1
     finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
         # skip interpreter teardown: some FMUs (pythonfmu's) do not survive it gracefully
-        os._exit(0)
+        os._exit(code)
+
+
+def redirect(descriptor, path, flags):
+    """Point file descriptor ``descriptor`` at ``path``."""
+    opened = os.open(path, flags, 0o644)
+    os.dup2(opened, descriptor)
+    os.close(opened)
 
 
 def read_result(result_file, log_file):

@@ -19,7 +19,7 @@ import pytest
 
 from auv_cosim import registry
 from auv_cosim.native_build import native_models
-from orchestrate.check import check_fmu, format_report, run_check, variables
+from orchestrate.check import check_fmu, format_report, run_check
 
 FIXTURES = Path(__file__).resolve().parent / "check_fixtures"
 GENEROUS_TIME_LIMIT = 600.0
@@ -116,7 +116,7 @@ def test_project_controllers_show_their_declared_dependencies_off_the_symmetric_
     vanish: the helix angle atan2(y, x) does not move with y there, and v and w enter through
     sin(psi) and sin(theta). Their declared dependencies show with the inputs moved off that
     point, so the check passes without a warning."""
-    report = check_fmu(project_fmus[name], GENEROUS_TIME_LIMIT, only=[variables.dependencies])
+    report = check_fmu(project_fmus[name], GENEROUS_TIME_LIMIT, only=["dependencies"])
     dependencies = next(c for c in report["checks"] if c["name"] == "dependencies")
     assert dependencies["status"] == "pass", format_report(report)
     (shown_off_start,) = dependencies["info"]
@@ -136,7 +136,7 @@ def test_a_declared_dependency_absent_everywhere_is_still_a_warning(tmp_path):
             if item.filename == "modelDescription.xml":
                 data = data.replace(b'<Unknown index="3" dependencies=""/>', b'<Unknown index="3" dependencies="2"/>', 1)
             target.writestr(item, data)
-    report = check_fmu(declared_wrongly, GENEROUS_TIME_LIMIT, only=[variables.dependencies])
+    report = check_fmu(declared_wrongly, GENEROUS_TIME_LIMIT, only=["dependencies"])
     dependencies = next(c for c in report["checks"] if c["name"] == "dependencies")
     assert dependencies["status"] == "warn", format_report(report)
     assert dependencies["info"] == ["'x' declares a dependency on 'u' that did not show at t = 0.03 s, with the "

@@ -52,7 +52,7 @@ def run_check(fmu_paths, json_path=None, time_limit=DEFAULT_TIME_LIMIT, only=Non
         if unknown:
             raise OrchestrateError(f"unknown check {', '.join(map(repr, unknown))}; the behaviour "
                                    f"checks are: {', '.join(by_slug)}")
-        only = [by_slug[slug(name)] for name in only]
+        only = [by_slug[slug(name)].name for name in only]
     if jobs is not None and jobs < 1:
         raise OrchestrateError(f"--jobs {jobs}: at least one FMU must be checked at a time")
     reports = []
@@ -197,7 +197,7 @@ def behaviour_checks(report, unzip_dir, time_limit, only, progress, traces, run_
     exports = run_isolated(BINARY_EXPORTS.name, unzip_dir, time_limit)
     add(report, BINARY_EXPORTS, **exports)
     for check in BEHAVIOUR:
-        if only is not None and check not in only:
+        if only is not None and check.name not in only:
             continue
         if exports["status"] == "fail":
             add(report, check, "skip", f"not run: the binary cannot be used ({BINARY_EXPORTS.name})")

@@ -8,6 +8,8 @@ must not look like a hang), except for the fixture that hangs on purpose.
 
 import io
 import json
+import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -20,6 +22,7 @@ import pytest
 from auv_cosim import registry
 from auv_cosim.native_build import native_models
 from orchestrate.check import check_fmu, format_report, run_check
+from orchestrate.check.isolation import WorkerPool
 
 FIXTURES = Path(__file__).resolve().parent / "check_fixtures"
 GENEROUS_TIME_LIMIT = 600.0
@@ -313,6 +316,18 @@ def test_fmus_checked_at_once_report_as_one_at_a_time_in_the_order_given(fixture
     assert summary[1].split()[:6] == [str(fmus[0]), "2.0", "9", "1", "0", "0"]
     assert summary[2].split()[:6] == [str(fmus[1]), "-", "0", "1", "0", "0"]
     assert summary[4] == "3 FMUs, 2 failed checks, 0 warnings"
+
+
+def test_a_warm_worker_lost_between_fmus_is_a_failed_check_then_replaced(fixture_fmus, tmp_path):
+    with WorkerPool(1) as workers:
+        with workers.runner() as run:
+            worker = run.__self__.process
+            os.killpg(worker.pid, signal.SIGKILL)
+            worker.wait()
+            lost = run("binary exports", tmp_path, GENEROUS_TIME_LIMIT)
+        assert lost["status"] == "fail" and "worker process ended unexpectedly" in lost["detail"]
+        report = check_fmu(fixture_fmus["Lag2"], GENEROUS_TIME_LIMIT, only=["reset"], workers=workers)
+    assert statuses(report)["binary exports"] == statuses(report)["reset"] == "pass", format_report(report)
 
 
 def test_command_line_exit_code_is_the_number_of_failed_checks(fixture_fmus, tmp_path):

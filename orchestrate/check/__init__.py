@@ -3,7 +3,7 @@ compliance suite that checks behaviour, not only XML.
 
 Per FMU: the static checks of ``static`` (XSD, fmpy's validate_fmu, the rules they miss),
 then the behaviour checks (``sequence``, ``state``, ``variables``), each in a process of its
-own with a time limit (``isolation``: forked from one warm worker per FMU), so a crash or a
+own with a time limit (``isolation``: forked from a warm worker), so a crash or a
 hang is a finding and the next check still runs. Several FMUs are checked at once, one per
 core. Every check ends as "pass", "fail" (a finding, with its detail) or "skip" (not
 declared by the FMU, or not runnable because an earlier check failed); "info" lines are
@@ -27,7 +27,7 @@ from ..errors import OrchestrateError, one_line
 from ..scratch import scratch_folder
 from . import static
 from .declare import slug
-from .isolation import isolated_runner, stop_every_worker
+from .isolation import WorkerPool, isolated_runner, stop_every_worker
 from .registry import BEHAVIOUR, BINARY_EXPORTS, BY_NAME
 from .static import Description, fmpy_problems, xsd_problems
 
@@ -74,24 +74,30 @@ def run_check(fmu_paths, json_path=None, time_limit=DEFAULT_TIME_LIMIT, only=Non
 
 def checked_in_order(fmu_paths, time_limit, only, progress, jobs):
     """The reports of ``fmu_paths``, in their order, as each is ready: checked ``jobs`` at a
-    time in threads (each FMU's checks run in processes, so threads suffice), or one after
-    the other, showing progress, where one at a time is asked or processes cannot fork."""
+    time in threads (each FMU's checks run in processes, so threads suffice) sharing as many
+    warm workers, or one after the other, showing progress, where one at a time is asked or
+    processes cannot fork."""
     fmu_paths = list(fmu_paths)
-    jobs = min(len(fmu_paths), jobs or os.cpu_count() or 1)
-    if jobs <= 1 or not hasattr(os, "fork"):
+    jobs = max(1, min(len(fmu_paths), jobs or os.cpu_count() or 1))
+    if not hasattr(os, "fork"):
         for path in fmu_paths:
-            yield check_fmu(path, time_limit, only, progress=progress)
+            yield check_fmu(path, time_limit, only, progress=progress, warm=False)
         return
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
-        futures = [pool.submit(check_fmu, path, time_limit, only) for path in fmu_paths]
-        try:
-            for future in futures:
-                yield future.result()
-        except BaseException:  # interrupted: the threads must not wait on their checks
-            for future in futures:
-                future.cancel()
-            stop_every_worker()
-            raise
+    with WorkerPool(jobs) as workers:
+        if jobs == 1:
+            for path in fmu_paths:
+                yield check_fmu(path, time_limit, only, progress=progress, workers=workers)
+            return
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(check_fmu, path, time_limit, only, workers=workers) for path in fmu_paths]
+            try:
+                for future in futures:
+                    yield future.result()
+            except BaseException:  # interrupted: the threads must not wait on their checks
+                for future in futures:
+                    future.cancel()
+                stop_every_worker()
+                raise
 
 
 def summary_table(reports):
@@ -111,14 +117,17 @@ def verdict_counts(report):
             for status in ("pass", "fail", "warn", "skip")}
 
 
-def check_fmu(fmu_path, time_limit=DEFAULT_TIME_LIMIT, only=None, progress=None, warm=None):
-    """All checks of one FMU; returns its report (a JSON-able dict). ``warm``: whether the
-    isolated checks fork from one warm worker (default: where the system can fork)."""
+def check_fmu(fmu_path, time_limit=DEFAULT_TIME_LIMIT, only=None, progress=None, warm=None, workers=None):
+    """All checks of one FMU (``only``: the names of the behaviour checks to run, default
+    all); returns its report (a JSON-able dict). ``warm``: whether the isolated checks fork
+    from a warm worker (default: where the system can fork); ``workers``: a WorkerPool to
+    take it from, instead of starting one for this FMU."""
     started = clock.perf_counter()
     fmu_path = Path(fmu_path)
     report = {"fmu": str(fmu_path), "model": None, "fmiVersion": None, "checks": []}
     # the worker starts first, so that its imports overlap the extraction and static checks
-    with isolated_runner(warm) as run_isolated, scratch_folder("check-fmu") as scratch:
+    runner = workers.runner() if workers is not None else isolated_runner(warm)
+    with runner as run_isolated, scratch_folder("check-fmu") as scratch:
         try:
             unzip_dir = extract_archive(fmu_path, scratch / "fmu", kind="FMU")
         except OrchestrateError as error:  # no such file, not a zip archive, past the limits...

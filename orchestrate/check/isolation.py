@@ -1,11 +1,12 @@
 """Each check that runs the FMU's binary in a process of its own, so that a crash (a signal)
 or a hang (the time limit) is a finding about that check, and the checker itself survives.
 
-Where the system can fork, one warm worker per FMU (``WarmWorker``: ``python -m
+Where the system can fork, a warm worker (``WarmWorker``: ``python -m
 orchestrate.check.worker --serve``, with fmpy and the checks imported once) forks a fresh
 child for each check, which loads the FMU, runs the check and exits: every check still has
 a process of its own, whose FMU no other check touched, without paying an interpreter
-start-up and the imports each time. Elsewhere each check starts its own interpreter
+start-up and the imports each time. The worker itself never loads an FMU, so the FMUs of
+one command share one per FMU checked at a time (``WorkerPool``). Elsewhere each check starts its own interpreter
 (``run_in_subprocess``). Either way the parent extracts the FMU once and passes the folder,
 and the process writes its verdict as JSON to a file (not stdout, which the FMU may write
 to, and which goes to a log whose tail a failure quotes).
@@ -14,6 +15,7 @@ to, and which goes to a log whose tail a failure quotes).
 import contextlib
 import json
 import os
+import queue
 import select
 import signal
 import subprocess
@@ -135,7 +137,13 @@ class WarmWorker:
         return self
 
     def __exit__(self, *exception):
+        self.close()
+
+    def close(self):
         self._resources.close()
+
+    def alive(self):
+        return self.process.poll() is None
 
     def _stop(self):
         # it holds nothing to save (each child has ended, or been killed), and may still be
@@ -143,7 +151,8 @@ class WarmWorker:
         LIVE_WORKERS.discard(self)
         kill_group(self.process.pid)
         self.process.wait()
-        self.process.stdin.close()
+        with contextlib.suppress(OSError):  # a request it could not take is still buffered
+            self.process.stdin.close()
         self.process.stdout.close()
 
     def run(self, check, unzip_dir, time_limit, traces_dir=None):
@@ -194,6 +203,49 @@ class WarmWorker:
 
     def lost(self):
         return failed(f"the checker's worker process ended unexpectedly{log_tail(self.log_file)}")
+
+
+class WorkerPool:
+    """Warm workers shared by the FMUs of one command, one per FMU checked at a time: a
+    worker never loads an FMU itself (each check's child does), so one serves FMU after FMU
+    and its start-up is paid once per pool, not per FMU."""
+
+    def __init__(self, size):
+        self._idle = queue.SimpleQueue()
+        self._workers = []
+        try:
+            for _ in range(size):
+                self._add()
+        except BaseException:
+            self.close()
+            raise
+
+    def _add(self):
+        worker = WarmWorker()
+        self._workers.append(worker)
+        self._idle.put(worker)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exception):
+        self.close()
+
+    def close(self):
+        for worker in self._workers:
+            worker.close()
+
+    @contextlib.contextmanager
+    def runner(self):
+        """An idle worker's ``run`` for the checks of one FMU (waits for one to be idle)."""
+        worker = self._idle.get()
+        try:
+            yield worker.run
+        finally:
+            if worker.alive():
+                self._idle.put(worker)
+            else:  # lost, e.g. killed: the next FMU gets a new one
+                self._add()
 
 
 def stop_every_worker():

@@ -18,13 +18,14 @@ absent or empty unless ``overwrite`` replaces an earlier run's folder.
 """
 
 import time as clock
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from . import apps, interrupts
+from .claims import claimed_folder
 from .errors import OrchestrateError, one_line
 from .fmi.termination import TerminateRequested
 from .master import SCHEMES, FmuFailed, make_plan, simulate
@@ -58,6 +59,10 @@ class Run:
     region: object = None
     signal_number: int = None
     terminated: object = None
+    rows_stored: int = None      # the rows the results file holds (None without ``output``)
+    figures: list = None         # the figures drawn beside the results (record_figures)
+    interrupted: object = None   # the interrupts.Interrupted that ended it, if one did
+    results_record: dict = None  # what the sidecar records of the results file (its writer's record)
 
     @property
     def ok(self):
@@ -86,10 +91,11 @@ def run(ssp=None, *, output=None, format="csv", progress=None, loop="auto", over
     """Co-simulate the SSP ``ssp`` (an .ssp archive or a folder with SystemStructure.ssd;
     default: ``default_system()``): ``planned`` and ``execute`` in one. ``options`` are
     those of ``planned`` (the options of ``orchestrate run``)."""
-    if output is not None:  # refused before anything is extracted
-        check_output_folder(output, overwrite)
-    with planned(ssp, **options) as plan:
-        return execute(plan, output, format, progress, loop, overwrite)
+    with claimed_folder(output) if output is not None else nullcontext():
+        if output is not None:  # refused before anything is extracted
+            check_output_folder(output, overwrite)
+        with planned(ssp, **options) as plan:
+            return execute(plan, output, format, progress, loop, overwrite)
 
 
 @contextmanager
@@ -117,11 +123,19 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
     "running", written again when the run ends; ``progress(k, steps)`` is called at every
     communication point. The first error is the one reported: a failing cleanup after it
     (closing the file, the sidecar on a full disk) does not replace it. ``unpacked``
-    (master.instances.UnpackedFmus): FMUs extracted once for many runs (a sweep's worker)."""
+    (master.instances.UnpackedFmus): FMUs extracted once for many runs (a sweep's worker).
+    ``output`` is claimed for the run (orchestrate.claims): a second run into it is refused."""
+    if output is None:
+        return execute_claimed(plan, None, format, progress, loop, overwrite, unpacked)
+    with claimed_folder(output):
+        check_output_folder(output, overwrite)
+        return execute_claimed(plan, output, format, progress, loop, overwrite, unpacked)
+
+
+def execute_claimed(plan, output, format, progress, loop, overwrite, unpacked):
+    """``execute`` once ``output`` (if any) is claimed and checked."""
     memory = MemoryWriter()
     results_file = results_path(output, format) if output is not None else None
-    if output is not None:
-        check_output_folder(output, overwrite)
 
     def describe(columns):  # the sidecar of the run before its first row
         empty = Result.of_plan(plan, columns, np.empty((0, len(columns))))
@@ -129,7 +143,7 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
     folder = None if output is None else RunFolder(output, format, describe, replace=overwrite)
     writer = memory if folder is None else TeeWriter(folder, memory)
     status, error, reached, statistics = "failed", None, None, {}
-    region, signal_number, terminated = None, None, None
+    region, signal_number, terminated, stopped = None, None, None, None
     started = clock.perf_counter()
     # SIGINT and SIGTERM only set a flag while FMUs run; the loop stops at the next point
     with interrupts.deferred():
@@ -139,7 +153,7 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
         except interrupts.Interrupted as interrupted:
             interrupts.acknowledge()
             status, error, reached = "interrupted", str(interrupted), interrupted.time
-            signal_number = interrupted.signal_number
+            signal_number, stopped = interrupted.signal_number, interrupted
         except TerminateRequested as request:
             status, reached, terminated = "terminated", request.ended, request
         except FmuFailed as failure:
@@ -155,15 +169,23 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
         except OSError as failure:
             if error is None:
                 status, error = "failed", f"cannot write the results to {output}: {os_error_text(failure)}"
+        if status in ("ok", "terminated") and interrupts.pending() is not None:
+            # came as the rows were being closed: they are all there, the command still stops
+            signal_number = interrupts.pending()
+            stopped = interrupts.Interrupted(signal_number, reached, during="writing the results")
+            status, error = "interrupted", str(stopped)
+            interrupts.acknowledge()
         wall_time = clock.perf_counter() - started
         result = Result.of_plan(plan, writer.columns, memory.data(), writer.types, memory.texts()) \
             if writer.columns is not None else Result(["time"], memory.data())
         outcome = Run(result, status, error, reached, wall_time, plan.ssp, plan, statistics, results_file,
-                      region=region, signal_number=signal_number, terminated=terminated)
+                      region=region, signal_number=signal_number, terminated=terminated, interrupted=stopped)
         if results_file is not None and writer.columns is not None:
             outcome.sidecar = sidecar_path(results_file)
+            outcome.rows_stored = folder.rows_stored  # on a full disk, fewer than the run made
+            outcome.results_record = folder.results.record()
             try:
-                write_sidecar(outcome.sidecar, run_record(outcome, format, folder.results.record()))
+                write_sidecar(outcome.sidecar, run_record(outcome, format))
             except OSError as failure:
                 if outcome.error is None:
                     outcome.status = "failed"
@@ -172,10 +194,10 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
 
 
 def os_error_text(error):
-    """An OSError as "strerror: file" (its own text when it has no errno)."""
+    """An OSError as "strerror: file" or "strerror" (its own text when it has no errno)."""
     if error.strerror and error.filename:
         return f"{error.strerror}: {error.filename}"
-    return one_line(error)
+    return error.strerror or one_line(error)
 
 
 def quietly(cleanup):
@@ -186,10 +208,24 @@ def quietly(cleanup):
         pass
 
 
-def run_record(outcome, format_name, results_file=None):
-    """The JSON sidecar of a run: what ran, how, how it ended, what the columns are and,
-    once it ended, ``results_file``: the results file's name, rows and (CSV) SHA-256, which
-    its readers check (none while it runs: a killed run's file is read as it is)."""
+def record_figures(outcome, figures, signal_number=None):
+    """Say in ``outcome`` and its sidecar which ``figures`` were drawn beside its results,
+    and, with ``signal_number``, that a signal stopped the drawing (status "interrupted";
+    the rows are all there)."""
+    outcome.figures = [Path(figure).name for figure in figures]
+    if signal_number is not None:
+        outcome.status, outcome.signal_number = "interrupted", signal_number
+        outcome.interrupted = interrupts.Interrupted(signal_number, during="drawing the figures")
+        outcome.error = str(outcome.interrupted)
+    if outcome.sidecar is not None:
+        write_sidecar(outcome.sidecar, run_record(outcome, outcome.results_file.suffix[1:]))
+
+
+def run_record(outcome, format_name):
+    """The JSON sidecar of a run: what ran, how, how it ended, what the columns are, the
+    rows its results file holds and, once it ended, ``results_file``: the file's name, rows
+    and (CSV) the CRC-32 of each write, which its readers check (neither while it runs: a
+    killed run's file is read as it is), and the figures drawn beside it."""
     plan = outcome.plan
     return {
         "system": plan.system.name,
@@ -204,8 +240,8 @@ def run_record(outcome, format_name, results_file=None):
         "step_size": plan.step_size,
         "output_interval": plan.step_size * plan.record_every,
         "format": format_name,
-        "rows": len(outcome.result.data),
-        "results_file": results_file,
+        "rows": outcome.rows_stored,
+        "results_file": outcome.results_record,
         "time_reached": outcome.time_reached,
         "wall_time_s": round(outcome.wall_time, 6),
         "status": outcome.status,
@@ -218,5 +254,6 @@ def run_record(outcome, format_name, results_file=None):
         "models": outcome.result.models,
         "units": outcome.result.units,
         "causalities": outcome.result.causalities,
+        "figures": outcome.figures,
         "tool_versions": tool_versions(),
     }

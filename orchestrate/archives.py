@@ -6,7 +6,7 @@ through ``extract_archive`` or, where nothing needs writing yet, ``inspect_archi
 check the whole central directory before a byte is written:
 
 - names: no absolute path, no ``..``, no backslash, no drive; no symbolic links, no
-  encrypted entries;
+  encrypted entries; no name twice (nor two that differ only in case);
 - size: the entries' number, the bytes they expand to, and each entry's compression ratio
   (entries above ``RATIO_FLOOR`` bytes), against ``Limits``;
 - a budget: the bytes and entries are charged to an ``ExtractionBudget`` that every archive
@@ -94,9 +94,10 @@ def checked_entries(zip_file, label, limits):
     """The entries of an open ZipFile after checking names, kinds and sizes (see the module
     docstring); (entries, total bytes they expand to)."""
     entries = zip_file.infolist()
-    total = 0
+    total, seen = 0, {}
     for entry in entries:
         check_entry_name(label, entry)
+        check_unique(label, entry, seen)
         if entry.flag_bits & 0x1:
             raise OrchestrateError(f"{label}: entry '{entry.filename}' is encrypted")
         ratio = entry.file_size / max(entry.compress_size, 1)
@@ -117,6 +118,20 @@ def check_entry_name(label, entry):
         raise OrchestrateError(f"{label}: entry '{name}' would be extracted outside the archive folder")
     if stat.S_ISLNK(entry.external_attr >> 16):
         raise OrchestrateError(f"{label}: entry '{name}' is a symbolic link, which archives here may not hold")
+
+
+def check_unique(label, entry, seen):
+    """Refuse a second entry of the same path (``seen``: the paths so far). Readers differ on
+    which of two copies they take (zipfile the last, many tools the first), so one archive
+    would be two different FMUs or systems. Paths that differ only in case are the same
+    file where file names ignore case (Windows, macOS), and "a/./b" and "a/b" everywhere."""
+    key = "/".join(PurePosixPath(entry.filename).parts).casefold()
+    if key in seen:
+        first = seen[key]
+        same = "" if first == entry.filename else f" (the same file as '{first}')"
+        raise OrchestrateError(f"{label}: entry '{entry.filename}' is in the archive twice{same}; an "
+                               "archive must name each file once")
+    seen[key] = entry.filename
 
 
 def open_zip(archive, label, kind):

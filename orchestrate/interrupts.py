@@ -24,14 +24,17 @@ SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: 1 once a signal has arrived inside ``deferred``; the kernel's System points at it.
 flag = ctypes.c_int(0)
 _received = []
+_depth = []  # one entry while a ``deferred`` is active
 
 
 class Interrupted(OrchestrateError):
-    """A run (or a command) ended by SIGINT or SIGTERM; ``time``: the point reached."""
+    """A run (or a command) ended by SIGINT or SIGTERM; ``time``: the point reached;
+    ``during``: what it stopped, if not the co-simulation ("drawing the figures")."""
 
-    def __init__(self, signal_number, time=None):
+    def __init__(self, signal_number, time=None, during=None):
         name = signal.Signals(signal_number).name
-        super().__init__(f"interrupted by {name}" + ("" if time is None else f" at t = {time:g} s"))
+        super().__init__(f"interrupted by {name}" + ("" if time is None else f" at t = {time:g} s")
+                         + ("" if during is None else f" while {during}"))
         self.signal_number = signal_number
         self.time = time
 
@@ -62,17 +65,21 @@ def deferred():
     """Within: SIGINT and SIGTERM only set ``flag`` (see the module docstring). Signals are
     delivered to the main thread only, so elsewhere (a sweep worker's thread) this changes
     nothing. The previous handlers are back afterwards; a signal that arrived and was not
-    acted on is raised as Interrupted then, unless another exception is under way."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
+    acted on is raised as Interrupted then, unless another exception is under way. Within
+    another ``deferred`` this one changes nothing: the outer one keeps the signals from the
+    run's end to its figures, say."""
+    if threading.current_thread() is not threading.main_thread() or _depth:
+        yield  # elsewhere nothing changes; inside another ``deferred``, that one acts
         return
     previous = {number: signal.getsignal(number) for number in SIGNALS}
     flag.value = 0
+    _depth.append(True)
     for number in SIGNALS:
         signal.signal(number, _note)
     try:
         yield
     finally:
+        _depth.pop()
         for number, handler in previous.items():
             signal.signal(number, handler)
     received = pending()

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import interrupts
+
 #: Buckets per series: a few per pixel of the widest axes drawn (1430 px).
 BUCKETS = 2000
 
@@ -46,11 +48,13 @@ def draw_in_parallel(drawings):
     """Draw the figures ``drawings`` ([(draw, target)]: ``draw(target)`` draws and saves one
     figure), a share of them in this process and the others in forked children, one per
     further core (POSIX; elsewhere, or with one core, all here). A child that fails prints
-    its error and its share is drawn here again. The targets, as Paths."""
+    its error and its share is drawn here again. SIGINT or SIGTERM inside
+    ``interrupts.deferred`` stops every process between figures, so each figure is whole
+    or absent. The targets drawn, as Paths, in the order given."""
     drawings = [(draw, Path(target)) for draw, target in drawings]
     processes = min(len(drawings), os.cpu_count() or 1) if hasattr(os, "fork") else 1
     shares = [drawings[k::processes] for k in range(max(processes, 1))]
-    children = {}
+    children, drawn = {}, set()
     if processes > 1:
         pyplot()  # imported once, before the children are forked
         sys.stdout.flush()
@@ -60,22 +64,41 @@ def draw_in_parallel(drawings):
             if pid == 0:  # the child: draw its share, leave without the parent's exit handlers
                 status = 1
                 try:
-                    for draw, target in share:
-                        draw(target)
-                    status = 0
+                    status = 0 if len(draw_share(share)) == len(share) else INTERRUPTED_STATUS
+                except (KeyboardInterrupt, interrupts.Interrupted):  # a signal, not a failure
+                    status = INTERRUPTED_STATUS
                 except BaseException:  # noqa: BLE001 (reported; the parent draws the share again)
                     traceback.print_exc()
                 finally:
                     sys.stderr.flush()
                     os._exit(status)
             children[pid] = share
-    for draw, target in shares[0]:
-        draw(target)
+    drawn.update(draw_share(shares[0]))
     for pid, share in children.items():
-        if os.waitpid(pid, 0)[1] != 0:
-            for draw, target in share:
-                draw(target)
-    return [target for _, target in drawings]
+        status = os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
+        if status == 0:
+            drawn.update(target for _, target in share)
+        elif status == INTERRUPTED_STATUS or interrupts.pending() is not None:
+            # stopped between figures: those it finished are whole
+            drawn.update(target for _, target in share if target.exists())
+        else:
+            drawn.update(draw_share(share))
+    return [target for _, target in drawings if target in drawn]
+
+
+#: The exit status of a child of draw_in_parallel that a signal stopped.
+INTERRUPTED_STATUS = 3
+
+
+def draw_share(share):
+    """Draw ``share`` ([(draw, target)]) until a signal is pending; the targets drawn."""
+    drawn = []
+    for draw, target in share:
+        if interrupts.pending() is not None:
+            break
+        draw(target)
+        drawn.append(target)
+    return drawn
 
 
 def decimated(*coordinates, buckets=None):

@@ -144,6 +144,15 @@ def write_ssd(folder, fmus, components, connections, name="test", experiment=Non
     return folder
 
 
+def pack_folder(folder, target):
+    """The SSD folder as an .ssp archive, every entry deflated."""
+    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
+        for path in sorted(Path(folder).rglob("*")):
+            if path.is_file():
+                archive.write(path, path.relative_to(folder).as_posix())
+    return target
+
+
 def gain_system(folder, fmus, name="test"):
     """The smallest system: one toy Gain FMU "a" (y = k u + b), 0 .. 1 s in steps of 0.5 s."""
     return write_ssd(folder, fmus, {"a": ("Gain", GAIN)}, [], name=name, experiment=(0.0, 1.0, 0.5))

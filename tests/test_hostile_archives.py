@@ -11,10 +11,11 @@ import sys
 import tempfile
 import time
 import zipfile
+from pathlib import Path
 
 import pytest
 
-from conftest import GAIN, REPOSITORY, gain_system, write_ssd
+from conftest import GAIN, REPOSITORY, gain_system, pack_folder, write_ssd
 from zip_bombs import write_zip
 from orchestrate import scratch
 from orchestrate.cli import main
@@ -42,15 +43,6 @@ def one_line_error(capsys, code):
     return lines[0]
 
 
-def pack(folder, target):
-    """The SSD folder as an .ssp archive, every entry deflated."""
-    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
-        for path in sorted(folder.rglob("*")):
-            if path.is_file():
-                archive.write(path, path.relative_to(folder).as_posix())
-    return target
-
-
 # ------------------------------------------------------------------------------ class 1: names
 def test_a_component_named_dot_dot_is_extracted_inside_the_runs_own_folder(capsys, tmp_path, private_tmp,
                                                                           toy_fmus):
@@ -61,7 +53,7 @@ def test_a_component_named_dot_dot_is_extracted_inside_the_runs_own_folder(capsy
     (victim / "modelDescription.xml").write_text("not to be overwritten")
     folder = write_ssd(tmp_path / "escape", toy_fmus, {"../../x": ("Gain", GAIN), "b": ("Gain", GAIN)},
                        [], experiment=(0.0, 1.0, 0.5))
-    ssp = pack(folder, tmp_path / "escape.ssp")
+    ssp = pack_folder(folder, tmp_path / "escape.ssp")
     code = main(["run", str(ssp), "--no-plot", "--output", str(tmp_path / "out")])
     assert code == 0, capsys.readouterr().err
     assert (victim / "modelDescription.xml").read_text() == "not to be overwritten"
@@ -80,7 +72,7 @@ def test_a_sweep_run_of_a_component_named_dot_dot_stays_inside_its_folder(tmp_pa
                        experiment=(0.0, 1.0, 0.5))
     experiment = {"parameter_set": None, "stop_time": 1.0, "step_size": 0.5, "output_interval": None,
                   "application": None, "metric_options": {}, "metrics": []}
-    row = run_one(str(pack(folder, tmp_path / "escape.ssp")), experiment, {"../../x.k": 3.0})
+    row = run_one(str(pack_folder(folder, tmp_path / "escape.ssp")), experiment, {"../../x.k": 3.0})
     assert row["status"] == "ok" and row["time_reached"] == 1.0, row
     # what stays is the worker's copy of the archive and its FMUs, kept for its next runs
     assert list(victim.iterdir()) == []
@@ -129,7 +121,7 @@ def bomb_ssp(tmp_path, toy_fmus):
         assert check.getinfo("resources/zeros.bin").file_size == TEN_GIB
         assert check.open("resources/zeros.bin").read(1 << 20) == bytes(1 << 20)
     folder = gain_system(tmp_path / "bomb", {"Gain": fmu})
-    ssp = pack(folder, tmp_path / "bomb.ssp")
+    ssp = pack_folder(folder, tmp_path / "bomb.ssp")
     assert ssp.stat().st_size < 300_000  # a pythonfmu FMU of ~240 KB, and the SSD
     return ssp
 
@@ -154,7 +146,7 @@ def test_fmus_that_fit_alone_but_not_together_are_refused_by_the_shared_budget(t
                                                                               toy_fmus, monkeypatch):
     folder = write_ssd(tmp_path / "two", toy_fmus, {"a": ("Gain", GAIN), "b": ("Accumulator", GAIN[:1])},
                        [], experiment=(0.0, 1.0, 0.5))
-    ssp = pack(folder, tmp_path / "two.ssp")
+    ssp = pack_folder(folder, tmp_path / "two.ssp")
     sizes = {}
     for name in ("Gain", "Accumulator"):
         with zipfile.ZipFile(toy_fmus[name]) as fmu:
@@ -187,7 +179,7 @@ def test_too_many_entries_and_a_bad_limit_are_refused(tmp_path, private_tmp, mon
 
 def test_corrupt_deflate_data_is_one_line_naming_the_archive_and_entry(capsys, tmp_path, private_tmp, toy_fmus):
     folder = gain_system(tmp_path / "corrupt", toy_fmus)
-    ssp = pack(folder, tmp_path / "corrupt.ssp")
+    ssp = pack_folder(folder, tmp_path / "corrupt.ssp")
     data = bytearray(ssp.read_bytes())
     with zipfile.ZipFile(ssp) as archive:
         info = archive.getinfo("SystemStructure.ssd")
@@ -281,7 +273,7 @@ runner.run_one(sys.argv[1], experiment, {})
 def test_a_sweep_worker_killed_mid_run_leaves_no_folder_once_the_next_run_starts(tmp_path, private_tmp,
                                                                                toy_fmus):
     folder = gain_system(tmp_path / "long", toy_fmus)
-    ssp = pack(folder, tmp_path / "long.ssp")
+    ssp = pack_folder(folder, tmp_path / "long.ssp")
     worker = subprocess.Popen([sys.executable, "-c", KILLED_WORKER, str(ssp)], stdout=subprocess.PIPE,
                               text=True, cwd=REPOSITORY, env={**os.environ, "TMPDIR": str(private_tmp)})
     assert worker.stdout.readline().strip() == "started"
@@ -311,3 +303,54 @@ def test_every_command_that_opens_an_fmu_holds_it_to_the_limits(capsys, tmp_path
     # one line, or for check the finding of its first check: nothing past the limits is read
     assert code == 1 and "entry 'resources/zeros.bin' expands 1012 times" in out + err, (out, err)
     assert list(private_tmp.iterdir()) == [] and not (tmp_path / "out.ssp").exists()
+
+
+# ------------------------------------------------------------------------------ shared FMUs
+CHAIN_CONNECTORS = [("u", "input"), ("y", "output"), ("echo", "output")]
+
+
+def chain_of(tmp_path, fmu, count):
+    """An .ssp of ``count`` components of one FMU (one file in the archive), each one's echo
+    feeding the next one's input."""
+    names = [f"c{i}" for i in range(count)]
+    folder = write_ssd(tmp_path / "chain", {"Failing": fmu}, {name: ("Failing", CHAIN_CONNECTORS) for name in names},
+                       [(f"{a}.echo", f"{b}.u") for a, b in zip(names, names[1:])], experiment=(0.0, 1.0, 0.5))
+    return pack_folder(folder, tmp_path / "chain.ssp")
+
+
+def test_components_sharing_an_fmu_extract_it_once_and_charge_the_limits_once(capsys, tmp_path, private_tmp,
+                                                                              toy_fmus, monkeypatch):
+    from orchestrate import api
+    from orchestrate.master.instances import UnpackedFmus
+    ssp = chain_of(tmp_path, toy_fmus["Failing"], 200)
+    with zipfile.ZipFile(toy_fmus["Failing"]) as fmu, zipfile.ZipFile(ssp) as archive:
+        fmu_entries, ssp_entries = len(fmu.infolist()), len(archive.infolist())
+    # room for the archive and its FMU checked, then the FMU extracted once: not 200 times
+    monkeypatch.setenv("ORCHESTRATE_MAX_ARCHIVE_ENTRIES", str(ssp_entries + 2 * fmu_entries))
+    assert main(["run", str(ssp), "--no-plot", "--output", str(tmp_path / "out")]) == 0, capsys.readouterr().err
+    columns, data = read_results(tmp_path / "out" / "results.csv")
+    assert len(data) == 3 and len(columns) == 1 + 3 * 200
+    with api.planned(ssp) as plan:
+        unpacked = UnpackedFmus(tmp_path / "fmus")
+        folders = {unpacked.unzip_directory(component) for component in plan.components.values()}
+    assert len(folders) == 1 and unpacked.budget.entries_left == unpacked.budget.limits.max_entries - fmu_entries
+    assert list(private_tmp.iterdir()) == []
+
+
+def test_an_fmu_instantiable_once_per_process_gets_a_folder_per_component(tmp_path, private_tmp, toy_fmus):
+    from orchestrate import api
+    from orchestrate.master.instances import UnpackedFmus
+    with zipfile.ZipFile(toy_fmus["Failing"]) as fmu:
+        files = {info.filename: fmu.read(info) for info in fmu.infolist() if not info.is_dir()}
+    files["modelDescription.xml"] = files["modelDescription.xml"].replace(
+        b'<CoSimulation ', b'<CoSimulation canBeInstantiatedOnlyOncePerProcess="true" ', 1)
+    once = write_zip(tmp_path / "Once.fmu", files)
+    ssp = chain_of(tmp_path, once, 3)
+    with api.planned(ssp) as plan:
+        unpacked = UnpackedFmus(tmp_path / "fmus")
+        folders = [unpacked.unzip_directory(component) for component in plan.components.values()]
+        assert len(set(folders)) == 3 and len(unpacked.extracted) == 1  # extracted once, copied twice
+        assert all((Path(folder) / "modelDescription.xml").read_bytes() == files["modelDescription.xml"]
+                   for folder in folders)
+        run = api.execute(plan)
+    assert run.status == "ok" and len(run.result.data) == 3

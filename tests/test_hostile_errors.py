@@ -51,7 +51,7 @@ def test_a_study_with_a_nan_value_is_refused_before_any_run(tmp_path, toy_fmus):
     folder = gain_system(tmp_path / "gain", toy_fmus)
     study = tmp_path / "nan.toml"
     study.write_text('stop_time = 1.0\nstep_size = 0.5\n[parameters]\n"a.k" = { values = [1.0, nan] }\n')
-    with pytest.raises(OrchestrateError, match="parameter 'a.k': value nan: nan is not a finite Real value"):
+    with pytest.raises(OrchestrateError, match="parameter 'a.k': value nan is not a finite number; list finite numbers only"):
         run_sweep(folder, study, workers=1, output=tmp_path / "out")
     assert not (tmp_path / "out").exists()
 
@@ -94,8 +94,9 @@ def test_an_output_folder_on_a_read_only_mount_is_reported_as_read_only(tmp_path
     result = in_a_small_file_system(mount, "ro", orchestrate("run", folder, "--no-plot", "--output", mount / "out"))
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 1 and len(lines) == 1, result.stderr
+    # the folder is claimed first (orchestrate.claims), by a file beside it: that is refused
     assert lines[0] == (f"orchestrate: error: cannot write the results to {mount / 'out'}: Read-only file "
-                        f"system: {mount / 'out'}")
+                        f"system (claiming it with {mount / '.out.orchestrate-lock'})")
 
 
 def test_parquet_on_a_full_disk_is_one_line_and_keeps_the_groups_written(tmp_path, toy_fmus):
@@ -111,7 +112,7 @@ def test_parquet_on_a_full_disk_is_one_line_and_keeps_the_groups_written(tmp_pat
     result = in_a_small_file_system(mount, f"size={4 * GROUP_ROWS * 2 * 8 + 8192}", command)
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 1 and len(lines) == 1, result.stderr
-    assert lines[0] == f"orchestrate: error: cannot write the results to {mount / 'out'}: [Errno 28] No space left on device"
+    assert lines[0] == f"orchestrate: error: cannot write the results to {mount / 'out'}: No space left on device"
     rows, consistent = result.stdout.strip().splitlines()[-1].split()  # after the run's summary
     assert int(rows) >= GROUP_ROWS and int(rows) % GROUP_ROWS == 0 and consistent == "True"
 

@@ -7,10 +7,15 @@ What an unguarded master does: Ctrl-C during a run of the Python FMUs is reporte
 in a segmentation fault. Repeated trials here, few and short (benchmarks/interrupt_trials.py
 runs many)."""
 
+import json
 import os
 import signal
+import subprocess
+import sys
 import threading
+import time
 
+import matplotlib.image as matplotlib_image
 import numpy as np
 import pytest
 
@@ -18,6 +23,7 @@ from signalled_runs import interrupt_trial
 from conftest import GAIN, write_ssd
 from orchestrate import api
 from orchestrate.errors import OrchestrateError
+from orchestrate.results import read_results
 
 
 @pytest.fixture(scope="module")
@@ -89,3 +95,33 @@ def test_native_fmus_with_a_long_output_interval_stop_at_once(native_ssp, tmp_pa
     assert trial.returncode == 143 and trial.sidecar["status"] == "interrupted", trial.stderr
     # a second or so in: the native FMUs make some 10^5 steps a second (10^3 s simulated)
     assert trial.sidecar["time_reached"] < 1e5 and trial.leftovers == []
+
+
+def test_a_signal_while_the_figures_are_drawn_ends_in_one_line_and_a_sidecar_of_what_was_drawn(python_ssp,
+                                                                                              tmp_path):
+    """The issue's example: Ctrl-C (to the whole process group, as a terminal sends it) once
+    the run has reached its stop time and the figures are being drawn."""
+    for attempt in range(3):  # the figures take seconds; the signal could come after them
+        output = tmp_path / f"out{attempt}"
+        process = subprocess.Popen([sys.executable, "-m", "orchestrate.cli", "run", str(python_ssp),
+                                    "--stop-time", "20", "--output", str(output)], stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, text=True, start_new_session=True)
+        sidecar = output / "results.json"
+        while process.poll() is None and not (sidecar.is_file() and '"status": "ok"' in sidecar.read_text()):
+            time.sleep(0.01)  # "ok" is written when the rows are all there, before the figures
+        os.killpg(process.pid, signal.SIGINT)
+        out, err = process.communicate(timeout=300)
+        if process.returncode != 0:
+            break
+    assert process.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "orchestrate: error: interrupted by SIGINT while drawing the figures"
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert "status      interrupted" in out  # the summary is printed
+    described = json.loads(sidecar.read_text())
+    assert described["status"] == "interrupted" and described["time_reached"] == 20.0
+    drawn = sorted(p.name for p in output.glob("*.png"))
+    assert sorted(described["figures"]) == drawn and len(drawn) < 4
+    for name in drawn:  # each figure drawn is whole
+        assert matplotlib_image.imread(output / name).ndim == 3
+    columns, data = read_results(output / "results.csv")
+    assert described["rows"] == len(data) and data[-1, 0] == 20.0

@@ -20,6 +20,9 @@ from orchestrate.fmi.driver import FmuDriver
 from orchestrate.fmi.platforms import PLATFORMS, compile_executable, machine_platform
 
 TESTS = Path(__file__).resolve().parent
+#: The building interpreter's libpython (LIBDIR, soname), taken before a fixture fakes it.
+RECORDED = pythonfmu_libpython.interpreter_library()
+BUILDING_PYTHON = sys.base_prefix
 #: A Python that is not this one: Debian's, its libpython linked into the executable.
 OTHER_PYTHON = Path("/usr/bin/python3")
 
@@ -57,30 +60,6 @@ STEP_THE_PLANT = textwrap.dedent("""
     library.fmi2Terminate(component)
     library.fmi2FreeInstance(component)
 """)
-
-#: The smallest host that is not Python: dlopen the FMU's binary, fmi2Instantiate, say what happened.
-C_HOST = textwrap.dedent("""
-    #include <dlfcn.h>
-    #include <stdarg.h>
-    #include <stdio.h>
-    #include "fmi2Functions.h"
-    static void logger(fmi2ComponentEnvironment e, fmi2String name, fmi2Status status, fmi2String category,
-                       fmi2String message, ...) {
-        va_list arguments; va_start(arguments, message);
-        fprintf(stderr, "[%s %d] ", name, (int)status); vfprintf(stderr, message, arguments); fputc('\\n', stderr);
-        va_end(arguments);
-    }
-    int main(int argc, char **argv) {
-        void *library = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-        if (!library) { fprintf(stderr, "dlopen: %s\\n", dlerror()); return 2; }
-        fmi2InstantiateTYPE *instantiate = (fmi2InstantiateTYPE *)dlsym(library, "fmi2Instantiate");
-        fmi2CallbackFunctions callbacks = {logger, NULL, NULL, NULL, NULL};
-        fmi2Component c = instantiate("plant", fmi2CoSimulation, argv[2], argv[3], &callbacks, fmi2False, fmi2True);
-        printf("%s\\n", c ? "instantiated" : "refused");
-        return c ? 0 : 1;
-    }
-""")
-
 
 @pytest.fixture(scope="module")
 def plant_fmu(tmp_path_factory):
@@ -140,20 +119,102 @@ def test_a_python_fmu_runs_in_another_python_than_the_one_that_built_it(plant_fm
     assert 0.9 < here < 1.1  # 1 s at the surge speed of 1 m/s, heading north from x0 = 0
 
 
-def test_without_the_building_python_a_python_host_still_runs_it_and_another_host_is_told(homeless_plant_fmu, tmp_path):
+def test_without_the_building_python_a_python_host_still_runs_it_and_another_host_is_told(homeless_plant_fmu,
+                                                                                         which_python_host, tmp_path):
     driver = FmuDriver(homeless_plant_fmu, "plant")
     driver.initialize()
     assert driver.do_step(0.0, 0.01) == 0
     assert driver.get("x")[0] == pytest.approx(0.01, abs=1e-12)  # 0.01 s north at the surge speed 1 m/s
     driver.free()
-    folder = unpacked(homeless_plant_fmu, tmp_path / "fmu")
-    (tmp_path / "host.c").write_text(C_HOST)
-    program = compile_executable(PLATFORMS[machine_platform()], [tmp_path / "host.c"], tmp_path / "host", ("-std=c99",),
-                                 ("dl",), [pythonfmu_libpython.fmi_header_dir()])
-    guid = __import__("fmpy").read_model_description(str(homeless_plant_fmu)).guid
-    completed = subprocess.run([str(program), str(folder / "binaries" / "linux64" / "AuvPlant.so"), guid,
-                                (folder / "resources").as_uri()], capture_output=True, text=True, timeout=60,
-                               env={"PATH": "/usr/bin:/bin"})
-    assert completed.returncode == 1 and completed.stdout.strip() == "refused"
-    assert "the host is not a Python process, and the Python the FMU was built with is not here" in completed.stderr
-    assert "libpython-not-installed.so.1.0" in completed.stderr
+    outcome, library, err = which_python(which_python_host, homeless_plant_fmu, tmp_path / "fmu")
+    assert (outcome, library) == ("refused", None)
+    assert "the host is not a Python process, and the Python the FMU was built with is not here" in err
+    assert "libpython-not-installed.so.1.0" in err and "set ORCHESTRATE_LIBPYTHON" in err
+
+
+#: A host that is not Python: dlopen the FMU's binary, fmi2Instantiate, and say which
+#: libpython the process then has ("none" if it has none).
+WHICH_PYTHON_HOST = textwrap.dedent("""
+    #define _GNU_SOURCE
+    #include <dlfcn.h>
+    #include <stdarg.h>
+    #include <stdio.h>
+    #include "fmi2Functions.h"
+    static void logger(fmi2ComponentEnvironment e, fmi2String name, fmi2Status status, fmi2String category,
+                       fmi2String message, ...) {
+        va_list arguments; va_start(arguments, message);
+        vfprintf(stderr, message, arguments); fputc('\\n', stderr); va_end(arguments);
+    }
+    int main(int argc, char **argv) {
+        void *library = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+        if (!library) { fprintf(stderr, "dlopen: %s\\n", dlerror()); return 2; }
+        fmi2InstantiateTYPE *instantiate = (fmi2InstantiateTYPE *)dlsym(library, "fmi2Instantiate");
+        fmi2CallbackFunctions callbacks = {logger, NULL, NULL, NULL, NULL};
+        fmi2Component c = instantiate("plant", fmi2CoSimulation, argv[2], argv[3], &callbacks, fmi2False, fmi2True);
+        Dl_info info;
+        void *python = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+        printf("%s %s\\n", c ? "instantiated" : "refused", python && dladdr(python, &info) ? info.dli_fname : "none");
+        return c ? 0 : 1;
+    }
+""")
+
+
+@pytest.fixture(scope="module")
+def which_python_host(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("which_python_host")
+    (folder / "host.c").write_text(WHICH_PYTHON_HOST)
+    return compile_executable(PLATFORMS[machine_platform()], [folder / "host.c"], folder / "host", ("-std=c99",),
+                              ("dl",), [pythonfmu_libpython.fmi_header_dir()])
+
+
+@pytest.fixture(scope="module")
+def moved_plant_fmu(tmp_path_factory, monkeypatch_module):
+    """The plant FMU as a machine sees it where the building interpreter's libpython is not
+    at the recorded path but a libpython of its name is elsewhere."""
+    libdir, soname = RECORDED
+    absent = tmp_path_factory.mktemp("moved_python")
+    with monkeypatch_module.context() as patch:
+        patch.setattr(pythonfmu_libpython, "interpreter_library", lambda: (str(absent), soname))
+        return build_model_fmu(registry.MODELS["AuvPlant"], tmp_path_factory.mktemp("moved"))
+
+
+def which_python(host, fmu, folder, environment=None):
+    """(outcome, the libpython loaded) of ``host`` instantiating the plant ``fmu``."""
+    folder = unpacked(fmu, folder)
+    guid = __import__("fmpy").read_model_description(str(fmu)).guid
+    completed = subprocess.run([str(host), str(folder / "binaries" / "linux64" / "AuvPlant.so"), guid,
+                                (folder / "resources").as_uri()], capture_output=True, text=True, timeout=120,
+                               # the embedded interpreter finds its prefix from "python3" on the PATH
+                               env={"PATH": f"{BUILDING_PYTHON}/bin:/usr/bin:/bin", **(environment or {})})
+    outcome, library = completed.stdout.strip().split(" ", 1)
+    return outcome, Path(library) if library != "none" else None, completed.stderr
+
+
+def test_a_host_without_python_loads_the_recorded_libpython_first(plant_fmu, which_python_host, tmp_path):
+    libdir, soname = RECORDED
+    outcome, library, err = which_python(which_python_host, plant_fmu, tmp_path / "fmu")
+    assert (outcome, library) == ("instantiated", Path(libdir) / soname), err
+
+
+def test_where_the_recorded_path_is_gone_the_soname_is_found_by_the_linker(moved_plant_fmu, which_python_host,
+                                                                          tmp_path):
+    libdir, soname = RECORDED
+    # the linker's own search, steered as a user would: the same interpreter, found by name
+    outcome, library, err = which_python(which_python_host, moved_plant_fmu, tmp_path / "steered",
+                                         {"LD_LIBRARY_PATH": libdir})
+    assert (outcome, library) == ("instantiated", Path(libdir) / soname), err
+
+
+def test_orchestrate_libpython_is_tried_first_and_alone(plant_fmu, which_python_host, tmp_path):
+    libdir, soname = RECORDED
+    copy = tmp_path / "elsewhere" / soname  # another place of the same library, chosen by the user
+    copy.parent.mkdir()
+    shutil.copy(Path(libdir) / soname, copy)
+    outcome, library, err = which_python(which_python_host, plant_fmu, tmp_path / "chosen",
+                                         {"ORCHESTRATE_LIBPYTHON": str(copy)})
+    assert (outcome, library) == ("instantiated", copy), err
+    # a choice that cannot be loaded is reported, not replaced by the recorded libpython
+    outcome, library, err = which_python(which_python_host, plant_fmu, tmp_path / "wrong",
+                                         {"ORCHESTRATE_LIBPYTHON": str(tmp_path / "no-such-libpython.so")})
+    assert (outcome, library) == ("refused", None)
+    assert "the libpython ORCHESTRATE_LIBPYTHON names cannot be loaded" in err and "no-such-libpython.so" in err

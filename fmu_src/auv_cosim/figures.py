@@ -37,8 +37,8 @@ def auv_figures(run, folder):
     # dealt out in turn to the processes: in this order two processes get shares of about
     # the same cost (the 8-panel figure and the torques; the 3D path and the disturbances)
     order = ("errors_velocities.png", "path.png", "torques.png", "disturbances.png")
-    draw_in_parallel([(partial(drawings[name], run), folder / name) for name in order])
-    return [folder / name for name in AUV_FIGURES]
+    drawn = set(draw_in_parallel([(partial(drawings[name], run), folder / name) for name in order]))
+    return [folder / name for name in AUV_FIGURES if folder / name in drawn]  # all, unless a signal came
 
 
 #: The torques' opening seconds get a panel of their own: the initial errors command torques

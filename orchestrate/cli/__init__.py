@@ -9,6 +9,7 @@ SIGTERM end a command with 130 and 143 (orchestrate.interrupts), its folders cle
 
 import argparse
 import os
+import re
 import signal
 import sys
 from importlib import import_module
@@ -88,17 +89,28 @@ def command_named(argv):
     return None
 
 
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse's parser, but a value that is a negative number in any spelling Python's
+    float reads (-inf, -1e-3, -nan) is a value: argparse takes only -1 and -1.5 for numbers
+    and the others for options (``--start-time -inf``: "expected one argument")."""
+
+    def __init__(self, *arguments, **options):
+        super().__init__(*arguments, **options)
+        self._negative_number_matcher = re.compile(
+            r"^-(inf(inity)?|nan|(\d+\.?\d*|\.\d+)(e[-+]?\d+)?)$", re.IGNORECASE)
+
+
 def argument_parser(argv=()):
     """The parser of ``orchestrate``, with the arguments of the subcommand ``argv`` names
     (every subcommand is listed; only that one's module is imported)."""
-    parser = argparse.ArgumentParser(prog="orchestrate", description=(
+    parser = ArgumentParser(prog="orchestrate", description=(
         "Co-simulate SSP systems of FMUs with fmpy (default: the installed application's "
         "default system, the AUV path-following one)."))
     parser.add_argument("--version", action="version", version=f"orchestrate {__version__}")
     parser.add_argument("--build-dir", metavar="DIR",
                         help="where FMUs, SSPs and the compiled kernel are built "
                              f"(default: {paths.build_dir()}; or set {paths.BUILD_DIR_VARIABLE})")
-    commands = parser.add_subparsers(required=True, metavar="COMMAND")
+    commands = parser.add_subparsers(required=True, metavar="COMMAND", parser_class=ArgumentParser)
     chosen = command_named(argv)
     for name, what in COMMANDS.items():
         command = commands.add_parser(name, help=what)

@@ -3,11 +3,12 @@ figures (the application's) and a summary."""
 
 import math
 import sys
+from contextlib import ExitStack
 from pathlib import Path
 
-from .. import api, apps, plots
+from .. import api, apps, interrupts, plots
+from ..claims import claimed_folder
 from ..errors import OrchestrateError
-from ..interrupts import Interrupted
 from ..master.schemes import SCHEMES
 from ..paths import path_component
 from ..results import FORMATS, check_output_folder
@@ -61,29 +62,38 @@ def run_command(arguments):
                    variables=arguments.variables.split(",") if arguments.variables else None,
                    tolerance=arguments.tolerance, min_step=arguments.min_step,
                    max_step=arguments.max_step)
-    if arguments.output:  # refused before the SSP is even read
-        check_output_folder(arguments.output, arguments.overwrite)
-    with api.planned(arguments.ssp, **options) as plan:
-        output = Path(arguments.output) if arguments.output else \
-            Path("results") / path_component(plan.system.name, "the SSD's system name",
-                                             "give the results folder with --output DIR")
-        if not arguments.no_plot and apps.application_for(plan.models) is not None:
-            plots.import_in_background()  # while the FMUs step
-        progress = progress_bar(plan) if sys.stderr.isatty() else None
-        # results/<system> is orchestrate's own: each run replaces an earlier one there
-        overwrite = arguments.overwrite or not arguments.output
-        try:
-            outcome = api.execute(plan, output, arguments.format, progress, overwrite=overwrite)
-        finally:
-            if progress is not None:
-                progress(None, None)
-    application = apps.application_for(outcome.result.models)
-    figures, note = [], figures_not_drawn(outcome, arguments.no_plot, application)
-    if note is None:
-        figures, note = application.figures(outcome.result, outcome.results_file.parent)
+    # the folder is claimed for the run and its figures: a second run into it is refused
+    with ExitStack() as held:
+        if arguments.output:  # refused before the SSP is even read
+            held.enter_context(claimed_folder(arguments.output))
+            check_output_folder(arguments.output, arguments.overwrite)
+        with api.planned(arguments.ssp, **options) as plan:
+            output = Path(arguments.output) if arguments.output else \
+                Path("results") / path_component(plan.system.name, "the SSD's system name",
+                                                 "give the results folder with --output DIR")
+            held.enter_context(claimed_folder(output))
+            if not arguments.no_plot and apps.application_for(plan.models) is not None:
+                plots.import_in_background()  # while the FMUs step
+            progress = progress_bar(plan) if sys.stderr.isatty() else None
+            # results/<system> is orchestrate's own: each run replaces an earlier one there
+            overwrite = arguments.overwrite or not arguments.output
+            # from the run to its last figure SIGINT and SIGTERM only set a flag: the run stops
+            # between points, the drawing between figures (orchestrate.plots), each whole
+            held.enter_context(interrupts.deferred())
+            try:
+                outcome = api.execute(plan, output, arguments.format, progress, overwrite=overwrite)
+            finally:
+                if progress is not None:
+                    progress(None, None)
+        application = apps.application_for(outcome.result.models)
+        figures, note = [], figures_not_drawn(outcome, arguments.no_plot, application)
+        if note is None:
+            figures, note = application.figures(outcome.result, outcome.results_file.parent)
+            api.record_figures(outcome, figures, interrupts.pending())
+            interrupts.acknowledge()
     print_summary(outcome, figures, note, application)
     if outcome.status == "interrupted":
-        raise Interrupted(outcome.signal_number, outcome.time_reached)
+        raise outcome.interrupted
     if not outcome.ended_cleanly:
         raise OrchestrateError(outcome.error)
     return 0  # a terminate request is a clean end, the FMU's own

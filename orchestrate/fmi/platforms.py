@@ -151,3 +151,21 @@ def carried_platforms(member_names, model_identifier):
 def carries_c_sources(member_names):
     """Whether an archive's namelist ``member_names`` holds C files under ``sources/``."""
     return any(name.startswith("sources/") and name.endswith(".c") for name in member_names)
+
+
+def missing_binary(member_names, model_identifier, fmi_version):
+    """Why an FMU (its archive's namelist ``member_names``) cannot be loaded here for want
+    of a shared library for this platform, naming the platforms it has and how to get one
+    for this; None if it has one."""
+    import fmpy
+    folder = fmpy.platform_tuple if fmi_version == "3.0" else fmpy.platform
+    library = f"binaries/{folder}/{model_identifier}{fmpy.sharedLibraryExtension}"
+    if library in member_names:
+        return None
+    carried = carried_platforms(member_names, model_identifier)
+    has = f"it has binaries for {', '.join(carried)} only" if carried else "it has no binaries at all"
+    if carries_c_sources(member_names):
+        fix = f"compile its C sources for {folder} ('fmpy compile' on the FMU) and use the FMU that writes"
+    else:
+        fix = f"run it on one of those platforms, or get a {folder} build from whoever made it"
+    return f"no {library} for this platform ({fmpy.platform_tuple}): {has}; {fix}"

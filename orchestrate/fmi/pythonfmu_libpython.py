@@ -8,10 +8,14 @@ else the load fails with "undefined symbol: _Py_NoneStruct". ``link_libpython`` 
 forwarding library in its place (``pythonfmu_loader.c``, as ``binaries/linux64/<id>.so``,
 exporting the same FMI 2.0 functions) and keeps pythonfmu's binary beside it as
 ``<id>.pythonfmu.so``. When the host loads the FMU, the forwarder looks for the Python C API
-in the process; only where there is none it loads the libpython of the interpreter that built
-the FMU (this process's: ``sysconfig``'s LIBDIR and INSTSONAME, recorded at build time), then
-pythonfmu's binary. So the FMU still runs in any Python host on any machine, and in a host that
-is not Python wherever that libpython is (else fmi2Instantiate logs why and returns NULL).
+in the process; only where there is none it loads a libpython, then pythonfmu's binary: the
+one ``ORCHESTRATE_LIBPYTHON`` names, if set (and then only that); else the building
+interpreter's (this process's ``sysconfig`` LIBDIR and INSTSONAME: its absolute path,
+recorded at build time, so a path of the build machine is in the FMU), whose packages the
+FMU's Python code imports; else its soname, wherever the dynamic linker finds it. So the FMU
+still runs in any Python host on any machine, and in a host that is not Python wherever a
+libpython of that version with the FMU's packages is (else fmi2Instantiate logs why and
+returns NULL).
 When this cannot be done (no C compiler, an interpreter without a shared libpython, a binary
 folder other than linux64) the FMU is left as pythonfmu made it and ``link_libpython`` says why.
 """

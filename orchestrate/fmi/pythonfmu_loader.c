@@ -4,16 +4,22 @@
  * pythonfmu's binary uses the Python C API without naming libpython: in a Python host the
  * symbols are in the process already, in any other host (C, JVM) its load fails ("undefined
  * symbol: _Py_NoneStruct"). This library's constructor, run when the host loads the FMU, looks
- * for the C API in the process; only where there is none it loads the libpython the FMU was
- * built with (PYTHON_LIBRARY, its path recorded at build time, else PYTHON_SONAME on the
- * library path), globally, as the interpreter's extension modules need it. Then it loads
- * pythonfmu's binary and resolves its FMI functions. So a Python host keeps using its own
- * interpreter, whichever it is, and a host that is not Python gets the one the FMU was built
- * with; when neither can be had, fmi2Instantiate says why through the host's logger and
- * returns NULL. */
+ * for the C API in the process; only where there is none it loads a libpython, globally, as
+ * the interpreter's extension modules need it, the first of:
+ *   1. $ORCHESTRATE_LIBPYTHON, when set: the user's choice, and then the only one tried (a
+ *      choice that fails is reported, never replaced by another Python);
+ *   2. PYTHON_LIBRARY, the absolute path of the building interpreter's libpython, recorded
+ *      at build time: that interpreter has the packages the FMU's Python code imports, where
+ *      another installation of the same version (a distribution's) may not;
+ *   3. PYTHON_SONAME, found by the dynamic linker (LD_LIBRARY_PATH, its cache, the system's
+ *      folders): the same Python version installed elsewhere, on another machine.
+ * Then it loads pythonfmu's binary and resolves its FMI functions. So a Python host keeps
+ * using its own interpreter, whichever it is; when none can be had, fmi2Instantiate says why
+ * through the host's logger and returns NULL. */
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
@@ -82,12 +88,21 @@ static int own_folder(char *folder, size_t size)
 __attribute__((constructor)) static void load_pythonfmu(void)
 {
     char folder[4096], path[4200];
-    /* a Python host's own interpreter, whichever it is; else the one the FMU was built with */
-    if (!dlsym(RTLD_DEFAULT, "Py_IsInitialized")
-            && !dlopen(PYTHON_LIBRARY, RTLD_NOW | RTLD_GLOBAL) && !dlopen(PYTHON_SONAME, RTLD_NOW | RTLD_GLOBAL)) {
-        snprintf(failure, sizeof failure, "the host is not a Python process, and the Python the FMU was "
-                 "built with is not here (%s, %s): %s", PYTHON_LIBRARY, PYTHON_SONAME, dlerror());
-        return;
+    /* a Python host's own interpreter, whichever it is; else the order of the comment above */
+    const char *chosen = getenv("ORCHESTRATE_LIBPYTHON");
+    if (!dlsym(RTLD_DEFAULT, "Py_IsInitialized")) {
+        if (chosen && *chosen) {
+            if (!dlopen(chosen, RTLD_NOW | RTLD_GLOBAL)) {
+                snprintf(failure, sizeof failure, "the host is not a Python process, and the libpython "
+                         "ORCHESTRATE_LIBPYTHON names cannot be loaded: %s", dlerror());
+                return;
+            }
+        } else if (!dlopen(PYTHON_LIBRARY, RTLD_NOW | RTLD_GLOBAL) && !dlopen(PYTHON_SONAME, RTLD_NOW | RTLD_GLOBAL)) {
+            snprintf(failure, sizeof failure, "the host is not a Python process, and the Python the FMU was "
+                     "built with is not here (%s, %s): %s; set ORCHESTRATE_LIBPYTHON to the path of a "
+                     "libpython of that version", PYTHON_LIBRARY, PYTHON_SONAME, dlerror());
+            return;
+        }
     }
     if (!own_folder(folder, sizeof folder)) {
         snprintf(failure, sizeof failure, "cannot find the folder of the FMU's binary");

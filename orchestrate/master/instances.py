@@ -2,6 +2,8 @@
 FMI 2.0 signatures the loop calls), apply the parameter values, initialize, release."""
 
 import ctypes
+import hashlib
+import shutil
 from pathlib import Path
 
 from fmpy.fmi2 import FMU2Slave
@@ -17,20 +19,54 @@ from .steps import (ASKED_TO_TERMINATE, FMI2_VALUE_KINDS, FMI3_VALUE_KINDS, Acce
 
 
 class UnpackedFmus:
-    """FMUs extracted once into ``folder``, for every run given this (the runs of a sweep's
-    worker share them), each component's FMU in a numbered folder of its own as in a single
-    run; the caller removes ``folder``."""
+    """The FMUs of the runs given this, extracted into ``folder`` (the caller removes it):
+    each distinct archive once, known by its content (SHA-256), and charged to ``budget``
+    (an archives.ExtractionBudget, default a fresh one) once, however many components share
+    it, so the limits guard each archive and not the number of components using it. The
+    runs of a sweep's worker share one of these; a single run has its own. Folders are
+    numbered, never named after a component (the SSD chose those names). An FMU that may be
+    instantiated only once per process (canBeInstantiatedOnlyOncePerProcess) gets a copy of
+    its folder for each further component: a library loaded again from the same path would
+    be the same library."""
 
-    def __init__(self, folder):
+    def __init__(self, folder, budget=None):
         self.folder = Path(folder)
-        self.budget = ExtractionBudget()
-        self.unpacked = {}
+        self.budget = budget or ExtractionBudget()
+        self.digests = {}     # FMU path -> SHA-256 of the archive
+        self.extracted = {}   # SHA-256 -> its folder
+        self.owners = {}      # SHA-256 -> the component that uses the folder itself
+        self.copies = {}      # component name -> its own copy (once-per-process FMUs)
 
     def unzip_directory(self, component):
-        key = (component.name, str(component.fmu_path))
-        if key not in self.unpacked:
-            self.unpacked[key] = extract_fmu(component, self.folder / f"{len(self.unpacked):05d}", self.budget)
-        return self.unpacked[key]
+        """The folder ``component``'s FMU is extracted in, extracting it the first time."""
+        path = str(component.fmu_path)
+        if path not in self.digests:
+            self.digests[path] = archive_digest(component.fmu_path)
+        digest = self.digests[path]
+        if digest not in self.extracted:
+            self.extracted[digest] = extract_fmu(component, self.folder / f"{len(self.extracted):05d}",
+                                                 self.budget)
+            self.owners[digest] = component.name
+        if not once_per_process(component) or self.owners[digest] == component.name:
+            return self.extracted[digest]
+        if component.name not in self.copies:
+            copy = self.folder / f"copy-{len(self.copies):05d}"
+            shutil.copytree(self.extracted[digest], copy)
+            self.copies[component.name] = str(copy)
+        return self.copies[component.name]
+
+
+def archive_digest(path):
+    """SHA-256 of the file at ``path``."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as file:
+        for block in iter(lambda: file.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def once_per_process(component):
+    return bool(getattr(component.model_description.coSimulation, "canBeInstantiatedOnlyOncePerProcess", False))
 
 
 def extract_fmu(component, folder, budget=None):
@@ -40,15 +76,12 @@ def extract_fmu(component, folder, budget=None):
                                label=f"component '{component.name}' ({component.fmu_path})"))
 
 
-def instantiate(component, folder, budget=None, unpacked=None):
-    """Extract one FMU into ``folder`` (charging ``budget``), or take the one extracted once
-    in ``unpacked`` (an UnpackedFmus), and instantiate it (FMI 2 or 3 co-simulation); an
-    Instance whose C functions all take (component, ...) the FMI 2 way, whatever the FMU's
-    version. The folder is the caller's to name: never the component's name, which the SSD
-    chose."""
+def instantiate(component, unpacked):
+    """Instantiate ``component``'s FMU (FMI 2 or 3 co-simulation) from its folder in
+    ``unpacked`` (an UnpackedFmus, which extracts it the first time); an Instance whose C
+    functions all take (component, ...) the FMI 2 way, whatever the FMU's version."""
     model_description = component.model_description
-    unzip_directory = unpacked.unzip_directory(component) if unpacked is not None else \
-        extract_fmu(component, folder, budget)
+    unzip_directory = unpacked.unzip_directory(component)
     fmi3 = component.fmi_version == "3.0"
     fmu = (FMU3Slave if fmi3 else FMU2Slave)(
         guid=model_description.guid, unzipDirectory=unzip_directory,

@@ -27,7 +27,6 @@ import os
 
 import numpy as np
 
-from ..archives import ExtractionBudget
 from ..errors import OrchestrateError
 from ..fmi.termination import TerminateRequested
 from ..interrupts import Interrupted, pending
@@ -35,7 +34,7 @@ from ..interrupts import check as check_interrupt
 from ..interrupts import flag as interrupt_flag
 from ..scratch import scratch_folder
 from . import kernel
-from .instances import apply_parameters, initialize, instantiate, release
+from .instances import UnpackedFmus, apply_parameters, initialize, instantiate, release
 from .steps import (VALUE_KINDS, FmuFailed, call, compile_stage, move, non_finite_move, raise_if_failed, record,
                     refused_text, report_non_finite, step, step_failed)
 
@@ -53,13 +52,14 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
     C kernel, run_points_compiled) or "auto" (the kernel when it can: see
     use_compiled_loop); the environment's ORCHESTRATE_LOOP overrides "auto".
     ``unpacked`` (instances.UnpackedFmus): FMUs extracted there once, for many runs; by
-    default each run extracts its FMUs into a scratch folder of its own."""
+    default each run extracts its FMUs (each distinct archive once) into a scratch folder of
+    its own."""
     with scratch_folder("fmus") as scratch:
-        # every FMU in its own numbered folder: an SSD's component names never become paths
-        instances, budget = {}, ExtractionBudget()
+        unpacked = unpacked or UnpackedFmus(scratch)
+        instances = {}
         try:
-            for index, (name, component) in enumerate(plan.components.items()):
-                instances[name] = instantiate(component, scratch / f"{index:05d}", budget, unpacked)
+            for name, component in plan.components.items():
+                instances[name] = instantiate(component, unpacked)
             time = plan.start_time
             apply_parameters(plan, instances)
             initialize(plan, instances)

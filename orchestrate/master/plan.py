@@ -7,13 +7,14 @@ The result (``Plan``) is what ``orchestrate.master`` runs.
 """
 
 import math
+import zipfile
 from collections import deque
 from dataclasses import dataclass, field
 
-import fmpy
 from fmpy.model_description import read_model_description
 
-from ..errors import OrchestrateError, one_line
+from ..errors import OrchestrateError, one_line, warn
+from ..fmi.platforms import missing_binary
 from ..fmi.values import checked_value
 from ..fmi.variables import (MOVABLE_TYPES, REAL_TYPES, SSP_TYPES, connection_problem, start_value_variable,
                              variable_unit)
@@ -205,7 +206,7 @@ def select_recorded(components, names):
     """Record only ``names`` ("component.variable", or a variable name only one component
     has: the rule of results.table.resolve_name), in the order given."""
     chosen = {name: [] for name in components}
-    qualified = None
+    qualified, named = None, {}
     for name in names:
         component_name, variable_name = split_name(name, components)
         if component_name is None:
@@ -221,6 +222,10 @@ def select_recorded(components, names):
         if variable.type not in MOVABLE_TYPES:
             raise OrchestrateError(f"cannot record '{name}': only Real, Integer, Enumeration, Boolean and "
                                    f"String variables are recorded, it is {variable.type}")
+        if (component_name, variable.name) in named:
+            raise OrchestrateError(f"cannot record '{name}' twice ('{named[component_name, variable.name]}' "
+                                   f"names it already): name each variable once in --variables")
+        named[component_name, variable.name] = name
         chosen[component_name].append(variable)
     for component_name, component in components.items():
         component.recorded = chosen[component_name]
@@ -282,11 +287,11 @@ def read_fmu(fmu_path, where):
         raise OrchestrateError(f"{where}: FMI {model_description.fmiVersion} is not supported (2.0 or 3.0)")
     if model_description.coSimulation is None:
         raise OrchestrateError(f"{where}: the FMU does not support co-simulation")
-    if model_description.fmiVersion == "2.0":
-        platforms = fmpy.supported_platforms(str(fmu_path))
-        if fmpy.platform not in platforms and "c-code" not in platforms:
-            raise OrchestrateError(f"{where}: no binary for {fmpy.platform} "
-                                   f"(the FMU has {', '.join(platforms) or 'none'})")
+    with zipfile.ZipFile(fmu_path) as archive:  # checked when the system was opened
+        missing = missing_binary(archive.namelist(), model_description.coSimulation.modelIdentifier,
+                                 model_description.fmiVersion)
+    if missing:
+        raise OrchestrateError(f"{where}: {missing}")
     variables = {v.name: v for v in model_description.modelVariables}
     fmu_units = {u.name: checked_unit(unit_from_fmpy(u), f"{where}: UnitDefinitions")
                  for u in model_description.unitDefinitions}
@@ -361,7 +366,14 @@ def check_single_writer(links):
 
 # ------------------------------------------------------------------------------ parameters
 def resolve_parameters(system, components, parameter_sets):
-    values = []
+    """(component, variable, value) of every value of ``parameter_sets``, in the order they
+    apply. A variable that two bindings set is the later binding's, as SSP 1.0 says
+    (ssd:ParameterBinding: "parameter values in ParameterBinding sources appearing at a
+    succeeding position in the element order taking priority over prior sources"), with a
+    warning naming both; a set chosen by name (``--parameter-set``) replaces the bindings'
+    values silently, which is what it is chosen for."""
+    values, bound = [], {}
+    chosen = [id(s) for s in system.alternative_sets or []]
     for parameter_set in parameter_sets:
         for parameter in parameter_set.values:
             component_name, variable_name = split_parameter_name(parameter_set, parameter.name, components)
@@ -371,6 +383,14 @@ def resolve_parameters(system, components, parameter_sets):
             value = parameter_value(system, component, variable, parameter, where)
             values.append((component_name, variable,
                            checked_value(variable, value, where, component.fmi_version == "3.0")))
+            if id(parameter_set) in chosen:
+                continue
+            key = (component_name, variable.name)
+            if key in bound:
+                earlier, earlier_value = bound[key]
+                warn(f"'{component_name}.{variable.name}' is bound twice: {earlier_value!r} in {earlier}, then "
+                     f"{value!r} in {parameter_set.origin}; the later binding applies (SSP 1.0)")
+            bound[key] = (parameter_set.origin, value)
     return values
 
 

@@ -11,6 +11,7 @@ import shutil
 import sys
 import time
 import zlib
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -315,12 +316,65 @@ def tool_versions():
     return versions
 
 
-def write_sidecar(path, info):
-    """Write the run's JSON sidecar atomically (a reader never sees half of it)."""
+#: Bytes of trailing spaces the first sidecar of a run keeps as room for its last (JSON
+#: allows them): on a full disk the last is written over the first, in space it holds.
+SIDECAR_ROOM = 4096
+
+
+def write_sidecar(path, info, room=0):
+    """Write the run's JSON sidecar atomically (a reader never sees half of it), followed
+    by ``room`` spaces. On a full disk, where the new file cannot be made, it is written in
+    place over the one there, within that one's size (its error text shortened to fit if need
+    be): the sidecar says how the run ended even then. No temporary file is left."""
     path = Path(path)
-    scratch = path.with_suffix(".json.tmp")
-    scratch.write_text(json.dumps(info, indent=2, allow_nan=False, default=str) + "\n", encoding="utf-8")
-    os.replace(scratch, path)
+    text = sidecar_text(info)
+    try:
+        with written_aside(path) as scratch:
+            scratch.write_bytes(text + b" " * room)
+    except OSError:
+        if not rewrite_in_place(path, info):
+            raise
+
+
+@contextmanager
+def written_aside(path):
+    """The path ``<path>.tmp`` to write ``path``'s new content to, renamed over ``path`` when
+    the ``with`` ends, removed if it fails: a reader sees the old file or the new, never half,
+    and a failure (a full disk) leaves no temporary file."""
+    path = Path(path)
+    scratch = path.with_name(path.name + ".tmp")
+    try:
+        yield scratch
+        os.replace(scratch, path)
+    except BaseException:
+        scratch.unlink(missing_ok=True)
+        raise
+
+
+def sidecar_text(info):
+    return (json.dumps(info, indent=2, allow_nan=False, default=str) + "\n").encode("utf-8")
+
+
+def rewrite_in_place(path, info):
+    """``info`` written over the sidecar at ``path`` within its size; whether it was."""
+    try:
+        size = path.stat().st_size
+    except OSError:
+        return False
+    text = sidecar_text(info)
+    error = info.get("error") or ""
+    while len(text) > size and error:  # a long error shortened, never the counts
+        error = error[:max(0, len(error) - (len(text) - size) - 3)]
+        text = sidecar_text({**info, "error": error + "..."})
+    if len(text) > size:
+        return False
+    try:
+        with open(path, "r+b", buffering=0) as sidecar:
+            sidecar.write(text)
+            sidecar.truncate(len(text))
+    except OSError:
+        return False
+    return True
 
 
 # ------------------------------------------------------------------------------ a run's folder
@@ -373,5 +427,10 @@ class RunFolder(TeeWriter):
             replace_folder(self.folder)
         else:
             self.folder.mkdir(parents=True, exist_ok=True)
-        write_sidecar(sidecar_path(self.results.path), self.describe(self.columns))
+        write_sidecar(sidecar_path(self.results.path), self.describe(self.columns), room=SIDECAR_ROOM)
         super().open()
+
+    @property
+    def rows_stored(self):
+        """The rows the results file holds."""
+        return self.results.rows_stored

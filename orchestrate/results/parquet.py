@@ -203,10 +203,15 @@ class StreamingParquetFile:
     def __init__(self, path, columns, types=None):
         self.path, self.columns = Path(path), list(columns)
         self.types = list(types) if types is not None else ["Real"] * len(self.columns)
-        self._file = open(self.path, "wb")
+        self._file = open(self.path, "wb", buffering=0)  # each write reaches the file, or fails here
         empty = footer(self.columns, self.types, [], 0)  # readable from the start: no rows yet
-        self._file.write(MAGIC + empty)
-        self._file.flush()
+        self._end = 0
+        try:
+            write_fully(self._file, MAGIC + empty)
+        except OSError:  # a full disk: an empty file, rather than part of a footer
+            truncate_quietly(self._file, 0)
+            self.abandon()
+            raise
         self._end = len(MAGIC) + len(empty)  # where the next group goes
         self._groups, self._chunks, self._rows = [], [], 0
         self._superseded, self._last_footer = 0, len(empty)  # bytes of footers a later one replaced
@@ -232,13 +237,12 @@ class StreamingParquetFile:
         tail = footer(self.columns, self.types, self._groups, self._rows)
         self._file.seek(self._end)
         try:
-            self._file.write(b"".join(data) + tail)   # one write: the file ends in this footer
-            self._file.flush()
+            write_fully(self._file, b"".join(data) + tail)   # the file ends in this footer
         except OSError:  # a full disk: back to the last footer, so the file stays readable
             self._groups.pop()
             self._chunks.pop()
             self._rows -= rows
-            self._truncate_quietly()
+            truncate_quietly(self._file, self._end)
             raise
         self._superseded += self._last_footer
         self._last_footer = len(tail)
@@ -259,12 +263,6 @@ class StreamingParquetFile:
         self._file = None
         if self._superseded > COMPACT_SHARE * self._end:
             self.compact()
-
-    def _truncate_quietly(self):
-        try:
-            self._file.truncate(self._end)
-        except OSError:
-            pass
 
     def abandon(self):
         """Close after a failed write, raising nothing: the file ends in its last footer."""
@@ -301,6 +299,24 @@ class StreamingParquetFile:
             tail = footer(self.columns, self.types, groups, self._rows)
             target.write(tail)
         return tail
+
+
+def write_fully(file, data):
+    """All of ``data`` to the unbuffered ``file`` (a raw write may take only part of it)."""
+    view = memoryview(data)
+    while view:
+        view = view[file.write(view):]
+
+
+def truncate_quietly(file, size):
+    """``file`` cut back to ``size`` bytes after a failed write, raising nothing (the
+    failure is the error to report); whether it was."""
+    try:
+        os.ftruncate(file.fileno(), size)
+        file.seek(size)
+    except OSError:
+        return False
+    return True
 
 
 def truncations(data):

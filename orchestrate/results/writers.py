@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import OrchestrateError
 from .csv_format import format_rows
 from .csv_header import header_line, text_cell
-from .parquet import GROUP_ROWS, StreamingParquetFile
+from .parquet import GROUP_ROWS, StreamingParquetFile, truncate_quietly, write_fully
 
 BLOCK_ROWS = 1000
 
@@ -105,10 +105,19 @@ class RowWriter(ABC):
         self._filled = 0
 
     def close(self):
-        """Write what is gathered and finish (idempotent; a writer never started writes nothing)."""
-        if self.columns is not None:
-            self.flush()
-        self.finish()
+        """Write what is gathered and finish (idempotent; a writer never started writes nothing);
+        finished even when the last write fails."""
+        try:
+            if self.columns is not None:
+                self.flush()
+        finally:
+            self.finish()
+
+    @property
+    def rows_stored(self):
+        """The rows a reader finds in what this writer wrote: each block is written whole
+        or not at all (a file writer takes a failed write back)."""
+        return self.rows_written
 
     def open(self):
         """Called once the columns are known."""
@@ -197,18 +206,19 @@ class CsvWriter(RowWriter):
 
     def open(self):
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "wb")
+        self._file = open(self.path, "wb", buffering=0)  # each write reaches the file, or fails here
         self._blocks, self._end = [], 0
         self._write(header_line(self.columns).encode("utf-8"), 0)
 
     def _write(self, data, rows):
-        """Write and flush ``data``, which ends the file's first ``rows`` rows; after a failed
-        write the file's bytes are unknown, so it gets no record."""
+        """Append ``data``, which ends the file's first ``rows`` rows, whole; or (a full disk)
+        cut the file back to its last whole write and raise, so that it never ends in part
+        of a row and its record stays true (none if even the cut failed)."""
         try:
-            self._file.write(data)
-            self._file.flush()
+            write_fully(self._file, data)
         except OSError:
-            self._blocks = None
+            if not truncate_quietly(self._file, self._end):
+                self._blocks = None
             raise
         if self._blocks is not None:
             self._end += len(data)
@@ -254,6 +264,11 @@ class ParquetWriter(RowWriter):
         self._file = None
         self._pending = []
         self._stream = None      # the file, kept for its row count once closed
+
+    @property
+    def rows_stored(self):
+        """The rows of the row groups the file holds (the rows gathered for the next are not)."""
+        return 0 if self._stream is None else self._stream.rows
 
     def open(self):
         self.path.parent.mkdir(parents=True, exist_ok=True)

@@ -175,8 +175,9 @@ def read_ssd(ssd_path, root, label=None):
     parameter_sets, alternative_sets = [], []
     for element in system_element.iterfind(f"{q('ssd', 'Elements')}/{q('ssd', 'Component')}"):
         parameter_sets += read_bindings(element, element.get("name"), root, where, components)
-        alternative_sets += read_alternatives(element, element.get("name"), root, where)
+        alternative_sets += read_alternatives(element, root, where, components, element.get("name"))
     parameter_sets += read_bindings(system_element, None, root, where, components)
+    alternative_sets += read_alternatives(document.find(q("ssd", "DefaultExperiment")), root, where, components)
     system = System(name=document.get("name"), ssd_path=ssd_path, components=components,
                     connections=connections, units=units, parameter_sets=parameter_sets,
                     alternative_sets=alternative_sets, description=document.get("description") or "")
@@ -322,25 +323,40 @@ def read_ssv(root, source, where, what):
 
 
 def parameter_set_of(parameter_set, prefix, origin, element_name):
-    values = [read_parameter(p, prefix, f"{origin}") for p in
-              parameter_set.iterfind(f"{q('ssv', 'Parameters')}/{q('ssv', 'Parameter')}")]
+    """A ParameterSet of an ssv:ParameterSet element. One that sets a parameter twice is
+    refused: SSP orders only bindings (the later one wins), not the values of one set, so
+    which of the two applies would be the reader's whim."""
+    values, lines = [], {}
+    for element in parameter_set.iterfind(f"{q('ssv', 'Parameters')}/{q('ssv', 'Parameter')}"):
+        value = read_parameter(element, prefix, f"{origin}")
+        if value.name in lines:
+            first = next(v for v in values if v.name == value.name)
+            raise OrchestrateError(f"{origin}: parameter set '{parameter_set.get('name')}' sets '{value.name}' "
+                                   f"twice ({first.value!r} on line {lines[value.name]}, {value.value!r} on "
+                                   f"line {element.sourceline}): set each parameter once")
+        lines[value.name] = element.sourceline
+        values.append(value)
     return ParameterSet(parameter_set.get("name"), origin, element_name, values)
 
 
-def read_alternatives(component, element_name, root, where):
-    """The unbound parameter sets a component lists in our annotation (SSP applies only
-    bindings; these are applied by name on request, see select_parameter_sets)."""
+def read_alternatives(owner, root, where, components, element_name=None):
+    """The unbound parameter sets our annotation lists (SSP applies only bindings; these are
+    applied by name on request, see select_parameter_sets): on the DefaultExperiment, each
+    entry naming its component, or (archives written before) on the component
+    ``element_name`` itself."""
     sets = []
-    for annotation in component.iterfind(f"{q('ssd', 'Annotations')}/{q('ssc', 'Annotation')}"):
+    if owner is None:
+        return sets
+    for annotation in owner.iterfind(f"{q('ssd', 'Annotations')}/{q('ssc', 'Annotation')}"):
         if annotation.get("type") != ALTERNATIVE_SETS_ANNOTATION:
             continue
         for listed in annotation.iterfind("ParameterSets/ParameterSet"):
-            source = listed.get("source")
-            if source is None:
-                raise OrchestrateError(f"{where}: component '{element_name}': {ALTERNATIVE_SETS_ANNOTATION} "
-                                       f"entry without a source")
-            parameter_set = read_ssv(root, source, where, f"component '{element_name}': parameter set")
-            sets.append(parameter_set_of(parameter_set, "", source, element_name))
+            component, source = element_name or listed.get("component"), listed.get("source")
+            if component not in components or source is None:
+                raise OrchestrateError(f"{where}: {ALTERNATIVE_SETS_ANNOTATION} entry without a source or a "
+                                       f"component of the system (component {component!r}, source {source!r})")
+            parameter_set = read_ssv(root, source, where, f"component '{component}': parameter set")
+            sets.append(parameter_set_of(parameter_set, "", source, component))
     return sets
 
 

@@ -17,8 +17,10 @@ PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 #: Our annotation on ssd:DefaultExperiment: SSP 1.0 has no attribute for the step size.
 EXPERIMENT_ANNOTATION = "org.auv-cosim.experiment"
-#: Our annotation on a component listing its unbound parameter sets (``<ParameterSets>``
-#: of ``<ParameterSet source=...>``): alternatives ``--parameter-set`` applies over the bound one.
+#: Our annotation on ssd:DefaultExperiment listing the components' unbound parameter sets
+#: (``<ParameterSets>`` of ``<ParameterSet component=... source=...>``): alternatives
+#: ``--parameter-set`` applies over the bound one. Archives written before put it on each
+#: component (``<ParameterSet source=...>``), which is still read.
 ALTERNATIVE_SETS_ANNOTATION = "org.auv-cosim.parameter-sets"
 
 

@@ -164,7 +164,7 @@ def ssd_document(system, interfaces, sources, bindings):
         document.set("description", system.description)
     system_element = etree.SubElement(document, q("ssd", "System"), name=system.name)
     elements = etree.SubElement(system_element, q("ssd", "Elements"))
-    used_units, used_enumerations = {}, {}
+    used_units, used_enumerations, alternatives = {}, {}, []
     for element, interface in interfaces.items():
         component = etree.SubElement(elements, q("ssd", "Component"), name=element,
                                      type=FMU_TYPE, source=sources[element])
@@ -184,17 +184,11 @@ def ssd_document(system, interfaces, sources, bindings):
         # the default set (the first named) is bound, the others are alternatives
         default_set = next(iter(system.parameter_sets), None)
         bound = [source for set_name, source in bindings[element] if set_name == default_set]
-        alternatives = [source for set_name, source in bindings[element] if set_name != default_set]
+        alternatives += [(element, source) for set_name, source in bindings[element] if set_name != default_set]
         if bound:
             bindings_element = etree.SubElement(component, q("ssd", "ParameterBindings"))
             etree.SubElement(bindings_element, q("ssd", "ParameterBinding"),
                              type=PARAMETER_SET_TYPE, source=bound[0])
-        if alternatives:
-            annotations = etree.SubElement(component, q("ssd", "Annotations"))
-            annotation = etree.SubElement(annotations, q("ssc", "Annotation"), type=ALTERNATIVE_SETS_ANNOTATION)
-            listed = etree.SubElement(annotation, "ParameterSets")  # an Annotation holds one element
-            for source in alternatives:
-                etree.SubElement(listed, "ParameterSet", source=source)
     connections = [checked_connection(system.name, interfaces, start, end)
                    for start, end in system.connections]
     if connections:
@@ -223,8 +217,8 @@ def ssd_document(system, interfaces, sources, bindings):
                 base.set("factor", repr(unit.factor))
             if unit.offset != 0.0:
                 base.set("offset", repr(unit.offset))
-    if system.stop_time is not None or system.step_size is not None:
-        document.append(default_experiment(system))
+    if system.stop_time is not None or system.step_size is not None or alternatives:
+        document.append(default_experiment(system, alternatives))
     return etree.ElementTree(document)
 
 
@@ -271,7 +265,12 @@ def checked_connection(system_name, interfaces, start, end):
     return (start_element, start_connector), (end_element, end_connector)
 
 
-def default_experiment(system):
+def default_experiment(system, alternatives=()):
+    """The ssd:DefaultExperiment: its times, and in its Annotations the step size (ours,
+    OSP's) and the unbound parameter sets ``alternatives`` ([(component, .ssv source)])
+    that ``--parameter-set`` chooses from. These are kept out of ``ssd:Component``, whose
+    content OMSimulator's parser limits to Connectors, ElementGeometry and
+    ParameterBindings; the annotations of the DefaultExperiment it imports."""
     if system.step_size is not None and not system.step_size > 0:
         raise OrchestrateError(f"system '{system.name}': step size {system.step_size!r} must be > 0")
     if system.stop_time is not None and not system.stop_time > system.start_time:
@@ -294,6 +293,14 @@ def default_experiment(system):
         algorithm = etree.SubElement(osp, f"{{{OSP_NAMESPACE}}}Algorithm")
         etree.SubElement(algorithm, f"{{{OSP_NAMESPACE}}}FixedStepAlgorithm",
                          baseStepSize=number_text(system.step_size))
+    if alternatives:
+        annotations = experiment.find(q("ssd", "Annotations"))
+        if annotations is None:
+            annotations = etree.SubElement(experiment, q("ssd", "Annotations"))
+        annotation = etree.SubElement(annotations, q("ssc", "Annotation"), type=ALTERNATIVE_SETS_ANNOTATION)
+        listed = etree.SubElement(annotation, "ParameterSets")  # an Annotation holds one element
+        for element, source in alternatives:
+            etree.SubElement(listed, "ParameterSet", component=element, source=source)
     return experiment
 
 

@@ -38,6 +38,7 @@ from pathlib import Path
 
 from .. import api, apps
 from ..archives import ExtractionBudget, extract_archive
+from ..claims import claimed_folder
 from ..errors import OrchestrateError, one_line, require_modules, warn
 from ..fmi.values import checked_value
 from ..fmi.variables import variable_unit
@@ -45,7 +46,7 @@ from ..master.instances import UnpackedFmus
 from ..master.plan import make_plan, split_name
 from ..paths import path_component
 from ..plots import import_in_background
-from ..results import tool_versions
+from ..results import tool_versions, written_aside
 from ..results.files import checked_table
 from ..scratch import make_scratch, remove_scratch
 from ..ssp.reader import inspected, open_system, read_ssd
@@ -230,16 +231,17 @@ def run_sweep(ssp, study, workers=None, scheduler=None, output=None, resume=Fals
     output = Path(output)
     description = {"study": study, "ssp": str(ssp), "ssp_sha256": file_digest(ssp),
                    "experiment": experiment, "runs": len(runs)}
-    finished = start_output(output, description, resume)
-    missing = ((k, run) for k, run in enumerate(runs) if run_id(run) not in finished)
-    count = len(runs) - len(finished)
-    if max_runs is not None:
-        missing, count = itertools.islice(missing, max_runs), min(count, max_runs)
-    if count > 0:
-        execute(ssp, experiment, missing, count, columns, output, workers, scheduler,
-                sys.stderr.isatty() if show_progress is None else show_progress)
-    results = merge_parts(output, columns)
-    summary_plots(results, study, output, f"{study['name']} on {system_name}")
+    with claimed_folder(output):  # one sweep at a time in a folder (orchestrate.claims)
+        finished = start_output(output, description, resume)
+        missing = ((k, run) for k, run in enumerate(runs) if run_id(run) not in finished)
+        count = len(runs) - len(finished)
+        if max_runs is not None:
+            missing, count = itertools.islice(missing, max_runs), min(count, max_runs)
+        if count > 0:
+            execute(ssp, experiment, missing, count, columns, output, workers, scheduler,
+                    sys.stderr.isatty() if show_progress is None else show_progress)
+        results = merge_parts(output, columns)
+        summary_plots(results, study, output, f"{study['name']} on {system_name}")
     return results
 
 
@@ -343,9 +345,8 @@ def start_output(output, description, resume):
 
 
 def write_atomically(path, text):
-    scratch = path.with_name(path.name + ".tmp")
-    scratch.write_text(text, encoding="utf-8")
-    os.replace(scratch, path)
+    with written_aside(path) as scratch:
+        scratch.write_text(text, encoding="utf-8")
 
 
 def execute(ssp, experiment, missing, count, schema, output, workers, scheduler, show_progress):
@@ -438,9 +439,8 @@ def write_in_place(rows, schema, target):
     that it is whole or absent; its pages carry checksums, which checked_table checks."""
     import pyarrow as pa
     import pyarrow.parquet as pq
-    scratch = target.with_name(target.name + ".tmp")
-    pq.write_table(pa.Table.from_pylist(rows, schema=schema), scratch, write_page_checksum=True)
-    os.replace(scratch, target)
+    with written_aside(target) as scratch:
+        pq.write_table(pa.Table.from_pylist(rows, schema=schema), scratch, write_page_checksum=True)
 
 
 def read_rows(output):
@@ -472,11 +472,10 @@ def readable_rows(path):
 def merge_parts(output, schema):
     """runs.parquet from the earlier rows and the parts, then the parts removed."""
     parts = sorted((output / PARTS).glob("*.parquet"))
-    target = output / RUNS_FILE
-    write_in_place(read_rows(output), schema, target)
+    write_in_place(read_rows(output), schema, output / RUNS_FILE)
     for part in parts:
         part.unlink()
-    return target
+    return output / RUNS_FILE
 
 
 def read_rows_of(results):

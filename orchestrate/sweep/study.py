@@ -112,6 +112,12 @@ def read_study(path):
     seed = sampling.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise OrchestrateError(f"{where} [sampling]: seed {seed!r} must be a whole number >= 0")
+    metrics = study.get("metrics", [])
+    if not (isinstance(metrics, list) and all(isinstance(name, str) for name in metrics)):
+        example = f"[{metrics!r}]" if isinstance(metrics, str) else '["rms_e_v", "converged"]'
+        example = example.replace("'", '"')
+        raise OrchestrateError(f"{where}: metrics = {metrics!r} must be a list of metric names, "
+                               f"e.g. metrics = {example}")
     parameters = study.get("parameters")
     if not parameters:
         raise OrchestrateError(f"{where}: no [parameters] to vary")
@@ -145,6 +151,7 @@ def check_parameter_entry(name, spec, method, where):
     if kind == "values":
         if not (isinstance(spec["values"], list) and spec["values"]):
             raise OrchestrateError(f"{where}: values must be a non-empty list")
+        check_listed_values(spec["values"], where)
     elif kind in ("range", "factor"):
         bounds = spec[kind]
         if not (isinstance(bounds, list) and len(bounds) == 2
@@ -162,6 +169,22 @@ def check_parameter_entry(name, spec, method, where):
         raise OrchestrateError(f"{where}: points goes with a grid axis over a range or factor")
     if "unit" in spec and kind not in ("values", "range"):
         raise OrchestrateError(f"{where}: unit goes with values or range ({kind} has none)")
+
+
+def check_listed_values(values, where):
+    """A parameter's ``values`` are all numbers or all true / false, and finite: TOML lets
+    a list mix texts and numbers, and reads 1e400 as infinity."""
+    for value in values:
+        if not isinstance(value, (bool, int, float)):
+            raise OrchestrateError(f"{where}: value {value!r} is not a number or true / false; list "
+                                   "numbers, or true / false, only")
+        if isinstance(value, float) and not math.isfinite(value):
+            beyond = " (a number beyond 1.8e308 reads as inf)" if math.isinf(value) else ""
+            raise OrchestrateError(f"{where}: value {value!r} is not a finite number{beyond}; list finite "
+                                   "numbers only")
+    kinds = {isinstance(value, bool) for value in values}
+    if len(kinds) > 1:
+        raise OrchestrateError(f"{where}: values {values!r} mix true / false and numbers; list one kind only")
 
 
 def varied_parameters(study, system, plan):

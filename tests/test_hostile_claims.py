@@ -1,4 +1,4 @@
-"""Two runs into one folder (issue 23, class 1): the folder is claimed before it is looked
+"""Two runs into one folder (docs/guarantees.md): the folder is claimed before it is looked
 at, for run, sweep and --overwrite alike, so of two runs started together exactly one runs
 and the other exits non-zero naming the folder and the process that holds it."""
 

@@ -1,4 +1,4 @@
-"""Duplicates (issue 23, classes 2 and 3): an archive that holds a file twice, at any depth,
+"""Duplicates (docs/guarantees.md): an archive that holds a file twice, at any depth,
 is refused by the one archive reader naming the archive and the entry (readers differ on
 which copy they take); a parameter set that sets a parameter twice is refused naming both
 places; two bindings of one parameter follow SSP 1.0 (the later one applies) with a warning

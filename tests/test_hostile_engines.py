@@ -1,4 +1,4 @@
-"""Archives another engine refuses (issue 23, class 7): the SSDs the project ships validate
+"""Archives another engine refuses (docs/drop-in.md): the SSDs the project ships validate
 against the SSP 1.0 schema and hold nothing inside ``ssd:Component`` beyond Connectors,
 ElementGeometry and ParameterBindings (OMSimulator's component parser refuses anything
 else, "Wrong xml schema detected. Unexpected tag"), and still carry what the project needs:

@@ -1,4 +1,4 @@
-"""A full disk (issue 23, class 4): on a 2 MB file system a run fails with one line, and its
+"""A full disk (docs/guarantees.md): on a 2 MB file system a run fails with one line, and its
 sidecar says so ("failed", the reason) and counts exactly the rows its results file holds,
 CSV or Parquet, with no temporary file left beside them.
 

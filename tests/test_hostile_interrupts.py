@@ -99,7 +99,7 @@ def test_native_fmus_with_a_long_output_interval_stop_at_once(native_ssp, tmp_pa
 
 def test_a_signal_while_the_figures_are_drawn_ends_in_one_line_and_a_sidecar_of_what_was_drawn(python_ssp,
                                                                                               tmp_path):
-    """The issue's example: Ctrl-C (to the whole process group, as a terminal sends it) once
+    """Ctrl-C (to the whole process group, as a terminal sends it) once
     the run has reached its stop time and the figures are being drawn."""
     for attempt in range(3):  # the figures take seconds; the signal could come after them
         output = tmp_path / f"out{attempt}"

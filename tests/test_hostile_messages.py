@@ -1,4 +1,4 @@
-"""Messages that misled (issue 23, class 8): each of these exits 1, and its one line names
+"""Messages that mislead (docs/guarantees.md): each of these exits 1, and its one line names
 the value, the rule and the fix, not something else that happened to go wrong next."""
 
 import zipfile

@@ -83,15 +83,15 @@ def test_a_run_that_fills_the_disk_says_failed_and_counts_the_rows_its_file_hold
 
 
 def test_a_disk_full_before_the_first_row_leaves_no_sidecar_that_claims_rows(capsys, ramp_gain, small_disk):
+    if not os.path.ismount(small_disk):  # never fill a real disk
+        pytest.skip("the fake full disk fills only the results files")
     filler = small_disk / "filler"
-    with open(filler, "wb", buffering=0) as file:  # the disk full
+    with open(filler, "wb", buffering=0) as file:  # the 2 MB disk full
         try:
             while True:
                 file.write(b"\0" * 4096)
         except OSError:
             pass
-    if not os.path.ismount(small_disk):
-        pytest.skip("the fake full disk fills only the results files")
     output = small_disk / "out"
     code = main(["run", str(ramp_gain), "--no-plot", "--output", str(output)])
     err = capsys.readouterr().err

@@ -125,3 +125,22 @@ def test_a_signal_while_the_figures_are_drawn_ends_in_one_line_and_a_sidecar_of_
         assert matplotlib_image.imread(output / name).ndim == 3
     columns, data = read_results(output / "results.csv")
     assert described["rows"] == len(data) and data[-1, 0] == 20.0
+
+
+def test_a_signal_while_the_results_are_closed_ends_the_run_interrupted_with_every_row(tmp_path, toy_fmus,
+                                                                                      monkeypatch):
+    from orchestrate.results import writers
+    folder = write_ssd(tmp_path / "short", toy_fmus, {"a": ("Gain", GAIN)}, [], experiment=(0.0, 2.0, 0.5))
+    finish = writers.CsvWriter.finish
+
+    def signalled_while_closing(writer):
+        os.kill(os.getpid(), signal.SIGTERM)  # the run is over: its last rows are being written
+        finish(writer)
+    monkeypatch.setattr(writers.CsvWriter, "finish", signalled_while_closing)
+    run = api.run(folder, output=tmp_path / "out")
+    assert run.status == "interrupted" and run.signal_number == signal.SIGTERM
+    assert run.error == "interrupted by SIGTERM at t = 2 s while writing the results"
+    described = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert described["status"] == "interrupted" and described["time_reached"] == 2.0
+    columns, data = read_results(tmp_path / "out" / "results.csv")
+    assert described["rows"] == len(data) == 5 and list(data[:, 0]) == [0.0, 0.5, 1.0, 1.5, 2.0]

@@ -1,0 +1,22 @@
+/* What tests/fmus/c/Hostile.c (FMI 2.0) and Hostile3.c (FMI 3.0) do in doStep from
+ * misbehave_time on, by their parameter mode: 0 behave, 1 call exit(0), 2 call abort(),
+ * 3 write a field through a null pointer, 4 spin forever. */
+#include <stddef.h>
+#include <stdlib.h>
+
+enum { BEHAVE, EXIT, ABORT, NULL_WRITE, SPIN };
+
+static void misbehave(int mode) {
+    switch (mode) {
+    case EXIT: exit(0);
+    case ABORT: abort();
+    case NULL_WRITE: { /* a field of a struct through a null pointer: address 0 itself may be
+                        * writable in some virtual machines, address 16 is not */
+        volatile struct { double pad[2]; int field; } *volatile nothing = NULL;
+        nothing->field = 1;
+        break;
+    }
+    case SPIN: for (volatile unsigned long spin = 0;; spin++) {} break;
+    default: break;
+    }
+}

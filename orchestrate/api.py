@@ -28,7 +28,7 @@ from . import apps, interrupts
 from .claims import claimed_folder
 from .errors import OrchestrateError, one_line
 from .fmi.termination import TerminateRequested
-from .master import SCHEMES, FmuFailed, make_plan, simulate
+from .master import SCHEMES, FmuFailed, last_words, make_plan, simulate
 from .outcomes import failure_outcome
 from .results import (MemoryWriter, Result, RunFolder, TeeWriter, check_output_folder, results_path,
                       sidecar_path, tool_versions, write_sidecar)
@@ -139,9 +139,14 @@ def execute_claimed(plan, output, format, progress, loop, overwrite, unpacked):
 
     def describe(columns):  # the sidecar of the run before its first row
         empty = Result.of_plan(plan, columns, np.empty((0, len(columns))))
-        return run_record(Run(empty, "running", None, None, 0.0, plan.ssp, plan, {}, results_file), format)
+        record = run_record(Run(empty, "running", None, None, 0.0, plan.ssp, plan, {}, results_file), format)
+        # what it says if an FMU ends the process (last_words fills in the FMU, call and time)
+        last_words.expect_sidecar(sidecar_path(results_file), record, results_file)
+        return record
     folder = None if output is None else RunFolder(output, format, describe, replace=overwrite)
     writer = memory if folder is None else TeeWriter(folder, memory)
+    if folder is not None:
+        folder.results.on_rows_in_file = last_words.note_rows
     status, error, reached, statistics = "failed", None, None, {}
     region, signal_number, terminated, stopped = None, None, None, None
     started = clock.perf_counter()

@@ -169,3 +169,48 @@ def missing_binary(member_names, model_identifier, fmi_version):
     else:
         fix = f"run it on one of those platforms, or get a {folder} build from whoever made it"
     return f"no {library} for this platform ({fmpy.platform_tuple}): {has}; {fix}"
+
+
+#: ELF e_machine codes -> the architecture's name, as platform tuples and uname spell it
+ELF_MACHINES = {3: "x86", 8: "mips", 20: "ppc", 21: "ppc64", 22: "s390x", 40: "arm", 62: "x86_64",
+                183: "aarch64", 243: "riscv64"}
+
+
+def elf_header(path):
+    """(ELF class: 32 or 64, byte order: "little" or "big", e_machine) of the file at ``path``;
+    None if it is not an ELF file."""
+    with open(path, "rb") as binary:
+        head = binary.read(20)
+    if len(head) < 20 or head[:4] != b"\x7fELF" or head[4] not in (1, 2) or head[5] not in (1, 2):
+        return None
+    order = "little" if head[5] == 1 else "big"
+    return (32 if head[4] == 1 else 64), order, int.from_bytes(head[18:20], order)
+
+
+def architecture(machine):
+    return ELF_MACHINES.get(machine, f"machine {machine}")
+
+
+def binary_mismatch(path):
+    """Why the shared library at ``path`` cannot load into this process, from its first bytes
+    (one phrase: "not an ELF file but a Windows DLL", "an ELF for aarch64, this machine is
+    x86_64"); None when it is an ELF this process could load, or on a machine whose own
+    binaries are not ELF (there the loader's message says more)."""
+    own = elf_header("/proc/self/exe") if os.path.exists("/proc/self/exe") else None
+    if own is None:
+        return None
+    header = elf_header(path)
+    if header is None:
+        with open(path, "rb") as binary:
+            start = binary.read(4)
+        kind = ("a Windows DLL" if start[:2] == b"MZ" else
+                "a Mach-O (macOS) library" if start in (b"\xcf\xfa\xed\xfe", b"\xce\xfa\xed\xfe",
+                                                        b"\xca\xfe\xba\xbe") else
+                "empty" if not start else f"beginning {start!r}")
+        return f"not an ELF file ({kind})"
+    if header[2] != own[2]:
+        return f"an ELF for {architecture(header[2])}, this machine is {architecture(own[2])}"
+    if header[:2] != own[:2]:
+        return (f"a {header[0]}-bit {header[1]}-endian ELF, this machine's are "
+                f"{own[0]}-bit {own[1]}-endian")
+    return None

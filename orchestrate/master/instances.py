@@ -3,17 +3,22 @@ FMI 2.0 signatures the loop calls), apply the parameter values, initialize, rele
 
 import ctypes
 import hashlib
+import os
 import shutil
 from pathlib import Path
 
+import fmpy
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 import pythonfmu_exit_guard
 
 from ..archives import ExtractionBudget, extract_archive
+from ..errors import one_line
 from ..fmi.driver import FMI2_ACCESSORS, FMI3_ACCESSORS, raw_function
 from ..fmi.log import LOGS, fmi3_logger, shared_callbacks
+from ..fmi.platforms import binary_mismatch, carried_platforms
+from . import last_words
 from .steps import (ASKED_TO_TERMINATE, FMI2_VALUE_KINDS, FMI3_VALUE_KINDS, Accessor, FmuFailed, Instance, call,
                     ports_in_order, text_getter)
 
@@ -83,9 +88,18 @@ def instantiate(component, unpacked):
     model_description = component.model_description
     unzip_directory = unpacked.unzip_directory(component)
     fmi3 = component.fmi_version == "3.0"
-    fmu = (FMU3Slave if fmi3 else FMU2Slave)(
-        guid=model_description.guid, unzipDirectory=unzip_directory,
-        modelIdentifier=model_description.coSimulation.modelIdentifier, instanceName=component.name)
+    last_words.note(component.name, "fmi3InstantiateCoSimulation" if fmi3 else "fmi2Instantiate")
+    identifier = model_description.coSimulation.modelIdentifier
+    working_folder = os.getcwd()
+    try:
+        fmu = (FMU3Slave if fmi3 else FMU2Slave)(
+            guid=model_description.guid, unzipDirectory=unzip_directory,
+            modelIdentifier=identifier, instanceName=component.name)
+    except Exception as error:  # fmpy raises plain Exceptions, after changing the folder
+        os.chdir(working_folder)
+        raise FmuFailed(f"component '{component.name}' ({component.fmu_path}): "
+                        f"{unloadable(unzip_directory, identifier, fmi3, error)}", None, "instantiation",
+                        component.name) from None
     pythonfmu_exit_guard.install()  # its binary is loaded now; any pythonfmu FMU, ours or not
     log = LOGS[component.name] = []
     try:
@@ -111,7 +125,26 @@ def instantiate(component, unpacked):
                         prefix=prefix, do_step_name=f"{prefix}DoStep",
                         terminate_simulation=terminate_simulation, last_successful_time=last_successful_time)
     instance.recorded = ports_in_order(instance, component.recorded)
+    instance.do_step_call = last_words.call_id(component.name, instance.do_step_name)
+    for kind_accessor in accessors.values():
+        kind_accessor.get_call = last_words.call_id(component.name, kind_accessor.get_name)
+        kind_accessor.set_call = last_words.call_id(component.name, kind_accessor.set_name)
     return instance
+
+
+def unloadable(unzip_directory, identifier, fmi3, error):
+    """Why the FMU's binary for this machine did not load, in one line naming the file and
+    the platforms the FMU carries."""
+    folder = Path(unzip_directory)
+    library = folder / "binaries" / (fmpy.platform_tuple if fmi3 else fmpy.platform) / \
+        f"{identifier}{fmpy.sharedLibraryExtension}"
+    members = [p.relative_to(folder).as_posix() for p in (folder / "binaries").glob("*/*") if p.is_file()]
+    carried = ", ".join(carried_platforms(members, identifier)) or "none"
+    named = library.relative_to(folder).as_posix()
+    if not library.is_file():
+        return f"no binary {named} for this machine (the FMU carries binaries for {carried})"
+    reason = binary_mismatch(library) or one_line(error).replace(f"{library}. ", "").replace(str(library), named)
+    return f"{named} cannot be loaded: {reason} (the FMU carries binaries for {carried})"
 
 
 def accessor(fmu, prefix, suffix, fmi3):
@@ -174,6 +207,7 @@ def initialize(plan, instances):
 
 
 def release(instance):
+    last_words.note(instance.name, f"{instance.prefix}FreeInstance")
     try:
         instance.fmu.freeInstance()
     except Exception:  # a failed FMU may refuse even this; the run's error matters more

@@ -33,8 +33,9 @@ from ..interrupts import Interrupted, pending
 from ..interrupts import check as check_interrupt
 from ..interrupts import flag as interrupt_flag
 from ..scratch import scratch_folder
-from . import kernel
+from . import kernel, last_words
 from .instances import UnpackedFmus, apply_parameters, initialize, instantiate, release
+from .last_words import NOW
 from .steps import (VALUE_KINDS, FmuFailed, call, compile_stage, move, non_finite_move, raise_if_failed, record,
                     refused_text, report_non_finite, step, step_failed)
 
@@ -54,12 +55,14 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
     ``unpacked`` (instances.UnpackedFmus): FMUs extracted there once, for many runs; by
     default each run extracts its FMUs (each distinct archive once) into a scratch folder of
     its own."""
-    with scratch_folder("fmus") as scratch:
+    # an FMU that ends the process (exit(), a crash) still leaves a failed run behind
+    with scratch_folder("fmus") as scratch, last_words.guarded(plan.start_time, writer):
         unpacked = unpacked or UnpackedFmus(scratch)
         instances = {}
         try:
             for name, component in plan.components.items():
                 instances[name] = instantiate(component, unpacked)
+            last_words.fmus_loaded()
             time = plan.start_time
             apply_parameters(plan, instances)
             initialize(plan, instances)
@@ -119,6 +122,7 @@ def run_points(plan, point_stages, stepping_order, recorded, writer, progress):
     for k in range(steps + 1):
         # the communication point from the integer k: no drift accumulates over a run
         time = t0 + k * h
+        NOW[0] = time
         if k > 0:
             for stage in point_stages:
                 move(stage, time, plan.iterate_loops)
@@ -165,6 +169,9 @@ def run_points_compiled(plan, point_stages, stepping_order, recorded, writer, pr
     # FMUs run no Python) and the writer get their turn, whatever the output interval
     rows_per_call = max(1, POINTS_PER_CALL // plan.record_every)
     k = 0
+    # an FMU that calls exit() inside a block: the block's rows so far go to the results too
+    last_words.hand_over_at_exit(
+        lambda: hand_rows_to(writer, compiled, compiled.rows[:compiled.rows_filled.value]))
     try:
         while k <= plan.steps:
             first = k
@@ -177,18 +184,24 @@ def run_points_compiled(plan, point_stages, stepping_order, recorded, writer, pr
                     raise_kernel_failure(compiled, failure, plan.start_time + failure.k * plan.step_size)
                 except (FmuFailed, TerminateRequested) as failed:
                     error = failed
-            for column in compiled.text_columns:  # a text's cell: its offset -> its index
-                offsets, where = np.unique(rows[:, column], return_inverse=True)  # each text once
-                rows[:, column] = np.array([writer.text_id(compiled.text(cell)) for cell in offsets])[where]
-            writer.append_rows(rows)
+            hand_rows_to(writer, compiled, rows)
             if progress is not None:
                 for point in range(first, min(k, plan.steps + 1)):
                     progress(point, plan.steps)
             if error is not None:
                 raise error
     finally:
+        last_words.hand_over_at_exit(None)
         compiled.close()
     return plan.start_time + plan.steps * plan.step_size
+
+
+def hand_rows_to(writer, compiled, rows):
+    """A block's rows to the writer, a text's cell (its offset in the block's arena) made its index."""
+    for column in compiled.text_columns:
+        offsets, where = np.unique(rows[:, column], return_inverse=True)  # each text once
+        rows[:, column] = np.array([writer.text_id(compiled.text(cell)) for cell in offsets])[where]
+    writer.append_rows(rows)
 
 
 def raise_kernel_failure(compiled, failure, time):

@@ -29,6 +29,8 @@ from fmpy.fmi2 import fmi2True
 
 from ..errors import OrchestrateError
 from ..fmi.log import STATUS
+from . import last_words
+from .last_words import CALL
 from ..fmi.termination import (DISCARD, TerminateRequested, fmi2_discard_asks_to_terminate,
                                fmi2_last_successful_time, is_terminate_request)
 
@@ -115,6 +117,8 @@ class Accessor:
     set_name: str
     c_get: object
     c_set: object
+    get_call: int = -1                # their numbers in last_words
+    set_call: int = -1
 
 
 @dataclass
@@ -132,6 +136,7 @@ class Instance:
     terminate_simulation: object = None            # FMI 3: the c_bool doStep fills in, and
     last_successful_time: object = None            # the c_double
     log_mark: int = 0                              # messages logged before stepping began
+    do_step_call: int = -1                         # its number in last_words
 
 
 @dataclass
@@ -170,6 +175,7 @@ class CompiledStage:
 
 def call(function, instance, name, time):
     """Call an fmpy wrapper, turning its exception into FmuFailed."""
+    last_words.note(instance.name, name, time)
     try:
         function()
     except fmpy.fmi1.FMICallException as error:
@@ -286,6 +292,7 @@ def transfer(stage, time):
             target[j] = source[i]
     for write in stage.writes:
         instance, accessor = write.instance, write.accessor
+        CALL[0] = accessor.set_call
         status = accessor.set(instance.component, write.references, write.size, write.values)
         if status > 1:
             raise_if_failed(status, instance, accessor.set_name, time)
@@ -306,6 +313,7 @@ def get_ports(ports, time):
     """Fill each port's values from its FMU."""
     for values_port in ports:
         instance, accessor = values_port.instance, values_port.accessor
+        CALL[0] = accessor.get_call
         status = accessor.get(instance.component, values_port.references,
                               values_port.size, values_port.values)
         if status > 1:
@@ -395,6 +403,7 @@ def report_non_finite(values_port, time):
 
 
 def step(instance, time, step_size, no_set_prior=None):
+    CALL[0] = instance.do_step_call  # its time: noted once per point by the loop
     status = instance.do_step(instance.component, ctypes.c_double(time), step_size,
                               NO_SET_FMU_STATE_PRIOR if no_set_prior is None else no_set_prior)
     if status > 1:

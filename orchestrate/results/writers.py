@@ -35,6 +35,8 @@ class RowWriter(ABC):
     types = None             # each column's type: "Real", "Integer", "Boolean" or "String"
     strings = None           # the texts a String cell's index points into
     rows_written = 0
+    rows_in_file = 0         # a file writer's: the rows its file holds, whole, on disk
+    on_rows_in_file = None   # called with rows_in_file when it grows
 
     def start(self, columns, arrays, types=None):
         """Fix the columns ("time" first, then one per value), the arrays read per row and
@@ -121,6 +123,12 @@ class RowWriter(ABC):
 
     def open(self):
         """Called once the columns are known."""
+
+    def file_holds(self, rows):
+        """A file writer's file now holds ``rows`` rows, whole, on disk."""
+        self.rows_in_file = rows
+        if self.on_rows_in_file is not None:
+            self.on_rows_in_file(self.rows_in_file)
 
     @abstractmethod
     def write_block(self, block):
@@ -223,6 +231,7 @@ class CsvWriter(RowWriter):
         if self._blocks is not None:
             self._end += len(data)
             self._blocks.append(f"{self._end} {rows} {zlib.crc32(data)}")
+        self.file_holds(rows)
 
     def open_formats(self):
         """One formatting function per column, by its type."""
@@ -281,8 +290,10 @@ class ParquetWriter(RowWriter):
 
     def _write_pending(self):
         if self._pending:
-            self._file.write_group(np.concatenate(self._pending), self.strings)
+            group = np.concatenate(self._pending)
+            self._file.write_group(group, self.strings)
             self._pending = []
+            self.file_holds(self.rows_in_file + len(group))
 
     def finish(self):
         if self._file is None:

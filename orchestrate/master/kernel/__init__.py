@@ -21,6 +21,7 @@ from ...compiled import compiler  # noqa: F401  (the kernel's compiler, as tests
 from ...errors import OrchestrateError
 from ...interrupts import flag as interrupt_flag
 from ...times import MAX_STEPS
+from .. import last_words
 
 SOURCE = Path(__file__).resolve().parent / "step_loop.c"
 FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-O2", "-fPIC", "-shared",
@@ -35,14 +36,16 @@ GET, SET, DO_STEP = range(3)
 BLOCK_ROWS = 1000
 
 class Fmu(ctypes.Structure):
-    _fields_ = [("component", ctypes.c_void_p), ("do_step", ctypes.c_void_p), ("fmi3", ctypes.c_int)]
+    _fields_ = [("component", ctypes.c_void_p), ("do_step", ctypes.c_void_p), ("fmi3", ctypes.c_int),
+                ("do_step_call", ctypes.c_longlong)]
 
 
 class Port(ctypes.Structure):
     _fields_ = [("fmu", ctypes.c_int), ("get", ctypes.c_void_p), ("set", ctypes.c_void_p),
                 ("kind", ctypes.c_int), ("references", ctypes.c_void_p),
                 ("values", ctypes.c_void_p), ("size", ctypes.c_size_t),
-                ("owned", ctypes.c_void_p), ("owned_capacity", ctypes.c_void_p)]
+                ("owned", ctypes.c_void_p), ("owned_capacity", ctypes.c_void_p),
+                ("get_call", ctypes.c_longlong), ("set_call", ctypes.c_longlong)]
 
 
 class Texts(ctypes.Structure):
@@ -75,7 +78,7 @@ class System(ctypes.Structure):
                 ("start_time", ctypes.c_double), ("step_size", ctypes.c_double),
                 ("steps", ctypes.c_longlong), ("record_every", ctypes.c_longlong),
                 ("row_width", ctypes.c_int), ("interrupted", ctypes.POINTER(ctypes.c_int)),
-                ("texts", ctypes.POINTER(Texts))]
+                ("texts", ctypes.POINTER(Texts)), ("where", ctypes.POINTER(last_words.Where))]
 
 
 class Failure(ctypes.Structure):
@@ -177,7 +180,8 @@ class CompiledLoop:
         steps = [Step(-1 if inflow is None else stage(inflow), fmu(instance)) for instance, inflow in stepping_order]
         recorded_ports = [port(p) for p in recorded]
 
-        fmus = [Fmu(address(instance.component), address(instance.c_do_step), instance.prefix == "fmi3")
+        fmus = [Fmu(address(instance.component), address(instance.c_do_step), instance.prefix == "fmi3",
+                    instance.do_step_call)
                 for instance in self.instances]
         owned = {}  # String ports: the kernel's copies of their texts, and the capacities
         c_ports = []
@@ -188,7 +192,8 @@ class CompiledLoop:
             buffers = owned.get(id(p), (None, None))
             c_ports.append(Port(fmu(p.instance), address(p.accessor.c_get), address(p.accessor.c_set),
                                 p.value_kind.code, address(p.references), address(p.values), p.size.value,
-                                *(address(b) if b is not None else None for b in buffers)))
+                                *(address(b) if b is not None else None for b in buffers),
+                                p.accessor.get_call, p.accessor.set_call))
         self.row_width = 1 + sum(p.size.value for p in recorded)
         arrays = dict(fmus=array(Fmu, fmus), ports=array(Port, c_ports),
                       stage_reads=array(ctypes.c_int, reads), stage_writes=array(ctypes.c_int, writes),
@@ -201,7 +206,8 @@ class CompiledLoop:
                              recorded_count=len(recorded_ports), start_time=plan.start_time,
                              step_size=plan.step_size, steps=plan.steps,
                              record_every=plan.record_every, row_width=self.row_width,
-                             interrupted=ctypes.pointer(interrupt_flag), texts=ctypes.pointer(self.texts))
+                             interrupted=ctypes.pointer(interrupt_flag), texts=ctypes.pointer(self.texts),
+                             where=ctypes.pointer(last_words.WHERE))
         #: the row columns of the recorded String values
         self.text_columns, column = [], 1
         for p in recorded:

@@ -63,6 +63,7 @@ typedef struct {          /* master.Instance: the FMU's own doStep, FMI 2 or FMI
     void *component;
     DoStep do_step;
     int fmi3;
+    long long do_step_call;   /* its number in master.last_words */
 } Fmu;
 
 typedef struct {          /* master.Port: its FMU's get and set functions of its value kind */
@@ -74,6 +75,7 @@ typedef struct {          /* master.Port: its FMU's get and set functions of its
     size_t size;
     char **owned;         /* VALUE_STRING: the port's copy of each text, and its capacity */
     size_t *owned_capacity;
+    long long get_call, set_call;   /* their numbers in master.last_words */
 } Port;
 
 typedef struct {          /* one entry of master.CompiledStage.moves */
@@ -186,6 +188,12 @@ typedef struct {          /* one FMU's step in the stepping order, after its inf
     int fmu;
 } Step;
 
+typedef struct {          /* master.last_words.Where: the call under way, for last_words.c */
+    volatile long long call;
+    volatile double time;
+    volatile long long rows;
+} Where;
+
 typedef struct {
     const Fmu *fmus;
     const Port *ports;
@@ -200,6 +208,7 @@ typedef struct {
     int row_width;                                    /* 1 + the recorded values */
     const volatile int *interrupted;  /* orchestrate.interrupts.flag: set by SIGINT/SIGTERM */
     Texts *texts;                     /* the recorded texts of the block */
+    Where *where;                     /* noted before each FMU call */
 } System;
 
 typedef struct {
@@ -228,6 +237,7 @@ static int exchange(const System *system, int port_index, int function, long lon
     const Port *port = &system->ports[port_index];
     const Fmu *fmu = &system->fmus[port->fmu];
     const Values call = function == GET ? port->get : port->set;
+    system->where->call = function == GET ? port->get_call : port->set_call;
     int status = fmu->fmi3
         ? call.fmi3(fmu->component, port->references, port->size, port->values, port->size)
         : call.fmi2(fmu->component, port->references, port->size, port->values);
@@ -374,6 +384,7 @@ static int recorded_values_finite(const System *system, long long k, Failure *fa
 static int step(const System *system, int index, double time, long long k, Failure *failure) {
     const Fmu *fmu = &system->fmus[index];
     int status;
+    system->where->call = fmu->do_step_call;
     if (fmu->fmi3) {
         /* the master asks for neither events nor early return; those flags are not read */
         bool event_handling_needed = false, terminate_simulation = false, early_return = false;
@@ -407,6 +418,7 @@ long long orchestrate_run_points(const System *system, long long first, double *
     for (long long k = first; k <= system->steps; k++) {
         /* the communication point from the integer k: no drift accumulates over a run */
         double time = system->start_time + (double)k * system->step_size;
+        system->where->time = time;
         if (k > 0)
             for (int s = 0; s < system->point_stage_count; s++)
                 if (!transfer(system, &system->stages[system->point_stages[s]], k, failure))

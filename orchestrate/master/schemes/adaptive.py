@@ -13,6 +13,8 @@ from ...errors import OrchestrateError
 from ...fmi.termination import TerminateRequested
 from ...interrupts import check as check_interrupt
 from ...times import check_time_resolution, smallest_resolved_step
+from .. import last_words
+from ..last_words import NOW
 from ..steps import (MAY_SET_FMU_STATE_PRIOR, call, compile_stage, get_ports, move, raise_if_failed, record,
                      step, write_row)
 from .base import Scheme
@@ -143,6 +145,7 @@ def counts(accepted, rejected, forced, smallest, largest):
 def advance(stages, everyone, time, step_size, iterate_loops):
     """One communication step of the default scheme from ``time``; the FMUs are told that
     they may be set back to a state before ``time`` (a rejected step is)."""
+    NOW[0] = time
     for stage in stages:
         move(stage, time, iterate_loops)
     size = ctypes.c_double(step_size)
@@ -153,6 +156,7 @@ def advance(stages, everyone, time, step_size, iterate_loops):
 def read_values(recorded, stages, time, iterate_loops):
     """The recorded numbers at ``time``, after moving values along the connections (so
     feedthrough outputs see their inputs of that time); a text has no error to estimate."""
+    NOW[0] = time
     for stage in stages:
         move(stage, time, iterate_loops)
     get_ports(recorded, time)
@@ -162,6 +166,7 @@ def read_values(recorded, stages, time, iterate_loops):
 
 def save_state(instance, time):
     name = "getFMUState" if instance.prefix == "fmi3" else "getFMUstate"
+    last_words.note(instance.name, f"{instance.prefix}GetFMU{name[6:]}", time)
     try:
         return getattr(instance.fmu, name)()
     except fmpy.fmi1.FMICallException as error:

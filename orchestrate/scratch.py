@@ -98,6 +98,7 @@ def remove_orphans(parent=None):
 
 
 @atexit.register
-def _remove_live_folders():
+def remove_live_folders():
+    """Remove this process's scratch folders (at interpreter exit, and when an FMU calls exit())."""
     for folder in list(_live):
         remove_scratch(folder)

@@ -54,14 +54,15 @@ def hostile_ssp(folder, fmu, mode, step=STEP, misbehave_at=MISBEHAVE_AT):
     return ssp
 
 
-def run(ssp, output, *options, loop="auto"):
+def run(ssp, output, *options, loop="auto", scratch=None):
+    """``orchestrate run`` in a subprocess (its scratch folders in ``scratch`` if given)."""
     return subprocess.run([sys.executable, "-m", "orchestrate", "run", str(ssp), "--no-plot",
                            "--output", str(output), *options], capture_output=True, text=True,
-                          timeout=120, env=environment(loop))
+                          timeout=120, env=environment(loop, scratch))
 
 
-def environment(loop):
-    return dict(os.environ, ORCHESTRATE_LOOP=loop)
+def environment(loop="auto", scratch=None):
+    return dict(os.environ, ORCHESTRATE_LOOP=loop, **({"TMPDIR": str(scratch)} if scratch else {}))
 
 
 def csv_rows(path):
@@ -83,8 +84,12 @@ def the_error_line(stderr, how, do_step="fmi2DoStep"):
 def test_an_fmu_ending_the_process_fails_the_run_naming_component_call_and_time(
         hostile_fmu, tmp_path, mode, returncode, loop):
     ssp = hostile_ssp(tmp_path, hostile_fmu, mode)
-    ended = run(ssp, tmp_path / "out", loop=loop)
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    ended = run(ssp, tmp_path / "out", loop=loop, scratch=scratch)
     assert ended.returncode == returncode, ended.stderr
+    if mode == EXIT:  # Python is intact: it removes its scratch folders (a crash leaves them)
+        assert list(scratch.iterdir()) == []
     line = the_error_line(ended.stderr, MESSAGES[mode])
     sidecar = json.loads((tmp_path / "out" / "results.json").read_text())
     rows = csv_rows(tmp_path / "out" / "results.csv")

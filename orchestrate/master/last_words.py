@@ -30,6 +30,7 @@ from pathlib import Path
 
 from .. import compiled
 from ..errors import one_line
+from ..scratch import remove_live_folders
 
 SOURCE = Path(__file__).resolve().parent / "last_words.c"
 FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-O2", "-fPIC", "-shared")
@@ -146,12 +147,14 @@ _writer = []
 
 def farewell():
     """An FMU called exit(): every row held goes to the writer, which is closed (the results
-    file then holds them all, and says so through ``note_rows``). Nothing may escape into C."""
+    file then holds them all, and says so through ``note_rows``), and the scratch folders are
+    removed. Nothing may escape into C."""
     try:
         for hand_over in _hand_overs:
             hand_over()
         for writer in _writer:
             writer.close()
+        remove_live_folders()  # Python's own exit handlers, which would, do not run
         sys.stdout.flush()  # what was printed goes before the message
         sys.stderr.flush()
     except BaseException:  # noqa: BLE001 (the rows already in the file are still counted)

@@ -17,7 +17,7 @@ from ..archives import ExtractionBudget, extract_archive
 from ..errors import one_line
 from ..fmi.driver import FMI2_ACCESSORS, FMI3_ACCESSORS, raw_function
 from ..fmi.log import LOGS, fmi3_logger, shared_callbacks
-from ..fmi.platforms import binary_mismatch, carried_platforms
+from ..fmi.platforms import binary_mismatch, carried_platforms, missing_binary
 from . import last_words
 from .steps import (ASKED_TO_TERMINATE, FMI2_VALUE_KINDS, FMI3_VALUE_KINDS, Accessor, FmuFailed, Instance, call,
                     ports_in_order, text_getter)
@@ -141,8 +141,8 @@ def unloadable(unzip_directory, identifier, fmi3, error):
     members = [p.relative_to(folder).as_posix() for p in (folder / "binaries").glob("*/*") if p.is_file()]
     carried = ", ".join(carried_platforms(members, identifier)) or "none"
     named = library.relative_to(folder).as_posix()
-    if not library.is_file():
-        return f"no binary {named} for this machine (the FMU carries binaries for {carried})"
+    if not library.is_file():  # the plan has checked this already, from the archive
+        return missing_binary(members, identifier, "3.0" if fmi3 else "2.0")
     reason = binary_mismatch(library) or one_line(error).replace(f"{library}. ", "").replace(str(library), named)
     return f"{named} cannot be loaded: {reason} (the FMU carries binaries for {carried})"
 

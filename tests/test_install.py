@@ -19,6 +19,14 @@ def run(command, **options):
     return completed
 
 
+def dependency_folders():
+    """The folders of sys.path that hold installed distributions: where the environment the
+    tests run in imports the wheel's dependencies (fmpy, numpy, ...) from, whichever it is (a
+    venv's own site-packages, its base's, the system's, the user's, a folder a .pth file adds)."""
+    return [folder for folder in sys.path
+            if folder and any(next(Path(folder).glob(pattern), None) for pattern in ("*.dist-info", "*.egg-info"))]
+
+
 def snapshot(folder):
     return {path: path.stat().st_mtime_ns for path in Path(folder).rglob("*")}
 
@@ -56,11 +64,16 @@ def test_the_wheel_carries_the_fmu_scripts_the_c_sources_and_the_studies(wheel):
 @pytest.mark.slow
 def test_the_installed_wheel_builds_and_runs_the_default_system_from_any_folder(wheel, tmp_path):
     venv = tmp_path / "venv"
-    # the dependencies (fmpy, numpy, ...) come from this interpreter; the package only from the wheel
-    run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)])
+    run([sys.executable, "-m", "venv", str(venv)])
     python, orchestrate = venv / "bin" / "python", venv / "bin" / "orchestrate"
     run([python, "-m", "pip", "install", "--quiet", "--no-deps", "--no-index", str(wheel)])
     site = Path(run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]).stdout.strip())
+    # The package comes only from the wheel; its dependencies from the environment the tests run
+    # in, whichever it is (--system-site-packages would give the base interpreter's, which inside
+    # a venv lack them), with no registry. Written after pip ran, so that pip does not take the
+    # package installed there for this one. A .pth file's folders come after the venv's own and
+    # their .pth files are not run, so an editable install there stays out of sight.
+    (site / "tested-environment.pth").write_text("".join(f"{folder}\n" for folder in dependency_folders()))
     located = run([python, "-c", "import orchestrate, auv_cosim; print(orchestrate.__file__, auv_cosim.__file__)"],
                   cwd=tmp_path).stdout.split()
     assert all(Path(path).is_relative_to(site) for path in located), located

@@ -140,8 +140,10 @@ def test_disturbance_free_closed_loop_agrees_with_the_monolithic_reference(proje
     run = closed_loop(plant, control, 600.0, record=("e_v", "e_h"))
     time = np.array(run["time"])
     reference_e_v, reference_e_h = reference_errors(time)
-    assert np.max(np.abs(np.array(run["e_v"]) - reference_e_v)) < 0.01
-    assert np.max(np.abs(np.array(run["e_h"]) - reference_e_h)) < 0.01
+    # the delay-free loop at h = 0.01 s: measured 3.291 mm and 0.9316 mm (docs/numerics.md);
+    # 6 % and 7 % margin
+    assert np.max(np.abs(np.array(run["e_v"]) - reference_e_v)) < 3.5e-3
+    assert np.max(np.abs(np.array(run["e_h"]) - reference_e_h)) < 1.0e-3
 
 
 def rms(values):

@@ -1,6 +1,7 @@
 """The convergence study and the paper reproduction report end to end (short runs into
-tmp_path), and the accuracy docs/numerics.md claims: at h = 0.01 s with disturbances off, the default
-scheme's e_v and e_h within 5 mm of the monolithic reference over the 600 s."""
+tmp_path), and docs/numerics.md's accuracy figures: at h = 0.01 s with disturbances off, the
+default scheme's e_v and e_h within 3.3 mm and 0.93 mm of the monolithic reference over the
+600 s (the target was 5 mm)."""
 
 import json
 import math
@@ -131,8 +132,15 @@ def test_observed_order_between_successive_steps():
     assert math.isclose(observed_orders([0.2, 0.1], [3.0, 1.5])[1], 1.0)
 
 
+#: The largest deviation from the reference of the default scheme at h = 0.01 s, disturbances
+#: off, 600 s (m): measured 3.291 mm (e_v) and 0.9316 mm (e_h), as docs/numerics.md and
+#: docs/convergence.md say; the bounds leave 6 % and 7 % (deterministic numbers: the margin is
+#: for libm's last bits on other machines, not for chance).
+DEFAULT_SCHEME_DEVIATION_BOUNDS = {"e_v": 3.5e-3, "e_h": 1.0e-3}
+
+
 @pytest.mark.slow  # one 600 s run at 10 ms and the reference: about 20 s each
-def test_default_scheme_within_5_mm_of_the_reference_at_10_ms_without_disturbances(fmu_dir, tmp_path):
+def test_default_scheme_at_10_ms_stays_within_the_documented_deviation_of_the_reference(fmu_dir, tmp_path):
     ssp = build_auv_ssps(["auv_sp"], fmu_dir=fmu_dir, ssp_dir=tmp_path)["auv_sp"]
     recorded = "plant.x,plant.y,plant.z,controller.e_v,controller.e_h"
     assert main(["run", str(ssp), "--parameter-set", "no_disturbance", "--step-size", "0.01",
@@ -144,9 +152,9 @@ def test_default_scheme_within_5_mm_of_the_reference_at_10_ms_without_disturbanc
                                       stop_time=600.0, output_step=0.05)
     rows = data[::5]
     assert rows[:, 0] == pytest.approx(reference["time"], abs=1e-9)
-    for name in ("e_v", "e_h"):
+    for name, bound in DEFAULT_SCHEME_DEVIATION_BOUNDS.items():
         deviation = np.max(np.abs(rows[:, columns.index(f"controller.{name}")] - reference[name]))
-        assert deviation < 0.005, f"{name} deviates {deviation:.4g} m from the reference"
+        assert deviation < bound, f"{name} deviates {deviation:.4g} m from the reference (bound {bound:g} m)"
 
 
 def test_a_quick_or_shortened_convergence_study_never_replaces_the_committed_report():

@@ -78,15 +78,46 @@ def test_steps_stay_within_the_bounds_and_grow_under_tolerance(auv_sp, tmp_path)
     assert report["largest_step"] == pytest.approx(steps.max(), rel=1e-9)
 
 
-def test_adaptive_run_meets_its_error_bound_against_the_reference(auv_sp, tmp_path):
-    """Default scenario (disturbances on) for 60 s: with a local tolerance of 1e-4 the
-    position stays within 1e-3 m of the monolithic continuous-time reference."""
-    columns, data, _ = run_adaptive(auv_sp, tmp_path, "--stop-time", 60, "--tolerance", 1e-4)
-    reference = reference_closed_loop(stop_time=60.0, output_step=0.001)
+def deviations_from_the_reference(columns, data, plant_values=None):
+    """The largest |e_v - ref|, |e_h - ref| and distance between the positions (m) over the
+    run's rows, against the monolithic continuous-time reference (as benchmarks/convergence.py
+    measures them for docs/convergence*.md)."""
     time = data[:, 0]
-    for name in ("x", "y", "z"):
-        deviation = data[:, columns.index(f"plant.{name}")] - np.interp(time, reference["time"], reference[name])
-        assert np.max(np.abs(deviation)) < 1e-3, name
+    reference = reference_closed_loop(plant_values=plant_values, stop_time=float(time[-1]), output_step=0.001)
+    at_rows = {name: np.interp(time, reference["time"], reference[name]) for name in ("x", "y", "z", "e_v", "e_h")}
+    recorded = {name: data[:, columns.index(f"{'plant' if name in 'xyz' else 'controller'}.{name}")]
+                for name in at_rows}
+    position = np.sqrt(sum((recorded[name] - at_rows[name]) ** 2 for name in "xyz"))
+    return {"e_v": float(np.max(np.abs(recorded["e_v"] - at_rows["e_v"]))),
+            "e_h": float(np.max(np.abs(recorded["e_h"] - at_rows["e_h"]))),
+            "position": float(position.max())}
+
+
+#: The largest deviations (m) docs/convergence_disturbed.md gives for tolerance 1e-4 with the
+#: paper's disturbances: e_v 1.904e-4, e_h 3.38e-5, position 2.037e-4 over 600 s, the same over
+#: the first 60 s (measured 2026-12-23: the error comes from the approach); 10 % margin each.
+DISTURBED_BOUNDS_AT_1E_4 = {"e_v": 2.1e-4, "e_h": 3.7e-5, "position": 2.25e-4}
+#: docs/numerics.md: at tolerance 1e-5, disturbances off, "within 5.6e-5 m (e_v, e_h and
+#: position)": measured e_v 5.179e-5, e_h 1.138e-5, position 5.560e-5 over 600 s, the same over
+#: the first 60 s (where the approach is); margins 8 %, 10 %, 8 %.
+UNDISTURBED_BOUNDS_AT_1E_5 = {"e_v": 5.6e-5, "e_h": 1.25e-5, "position": 6.0e-5}
+
+
+def test_adaptive_run_meets_its_error_bound_against_the_reference(auv_sp, tmp_path):
+    """Default scenario (disturbances on) for 60 s at a local tolerance of 1e-4: within the
+    deviations from the monolithic reference that the convergence study reports."""
+    columns, data, _ = run_adaptive(auv_sp, tmp_path, "--stop-time", 60, "--tolerance", 1e-4)
+    deviations = deviations_from_the_reference(columns, data)
+    assert all(deviations[name] < bound for name, bound in DISTURBED_BOUNDS_AT_1E_4.items()), deviations
+
+
+def test_adaptive_run_at_1e_5_meets_the_documented_target_without_disturbances(auv_sp, tmp_path):
+    """docs/numerics.md's figure for adaptive stepping: tolerance 1e-5, disturbances off,
+    within 5.6e-5 m of the reference (the target was 1e-4 m)."""
+    columns, data, _ = run_adaptive(auv_sp, tmp_path, "--stop-time", 60, "--tolerance", 1e-5,
+                                    "--parameter-set", "no_disturbance")
+    deviations = deviations_from_the_reference(columns, data, plant_values={"disturbance_enabled": False})
+    assert all(deviations[name] < bound for name, bound in UNDISTURBED_BOUNDS_AT_1E_5.items()), deviations
 
 
 def test_adaptive_options_are_checked_before_the_run(auv_sp, tmp_path, capsys):

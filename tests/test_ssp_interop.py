@@ -29,7 +29,7 @@ stated here, per engine:
   (4) it applies no parameter set unless given one: the SSD's bindings are ignored (the
       FMUs' start values are the paper set's anyway, both from one table).
   Accounting for (1): our master with the connected inputs started at 0.0 and no initial
-  moves is fmpy's algorithm, and agrees to 1e-11 relative (7.4e-13 measured) (row k + 1 of ours is fmpy's row
+  moves is fmpy's algorithm, and agrees to 1e-12 relative (7.4e-13 measured) (row k + 1 of ours is fmpy's row
   k, for (2)). Against the ordinary Jacobi run, what remains is a start one step later:
   both follow the same path, |e_v|, |e_h| and the positions apart by less than a step's
   travel after 10 s, and less and less so.
@@ -67,11 +67,13 @@ STEPS = round(STOP_TIME / STEP)
 #: Compared: the vehicle's position and the torques the plant receives.
 POSITIONS = ("plant.x", "plant.y", "plant.z")
 TORQUES = ("tau_q", "tau_r")
-#: Measured 2026-12-15 over these 20 s runs, worst per engine: fmpy 7.4e-13 (plant.d_q),
-#: Ecos 6.9e-14 and libcosim 6.4e-14 (tau_r): the engines form the communication times
-#: otherwise (t += h, not t0 + k h), which moves the noise slot edges and the rounding by a
-#: few ulps. 1e-11 is a margin of about 13 over the worst.
-RELATIVE = 1e-11
+#: Measured 2026-12-15 and again 2026-12-23 over these 20 s runs, worst per engine: fmpy
+#: 7.43e-13 (plant.d_q), Ecos 6.86e-14 and libcosim 6.37e-14 (plant.tau_r): the engines form
+#: the communication times otherwise (t += h, not t0 + k h), which moves the noise slot edges
+#: and the rounding by a few ulps. Ecos and libcosim are held to docs/ssp.md's 1e-13 (a margin
+#: of 46 % over the worst), fmpy to 1e-12 (35 %).
+RELATIVE = 1e-13
+FMPY_RELATIVE = 1e-12
 #: Relative errors are taken against max(|reference|, this), so that values crossing zero
 #: (z at the start, torques changing sign) are not divided by ~0.
 MAGNITUDE_FLOOR = 1e-3
@@ -301,21 +303,25 @@ def test_fmpy_simulate_ssp_is_our_jacobi_from_zero_connectors(auv_sp, fmpy_run, 
     assert len(fmpy_run) == STEPS  # rows at t = 0 .. stop - h, each the state after the step
     assert np.allclose(fmpy_run["time"], ours["time"][:-1], rtol=0, atol=1e-9)  # t += h
     applied = {f"plant.{torque}_applied" for torque in TORQUES}
+
+    def agrees(values, reference, name):
+        assert_agrees(values, reference, f"fmpy {name}", tolerance=FMPY_RELATIVE)
+
     for name in fmpy_run.dtype.names[1:]:
         if name not in applied and (name.startswith("plant.") or name.split(".")[1] in MEASURED):
-            assert_agrees(fmpy_run[name], ours[name][1:], f"fmpy {name}")  # (2)
+            agrees(fmpy_run[name], ours[name][1:], name)  # (2)
     # the plant's applied torques are read with the command of the step, before the new one
     # is set: our previous row's command (no limits here)
     for torque in TORQUES:
-        assert_agrees(fmpy_run[f"plant.{torque}_applied"], ours[f"plant.{torque}"][:-1], f"fmpy plant.{torque}_applied")
+        agrees(fmpy_run[f"plant.{torque}_applied"], ours[f"plant.{torque}"][:-1], f"plant.{torque}_applied")
     # fmpy reads the controller's outputs right after its step, before its inputs change
     # (as libcosim records them): the torques are those the plant gets next...
     for torque in TORQUES:
-        assert_agrees(fmpy_run[f"controller.{torque}"], ours[f"plant.{torque}"][1:], f"fmpy controller.{torque}")
+        agrees(fmpy_run[f"controller.{torque}"], ours[f"plant.{torque}"][1:], f"controller.{torque}")
     # ... and the guidance errors are those of the inputs of the step, our previous row.
     # (tau_q2, tau_r2 are read with the ESO one step ahead of its inputs: no row of ours.)
     for error in ("e_v", "e_h", "theta_e", "psi_e"):
-        assert_agrees(fmpy_run[f"controller.{error}"], ours[f"controller.{error}"][:-1], f"fmpy controller.{error}")
+        agrees(fmpy_run[f"controller.{error}"], ours[f"controller.{error}"][:-1], f"controller.{error}")
     # (1): the plant got zero torque over [0, 2h]; then the engaged controller's
     assert fmpy_run["plant.tau_q"][0] == 0.0 and fmpy_run["plant.tau_r"][0] == 0.0
     assert fmpy_run["plant.tau_q"][1] != 0.0 and fmpy_run["plant.tau_r"][1] != 0.0

@@ -46,10 +46,12 @@ def test_convergence_study_runs_end_to_end_and_writes_its_tables_and_plot(fmu_di
     for heading in ("## `default`", "## `jacobi`", "## `gauss-seidel`", "## Adaptive stepping"):
         assert heading in text
     assert is_png(tmp_path / "convergence.png")
-    # the default scheme is first order: halving h halves the deviation
+    # the default scheme is first order: halving h halves the deviation. Measured 0.994, 0.998,
+    # 0.994 (e_v, e_h, position; the table rounds them to 0.99, 1, 0.99): docs/numerics.md's
+    # "0.99 .. 1.00", with the table's rounding (down to 0.985) as the margin
     row = next(line for line in text.splitlines() if line.startswith("| 0.05 |"))
     orders = [float(cell) for cell in row.strip("|").split("|")[3::2]]
-    assert all(0.9 < order < 1.1 for order in orders)
+    assert all(0.99 <= order <= 1.0 for order in orders), orders
     # re-rendering from the stored measurements gives the same tables
     again = tmp_path / "again"
     run_script("convergence.py", "--from-json", tmp_path / "convergence.json", "--output", again)

@@ -1,16 +1,21 @@
 # The two commands a newcomer runs on a fresh machine (see README.md):
 #   make run    sets up and runs the default system (orchestrate run)
 #   make test   sets up and runs the test suite
+# and the contributors' loop, once `make test` has set up: make test-fast, every package's
+# tests but those marked slow (tests/conftest.py says which are).
 PYTHON ?= python3
 PIP = $(PYTHON) -m pip install --quiet --disable-pip-version-check
 
-.PHONY: run test setup setup-test system-packages
+.PHONY: run test test-fast setup setup-test system-packages
 
 run: setup
 	orchestrate run
 
 test: setup-test
 	$(PYTHON) -m pytest -q
+
+test-fast:
+	$(PYTHON) -m pytest -q -m "not slow"
 
 setup:
 	@echo "setup: pip install -e . (a first install downloads numpy, scipy, matplotlib, fmpy and lxml: a minute or more)"

@@ -2,6 +2,7 @@
 each built once per session, and a writer of small SSDs. The package is installed
 (``pip install -e .``): nothing here puts the checkout's folders on sys.path but tests/."""
 
+import os
 import shutil
 import stat
 import sys
@@ -13,6 +14,7 @@ import pytest
 from auv_cosim.build import build_python_fmus
 from auv_cosim.native_build import build_native_fmus, build_native_ssps
 from orchestrate.cli import main as orchestrate_main
+from orchestrate.fmi.platforms import machine_platform
 from orchestrate.fmi.pythonfmu_build import build_python_fmu
 
 TESTS = Path(__file__).resolve().parent
@@ -25,6 +27,43 @@ TOY_FMUS = ("Gain", "Accumulator", "Ramp", "AngleSink")
 import pythonfmu_exit_guard  # noqa: E402
 
 pythonfmu_exit_guard.install()
+
+# The tiers. `make test` runs every test; `make test-fast` (pytest -m "not slow") leaves out
+# those marked slow: a test that takes more than a few seconds on an unloaded 2-core machine
+# gets @pytest.mark.slow (a module of such tests, `pytestmark = pytest.mark.slow`), and so does,
+# here, every test that uses one of these fixtures, directly or through another: the FMUs of
+# every platform (their cross-compiled build alone takes tens of seconds; host_native_fmus is
+# the fast tier's) and the modules' systems of such FMUs (test_sweep, test_outcomes,
+# test_hostile_interrupts), and test_backstepping's run to 400 s. An unmarked test is fast; a
+# fast run names those of its tests that took long.
+SLOW_FIXTURES = {"native_fmus", "native_ssps", "sp_ssp", "sp_ssps", "native_ssp", "helix_run"}
+#: A test of the fast tier that takes longer than this (s: setup and call) is named at the end
+#: of the run, with the load average, as one to mark slow.
+FAST_TEST_LIMIT = 5.0
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if SLOW_FIXTURES.intersection(item.fixturenames):
+            item.add_marker(pytest.mark.slow)
+
+
+def pytest_terminal_summary(terminalreporter, config):
+    if "not slow" not in (config.getoption("markexpr") or ""):
+        return
+    durations = {}
+    for reports in terminalreporter.stats.values():
+        for report in reports:
+            if getattr(report, "when", None) in ("setup", "call"):
+                durations[report.nodeid] = durations.get(report.nodeid, 0.0) + report.duration
+    long = sorted(((seconds, name) for name, seconds in durations.items() if seconds > FAST_TEST_LIMIT), reverse=True)
+    if long:
+        terminalreporter.write_sep("-", f"{len(long)} fast-tier tests over {FAST_TEST_LIMIT:g} s "
+                                        f"(load average {os.getloadavg()[0]:.1f}): mark them slow if they "
+                                        "are so on an unloaded machine")
+        for seconds, name in long:
+            terminalreporter.write_line(f"{seconds:6.1f} s  {name}")
+
 
 SSD_HEAD = """<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription version="1.0" name="{name}"
@@ -46,6 +85,13 @@ def native_fmus(tmp_path_factory):
     """{'AuvPlant_native': path, 'AuvPlant_fmi3': path, ...}: the native FMUs with binaries
     for every platform this machine can build, freshly built for this session."""
     return build_native_fmus(tmp_path_factory.mktemp("native_fmu"))
+
+
+@pytest.fixture(scope="session")
+def host_native_fmus(tmp_path_factory):
+    """The same native FMUs with the binary of this machine's platform only: a few seconds
+    to build where every platform's take tens, for the tests that load them here."""
+    return build_native_fmus(tmp_path_factory.mktemp("host_native_fmu"), platforms=[machine_platform()])
 
 
 @pytest.fixture(scope="session")

@@ -67,6 +67,7 @@ def test_rejected_steps_are_rolled_back_and_the_kept_solution_is_the_half_steps(
     assert np.max(np.abs(replayed - recorded)) < 1e-9
 
 
+@pytest.mark.slow
 def test_steps_stay_within_the_bounds_and_grow_under_tolerance(auv_sp, tmp_path):
     columns, data, report = run_adaptive(auv_sp, tmp_path, "--stop-time", 20, "--step-size", 0.001,
                                          "--min-step", 0.0005, "--max-step", 0.04, "--tolerance", 1e-3)
@@ -103,6 +104,7 @@ DISTURBED_BOUNDS_AT_1E_4 = {"e_v": 2.1e-4, "e_h": 3.7e-5, "position": 2.25e-4}
 UNDISTURBED_BOUNDS_AT_1E_5 = {"e_v": 5.6e-5, "e_h": 1.25e-5, "position": 6.0e-5}
 
 
+@pytest.mark.slow
 def test_adaptive_run_meets_its_error_bound_against_the_reference(auv_sp, tmp_path):
     """Default scenario (disturbances on) for 60 s at a local tolerance of 1e-4: within the
     deviations from the monolithic reference that the convergence study reports."""
@@ -111,6 +113,7 @@ def test_adaptive_run_meets_its_error_bound_against_the_reference(auv_sp, tmp_pa
     assert all(deviations[name] < bound for name, bound in DISTURBED_BOUNDS_AT_1E_4.items()), deviations
 
 
+@pytest.mark.slow
 def test_adaptive_run_at_1e_5_meets_the_documented_target_without_disturbances(auv_sp, tmp_path):
     """docs/numerics.md's figure for adaptive stepping: tolerance 1e-5, disturbances off,
     within 5.6e-5 m of the reference (the target was 1e-4 m)."""

@@ -126,6 +126,7 @@ def test_guid_is_a_hash_of_the_sources(tmp_path):
 
 
 # ------------------------------------------------------------------ closed loop
+@pytest.mark.slow
 def test_sp_controller_follows_the_helix_with_every_disturbance_on(project_fmus):
     plant, control = pair(project_fmus)
     run = closed_loop(plant, control, 600.0, record=("e_v", "e_h"))
@@ -135,6 +136,7 @@ def test_sp_controller_follows_the_helix_with_every_disturbance_on(project_fmus)
     assert np.max(np.abs(np.array(run["e_h"])[late])) < 0.05
 
 
+@pytest.mark.slow
 def test_disturbance_free_closed_loop_agrees_with_the_monolithic_reference(project_fmus):
     plant, control = pair(project_fmus, plant_values={"disturbance_enabled": False})
     run = closed_loop(plant, control, 600.0, record=("e_v", "e_h"))
@@ -156,6 +158,7 @@ def eso_run(project_fmus, **plant_values):
     return {name: np.array(values) for name, values in run.items()}
 
 
+@pytest.mark.slow
 def test_eso_estimate_tracks_the_deterministic_disturbances_within_ten_percent(project_fmus):
     run = eso_run(project_fmus, noise_enabled=False)
     after = run["time"] > 20.0
@@ -164,6 +167,7 @@ def test_eso_estimate_tracks_the_deterministic_disturbances_within_ten_percent(p
         assert rms(estimate - disturbance) <= 0.1 * rms(disturbance)
 
 
+@pytest.mark.slow
 def test_eso_estimate_is_the_first_order_lag_of_the_full_disturbance(project_fmus):
     """With noise on, -tau_q2 cannot follow noise that jumps every 0.1 s (its time constant is
     lambda_q m55 = 0.24 s); the paper's [16]-[17] make it tau_q2' = -(tau_q2 + d_q) / (lambda_q m55):
@@ -185,6 +189,7 @@ def test_eso_estimate_is_the_first_order_lag_of_the_full_disturbance(project_fmu
 
 
 # ------------------------------------------------------------------ FMU state
+@pytest.mark.slow
 def test_saved_state_reproduces_a_run_bit_for_bit(project_fmus):
     plant, control = pair(project_fmus)
     recorded = ("x", "y", "z", "theta", "psi", "v", "w", "q", "r", "d_q", "tau_q", "tau_r", "e_v", "e_h")
@@ -221,6 +226,7 @@ def open_loop_plant(project_fmus, grid, stop_time=20.0):
     return states
 
 
+@pytest.mark.slow
 def test_plant_run_does_not_depend_on_the_communication_grid(project_fmus):
     coarse = open_loop_plant(project_fmus, 0.01)
     fine = open_loop_plant(project_fmus, 0.001)

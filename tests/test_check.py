@@ -147,6 +147,7 @@ def test_a_declared_dependency_absent_everywhere_is_still_a_warning(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["Lag2", "Lag3"])
+@pytest.mark.slow
 def test_correct_c_fixtures_pass_every_check(fixture_fmus, name):
     """The C fixtures without a BROKEN_ macro are correct FMI 2.0 / 3.0 FMUs: this is what
     shows that the broken variants fail for their defect alone."""
@@ -162,6 +163,7 @@ def test_missing_initial_unknown_is_named(fixture_fmus):
     assert detail(report, "InitialUnknowns") == "InitialUnknowns lacks 'y'"
 
 
+@pytest.mark.slow
 def test_wrong_dependency_declaration_is_observed(fixture_fmus):
     report = check_fmu(fixture_fmus["WrongDependency"], GENEROUS_TIME_LIMIT)
     assert failed_checks(report) == ["dependencies"], format_report(report)
@@ -169,6 +171,7 @@ def test_wrong_dependency_declaration_is_observed(fixture_fmus):
     assert "'y' changes with input 'u'" in message and "declare no dependency" in message
 
 
+@pytest.mark.slow
 def test_segfault_in_do_step_is_a_finding_not_the_end(fixture_fmus):
     report = check_fmu(fixture_fmus["Lag2_segfault"], GENEROUS_TIME_LIMIT)
     message = detail(report, "call sequence")
@@ -179,6 +182,7 @@ def test_segfault_in_do_step_is_a_finding_not_the_end(fixture_fmus):
     assert statuses(report)["binary exports"] == "pass"
 
 
+@pytest.mark.slow
 def test_endless_loop_in_do_step_hits_the_time_limit(fixture_fmus):
     report = check_fmu(fixture_fmus["Lag2_endless"], HANG_TIME_LIMIT,
                        only=["call sequence", "illegal call sequence"])
@@ -330,6 +334,7 @@ def test_a_warm_worker_lost_between_fmus_is_a_failed_check_then_replaced(fixture
     assert statuses(report)["binary exports"] == statuses(report)["reset"] == "pass", format_report(report)
 
 
+@pytest.mark.slow
 def test_command_line_exit_code_is_the_number_of_failed_checks(fixture_fmus, tmp_path):
     completed = subprocess.run(
         [sys.executable, "-m", "orchestrate.cli", "check", "--checks", "nan-inputs,Dependencies",

@@ -166,6 +166,7 @@ def test_info_describes_fmu_and_system(capsys, good_system, toy_fmus):
     assert "failing.y -> gain.u" in out and "double" in out and "triple" in out
 
 
+@pytest.mark.slow
 def test_auv_system_writes_results_four_figures_and_error_summary(capsys, tmp_path, project_fmus):
     ssp = write_auv_ssp("auv_sp", project_fmus, tmp_path / "auv_sp.ssp")
     with zipfile.ZipFile(ssp) as archive:
@@ -209,6 +210,7 @@ def test_bad_output_choices_are_errors_before_the_run(capsys, tmp_path, good_sys
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_run_without_ssp_builds_and_runs_the_default_system(tmp_path):
     """The README's first command, in a fresh process with an empty build folder."""
     environment = {**os.environ, "ORCHESTRATE_BUILD_DIR": str(tmp_path / "build")}

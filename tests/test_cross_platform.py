@@ -136,6 +136,7 @@ def test_linux_libraries_of_both_architectures_export_exactly_the_fmi_functions(
             assert "[$ORIGIN]" in dynamic, (fmu_name, platform, "RPATH=$ORIGIN, as the standards ask")
 
 
+@pytest.mark.slow
 def test_a_platform_without_its_compiler_is_left_out_with_a_one_line_note(monkeypatch, tmp_path):
     from auv_cosim.native_build import platform_notes
     from auv_cosim.native_build import build_native_fmu

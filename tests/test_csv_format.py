@@ -34,6 +34,7 @@ def formatter():
     return csv_format.library()
 
 
+@pytest.mark.slow
 def test_every_double_is_written_as_repr_writes_it(formatter):
     rng = np.random.default_rng(20261214)
     bits = rng.integers(0, 2 ** 64 - 1, 400_000, dtype=np.uint64, endpoint=True)

@@ -58,15 +58,18 @@ def freed_memory_reads_at_exit(fmu, host_mode):
     return sum("finalizePythonInterpreter" in report for report in reports)
 
 
+@pytest.mark.slow
 def test_a_pythonfmu_binary_reads_freed_memory_at_exit_when_nobody_guards_it(plain_pythonfmu_fmu):
     """The control: if this ever fails, pythonfmu has fixed its destructor and the guard can go."""
     assert freed_memory_reads_at_exit(plain_pythonfmu_fmu, "plain") >= 1
 
 
+@pytest.mark.slow
 def test_a_guarded_host_exits_cleanly_with_any_pythonfmu_fmu(plain_pythonfmu_fmu):
     assert freed_memory_reads_at_exit(plain_pythonfmu_fmu, "guarded") == 0
 
 
+@pytest.mark.slow
 def test_the_project_fmus_guard_an_unguarded_host(toy_fmus):
     # Gain is a TableSlave like AuvPlant and the controllers; the host does nothing special
     assert freed_memory_reads_at_exit(toy_fmus["Gain"], "plain") == 0

@@ -358,6 +358,7 @@ def test_the_sweep_heat_maps_and_histograms_have_no_overlapping_labels_and_the_u
     assert maps["settling_time"].axes[1].get_ylabel() == "settling_time [s]"  # the colour bar
 
 
+@pytest.mark.slow
 def test_a_large_grid_and_a_long_title_still_fit(recorded, tmp_path):
     """12 x 12 cells (no values written in them), parameters of many digits, every kind of
     marking, a long study name: the texts stay apart and on the canvas."""
@@ -416,6 +417,7 @@ def test_a_constant_metric_gets_a_colour_bar_of_its_one_value(recorded, tmp_path
     assert [patch.get_height() for patch in constant.patches] == [9]  # one bar of every finished run
 
 
+@pytest.mark.slow
 def test_each_cell_without_a_value_has_its_marking_in_the_legend(recorded, tmp_path):
     """Finished without a value (never settled), diverged, left the region, failed, and a
     point of the grid that has no run (a sweep cut short)."""

@@ -77,6 +77,7 @@ def drawn_both_ways(tmp_path_factory):
 
 
 @pytest.mark.parametrize("name", figures.AUV_FIGURES)
+@pytest.mark.slow
 def test_a_decimated_figure_differs_from_the_full_one_in_few_pixels(drawn_both_ways, name):
     """The same size, and few pixels visibly apart (by more than a quarter of the range in a
     channel; measured on this synthetic run: 0.1 .. 0.5 % for solid lines, 1.1 % with the
@@ -88,6 +89,7 @@ def test_a_decimated_figure_differs_from_the_full_one_in_few_pixels(drawn_both_w
     assert apart.mean() < 0.015, f"{apart.mean():.2%} of the pixels differ visibly"
 
 
+@pytest.mark.slow
 def test_every_line_drawn_keeps_the_extrema_of_its_full_series(monkeypatch, tmp_path):
     """Each Line2D of the four figures (drawn in this process) against the series it
     decimates: the same minimum and maximum of every coordinate, its points a subset."""
@@ -110,6 +112,7 @@ def test_every_line_drawn_keeps_the_extrema_of_its_full_series(monkeypatch, tmp_
         assert match and len(y) < len(run.time) / 4
 
 
+@pytest.mark.slow
 def test_figures_drawn_in_parallel_are_those_drawn_in_one_process(drawn_both_ways, monkeypatch, tmp_path):
     monkeypatch.setattr(os, "cpu_count", lambda: 1)
     figures.auv_figures(synthetic_auv_run(), tmp_path)

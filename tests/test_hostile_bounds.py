@@ -44,6 +44,7 @@ def test_a_grid_of_ten_billion_runs_is_refused_before_anything_is_made(tmp_path,
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_past_a_raised_limit_the_runs_are_made_one_at_a_time(tmp_path, huge_study):
     import pyarrow.parquet as pq
     from orchestrate.sweep.runner import run_sweep

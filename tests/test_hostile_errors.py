@@ -99,6 +99,7 @@ def test_an_output_folder_on_a_read_only_mount_is_reported_as_read_only(tmp_path
                         f"system (claiming it with {mount / '.out.orchestrate-lock'})")
 
 
+@pytest.mark.slow
 def test_parquet_on_a_full_disk_is_one_line_and_keeps_the_groups_written(tmp_path, toy_fmus):
     from orchestrate.results.parquet import GROUP_ROWS
     folder = write_ssd(tmp_path / "ramp", toy_fmus, {"ramp": ("Ramp", RAMP)}, [], experiment=(0.0, 1.0, 0.5))

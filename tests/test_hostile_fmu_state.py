@@ -328,6 +328,7 @@ def test_fuzzed_native_states_never_crash_under_address_sanitizer(native_fuzzers
 
 
 @pytest.mark.parametrize("model", MODELS)
+@pytest.mark.slow
 def test_fuzzed_python_states_never_crash(project_fmus, model):
     if model not in project_fmus:
         pytest.skip(f"{model} is not part of this build")

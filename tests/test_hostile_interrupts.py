@@ -49,6 +49,7 @@ def assert_clean(trial):
 
 
 @pytest.mark.parametrize("signal_name, trials", [("SIGINT", 3), ("SIGTERM", 2)])
+@pytest.mark.slow
 def test_python_fmus_interrupted_in_repeated_trials_end_cleanly(python_ssp, tmp_path, signal_name, trials):
     for trial in range(trials):
         assert_clean(interrupt_trial(python_ssp, signal_name, tmp_path / f"{trial}", stop_time=600))

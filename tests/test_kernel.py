@@ -93,6 +93,7 @@ def test_short_auv_runs_are_bit_identical(tmp_path, project_fmus):
     assert error is None and data.count(b"\n") == 302
 
 
+@pytest.mark.slow
 def test_short_native_auv_runs_are_bit_identical(tmp_path):
     from auv_cosim.native_build import build_native_fmus
     fmus = {name.rsplit("_", 1)[0]: path for name, path in build_native_fmus(

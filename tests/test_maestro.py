@@ -107,6 +107,7 @@ def jacobi_reference(project_fmus, tmp_path_factory):
     return read_csv(folder / "run" / "results.csv")
 
 
+@pytest.mark.slow
 def test_two_python_fmus_run_in_maestro_and_the_jvm_exits_cleanly_five_times_in_five(
         project_fmus, jacobi_reference, tmp_path):
     jar = maestro_jar()

@@ -277,6 +277,7 @@ def test_start_value_for_a_calculated_output_is_an_error(tmp_path, toy_fmus):
         make_plan(system)
 
 
+@pytest.mark.slow
 def test_fmi3_fmu_runs_beside_fmi2_fmus_with_the_same_numbers(tmp_path, toy_fmus):
     """The open chain with its FMI 2 gain replaced by the C FMI 3 FMU Gain3 (y = k u)."""
     def chain(folder, gain_fmu):

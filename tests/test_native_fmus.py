@@ -176,11 +176,11 @@ def test_native_fmus_give_the_python_outputs_at_every_communication_point(
 
 @pytest.mark.parametrize("fmi_version", FMI_VERSIONS)
 @pytest.mark.parametrize("parameter_set", ["paper", "saturated", "gaussian_noise"])
-def test_a_varying_communication_step_gives_the_python_plant_outputs(project_fmus, native_fmus, fmi_version,
-                                                                     parameter_set):
+def test_a_varying_communication_step_gives_the_python_plant_outputs(project_fmus, host_native_fmus,
+                                                                     fmi_version, parameter_set):
     """Steps that cut noise slots and torque ramps anywhere (canHandleVariableCommunicationStepSize)."""
     runs = []
-    for fmu in (project_fmus["AuvPlant"], native(native_fmus, "AuvPlant", fmi_version)):
+    for fmu in (project_fmus["AuvPlant"], native(host_native_fmus, "AuvPlant", fmi_version)):
         plant = Driver(fmu, "plant", PLANT_PARAMETER_SETS[parameter_set]).initialize()
         time, outputs = 0.0, []
         for step in (0.013, 0.05, 0.0371, 0.1, 0.0029, 1.234, 0.25, 0.6, 0.01, 2.0):
@@ -435,11 +435,12 @@ SCENARIOS = {name[len("scenario_"):]: function for name, function in list(global
 
 @pytest.mark.parametrize("fmi_version", FMI_VERSIONS)
 @pytest.mark.parametrize("scenario", SCENARIOS)
-def test_bad_input_gives_the_python_twins_messages_and_statuses(project_fmus, native_fmus, scenario, fmi_version):
+def test_bad_input_gives_the_python_twins_messages_and_statuses(project_fmus, host_native_fmus, scenario,
+                                                                fmi_version):
     """The same log, message for message; the same statuses, except that the native FMU
     returns Error at once where the Python one can only log the refusal (fmi_common.h)."""
     twin, twin_result = SCENARIOS[scenario](project_fmus, 2)
-    fmus = {name: native(native_fmus, name, fmi_version) for name in ("AuvPlant", "SpController")}
+    fmus = {name: native(host_native_fmus, name, fmi_version) for name in ("AuvPlant", "SpController")}
     driver, result = SCENARIOS[scenario](fmus, fmi_version)
     normalized = [(status, message.replace("fmi3DoStep", "fmi2DoStep")) for status, message in driver.messages]
     assert normalized == twin.messages
@@ -453,12 +454,12 @@ def test_bad_input_gives_the_python_twins_messages_and_statuses(project_fmus, na
 
 @pytest.mark.parametrize("controller", ["SpController", "BacksteppingController"])
 @pytest.mark.parametrize("implementation", ["python", "native-fmi2", "native-fmi3"])
-def test_the_laws_validity_bound_is_a_parameter_of_both_controllers(project_fmus, native_fmus, controller,
-                                                                   implementation):
+def test_the_laws_validity_bound_is_a_parameter_of_both_controllers(project_fmus, host_native_fmus,
+                                                                   controller, implementation):
     """theta = 1.2 rad has |cos theta| = 0.362: outside the default region |cos theta| > 0.5
     and outside 0.4, inside 0.3."""
     fmu = (project_fmus[controller] if implementation == "python"
-           else native(native_fmus, controller, int(implementation[-1])))
+           else native(host_native_fmus, controller, int(implementation[-1])))
     for bound, inside in ((0.5, False), (0.4, False), (0.3, True)):
         control = Driver(fmu, "controller", {"min_cos_theta": bound}).initialize()
         control.set("y", 20.0)
@@ -473,15 +474,16 @@ def test_the_laws_validity_bound_is_a_parameter_of_both_controllers(project_fmus
                                   f"|cos theta| > min_cos_theta = {bound:g}")
 
 
-def test_refusals_return_error_at_once(native_fmus):
-    plant = Driver(native_fmus["AuvPlant_native"], "plant", {"m55": -80.0})
+def test_refusals_return_error_at_once(host_native_fmus):
+    plant = Driver(host_native_fmus["AuvPlant_native"], "plant", {"m55": -80.0})
     assert plant.statuses == [ERROR]
     assert plant.logged("parameter 'm55' = -80.0 refused at t = 0 s: it must be > 0; the previous value 80.0 is kept")
     plant.initialize()
     plant.set("tau_r", math.inf)
     assert plant.statuses[-1] == ERROR
     assert plant.get("tau_r") == [0.0]
-    singular = Driver(native_fmus["AuvPlant_fmi3"], "plant", {"theta0": 1.5, "plant_min_cos_theta": 0.2})
+    singular = Driver(host_native_fmus["AuvPlant_fmi3"], "plant",
+                      {"theta0": 1.5, "plant_min_cos_theta": 0.2})
     singular.initialize()
     assert singular.statuses[-1] == ERROR  # exitInitializationMode
     assert singular.logged("initialization: pitch theta = 1.5 rad at t = 0 s", "plant_min_cos_theta = 0.2")
@@ -489,9 +491,9 @@ def test_refusals_return_error_at_once(native_fmus):
 
 # ------------------------------------------------------------------ call sequence
 @pytest.mark.parametrize("fmi_version", FMI_VERSIONS)
-def test_illegal_calls_return_error_naming_the_call_and_the_state(native_fmus, fmi_version):
+def test_illegal_calls_return_error_naming_the_call_and_the_state(host_native_fmus, fmi_version):
     prefix = f"fmi{fmi_version}"
-    plant = Driver(native(native_fmus, "AuvPlant", fmi_version), "plant")
+    plant = Driver(native(host_native_fmus, "AuvPlant", fmi_version), "plant")
     plant.get("x")
     assert plant.statuses[-1] == ERROR
     get_name = "fmi2GetReal" if fmi_version == 2 else "fmi3GetFloat64"
@@ -522,8 +524,8 @@ def test_illegal_calls_return_error_naming_the_call_and_the_state(native_fmus, f
     assert plant.statuses[-1] == OK  # usable again after reset
 
 
-def test_fmi3_refuses_event_mode_and_a_mismatched_value_count(native_fmus):
-    plant = Driver(native_fmus["AuvPlant_fmi3"], "plant").initialize()
+def test_fmi3_refuses_event_mode_and_a_mismatched_value_count(host_native_fmus):
+    plant = Driver(host_native_fmus["AuvPlant_fmi3"], "plant").initialize()
     plant.call(plant.slave.enterEventMode)
     assert plant.statuses[-1] == ERROR and plant.logged("fmi3EnterEventMode is not provided")
     values = (ctypes.c_double * 1)()
@@ -532,11 +534,11 @@ def test_fmi3_refuses_event_mode_and_a_mismatched_value_count(native_fmus):
     assert plant.statuses[-1] == ERROR and plant.logged("2 value references but 1 values")
 
 
-def test_fmi3_time_reads_back_the_communication_point_and_cannot_be_set(native_fmus):
+def test_fmi3_time_reads_back_the_communication_point_and_cannot_be_set(host_native_fmus):
     """FMI 3.0 declares the independent variable: "[The actual value can be inquired with
     fmi3Get{VariableType}]", and only fmi3EnterInitializationMode and fmi3DoStep set it."""
     for name in NAMES:
-        driver = Driver(native(native_fmus, name, 3), "time_reader")
+        driver = Driver(native(host_native_fmus, name, 3), "time_reader")
         driver.setup(2.5)
         driver.enter_initialization()
         assert driver.get("time") == [2.5]
@@ -552,9 +554,9 @@ def test_fmi3_time_reads_back_the_communication_point_and_cannot_be_set(native_f
         assert driver.logged("fmi3SetFloat64", "'time', the independent variable")
 
 
-def test_controller_output_is_direct_feedthrough(native_fmus):
+def test_controller_output_is_direct_feedthrough(host_native_fmus):
     """Reading tau_q after setting inputs returns the law at those inputs, no step needed."""
-    control = Driver(native_fmus["SpController_fmi3"], "controller").initialize()
+    control = Driver(host_native_fmus["SpController_fmi3"], "controller").initialize()
     control.set("y", 20.0)
     before = control.get("tau_r")
     control.set("psi", 0.1)

@@ -39,6 +39,7 @@ def is_png(path):
     return path.read_bytes()[:8] == PNG_SIGNATURE
 
 
+@pytest.mark.slow
 def test_convergence_study_runs_end_to_end_and_writes_its_tables_and_plot(fmu_dir, tmp_path):
     run_script("convergence.py", "--stop-time", 5, "--steps", "0.1,0.05", "--tolerances", "1e-3",
                "--output", tmp_path, "--fmu-dir", fmu_dir)
@@ -78,6 +79,7 @@ SHORT_STUDIES = {
 }
 
 
+@pytest.mark.slow
 def test_paper_report_runs_end_to_end_with_its_claims_studies_and_actuator_section(fmu_dir, tmp_path):
     pytest.importorskip("dask.distributed", reason="the report's studies are sweeps")
     options = []

@@ -8,6 +8,7 @@ from auv_cosim.reference import reference_closed_loop
 from reference_closed_loop import reference_errors
 
 
+@pytest.mark.slow
 def test_api_reference_agrees_with_the_independent_spec_solve_without_disturbances():
     run = reference_closed_loop(plant_values={"disturbance_enabled": False}, stop_time=200.0,
                                 output_step=0.05)

@@ -32,6 +32,7 @@ def toy(monkeypatch):
     return TOY
 
 
+@pytest.mark.slow
 def test_one_declaration_gives_an_fmu_a_system_a_run_with_figures_and_metrics(toy, project_fmus, tmp_path, capsys):
     fmus = {"AuvPlant": project_fmus["AuvPlant"], toy.name: build_model_fmu(toy, tmp_path / "fmu")}
     ssp = write_auv_ssp("auv_toy", fmus, tmp_path / "auv_toy.ssp")
@@ -59,6 +60,7 @@ def test_one_declaration_gives_an_fmu_a_system_a_run_with_figures_and_metrics(to
     assert metrics["rms_disturbance_estimate_error_q"] == pytest.approx(expected, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_a_controller_without_a_c_twin_is_built_as_a_python_fmu_and_said_so(toy, monkeypatch, tmp_path):
     monkeypatch.setattr(registry, "MODELS", {"AuvPlant": registry.MODELS["AuvPlant"], toy.name: toy})
     monkeypatch.setenv("ORCHESTRATE_BUILD_DIR", str(tmp_path / "build"))

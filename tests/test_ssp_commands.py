@@ -52,6 +52,7 @@ def test_pack_refuses_bad_input_in_one_line_and_writes_nothing(capsys, tmp_path,
     assert err.startswith("orchestrate: error: ") and message in err and err.count("\n") == 1, err
     assert not target.exists()
 
+@pytest.mark.slow
 def test_build_in_a_fresh_process_writes_both_auv_archives_and_they_validate(tmp_path):
     """``orchestrate build`` with an empty build folder, as on a fresh clone."""
     environment = {**os.environ, "ORCHESTRATE_BUILD_DIR": str(tmp_path / "build")}

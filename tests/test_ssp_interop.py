@@ -220,6 +220,7 @@ def test_ecos_python_api_runs_auv_sp_as_orchestrate_jacobi(auv_sp, jacobi):
         assert_agrees(data[:, i], jacobi[name], f"Ecos {name}")
 
 
+@pytest.mark.slow
 def test_ecos_applies_a_named_parameter_set_and_by_default_none(auv_sp, project_fmus, tmp_path):
     """Ecos applies a binding only when asked by name; without one the FMUs keep their
     start values, which are the paper set's values too (both come from the one table). The
@@ -252,6 +253,7 @@ def ecos_command(tmp_path):
     return command
 
 
+@pytest.mark.slow
 def test_ecos_command_line_runs_auv_sp_as_orchestrate_jacobi(auv_sp, jacobi, tmp_path):
     command = ecos_command(tmp_path)
     # nothing preloaded: the Python FMUs' binaries find libpython themselves (linked to it when built)
@@ -398,6 +400,7 @@ def modes_run(modes_ssp, algorithm):
     return outcome.result
 
 
+@pytest.mark.slow
 def test_integer_and_boolean_system_runs_in_orchestrate_as_derived_by_hand(modes_ssp):
     """default (and gauss-seidel, counter first): the switch sees the count of the point, so
     count(k+1) = count(k) + [count(k) < limit]: min(k, limit). jacobi: it sees the count of

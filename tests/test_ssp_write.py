@@ -209,6 +209,7 @@ def test_typed_values_are_written_with_their_fmi_types(tmp_path, counter_fmu):
     assert values == {"enabled": ("Boolean", "false"), "level": ("Real", "2.5")}
 
 
+@pytest.mark.slow
 def test_backstepping_on_the_perturbed_plant_converges_onto_the_helix(archives, tmp_path, capsys):
     from orchestrate.cli import main
     from orchestrate.results import read_results
@@ -243,6 +244,7 @@ def test_shipped_archives_bind_one_set_per_element_and_carry_the_omsimulator_ann
 
 
 @pytest.mark.parametrize("parameter_set", PARAMETER_SETS)
+@pytest.mark.slow
 def test_each_named_set_is_selectable_and_runs_as_an_archive_binding_only_that_set(
         archives, project_fmus, tmp_path, parameter_set):
     """--parameter-set NAME on the shipped archive gives, bit for bit, the run of an archive

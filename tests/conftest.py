@@ -34,9 +34,10 @@ pythonfmu_exit_guard.install()
 # here, every test that uses one of these fixtures, directly or through another: the FMUs of
 # every platform (their cross-compiled build alone takes tens of seconds; host_native_fmus is
 # the fast tier's) and the modules' systems of such FMUs (test_sweep, test_outcomes,
-# test_hostile_interrupts), and test_backstepping's run to 400 s. An unmarked test is fast; a
-# fast run names those of its tests that took long.
-SLOW_FIXTURES = {"native_fmus", "native_ssps", "sp_ssp", "sp_ssps", "native_ssp", "helix_run"}
+# test_hostile_interrupts), test_backstepping's run to 400 s and the compliance check of the
+# whole Reference FMU corpus (minutes, where the corpus is). An unmarked test is fast; a fast
+# run names those of its tests that took long.
+SLOW_FIXTURES = {"native_fmus", "native_ssps", "sp_ssp", "sp_ssps", "native_ssp", "helix_run", "corpus_reports"}
 #: A test of the fast tier that takes longer than this (s: setup and call) is named at the end
 #: of the run, with the load average, as one to mark slow.
 FAST_TEST_LIMIT = 5.0

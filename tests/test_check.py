@@ -291,6 +291,7 @@ def test_json_report_and_exit_code_count_failed_checks(fixture_fmus, tmp_path):
 
 
 @pytest.mark.parametrize("name", ["Lag2_segfault", "Lag2_shared_state", "Lag3"])
+@pytest.mark.slow
 def test_checks_forked_from_a_warm_worker_give_the_verdicts_of_one_interpreter_per_check(fixture_fmus, name):
     """A crash, a finding and a pass: the same verdicts, details included, either way."""
     warm = check_fmu(fixture_fmus[name], GENEROUS_TIME_LIMIT, warm=True)

@@ -20,6 +20,7 @@ FAST_TEST_OF = {
     "orchestrate.fmi": "tests/test_pythonfmu_loader.py::test_a_python_fmu_runs_in_another_python_than_the_one_that_built_it",
     "orchestrate.ssp": "tests/test_ssp_reader.py::test_parameter_sets_from_ssv_files_and_inline_all_apply_in_order",
     "orchestrate.master": "tests/test_master.py::test_default_scheme_equals_a_hand_written_fmpy_loop_exactly",
+    "orchestrate.master.schemes": "tests/test_schemes.py::test_iterate_loops_with_the_default_scheme_is_the_iterate_loops_scheme",
     "orchestrate.master.kernel": "tests/test_kernel.py::test_kernel_writes_the_python_loops_results_byte_for_byte",
     "orchestrate.results": "tests/test_csv_format.py::test_the_csv_writer_streams_rows_that_read_back_exactly",
     "orchestrate.check": "tests/test_check.py::test_state_round_trip_that_loses_state_is_caught",

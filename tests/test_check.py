@@ -301,6 +301,7 @@ def test_checks_forked_from_a_warm_worker_give_the_verdicts_of_one_interpreter_p
     assert verdicts(warm) == verdicts(cold), format_report(warm) + "\n" + format_report(cold)
 
 
+@pytest.mark.slow
 def test_fmus_checked_at_once_report_as_one_at_a_time_in_the_order_given(fixture_fmus, tmp_path):
     fmus = [fixture_fmus["WrongDependency"], tmp_path / "missing.fmu", fixture_fmus["Lag2"]]
     documents, texts = [], []

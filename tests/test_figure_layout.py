@@ -401,6 +401,7 @@ def test_a_metric_no_finished_run_has_gets_no_panel_and_no_map_but_a_note(record
     assert_laid_out(recorded, histogram)
 
 
+@pytest.mark.slow
 def test_a_constant_metric_gets_a_colour_bar_of_its_one_value(recorded, tmp_path):
     results = write_table(tmp_path / "runs.parquet", grid_rows(constant=42.5))
     sweep_plots.summary_plots(results, GRID_STUDY, tmp_path, "k1_k2_grid")

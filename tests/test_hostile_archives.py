@@ -318,6 +318,7 @@ def chain_of(tmp_path, fmu, count):
     return pack_folder(folder, tmp_path / "chain.ssp")
 
 
+@pytest.mark.slow
 def test_components_sharing_an_fmu_extract_it_once_and_charge_the_limits_once(capsys, tmp_path, private_tmp,
                                                                               toy_fmus, monkeypatch):
     from orchestrate import api

@@ -47,6 +47,7 @@ def stop(process):
 
 
 @pytest.mark.parametrize("overwrite", [False, True], ids=["fresh", "overwrite"])
+@pytest.mark.slow
 def test_of_two_runs_started_together_into_one_folder_exactly_one_runs(tmp_path, ramp_gain, overwrite):
     output = tmp_path / "out"
     options = ["--stop-time", "1e7"]  # long enough that neither ends before the other starts

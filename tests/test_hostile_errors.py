@@ -124,6 +124,7 @@ def small_sweep(gain_study):
     return gain_study("three", 'stop_time = 1.0\nstep_size = 0.5\n[parameters]\n"a.k" = { values = [1.0, 2.0, 3.0] }\n')
 
 
+@pytest.mark.slow
 def test_resume_redoes_a_truncated_part_and_runs_file_with_a_warning(capsys, tmp_path, small_sweep):
     import pyarrow.parquet as pq
     from orchestrate.sweep.runner import PARTS, run_sweep

@@ -57,6 +57,7 @@ def small_disk(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("format_name", ["csv", "parquet"])
+@pytest.mark.slow
 def test_a_run_that_fills_the_disk_says_failed_and_counts_the_rows_its_file_holds(capsys, ramp_gain, small_disk,
                                                                                   format_name):
     if format_name == "parquet":

@@ -55,6 +55,7 @@ def test_python_fmus_interrupted_in_repeated_trials_end_cleanly(python_ssp, tmp_
         assert_clean(interrupt_trial(python_ssp, signal_name, tmp_path / f"{trial}", stop_time=600))
 
 
+@pytest.mark.slow
 def test_python_fmus_interrupted_in_the_python_loop_end_cleanly(python_ssp, tmp_path):
     assert_clean(interrupt_trial(python_ssp, "SIGINT", tmp_path, stop_time=600,
                                  environment={"ORCHESTRATE_LOOP": "python"}))
@@ -98,6 +99,7 @@ def test_native_fmus_with_a_long_output_interval_stop_at_once(native_ssp, tmp_pa
     assert trial.sidecar["time_reached"] < 1e5 and trial.leftovers == []
 
 
+@pytest.mark.slow
 def test_a_signal_while_the_figures_are_drawn_ends_in_one_line_and_a_sidecar_of_what_was_drawn(python_ssp,
                                                                                               tmp_path):
     """Ctrl-C (to the whole process group, as a terminal sends it) once

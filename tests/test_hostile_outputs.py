@@ -109,6 +109,7 @@ def test_overwrite_with_another_format_replaces_the_folder_whole(capsys, tmp_pat
     assert not list(tmp_path.glob(".out.replaced-*"))
 
 
+@pytest.mark.slow
 def test_a_killed_parquet_run_keeps_its_finished_row_groups_readable(tmp_path, ramp_gain):
     pq = pytest.importorskip("pyarrow.parquet")
     output = tmp_path / "out"

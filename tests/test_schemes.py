@@ -142,6 +142,7 @@ def reversed_gauss_seidel():
     SCHEMES.remove(scheme)
 
 
+@pytest.mark.slow
 def test_a_scheme_added_as_one_class_and_one_registry_line_is_offered_and_runs(
         reversed_gauss_seidel, open_chain, tmp_path, capsys):
     assert f"reversed-gauss-seidel: {reversed_gauss_seidel.description}" in help_text(capsys)

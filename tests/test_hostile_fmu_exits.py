@@ -135,6 +135,7 @@ def test_an_fmu_that_exits_in_its_first_step_leaves_a_failed_run_of_its_first_ro
 
 
 @pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGINT], ids=lambda s: signal.Signals(s).name)
+@pytest.mark.slow
 def test_a_hung_fmu_call_ends_failed_at_a_second_stop_signal(hostile_fmu, tmp_path, stop):
     """The first SIGTERM or SIGINT only asks the run to stop at its next communication point,
     which a call that never returns never reaches; the second ends the run, naming that call."""

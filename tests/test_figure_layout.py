@@ -351,7 +351,7 @@ def test_the_sweep_heat_maps_and_histograms_have_no_overlapping_labels_and_the_u
         assert_laid_out(recorded, figure)
     histogram = next(figure for figure in recorded.texts if len(figure.axes) > 2)
     assert [axes.get_xlabel() for axes in histogram.axes if axes.get_visible()] == \
-        ["rms_e_v [m]", "settling_time [s]", "total_variation_tau_q [N.m]", "converged [-]"]
+        ["rms_e_v [m]", "settling_time [s]", "total_variation_tau_q [N\u00b7m]", "converged [-]"]
     maps = {figure.axes[0].get_title(): figure for figure in recorded.texts if figure is not histogram}
     assert maps["rms_e_v"].axes[0].get_xlabel() == "controller.k1 [rad/m]"
     assert maps["rms_e_v"].axes[0].get_ylabel() == "controller.k2 [rad/m]"
@@ -391,7 +391,7 @@ def test_a_metric_no_finished_run_has_gets_no_panel_and_no_map_but_a_note(record
     assert "heatmap_settling_time.png not drawn: no finished run has a value of settling_time" in capsys.readouterr().err
     histogram = next(figure for figure in recorded.texts if len(figure.axes) > 2)
     labels = [axes.get_xlabel() for axes in histogram.axes if axes.get_visible()]
-    assert labels == ["rms_e_v [m]", "total_variation_tau_q [N.m]", "converged [-]"]
+    assert labels == ["rms_e_v [m]", "total_variation_tau_q [N\u00b7m]", "converged [-]"]
     assert not [axes for axes in histogram.axes if axes.get_visible() and not axes.patches]  # no empty panel
     assert any("no finished run has a value of settling_time" in text.get_text() for text in histogram.texts)
     rms = histogram.axes[0]

@@ -30,6 +30,7 @@ from .errors import OrchestrateError, one_line
 from .fmi.termination import TerminateRequested
 from .master import SCHEMES, FmuFailed, last_words, make_plan, simulate
 from .outcomes import failure_outcome
+from .overwrite import check_folder_free_of_inputs
 from .results import (MemoryWriter, Result, RunFolder, TeeWriter, check_output_folder, results_path,
                       sidecar_path, tool_versions, write_sidecar)
 from .ssp.reader import open_system
@@ -129,6 +130,8 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
         return execute_claimed(plan, None, format, progress, loop, overwrite, unpacked)
     with claimed_folder(output):
         check_output_folder(output, overwrite)
+        if overwrite:  # the folder is replaced whole: never with the run's own SSP in it
+            check_folder_free_of_inputs(output, [plan.ssp])
         return execute_claimed(plan, output, format, progress, loop, overwrite, unpacked)
 
 

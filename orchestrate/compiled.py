@@ -15,6 +15,8 @@ import subprocess
 import tempfile
 from pathlib import Path
 
+from .errors import OrchestrateError
+from .overwrite import check_target
 from .paths import build_dir
 
 
@@ -36,6 +38,7 @@ def build(source, flags):
     if cc is None:
         raise FileNotFoundError("no C compiler (set CC, or install cc, gcc or clang)")
     target = library_path(source, flags, cc)
+    check_target(target)  # a folder or a device there is refused, never replaced
     if target.is_file():
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -68,7 +71,7 @@ class Library:
             except subprocess.CalledProcessError as error:
                 self._unavailable = (f"{Path(error.cmd[-3]).name} did not compile: "
                                      f"{' '.join((error.stderr or '').split())[:300]}")
-            except (OSError, subprocess.SubprocessError) as error:
+            except (OSError, subprocess.SubprocessError, OrchestrateError) as error:
                 self._unavailable = f"no compiled {self.what}: {error}"
             else:
                 self.declare(loaded)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import interrupts
+from .overwrite import replacing
 
 #: Buckets per series: a few per pixel of the widest axes drawn (1430 px).
 BUCKETS = 2000
@@ -179,15 +180,21 @@ def fixed_layout(figure, left=Y_LABEL_ROOM, right=0.25, bottom=0.55, top=0.4, wg
                            top=1 - top / height, wspace=wgap / panel_width, hspace=hgap / panel_height)
 
 
-def save(figure, target):
-    """Write ``figure`` (laid out by its maker, e.g. ``fixed_layout``) to ``target`` as a PNG."""
-    figure.savefig(target, dpi=DPI, pil_kwargs=PNG_OPTIONS)
-    pyplot().close(figure)
+def save(figure, target, inputs=()):
+    """Write ``figure`` (laid out by its maker, e.g. ``fixed_layout``) to ``target`` as a PNG,
+    by orchestrate.overwrite's rule: an earlier file there is replaced, never one of the
+    command's ``inputs`` nor what is not a regular file."""
+    try:
+        with replacing(target, inputs) as scratch:
+            figure.savefig(scratch, format="png", dpi=DPI, pil_kwargs=PNG_OPTIONS)
+    finally:
+        pyplot().close(figure)
     return Path(target)
 
 
-def time_plot(result, names, target):
-    """One time plot of ``names`` (a subplot each, the unit on its axis) written to ``target``."""
+def time_plot(result, names, target, inputs=()):
+    """One time plot of ``names`` (a subplot each, the unit on its axis) written to ``target``
+    (never over one of ``inputs``: ``save``)."""
     plt = pyplot()
     columns = [result.resolve(name) for name in names]
     figure, axes = plt.subplots(len(columns), 1, figsize=(9, 2.2 * len(columns) + 1), sharex=True,
@@ -198,4 +205,4 @@ def time_plot(result, names, target):
         axis.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("t [s]")
     fixed_layout(figure, hgap=0.15, top=0.25)
-    return save(figure, target)
+    return save(figure, target, inputs)

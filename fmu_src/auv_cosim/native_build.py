@@ -46,6 +46,7 @@ from fmi_wrapper.units import UNITS
 from orchestrate import paths
 from orchestrate.fmi import platforms as fmi_platforms
 from orchestrate.fmi.platforms import CompileError
+from orchestrate.overwrite import check_target
 
 from . import registry
 from .systems import needed_models, write_auv_ssp
@@ -359,6 +360,8 @@ def build_native_fmu(name, fmi_version, dest_dir=None, platforms=None):
                "model_variables.c")
     dest_dir = Path(dest_dir or paths.fmu_dir())
     dest_dir.mkdir(parents=True, exist_ok=True)
+    target = dest_dir / f"{identifier}.fmu"
+    check_target(target)  # before compiling: a device or a folder there is refused
     with tempfile.TemporaryDirectory(prefix="native_build_") as scratch:
         root = Path(scratch) / identifier
         sources = root / "sources"
@@ -388,12 +391,12 @@ def build_native_fmu(name, fmi_version, dest_dir=None, platforms=None):
                     COMPILER_FLAGS, LIBRARIES, [sources])
             except CompileError as error:
                 raise NativeBuildError(f"{platform.name}: {error}", error.diagnostics) from None
-        target = dest_dir / f"{identifier}.fmu"
         partial = dest_dir / f".{identifier}.fmu.partial"
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
             for path in sorted(root.rglob("*")):
                 if path.is_file():
                     archive.write(path, path.relative_to(root).as_posix())
+        check_target(target)
         partial.replace(target)
     return target
 

@@ -8,6 +8,7 @@ import zipfile
 from fmpy.model_description import read_model_description
 
 from .. import apps, paths
+from ..errors import OrchestrateError
 from ..fmi.platforms import carried_platforms, machine_platform
 from ..master import kernel
 from ..results import csv_format
@@ -34,7 +35,7 @@ def build_command(arguments):
                                  ("CSV formatter", csv_format.build, "repr writes CSV files, slower")):
         try:
             print(build())
-        except (OSError, subprocess.SubprocessError) as error:
+        except (OSError, subprocess.SubprocessError, OrchestrateError) as error:
             print(f"no compiled {what} ({error}): {without}", file=sys.stderr)
     unrunnable = [path for path in written if str(path).endswith(".fmu") and not runs_here(path)]
     if unrunnable and not arguments.sources_only:

@@ -11,7 +11,14 @@ the SSP schemas before the archive is written (see ``orchestrate.ssp.writer``).
 from pathlib import Path
 
 from ..errors import OrchestrateError
+from ..overwrite import check_target
+from ..ssp.archive import is_ssp_archive
 from ..ssp.writer import SystemDescription, read_interface, value_from_text, write_ssp
+
+
+#: pack's overwrite rule: OUT may be an earlier archive (a zip with an SSD), never another file
+REPLACES_ONLY_ARCHIVES = "it is not an SSP archive, and pack replaces only an earlier one; remove it or " \
+    "give another OUT"
 
 
 def add_arguments(pack):
@@ -37,6 +44,9 @@ def pack_command(arguments):
     components = dict(split_pair(text, "=", "--component", "NAME=FMU") for text in arguments.component)
     if len(components) != len(arguments.component):
         raise OrchestrateError("--component: two components have the same name")
+    # before any FMU is read: an input, a device, a folder or a file of another kind at OUT
+    check_target(output, components.values())
+    may_replace = not output.exists() or is_ssp_archive(output)
     connections = [split_pair(text, "=", "--connect", "A.OUT=B.IN") for text in arguments.connect]
     interfaces = {}
     parameter_sets = {}
@@ -56,7 +66,7 @@ def pack_command(arguments):
                                connections=connections, parameter_sets=parameter_sets,
                                start_time=arguments.start_time, stop_time=arguments.stop_time,
                                step_size=arguments.step_size)
-    print(write_ssp(system, output))
+    print(write_ssp(system, output, may_replace, REPLACES_ONLY_ARCHIVES))
     return 0
 
 

@@ -1,10 +1,14 @@
 """``orchestrate plot``: a time plot of variables of a results file."""
 
+import hashlib
 import re
 from pathlib import Path
 
+from ..overwrite import check_target
+
 from ..plots import time_plot
 from ..results import load_result
+from ..results.files import sidecar_path
 
 
 def add_arguments(plot):
@@ -19,12 +23,33 @@ def add_arguments(plot):
 
 def plot_command(arguments):
     results_file = Path(arguments.results)
+    inputs = (results_file, sidecar_path(results_file))
+    if arguments.output:  # refused before the results are read
+        check_target(png_path(arguments.output), inputs)
     result = load_result(results_file)
-    # variable names may hold any character: the file name keeps only the harmless ones
-    stem = "_".join(re.sub(r"[^A-Za-z0-9_-]+", "-", name) for name in arguments.variables)[:200]
-    target = Path(arguments.output) if arguments.output else \
-        results_file.with_name(f"{results_file.stem}_{stem}.png")
-    if target.suffix.lower() != ".png":  # matplotlib would add it anyway: say so, and print what is written
-        target = target.with_name(target.name + ".png")
-    print(time_plot(result, arguments.variables, target))
+    target = png_path(arguments.output) if arguments.output else \
+        results_file.with_name(f"{results_file.stem}_{file_stem(arguments.variables)}.png")
+    print(time_plot(result, arguments.variables, target, inputs))
     return 0
+
+
+def png_path(name):
+    """``name`` with .png added if it has another suffix (matplotlib would add it anyway:
+    the name printed is the one written)."""
+    target = Path(name)
+    return target if target.suffix.lower() == ".png" else target.with_name(target.name + ".png")
+
+
+def file_stem(names):
+    """The default file name's part for the plotted ``names``: each name with its dots as
+    ``-`` (``plant.x``: ``plant-x``), and a name holding a ``-`` or a character other than
+    letters, digits, ``_`` and ``.`` as its harmless characters and a short hash of the
+    whole name, so that no two columns (``a|b``, ``a\\b``, ``a-b``, ``a.b``) share a file."""
+    parts = []
+    for name in names:
+        kept = name.replace(".", "-")
+        if not re.fullmatch(r"[A-Za-z0-9_.]+", name):
+            digest = hashlib.sha256(name.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+            kept = f"{re.sub(r'[^A-Za-z0-9_-]+', '-', name)[:60]}-{digest}"
+        parts.append(kept)
+    return "_".join(parts)[:200]

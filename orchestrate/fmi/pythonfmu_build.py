@@ -18,6 +18,7 @@ from pathlib import Path
 import fmi_wrapper
 import pythonfmu_exit_guard
 
+from ..overwrite import check_target
 from ..scratch import scratch_folder
 from .pythonfmu_libpython import link_libpython
 
@@ -72,5 +73,6 @@ def build_python_fmu(script, dest_dir, project_files=(), capabilities=TABLE_SLAV
             print(f"note: {Path(built).name} loads only in Python hosts or with libpython preloaded: {why}",
                   file=sys.stderr)
         target = dest_dir / Path(built).name
+        check_target(target)
         shutil.move(str(built), str(target))
     return target

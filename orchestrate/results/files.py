@@ -11,12 +11,12 @@ import shutil
 import sys
 import time
 import zlib
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import OrchestrateError, one_line, warn
+from ..overwrite import replacing
 from ..version import __version__
 from .csv_header import read_header, records
 from .parquet import truncations
@@ -329,26 +329,11 @@ def write_sidecar(path, info, room=0):
     path = Path(path)
     text = sidecar_text(info)
     try:
-        with written_aside(path) as scratch:
+        with replacing(path) as scratch:
             scratch.write_bytes(text + b" " * room)
     except OSError:
         if not rewrite_in_place(path, info):
             raise
-
-
-@contextmanager
-def written_aside(path):
-    """The path ``<path>.tmp`` to write ``path``'s new content to, renamed over ``path`` when
-    the ``with`` ends, removed if it fails: a reader sees the old file or the new, never half,
-    and a failure (a full disk) leaves no temporary file."""
-    path = Path(path)
-    scratch = path.with_name(path.name + ".tmp")
-    try:
-        yield scratch
-        os.replace(scratch, path)
-    except BaseException:
-        scratch.unlink(missing_ok=True)
-        raise
 
 
 def sidecar_text(info):

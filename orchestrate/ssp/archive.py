@@ -1,12 +1,11 @@
 """SSP archives out: writing one atomically; packing an SSD folder and its FMUs. (Archives
 in, at any depth, are extracted by ``orchestrate.archives``.)"""
 
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 
 from ..errors import OrchestrateError
+from ..overwrite import replacing
 from .schema import NS, SSD_NAME, parse_xml
 
 
@@ -28,27 +27,28 @@ def pack_ssp(ssd_path, fmu_dir, target):
     return write_archive(target, members)
 
 
-def write_archive(target, members):
+def write_archive(target, members, inputs=(), may_replace=True, rule=""):
     """Write the zip archive ``target`` from ``members`` ({name in the archive: a Path to
-    copy, or bytes}). It is written beside ``target`` and renamed, so it is never seen
-    half-written; returns ``target`` as a Path."""
+    copy, or bytes}) by orchestrate.overwrite's rule: never over one of the member files or
+    ``inputs``, never over what is not a regular file, over an existing file only if
+    ``may_replace`` (else ``rule`` says why not). It is written beside ``target`` and
+    renamed, so it is never seen half-written; returns ``target`` as a Path."""
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    handle, scratch = tempfile.mkstemp(dir=target.parent, suffix=f"{target.suffix}.tmp")
-    os.close(handle)
-    try:
+    inputs = [*inputs, *(content for content in members.values() if isinstance(content, Path))]
+    with replacing(target, inputs, may_replace, rule) as scratch:
         with zipfile.ZipFile(scratch, "w", zipfile.ZIP_DEFLATED) as archive:
             for name, content in members.items():
                 if isinstance(content, Path):
                     archive.write(content, name)
                 else:
                     archive.writestr(name, content)
-        # mkstemp made it private (0600); an archive is meant to be shared: the umask's mode
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(scratch, 0o666 & ~umask)
-        os.replace(scratch, target)
-    finally:
-        if os.path.exists(scratch):
-            os.remove(scratch)
     return target
+
+
+def is_ssp_archive(path):
+    """Whether the regular file ``path`` is a zip archive with an SSD at its root."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            return SSD_NAME in archive.namelist()
+    except (OSError, zipfile.BadZipFile):
+        return False

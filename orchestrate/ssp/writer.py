@@ -70,9 +70,10 @@ class SystemDescription:
 
 
 # ------------------------------------------------------------------------------ archive
-def write_ssp(system, target):
-    """Write ``system`` as the archive ``target`` (never seen half-written); returns its path."""
-    return write_archive(target, system_documents(system))
+def write_ssp(system, target, may_replace=True, rule=""):
+    """Write ``system`` as the archive ``target`` (never seen half-written, never over one
+    of its FMUs: ``write_archive``); returns its path."""
+    return write_archive(target, system_documents(system), may_replace=may_replace, rule=rule)
 
 
 def write_folder(system, folder):

@@ -12,11 +12,12 @@ from .status import OUTCOME_COLUMNS, status_counts
 from .units import column_units
 
 
-def summary_plots(results, study, output, title):
+def summary_plots(results, study, output, title, inputs=()):
     """histograms.png of every metric over the runs that finished; for a grid over two
     parameters, heatmap_<metric>.png on the grid (blank, with the status, where a run did
     not finish). Axes and colour bars carry the table's units (see units); a metric no
-    finished run has a value of gets no panel and no map (said in the figure, or on stderr)."""
+    finished run has a value of gets no panel and no map (said in the figure, or on stderr).
+    No figure is written over one of the sweep's ``inputs`` (orchestrate.overwrite)."""
     data = checked_table(results, results)  # its schema keeps the fields' units
     schema, table = data.schema, data.to_pylist()
     units = column_units(schema)
@@ -27,10 +28,10 @@ def summary_plots(results, study, output, title):
     if ok and metrics:
         figure = histograms(table, metrics, units, title)
         if figure is not None:
-            figures.append(save(figure, output / "histograms.png"))
+            figures.append(save(figure, output / "histograms.png", inputs))
     names = list(study["parameters"])
     if study.get("sampling", {}).get("method", "grid") == "grid" and len(names) == 2:
-        figures += heat_maps(table, names, metrics, output, units)
+        figures += heat_maps(table, names, metrics, output, units, inputs)
     return figures
 
 
@@ -134,7 +135,7 @@ def cell_note(row):
     return label if row.get("time_reached") is None else f"{label}\nt = {row['time_reached']:.3g} s"
 
 
-def heat_maps(table, names, metrics, output, units=None):
+def heat_maps(table, names, metrics, output, units=None, inputs=()):
     """heatmap_<metric>.png of a two-parameter grid (see ``heat_map``), one per metric that
     some finished run has a value of (each other one said on stderr)."""
     ok = [row for row in table if row["status"] == "ok"]
@@ -143,7 +144,7 @@ def heat_maps(table, names, metrics, output, units=None):
         if len(finite_values(ok, name)) == 0:
             warn(f"heatmap_{name}.png not drawn: no finished run has a value of {name}")
             continue
-        written.append(save(heat_map(table, names, name, units), output / f"heatmap_{name}.png"))
+        written.append(save(heat_map(table, names, name, units), output / f"heatmap_{name}.png", inputs))
     return written
 
 

@@ -44,9 +44,10 @@ from ..fmi.values import checked_value
 from ..fmi.variables import variable_unit
 from ..master.instances import UnpackedFmus
 from ..master.plan import make_plan, split_name
+from ..overwrite import check_target, replacing, write_text
 from ..paths import path_component
 from ..plots import import_in_background
-from ..results import tool_versions, written_aside
+from ..results import tool_versions
 from ..results.files import checked_table
 from ..scratch import make_scratch, remove_scratch
 from ..ssp.reader import inspected, open_system, read_ssd
@@ -231,17 +232,18 @@ def run_sweep(ssp, study, workers=None, scheduler=None, output=None, resume=Fals
     output = Path(output)
     description = {"study": study, "ssp": str(ssp), "ssp_sha256": file_digest(ssp),
                    "experiment": experiment, "runs": len(runs)}
+    inputs = (ssp, study_file)
     with claimed_folder(output):  # one sweep at a time in a folder (orchestrate.claims)
-        finished = start_output(output, description, resume)
+        finished = start_output(output, description, resume, inputs)
         missing = ((k, run) for k, run in enumerate(runs) if run_id(run) not in finished)
         count = len(runs) - len(finished)
         if max_runs is not None:
             missing, count = itertools.islice(missing, max_runs), min(count, max_runs)
         if count > 0:
             execute(ssp, experiment, missing, count, columns, output, workers, scheduler,
-                    sys.stderr.isatty() if show_progress is None else show_progress)
-        results = merge_parts(output, columns)
-        summary_plots(results, study, output, f"{study['name']} on {system_name}")
+                    sys.stderr.isatty() if show_progress is None else show_progress, inputs)
+        results = merge_parts(output, columns, inputs)
+        summary_plots(results, study, output, f"{study['name']} on {system_name}", inputs)
     return results
 
 
@@ -318,10 +320,13 @@ def file_digest(path):
     return digest.hexdigest()
 
 
-def start_output(output, description, resume):
+def start_output(output, description, resume, inputs=()):
     """Make the output folder; the run ids it already has rows for (resume), after checking
-    that they are of the same study and SSP."""
+    that they are of the same study and SSP, and that none of the files the sweep writes
+    there is one of its ``inputs`` or other than a regular file (orchestrate.overwrite)."""
     described = output / DESCRIPTION_FILE
+    for name in (DESCRIPTION_FILE, RUNS_FILE, "histograms.png"):
+        check_target(output / name, inputs)
     if described.exists() and not resume:
         raise OrchestrateError(f"{output} already holds a sweep: --resume to complete it, or another --output")
     if not described.exists() and output.is_dir() and any(output.iterdir()):
@@ -339,17 +344,12 @@ def start_output(output, description, resume):
                                        f"use another --output")
         return {row["run_id"] for row in read_rows(output)}
     (output / PARTS).mkdir(parents=True, exist_ok=True)
-    write_atomically(described, json.dumps({**description, "tool_versions": tool_versions()},
-                                           indent=2) + "\n")
+    write_text(described, json.dumps({**description, "tool_versions": tool_versions()}, indent=2) + "\n",
+               inputs)
     return set()
 
 
-def write_atomically(path, text):
-    with written_aside(path) as scratch:
-        scratch.write_text(text, encoding="utf-8")
-
-
-def execute(ssp, experiment, missing, count, schema, output, workers, scheduler, show_progress):
+def execute(ssp, experiment, missing, count, schema, output, workers, scheduler, show_progress, inputs=()):
     """Run ``missing`` (an iterator of ``count`` (run index, parameters)) on the cluster,
     each row written to its part file as it comes back. Runs are submitted as others end,
     a few more than the cluster has threads at a time: a huge study is never all in memory."""
@@ -378,7 +378,7 @@ def execute(ssp, experiment, missing, count, schema, output, workers, scheduler,
                     outcome = {"status": "failed", "error": f"{type(error).__name__}: {one_line(error)}",
                                "time_reached": None, "wall_time_s": None, "simulate_s": None}
                 write_part(output, schema, {"run_index": index, "run_id": run_id(parameters),
-                                            **parameters, **outcome})
+                                            **parameters, **outcome}, inputs)
                 progress.update(1)
                 submit_next()
         finally:
@@ -428,18 +428,19 @@ def progress_bar(total, show):
     return tqdm(total=total, unit="run", disable=not show, file=sys.stderr, dynamic_ncols=True)
 
 
-def write_part(output, schema, row):
+def write_part(output, schema, row, inputs=()):
     """One finished run's row as its own Parquet file, in place at once (written aside,
     then renamed): a part is either whole or absent."""
-    write_in_place([row], schema, output / PARTS / f"run-{row['run_index']:06d}-{row['run_id']}.parquet")
+    write_in_place([row], schema, output / PARTS / f"run-{row['run_index']:06d}-{row['run_id']}.parquet", inputs)
 
 
-def write_in_place(rows, schema, target):
-    """``rows`` (dicts) as the Parquet file ``target``, written aside and then renamed, so
-    that it is whole or absent; its pages carry checksums, which checked_table checks."""
+def write_in_place(rows, schema, target, inputs=()):
+    """``rows`` (dicts) as the Parquet file ``target``, written aside and then renamed by
+    orchestrate.overwrite's rule (never over one of the sweep's ``inputs``), so that it is
+    whole or absent; its pages carry checksums, which checked_table checks."""
     import pyarrow as pa
     import pyarrow.parquet as pq
-    with written_aside(target) as scratch:
+    with replacing(target, inputs) as scratch:
         pq.write_table(pa.Table.from_pylist(rows, schema=schema), scratch, write_page_checksum=True)
 
 
@@ -469,10 +470,10 @@ def readable_rows(path):
         return None
 
 
-def merge_parts(output, schema):
+def merge_parts(output, schema, inputs=()):
     """runs.parquet from the earlier rows and the parts, then the parts removed."""
     parts = sorted((output / PARTS).glob("*.parquet"))
-    write_in_place(read_rows(output), schema, output / RUNS_FILE)
+    write_in_place(read_rows(output), schema, output / RUNS_FILE, inputs)
     for part in parts:
         part.unlink()
     return output / RUNS_FILE

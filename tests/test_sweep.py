@@ -288,11 +288,18 @@ runs = 10\nseed = 7\n[parameters]\n"plant.noise_seed" = {{ seeds_from = 100 }}
 def test_the_command_line_sweeps_and_says_what_failed(sp_ssp, study, scheduler, tmp_path, capsys):
     from orchestrate.cli import main
     output = tmp_path / "cli"
-    assert main(["sweep", str(sp_ssp), str(study), "--scheduler", scheduler, "--output", str(output)]) == 0
-    printed = capsys.readouterr().out
-    assert f"runs        {RUNS}: 6 ok, 2 failed" in printed and "k1 = -1.0" in printed
+    assert main(["sweep", str(sp_ssp), str(study), "--scheduler", scheduler, "--output", str(output)]) == 1
+    printed = capsys.readouterr()
+    assert f"runs        {RUNS}: 6 ok, 2 failed" in printed.out and "k1 = -1.0" in printed.out
+    assert printed.err.strip() == (f"orchestrate: error: 2 of {RUNS} runs failed: their errors are in "
+                                   f"{output / 'runs.parquet'}; --resume runs them again")
+    kept = {row["run_id"]: row for row in rows(output / "runs.parquet") if row["status"] == "ok"}
+    # the failed runs run again (and fail again: the gain is refused), the others are kept
     assert main(["sweep", str(sp_ssp), str(study), "--scheduler", scheduler, "--output", str(output),
-                 "--resume"]) == 0  # nothing missing: no run, the same rows
+                 "--resume"]) == 1
+    assert f"{output}: 2 failed runs of {RUNS} with a row will run again" in capsys.readouterr().err
+    again = rows(output / "runs.parquet")
+    assert len(again) == RUNS and all(kept[row["run_id"]] == row for row in again if row["status"] == "ok")
     assert main(["sweep", str(sp_ssp), str(study), "--scheduler", scheduler, "--workers", "2"]) == 1
     assert "an existing cluster (--scheduler) has its own" in capsys.readouterr().err
 

@@ -3,8 +3,9 @@
 import time as clock
 
 from .. import apps
-from ..sweep.runner import read_rows_of, run_sweep
-from ..sweep.status import status_counts
+from ..errors import OrchestrateError
+from ..sweep.runner import WORKER_WAIT, read_rows_of, run_sweep
+from ..sweep.status import WORKER_LOSSES_COLUMN, status_counts
 from ..sweep.study import DEFAULT_RUN_LIMIT
 
 
@@ -20,13 +21,16 @@ def add_arguments(sweep):
     sweep.add_argument("--output", metavar="DIR",
                        help="results folder (default: results/sweeps/<study>_<system>)")
     sweep.add_argument("--resume", action="store_true",
-                       help="complete the sweep in DIR: run only the runs it has no row for")
+                       help="complete the sweep in DIR: run the runs it has no row for, and the failed ones again")
     sweep.add_argument("--max-runs", type=int, metavar="N",
                        help="run at most N of the runs the folder has no row for (--resume does the rest)")
     sweep.add_argument("--stop-time", type=float, metavar="S",
                        help="the runs' stop time instead of the study's (s)")
     sweep.add_argument("--run-limit", type=int, default=DEFAULT_RUN_LIMIT, metavar="N",
                        help=f"refuse a study of more than N runs (default {DEFAULT_RUN_LIMIT})")
+    sweep.add_argument("--worker-wait", type=float, default=WORKER_WAIT, metavar="S",
+                       help=f"end the sweep when the cluster has had no worker for S seconds (default "
+                            f"{WORKER_WAIT:g}); --resume completes it")
     sweep.set_defaults(command=sweep_command)
 
 
@@ -35,7 +39,8 @@ def sweep_command(arguments):
     results = run_sweep(apps.find_system(arguments.ssp), apps.find_study(arguments.study),
                         arguments.workers, arguments.scheduler,
                         arguments.output, arguments.resume, max_runs=arguments.max_runs,
-                        run_limit=arguments.run_limit, stop_time=arguments.stop_time)
+                        run_limit=arguments.run_limit, stop_time=arguments.stop_time,
+                        worker_wait=arguments.worker_wait)
     rows = read_rows_of(results)
     wall_time = clock.perf_counter() - started
     counts = status_counts(rows)
@@ -49,6 +54,11 @@ def sweep_command(arguments):
     if figures:
         lines.append(f"figures     {', '.join(str(f) for f in figures)}")
     print("\n".join(lines))
+    if counts["failed"]:
+        lost = sum(1 for row in rows if row["status"] == "failed" and row.get(WORKER_LOSSES_COLUMN))
+        raise OrchestrateError(f"{counts['failed']} of {len(rows)} runs failed"
+                               + (f" ({lost} after losing their workers)" if lost else "")
+                               + f": their errors are in {results}; --resume runs them again")
     return 0
 
 

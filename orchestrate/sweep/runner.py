@@ -8,10 +8,20 @@ process per core (forked where the platform can, so it starts with this process'
 in well under a second), and a worker with more threads (an existing cluster's) still runs
 one co-simulation at a time (RUN_LOCK). With ``scheduler`` the runs go to that cluster,
 whose workers need this package installed and nothing else: the SSP travels to them through
-the cluster (an ``Archive``: its bytes and SHA-256, scattered once to each worker). A worker
-checks the hash, writes and extracts the archive once into its own temporary folder, reads
-the SSD once, extracts each FMU once and makes the plan of the experiment once
+the cluster (an ``Archive``: its bytes and SHA-256). The bytes are kept by the scheduler (a
+dask Variable, ``ArchiveOnScheduler``), not by a worker, so they outlive every worker: a
+worker that has no copy (a new one, or one started again) fetches them when its first run
+comes, checks the hash, writes and extracts the archive once into its own temporary folder,
+reads the SSD once, extracts each FMU once and makes the plan of the experiment once
 (``WorkerSystem``); a run then only binds its parameters and co-simulates.
+
+A worker that dies (killed, out of memory, a crashing FMU) loses only the runs it was
+running: the scheduler gives each to another worker, at most ``WORKER_LOSSES_PER_RUN``
+times on the embedded cluster (an existing cluster's scheduler has its own limit,
+distributed.scheduler.allowed-failures), and the row records how many workers died under
+it (``worker_losses``); a run that lost all its tries is a failed row. A cluster left
+without any worker for ``worker_wait`` seconds ends the sweep with an error: the runs
+that finished are kept, and ``--resume`` runs the rest, and the failed ones again.
 
 Output folder:
     sweep.json       the study, the SSP and its SHA-256, tool versions (--resume checks them)
@@ -53,7 +63,7 @@ from ..scratch import make_scratch, remove_scratch
 from ..ssp.reader import inspected, open_system, read_ssd
 from ..ssp.schema import SSD_NAME
 from .plots import summary_plots
-from .status import REGION_COLUMNS, TERMINATED_COLUMN, region_columns
+from .status import REGION_COLUMNS, TERMINATED_COLUMN, WORKER_LOSSES_COLUMN, region_columns
 from .study import DEFAULT_RUN_LIMIT, metric_option_keys, read_study, run_id, sample_runs, varied_parameters
 from .units import unit_metadata
 
@@ -70,6 +80,13 @@ IN_FLIGHT_PER_THREAD = 2
 #: The archives a worker process holds ready ({SHA-256: WorkerSystem}), the latest few.
 WORKER_SYSTEMS = {}
 KEPT_SYSTEMS = 4
+#: How many times a run is given to another worker after its worker died (the embedded
+#: cluster's scheduler limit): a run that kills every worker it runs on cannot take them all.
+WORKER_LOSSES_PER_RUN = 2
+#: How long (s) a sweep waits by default for a worker when its cluster has none.
+WORKER_WAIT = 60.0
+#: How often (s) the client looks at the cluster while no run ends.
+POLL_INTERVAL = 1.0
 
 
 # ------------------------------------------------------------------------------ the archive
@@ -85,6 +102,32 @@ class Archive:
         ssp = Path(ssp)
         data = ssp.read_bytes() if ssp.is_file() else zipped_folder(ssp)
         return cls(ssp.name, hashlib.sha256(data).hexdigest(), data)
+
+
+@dataclasses.dataclass(frozen=True)
+class ArchiveOnScheduler:
+    """An Archive whose bytes the scheduler keeps (a dask Variable of this name), sent with
+    each run as its name and SHA-256 only: a worker without a copy fetches the bytes
+    (``fetch``), whichever worker it is and whenever it started."""
+    name: str
+    digest: str
+    variable: str
+
+    @classmethod
+    def put(cls, client, archive):
+        from dask.distributed import Variable
+        shared = cls(archive.name, archive.digest, f"orchestrate-archive-{archive.digest[:16]}-{os.urandom(6).hex()}")
+        Variable(shared.variable, client=client).set(archive.data)
+        return shared
+
+    def fetch(self):
+        """The Archive (in a worker's task: the bytes asked of the scheduler)."""
+        from dask.distributed import Variable
+        return Archive(self.name, self.digest, Variable(self.variable).get(timeout=120))
+
+    def delete(self, client):
+        from dask.distributed import Variable
+        Variable(self.variable, client=client).delete()
 
 
 def zipped_folder(folder):
@@ -133,7 +176,12 @@ class WorkerSystem:
 
 
 def worker_system(archive):
-    """This process's WorkerSystem of ``archive`` (an Archive, or an SSP's path)."""
+    """This process's WorkerSystem of ``archive`` (an Archive, an ArchiveOnScheduler, fetched
+    only if this process has no copy yet, or an SSP's path)."""
+    if isinstance(archive, ArchiveOnScheduler):
+        if archive.digest in WORKER_SYSTEMS:
+            return WORKER_SYSTEMS[archive.digest]
+        archive = archive.fetch()
     if not isinstance(archive, Archive):
         archive = Archive.of(archive)
     if archive.digest not in WORKER_SYSTEMS:
@@ -145,7 +193,7 @@ def worker_system(archive):
 
 # ------------------------------------------------------------------------------ one run (in a worker)
 def run_one(archive, experiment, parameters):
-    """Co-simulate ``archive`` (an Archive, or an SSP's path) with ``parameters``
+    """Co-simulate ``archive`` (see ``worker_system``) with ``parameters``
     ({component.variable: value}) over ``experiment`` (see ``experiment_of``); the row of
     the run: status (orchestrate.outcomes), error, time reached, wall time, the
     co-simulation's own wall time (``simulate_s``: instantiation to termination; the rest of
@@ -197,14 +245,16 @@ def run_metrics(result, experiment):
 
 # ------------------------------------------------------------------------------ the sweep (client)
 def run_sweep(ssp, study, workers=None, scheduler=None, output=None, resume=False,
-              max_runs=None, show_progress=None, run_limit=DEFAULT_RUN_LIMIT, stop_time=None):
+              max_runs=None, show_progress=None, run_limit=DEFAULT_RUN_LIMIT, stop_time=None,
+              worker_wait=WORKER_WAIT):
     """Run the study file ``study`` on ``ssp``; returns the path of runs.parquet.
 
     ``workers``: processes of the embedded LocalCluster (default: one per core);
     ``scheduler``: the address of an existing cluster's scheduler instead. ``resume`` skips
-    the runs the output folder already has a row for (failed ones included: a failure is a
-    result). ``max_runs`` runs at most that many of the missing runs, the rest is left for
-    a resume. ``stop_time`` replaces the study's (s), which says so on stderr.
+    the runs the output folder already has a row for, except failed ones, which run again
+    (said on stderr). ``max_runs`` runs at most that many of the missing runs, the rest is left for
+    a resume. ``worker_wait``: how long (s) to wait for a worker when the cluster has none
+    before the sweep ends with an error (what finished is kept for a resume). ``stop_time`` replaces the study's (s), which says so on stderr.
     ``show_progress``: a progress bar (default: when stderr is a terminal). A study
     of more than ``run_limit`` runs is refused before anything runs; the runs are made one
     at a time, and only a few more than the workers can take are submitted at once."""
@@ -223,6 +273,8 @@ def run_sweep(ssp, study, workers=None, scheduler=None, output=None, resume=Fals
         study["stop_time_of_study"], study["stop_time"] = study["stop_time"], float(stop_time)
     if max_runs is not None and max_runs < 1:
         raise OrchestrateError(f"--max-runs {max_runs}: need at least one run")
+    if not (math.isfinite(worker_wait) and worker_wait > 0):
+        raise OrchestrateError(f"--worker-wait {worker_wait!r} must be a finite number > 0 (s)")
     runs, experiment, columns, system_name = prepare(ssp, study)
     runs.check(run_limit)
     if not output:
@@ -241,7 +293,8 @@ def run_sweep(ssp, study, workers=None, scheduler=None, output=None, resume=Fals
             missing, count = itertools.islice(missing, max_runs), min(count, max_runs)
         if count > 0:
             execute(ssp, experiment, missing, count, columns, output, workers, scheduler,
-                    sys.stderr.isatty() if show_progress is None else show_progress, inputs)
+                    sys.stderr.isatty() if show_progress is None else show_progress, inputs,
+                    worker_wait)
         results = merge_parts(output, columns, inputs)
         summary_plots(results, study, output, f"{study['name']} on {system_name}", inputs)
     return results
@@ -299,7 +352,7 @@ def row_schema(varied, metrics, metric_units=None):
     fields += [("status", pa.string()), ("error", pa.string()), ("time_reached", pa.float64()),
                ("wall_time_s", pa.float64()), ("simulate_s", pa.float64())]
     fields += list(zip(REGION_COLUMNS, (pa.string(), pa.float64(), pa.string())))
-    fields.append((TERMINATED_COLUMN, pa.string()))
+    fields += [(TERMINATED_COLUMN, pa.string()), (WORKER_LOSSES_COLUMN, pa.int64())]
     # a metric is a float, or a bool where its name says it is a yes/no (converged)
     fields += [pa.field(name, pa.bool_() if name == "converged" else pa.float64(),
                         metadata=unit_metadata((metric_units or {}).get(name))) for name in metrics]
@@ -342,48 +395,109 @@ def start_output(output, description, resume, inputs=()):
             if before.get(key) != json.loads(json.dumps(description[key])):
                 raise OrchestrateError(f"cannot resume {output}: its sweep had another {label}; "
                                        f"use another --output")
-        return {row["run_id"] for row in read_rows(output)}
+        rows = read_rows(output)
+        failed = sum(1 for row in rows if row["status"] == "failed")
+        if failed:
+            warn(f"{output}: {failed} failed run{'s' if failed > 1 else ''} of {len(rows)} with a row "
+                 "will run again")
+        return {row["run_id"] for row in rows if row["status"] != "failed"}
     (output / PARTS).mkdir(parents=True, exist_ok=True)
     write_text(described, json.dumps({**description, "tool_versions": tool_versions()}, indent=2) + "\n",
                inputs)
     return set()
 
 
-def execute(ssp, experiment, missing, count, schema, output, workers, scheduler, show_progress, inputs=()):
+def execute(ssp, experiment, missing, count, schema, output, workers, scheduler, show_progress, inputs=(),
+            worker_wait=WORKER_WAIT):
     """Run ``missing`` (an iterator of ``count`` (run index, parameters)) on the cluster,
     each row written to its part file as it comes back. Runs are submitted as others end,
-    a few more than the cluster has threads at a time: a huge study is never all in memory."""
-    from dask.distributed import as_completed
+    a few more than the cluster has threads at a time: a huge study is never all in memory.
+    A cluster without a worker for ``worker_wait`` seconds ends it (OrchestrateError)."""
     archive = Archive.of(ssp)
     with cluster_client(workers, scheduler) as client:
         import_in_background()  # the summary plots' matplotlib, while the runs go
-        shared = client.scatter(archive, broadcast=True, hash=False)
-        futures, completed = {}, as_completed()
+        shared = ArchiveOnScheduler.put(client, archive)
+        futures = {}
 
         def submit_next():
             for index, parameters in itertools.islice(missing, 1):
-                future = client.submit(run_one, shared, experiment, parameters, pure=False)
-                futures[future] = (index, parameters)
-                completed.add(future)
+                futures[client.submit(run_one, shared, experiment, parameters, pure=False)] = (index, parameters)
         threads = sum(client.nthreads().values()) or workers or os.cpu_count() or 1  # workers still starting
         for _ in range(IN_FLIGHT_PER_THREAD * threads):
             submit_next()
         progress = progress_bar(count, show_progress)
+        done = 0
         try:
-            for future in completed:
-                index, parameters = futures.pop(future)
-                try:
-                    outcome = future.result()
-                except Exception as error:  # noqa: BLE001 (a lost worker: the run's row says so)
-                    outcome = {"status": "failed", "error": f"{type(error).__name__}: {one_line(error)}",
-                               "time_reached": None, "wall_time_s": None, "simulate_s": None}
-                write_part(output, schema, {"run_index": index, "run_id": run_id(parameters),
-                                            **parameters, **outcome}, inputs)
-                progress.update(1)
-                submit_next()
+            without_workers_since = None
+            while futures:
+                ended = ended_futures(futures)
+                if not ended:
+                    without_workers_since = check_workers(client, without_workers_since, worker_wait, done, count)
+                    continue
+                without_workers_since = None
+                for future in ended:
+                    index, parameters = futures.pop(future)
+                    write_part(output, schema, {"run_index": index, "run_id": run_id(parameters),
+                                                **parameters, **run_row(client, future)}, inputs)
+                    done += 1
+                    progress.update(1)
+                    submit_next()
         finally:
             progress.close()
             client.cancel(list(futures))
+            with contextlib.suppress(Exception):  # a scheduler that is gone took it along
+                shared.delete(client)
+
+
+def ended_futures(futures):
+    """The futures of ``futures`` that have ended, waiting up to POLL_INTERVAL for one."""
+    from dask.distributed import wait
+    try:
+        return list(wait(list(futures), timeout=POLL_INTERVAL, return_when="FIRST_COMPLETED").done)
+    except TimeoutError:
+        return []
+
+
+def check_workers(client, without_workers_since, worker_wait, done, count):
+    """Since when the cluster has had no worker (None if it has one); an OrchestrateError
+    once that is ``worker_wait`` seconds ago."""
+    try:
+        has_workers = bool(client.nthreads())
+    except OSError as error:
+        raise OrchestrateError(f"lost the dask scheduler ({one_line(error)}): {done} of {count} runs "
+                               "finished and are kept; --resume runs the rest") from None
+    if has_workers:
+        return None
+    now = clock.monotonic()
+    if without_workers_since is None:
+        return now
+    if now - without_workers_since >= worker_wait:
+        raise OrchestrateError(f"the dask cluster has had no worker for {worker_wait:g} s: {done} of {count} "
+                               "runs finished and are kept; --resume runs the rest once workers are back")
+    return without_workers_since
+
+
+def run_row(client, future):
+    """The row of a run whose future ended: run_one's, or a failure where the cluster lost
+    the run (its workers died on every try, the scheduler went); with how many workers
+    died under it."""
+    try:
+        row = future.result()
+    except Exception as error:  # noqa: BLE001 (run_one never raises: the cluster lost the run)
+        row = {"status": "failed", "error": f"{type(error).__name__}: {one_line(error)}",
+               "time_reached": None, "wall_time_s": None, "simulate_s": None}
+    return {**row, WORKER_LOSSES_COLUMN: worker_losses(client, future.key)}
+
+
+def worker_losses(client, key):
+    """How many workers died while running the task ``key`` (the scheduler counts them to
+    decide when to give up on it); None if the scheduler cannot say."""
+    try:
+        # a lambda travels by value: the scheduler need not have this package installed
+        return client.run_on_scheduler(
+            lambda dask_scheduler: getattr(dask_scheduler.tasks.get(key), "suspicious", None))
+    except Exception:  # noqa: BLE001 (a count that cannot be had is unknown, not a failure)
+        return None
 
 
 class cluster_client:
@@ -407,7 +521,8 @@ class cluster_client:
         # forked workers start with this process's imports (dask, numpy, fmpy, this package)
         # in a fraction of the second a spawned interpreter needs to import them again
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-        with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+        with dask.config.set({"distributed.worker.multiprocessing-method": method,
+                              "distributed.scheduler.allowed-failures": WORKER_LOSSES_PER_RUN}):
             self.cluster = LocalCluster(n_workers=self.workers or os.cpu_count(), threads_per_worker=1,
                                         processes=True, host="127.0.0.1",
                                         # the scheduler's HTTP server (health, metrics) on a free
@@ -445,16 +560,17 @@ def write_in_place(rows, schema, target, inputs=()):
 
 
 def read_rows(output):
-    """Every row the output folder has, runs.parquet and parts, one per run id. A file that
-    cannot be read (truncated by a full disk, say) is moved aside with a warning: its runs
-    have no row, so a resume runs them again."""
+    """Every row the output folder has, runs.parquet and parts, one per run id (a part's,
+    the newer, where both have one: a failed run run again). A file that cannot be read
+    (truncated by a full disk, say) is moved aside with a warning: its runs have no row, so
+    a resume runs them again."""
     paths = ([output / RUNS_FILE] if (output / RUNS_FILE).exists() else []) + \
         sorted((output / PARTS).glob("*.parquet"))
     tables = [table for table in map(readable_rows, paths) if table is not None]
     rows = {}
     for table in tables:
         for row in table.to_pylist():
-            rows.setdefault(row["run_id"], row)
+            rows[row["run_id"]] = row
     return sorted(rows.values(), key=lambda row: row["run_index"])
 
 

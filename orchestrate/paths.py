@@ -85,6 +85,7 @@ def path_component(name, what, instead):
     ``instead``. The one rule for every name that becomes part of a path."""
     text = "" if name is None else str(name)
     if text in ("", ".", "..") or UNSAFE_IN_NAMES.search(text) or len(text.encode("utf-8")) > 255:
-        raise OrchestrateError(f"{what} {text!r} cannot be a folder name (one path component without "
-                               f"'/', '\\', ':' or control characters, not '.' or '..'): {instead}")
+        raise OrchestrateError(f"{what} {text!r} cannot be a folder name (one path component of at most "
+                               f"255 bytes, without '/', '\\', ':' or control characters, not '.' or '..'): "
+                               f"{instead}")
     return text

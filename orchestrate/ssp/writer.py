@@ -29,6 +29,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 
 from fmpy.model_description import read_model_description
 from lxml import etree
@@ -36,7 +37,9 @@ from lxml import etree
 from ..archives import inspect_archive
 from ..errors import OrchestrateError, did_you_mean, one_line
 from ..fmi.variables import SSP_TYPES, connection_problem, start_value_variable, variable_unit
-from ..times import communication_step_count
+from ..master.plan import check_single_writer
+from ..paths import path_component
+from ..times import check_times
 from ..units import BASE_UNITS, unit_from_fmpy
 from .archive import write_archive
 from .schema import (ALTERNATIVE_SETS_ANNOTATION, EXPERIMENT_ANNOTATION, FMU_TYPE, NS,
@@ -96,6 +99,12 @@ def system_documents(system):
             if not FILE_NAME_PART.fullmatch(name):
                 raise OrchestrateError(f"system '{system.name}': {what} name '{name}': use letters, "
                                        "digits, '_' and '-' (it becomes part of a file name)")
+    for set_name, by_element in system.parameter_sets.items():
+        for element in by_element:  # the .ssv's name, which a run writes to disk
+            path_component(f"{set_name}.{element}.ssv", f"system '{system.name}': the parameter set file",
+                           "use shorter component and parameter set names")
+    # what a run refuses: two connections into one input
+    check_single_writer([SimpleNamespace(source_name=start, target_name=end) for start, end in system.connections])
     interfaces = {element: read_interface(fmu, element) for element, fmu in system.components.items()}
     sources = {element: f"resources/{Path(fmu).name}" for element, fmu in system.components.items()}
     fmu_files = {}
@@ -218,7 +227,7 @@ def ssd_document(system, interfaces, sources, bindings):
                 base.set("factor", repr(unit.factor))
             if unit.offset != 0.0:
                 base.set("offset", repr(unit.offset))
-    if system.stop_time is not None or system.step_size is not None or alternatives:
+    if system.start_time or system.stop_time is not None or system.step_size is not None or alternatives:
         document.append(default_experiment(system, alternatives))
     return etree.ElementTree(document)
 
@@ -267,19 +276,25 @@ def checked_connection(system_name, interfaces, start, end):
 
 
 def default_experiment(system, alternatives=()):
-    """The ssd:DefaultExperiment: its times, and in its Annotations the step size (ours,
-    OSP's) and the unbound parameter sets ``alternatives`` ([(component, .ssv source)])
-    that ``--parameter-set`` chooses from. These are kept out of ``ssd:Component``, whose
-    content OMSimulator's parser limits to Connectors, ElementGeometry and
-    ParameterBindings; the annotations of the DefaultExperiment it imports."""
+    """The ssd:DefaultExperiment: its times (a start alone too: a run takes the stop and
+    step from its options or the FMUs), each refused here as a run would refuse it, and in
+    its Annotations the step size (ours, OSP's) and the unbound parameter sets
+    ``alternatives`` ([(component, .ssv source)]) that ``--parameter-set`` chooses from.
+    These are kept out of ``ssd:Component``, whose content OMSimulator's parser limits to
+    Connectors, ElementGeometry and ParameterBindings; the annotations of the
+    DefaultExperiment it imports."""
+    for label, value in (("start time", system.start_time), ("stop time", system.stop_time),
+                         ("step size", system.step_size)):
+        if value is not None and not math.isfinite(value):
+            raise OrchestrateError(f"system '{system.name}': {label} {value!r} is not a finite number")
     if system.step_size is not None and not system.step_size > 0:
         raise OrchestrateError(f"system '{system.name}': step size {system.step_size!r} must be > 0")
     if system.stop_time is not None and not system.stop_time > system.start_time:
         raise OrchestrateError(f"system '{system.name}': stop time {system.stop_time!r} must be after "
                                f"the start time {system.start_time!r}")
     if system.stop_time is not None and system.step_size is not None:
-        try:  # the rule a run applies to these times: written only if the archive can run
-            communication_step_count(system.start_time, system.stop_time, system.step_size)
+        try:  # the rules a run applies to these times: written only if the archive can run
+            check_times(system.start_time, system.stop_time, system.step_size)
         except OrchestrateError as error:
             raise OrchestrateError(f"system '{system.name}': {error}") from None
     attributes = {"startTime": number_text(system.start_time)}

@@ -37,6 +37,14 @@ def did_you_mean(name, candidates):
     return f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
 
 
+def listed(items, limit=8, separator="; "):
+    """``items`` joined by ``separator``, at most ``limit`` of them and then how many more:
+    a message stays one readable line however many variables or columns it is about."""
+    items = [str(item) for item in items]
+    shown = separator.join(items[:limit])
+    return shown if len(items) <= limit else f"{shown}{separator}and {len(items) - limit} more"
+
+
 def one_line(error):
     """An exception's (or a text's) message on one line, for a row or a one-line report."""
     return " ".join(str(error).split()) or type(error).__name__

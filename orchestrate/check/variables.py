@@ -6,6 +6,7 @@ import math
 
 from fmpy.fmi1 import FMICallException
 
+from ..errors import listed
 from ..fmi import log
 from ..fmi.driver import FATAL, REFUSED, status_name
 from ..fmi.termination import TerminateRequested
@@ -66,7 +67,7 @@ def readable_variables(unzip_dir, md):
             for kind, names in not_read.items()] + ([ended] if ended else [])
     if problems or lagging:
         problems += lagging
-        shown = "; ".join(problems[:8]) + (f"; and {len(problems) - 8} more" if len(problems) > 8 else "")
+        shown = listed(problems)
         message = (f"{len(problems)} read{'s' if len(problems) > 1 else ''} of declared variables "
                    f"refused or wrong: {shown}")
         if len(problems) > len(lagging):
@@ -299,7 +300,7 @@ def start_values_kept(unzip_dir, md):
             differences.append(f"{label}: declared start {shown(declared)!r}, reported {shown(reported)!r}")
     driver.free()
     if refused or differences:
-        raise Finding("in initialization mode, nothing set: " + "; ".join(refused + differences))
+        raise Finding("in initialization mode, nothing set: " + listed(refused + differences))
     return passed(f"all {len(exact)} variables with an exact start report it in initialization mode")
 
 

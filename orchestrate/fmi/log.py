@@ -61,5 +61,7 @@ def last_error(name=None, least=2):
     """The last message of status ``least`` (discard) or worse an instance logged (of any
     instance if ``name`` is None), on one line and at most 300 characters; None if none."""
     names = [name] if name else list(LOGS)
-    messages = [text for n in names for level, text in LOGS.get(n, []) if level >= least]
-    return " ".join(messages[-1].split())[:300] if messages else None
+    # from the end: an FMU that logged an error at each of 10^5 calls is asked after each
+    last = next((text for n in reversed(names) for level, text in reversed(LOGS.get(n, [])) if level >= least),
+                None)
+    return None if last is None else " ".join(last.split())[:300]

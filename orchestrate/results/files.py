@@ -1,6 +1,7 @@
 """Results files: where they go, reading them back, the run's JSON sidecar, and the run's
 folder (refused when it holds something, replaced whole with ``overwrite``)."""
 
+import collections
 import csv
 import io
 import json
@@ -15,12 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import OrchestrateError, one_line, warn
+from ..errors import OrchestrateError, listed, one_line, warn
 from ..overwrite import replacing
 from ..version import __version__
 from .csv_header import read_header, records
 from .parquet import truncations
-from .table import Result
+from .table import LISTED_NAMES, Result
 from .writers import TeeWriter, file_writer
 
 
@@ -134,7 +135,9 @@ def read_typed_csv(path, written=None, killed=False):
             raise OrchestrateError(f"{path}: empty results file")
         rows = file.read()
         first = next(records(rows), [])
-        if any(was_quoted for _, was_quoted in first):
+        if not rows.strip():  # a header only (a run that failed before its first row)
+            data, texts = np.empty((0, len(columns))), {}
+        elif any(was_quoted for _, was_quoted in first):
             data, texts = read_text_rows(path, columns, rows, first)
         else:
             data, texts = np.loadtxt(io.StringIO(rows), delimiter=",", ndmin=2, converters=csv_cell), {}
@@ -213,8 +216,8 @@ def check_columns(path, columns, width):
     if width != len(columns):
         raise OrchestrateError(f"{path}: the header names {len(columns)} columns but the rows have {width} values")
     if len(set(columns)) != len(columns):
-        twice = sorted({name for name in columns if columns.count(name) > 1})
-        raise OrchestrateError(f"{path}: the header names {', '.join(map(repr, twice))} more than once")
+        twice = sorted(name for name, count in collections.Counter(columns).items() if count > 1)
+        raise OrchestrateError(f"{path}: the header names {listed(map(repr, twice), LISTED_NAMES, ', ')} more than once")
 
 
 def read_parquet(path, written=None):
@@ -289,19 +292,46 @@ def checked_table(source, path):
 
 
 def load_result(path):
-    """The results file at ``path`` as a Result, with the units, causalities and models its
-    sidecar records (none if it has no sidecar)."""
+    """The results file at ``path`` as a Result, with the units, causalities, models and
+    parameter sets its sidecar records (none if it has no sidecar)."""
     columns, data, types, texts = read_typed_results(path)
-    sidecar = sidecar_path(path)
+    described = read_sidecar(sidecar_path(path))
+    return Result(columns, data, described["models"], described["units"], described["causalities"], types, texts,
+                  described["parameter_sets_applied"])
+
+
+#: What a results file's reader takes from its sidecar: {name: text} maps.
+SIDECAR_MAPS = ("models", "units", "causalities")
+
+
+def read_sidecar(sidecar):
+    """{"models", "units", "causalities": {name: text}, "parameter_sets_applied": [text]} of
+    the sidecar (empty where the sidecar is absent, not JSON or lacks them); a sidecar of
+    another shape (a list, a map that is not of names to texts, arrays nested past what a
+    reader follows) is refused in one line."""
     described = {}
     if sidecar.is_file():
         try:
             described = json.loads(sidecar.read_text(encoding="utf-8"))
         except ValueError:
             described = {}
-    return Result(columns, data, described.get("models") or {}, described.get("units") or {},
-                  described.get("causalities") or {}, types, texts,
-                  list(described.get("parameter_sets_applied") or []))
+        except RecursionError:
+            raise OrchestrateError(f"{sidecar}: not a results sidecar: nested too deeply to read") from None
+    if not isinstance(described, dict):
+        raise OrchestrateError(f"{sidecar}: not a results sidecar: a JSON {type(described).__name__}, "
+                               "expected an object")
+    maps = {}
+    for key in SIDECAR_MAPS:
+        value = described.get(key) or {}
+        if not isinstance(value, dict) or not all(isinstance(v, str) or v is None for v in value.values()):
+            raise OrchestrateError(f"{sidecar}: not a results sidecar: '{key}' must map names to texts, "
+                                   f"not be a JSON {type(value).__name__}" + (" of other values" if
+                                                                             isinstance(value, dict) else ""))
+        maps[key] = value
+    applied = described.get("parameter_sets_applied") or []
+    if not isinstance(applied, list) or not all(isinstance(name, str) for name in applied):
+        raise OrchestrateError(f"{sidecar}: not a results sidecar: 'parameter_sets_applied' must be a list of names")
+    return {**maps, "parameter_sets_applied": applied}
 
 
 def tool_versions():

@@ -5,7 +5,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import OrchestrateError
+from ..errors import OrchestrateError, listed
+
+#: How many names an error lists at most (a table may have a million columns).
+LISTED_NAMES = 20
 
 
 @dataclass
@@ -85,20 +88,33 @@ class Result:
 def variable_part(column, components=()):
     """The variable of the "component.variable" ``column``: after the longest of
     ``components`` (names, which may hold dots) it begins with, else after the first dot."""
-    owner = max((c for c in components if column.startswith(f"{c}.")), key=len, default=None)
+    owner = owner_of(column, components)
     return column[len(owner) + 1:] if owner is not None else column.partition(".")[2]
+
+
+def owner_of(name, components):
+    """The longest of ``components`` that ``name`` begins with, followed by a dot; None if
+    none does. Only the prefixes of ``name`` that end before one of its dots are looked up,
+    so a name costs its length, not the number of components (pass a set for many names)."""
+    names = components if isinstance(components, (set, frozenset, dict)) else set(components)
+    position = name.rfind(".")
+    while position >= 0:
+        if name[:position] in names:
+            return name[:position]
+        position = name.rfind(".", 0, position)
+    return None
 
 
 def resolve_column(columns, name, components=()):
     """``name`` if it is one of ``columns``; for a bare variable name, the one column whose
     variable part it is (the rule of ``resolve_name``). ``components``: the component names
     (default: what precedes each column's first dot)."""
-    components = list(components) or [column.partition(".")[0] for column in columns[1:]]
+    components = set(components) or {column.partition(".")[0] for column in columns[1:]}
     found = resolve_name(name, columns[1:], components)
     if found is None:
         if name in columns:
             return name
-        raise OrchestrateError(f"results have no variable '{name}' (columns: {', '.join(columns[1:])})")
+        raise OrchestrateError(f"results have no variable '{name}' (columns: {listed(columns[1:], LISTED_NAMES, ', ')})")
     return found
 
 
@@ -110,11 +126,11 @@ def resolve_name(name, qualified, components):
     them."""
     if name in qualified:
         return name
-    owner = next((c for c in components if name.startswith(f"{c}.")), None)
-    candidates = [] if owner is not None else \
-        [full for full in qualified if variable_part(full, components) == name]
+    components = components if isinstance(components, (set, frozenset, dict)) else set(components)
+    candidates = [] if owner_of(name, components) is not None else \
+        [full for full in qualified if full.endswith(name) and variable_part(full, components) == name]
     if len(candidates) == 1:
         return candidates[0]
     if candidates:
-        raise OrchestrateError(f"'{name}' is ambiguous: {', '.join(candidates)} (give component.variable)")
+        raise OrchestrateError(f"'{name}' is ambiguous: {listed(candidates, LISTED_NAMES, ', ')} (give component.variable)")
     return None

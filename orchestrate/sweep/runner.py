@@ -387,7 +387,9 @@ def start_output(output, description, resume, inputs=()):
     if described.exists():
         try:
             before = json.loads(described.read_text(encoding="utf-8"))
-        except ValueError as error:  # truncated, or not ours: which study it was is unknown
+            if not isinstance(before, dict):
+                raise ValueError(f"a JSON {type(before).__name__}, not an object")
+        except (ValueError, RecursionError) as error:  # truncated, or not ours: which study it was is unknown
             raise OrchestrateError(f"cannot resume {output}: {described} is not readable ({one_line(error)}); "
                                    "give another --output") from None
         for key, label in (("study", "study"), ("ssp_sha256", "SSP (its FMUs or parameter sets)"),

@@ -163,3 +163,29 @@ def test_all_workers_killed_end_the_sweep_and_resume_completes_it(capsys, native
     assert all(row["status"] == "ok" for row in table)
     by_id = {row["run_id"]: row for row in table}
     assert all(by_id[row["run_id"]] == row for row in kept)  # the runs that had finished were not run again
+
+
+@pytest.mark.parametrize("signal_number", [None, signal.SIGINT, signal.SIGTERM], ids=["end", "SIGINT", "SIGTERM"])
+def test_a_sweep_leaves_no_scratch_folder_however_it_ends(native_sp, tmp_path, signal_number):
+    """The workers' copies of the archive (orchestrate-sweep-*, with the FMUs extracted)
+    go when the sweep ends, a signal to it included, not when the next orchestrate
+    process happens to look."""
+    ssp, study = native_sp
+    private, output = tmp_path / "tmp", tmp_path / "sweep"
+    private.mkdir()
+    sweep = subprocess.Popen([sys.executable, "-m", "orchestrate", "sweep", str(ssp), str(study), "--workers", "1",
+                              "--output", str(output)], env=dict(os.environ, TMPDIR=str(private)),
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        if signal_number is not None:
+            ends = time.monotonic() + 120
+            while time.monotonic() < ends and not any((output / "parts").glob("*.parquet")):
+                time.sleep(0.05)
+            sweep.send_signal(signal_number)
+        _, err = sweep.communicate(timeout=240)
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+            sweep.wait()
+    assert sweep.returncode == {None: 0, signal.SIGINT: 130, signal.SIGTERM: 143}[signal_number], err
+    assert [p.name for p in private.iterdir() if p.name.startswith("orchestrate-")] == []

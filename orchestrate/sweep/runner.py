@@ -144,8 +144,8 @@ def zipped_folder(folder):
 
 class WorkerSystem:
     """A worker's copy of an Archive, made once: the hash checked, the archive written and
-    extracted into a folder of this process's temporary folder (removed when the copy is
-    dropped or the process ends), its SSD read; its FMUs are extracted at the first run
+    extracted into a folder of this process's temporary folder (removed when the sweep ends,
+    ``drop_worker_system``, or the copy is dropped for a newer one), its SSD read; its FMUs are extracted at the first run
     (UnpackedFmus) and each experiment's plan is made once (``plan`` gives a copy)."""
 
     def __init__(self, archive):
@@ -153,7 +153,7 @@ class WorkerSystem:
             raise OrchestrateError(f"{archive.name}: the archive this worker received does not match "
                                    f"its SHA-256 {archive.digest[:16]}...")
         self.folder = make_scratch("sweep")
-        self._remove = weakref.finalize(self, remove_scratch, self.folder)
+        self.remove = weakref.finalize(self, remove_scratch, self.folder)  # now, or when dropped
         packed = self.folder / "archive.ssp"  # the name is for messages: a folder's may be "system"
         packed.write_bytes(archive.data)
         root, budget = self.folder / "system", ExtractionBudget()
@@ -189,6 +189,14 @@ def worker_system(archive):
             WORKER_SYSTEMS.pop(next(iter(WORKER_SYSTEMS)))
         WORKER_SYSTEMS[archive.digest] = WorkerSystem(archive)
     return WORKER_SYSTEMS[archive.digest]
+
+
+def drop_worker_system(digest):
+    """Remove this process's copy of the archive ``digest`` and its scratch folder (run on
+    every worker when the sweep that sent the archive ends)."""
+    copy = WORKER_SYSTEMS.pop(digest, None)
+    if copy is not None:
+        copy.remove()
 
 
 # ------------------------------------------------------------------------------ one run (in a worker)
@@ -447,7 +455,10 @@ def execute(ssp, experiment, missing, count, schema, output, workers, scheduler,
         finally:
             progress.close()
             client.cancel(list(futures))
+            # however the sweep ends (SIGINT and SIGTERM are exceptions here), the workers'
+            # copies go now: a worker process ends without running its exit handlers
             with contextlib.suppress(Exception):  # a scheduler that is gone took it along
+                client.run(drop_worker_system, archive.digest)
                 shared.delete(client)
 
 

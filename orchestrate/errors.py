@@ -2,6 +2,7 @@
 
 import difflib
 import importlib
+import re
 import sys
 
 #: The pip requirement of each optional module the package imports where a command needs it
@@ -45,9 +46,22 @@ def listed(items, limit=8, separator="; "):
     return shown if len(items) <= limit else f"{shown}{separator}and {len(items) - limit} more"
 
 
+#: Control characters other than the blanks one_line folds: shown escaped (\x1b), so that a
+#: name holding them cannot move the cursor, clear the terminal or hide text in a message.
+CONTROL_CHARACTERS = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f]")
+
+
+def show_warning(message, category, filename, lineno, file=None, line=None):
+    """``warnings.showwarning`` for the command line: a library's warning (numpy's,
+    matplotlib's) as one ``orchestrate: warning:`` line, without the library's source line."""
+    warn(f"{category.__name__}: {message}")
+
+
 def one_line(error):
-    """An exception's (or a text's) message on one line, for a row or a one-line report."""
-    return " ".join(str(error).split()) or type(error).__name__
+    """An exception's (or a text's) message on one line, for a row or a one-line report:
+    line breaks and tabs folded into single blanks, other control characters escaped."""
+    text = CONTROL_CHARACTERS.sub(lambda match: f"\\x{ord(match.group()):02x}", str(error))
+    return " ".join(text.split()) or type(error).__name__
 
 
 def missing_package(error):

@@ -3,11 +3,13 @@ the value, the rule and the fix, not something else that happened to go wrong ne
 
 import zipfile
 
+import numpy as np
 import pytest
 
-from conftest import GAIN, gain_system, write_ssd
+from conftest import GAIN, gain_system, run_cli, write_ssd
 from zip_bombs import write_zip
 from orchestrate.cli import main
+from orchestrate.cli import plot as plot_command
 
 
 def one_line_error(capsys, *arguments, code=1):
@@ -99,3 +101,59 @@ def test_an_fmi3_fmu_without_a_binary_for_this_platform_is_refused_before_loadin
     assert line == (f"component 'g' (resources/Gain3.fmu): no {library} for this platform ({fmpy.platform_tuple}): "
                     f"it has binaries for aarch64-linux only; run it on one of those platforms, or get a "
                     f"{fmpy.platform_tuple} build from whoever made it")
+
+
+# ------------------------------------------------------------------------------ values, names, warnings
+def one_error_line(code, err, *fragments):
+    assert code == 1 and err.startswith("orchestrate: error: ") and err.count("\n") == 1, err
+    for fragment in fragments:
+        assert fragment in err, err
+
+
+@pytest.mark.parametrize("value, said", [("nan", "nan is not a finite Real value for 'k'"),
+                                         ("1e400", "inf is not a finite Real value for 'k'")])
+def test_a_parameter_no_variable_can_hold_is_named(capsys, tmp_path, toy_fmus, value, said):
+    code, _, err = run_cli(capsys, "pack", tmp_path / "out.ssp", "--component", f"gain={toy_fmus['Gain']}",
+                           "--parameter", f"s:gain.k={value}")
+    one_error_line(code, err, f"--parameter gain.k: {said}")
+
+
+def test_control_characters_in_a_name_are_shown_escaped(capsys, tmp_path):
+    table = tmp_path / "results.csv"
+    table.write_text("time,m.x\n0,1\n")
+    code, _, err = run_cli(capsys, "plot", table, "m.\x1b[2Jx\x07")
+    one_error_line(code, err, "no variable 'm.\\x1b[2Jx\\x07'")
+    assert "\x1b" not in err and "\x07" not in err
+
+
+def test_a_library_warning_is_one_line_of_ours(capsys, tmp_path, monkeypatch):
+    load_result = plot_command.load_result
+
+    def loaded_after_numpy_warns(path):
+        np.mean(np.array([]))  # numpy: RuntimeWarning "Mean of empty slice", with its source line
+        return load_result(path)
+    monkeypatch.setattr(plot_command, "load_result", loaded_after_numpy_warns)
+    table = tmp_path / "results.csv"
+    table.write_text("time,m.x\n0,1\n1,2\n")
+    code, _, err = run_cli(capsys, "plot", table, "m.x")
+    assert code == 0
+    assert err.startswith("orchestrate: warning: RuntimeWarning: Mean of empty slice"), err
+    assert all(line.startswith("orchestrate: warning: ") for line in err.splitlines()), err
+
+
+def test_a_header_only_results_file_plots_without_a_warning(capsys, tmp_path):
+    table = tmp_path / "results.csv"
+    table.write_text("time,m.x\n")
+    code, _, err = run_cli(capsys, "plot", table, "m.x")
+    assert code == 0 and err == ""
+
+
+@pytest.mark.parametrize("transient", ["-1.0", "nan"])
+def test_a_negative_transient_in_a_study_is_refused(capsys, tmp_path, native_ssps, transient):
+    pytest.importorskip("dask.distributed")
+    study = tmp_path / "study.toml"
+    study.write_text(f'stop_time = 10.0\nstep_size = 0.01\ntransient = {transient}\n'
+                     '[parameters]\n"plant.noise_seed" = {{ values = [1, 2] }}\n'.replace("{{", "{").replace("}}", "}"))
+    code, _, err = run_cli(capsys, "sweep", native_ssps["auv_sp_native"], study, "--output", tmp_path / "sweep")
+    one_error_line(code, err, f"transient {float(transient)!r} must be a finite number >= 0")
+    assert not (tmp_path / "sweep").exists()

@@ -99,6 +99,9 @@ class AuvApplication(Application):
     def fit_metric_options(self, options, given, stop_time, where, study_stop_time=None):
         notes = []
         transient = options["transient"]
+        if not (math.isfinite(transient) and transient >= 0):
+            raise OrchestrateError(f"study '{where}': transient {transient!r} must be a finite number >= 0 "
+                                   "(s, the start of the metrics' steady state)")
         if not transient < stop_time:
             if "transient" not in given:
                 # the default suits the paper's 600 s; a shorter run gets half of itself as transient

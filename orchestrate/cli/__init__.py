@@ -12,10 +12,11 @@ import os
 import re
 import signal
 import sys
+import warnings
 from importlib import import_module
 
 from .. import interrupts, paths
-from ..errors import OrchestrateError, missing_package, one_line
+from ..errors import OrchestrateError, missing_package, one_line, show_warning
 from ..version import __version__
 
 EXIT_OK, EXIT_FAILED = 0, 1  # a malformed command line: argparse exits with 2
@@ -42,7 +43,8 @@ def main(argv=None):
     if arguments.build_dir:
         paths.set_build_dir(arguments.build_dir)
     try:
-        with interrupts.raise_on_sigterm():
+        with interrupts.raise_on_sigterm(), warnings.catch_warnings():  # which restores showwarning
+            warnings.showwarning = show_warning
             return arguments.command(arguments)
     except BrokenPipeError:
         # the reader went away (orchestrate info ... | head): not an error; stop writing quietly

@@ -36,6 +36,7 @@ from lxml import etree
 
 from ..archives import inspect_archive
 from ..errors import OrchestrateError, did_you_mean, one_line
+from ..fmi.values import checked_value
 from ..fmi.variables import SSP_TYPES, connection_problem, start_value_variable, variable_unit
 from ..paths import path_component
 from ..times import check_times
@@ -141,6 +142,7 @@ class Interface:
     fmu: Path
     variables: dict
     units: dict
+    fmi3: bool = False
 
 
 def read_interface(fmu, element):
@@ -157,7 +159,7 @@ def read_interface(fmu, element):
         raise OrchestrateError(f"component '{element}': {fmu} has no co-simulation interface")
     variables = {v.name: v for v in model_description.modelVariables}
     units = {u.name: unit_from_fmpy(u) for u in model_description.unitDefinitions}
-    return Interface(element, fmu, variables, units)
+    return Interface(element, fmu, variables, units, model_description.fmiVersion.startswith("3"))
 
 
 def connectors(interface):
@@ -378,14 +380,19 @@ def value_from_text(interface, name, text):
         text = text.strip()
     try:
         if type_name == "Real":
-            return float(text)
-        if type_name == "Integer":
-            return int(text)
-        if type_name == "Enumeration":
-            return int(text) if text.lstrip("-").isdigit() else text
-        if type_name == "Boolean":
-            return {"true": True, "1": True, "false": False, "0": False}[text.lower()]
+            value = float(text)
+        elif type_name == "Integer":
+            value = int(text)
+        elif type_name == "Enumeration":
+            value = int(text) if text.lstrip("-").isdigit() else text
+        elif type_name == "Boolean":
+            value = {"true": True, "1": True, "false": False, "0": False}[text.lower()]
+        else:
+            value = text
     except (ValueError, KeyError):
         raise OrchestrateError(f"component '{interface.element}': '{name}' is {type_name}; "
                                f"'{text}' is not a {type_name} value") from None
-    return text
+    if isinstance(value, str):  # a String, or an Enumeration item's name (checked against the items later)
+        return value
+    # the rule a run applies to every value it sets: NaN, inf, 2^31 are refused, naming the parameter
+    return checked_value(variable, value, f"--parameter {interface.element}.{name}", interface.fmi3)

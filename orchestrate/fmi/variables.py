@@ -100,3 +100,14 @@ def variable_type(variable, fmi_version):
     if variable.type == "Integer":
         return "Int32"
     return variable.type
+
+
+def check_single_writer(connections):
+    """Refuse two connections into one input: ``connections`` are (source name, target
+    name) pairs; a run could not say which of the two values the input takes."""
+    seen = {}
+    for source, target in connections:
+        if target in seen:
+            raise OrchestrateError(f"input '{target}' is the end of two connections "
+                                   f"(from '{seen[target]}' and '{source}')")
+        seen[target] = source

@@ -16,8 +16,8 @@ from fmpy.model_description import read_model_description
 from ..errors import OrchestrateError, one_line, warn
 from ..fmi.platforms import missing_binary
 from ..fmi.values import checked_value
-from ..fmi.variables import (MOVABLE_TYPES, REAL_TYPES, SSP_TYPES, connection_problem, start_value_variable,
-                             variable_unit)
+from ..fmi.variables import (MOVABLE_TYPES, REAL_TYPES, SSP_TYPES, check_single_writer, connection_problem,
+                             start_value_variable, variable_unit)
 from ..ssp.reader import select_parameter_sets
 from ..results.table import resolve_name
 from ..times import MAX_STEPS, check_times
@@ -130,7 +130,7 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
     start_time, stop_time, step_size = experiment_times(system, components, start_time, stop_time, step_size,
                                                         whole_steps=scheme.own_loop is None)
     links = [resolve_link(system, components, connection) for connection in system.connections]
-    check_single_writer(links)
+    check_single_writer((link.source_name, link.target_name) for link in links)
     applied_sets = select_parameter_sets(system, parameter_set)
     parameter_values = resolve_parameters(system, components, applied_sets)
     if variables:
@@ -353,15 +353,6 @@ def find_unit(system, component, name, text):
         raise OrchestrateError(f"{text}: unit '{name}' is defined neither in the SSD's Units nor "
                                f"in the UnitDefinitions of component '{component.name}'")
     return unit
-
-
-def check_single_writer(links):
-    seen = {}
-    for link in links:
-        if link.target_name in seen:
-            raise OrchestrateError(f"input '{link.target_name}' is the end of two connections "
-                                   f"(from '{seen[link.target_name]}' and '{link.source_name}')")
-        seen[link.target_name] = link.source_name
 
 
 # ------------------------------------------------------------------------------ parameters

@@ -29,7 +29,6 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import SimpleNamespace
 
 from fmpy.model_description import read_model_description
 from lxml import etree
@@ -37,7 +36,7 @@ from lxml import etree
 from ..archives import inspect_archive
 from ..errors import OrchestrateError, did_you_mean, one_line
 from ..fmi.values import checked_value
-from ..fmi.variables import SSP_TYPES, connection_problem, start_value_variable, variable_unit
+from ..fmi.variables import SSP_TYPES, check_single_writer, connection_problem, start_value_variable, variable_unit
 from ..paths import path_component
 from ..times import check_times
 from ..units import BASE_UNITS, unit_from_fmpy
@@ -103,9 +102,7 @@ def system_documents(system):
         for element in by_element:  # the .ssv's name, which a run writes to disk
             path_component(f"{set_name}.{element}.ssv", f"system '{system.name}': the parameter set file",
                            "use shorter component and parameter set names")
-    # what a run refuses: two connections into one input (master.plan imports this package)
-    from ..master.plan import check_single_writer
-    check_single_writer([SimpleNamespace(source_name=start, target_name=end) for start, end in system.connections])
+    check_single_writer(system.connections)  # as a run does: two connections into one input
     interfaces = {element: read_interface(fmu, element) for element, fmu in system.components.items()}
     sources = {element: f"resources/{Path(fmu).name}" for element, fmu in system.components.items()}
     fmu_files = {}

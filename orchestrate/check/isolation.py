@@ -31,7 +31,7 @@ from ..scratch import scratch_folder
 from .declare import LEVELS, Finding, failed, skipped
 from .driver import last_logged_error
 from .registry import BY_NAME
-from .runs import TRACES_VARIABLE
+from .runs import TRACES_VARIABLE, shared_model_description
 
 #: Seconds a warm worker may take to start (its imports) or to report a child it forked.
 WORKER_START_LIMIT = 120.0
@@ -343,10 +343,9 @@ def log_tail(log_file, lines=6):
 
 def worker(check, unzip_dir, result_file):
     """Run check ``check`` (its name) and write its verdict to ``result_file``."""
-    from fmpy import read_model_description
     started = clock.perf_counter()
     try:
-        md = read_model_description(unzip_dir)
+        md = shared_model_description(unzip_dir)
         result = BY_NAME[check].run(unzip_dir, md)
     except Finding as finding:
         result = {"status": finding.level, "detail": str(finding), "info": finding.info}

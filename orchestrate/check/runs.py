@@ -11,10 +11,12 @@
 
 import math
 import os
+import pickle
 from pathlib import Path
 
 from ..fmi.termination import TerminateRequested
 from ..fmi.variables import REAL_TYPES
+from ..overwrite import write_bytes
 
 COMPARISON_STEPS = 3000
 #: Communication steps before the dependency and NaN probes (a point in step mode).
@@ -107,6 +109,22 @@ def perturbed(variable, value, scale):
         if low <= candidate <= high and candidate != value:
             return candidate
     return None
+
+
+def shared_model_description(unzip_dir):
+    """The FMU's model description, parsed by the first check's process and kept (a pickle
+    in the folder this FMU's checks share) for the others: each check runs in a process of
+    its own, and parsing 10^5 variables takes seconds."""
+    from fmpy import read_model_description
+    folder = os.environ.get(TRACES_VARIABLE)
+    kept = Path(folder) / "model_description.pickle" if folder else None
+    if kept is not None and kept.is_file():
+        with open(kept, "rb") as file:
+            return pickle.load(file)
+    md = read_model_description(unzip_dir)
+    if kept is not None:
+        write_bytes(kept, pickle.dumps(md))
+    return md
 
 
 def reference_trace_file():

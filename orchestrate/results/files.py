@@ -217,7 +217,8 @@ def check_columns(path, columns, width):
         raise OrchestrateError(f"{path}: the header names {len(columns)} columns but the rows have {width} values")
     if len(set(columns)) != len(columns):
         twice = sorted(name for name, count in collections.Counter(columns).items() if count > 1)
-        raise OrchestrateError(f"{path}: the header names {listed(map(repr, twice), LISTED_NAMES, ', ')} more than once")
+        raise OrchestrateError(f"{path}: the header names {listed(map(repr, twice), LISTED_NAMES, ', ')} "
+                               "more than once")
 
 
 def read_parquet(path, written=None):

@@ -114,7 +114,8 @@ def resolve_column(columns, name, components=()):
     if found is None:
         if name in columns:
             return name
-        raise OrchestrateError(f"results have no variable '{name}' (columns: {listed(columns[1:], LISTED_NAMES, ', ')})")
+        raise OrchestrateError(f"results have no variable '{name}' "
+                               f"(columns: {listed(columns[1:], LISTED_NAMES, ', ')})")
     return found
 
 
@@ -132,5 +133,6 @@ def resolve_name(name, qualified, components):
     if len(candidates) == 1:
         return candidates[0]
     if candidates:
-        raise OrchestrateError(f"'{name}' is ambiguous: {listed(candidates, LISTED_NAMES, ', ')} (give component.variable)")
+        raise OrchestrateError(f"'{name}' is ambiguous: {listed(candidates, LISTED_NAMES, ', ')} "
+                               "(give component.variable)")
     return None

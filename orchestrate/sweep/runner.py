@@ -116,7 +116,8 @@ class ArchiveOnScheduler:
     @classmethod
     def put(cls, client, archive):
         from dask.distributed import Variable
-        shared = cls(archive.name, archive.digest, f"orchestrate-archive-{archive.digest[:16]}-{os.urandom(6).hex()}")
+        variable = f"orchestrate-archive-{archive.digest[:16]}-{os.urandom(6).hex()}"  # one per sweep
+        shared = cls(archive.name, archive.digest, variable)
         Variable(shared.variable, client=client).set(archive.data)
         return shared
 

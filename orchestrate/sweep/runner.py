@@ -146,8 +146,9 @@ def zipped_folder(folder):
 class WorkerSystem:
     """A worker's copy of an Archive, made once: the hash checked, the archive written and
     extracted into a folder of this process's temporary folder (removed when the sweep ends,
-    ``drop_worker_system``, or the copy is dropped for a newer one), its SSD read; its FMUs are extracted at the first run
-    (UnpackedFmus) and each experiment's plan is made once (``plan`` gives a copy)."""
+    ``drop_worker_system``, or the copy is dropped for a newer one), its SSD read; its FMUs
+    are extracted at the first run (UnpackedFmus) and each experiment's plan is made once
+    (``plan`` gives a copy)."""
 
     def __init__(self, archive):
         if hashlib.sha256(archive.data).hexdigest() != archive.digest:

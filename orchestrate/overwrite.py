@@ -87,7 +87,7 @@ def replacing(target, inputs=(), may_replace=True, rule=""):
     target = Path(target)
     check_target(target, inputs, may_replace, rule)
     target.parent.mkdir(parents=True, exist_ok=True)
-    handle, scratch = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name[:200]}.", suffix=".tmp")
+    handle, scratch = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name[:40]}.", suffix=".tmp")
     os.close(handle)
     try:
         umask = os.umask(0)

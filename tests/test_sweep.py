@@ -157,13 +157,19 @@ def test_workers_that_cannot_reach_the_ssp_get_it_through_the_cluster(sp_ssp, st
     worker_folder, worker_tmpdir = tmp_path / "worker", tmp_path / "worker_tmp"
     worker_folder.mkdir()
     worker_tmpdir.mkdir()
+    write_part, copies = sweep.write_part, set()
+
+    def write_part_seeing_copies(*arguments):  # while the sweep runs: its copies go when it ends
+        copies.update(path.name for path in worker_tmpdir.glob("orchestrate-sweep-*"))
+        write_part(*arguments)
+    monkeypatch.setattr(sweep, "write_part", write_part_seeing_copies)
     with dask_cluster(tmp_path, worker_folder, worker_tmpdir) as address:
         remote = rows(sweep.run_sweep(client_copy, study, scheduler=address, output=tmp_path / "remote"))
-        copies = sorted(path.name for path in worker_tmpdir.glob("orchestrate-sweep-*"))
+        left = list(worker_tmpdir.glob("orchestrate-sweep-*"))
     assert not client_copy.exists() and away.exists()
     assert [row["status"] for row in remote].count("ok") == RUNS - 2, \
         [(row["run_index"], row["status"], row["error"]) for row in remote]
-    assert 1 <= len(copies) <= 2  # one per worker process that ran something
+    assert 1 <= len(copies) <= 2 and left == []  # one per worker process that ran something, while it ran
     monkeypatch.undo()
     local = rows(sweep.run_sweep(sp_ssp, study, workers=1, output=tmp_path / "local"))
     assert without_wall_time(remote) == without_wall_time(local)

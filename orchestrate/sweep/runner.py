@@ -442,18 +442,21 @@ def execute(ssp, experiment, missing, count, schema, output, workers, scheduler,
         try:
             without_workers_since = None
             while futures:
-                ended = ended_futures(futures)
-                if not ended:
-                    without_workers_since = check_workers(client, without_workers_since, worker_wait, done, count)
-                    continue
-                without_workers_since = None
-                for future in ended:
+                finished = 0
+                for future in ended_futures(futures):
+                    try:
+                        row = run_row(client, future)
+                    except TimeoutError:  # its result died with its worker before it came: run again
+                        continue
                     index, parameters = futures.pop(future)
                     write_part(output, schema, {"run_index": index, "run_id": run_id(parameters),
-                                                **parameters, **run_row(client, future)}, inputs)
-                    done += 1
+                                                **parameters, **row}, inputs)
+                    finished += 1
                     progress.update(1)
                     submit_next()
+                done += finished
+                without_workers_since = None if finished else \
+                    check_workers(client, without_workers_since, worker_wait, done, count)
         finally:
             progress.close()
             client.cancel(list(futures))
@@ -495,9 +498,12 @@ def check_workers(client, without_workers_since, worker_wait, done, count):
 def run_row(client, future):
     """The row of a run whose future ended: run_one's, or a failure where the cluster lost
     the run (its workers died on every try, the scheduler went); with how many workers
-    died under it."""
+    died under it. TimeoutError if the result does not come within POLL_INTERVAL (the
+    worker that held it died: the scheduler runs the run again)."""
     try:
-        row = future.result()
+        row = future.result(timeout=POLL_INTERVAL)
+    except TimeoutError:
+        raise
     except Exception as error:  # noqa: BLE001 (run_one never raises: the cluster lost the run)
         row = {"status": "failed", "error": f"{type(error).__name__}: {one_line(error)}",
                "time_reached": None, "wall_time_s": None, "simulate_s": None}

@@ -80,6 +80,11 @@ IN_FLIGHT_PER_THREAD = 2
 #: The archives a worker process holds ready ({SHA-256: WorkerSystem}), the latest few.
 WORKER_SYSTEMS = {}
 KEPT_SYSTEMS = 4
+#: Held while a copy is looked up or made, and while one is dropped: a copy being made when
+#: its sweep ends is dropped, not left behind.
+SYSTEMS_LOCK = threading.Lock()
+#: The sweeps (their ArchiveOnScheduler variables) that ended: no copy is made for them again.
+ENDED_SWEEPS = set()
 #: How many times a run is given to another worker after its worker died (the embedded
 #: cluster's scheduler limit): a run that kills every worker it runs on cannot take them all.
 WORKER_LOSSES_PER_RUN = 2
@@ -180,23 +185,38 @@ class WorkerSystem:
 def worker_system(archive):
     """This process's WorkerSystem of ``archive`` (an Archive, an ArchiveOnScheduler, fetched
     only if this process has no copy yet, or an SSP's path)."""
-    if isinstance(archive, ArchiveOnScheduler):
-        if archive.digest in WORKER_SYSTEMS:
-            return WORKER_SYSTEMS[archive.digest]
+    sweep = archive.variable if isinstance(archive, ArchiveOnScheduler) else None
+    if sweep is not None:
+        with SYSTEMS_LOCK:
+            check_sweep_goes_on(sweep, archive.name)
+            if archive.digest in WORKER_SYSTEMS:
+                return WORKER_SYSTEMS[archive.digest]
+        # outside the lock: the fetch needs the worker's event loop, where drop_worker_system runs
         archive = archive.fetch()
     if not isinstance(archive, Archive):
         archive = Archive.of(archive)
-    if archive.digest not in WORKER_SYSTEMS:
-        while len(WORKER_SYSTEMS) >= KEPT_SYSTEMS:
-            WORKER_SYSTEMS.pop(next(iter(WORKER_SYSTEMS)))
-        WORKER_SYSTEMS[archive.digest] = WorkerSystem(archive)
-    return WORKER_SYSTEMS[archive.digest]
+    with SYSTEMS_LOCK:
+        check_sweep_goes_on(sweep, archive.name)
+        if archive.digest not in WORKER_SYSTEMS:
+            while len(WORKER_SYSTEMS) >= KEPT_SYSTEMS:
+                WORKER_SYSTEMS.pop(next(iter(WORKER_SYSTEMS)))
+            WORKER_SYSTEMS[archive.digest] = WorkerSystem(archive)
+        return WORKER_SYSTEMS[archive.digest]
 
 
-def drop_worker_system(digest):
-    """Remove this process's copy of the archive ``digest`` and its scratch folder (run on
-    every worker when the sweep that sent the archive ends)."""
-    copy = WORKER_SYSTEMS.pop(digest, None)
+def check_sweep_goes_on(sweep, name):
+    """Refuse a run of a sweep that has ended here (a run it cancelled that started anyway)."""
+    if sweep in ENDED_SWEEPS:
+        raise OrchestrateError(f"{name}: the sweep that sent it has ended")
+
+
+def drop_worker_system(shared):
+    """Remove this process's copy of the ArchiveOnScheduler ``shared`` and its scratch
+    folder, and make none again for its sweep (run on every worker when that sweep ends: a
+    run it cancelled may still start here)."""
+    with SYSTEMS_LOCK:
+        ENDED_SWEEPS.add(shared.variable)
+        copy = WORKER_SYSTEMS.pop(shared.digest, None)
     if copy is not None:
         copy.remove()
 
@@ -463,7 +483,7 @@ def execute(ssp, experiment, missing, count, schema, output, workers, scheduler,
             # however the sweep ends (SIGINT and SIGTERM are exceptions here), the workers'
             # copies go now: a worker process ends without running its exit handlers
             with contextlib.suppress(Exception):  # a scheduler that is gone took it along
-                client.run(drop_worker_system, archive.digest)
+                client.run(drop_worker_system, shared)
                 shared.delete(client)
 
 

@@ -34,7 +34,7 @@ from auv_runs import REFERENCE_PLANT_VALUES, REPOSITORY, auv_ssps, cosimulate
 from orchestrate.errors import OrchestrateError
 from orchestrate.master.schemes import SCHEMES as COUPLING_SCHEMES
 from orchestrate.numerics import observed_orders
-from orchestrate.plots import Y_LABEL_ROOM, fixed_layout, pyplot, save
+from orchestrate.plotting import Y_LABEL_ROOM, fixed_layout, pyplot, save
 from auv_cosim.reference import reference_closed_loop
 
 STEP_SIZES = (0.1, 0.05, 0.02, 0.01, 0.005, 0.002, 0.001)

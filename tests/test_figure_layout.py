@@ -28,8 +28,8 @@ from matplotlib.text import Text
 import orchestrate
 from auv_cosim import figures, studies
 from auv_cosim.runs import AuvRun
-from orchestrate import plots
-from orchestrate.sweep import plots as sweep_plots
+from orchestrate import plotting
+from orchestrate.sweep import summary_plots as sweep_plots
 
 #: Extents may touch to within this many pixels (antialiasing, rounding of the layout).
 TOLERANCE = 0.5
@@ -261,11 +261,11 @@ def test_the_torques_opening_seconds_have_their_own_panel_so_the_steady_scale_sh
 
 
 def test_every_figure_writes_units_in_one_style():
-    assert plots.display_unit("N.m") == "N\u00b7m"
-    assert plots.display_unit("N.m/s") == "N\u00b7m/s"
-    assert plots.display_unit("N2.m2.s") == "N\u00b2\u00b7m\u00b2\u00b7s"
-    assert plots.display_unit("s-1") == "s\u207b\u00b9"
-    assert plots.axis_label("k", "1") == "k [-]"
+    assert plotting.display_unit("N.m") == "N\u00b7m"
+    assert plotting.display_unit("N.m/s") == "N\u00b7m/s"
+    assert plotting.display_unit("N2.m2.s") == "N\u00b2\u00b7m\u00b2\u00b7s"
+    assert plotting.display_unit("s-1") == "s\u207b\u00b9"
+    assert plotting.axis_label("k", "1") == "k [-]"
 
 
 def test_the_controller_comparison_has_no_overlapping_labels(recorded, auv_runs, tmp_path):
@@ -297,7 +297,7 @@ def test_the_noise_study_figure_has_no_overlapping_labels(recorded, tmp_path):
 
 def test_the_time_plot_has_no_overlapping_labels_and_the_variables_units(recorded, auv_runs, tmp_path):
     result = auv_runs["SP", None].result
-    plots.time_plot(result, ["plant.x", "controller.tau_q", "e_h"], tmp_path / "plot.png")
+    plotting.time_plot(result, ["plant.x", "controller.tau_q", "e_h"], tmp_path / "plot.png")
     [figure] = drawn_figures(recorded)
     assert_laid_out(recorded, figure)
     assert [axes.get_ylabel() for axes in figure.axes] == ["plant.x [m]", "controller.tau_q [N·m]",
@@ -313,10 +313,10 @@ GRID_STUDY = {"parameters": {K1: {}, K2: {}}, "sampling": {"method": "grid"}}
 
 def write_table(path, rows, units=SWEEP_UNITS):
     """A runs.parquet as the runner writes it: its rows, each metric and parameter column
-    with its unit in the field metadata (orchestrate.sweep.units)."""
+    with its unit in the field metadata (orchestrate.sweep.column_units)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
-    from orchestrate.sweep.units import unit_metadata
+    from orchestrate.sweep.column_units import unit_metadata
     types = {"status": pa.string(), "time_reached": pa.float64(), "run_index": pa.int64(), "converged": pa.bool_()}
     fields = [pa.field(name, types.get(name, pa.float64()), metadata=unit_metadata(units.get(name)))
               for name in rows[0]]
@@ -442,7 +442,7 @@ def test_a_real_sweep_keeps_the_units_in_its_table_and_labels_its_figures_with_t
     map is not drawn."""
     import pyarrow.parquet as pq
     from orchestrate.sweep import run_sweep
-    from orchestrate.sweep.units import column_units
+    from orchestrate.sweep.column_units import column_units
     study = tmp_path / "gains.toml"
     study.write_text('stop_time = 4.0\nstep_size = 0.01\nmetrics = ["rms_e_v", "settling_time", "converged"]\n'
                      '[sampling]\nmethod = "grid"\n[parameters]\n'

@@ -1,5 +1,5 @@
 """Figures drawn fast and the same: long series decimated to each bucket's extrema
-(orchestrate.plots.decimated), the AUV figures drawn side by side in forked processes
+(orchestrate.plotting.decimated), the AUV figures drawn side by side in forked processes
 (draw_in_parallel), against the same figures drawn from every sample in one process."""
 
 import os
@@ -10,7 +10,7 @@ from PIL import Image
 
 from auv_cosim import figures
 from auv_cosim.runs import AuvRun
-from orchestrate import plots
+from orchestrate import plotting
 from orchestrate.results import Result
 
 ROWS = 60001  # the default scenario: 600 s at 10 ms
@@ -21,7 +21,7 @@ def test_decimation_keeps_each_buckets_ends_and_the_extrema_of_every_coordinate(
     t = np.arange(ROWS) * 0.01
     y = np.cumsum(rng.standard_normal(ROWS))
     z = np.sin(t) + 0.1 * rng.standard_normal(ROWS)
-    keep = plots.decimated(t, y, z, buckets=500)
+    keep = plotting.decimated(t, y, z, buckets=500)
     size = -(-ROWS // 500)
     assert len(keep) <= 6 * 500 and np.all(np.diff(keep) > 0)
     for start in range(0, ROWS, size):
@@ -33,10 +33,10 @@ def test_decimation_keeps_each_buckets_ends_and_the_extrema_of_every_coordinate(
 
 
 def test_a_short_or_non_finite_series_is_drawn_whole():
-    assert plots.decimated(np.arange(3000.0), buckets=2000).tolist() == list(range(3000))
+    assert plotting.decimated(np.arange(3000.0), buckets=2000).tolist() == list(range(3000))
     gap = np.ones(10000)
     gap[4321] = np.nan
-    assert len(plots.decimated(np.arange(10000.0), gap, buckets=100)) == 10000
+    assert len(plotting.decimated(np.arange(10000.0), gap, buckets=100)) == 10000
 
 
 def synthetic_auv_run():
@@ -67,7 +67,7 @@ def drawn_both_ways(tmp_path_factory):
     run = synthetic_auv_run()
     folders = {kind: tmp_path_factory.mktemp(kind) for kind in ("full", "decimated")}
     everything = pytest.MonkeyPatch()
-    everything.setattr(plots, "BUCKETS", 10 ** 9)
+    everything.setattr(plotting, "BUCKETS", 10 ** 9)
     try:
         figures.auv_figures(run, folders["full"])
     finally:
@@ -98,7 +98,7 @@ def test_every_line_drawn_keeps_the_extrema_of_its_full_series(monkeypatch, tmp_
 
     def keep_lines(figure, target):
         lines.extend(line for axes in figure.axes for line in axes.get_lines())
-        return plots.save(figure, target)
+        return plotting.save(figure, target)
     monkeypatch.setattr(figures, "save", keep_lines)
     monkeypatch.setattr(os, "cpu_count", lambda: 1)
     figures.auv_figures(run, tmp_path)
@@ -127,7 +127,7 @@ def test_a_share_a_child_fails_to_draw_is_drawn_again_here(tmp_path, capfd):
         if os.getpid() != parent:
             raise RuntimeError("this child cannot draw")
         target.write_text("drawn here")
-    targets = plots.draw_in_parallel([(draw, tmp_path / f"{k}.txt") for k in range(4)])
+    targets = plotting.draw_in_parallel([(draw, tmp_path / f"{k}.txt") for k in range(4)])
     assert [t.read_text() for t in targets] == ["drawn here"] * 4
     if (os.cpu_count() or 1) > 1 and hasattr(os, "fork"):
         assert "this child cannot draw" in capfd.readouterr().err

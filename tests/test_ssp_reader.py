@@ -5,7 +5,7 @@ import pytest
 from conftest import GAIN, parameter_bindings_xml, ssp_with_extra_entry, write_ssd, write_ssv
 from orchestrate.errors import OrchestrateError
 from orchestrate.master.plan import make_plan
-from orchestrate.ssp.archive import pack_ssp
+from orchestrate.ssp.pack import pack_ssp
 from orchestrate.ssp.reader import open_system, select_parameter_sets
 from orchestrate.ssp.schema import SSD_NAME
 

@@ -1,4 +1,4 @@
-"""The sweep's heat map of a two-parameter grid (orchestrate.sweep.plots): a finished
+"""The sweep's heat map of a two-parameter grid (orchestrate.sweep.summary_plots): a finished
 run shows its metric, and a run that did not finish shows its outcome, each of left_region,
 diverged and failed in its own colour and hatch, with when it stopped."""
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
 
-from orchestrate.sweep.plots import EMPTY_CELL_STYLE, UNFINISHED_STYLE, grid_cells, heat_map, heat_maps
+from orchestrate.sweep.summary_plots import EMPTY_CELL_STYLE, UNFINISHED_STYLE, grid_cells, heat_map, heat_maps
 
 NAMES = ["controller.k1", "controller.k2"]
 #: (k1, k2, status, time reached, settling time), in no particular order.

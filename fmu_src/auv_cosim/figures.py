@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrate.plots import (DIMENSIONLESS, Y_LABEL_ROOM, axis_label, display_unit, draw_in_parallel, drawn, fixed_layout, pyplot,
-                               save)
+from orchestrate.plotting import (DIMENSIONLESS, Y_LABEL_ROOM, axis_label, display_unit, draw_in_parallel, drawn,
+                                  fixed_layout, pyplot, save)
 
 #: Outputs an AUV run must have for the paper's four figures.
 AUV_VARIABLES = ("x", "y", "z", "psi", "v", "w", "q", "r", "e_v", "e_h", "theta_e", "psi_e",
@@ -30,8 +30,8 @@ def path_point(run):
 
 def auv_figures(run, folder):
     """Write the paper's four figures of ``run`` (an AuvRun) into ``folder``, drawn side by
-    side on the machine's cores (orchestrate.plots.draw_in_parallel); their paths. Every
-    curve is drawn decimated (orchestrate.plots.drawn: each coordinate's extrema kept)."""
+    side on the machine's cores (orchestrate.plotting.draw_in_parallel); their paths. Every
+    curve is drawn decimated (orchestrate.plotting.drawn: each coordinate's extrema kept)."""
     folder = Path(folder)
     drawings = dict(zip(AUV_FIGURES, (path_figure, errors_velocities_figure, torques_figure, disturbances_figure)))
     # dealt out in turn to the processes: in this order two processes get shares of about

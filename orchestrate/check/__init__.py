@@ -22,7 +22,7 @@ import time as clock
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from ..archives import extract_archive
+from ..extraction import extract_archive
 from ..errors import OrchestrateError, one_line
 from ..scratch import scratch_folder
 from . import static

@@ -7,7 +7,7 @@ from pathlib import Path
 from fmpy.model_description import read_model_description
 
 from .. import apps
-from ..archives import inspect_archive
+from ..extraction import inspect_archive
 from ..errors import OrchestrateError, one_line
 from ..fmi.platforms import carried_platforms, carries_c_sources
 from ..ssp.reader import open_system

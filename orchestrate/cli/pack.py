@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..errors import OrchestrateError
 from ..overwrite import check_target
-from ..ssp.archive import is_ssp_archive
+from ..ssp.pack import is_ssp_archive
 from ..ssp.writer import SystemDescription, read_interface, value_from_text, write_ssp
 
 

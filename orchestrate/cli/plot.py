@@ -6,7 +6,7 @@ from pathlib import Path
 
 from ..overwrite import check_target
 
-from ..plots import time_plot
+from ..plotting import time_plot
 from ..results import load_result
 from ..results.files import sidecar_path
 

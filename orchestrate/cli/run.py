@@ -6,7 +6,7 @@ import sys
 from contextlib import ExitStack
 from pathlib import Path
 
-from .. import api, apps, interrupts, plots
+from .. import api, apps, interrupts, plotting
 from ..claims import claimed_folder
 from ..errors import OrchestrateError
 from ..master.schemes import SCHEMES
@@ -73,12 +73,12 @@ def run_command(arguments):
                                                  "give the results folder with --output DIR")
             held.enter_context(claimed_folder(output))
             if not arguments.no_plot and apps.application_for(plan.models) is not None:
-                plots.import_in_background()  # while the FMUs step
+                plotting.import_in_background()  # while the FMUs step
             progress = progress_bar(plan) if sys.stderr.isatty() else None
             # results/<system> is orchestrate's own: each run replaces an earlier one there
             overwrite = arguments.overwrite or not arguments.output
             # from the run to its last figure SIGINT and SIGTERM only set a flag: the run stops
-            # between points, the drawing between figures (orchestrate.plots), each whole
+            # between points, the drawing between figures (orchestrate.plotting), each whole
             held.enter_context(interrupts.deferred())
             try:
                 outcome = api.execute(plan, output, arguments.format, progress, overwrite=overwrite)

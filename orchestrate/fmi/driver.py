@@ -20,7 +20,7 @@ from fmpy.model_description import read_model_description
 import pythonfmu_exit_guard
 
 from .. import scratch
-from ..archives import extract_archive, inspect_archive
+from ..extraction import extract_archive, inspect_archive
 from . import log
 
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)

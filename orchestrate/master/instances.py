@@ -13,7 +13,7 @@ from fmpy.fmi3 import FMU3Slave
 
 import pythonfmu_exit_guard
 
-from ..archives import ExtractionBudget, extract_archive
+from ..extraction import ExtractionBudget, extract_archive
 from ..errors import one_line
 from ..fmi.driver import FMI2_ACCESSORS, FMI3_ACCESSORS, raw_function
 from ..fmi.log import LOGS, fmi3_logger, shared_callbacks
@@ -75,7 +75,7 @@ def once_per_process(component):
 
 
 def extract_fmu(component, folder, budget=None):
-    """Extract one FMU into ``folder`` (charging ``budget``, an archives.ExtractionBudget);
+    """Extract one FMU into ``folder`` (charging ``budget``, an extraction.ExtractionBudget);
     the folder, as a string."""
     return str(extract_archive(component.fmu_path, folder, budget, kind="FMU",
                                label=f"component '{component.name}' ({component.fmu_path})"))

@@ -21,7 +21,7 @@ from ..fmi.variables import (MOVABLE_TYPES, REAL_TYPES, SSP_TYPES, check_single_
 from ..ssp.reader import select_parameter_sets
 from ..results.table import resolve_name
 from ..times import MAX_STEPS, check_times
-from ..units import checked_unit, conversion, unit_from_fmpy
+from ..unit_conversion import checked_unit, conversion, unit_from_fmpy
 from .schemes import chosen
 from .steps import Stage
 

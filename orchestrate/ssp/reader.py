@@ -1,7 +1,7 @@
 """Read an SSP system: an ``.ssp`` archive or a folder holding ``SystemStructure.ssd``.
 
 The reader trusts nothing it is given: the archive and every FMU it names are checked by
-``orchestrate.archives`` (entries may not leave the extraction folder, sizes are limited, one
+``orchestrate.extraction`` (entries may not leave the extraction folder, sizes are limited, one
 budget for the SSP and the FMUs inside it), XML may not carry a DTD or entities, and the SSD
 and SSV files must pass the SSP 1.0 schemas shipped with fmpy. No name from the SSD becomes
 a path: the archive goes to a scratch folder of ``orchestrate.scratch``. What it returns is plain data (``System``); checking the system against
@@ -16,10 +16,10 @@ from pathlib import Path, PurePosixPath
 from fmpy.model_description import read_model_description
 from lxml import etree
 
-from ..archives import ExtractionBudget, extract_archive, inspect_archive
+from ..extraction import ExtractionBudget, extract_archive, inspect_archive
 from ..errors import OrchestrateError, one_line
 from ..scratch import scratch_folder
-from ..units import BASE_UNITS, Unit, checked_unit
+from ..unit_conversion import BASE_UNITS, Unit, checked_unit
 from .schema import (ALTERNATIVE_SETS_ANNOTATION, EXPERIMENT_ANNOTATION, FMU_TYPE, NS,
                      PARAMETER_SET_TYPE, SSD_NAME, parse_xml, q, validate)
 
@@ -101,7 +101,7 @@ class System:
 def open_system(path):
     """Yield the ``System`` at ``path`` (archive or folder); an archive is extracted to a
     scratch folder that lives as long as the context. The archive and the FMUs the SSD names
-    share one extraction budget (orchestrate.archives): an FMU that would expand past the
+    share one extraction budget (orchestrate.extraction): an FMU that would expand past the
     limits is refused here, before anything runs."""
     path = Path(path)
     if not path.exists():

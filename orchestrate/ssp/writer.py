@@ -33,14 +33,14 @@ from pathlib import Path
 from fmpy.model_description import read_model_description
 from lxml import etree
 
-from ..archives import inspect_archive
+from ..extraction import inspect_archive
 from ..errors import OrchestrateError, did_you_mean, one_line
 from ..fmi.values import checked_value
 from ..fmi.variables import SSP_TYPES, check_single_writer, connection_problem, start_value_variable, variable_unit
 from ..paths import path_component
 from ..times import check_times
-from ..units import BASE_UNITS, unit_from_fmpy
-from .archive import write_archive
+from ..unit_conversion import BASE_UNITS, unit_from_fmpy
+from .pack import write_archive
 from .schema import (ALTERNATIVE_SETS_ANNOTATION, EXPERIMENT_ANNOTATION, FMU_TYPE, NS,
                      PARAMETER_SET_TYPE, SSD_NAME, q, validate)
 

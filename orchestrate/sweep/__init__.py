@@ -1,5 +1,6 @@
 """Parameter studies: the study file (``study``), the sweep over a dask cluster (``runner``),
-run statuses (``status``) and the summary figures (``plots``)."""
+run statuses (``status``), the summary figures (``summary_plots``) and the units of the
+table's columns (``column_units``)."""
 
 from .runner import run_one, run_sweep
 from .study import read_study

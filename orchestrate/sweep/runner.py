@@ -47,7 +47,7 @@ import zipfile
 from pathlib import Path
 
 from .. import api, apps
-from ..archives import ExtractionBudget, extract_archive
+from ..extraction import ExtractionBudget, extract_archive
 from ..claims import claimed_folder
 from ..errors import OrchestrateError, one_line, require_modules, warn
 from ..fmi.values import checked_value
@@ -56,16 +56,16 @@ from ..master.instances import UnpackedFmus
 from ..master.plan import make_plan, split_name
 from ..overwrite import check_target, replacing, write_text
 from ..paths import path_component
-from ..plots import import_in_background
+from ..plotting import import_in_background
 from ..results import tool_versions
 from ..results.files import checked_table
 from ..scratch import make_scratch, remove_scratch
 from ..ssp.reader import inspected, open_system, read_ssd
 from ..ssp.schema import SSD_NAME
-from .plots import summary_plots
+from .summary_plots import summary_plots
 from .status import REGION_COLUMNS, TERMINATED_COLUMN, WORKER_LOSSES_COLUMN, region_columns
 from .study import DEFAULT_RUN_LIMIT, metric_option_keys, read_study, run_id, sample_runs, varied_parameters
-from .units import unit_metadata
+from .column_units import unit_metadata
 
 RUNS_FILE = "runs.parquet"
 #: What a sweep imports beyond the base install (pyproject.toml's extra "sweep"; yaml only

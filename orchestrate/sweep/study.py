@@ -40,7 +40,7 @@ from ..errors import OrchestrateError, one_line
 from ..fmi.values import checked_value
 from ..fmi.variables import named_variable, variable_unit
 from ..master.plan import find_unit, split_name
-from ..units import conversion
+from ..unit_conversion import conversion
 
 METHODS = ("grid", "random", "latin_hypercube")
 STUDY_KEYS = {"name", "description", "parameter_set", "stop_time", "step_size", "output_interval",

@@ -6,10 +6,10 @@ import textwrap
 import numpy as np
 
 from ..errors import warn
-from ..plots import Y_LABEL_ROOM, axis_label, fixed_layout, pyplot, save
+from ..plotting import Y_LABEL_ROOM, axis_label, fixed_layout, pyplot, save
 from ..results.files import checked_table
 from .status import OUTCOME_COLUMNS, status_counts
-from .units import column_units
+from .column_units import column_units
 
 
 def summary_plots(results, study, output, title, inputs=()):

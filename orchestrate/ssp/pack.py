@@ -1,5 +1,5 @@
 """SSP archives out: writing one atomically; packing an SSD folder and its FMUs. (Archives
-in, at any depth, are extracted by ``orchestrate.archives``.)"""
+in, at any depth, are extracted by ``orchestrate.extraction``.)"""
 
 import zipfile
 from pathlib import Path

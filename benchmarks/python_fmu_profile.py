@@ -6,7 +6,7 @@ calls them at every communication step (the plant's outputs read, the controller
 set and its outputs read, the plant's commands set, both stepped). Three figures per step:
 
 - the closed loop of the two FMUs, and of the same two classes with ``compute_outputs`` and
-  ``advance`` doing nothing (the FMI mapping of fmi_wrapper.TableSlave alone);
+  ``advance`` doing nothing (the FMI mapping of orchestrate.python_fmu.TableSlave alone);
 - each FMU alone, fed the inputs the closed loop gave it (the sum is less than the closed
   loop: two FMUs in turn miss more of the processor's caches);
 - each model function alone (timeit, best of REPEAT), on a state of the closed loop, beside

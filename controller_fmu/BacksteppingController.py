@@ -6,7 +6,7 @@ from pythonfmu import DefaultExperiment
 
 from auv_core.backstepping import backstepping_torques
 from auv_core.parameters import BACKSTEPPING_GAINS
-from fmi_wrapper import InternalField, Variable, parameter_variables
+from orchestrate.python_fmu import InternalField, Variable, parameter_variables
 from path_controller import (ERROR_OUTPUTS, GUIDANCE_FIELDS, PathFollowingController, common_variables,
                              torque_outputs)
 

@@ -5,7 +5,7 @@ from pythonfmu import DefaultExperiment
 
 from auv_core.parameters import SP_GAINS
 from auv_core.sp_controller import pitch_cross_gain, sp_torques, yaw_cross_gain
-from fmi_wrapper import InternalField, Variable, parameter_variables
+from orchestrate.python_fmu import InternalField, Variable, parameter_variables
 from path_controller import (ERROR_OUTPUTS, GUIDANCE_FIELDS, PathFollowingController, common_variables,
                              torque_outputs)
 

@@ -8,7 +8,7 @@ from operator import attrgetter
 from auv_core.guidance import follow_path, path_point_undefined
 from auv_core.plant import kinetics_constants
 from auv_core.parameters import CONTROLLER_NUMERICS, INITIAL_STATE, MODEL, PATH
-from fmi_wrapper import InternalField, StepRefused, TableSlave, Variable, parameter_variables
+from orchestrate.python_fmu import InternalField, StepRefused, TableSlave, Variable, parameter_variables
 
 MEASURED = (
     ("x", "m", "north position"), ("y", "m", "east position"), ("z", "m", "depth (positive down)"),

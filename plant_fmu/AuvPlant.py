@@ -11,7 +11,7 @@ from auv_core.integrator import integrate_state, integration_work_problem
 from auv_core.parameters import ACTUATORS, DISTURBANCES, INITIAL_STATE, MODEL, PLANT_NUMERICS
 from auv_core.plant import (STATE_NAMES, kinetics_constants, noise_slot_index, noise_slot_problem, noise_values,
                             plant_derivatives, plant_disturbances)
-from fmi_wrapper import InternalField, StepRefused, TableSlave, Variable, parameter_variables
+from orchestrate.python_fmu import InternalField, StepRefused, TableSlave, Variable, parameter_variables
 
 STATE_UNITS = {"x": "m", "y": "m", "z": "m", "theta": "rad", "psi": "rad",
                "v": "m/s", "w": "m/s", "q": "rad/s", "r": "rad/s"}

@@ -24,9 +24,9 @@ if str(TESTS) not in sys.path:  # the tests' helper modules (fmpy_loop, c_fmus, 
 TOY_FMUS = ("Gain", "Accumulator", "Ramp", "AngleSink")
 
 # The tests load pythonfmu FMUs with fmpy directly, too; none may abort pytest as it exits.
-import pythonfmu_exit_guard  # noqa: E402
+from orchestrate.python_fmu import exit_guard  # noqa: E402
 
-pythonfmu_exit_guard.install()
+exit_guard.install()
 
 # The tiers. `make test` runs every test; `make test-fast` (pytest -m "not slow") leaves out
 # those marked slow: a test that takes more than a few seconds on an unloaded 2-core machine

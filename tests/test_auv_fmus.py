@@ -406,7 +406,9 @@ def test_step_before_initialization_is_discarded(project_fmus):
 @pytest.mark.parametrize("fmu", FMU_NAMES, indirect=True)
 def test_fmu_runs_on_the_code_it_carries(fmu, tmp_path):
     """In a fresh interpreter, the model core and glue are imported from the FMU's resources,
-    not from this repository (which the editable install would otherwise provide)."""
+    not from this repository (which the editable install would otherwise provide), and of
+    orchestrate only the glue: ``orchestrate`` there is the namespace package the FMU carries
+    (no ``__init__`` of orchestrate runs), so nothing of the master is needed."""
     import subprocess
     import sys
 
@@ -414,12 +416,19 @@ def test_fmu_runs_on_the_code_it_carries(fmu, tmp_path):
         "import sys\n"
         "from fmpy import simulate_fmu\n"
         f"simulate_fmu({str(fmu)!r}, stop_time=1.0, step_size=0.01, output_interval=0.01)\n"
-        "for name in ('auv_core', 'fmi_wrapper', 'pythonfmu', 'pythonfmu_exit_guard'):\n"
+        "print('orchestrate', sys.modules['orchestrate'].__file__, *sorted(\n"
+        "    name for name in sys.modules if name.startswith('orchestrate.')))\n"
+        "for name in ('auv_core', 'orchestrate.python_fmu', 'orchestrate.python_fmu.slave', 'pythonfmu',\n"
+        "             'orchestrate.python_fmu.exit_guard'):\n"
         "    print(name, sys.modules[name].__file__)\n"
     )
     result = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True,
                             text=True, timeout=120, env={"PATH": "/usr/bin:/bin"})
     assert result.returncode == 0, result.stderr
-    for line in result.stdout.splitlines():
+    namespace, *carried = result.stdout.splitlines()
+    name, location, *imported = namespace.split(" ")
+    assert location == "None", namespace
+    assert all(module.startswith("orchestrate.python_fmu") for module in imported), namespace
+    for line in carried:
         name, location = line.split(" ", 1)
         assert "/resources/" in location and not location.startswith(str(Path(__file__).parents[1])), line

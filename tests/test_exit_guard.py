@@ -1,6 +1,6 @@
 """pythonfmu 0.7.0's binary reads freed memory when a process that loaded it exits, which now
 and then makes glibc abort that process ("corrupted double-linked list") after all its work is
-done. pythonfmu_exit_guard clears the state while it is valid; these tests pin the bug and the
+done. orchestrate.python_fmu.exit_guard clears the state while it is valid; these tests pin the bug and the
 cure under valgrind, which sees every read of freed memory, not only the unlucky ones."""
 
 import re
@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from pythonfmu_exit_guard import loaded_fmu_binaries
+from orchestrate.python_fmu.exit_guard import loaded_fmu_binaries
 
 HOST = Path(__file__).parent / "exit_host" / "ctypes_host.py"
-FMU_SOURCES = Path(__file__).parents[1] / "fmu_src"
+REPOSITORY = Path(__file__).parents[1]
 
 PLAIN_PYTHONFMU_SCRIPT = '''
 from pythonfmu import Fmi2Causality, Fmi2Slave, Real
@@ -51,7 +51,7 @@ def freed_memory_reads_at_exit(fmu, host_mode):
     result = subprocess.run(
         ["valgrind", "--error-limit=no", sys.executable, str(HOST), str(fmu), host_mode],
         capture_output=True, text=True, timeout=600,
-        env={"PATH": "/usr/bin:/bin", "PYTHONMALLOC": "malloc", "PYTHONPATH": str(FMU_SOURCES)})
+        env={"PATH": "/usr/bin:/bin", "PYTHONMALLOC": "malloc", "PYTHONPATH": str(REPOSITORY)})
     assert result.returncode == 0, result.stderr[-3000:]
     # valgrind separates its reports with a line holding only its "==pid==" prefix
     reports = re.split(r"^==\d+== *$", result.stderr, flags=re.MULTILINE)
@@ -99,7 +99,7 @@ def test_at_exit_only_the_finalizers_resolved_at_install_of_binaries_still_mappe
     unloaded since install has no function to call any more."""
     import ctypes
 
-    import pythonfmu_exit_guard as guard
+    from orchestrate.python_fmu import exit_guard as guard
     called = []
     monkeypatch.setattr(guard, "_finalizers", {
         "/tmp/x/binaries/linux64/Plant.so": (0x7f0000000000, 0x7f0000006000, lambda: called.append("Plant")),
@@ -115,7 +115,7 @@ def test_at_exit_only_the_finalizers_resolved_at_install_of_binaries_still_mappe
 
 
 def test_an_interpreter_a_host_embeds_installs_no_exit_handler(monkeypatch):
-    import pythonfmu_exit_guard as guard
+    from orchestrate.python_fmu import exit_guard as guard
     monkeypatch.setattr(guard.sys, "orig_argv", [])
     monkeypatch.setattr(guard, "_installed", False)
     monkeypatch.setattr(guard, "remember_pythonfmu_binaries", lambda: pytest.fail("resolved in an embedded interpreter"))

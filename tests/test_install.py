@@ -56,7 +56,8 @@ def test_the_wheel_carries_the_fmu_scripts_the_c_sources_and_the_studies(wheel):
                    "auv_cosim/controller_fmu/path_controller.py", "auv_cosim/c/fmi_common.c",
                    "auv_cosim/c/fmi3_wrapper.c", "auv_cosim/ssp/auv_systems.py",
                    "auv_cosim/ssp/studies/monte_carlo.toml", "orchestrate/master/kernel/step_loop.c",
-                   "auv_core/plant.py", "fmi_wrapper/slave.py", "pythonfmu_exit_guard.py"):
+                   "auv_core/plant.py", "orchestrate/python_fmu/slave.py",
+                   "orchestrate/python_fmu/exit_guard.py"):
         assert member in names, member
     assert not [name for name in names if name.startswith(("tests/", "benchmarks/", "build/"))]
 

@@ -13,9 +13,7 @@ import pytest
 from conftest import REPOSITORY, write_ssd
 
 #: Top-level modules of each layer and the files that hold them.
-GENERIC = {"orchestrate": REPOSITORY / "orchestrate",
-           "fmi_wrapper": REPOSITORY / "fmu_src" / "fmi_wrapper",
-           "pythonfmu_exit_guard": REPOSITORY / "fmu_src" / "pythonfmu_exit_guard.py"}
+GENERIC = {"orchestrate": REPOSITORY / "orchestrate"}
 APPLICATION = {"auv_core": REPOSITORY / "fmu_src" / "auv_core",
                "auv_cosim": REPOSITORY / "fmu_src" / "auv_cosim",
                "auv_cosim.plant_fmu": REPOSITORY / "plant_fmu",

@@ -3,7 +3,7 @@ master, INTO-CPS Maestro 3.1.1, and the JVM exits cleanly in 5 of 5 runs.
 
 Maestro unloads the FMUs after a complete run; with two pythonfmu FMUs that unload hangs the
 JVM forever if anything calls the dynamic loader from the interpreter's finalization, which
-runs while dlclose holds the loader's lock (pythonfmu_exit_guard must not). Nothing is preloaded: the
+runs while dlclose holds the loader's lock (the exit guard must not). Nothing is preloaded: the
 Python FMUs' binaries find libpython themselves. Maestro needs
 ``-Dfmi.instantiate.with.empty.authority=true`` for pythonfmu FMUs (pythonfmu 0.7 strips only
 ``file://`` from the resource URI, not the ``file:/`` form FMI 2.0.3 allows).

@@ -1,7 +1,7 @@
 """Build the application's Python FMUs (pythonfmu) into the build folder's ``fmu/``.
 
-Each FMU carries what its script imports: the model core ``auv_core``, the FMI glue
-``fmi_wrapper`` and ``pythonfmu_exit_guard`` are copied under ``resources/``, next to
+Each FMU carries what its script imports: the model core ``auv_core`` and the FMI glue
+``orchestrate.python_fmu`` (with the exit guard) are copied under ``resources/``, next to
 pythonfmu's own Python files (and the model's own ``carries``), so the FMU needs nothing but
 a Python 3 interpreter with the standard library.
 """

@@ -7,7 +7,7 @@ model of the registry that has a C twin (``registry.Model.native``), and
 (<build>/ssp/auv_sp_native.ssp, auv_sp_fmi3.ssp, auv_backstepping_native.ssp, ...).
 
 Nothing about a model's interface is written twice. The Python FMU class (its ``variables``
-tuple, completed by ``fmi_wrapper.slave``'s ``to_xml``) is the one source of:
+tuple, completed by ``orchestrate.python_fmu``'s ``to_xml``) is the one source of:
 
 - the modelDescription of the native twin: the Python FMU's own modelDescription with the
   native model identifier, a fixed instantiation token and ``needsExecutionTool="false"``;
@@ -42,7 +42,7 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 import fmpy
 from auv_core import parameters
-from fmi_wrapper.units import UNITS
+from orchestrate.python_fmu.unit_definitions import UNITS
 from orchestrate import paths
 from orchestrate.fmi import platforms as fmi_platforms
 from orchestrate.fmi.platforms import CompileError

@@ -39,7 +39,7 @@ class NativeTwin:
 @dataclass(frozen=True)
 class Model:
     """One model. ``name`` is its Python FMU's model identifier and the class in ``script``;
-    ``carries``: project files the script imports besides the core (auv_core, fmi_wrapper);
+    ``carries``: project files the script imports besides the core (auv_core, orchestrate.python_fmu);
     ``estimates``: {axis: (output, sign)}, sign x output estimates the disturbance d_axis;
     ``system``, ``description``: the AUV system of a controller with the plant; ``label``:
     what figures and reports call it (its name if empty);

@@ -1,5 +1,5 @@
 /* The FMI side shared by the FMI 2.0 and FMI 3.0 wrappers and all three models: the C twin of
- * fmu_src/fmi_wrapper/slave.py (variables as data, validation messages, call-order checks,
+ * orchestrate/python_fmu/slave.py (variables as data, validation messages, call-order checks,
  * lazily computed direct-feedthrough outputs, FMU state).
  *
  * The one difference to the pythonfmu twins: pythonfmu cannot return fmi2Error, so a Python

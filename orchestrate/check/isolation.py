@@ -24,8 +24,6 @@ import time as clock
 import traceback
 from pathlib import Path
 
-import pythonfmu_exit_guard
-
 from ..fmi.termination import TerminateRequested
 from ..scratch import scratch_folder
 from .declare import LEVELS, Finding, failed, skipped
@@ -54,10 +52,10 @@ def isolated_runner(warm=None):
 
 
 def worker_environment(traces_dir=None):
-    """The environment of a worker: it imports this very orchestrate (and exit guard),
-    installed or not; ``traces_dir`` the folder the checks of one FMU share."""
+    """The environment of a worker: it imports this very orchestrate, installed or not;
+    ``traces_dir`` the folder the checks of one FMU share."""
     environment = dict(os.environ)
-    roots = [str(Path(__file__).resolve().parents[2]), str(Path(pythonfmu_exit_guard.__file__).parent)]
+    roots = [str(Path(__file__).resolve().parents[2])]
     environment["PYTHONPATH"] = os.pathsep.join(
         dict.fromkeys(roots + [p for p in environment.get("PYTHONPATH", "").split(os.pathsep) if p]))
     environment.pop(TRACES_VARIABLE, None)

@@ -17,10 +17,9 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 from fmpy.model_description import read_model_description
 
-import pythonfmu_exit_guard
-
 from .. import scratch
 from ..extraction import extract_archive, inspect_archive
+from ..python_fmu import exit_guard
 from . import log
 
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
@@ -90,7 +89,7 @@ class FmuDriver:
             unzipDirectory=str(unzip_dir), instanceName=name,
             modelIdentifier=self.description.coSimulation.modelIdentifier)
         # its binary is loaded now: a pythonfmu FMU, ours or not, must not crash us at exit
-        pythonfmu_exit_guard.install()
+        exit_guard.install()
         self.messages = []
         if instantiate:
             self.instantiate()

@@ -1,9 +1,10 @@
-"""Package a Python FMU class (a pythonfmu ``Fmi2Slave``, usually an ``fmi_wrapper.TableSlave``
-subclass, in its own script) as an FMI 2.0 co-simulation FMU: pythonfmu's builder, made
-atomic and told what the FMU carries.
+"""Package a Python FMU class (a pythonfmu ``Fmi2Slave``, usually an
+``orchestrate.python_fmu.TableSlave`` subclass, in its own script) as an FMI 2.0 co-simulation
+FMU: pythonfmu's builder, made atomic and told what the FMU carries.
 
-The FMU carries the script, the glue (``fmi_wrapper``, ``pythonfmu_exit_guard``) and
-``project_files`` (modules and packages the script imports) under ``resources/``, next to
+The FMU carries the script, the glue (``orchestrate.python_fmu``, as
+``resources/orchestrate/python_fmu/`` with no ``orchestrate/__init__.py``: see that package)
+and ``project_files`` (modules and packages the script imports) under ``resources/``, next to
 pythonfmu's own Python files, so it needs nothing but the Python 3 interpreter that built it,
 with its standard library and whatever those files import. Its Linux binary loads that
 interpreter's libpython where the host has no Python of its own (``pythonfmu_libpython``), so
@@ -15,16 +16,16 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
-import fmi_wrapper
-import pythonfmu_exit_guard
-
+from .. import python_fmu
 from ..overwrite import check_target
 from ..scratch import scratch_folder
 from .pythonfmu_libpython import link_libpython
 
 #: What every Python FMU built here carries: the FMI glue and the exit guard.
-GLUE_FILES = (Path(fmi_wrapper.__file__).parent, Path(pythonfmu_exit_guard.__file__))
-#: The FMI capabilities fmi_wrapper.TableSlave implements.
+GLUE_PACKAGE = Path(python_fmu.__file__).parent
+#: Where the glue is inside an FMU's resources/: its import name as a path.
+GLUE_PLACE = Path(*python_fmu.__name__.split("."))
+#: The FMI capabilities python_fmu.TableSlave implements.
 TABLE_SLAVE_CAPABILITIES = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True,
                                 canHandleVariableCommunicationStepSize=True)
 
@@ -42,14 +43,25 @@ def importable(paths):
             sys.path.remove(path)
 
 
+def source_files(path):
+    """``path``, or the files under the folder ``path`` (compiled bytecode left out)."""
+    path = Path(path)
+    if not path.is_dir():
+        return [path]
+    return sorted(f for f in path.rglob("*") if f.is_file() and "__pycache__" not in f.parts)
+
+
 def carried_sources(script, project_files=()):
     """Every file a Python FMU of ``script`` is built from: the script, the glue and
-    ``project_files`` (folders walked; compiled bytecode left out)."""
-    files = []
-    for path in (Path(script), *GLUE_FILES, *(Path(p) for p in project_files)):
-        files += sorted(f for f in path.rglob("*") if f.is_file() and "__pycache__" not in f.parts) \
-            if path.is_dir() else [path]
-    return files
+    ``project_files`` (folders walked)."""
+    return [file for path in (script, GLUE_PACKAGE, *project_files) for file in source_files(path)]
+
+
+def staged_glue(folder):
+    """The glue copied into ``folder`` at its place in an FMU (``folder``/orchestrate/python_fmu);
+    returns the top folder to hand pythonfmu (``folder``/orchestrate, which it copies whole)."""
+    shutil.copytree(GLUE_PACKAGE, folder / GLUE_PLACE, ignore=shutil.ignore_patterns("__pycache__"))
+    return folder / GLUE_PLACE.parts[0]
 
 
 def build_python_fmu(script, dest_dir, project_files=(), capabilities=TABLE_SLAVE_CAPABILITIES):
@@ -64,9 +76,10 @@ def build_python_fmu(script, dest_dir, project_files=(), capabilities=TABLE_SLAV
     script = Path(script).resolve()
     dest_dir = Path(dest_dir)
     dest_dir.mkdir(parents=True, exist_ok=True)
-    carried = [*GLUE_FILES, *(Path(p) for p in project_files)]
-    with importable([script.parent, *(p.resolve().parent for p in carried)]), \
+    project_files = [Path(p) for p in project_files]
+    with importable([script.parent, *(p.resolve().parent for p in project_files)]), \
             scratch_folder("build") as scratch:
+        carried = [staged_glue(scratch / "glue"), *project_files]
         built = FmuBuilder.build_FMU(script, dest=scratch, project_files=carried, **capabilities)
         why = link_libpython(built, Path(built).stem)
         if why:

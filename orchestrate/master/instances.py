@@ -11,13 +11,12 @@ import fmpy
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
-import pythonfmu_exit_guard
-
 from ..extraction import ExtractionBudget, extract_archive
 from ..errors import one_line
 from ..fmi.driver import FMI2_ACCESSORS, FMI3_ACCESSORS, raw_function
 from ..fmi.log import LOGS, fmi3_logger, shared_callbacks
 from ..fmi.platforms import binary_mismatch, carried_platforms, missing_binary
+from ..python_fmu import exit_guard
 from . import last_words
 from .steps import (ASKED_TO_TERMINATE, FMI2_VALUE_KINDS, FMI3_VALUE_KINDS, Accessor, FmuFailed, Instance, call,
                     ports_in_order, text_getter)
@@ -26,7 +25,7 @@ from .steps import (ASKED_TO_TERMINATE, FMI2_VALUE_KINDS, FMI3_VALUE_KINDS, Acce
 class UnpackedFmus:
     """The FMUs of the runs given this, extracted into ``folder`` (the caller removes it):
     each distinct archive once, known by its content (SHA-256), and charged to ``budget``
-    (an archives.ExtractionBudget, default a fresh one) once, however many components share
+    (an extraction.ExtractionBudget, default a fresh one) once, however many components share
     it, so the limits guard each archive and not the number of components using it. The
     runs of a sweep's worker share one of these; a single run has its own. Folders are
     numbered, never named after a component (the SSD chose those names). An FMU that may be
@@ -100,7 +99,7 @@ def instantiate(component, unpacked):
         raise FmuFailed(f"component '{component.name}' ({component.fmu_path}): "
                         f"{unloadable(unzip_directory, identifier, fmi3, error)}", None, "instantiation",
                         component.name) from None
-    pythonfmu_exit_guard.install()  # its binary is loaded now; any pythonfmu FMU, ours or not
+    exit_guard.install()  # its binary is loaded now; any pythonfmu FMU, ours or not
     log = LOGS[component.name] = []
     try:
         # pythonfmu FMUs send nothing, not even errors, to the logger unless logging is on

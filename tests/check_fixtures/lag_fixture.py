@@ -5,7 +5,7 @@ import math
 
 from pythonfmu import DefaultExperiment
 
-from fmi_wrapper import InternalField, TableSlave, Variable
+from orchestrate.python_fmu import InternalField, TableSlave, Variable
 
 
 class LagFixture(TableSlave):

@@ -1,6 +1,7 @@
 """The smallest Python host of an FMI 2.0 co-simulation FMU: extract it, instantiate it through
-ctypes, free it and exit. With the argument ``guarded`` it installs pythonfmu_exit_guard once
-the binary is loaded, as orchestrate does. Used under valgrind by tests/test_exit_guard.py."""
+ctypes, free it and exit. With the argument ``guarded`` it installs the exit guard
+(orchestrate.python_fmu.exit_guard) once the binary is loaded, as orchestrate does. Used under
+valgrind by tests/test_exit_guard.py."""
 
 import ctypes
 import sys
@@ -27,8 +28,8 @@ def instantiate_and_free(fmu):
     identifier = root.find("CoSimulation").get("modelIdentifier")
     library = ctypes.CDLL(str(folder / "binaries" / "linux64" / f"{identifier}.so"))
     if GUARDED:
-        import pythonfmu_exit_guard
-        pythonfmu_exit_guard.install()  # after the load, as orchestrate does
+        from orchestrate.python_fmu import exit_guard
+        exit_guard.install()  # after the load, as orchestrate does
     library.fmi2Instantiate.restype = ctypes.c_void_p
     library.fmi2Instantiate.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
                                         ctypes.c_char_p, ctypes.POINTER(Callbacks), ctypes.c_int,

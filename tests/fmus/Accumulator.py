@@ -1,4 +1,4 @@
-from fmi_wrapper import InternalField, TableSlave, Variable
+from orchestrate.python_fmu import InternalField, TableSlave, Variable
 from pythonfmu import DefaultExperiment
 
 

@@ -1,4 +1,4 @@
-from fmi_wrapper import TableSlave, Variable
+from orchestrate.python_fmu import TableSlave, Variable
 from pythonfmu import DefaultExperiment
 
 

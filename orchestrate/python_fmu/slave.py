@@ -33,11 +33,10 @@ from xml.etree.ElementTree import Element, SubElement
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-import pythonfmu_exit_guard
-
+from . import exit_guard
 from .fmu_state import (MODES, DeserializedState, LiveState, RefusedState, entry_checks, state_from_bytes,
                          state_problem, state_to_bytes)
-from .units import UNITS
+from .unit_definitions import UNITS
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 
@@ -134,7 +133,7 @@ class TableSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        pythonfmu_exit_guard.install()  # whatever the host, it must not abort when it exits
+        exit_guard.install()  # whatever the host, it must not abort when it exits
         self.modelName = type(self).__name__
         self._by_name = {v.name: v for v in self.variables}
         self._outputs = [v for v in self.variables if v.causality == "output"]

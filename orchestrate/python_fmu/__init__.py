@@ -14,8 +14,8 @@ import pythonfmu.
 from importlib import import_module
 
 #: Public name -> the module that defines it.
-_PUBLIC = {"TableSlave": "slave", "StepRefused": "slave", "Variable": "slave",
-           "parameter_variables": "slave", "InternalField": "fmu_state", "UNITS": "unit_definitions",
+_PUBLIC = {"TableSlave": "slave", "StepRefused": "slave", "Variable": "variables",
+           "parameter_variables": "variables", "InternalField": "fmu_state", "UNITS": "unit_definitions",
            "UnitDefinition": "unit_definitions"}
 
 __all__ = list(_PUBLIC)

@@ -1,4 +1,5 @@
-"""The FMU state of a TableSlave, and the checks a state must pass before it is taken.
+"""The FMU state of a TableSlave: its form, the checks a state must pass before it is taken,
+and the calls that get, set and (de)serialize it (``FmuStateCalls``).
 
 A state is a JSON-able dict: which FMU made it (``fmu``: the model name, ``guid``: the hash of
 its sources), ``time``, ``mode``, ``refusal`` (the kept refusal or None), ``values`` (every
@@ -16,8 +17,11 @@ are the native FMUs' (fmu_src/c/fmu_state.c) where both check the same thing.
 
 import json
 import math
+import traceback
 from dataclasses import dataclass
-from functools import partial
+from functools import cached_property, partial
+
+from .model_description import source_guid
 
 #: The life-cycle states, in the order of the FMI 2.0 state machine (TableSlave._mode).
 MODES = ("instantiated", "initialization", "stepping", "terminated")
@@ -230,3 +234,64 @@ def _value_problem(variable, value):
 
 def _labelled(variable, value, problem):
     return f"{variable.causality} '{variable.name}' = {_short(value)}: {problem}"
+
+
+class FmuStateCalls:
+    """fmi2GetFMUstate, fmi2SetFMUstate and the (de)serialization of TableSlave (a part of it:
+    it uses the slave's ``_refuse``, ``_parameters_changed`` and its hooks
+    ``internal_state`` / ``restore_internal_state``)."""
+
+    @cached_property
+    def _guid(self):
+        return source_guid(self.resources)
+
+    def _get_fmu_state(self):
+        return LiveState({
+            "fmu": self.modelName,
+            "guid": self._guid,
+            "time": self._time,
+            "mode": self._mode,
+            "refusal": self._refusal,
+            "values": {v.name: getattr(self, v.name) for v in self._settable},
+            "internal": self.internal_state(),
+        })
+
+    def _set_fmu_state(self, state):
+        """Take ``state`` if a live instance of this FMU can hold it; else refuse it and keep
+        the FMU's own (fmu_state.state_problem)."""
+        function = ("fmi2DeSerializeFMUstate" if isinstance(state, (DeserializedState, RefusedState))
+                    else "fmi2SetFMUstate")
+        if isinstance(state, RefusedState):
+            problem = state.problem
+        else:
+            problem = state_problem(state, self.modelName, self._guid, self._state_checks)
+        if problem is not None:
+            self._refuse(f"{function}: state refused: {problem}")
+            return
+        kept = self._get_fmu_state()
+        try:
+            self._restore(state)
+        except Exception:  # a subclass's restore_internal_state: never let it out
+            self._restore(kept)
+            self._refuse(f"{function}: state refused:\n{traceback.format_exc()}")
+
+    def _restore(self, state):
+        for variable in self._settable:
+            value = state["values"][variable.name]
+            setattr(self, variable.name, float(value) if variable.type_name == "Real" else value)
+        self._time = float(state["time"])
+        self._mode = state["mode"]
+        self._refusal = state["refusal"]
+        self.restore_internal_state(state["internal"])
+        self._outputs_stale = True
+        if self._mode == "stepping":
+            self._parameters_changed()
+
+    # pythonfmu calls these two on the class: what is not a state is refused when it is set
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        return state_to_bytes(state)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        return state_from_bytes(data)

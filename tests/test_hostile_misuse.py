@@ -2,7 +2,7 @@
 Python FMU (FMI 2.0) and on its native twins (FMI 2.0 and 3.0), for all three models, and the
 answers compared.
 
-The rule both implementations follow (fmu_src/c/fmi_common.h, orchestrate/python_fmu/slave.py):
+The rule both implementations follow (fmu_src/c/fmi/fmi_common.h, orchestrate/python_fmu/slave.py):
 a misused call (a value set on an output or a calculated parameter, a value reference that is
 not a variable of the call's type, a call in a state where the FMI state machine does not allow
 it) changes nothing, is logged with status Error and the same message naming the call (and the

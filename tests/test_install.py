@@ -53,8 +53,9 @@ def wheel(tmp_path_factory):
 def test_the_wheel_carries_the_fmu_scripts_the_c_sources_and_the_studies(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     for member in ("auv_cosim/plant_fmu/AuvPlant.py", "auv_cosim/controller_fmu/SpController.py",
-                   "auv_cosim/controller_fmu/path_controller.py", "auv_cosim/c/fmi_common.c",
-                   "auv_cosim/c/fmi3_wrapper.c", "auv_cosim/ssp/auv_systems.py",
+                   "auv_cosim/controller_fmu/path_controller.py", "auv_cosim/c/fmi/fmi_common.c",
+                   "auv_cosim/c/fmi/fmi3_wrapper.c", "auv_cosim/c/core/plant.c",
+                   "auv_cosim/c/models/SpController/sp_controller_model.c", "auv_cosim/ssp/auv_systems.py",
                    "auv_cosim/ssp/studies/monte_carlo.toml", "orchestrate/master/kernel/step_loop.c",
                    "auv_core/plant.py", "orchestrate/python_fmu/slave.py",
                    "orchestrate/python_fmu/exit_guard.py"):

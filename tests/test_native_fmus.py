@@ -10,7 +10,7 @@
   build: tests/test_cross_platform.py);
 - FMU state: get/set and serialize/deserialize reproduce a run bit for bit;
 - bad input gives the Python twin's log messages (the status is Error at once, see
-  fmu_src/c/fmi_common.h); illegal call sequences give Error naming the call and the state.
+  fmu_src/c/fmi/fmi_common.h); illegal call sequences give Error naming the call and the state.
 """
 
 import csv
@@ -30,7 +30,8 @@ from lxml import etree
 
 from auv_core.parameters import NOISE_GAUSSIAN
 from fmpy_loop import MEASURED
-from auv_cosim.native_build import native_models
+from auv_cosim import native_build
+from auv_cosim.native_build import NativeBuildError, hand_written_c_files, native_models
 from orchestrate.fmi.driver import FmuDriver
 from auv_cosim.ssp.auv_systems import PARAMETER_CHANGES, TABLE_DEFAULTS
 
@@ -321,6 +322,23 @@ def test_shared_libraries_link_no_python(native_fmus, tmp_path):
                                    check=True).stdout
         assert not re.search(r"\bPy", undefined), undefined
 
+
+
+def test_every_c_file_of_the_tree_is_found_by_its_name_from_its_layers_folder():
+    files = hand_written_c_files()
+    assert {path.parent.relative_to(native_build.C_SOURCES).parts[0] for path in files.values()} == \
+        {"core", "fmi", "models"}
+    assert files["plant.c"].parent.name == "core" and files["fmi_common.h"].parent.name == "fmi"
+    assert files["sp_controller_model.c"].parent.name == "SpController"
+
+
+def test_two_c_files_of_one_name_are_refused_as_an_fmus_flat_sources_could_not_hold_them(tmp_path, monkeypatch):
+    for folder in ("core", "models/Toy"):
+        (tmp_path / folder).mkdir(parents=True)
+        (tmp_path / folder / "plant.c").write_text("/* one of two */\n")
+    monkeypatch.setattr(native_build, "C_SOURCES", tmp_path)
+    with pytest.raises(NativeBuildError, match=r"models/Toy/plant.c and core/plant.c: two C files of one name"):
+        hand_written_c_files()
 
 # ------------------------------------------------------------------ FMU state
 @pytest.mark.parametrize("fmi_version", FMI_VERSIONS)

@@ -15,7 +15,7 @@ tuple, completed by ``orchestrate.python_fmu``'s ``to_xml``) is the one source o
   variable ``time``, which FMI 3.0 requires and FMI 2.0 does not have);
 - ``model_variables.h`` / ``model_variables.c``: the C struct of all variable values, the
   variable table (value reference = row, type, causality, variability, range) and the start
-  values, which ``fmu_src/c/fmi_common.c`` works from;
+  values, which ``fmu_src/c/fmi/fmi_common.c`` works from;
 - ``parameters.h``: one C struct per parameter table of ``auv_core.parameters``.
 
 The generated files and the FMI headers of fmpy are written into the FMU's ``sources/`` next
@@ -71,6 +71,19 @@ FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
 class NativeBuildError(CompileError):
     """The C compiler failed or warned, or a model is not buildable. One line; the
     compiler's full output is in ``diagnostics``."""
+
+
+def hand_written_c_files():
+    """{file name: path} of the hand-written C files of fmu_src/c (``core/``, ``fmi/``,
+    ``models/<model>/``). An FMU's ``sources/`` holds them side by side (the generated files
+    and the FMI headers beside them), so a name is there once and the includes name files alone."""
+    found = {}
+    for path in sorted(C_SOURCES.rglob("*.[ch]")):
+        if path.name in found:
+            raise NativeBuildError(f"{path.relative_to(C_SOURCES)} and {found[path.name].relative_to(C_SOURCES)}: "
+                                   "two C files of one name; an FMU's sources/ holds them side by side")
+        found[path.name] = path
+    return found
 
 
 # ------------------------------------------------------------------ the Python FMU as data
@@ -202,8 +215,8 @@ def variables_source(name, fmu_class):
 def instantiation_token(name, fmi_version, python_description):
     """A fixed token: a hash of the C sources and of the Python twin's interface."""
     digest = hashlib.sha256(f"{name} FMI {fmi_version}\0".encode())
-    for path in sorted(C_SOURCES.glob("*.[ch]")):
-        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    for name, path in sorted(hand_written_c_files().items()):
+        digest.update(name.encode() + b"\0" + path.read_bytes())
     interface = Element(python_description.tag, dict(python_description.attrib, guid=""))
     interface.extend(list(python_description))
     digest.update(tostring(interface))
@@ -309,13 +322,14 @@ def _xml_bytes(root):
 def included_files(file_names):
     """``file_names`` and the fmu_src/c headers they include, transitively (the generated and
     FMI headers are not in fmu_src/c and are added apart)."""
+    sources = hand_written_c_files()
     found, pending = [], list(file_names)
     while pending:
         name = pending.pop()
-        if name in found or not (C_SOURCES / name).is_file():
+        if name in found or name not in sources:
             continue
         found.append(name)
-        pending += re.findall(r'^#include "([^"]+)"', (C_SOURCES / name).read_text(), re.MULTILINE)
+        pending += re.findall(r'^#include "([^"]+)"', sources[name].read_text(), re.MULTILINE)
     return sorted(found)
 
 
@@ -349,7 +363,8 @@ def build_native_fmu(name, fmi_version, dest_dir=None, platforms=None):
     model = registry.MODELS[name].native
     if model is None:
         raise NativeBuildError(f"{name} has no native twin (its registry entry declares no C files)")
-    missing = [f for f in (*model.model_sources, *model.core_sources) if not (C_SOURCES / f).exists()]
+    hand_written_files = hand_written_c_files()
+    missing = [f for f in (*model.model_sources, *model.core_sources) if f not in hand_written_files]
     if missing:
         raise NativeBuildError(f"{name}: C sources missing in {C_SOURCES}: {', '.join(missing)}")
     identifier = name + SUFFIX[fmi_version]
@@ -369,7 +384,7 @@ def build_native_fmu(name, fmi_version, dest_dir=None, platforms=None):
         hand_written = (*model.core_sources, *model.model_sources, *FMI_LAYER_SOURCES, f"fmi{fmi_version}_wrapper.c",
                         model.internal_header, "variable_table.h")
         for file_name in included_files(hand_written):
-            shutil.copy(C_SOURCES / file_name, sources / file_name)
+            shutil.copy(hand_written_files[file_name], sources / file_name)
         for header in FMI_HEADERS[fmi_version]:
             shutil.copy(fmi_header_dir() / header, sources / header)
         (sources / "parameters.h").write_text(parameters_header())

@@ -30,7 +30,7 @@ def package_folder(package):
 @dataclass(frozen=True)
 class NativeTwin:
     """The C files of a model's native FMU besides the shared FMI layer (fmi_common.c and a
-    wrapper), in fmu_src/c."""
+    wrapper): file names, in fmu_src/c's ``models/<model>/`` and ``core/``."""
     model_sources: tuple   # the model file(s): FMI variables onto the core
     internal_header: str   # defines ModelInternal, the state not held in FMI variables
     core_sources: tuple    # the model-core files it uses

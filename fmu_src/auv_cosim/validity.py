@@ -2,8 +2,8 @@
 
 Both controllers refuse a pitch outside the law's region |cos theta| > min_cos_theta (0.5 by
 default; docs/model.md#gains-and-region-of-validity), the Python FMUs
-(controller_fmu/path_controller.py) and their C twins (fmu_src/c/path_controller.c) with the
-same words:
+(controller_fmu/path_controller.py) and their C twins
+(fmu_src/c/models/path_controller/path_controller.c) with the same words:
 
     input theta = -1.0635428997945653 rad: |cos theta| = 0.486 is outside the law's region
     |cos theta| > min_cos_theta = 0.5

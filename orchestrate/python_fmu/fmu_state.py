@@ -12,7 +12,7 @@ inputs their setter would take (``Variable.problem``: finite Reals, the ranges),
 entries as declared. pythonfmu calls the deserialization on the class, where nothing can be
 logged and an exception would become fmi2Fatal, so bytes that are no state at all become a
 ``RefusedState`` and everything is judged, and logged, when the state is set. The messages
-are the native FMUs' (fmu_src/c/fmu_state.c) where both check the same thing.
+are the native FMUs' (fmu_src/c/fmi/fmu_state.c) where both check the same thing.
 """
 
 import json

@@ -17,7 +17,7 @@ call changes nothing, and no exception ever escapes. Refused are: a NaN/Inf or o
 value, a value set on an output or a calculated parameter, a value reference that is not a
 variable of the call's type, a call in a state where the FMI 2.0 state machine does not allow
 it, and an FMU state that this FMU cannot hold (``fmu_state``). The native FMUs
-(fmu_src/c/fmi_common.h) log the same messages, return fmi2Error from the refused call and
+(fmu_src/c/fmi/fmi_common.h) log the same messages, return fmi2Error from the refused call and
 discard the next doStep the same way.
 """
 

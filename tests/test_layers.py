@@ -264,26 +264,30 @@ def small_actions(tmp_path, toy_fmus, toy_system):
     """{command: the argument lists of a small real use of it}, on toy FMUs only."""
     results, ssp, study = tmp_path / "out" / "results.csv", tmp_path / "packed.ssp", tmp_path / "toy.toml"
     study.write_text(TOY_STUDY, encoding="utf-8")
+    pack = ["pack", str(ssp), "--component", f"ramp={toy_fmus['Ramp']}", "--component", f"gain={toy_fmus['Gain']}",
+            "--connect", "ramp.s=gain.u", "--stop-time", "1", "--step-size", "0.1"]
+    built = tmp_path / "build"
     return {
         "run": [["run", str(toy_system), "--output", str(results.parent)]],
         "info": [["info", str(toy_fmus["Gain"])], ["info", str(toy_system)]],
         "plot": [["run", str(toy_system), "--output", str(results.parent)],
                  ["plot", str(results), "gain.y", "--output", str(tmp_path / "gain.png")]],
-        "build": [["--build-dir", str(tmp_path / "build"), "build"]],
+        "build": [["--build-dir", str(built), "build"]],
         "check": [["check", str(toy_fmus["Gain"]), "--checks", "call-sequence"]],
-        "pack": [["pack", str(ssp), "--component", f"ramp={toy_fmus['Ramp']}", "--component",
-                  f"gain={toy_fmus['Gain']}", "--connect", "ramp.s=gain.u", "--stop-time", "1",
-                  "--step-size", "0.1"], ["run", str(ssp), "--output", str(tmp_path / "packed")]],
+        "pack": [pack, ["run", str(ssp), "--output", str(tmp_path / "packed")]],
+        # a system in the build folder that no application ships is listed too
+        "list": [[*pack[:1], str(built / "ssp" / "toy.ssp"), *pack[2:]], ["--build-dir", str(built), "list"]],
         "sweep": [["sweep", str(toy_system), str(study), "--workers", "1", "--output", str(tmp_path / "sweep")]],
     }
 
 
 #: What each small action leaves that says it did its work.
 LEFT_BEHIND = {"run": "out/results.csv", "info": None, "plot": "gain.png", "build": "build/kernel",
-               "check": None, "pack": "packed/results.csv", "sweep": "sweep/runs.parquet"}
+               "check": None, "pack": "packed/results.csv", "sweep": "sweep/runs.parquet", "list": None}
 #: What each prints that says it did its work.
 PRINTED = {"run": "status      ok", "info": "Gain", "plot": "gain.png", "build": "build folder",
-           "check": "call sequence", "pack": "packed.ssp", "sweep": "runs        2: 2 ok"}
+           "check": "call sequence", "pack": "packed.ssp", "sweep": "runs        2: 2 ok",
+           "list": "toy.ssp"}
 
 
 @pytest.mark.parametrize("command", list(COMMANDS))

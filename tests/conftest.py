@@ -74,6 +74,17 @@ SSD_HEAD = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
+@pytest.fixture(scope="session", autouse=True)
+def compiled_libraries():
+    """The package's compiled helpers built before any test starts a process: a process
+    killed by a test must not be the one compiling them (the compiler's temporary files
+    would be left in the test's TMPDIR, and the next test would compile again)."""
+    from orchestrate.master import kernel, last_words
+    from orchestrate.results import csv_format
+    for library in (kernel.LIBRARY, last_words.LIBRARY, csv_format.LIBRARY):
+        library.get()
+
+
 @pytest.fixture(scope="session")
 def project_fmus(tmp_path_factory):
     """{model name: path} of the Python FMU of every model of the registry, freshly built

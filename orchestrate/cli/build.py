@@ -10,7 +10,7 @@ from fmpy.model_description import read_model_description
 from .. import apps, paths
 from ..errors import OrchestrateError
 from ..fmi.platforms import carried_platforms, machine_platform
-from ..master import kernel
+from ..master import kernel, last_words
 from ..results import csv_format
 
 
@@ -32,7 +32,9 @@ def build_command(arguments):
     for application in apps.applications():
         written += application.build(print)
     for what, build, without in (("stepping loop", kernel.build, "runs use the Python loop"),
-                                 ("CSV formatter", csv_format.build, "repr writes CSV files, slower")):
+                                 ("CSV formatter", csv_format.build, "repr writes CSV files, slower"),
+                                 ("guard of a run's last words", last_words.build,
+                                  "an FMU that ends the process leaves the sidecar saying running")):
         try:
             print(build())
         except (OSError, subprocess.SubprocessError, OrchestrateError) as error:

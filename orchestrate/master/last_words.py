@@ -65,7 +65,13 @@ def declare(loaded):
     loaded.orchestrate_last_words_where(ctypes.byref(WHERE))
 
 
-LIBRARY = compiled.Library(lambda: compiled.build(SOURCE, FLAGS), "guard of the run's last words", declare)
+def build():
+    """Compile last_words.c unless its build for this source, flags and compiler exists;
+    returns the library's path (as master.kernel.build)."""
+    return compiled.build(SOURCE, FLAGS)
+
+
+LIBRARY = compiled.Library(build, "guard of the run's last words", declare)
 
 
 class Calls:

@@ -51,6 +51,7 @@ from ..extraction import ExtractionBudget, extract_archive
 from ..claims import claimed_folder
 from ..errors import OrchestrateError, one_line, require_modules, warn
 from ..fmi.values import checked_value
+from ..interrupts import Interrupted
 from ..fmi.variables import variable_unit
 from ..master.instances import UnpackedFmus
 from ..master.plan import make_plan, split_name
@@ -522,7 +523,7 @@ def run_row(client, future):
     worker that held it died: the scheduler runs the run again)."""
     try:
         row = future.result(timeout=POLL_INTERVAL)
-    except TimeoutError:
+    except (TimeoutError, Interrupted):  # a signal to this process while it waits ends the sweep, not the run
         raise
     except Exception as error:  # noqa: BLE001 (run_one never raises: the cluster lost the run)
         row = {"status": "failed", "error": f"{type(error).__name__}: {one_line(error)}",
@@ -537,6 +538,8 @@ def worker_losses(client, key):
         # a lambda travels by value: the scheduler need not have this package installed
         return client.run_on_scheduler(
             lambda dask_scheduler: getattr(dask_scheduler.tasks.get(key), "suspicious", None))
+    except Interrupted:
+        raise
     except Exception:  # noqa: BLE001 (a count that cannot be had is unknown, not a failure)
         return None
 

@@ -102,16 +102,19 @@ def run(ssp=None, *, output=None, format="csv", progress=None, loop="auto", over
 @contextmanager
 def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, step_size=None,
             algorithm="default", iterate_loops=False, order=None, output_interval=None,
-            variables=None, tolerance=None, min_step=None, max_step=None):
+            variables=None, tolerance=None, min_step=None, max_step=None, start_values=None,
+            parameter_files=()):
     """The checked Plan of a run of ``ssp``, valid inside the ``with`` (an archive's FMUs
     are extracted for as long). Times default to the SSD's DefaultExperiment, then to the
     FMUs'; ``variables``: the "component.variable" names to record (default: every
-    connector); the rest as ``orchestrate run --help`` says."""
+    connector); ``start_values`` ({"component.variable": value}, as fmpy's simulate_fmu
+    takes them) and ``parameter_files`` (.ssv files) are applied after the parameter sets;
+    the rest as ``orchestrate run --help`` says."""
     ssp = apps.find_system(ssp) if ssp is not None else default_system()
     with open_system(ssp) as system:
         plan = make_plan(system, parameter_set, start_time, stop_time, step_size, algorithm,
                          iterate_loops, order, output_interval, variables, tolerance, min_step,
-                         max_step)
+                         max_step, start_values, parameter_files)
         plan.ssp = ssp
         yield plan
 
@@ -240,6 +243,8 @@ def run_record(outcome, format_name):
         "ssp": str(Path(outcome.ssp).resolve()),
         "parameter_set": plan.parameter_set,
         "parameter_sets_applied": plan.applied_sets,
+        "parameter_files": plan.parameter_files,
+        "start_values": plan.start_values,
         "algorithm": plan.algorithm,
         "gauss_seidel_order": plan.order or None,
         "iterate_loops": plan.iterate_loops,

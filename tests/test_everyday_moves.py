@@ -1,6 +1,7 @@
 """What an FMI user does every day, coming from fmpy, cosim-cli or OMSimulator: run a system
 and read its summary, find what the docs show."""
 
+import json
 import zipfile
 
 import fmpy
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 
 import orchestrate
-from conftest import gain_system, run_cli
+from conftest import GAIN, gain_system, parameter_bindings_xml, run_cli, write_ssd, write_ssv
 from orchestrate import apps, paths
 from orchestrate.apps import Application
 from orchestrate.errors import OrchestrateError
@@ -156,3 +157,91 @@ def test_a_shipped_study_shortened_from_the_command_line_runs(capsys, tmp_path, 
                            "--max-runs", "1", "--stop-time", "30", "--output", tmp_path / "sweep")
     assert code == 0, err
     assert "its transient of 200 s, chosen for runs of 600 s" in err and "steady state from 10 s" in err
+
+
+# ------------------------------------------------------------------------------ start values
+def test_set_changes_a_controller_gain_for_one_run_and_the_sidecar_records_it(capsys, tmp_path, native_ssps):
+    ssp = native_ssps["auv_sp_native"]
+    common = ("--stop-time", "5", "--no-plot", "--variables", "controller.tau_q")
+    assert run_cli(capsys, "run", ssp, *common, "--output", tmp_path / "default")[0] == 0
+    code, out, err = run_cli(capsys, "run", ssp, *common, "--output", tmp_path / "set", "--set", "controller.k1=0.1")
+    assert code == 0, err
+    default = read_results(tmp_path / "default" / "results.csv")[1]
+    changed = read_results(tmp_path / "set" / "results.csv")[1]
+    assert not np.array_equal(default, changed)
+    record = json.loads((tmp_path / "set" / "results.json").read_text())
+    assert record["start_values"] == {"controller.k1": 0.1}
+    assert json.loads((tmp_path / "default" / "results.json").read_text())["start_values"] == {}
+
+
+def test_start_values_in_the_api_are_set_after_the_parameter_sets_and_a_bare_name_is_enough(tmp_path, toy_fmus):
+    system = write_ssd(tmp_path / "gain", toy_fmus, {"a": ("Gain", GAIN)}, [], experiment=(0.0, 1.0, 0.5),
+                       system_bindings=parameter_bindings_xml(inline=[("s", {"a.k": 5.0, "a.b": 1.0})]))
+    run = orchestrate.run(system, start_values={"k": 3.0, "a.u": 2.0})
+    assert run.ok, run.error
+    assert list(run.result["a.y"]) == [3.0 * 2.0 + 1.0] * 3   # k from start_values, b from the set
+    assert run.plan.start_values == {"a.k": 3.0, "a.u": 2.0}
+
+
+def test_a_parameter_file_applies_after_the_sets_and_set_after_it(capsys, tmp_path, toy_fmus):
+    system = gain_system(tmp_path / "gain", toy_fmus)
+    ssv = write_ssv(tmp_path / "mine.ssv", "mine", {"a.k": 4.0, "b": 0.5})
+    code, _, err = run_cli(capsys, "run", system, "--parameter-file", ssv, "--set", "a.u=1",
+                           "--output", tmp_path / "out")
+    assert code == 0, err
+    columns, data = read_results(tmp_path / "out" / "results.csv")[:2]
+    assert list(data[:, columns.index("a.y")]) == [4.5] * 3
+    record = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert record["parameter_files"] == [str(ssv)] and "mine" in record["parameter_sets_applied"]
+    code, _, err = run_cli(capsys, "run", system, "--parameter-file", ssv, "--set", "a.k=1", "--set", "a.u=1",
+                           "--output", tmp_path / "later")
+    assert code == 0, err
+    columns, data = read_results(tmp_path / "later" / "results.csv")[:2]
+    assert list(data[:, columns.index("a.y")]) == [1.5] * 3
+
+
+@pytest.mark.parametrize("setting, message", [
+    ("controller.k1=fast", "start value controller.k1=fast: 'fast' is not a number for the Real variable 'k1'"),
+    ("controller.k1=-1", "start value controller.k1=-1: -1.0 is outside the range the FMU declares for 'k1' "
+                         "(0 .. inf)"),
+    ("controller.e_h=1", "start value controller.e_h=1: 'controller.e_h' (output, continuous) cannot be "
+                         "given a start value"),
+    ("controller.kk1=1", "component 'controller' has no variable 'kk1' (did you mean 'k1' or"),
+    ("nothing=1", "start value nothing=1: no component.variable of that name"),
+    ("controller.k1", "--set 'controller.k1': give COMPONENT.VARIABLE=VALUE"),
+])
+def test_a_bad_start_value_is_one_line_naming_the_variable_the_value_and_the_rule(capsys, tmp_path, native_ssps,
+                                                                                  setting, message):
+    code, out, err = run_cli(capsys, "run", native_ssps["auv_sp_native"], "--set", setting,
+                             "--output", tmp_path / "out")
+    assert code == 1
+    assert message in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_integer_and_boolean_start_values_are_parsed_and_checked_against_their_type(texts_fmu):
+    with orchestrate.api.planned(texts_fmu, start_values={"bad_kind": "2", "log_terminate": "true"}) as plan:
+        assert plan.start_values == {"Texts.bad_kind": 2, "Texts.log_terminate": True}
+    with pytest.raises(OrchestrateError, match=r"start value bad_kind=4294967296: 4294967296 is outside the "
+                                               r"range of the Integer variable 'bad_kind' \(-2147483648"):
+        with orchestrate.api.planned(texts_fmu, start_values={"bad_kind": "4294967296"}):
+            pass
+    with pytest.raises(OrchestrateError, match=r"'maybe' is not a Boolean for 'log_terminate' \(true, false"):
+        with orchestrate.api.planned(texts_fmu, start_values={"log_terminate": "maybe"}):
+            pass
+
+
+def test_a_sweep_sets_its_start_values_in_every_run_and_refuses_a_bad_one_before_any(capsys, tmp_path, gain_study):
+    from orchestrate.sweep.runner import worker_system
+    folder, study = gain_study("two", 'stop_time = 1.0\nstep_size = 0.5\n[parameters]\n"a.k" = { values = [1.0, 2.0] }\n')
+    code, _, err = run_cli(capsys, "sweep", folder, study, "--workers", "1", "--output", tmp_path / "sweep",
+                           "--set", "b=0.5")
+    assert code == 0, err
+    experiment = json.loads((tmp_path / "sweep" / "sweep.json").read_text())["experiment"]
+    assert experiment["start_values"] == {"a.b": 0.5}
+    plan = worker_system(folder).plan(experiment)
+    assert [(c, v.name, value) for c, v, value in plan.parameter_values] == [("a", "b", 0.5)]
+    code, _, err = run_cli(capsys, "sweep", folder, study, "--workers", "1", "--output", tmp_path / "bad",
+                           "--set", "a.b=x")
+    assert code == 1 and "start value a.b=x: 'x' is not a number for the Real variable 'b'" in err
+    assert not (tmp_path / "bad").exists()

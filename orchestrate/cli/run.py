@@ -20,6 +20,7 @@ def add_arguments(run):
                      "of a shipped system (orchestrate list), or one .fmu alone (as fmpy simulate runs it); "
                      "default: the application's default system, built first if missing")
     run.add_argument("--parameter-set", metavar="NAME", help="apply only the named parameter set")
+    add_start_value_arguments(run, parameter_files=True)
     run.add_argument("--start-time", type=float, metavar="S",
                      help="start of the run (default: the SSD's DefaultExperiment, else 0)")
     run.add_argument("--stop-time", type=float, metavar="S",
@@ -53,8 +54,31 @@ def add_arguments(run):
     run.set_defaults(command=run_command)
 
 
+def add_start_value_arguments(parser, parameter_files=False):
+    """--set (and ``parameter_files``: --parameter-file), applied after the parameter sets."""
+    parser.add_argument("--set", action="append", default=[], metavar="COMPONENT.VARIABLE=VALUE",
+                        help="a start value, after the parameter sets (repeatable; a variable only one "
+                             "component has may go without the component)")
+    if parameter_files:
+        parser.add_argument("--parameter-file", action="append", default=[], metavar="FILE.ssv",
+                            help="an SSP parameter set file ('component.variable' names) applied after "
+                                 "the parameter sets and before --set (repeatable)")
+
+
+def start_values_of(settings):
+    """{name: text} of --set's "NAME=VALUE" words, in order."""
+    values = {}
+    for setting in settings:
+        name, equals, text = setting.partition("=")
+        if not equals or not name.strip():
+            raise OrchestrateError(f"--set {setting!r}: give COMPONENT.VARIABLE=VALUE")
+        values[name.strip()] = text.strip()
+    return values
+
+
 def run_command(arguments):
-    options = dict(parameter_set=arguments.parameter_set, start_time=arguments.start_time,
+    options = dict(start_values=start_values_of(arguments.set), parameter_files=arguments.parameter_file,
+                   parameter_set=arguments.parameter_set, start_time=arguments.start_time,
                    stop_time=arguments.stop_time, step_size=arguments.step_size,
                    algorithm=arguments.algorithm, iterate_loops=arguments.iterate_loops,
                    order=arguments.order.split(",") if arguments.order else None,

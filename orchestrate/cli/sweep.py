@@ -6,6 +6,7 @@ from .. import apps
 from ..errors import OrchestrateError
 from ..sweep.runner import WORKER_WAIT, read_rows_of, run_sweep
 from ..sweep.status import WORKER_LOSSES_COLUMN, status_counts
+from .run import add_start_value_arguments, start_values_of
 from ..sweep.study import DEFAULT_RUN_LIMIT
 
 
@@ -31,6 +32,7 @@ def add_arguments(sweep):
     sweep.add_argument("--worker-wait", type=float, default=WORKER_WAIT, metavar="S",
                        help=f"end the sweep when the cluster has had no worker for S seconds (default "
                             f"{WORKER_WAIT:g}); --resume completes it")
+    add_start_value_arguments(sweep)
     sweep.set_defaults(command=sweep_command)
 
 
@@ -40,7 +42,8 @@ def sweep_command(arguments):
                         arguments.workers, arguments.scheduler,
                         arguments.output, arguments.resume, max_runs=arguments.max_runs,
                         run_limit=arguments.run_limit, stop_time=arguments.stop_time,
-                        worker_wait=arguments.worker_wait)
+                        worker_wait=arguments.worker_wait,
+                        start_values=start_values_of(arguments.set))
     rows = read_rows_of(results)
     wall_time = clock.perf_counter() - started
     counts = status_counts(rows)

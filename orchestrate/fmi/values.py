@@ -48,3 +48,62 @@ def checked_value(variable, value, where, fmi3=False):
     if kind == "String" and not isinstance(value, str):
         raise OrchestrateError(f"{where}: {value!r} is not a String for '{variable.name}'")
     return value
+
+
+def declared_bounds(variable):
+    """(min, max) the FMU declares for ``variable`` (its own, else its declared type's), each
+    a float or None."""
+    declared = getattr(variable, "declaredType", None)
+
+    def bound(key):
+        text = getattr(variable, key, None) or getattr(declared, key, None)
+        return None if text is None else float(text)
+    return bound("min"), bound("max")
+
+
+def within_declared_range(variable, value, where):
+    """``value`` if it lies within the variable's declared min and max (FMI: a value set
+    outside them is an error the FMU may or may not report); else an OrchestrateError."""
+    low, high = declared_bounds(variable)
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        if (low is not None and value < low) or (high is not None and value > high):
+            allowed = f"{'-inf' if low is None else f'{low:g}'} .. {'inf' if high is None else f'{high:g}'}"
+            raise OrchestrateError(f"{where}: {value!r} is outside the range the FMU declares for "
+                                   f"'{variable.name}' ({allowed})")
+    return value
+
+
+def parsed_value(variable, text, where):
+    """The value of the text ``text`` (as a command line gives it) for ``variable``: a number
+    for Real and integer variables, true/false/1/0 for a Boolean, an item's name or number for
+    an Enumeration (its number returned), the text itself for a String."""
+    kind = variable.type
+    if kind == "String":
+        return text
+    if kind == "Boolean":
+        if text.lower() not in ("true", "false", "1", "0"):
+            raise OrchestrateError(f"{where}: {text!r} is not a Boolean for '{variable.name}' (true, false, 1 or 0)")
+        return text.lower() in ("true", "1")
+    if kind == "Enumeration":
+        return enumeration_number(variable, text, where)
+    try:
+        return float(text) if kind in REAL_LIMITS else int(text)
+    except ValueError:
+        what = "number" if kind in REAL_LIMITS else "whole number"
+        raise OrchestrateError(f"{where}: {text!r} is not a {what} for the {kind} variable "
+                               f"'{variable.name}'") from None
+
+
+def enumeration_number(variable, item, where):
+    """The number of the Enumeration item ``item`` (its name, or its number as text or int)."""
+    items = {entry.name: int(entry.value) for entry in variable.declaredType.items}
+    if item in items:
+        return items[item]
+    try:
+        number = int(item)
+    except (TypeError, ValueError):
+        number = None
+    if number not in items.values():
+        raise OrchestrateError(f"{where}: {item!r} is no item of enumeration '{variable.declaredType.name}' "
+                               f"({', '.join(items)})")
+    return number

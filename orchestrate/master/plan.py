@@ -15,10 +15,10 @@ from fmpy.model_description import read_model_description
 
 from ..errors import OrchestrateError, one_line, warn
 from ..fmi.platforms import missing_binary
-from ..fmi.values import checked_value
+from ..fmi.values import checked_value, enumeration_number, parsed_value, within_declared_range
 from ..fmi.variables import (MOVABLE_TYPES, REAL_TYPES, SSP_TYPES, check_single_writer, connection_problem,
                              start_value_variable, variable_unit)
-from ..ssp.reader import select_parameter_sets
+from ..ssp.reader import read_parameter_file, select_parameter_sets
 from ..results.table import resolve_name
 from ..times import MAX_STEPS, check_times
 from ..unit_conversion import checked_unit, conversion, unit_from_fmpy
@@ -87,6 +87,8 @@ class Plan:
     adaptive: object = None                      # AdaptiveStepping, for algorithm "adaptive"
     ssp: object = None                           # the archive or folder it came from, if known
     applied_sets: list = field(default_factory=list)  # names of the parameter sets applied, in order
+    start_values: dict = field(default_factory=dict)  # {"component.variable": value} set after the sets
+    parameter_files: list = field(default_factory=list)  # the .ssv files applied after the sets
 
     def links_into(self, name):
         """The links whose target is component ``name`` (grouped once, for every component)."""
@@ -113,8 +115,15 @@ class Plan:
 
 def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_size=None,
               algorithm="default", iterate_loops=False, order=None, output_interval=None,
-              variables=None, tolerance=None, min_step=None, max_step=None):
+              variables=None, tolerance=None, min_step=None, max_step=None, start_values=None,
+              parameter_files=()):
     """Check ``system`` against its FMUs and the options; the Plan to simulate.
+
+    The start values are the parameter sets' (``parameter_set`` adds the one named), then
+    those of each ``parameter_files`` (SSP parameter set files, .ssv, with "component.variable"
+    names), then ``start_values`` ({"component.variable": value}; a value may be the text a
+    command line gives), each later one winning; a bare variable name is taken where one
+    component has it (the rule of results.table.resolve_name).
 
     ``output_interval`` (a multiple of the step, default: the step) and ``variables``
     ("component.variable" names, default: every input and output connector) choose the
@@ -131,8 +140,11 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
                                                         whole_steps=scheme.own_loop is None)
     links = [resolve_link(system, components, connection) for connection in system.connections]
     check_single_writer((link.source_name, link.target_name) for link in links)
-    applied_sets = select_parameter_sets(system, parameter_set)
+    applied_sets = select_parameter_sets(system, parameter_set) + \
+        [read_parameter_file(path) for path in parameter_files or ()]
     parameter_values = resolve_parameters(system, components, applied_sets)
+    start_values = resolve_start_values(components, start_values or {})
+    parameter_values += [(component, variable, value) for component, variable, value in start_values.values()]
     if variables:
         select_recorded(components, variables)
     check_column_names(components)
@@ -140,7 +152,9 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
     plan = Plan(system, components, links, parameter_values, parameter_set, start_time,
                 stop_time, step_size, scheme, iterate_loops,
                 record_every=record_every(output_interval, step_size),
-                applied_sets=list(dict.fromkeys(s.name for s in applied_sets)))
+                applied_sets=list(dict.fromkeys(s.name for s in applied_sets)),
+                start_values={name: value for name, (_, _, value) in start_values.items()},
+                parameter_files=[str(path) for path in parameter_files or ()])
     graph = feedthrough_graph(components, links)
     plan.loops = algebraic_loops(graph)
     plan.initial_stages = dependency_stages(graph, links, iterate_loops)
@@ -206,14 +220,9 @@ def select_recorded(components, names):
     """Record only ``names`` ("component.variable", or a variable name only one component
     has: the rule of results.table.resolve_name), in the order given."""
     chosen = {name: [] for name in components}
-    qualified, named = None, {}
+    named = {}
     for name in names:
-        component_name, variable_name = split_name(name, components)
-        if component_name is None:
-            qualified = qualified or [f"{c}.{v}" for c, plan in components.items() for v in plan.variables]
-            full = resolve_name(name, qualified, list(components))
-            if full is not None:
-                component_name, variable_name = split_name(full, components)
+        component_name, variable_name = named_variable_of(name, components)
         component = components.get(component_name)
         variable = component.variables.get(variable_name) if component else None
         if variable is None:
@@ -229,6 +238,18 @@ def select_recorded(components, names):
         chosen[component_name].append(variable)
     for component_name, component in components.items():
         component.recorded = chosen[component_name]
+
+
+def named_variable_of(name, components):
+    """(component, variable) that ``name`` means: "component.variable", or a variable name
+    only one component has (the rule of results.table.resolve_name); (None, None) if neither."""
+    component_name, variable_name = split_name(name, components)
+    if component_name is None:
+        qualified = [f"{c}.{v}" for c, plan in components.items() for v in plan.variables]
+        full = resolve_name(name, qualified, list(components))
+        if full is not None:
+            component_name, variable_name = split_name(full, components)
+    return component_name, variable_name
 
 
 def check_column_names(components):
@@ -371,10 +392,12 @@ def resolve_parameters(system, components, parameter_sets):
             component = components[component_name]
             where = f"parameter '{parameter.name}' in {parameter_set.origin}"
             variable = start_value_variable(component.variables, component_name, variable_name, where)
-            value = parameter_value(system, component, variable, parameter, where)
-            values.append((component_name, variable,
-                           checked_value(variable, value, where, component.fmi_version == "3.0")))
-            if id(parameter_set) in chosen:
+            value = checked_value(variable, parameter_value(system, component, variable, parameter, where),
+                                  where, component.fmi_version == "3.0")
+            if parameter_set.from_user:  # the FMUs' own sets are the FMUs' authors' to keep in range
+                value = within_declared_range(variable, value, where)
+            values.append((component_name, variable, value))
+            if id(parameter_set) in chosen or parameter_set.from_user:  # chosen to replace what is bound
                 continue
             key = (component_name, variable.name)
             if key in bound:
@@ -389,10 +412,35 @@ def resolve_parameters(system, components, parameter_sets):
 
 
 
+def resolve_start_values(components, start_values):
+    """{"component.variable": (component, fmpy ModelVariable, value)} of ``start_values`` ({name: value
+    or its text}), each checked: the variable exists and can take a start value, the value
+    is of its type and within its type's range and the FMU's declared min and max."""
+    resolved = {}
+    for name, given in start_values.items():
+        where = f"start value {name}={given}"
+        component_name, variable_name = named_variable_of(name, components)
+        if component_name is None:
+            raise OrchestrateError(f"{where}: no component.variable of that name (components: "
+                                   f"{', '.join(components)})")
+        component = components[component_name]
+        variable = start_value_variable(component.variables, component_name, variable_name, where)
+        value = given
+        if isinstance(given, str) and variable.type != "String":
+            value = parsed_value(variable, given, where)
+        elif variable.type == "Enumeration":
+            value = enumeration_number(variable, given, where)
+        value = checked_value(variable, value, where, component.fmi_version == "3.0")
+        resolved[f"{component_name}.{variable_name}"] = (component_name, variable,
+                                                         within_declared_range(variable, value, where))
+    return resolved
+
+
 def split_parameter_name(parameter_set, name, components):
     if parameter_set.element is not None:
         return parameter_set.element, name
-    component_name, variable_name = split_name(name, components)
+    component_name, variable_name = named_variable_of(name, components) if parameter_set.from_user \
+        else split_name(name, components)
     if component_name is None:
         raise OrchestrateError(f"parameter '{name}' in {parameter_set.origin}: a system-level name must be "
                                f"'component.variable' with a component of {', '.join(components)}")
@@ -404,11 +452,7 @@ def parameter_value(system, component, variable, parameter, where):
     if fmu_type != parameter.type_name:
         raise OrchestrateError(f"{where}: a {parameter.type_name} value for the {variable.type} variable '{variable.name}'")
     if fmu_type == "Enumeration":
-        items = {item.name: item.value for item in variable.declaredType.items}
-        if parameter.value not in items:
-            raise OrchestrateError(f"{where}: '{parameter.value}' is no item of enumeration "
-                                   f"'{variable.declaredType.name}' ({', '.join(items)})")
-        return int(items[parameter.value])
+        return enumeration_number(variable, parameter.value, where)
     if fmu_type != "Real" or not parameter.unit:
         return parameter.value
     fmu_unit_name = variable_unit(variable)

@@ -48,6 +48,7 @@ class ParameterSet:
     origin: str        # the .ssv file, or "inline" and where
     element: str       # None: bound at system level (names are "component.variable")
     values: list
+    from_user: bool = False  # a file given to a run (--parameter-file), not the system's own
 
 
 @dataclass
@@ -317,9 +318,25 @@ def read_ssv(root, source, where, what):
     ssv_label = f"{where} -> {source}"
     if not path.is_file():
         raise OrchestrateError(f"{where}: {what} source '{source}' not found")
-    parameter_set = parse_xml(path, ssv_label).getroot()
-    validate(parameter_set, "SystemStructureParameterValues.xsd", ssv_label)
+    return checked_ssv(path, ssv_label)
+
+
+def checked_ssv(path, label):
+    """The ssv:ParameterSet root of the .ssv file ``path``, after the schema's check."""
+    parameter_set = parse_xml(path, label).getroot()
+    validate(parameter_set, "SystemStructureParameterValues.xsd", label)
     return parameter_set
+
+
+def read_parameter_file(path):
+    """The ParameterSet of an SSP parameter set file (.ssv) given to a run, checked against
+    the schema; its names are "component.variable" (or a variable only one component has)."""
+    path = Path(path)
+    if not path.is_file():
+        raise OrchestrateError(f"parameter file {path}: no such file")
+    read = parameter_set_of(checked_ssv(path, f"parameter file {path}"), "", f"parameter file {path}", None)
+    read.from_user = True
+    return read
 
 
 def parameter_set_of(parameter_set, prefix, origin, element_name):

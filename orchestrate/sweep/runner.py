@@ -177,7 +177,8 @@ class WorkerSystem:
         if key not in self.plans:
             self.plans[key] = make_plan(self.system, experiment["parameter_set"], None,
                                         experiment["stop_time"], experiment["step_size"],
-                                        output_interval=experiment["output_interval"])
+                                        output_interval=experiment["output_interval"],
+                                        start_values=experiment.get("start_values"))
         plan = self.plans[key]
         return dataclasses.replace(plan, parameter_values=list(plan.parameter_values))
 
@@ -276,7 +277,7 @@ def run_metrics(result, experiment):
 # ------------------------------------------------------------------------------ the sweep (client)
 def run_sweep(ssp, study, workers=None, scheduler=None, output=None, resume=False,
               max_runs=None, show_progress=None, run_limit=DEFAULT_RUN_LIMIT, stop_time=None,
-              worker_wait=WORKER_WAIT):
+              worker_wait=WORKER_WAIT, start_values=None):
     """Run the study file ``study`` on ``ssp``; returns the path of runs.parquet.
 
     ``workers``: processes of the embedded LocalCluster (default: one per core);
@@ -285,6 +286,8 @@ def run_sweep(ssp, study, workers=None, scheduler=None, output=None, resume=Fals
     (said on stderr). ``max_runs`` runs at most that many of the missing runs, the rest is left for
     a resume. ``worker_wait``: how long (s) to wait for a worker when the cluster has none
     before the sweep ends with an error (what finished is kept for a resume). ``stop_time`` replaces the study's (s), which says so on stderr.
+    ``start_values`` ({"component.variable": value}) are set in every run after the parameter
+    set, before the study's own values.
     ``show_progress``: a progress bar (default: when stderr is a terminal). A study
     of more than ``run_limit`` runs is refused before anything runs; the runs are made one
     at a time, and only a few more than the workers can take are submitted at once."""
@@ -305,7 +308,7 @@ def run_sweep(ssp, study, workers=None, scheduler=None, output=None, resume=Fals
         raise OrchestrateError(f"--max-runs {max_runs}: need at least one run")
     if not (math.isfinite(worker_wait) and worker_wait > 0):
         raise OrchestrateError(f"--worker-wait {worker_wait!r} must be a finite number > 0 (s)")
-    runs, experiment, columns, system_name = prepare(ssp, study)
+    runs, experiment, columns, system_name = prepare(ssp, study, start_values)
     runs.check(run_limit)
     if not output:
         instead = "give the results folder with --output DIR"
@@ -330,17 +333,19 @@ def run_sweep(ssp, study, workers=None, scheduler=None, output=None, resume=Fals
     return results
 
 
-def prepare(ssp, study):
-    """(runs, experiment, row schema, system name): the study checked against the SSP
-    here, so a bad study is refused before any worker starts."""
+def prepare(ssp, study, start_values=None):
+    """(runs, experiment, row schema, system name): the study and the start values checked
+    against the SSP here, so a bad study is refused before any worker starts."""
     with open_system(ssp) as system:
         plan = make_plan(system, study.get("parameter_set"), None, study["stop_time"],
-                         study["step_size"], output_interval=study.get("output_interval"))
+                         study["step_size"], output_interval=study.get("output_interval"),
+                         start_values=start_values)
         varied = varied_parameters(study, system, plan)
         system_name = system.name
     application = apps.application_for(plan.models)
     experiment = {"parameter_set": study.get("parameter_set"), "stop_time": float(study["stop_time"]),
                   "step_size": float(study["step_size"]), "output_interval": study.get("output_interval"),
+                  "start_values": plan.start_values,
                   "application": application.name if application else None,
                   **metric_settings(study, application)}
     units = application.metric_units() if application else {}

@@ -103,18 +103,20 @@ def run(ssp=None, *, output=None, format="csv", progress=None, loop="auto", over
 def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, step_size=None,
             algorithm="default", iterate_loops=False, order=None, output_interval=None,
             variables=None, tolerance=None, min_step=None, max_step=None, start_values=None,
-            parameter_files=()):
+            parameter_files=(), inputs=None):
     """The checked Plan of a run of ``ssp``, valid inside the ``with`` (an archive's FMUs
     are extracted for as long). Times default to the SSD's DefaultExperiment, then to the
     FMUs'; ``variables``: the "component.variable" names to record (default: every
     connector); ``start_values`` ({"component.variable": value}, as fmpy's simulate_fmu
     takes them) and ``parameter_files`` (.ssv files) are applied after the parameter sets;
-    the rest as ``orchestrate run --help`` says."""
+    ``inputs`` (a CSV file, or a structured array as fmpy's ``input=``): an FMU run alone
+    gets its inputs from it (orchestrate.master.inputs); the rest as ``orchestrate run
+    --help`` says."""
     ssp = apps.find_system(ssp) if ssp is not None else default_system()
     with open_system(ssp) as system:
         plan = make_plan(system, parameter_set, start_time, stop_time, step_size, algorithm,
                          iterate_loops, order, output_interval, variables, tolerance, min_step,
-                         max_step, start_values, parameter_files)
+                         max_step, start_values, parameter_files, inputs)
         plan.ssp = ssp
         yield plan
 
@@ -245,6 +247,7 @@ def run_record(outcome, format_name):
         "parameter_sets_applied": plan.applied_sets,
         "parameter_files": plan.parameter_files,
         "start_values": plan.start_values,
+        "inputs": None if plan.inputs is None else plan.inputs.source,
         "algorithm": plan.algorithm,
         "gauss_seidel_order": plan.order or None,
         "iterate_loops": plan.iterate_loops,

@@ -245,3 +245,59 @@ def test_a_sweep_sets_its_start_values_in_every_run_and_refuses_a_bad_one_before
                            "--set", "a.b=x")
     assert code == 1 and "start value a.b=x: 'x' is not a number for the Real variable 'b'" in err
     assert not (tmp_path / "bad").exists()
+
+
+# ------------------------------------------------------------------------------ inputs from a table
+INPUTS_CSV = """time,Float64_continuous_input,Float64_discrete_input,Int32_input,Boolean_input
+0,0,1,1,false
+0.5,1,2,3,true
+0.5,2,4,5,false
+1.0,-1,3,7,true
+"""
+
+
+def test_inputs_from_a_csv_give_what_fmpys_simulate_fmu_gives_with_the_same_input(capsys, tmp_path):
+    fmu = reference_fmus_dir() / "fmi2" / "Feedthrough.fmu"
+    if not fmu.is_file():
+        pytest.skip(f"the Reference FMUs corpus is not at {reference_fmus_dir()}")
+    table = tmp_path / "inputs.csv"
+    table.write_text(INPUTS_CSV)
+    code, _, err = run_cli(capsys, "run", fmu, "--input", table, "--step-size", "0.1", "--stop-time", "1.5",
+                           "--output", tmp_path / "out")
+    assert code == 0, err
+    ours = orchestrate.results.load_result(tmp_path / "out" / "results.csv")
+    signals = np.array([(0, 0, 1, 1, False), (0.5, 1, 2, 3, True), (0.5, 2, 4, 5, False), (1.0, -1, 3, 7, True)],
+                       dtype=[("time", float), ("Float64_continuous_input", float), ("Float64_discrete_input", float),
+                              ("Int32_input", np.int32), ("Boolean_input", np.bool_)])
+    theirs = fmpy.simulate_fmu(str(fmu), fmi_type="CoSimulation", step_size=0.1, output_interval=0.1,
+                               stop_time=1.5, input=signals)
+    assert np.array_equal(ours.time, theirs["time"])
+    for variable in theirs.dtype.names[1:]:
+        assert np.array_equal(ours[f"Feedthrough.{variable}"], theirs[variable]), variable
+    # interpolated between rows, jumping at the time given twice, held after the last row
+    assert list(theirs["Float64_continuous_output"][:8]) == pytest.approx([0, 0, 0.2, 0.4, 0.6, 0.8, 2.0, 1.4])
+    assert json.loads((tmp_path / "out" / "results.json").read_text())["inputs"] == str(table)
+
+
+def test_a_continuous_input_is_interpolated_and_set_before_each_step(tmp_path, toy_fmus):
+    table = tmp_path / "u.csv"
+    table.write_text("time,u\n0,0\n1,2\n")
+    run = orchestrate.run(toy_fmus["Gain"], inputs=table, stop_time=1.0, step_size=0.25)
+    assert run.ok, run.error
+    # the row of a point shows the input set before the step that led to it, as fmpy's rows do
+    assert list(run.result["Gain.u"]) == [0.0, 0.0, 0.5, 1.0, 1.5]
+    assert list(run.result["Gain.y"]) == [2.0 * u for u in run.result["Gain.u"]]
+
+
+@pytest.mark.parametrize("text, message", [
+    ("time,uu\n0,1\n", "column 'uu' is no input of component 'Gain' (did you mean 'u'?)"),
+    ("time,k\n0,1\n", "column 'k' is no input of component 'Gain'"),
+    ("t,u\n0,1\n", "the first column must be 'time', not 't'"),
+    ("time,u\n1,1\n0,2\n", "the times must not decrease (line 3 goes back to 0 s)"),
+])
+def test_a_bad_input_table_is_one_line_before_anything_runs(capsys, tmp_path, toy_fmus, text, message):
+    table = tmp_path / "u.csv"
+    table.write_text(text)
+    code, _, err = run_cli(capsys, "run", toy_fmus["Gain"], "--input", table, "--output", tmp_path / "out")
+    assert code == 1 and message in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "out").exists()

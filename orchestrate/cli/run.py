@@ -21,6 +21,9 @@ def add_arguments(run):
                      "default: the application's default system, built first if missing")
     run.add_argument("--parameter-set", metavar="NAME", help="apply only the named parameter set")
     add_start_value_arguments(run, parameter_files=True)
+    run.add_argument("--input", metavar="FILE.csv",
+                     help="an FMU run alone: its inputs from a CSV file (time, then input names), continuous "
+                          "Real ones interpolated linearly, the others held, as fmpy sets them")
     run.add_argument("--start-time", type=float, metavar="S",
                      help="start of the run (default: the SSD's DefaultExperiment, else 0)")
     run.add_argument("--stop-time", type=float, metavar="S",
@@ -78,6 +81,7 @@ def start_values_of(settings):
 
 def run_command(arguments):
     options = dict(start_values=start_values_of(arguments.set), parameter_files=arguments.parameter_file,
+                   inputs=arguments.input,
                    parameter_set=arguments.parameter_set, start_time=arguments.start_time,
                    stop_time=arguments.stop_time, step_size=arguments.step_size,
                    algorithm=arguments.algorithm, iterate_loops=arguments.iterate_loops,

@@ -191,7 +191,9 @@ def apply_parameters(plan, instances):
              f"{instance.prefix}Set{suffix} ({variable.name} = {value!r})", plan.start_time)
 
 
-def initialize(plan, instances):
+def initialize(plan, instances, inputs=None):
+    """Initialize every FMU; ``inputs`` (inputs.InputSetter) are set in initialization mode,
+    where fmpy sets them."""
     start, stop = plan.start_time, plan.stop_time
     for instance in instances.values():
         fmu = instance.fmu
@@ -202,6 +204,8 @@ def initialize(plan, instances):
         else:
             call(lambda: fmu.enterInitializationMode(startTime=start, stopTime=stop), instance,
                  "fmi3EnterInitializationMode", start)
+        if inputs is not None and inputs.instance is instance:
+            inputs.apply(start)
         call(fmu.exitInitializationMode, instance, f"{instance.prefix}ExitInitializationMode", start)
 
 

@@ -34,6 +34,7 @@ from ..interrupts import check as check_interrupt
 from ..interrupts import flag as interrupt_flag
 from ..scratch import scratch_folder
 from . import kernel, last_words
+from .inputs import InputSetter
 from .instances import UnpackedFmus, apply_parameters, initialize, instantiate, release
 from .last_words import NOW
 from .steps import (VALUE_KINDS, FmuFailed, call, compile_stage, move, non_finite_move, raise_if_failed, record,
@@ -65,7 +66,10 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
             last_words.fmus_loaded()
             time = plan.start_time
             apply_parameters(plan, instances)
-            initialize(plan, instances)
+            inputs = None if plan.inputs is None else \
+                InputSetter(plan.inputs, instances[plan.inputs.component],
+                            plan.components[plan.inputs.component].model_description)
+            initialize(plan, instances, inputs)
 
             for stage in plan.initial_stages:
                 move(compile_stage(stage, instances), time, plan.iterate_loops)
@@ -76,7 +80,7 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
             for instance in instances.values():  # what an FMU logs from here on goes with its steps
                 instance.log_mark = len(instance.log)
             try:
-                time = run_steps(plan, instances, recorded, writer, progress, statistics, loop)
+                time = run_steps(plan, instances, recorded, writer, progress, statistics, loop, inputs)
             except TerminateRequested as request:
                 terminate(instances, request.ended)
                 raise
@@ -87,8 +91,9 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
                 release(instance)
 
 
-def run_steps(plan, instances, recorded, writer, progress, statistics, loop):
-    """The communication steps of the plan's scheme, by the loop chosen; the time reached."""
+def run_steps(plan, instances, recorded, writer, progress, statistics, loop, inputs=None):
+    """The communication steps of the plan's scheme, by the loop chosen; the time reached.
+    ``inputs`` (inputs.InputSetter, or None): set before the FMUs step from each point."""
     scheme = plan.scheme
     if scheme.own_loop is not None:  # a scheme that chooses its steps itself (adaptive)
         return scheme.own_loop(plan, instances, recorded, writer, progress, {} if statistics is None else statistics)
@@ -96,7 +101,7 @@ def run_steps(plan, instances, recorded, writer, progress, statistics, loop):
     stepping_order = scheme.stepping_order(plan, instances)
     if use_compiled_loop(plan, loop):
         return run_points_compiled(plan, point_stages, stepping_order, recorded, writer, progress)
-    return run_points(plan, point_stages, stepping_order, recorded, writer, progress)
+    return run_points(plan, point_stages, stepping_order, recorded, writer, progress, inputs)
 
 
 def terminate(instances, time):
@@ -110,13 +115,14 @@ def column_type(kind):
     return {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}[VALUE_KINDS[kind].move]
 
 
-def run_points(plan, point_stages, stepping_order, recorded, writer, progress):
+def run_points(plan, point_stages, stepping_order, recorded, writer, progress, inputs=None):
     """The fixed-step schemes' loop over the communication points, in Python.
 
     point_stages are moved at every point k > 0; ``stepping_order`` lists (Instance, inflow
     stage or None) in the order the FMUs step, an inflow being moved right before its FMU
-    steps (the scheme's Scheme.point_stages and stepping_order say which). kernel/step_loop.c
-    is this function in C."""
+    steps (the scheme's Scheme.point_stages and stepping_order say which); ``inputs`` (an
+    inputs.InputSetter) are set before the steps, after the row. kernel/step_loop.c is this
+    function in C, without ``inputs``."""
     t0, h, steps = plan.start_time, plan.step_size, plan.steps
     step_size = ctypes.c_double(h)
     for k in range(steps + 1):
@@ -134,6 +140,8 @@ def run_points(plan, point_stages, stepping_order, recorded, writer, progress):
             break
         if interrupt_flag.value:
             check_interrupt(time)
+        if inputs is not None:
+            inputs.apply(time)
         for instance, inflow in stepping_order:
             if inflow is not None:
                 # each FMU sees what the ones before it have just produced (gauss-seidel)
@@ -149,7 +157,8 @@ def use_compiled_loop(plan, loop="auto"):
     loop = os.environ.get("ORCHESTRATE_LOOP", "auto") if loop == "auto" else loop
     if loop not in ("auto", "python", "compiled"):
         raise OrchestrateError(f"unknown loop '{loop}' (choose from auto, python, compiled)")
-    refusal = plan.scheme.kernel_refusal(plan)
+    refusal = plan.scheme.kernel_refusal(plan) or \
+        (None if plan.inputs is None else "the compiled loop does not set inputs from a table")
     if loop == "python" or (loop == "auto" and refusal is not None):
         return False
     if loop == "compiled" and refusal is not None:

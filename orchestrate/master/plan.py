@@ -22,6 +22,7 @@ from ..ssp.reader import read_parameter_file, select_parameter_sets
 from ..results.table import resolve_name
 from ..times import MAX_STEPS, check_times
 from ..unit_conversion import checked_unit, conversion, unit_from_fmpy
+from .inputs import input_table
 from .schemes import chosen
 from .steps import Stage
 
@@ -89,6 +90,7 @@ class Plan:
     applied_sets: list = field(default_factory=list)  # names of the parameter sets applied, in order
     start_values: dict = field(default_factory=dict)  # {"component.variable": value} set after the sets
     parameter_files: list = field(default_factory=list)  # the .ssv files applied after the sets
+    inputs: object = None                        # an inputs.InputTable set before each step
 
     def links_into(self, name):
         """The links whose target is component ``name`` (grouped once, for every component)."""
@@ -116,8 +118,11 @@ class Plan:
 def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_size=None,
               algorithm="default", iterate_loops=False, order=None, output_interval=None,
               variables=None, tolerance=None, min_step=None, max_step=None, start_values=None,
-              parameter_files=()):
+              parameter_files=(), inputs=None):
     """Check ``system`` against its FMUs and the options; the Plan to simulate.
+
+    ``inputs`` (a CSV file, or a structured array as fmpy's simulate_fmu takes): the inputs
+    of a system of one FMU, set before each step (orchestrate.master.inputs).
 
     The start values are the parameter sets' (``parameter_set`` adds the one named), then
     those of each ``parameter_files`` (SSP parameter set files, .ssv, with "component.variable"
@@ -149,12 +154,16 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
         select_recorded(components, variables)
     check_column_names(components)
     iterate_loops = iterate_loops or scheme.iterates_loops
+    if inputs is not None and scheme.own_loop is not None:
+        raise OrchestrateError(f"inputs from a table are set at the fixed-step schemes' points; the "
+                               f"{scheme.name} scheme chooses its own steps")
     plan = Plan(system, components, links, parameter_values, parameter_set, start_time,
                 stop_time, step_size, scheme, iterate_loops,
                 record_every=record_every(output_interval, step_size),
                 applied_sets=list(dict.fromkeys(s.name for s in applied_sets)),
                 start_values={name: value for name, (_, _, value) in start_values.items()},
-                parameter_files=[str(path) for path in parameter_files or ()])
+                parameter_files=[str(path) for path in parameter_files or ()],
+                inputs=None if inputs is None else input_table(inputs, components))
     graph = feedthrough_graph(components, links)
     plan.loops = algebraic_loops(graph)
     plan.initial_stages = dependency_stages(graph, links, iterate_loops)

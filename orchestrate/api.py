@@ -103,11 +103,12 @@ def run(ssp=None, *, output=None, format="csv", progress=None, loop="auto", over
 def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, step_size=None,
             algorithm="default", iterate_loops=False, order=None, output_interval=None,
             variables=None, tolerance=None, min_step=None, max_step=None, start_values=None,
-            parameter_files=(), inputs=None):
+            parameter_files=(), inputs=None, record_all=False):
     """The checked Plan of a run of ``ssp``, valid inside the ``with`` (an archive's FMUs
     are extracted for as long). Times default to the SSD's DefaultExperiment, then to the
     FMUs'; ``variables``: the "component.variable" names to record (default: every
-    connector); ``start_values`` ({"component.variable": value}, as fmpy's simulate_fmu
+    connector, a connected input that equals its source's value only as its source's
+    column unless ``record_all``); ``start_values`` ({"component.variable": value}, as fmpy's simulate_fmu
     takes them) and ``parameter_files`` (.ssv files) are applied after the parameter sets;
     ``inputs`` (a CSV file, or a structured array as fmpy's ``input=``): an FMU run alone
     gets its inputs from it (orchestrate.master.inputs); the rest as ``orchestrate run
@@ -116,7 +117,7 @@ def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, st
     with open_system(ssp) as system:
         plan = make_plan(system, parameter_set, start_time, stop_time, step_size, algorithm,
                          iterate_loops, order, output_interval, variables, tolerance, min_step,
-                         max_step, start_values, parameter_files, inputs)
+                         max_step, start_values, parameter_files, inputs, record_all)
         plan.ssp = ssp
         yield plan
 

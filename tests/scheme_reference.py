@@ -86,7 +86,7 @@ def column_record(values):
 def case_record(ssp, options, loop):
     """The record of one run: its row count and each column's record."""
     from orchestrate import api
-    outcome = api.run(ssp, loop=loop, **options)
+    outcome = api.run(ssp, loop=loop, record_all=True, **options)
     if not outcome.ok:
         raise RuntimeError(f"{ssp} {options} {loop}: {outcome.error}")
     result = outcome.result

@@ -25,12 +25,13 @@ def failing_system(tmp_path, toy_fmus):
 def test_run_gives_the_rows_with_units_causalities_and_models_in_memory(failing_system):
     run = orchestrate.run(failing_system, stop_time=2.0)
     assert run.ok and run.status == "ok" and run.error is None and run.time_reached == 2.0
-    assert run.result.columns == ["time", "failing.u", "failing.y", "failing.echo", "gain.u", "gain.y"]
+    # gain.u is failing.y's value: its column (connected aliases are recorded once)
+    assert run.result.columns == ["time", "failing.u", "failing.y", "failing.echo", "gain.y"]
     assert list(run.result.time) == [0.5 * k for k in range(5)]
     # the gain doubles what the ramp y = t feeds it: exact in binary for these points
     assert np.array_equal(run.result["gain.y"], 2.0 * run.result.time)
     assert run.result.units["failing.y"] == "s"
-    assert run.result.causalities["gain.u"] == "input" and run.result.causalities["gain.y"] == "output"
+    assert run.result.causalities["failing.u"] == "input" and run.result.causalities["gain.y"] == "output"
     assert run.result.models == {"failing": "Failing", "gain": "Gain"}
     assert run.results_file is None and run.sidecar is None  # nothing written without output
 

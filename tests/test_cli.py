@@ -135,7 +135,7 @@ def test_run_writes_results_and_a_complete_sidecar(capsys, tmp_path, good_system
             sidecar["status"]) == ("test", "default", 0.5, 1.5, "ok")
     assert sidecar["tool_versions"]["fmpy"]
     columns, data = read_results(output / "results.csv")
-    assert columns == ["time", "failing.y", "gain.u", "gain.y"] and len(data) == 4
+    assert columns == ["time", "failing.y", "gain.y"] and len(data) == 4  # gain.u is failing.y's column
 
 
 def test_parquet_results_hold_the_same_numbers_as_csv(capsys, tmp_path, good_system):
@@ -148,7 +148,7 @@ def test_parquet_results_hold_the_same_numbers_as_csv(capsys, tmp_path, good_sys
 
 
 def test_plot_command_writes_a_png_of_the_chosen_variables(capsys, tmp_path, good_system):
-    assert run_cli(capsys, "run", good_system, "--output", tmp_path / "out")[0] == 0
+    assert run_cli(capsys, "run", good_system, "--output", tmp_path / "out", "--record-all")[0] == 0
     code, out, _ = run_cli(capsys, "plot", tmp_path / "out" / "results.csv", "gain.y", "u")
     assert code == 0
     png = tmp_path / "out" / "results_gain-y_u.png"
@@ -173,7 +173,7 @@ def test_auv_system_writes_results_four_figures_and_error_summary(capsys, tmp_pa
         assert {"SystemStructure.ssd", "resources/AuvPlant.fmu", "resources/SpController.fmu"} <= \
             set(archive.namelist())
     output = tmp_path / "out"
-    code, out, err = run_cli(capsys, "run", ssp, "--stop-time", "3", "--output", output)
+    code, out, err = run_cli(capsys, "run", ssp, "--stop-time", "3", "--output", output, "--record-all")
     assert code == 0, err
     for name in ("path.png", "errors_velocities.png", "torques.png", "disturbances.png"):
         assert (output / name).read_bytes()[:4] == b"\x89PNG"

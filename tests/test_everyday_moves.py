@@ -301,3 +301,24 @@ def test_a_bad_input_table_is_one_line_before_anything_runs(capsys, tmp_path, to
     code, _, err = run_cli(capsys, "run", toy_fmus["Gain"], "--input", table, "--output", tmp_path / "out")
     assert code == 1 and message in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "out").exists()
+
+
+# ------------------------------------------------------------------------------ recording
+def test_a_connected_value_is_recorded_once_by_default_and_beside_its_source_with_record_all(capsys, tmp_path,
+                                                                                            native_ssps):
+    ssp = native_ssps["auv_sp_native"]
+    code, out, err = run_cli(capsys, "run", ssp, "--stop-time", "2", "--output", tmp_path / "once")
+    assert code == 0, err
+    once, data = read_results(tmp_path / "once" / "results.csv")[:2]
+    assert "plant.x" in once and "controller.x" not in once
+    assert "controller.tau_q" in once and "plant.tau_q" not in once
+    # what reads the AUV's columns finds each on its source: the summary's errors, the figures
+    assert "e_h         final" in out and (tmp_path / "once" / "torques.png").is_file()
+    code, _, err = run_cli(capsys, "run", ssp, "--stop-time", "2", "--output", tmp_path / "all", "--record-all",
+                           "--no-plot")
+    assert code == 0, err
+    every, all_data = read_results(tmp_path / "all" / "results.csv")[:2]
+    with orchestrate.api.planned(ssp) as plan:
+        assert len(every) - len(once) == len(plan.links)
+    assert np.array_equal(all_data[:, every.index("plant.x")], all_data[:, every.index("controller.x")])
+    assert all(np.array_equal(data[:, once.index(c)], all_data[:, every.index(c)]) for c in once)

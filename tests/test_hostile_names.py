@@ -32,7 +32,8 @@ def hostile_system(tmp_path, toy_fmus):
 
 def expected_columns():
     ramp, gain, say, cr = HOSTILE.values()
-    return ["time", f"{ramp}.s", f"{gain}.u", f"{gain}.y", f"{say}.u", f"{say}.y", f"{cr}.u", f"{cr}.y"]
+    # the connected inputs are their sources' columns (recorded once)
+    return ["time", f"{ramp}.s", f"{gain}.y", f"{say}.y", f"{cr}.u", f"{cr}.y"]
 
 
 @pytest.mark.parametrize("result_format", ["csv", "parquet"])

@@ -70,9 +70,9 @@ def test_a_rerun_killed_leaves_its_own_running_sidecar_beside_its_rows_never_the
     described = sidecar(output)
     assert described["status"] == "running" and described["stop_time"] == 1e6
     columns, data = read_results(results)
-    assert len(data) >= 1000 and columns == ["time", "ramp.s", "gain.u", "gain.y"]
+    assert len(data) >= 1000 and columns == ["time", "ramp.s", "gain.y"]
     assert np.array_equal(data[:, 0], 0.5 * np.arange(len(data)))
-    assert np.array_equal(data[:, 1], data[:, 0]) and np.array_equal(data[:, 3], 2 * data[:, 0])
+    assert np.array_equal(data[:, 1], data[:, 0]) and np.array_equal(data[:, 2], 2 * data[:, 0])
     assert sorted(p.name for p in output.iterdir()) == ["results.csv", "results.json"]
 
 

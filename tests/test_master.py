@@ -81,7 +81,7 @@ def hand_written_loop(toy_fmus, tmp_path, steps, h):
 
 
 def test_default_scheme_equals_a_hand_written_fmpy_loop_exactly(feedback_system, toy_fmus, tmp_path):
-    columns, data = run(feedback_system)
+    columns, data = run(feedback_system, record_all=True)  # the hand-written loop records every connector
     assert columns == ["time", "acc.u", "acc.x", "gain.u", "gain.y"]
     expected = hand_written_loop(toy_fmus, tmp_path, steps=20, h=0.1)
     assert data.shape == expected.shape

@@ -93,7 +93,8 @@ def jacobi(auv_sp, tmp_path_factory):
 def jacobi_run(auv_sp, results, change_plan=lambda plan: plan):
     """orchestrate's Jacobi run of ``auv_sp``, its plan passed through ``change_plan``."""
     with open_system(auv_sp) as system:
-        plan = change_plan(make_plan(system, None, 0.0, STOP_TIME, STEP, "jacobi"))
+        # every connector, as the other tools record them
+        plan = change_plan(make_plan(system, None, 0.0, STOP_TIME, STEP, "jacobi", record_all=True))
         writer = file_writer(results)
         try:
             simulate(plan, writer)
@@ -395,7 +396,7 @@ def modes_ssp(tmp_path_factory):
 
 def modes_run(modes_ssp, algorithm):
     from orchestrate.api import run
-    outcome = run(modes_ssp, algorithm=algorithm)
+    outcome = run(modes_ssp, algorithm=algorithm, record_all=True)
     assert outcome.status == "ok", outcome.error
     return outcome.result
 
@@ -497,7 +498,7 @@ def texts_ssp(tmp_path_factory, texts_fmu):
 def texts_run(texts_ssp):
     """orchestrate's Jacobi run: dst gets src's text of the point (src has no input)."""
     from orchestrate.api import run
-    outcome = run(texts_ssp, algorithm="jacobi")
+    outcome = run(texts_ssp, algorithm="jacobi", record_all=True)
     assert outcome.status == "ok", outcome.error
     expected = [f"{TEXTS_PREFIX}{k}" for k in range(TEXTS_STEPS + 1)]
     assert list(outcome.result["src.text"]) == list(outcome.result["dst.text_in"]) == expected

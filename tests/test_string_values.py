@@ -56,7 +56,7 @@ def test_a_text_that_is_not_utf8_or_no_string_stops_the_run_naming_it_with_the_r
         run = api.run(ssp, output=tmp_path / loop)
         assert run.status == "diverged" and run.error == f"FMU 'src': {problem}"
         assert run.time_reached == pytest.approx(0.4) and len(run.result.time) == 4  # t = 0 .. 0.3 s
-        assert list(run.result["dst.text_in"]) == [f"tick {k}" for k in range(4)]
+        assert list(run.result["src.text"]) == [f"tick {k}" for k in range(4)]
         files.append(run.results_file)
     assert files[0].read_bytes() == files[-1].read_bytes()
 

@@ -46,7 +46,10 @@ def add_arguments(run):
     run.add_argument("--output-interval", type=float, metavar="S",
                      help="a results row every S seconds, a multiple of the step (default: every step)")
     run.add_argument("--variables", metavar="A.X,B.Y,...",
-                     help="record only these component.variable names (default: every connector)")
+                     help="record only these component.variable names (default: every connector, an input "
+                          "a connection sets to its source's value unchanged as the source's column only)")
+    run.add_argument("--record-all", action="store_true",
+                     help="record every connector, the connected inputs beside their sources too")
     run.add_argument("--output", metavar="DIR", help="results folder (default: results/<system>)")
     run.add_argument("--overwrite", action="store_true",
                      help="replace the --output folder of an earlier run (without it, a folder that "
@@ -81,7 +84,7 @@ def start_values_of(settings):
 
 def run_command(arguments):
     options = dict(start_values=start_values_of(arguments.set), parameter_files=arguments.parameter_file,
-                   inputs=arguments.input,
+                   inputs=arguments.input, record_all=arguments.record_all,
                    parameter_set=arguments.parameter_set, start_time=arguments.start_time,
                    stop_time=arguments.stop_time, step_size=arguments.step_size,
                    algorithm=arguments.algorithm, iterate_loops=arguments.iterate_loops,

@@ -118,7 +118,7 @@ class Plan:
 def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_size=None,
               algorithm="default", iterate_loops=False, order=None, output_interval=None,
               variables=None, tolerance=None, min_step=None, max_step=None, start_values=None,
-              parameter_files=(), inputs=None):
+              parameter_files=(), inputs=None, record_all=False):
     """Check ``system`` against its FMUs and the options; the Plan to simulate.
 
     ``inputs`` (a CSV file, or a structured array as fmpy's simulate_fmu takes): the inputs
@@ -131,8 +131,10 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
     component has it (the rule of results.table.resolve_name).
 
     ``output_interval`` (a multiple of the step, default: the step) and ``variables``
-    ("component.variable" names, default: every input and output connector) choose the
-    rows and columns of the results. ``algorithm`` names the coupling scheme
+    ("component.variable" names) choose the rows and columns of the results; by default
+    every input and output connector is recorded, but an input that a connection sets to
+    its source's value unchanged (no unit conversion, no LinearTransformation) is the
+    source's column already and is left out, unless ``record_all``. ``algorithm`` names the coupling scheme
     (orchestrate.master.schemes.SCHEMES), which says which of ``order``, ``iterate_loops``,
     ``output_interval``, ``tolerance``, ``min_step`` and ``max_step`` it takes and fills in
     its part of the plan; for "adaptive", ``step_size`` is the first step."""
@@ -168,6 +170,8 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
     plan.loops = algebraic_loops(graph)
     plan.initial_stages = dependency_stages(graph, links, iterate_loops)
     scheme.plan(plan, scheme_options)
+    if not variables and not record_all:
+        leave_out_aliases(plan)
     return plan
 
 
@@ -247,6 +251,18 @@ def select_recorded(components, names):
         chosen[component_name].append(variable)
     for component_name, component in components.items():
         component.recorded = chosen[component_name]
+
+
+def leave_out_aliases(plan):
+    """Record each connected value once: the inputs that links set to their source's value
+    unchanged are no columns of their own (the source's column is theirs). Not those of an
+    iterated algebraic loop, which at a row hold the last iterate, within the tolerance of
+    their source's value but not equal to it."""
+    iterated = {id(link) for stage in plan.initial_stages + plan.stages if stage.loop for link in stage.links}
+    aliases = {(link.target_component, link.target.name) for link in plan.links
+               if (link.a, link.b) == (1.0, 0.0) and id(link) not in iterated}
+    for name, component in plan.components.items():
+        component.recorded = [v for v in component.recorded if (name, v.name) not in aliases]
 
 
 def named_variable_of(name, components):

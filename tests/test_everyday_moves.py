@@ -322,3 +322,28 @@ def test_a_connected_value_is_recorded_once_by_default_and_beside_its_source_wit
         assert len(every) - len(once) == len(plan.links)
     assert np.array_equal(all_data[:, every.index("plant.x")], all_data[:, every.index("controller.x")])
     assert all(np.array_equal(data[:, once.index(c)], all_data[:, every.index(c)]) for c in once)
+
+
+# ------------------------------------------------------------------------------ odd corners
+def test_plot_takes_a_comma_list_refuses_the_sidecar_and_a_missing_folder_in_one_line(capsys, tmp_path, toy_fmus):
+    system = gain_system(tmp_path / "gain", toy_fmus)
+    assert run_cli(capsys, "run", system, "--output", tmp_path / "out", "--set", "a.u=1")[0] == 0
+    results = tmp_path / "out" / "results.csv"
+    code, out, err = run_cli(capsys, "plot", results, "a.u,a.y", "--output", tmp_path / "both.png")
+    assert code == 0, err
+    assert out.strip() == str(tmp_path / "both.png") and (tmp_path / "both.png").read_bytes()[:4] == b"\x89PNG"
+    code, _, err = run_cli(capsys, "plot", tmp_path / "out" / "results.json", "a.y")
+    assert code == 1 and err.strip() == (f"orchestrate: error: {tmp_path / 'out' / 'results.json'} is a run's "
+                                         f"sidecar (what ran, the units), not its results: give the results file "
+                                         f"beside it, {results}")
+    code, _, err = run_cli(capsys, "plot", results, "a.y", "--output", tmp_path / "nonexist" / "x")
+    assert code == 1 and len(err.strip().splitlines()) == 1 and "Errno" not in err
+    assert f"cannot write {tmp_path / 'nonexist' / 'x.png'}: there is no folder {tmp_path / 'nonexist'}" in err
+
+
+def test_the_apis_folder_errors_name_the_python_argument_beside_the_flag(tmp_path, toy_fmus):
+    system = gain_system(tmp_path / "gain", toy_fmus)
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "mine.txt").write_text("mine")
+    with pytest.raises(OrchestrateError, match=r"give --overwrite \(overwrite=True\) .* --output \(output=\)"):
+        orchestrate.run(system, output=tmp_path / "full")

@@ -82,8 +82,8 @@ def test_a_run_into_a_folder_that_holds_anything_is_refused_naming_it_and_the_fl
     assert main(["run", str(ramp_gain), "--no-plot", "--output", str(output)]) == 0
     before = {p.name: p.read_bytes() for p in output.iterdir()}
     line = refused(capsys, "run", ramp_gain, "--no-plot", "--output", output, "--stop-time", "1")
-    assert line == (f"orchestrate: error: {output} is not empty: give --overwrite to replace it with this "
-                    "run's results, or another --output")
+    assert line == (f"orchestrate: error: {output} is not empty: give --overwrite (overwrite=True) to replace it "
+                    "with this run's results, or another --output (output=)")
     assert {p.name: p.read_bytes() for p in output.iterdir()} == before
     with pytest.raises(OrchestrateError, match="is not empty: give --overwrite"):
         api.run(ramp_gain, output=output)
@@ -92,7 +92,7 @@ def test_a_run_into_a_folder_that_holds_anything_is_refused_naming_it_and_the_fl
     mine.mkdir()
     (mine / "thesis.tex").write_text("years of work")
     line = refused(capsys, "run", ramp_gain, "--no-plot", "--output", mine, "--overwrite")
-    assert f"{mine} holds no results.json: --overwrite replaces only the folder of an earlier run" in line
+    assert f"{mine} holds no results.json: --overwrite (overwrite=True) replaces only the folder of an earlier run" in line
     assert (mine / "thesis.tex").read_text() == "years of work"
 
 

@@ -4,8 +4,8 @@ import hashlib
 import re
 from pathlib import Path
 
+from ..errors import OrchestrateError
 from ..overwrite import check_target
-
 from ..plotting import time_plot
 from ..results import load_result
 from ..results.files import sidecar_path
@@ -15,7 +15,8 @@ def add_arguments(plot):
     """The arguments of ``orchestrate plot``."""
     plot.add_argument("results", help="results.csv or results.parquet")
     plot.add_argument("variables", nargs="+", metavar="VAR",
-                      help="component.variable, or a variable name only one component has")
+                      help="component.variable, or a variable name only one component has; several "
+                           "as words or a comma list (plant.x,plant.y), as run --variables takes them")
     plot.add_argument("--output", metavar="PNG", help="the PNG file to write (.png is added if the name "
                       "has no suffix; default: <results>_<VAR>.png beside the results)")
     plot.set_defaults(command=plot_command)
@@ -23,9 +24,14 @@ def add_arguments(plot):
 
 def plot_command(arguments):
     results_file = Path(arguments.results)
+    arguments.variables = [name for word in arguments.variables for name in word.split(",") if name]
     inputs = (results_file, sidecar_path(results_file))
     if arguments.output:  # refused before the results are read
-        check_target(png_path(arguments.output), inputs)
+        target = png_path(arguments.output)
+        if not target.parent.is_dir():
+            raise OrchestrateError(f"cannot write {target}: there is no folder {target.parent} (make it first, "
+                                   "or give --output a path in one)")
+        check_target(target, inputs)
     result = load_result(results_file)
     target = png_path(arguments.output) if arguments.output else \
         results_file.with_name(f"{results_file.stem}_{file_stem(arguments.variables)}.png")

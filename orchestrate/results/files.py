@@ -50,6 +50,10 @@ def read_typed_results(path):
     path = Path(path)
     if not path.is_file():
         raise OrchestrateError(f"{path}: no such results file")
+    if path.suffix == ".json":  # the sidecar given for the table it describes
+        beside = [path.with_suffix(f".{suffix}") for suffix in ("csv", "parquet")]
+        raise OrchestrateError(f"{path} is a run's sidecar (what ran, the units), not its results: give the results "
+                               f"file beside it, {' or '.join(str(b) for b in beside if b.is_file()) or beside[0]}")
     described = described_by_sidecar(path)
     written = written_record(path, described)
     if path.suffix == ".parquet":
@@ -400,19 +404,19 @@ def check_output_folder(folder, overwrite=False):
     the run then replaces whole. Anything else is refused, naming the folder and the flag."""
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
-        raise OrchestrateError(f"{folder} exists and is not a folder: give another --output")
+        raise OrchestrateError(f"{folder} exists and is not a folder: give another --output (output=)")
     if not folder.is_dir() or not any(folder.iterdir()):
         return
     if not overwrite:
-        raise OrchestrateError(f"{folder} is not empty: give --overwrite to replace it with this run's "
-                               "results, or another --output")
+        raise OrchestrateError(f"{folder} is not empty: give --overwrite (overwrite=True) to replace it with "
+                               "this run's results, or another --output (output=)")
     if not (folder / "results.json").is_file():
-        raise OrchestrateError(f"{folder} holds no results.json: --overwrite replaces only the folder of "
-                               "an earlier run; give another --output")
+        raise OrchestrateError(f"{folder} holds no results.json: --overwrite (overwrite=True) replaces only "
+                               "the folder of an earlier run; give another --output (output=)")
     resolved, here = folder.resolve(), Path.cwd().resolve()
     if resolved == here or resolved in here.parents:
-        raise OrchestrateError(f"{folder} holds the current folder: --overwrite will not remove it; "
-                               "give another --output")
+        raise OrchestrateError(f"{folder} holds the current folder: --overwrite (overwrite=True) will not "
+                               "remove it; give another --output (output=)")
 
 
 def replace_folder(folder):

@@ -345,7 +345,8 @@ def prepare(ssp, study, start_values=None):
     application = apps.application_for(plan.models)
     experiment = {"parameter_set": study.get("parameter_set"), "stop_time": float(study["stop_time"]),
                   "step_size": float(study["step_size"]), "output_interval": study.get("output_interval"),
-                  "start_values": plan.start_values,
+                  # only when given: an earlier sweep's experiment stays equal, so it resumes
+                  **({"start_values": plan.start_values} if plan.start_values else {}),
                   "application": application.name if application else None,
                   **metric_settings(study, application)}
     units = application.metric_units() if application else {}
@@ -416,9 +417,11 @@ def start_output(output, description, resume, inputs=()):
     for name in (DESCRIPTION_FILE, RUNS_FILE, "histograms.png"):
         check_target(output / name, inputs)
     if described.exists() and not resume:
-        raise OrchestrateError(f"{output} already holds a sweep: --resume to complete it, or another --output")
+        raise OrchestrateError(f"{output} already holds a sweep: --resume (resume=True) to complete it, or another "
+                               "--output (output=)")
     if not described.exists() and output.is_dir() and any(output.iterdir()):
-        raise OrchestrateError(f"{output} is not empty and holds no sweep ({DESCRIPTION_FILE}): give another --output")
+        raise OrchestrateError(f"{output} is not empty and holds no sweep ({DESCRIPTION_FILE}): give another "
+                               "--output (output=)")
     if described.exists():
         try:
             before = json.loads(described.read_text(encoding="utf-8"))
@@ -426,12 +429,12 @@ def start_output(output, description, resume, inputs=()):
                 raise ValueError(f"a JSON {type(before).__name__}, not an object")
         except (ValueError, RecursionError) as error:  # truncated, or not ours: which study it was is unknown
             raise OrchestrateError(f"cannot resume {output}: {described} is not readable ({one_line(error)}); "
-                                   "give another --output") from None
+                                   "give another --output (output=)") from None
         for key, label in (("study", "study"), ("ssp_sha256", "SSP (its FMUs or parameter sets)"),
                            ("experiment", "experiment")):
             if before.get(key) != json.loads(json.dumps(description[key])):
                 raise OrchestrateError(f"cannot resume {output}: its sweep had another {label}; "
-                                       f"use another --output")
+                                       f"use another --output (output=)")
         rows = read_rows(output)
         failed = sum(1 for row in rows if row["status"] == "failed")
         if failed:

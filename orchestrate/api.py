@@ -14,7 +14,8 @@ SIGTERM did (``status`` "interrupted",
 ``orchestrate run`` exits with 130 or 143). With
 ``output`` it also streams the rows to ``output``/results.csv (or .parquet) and writes the
 JSON sidecar beside it (first with status "running", again at the end); ``output`` must be
-absent or empty unless ``overwrite`` replaces an earlier run's folder.
+absent or empty unless ``overwrite`` replaces an earlier run's files there (only those:
+results.json lists them, ``files``; anything else in the folder is kept).
 """
 
 import time as clock
@@ -125,7 +126,7 @@ def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, st
 def execute(plan, output=None, format="csv", progress=None, loop="auto", overwrite=False,
             unpacked=None):
     """Run ``plan`` (from ``planned``); a Run. With ``output`` (a folder: absent or empty,
-    or with ``overwrite`` an earlier run's, which is replaced whole) the rows are also
+    or with ``overwrite`` an earlier run's, whose files are replaced, the others kept) the rows are also
     streamed to its results.csv or .parquet (``format``), after a sidecar that says
     "running", written again when the run ends; ``progress(k, steps)`` is called at every
     communication point. The first error is the one reported: a failing cleanup after it
@@ -235,6 +236,13 @@ def record_figures(outcome, figures, signal_number=None):
         write_sidecar(outcome.sidecar, run_record(outcome, outcome.results_file.suffix[1:]))
 
 
+def written_files(outcome):
+    """The names of the files a run wrote into its folder: results file, sidecar, figures."""
+    if outcome.results_file is None:
+        return []
+    return [outcome.results_file.name, sidecar_path(outcome.results_file).name, *(outcome.figures or [])]
+
+
 def run_record(outcome, format_name):
     """The JSON sidecar of a run: what ran, how, how it ended, what the columns are, the
     rows its results file holds and, once it ended, ``results_file``: the file's name, rows
@@ -272,5 +280,6 @@ def run_record(outcome, format_name):
         "units": outcome.result.units,
         "causalities": outcome.result.causalities,
         "figures": outcome.figures,
+        "files": written_files(outcome),
         "tool_versions": tool_versions(),
     }

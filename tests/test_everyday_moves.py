@@ -3,6 +3,7 @@ and read its summary, find what the docs show."""
 
 import json
 import zipfile
+from pathlib import Path
 
 import fmpy
 import numpy as np
@@ -347,3 +348,36 @@ def test_the_apis_folder_errors_name_the_python_argument_beside_the_flag(tmp_pat
     (tmp_path / "full" / "mine.txt").write_text("mine")
     with pytest.raises(OrchestrateError, match=r"give --overwrite \(overwrite=True\) .* --output \(output=\)"):
         orchestrate.run(system, output=tmp_path / "full")
+
+
+# ------------------------------------------------------------------------------ a folder that keeps your files
+def test_a_rerun_replaces_only_what_the_earlier_run_wrote_and_keeps_the_users_files(capsys, tmp_path, monkeypatch,
+                                                                                    native_ssps):
+    monkeypatch.chdir(tmp_path)
+    ssp = native_ssps["auv_sp_native"]
+    assert run_cli(capsys, "run", ssp, "--stop-time", "1")[0] == 0
+    folder = tmp_path / "results" / "auv_sp"
+    record = json.loads((folder / "results.json").read_text())
+    assert record["files"] == ["results.csv", "results.json", *record["figures"]] and "path.png" in record["figures"]
+    (folder / "notes.txt").write_text("what I saw")
+    code, out, _ = run_cli(capsys, "plot", folder / "results.csv", "e_h")
+    assert code == 0
+    plotted = Path(out.strip())
+    assert plotted.parent == folder and plotted.name not in record["files"]
+    # the next run, without figures: the earlier run's figures go, the user's files stay
+    assert run_cli(capsys, "run", ssp, "--stop-time", "1", "--no-plot")[0] == 0
+    assert (folder / "notes.txt").read_text() == "what I saw" and plotted.is_file()
+    assert sorted(p.name for p in folder.iterdir()) == sorted(["notes.txt", plotted.name, "results.csv",
+                                                               "results.json"])
+
+
+def test_a_sidecar_cannot_make_a_rerun_remove_a_file_outside_its_folder(capsys, tmp_path, toy_fmus):
+    system = gain_system(tmp_path / "gain", toy_fmus)
+    output = tmp_path / "out"
+    assert run_cli(capsys, "run", system, "--output", output)[0] == 0
+    (tmp_path / "precious.txt").write_text("keep")
+    record = json.loads((output / "results.json").read_text())
+    (output / "results.json").write_text(json.dumps({**record, "files": ["../precious.txt", "results.csv",
+                                                                         "results.json"]}))
+    assert run_cli(capsys, "run", system, "--output", output, "--overwrite")[0] == 0
+    assert (tmp_path / "precious.txt").read_text() == "keep"

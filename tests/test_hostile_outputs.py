@@ -92,17 +92,18 @@ def test_a_run_into_a_folder_that_holds_anything_is_refused_naming_it_and_the_fl
     mine.mkdir()
     (mine / "thesis.tex").write_text("years of work")
     line = refused(capsys, "run", ramp_gain, "--no-plot", "--output", mine, "--overwrite")
-    assert f"{mine} holds no results.json: --overwrite (overwrite=True) replaces only the folder of an earlier run" in line
+    assert f"{mine} holds no results.json: --overwrite (overwrite=True) replaces only the files of an earlier run" in line
     assert (mine / "thesis.tex").read_text() == "years of work"
 
 
-def test_overwrite_with_another_format_replaces_the_folder_whole(capsys, tmp_path, ramp_gain):
+def test_overwrite_with_another_format_replaces_the_earlier_runs_files_and_keeps_the_rest(capsys, tmp_path, ramp_gain):
     output = tmp_path / "out"
     assert main(["run", str(ramp_gain), "--no-plot", "--output", str(output)]) == 0
-    (output / "notes.txt").write_text("an earlier run's leftovers")
+    (output / "notes.txt").write_text("the user's, not the run's")
     assert main(["run", str(ramp_gain), "--no-plot", "--output", str(output), "--overwrite",
                  "--format", "parquet", "--stop-time", "1"]) == 0, capsys.readouterr().err
-    assert sorted(p.name for p in output.iterdir()) == ["results.json", "results.parquet"]
+    # the earlier run's CSV file goes with it; what the run did not write stays
+    assert sorted(p.name for p in output.iterdir()) == ["notes.txt", "results.json", "results.parquet"]
     described = sidecar(output)
     assert (described["status"], described["format"], described["stop_time"], described["rows"]) == \
         ("ok", "parquet", 1.0, 3)
@@ -115,8 +116,8 @@ def test_a_killed_parquet_run_keeps_its_finished_row_groups_readable(tmp_path, r
     output = tmp_path / "out"
     run = start_killable_run(ramp_gain, output, "--format", "parquet", "--stop-time", "1e6")
     results = output / "results.parquet"
-    # two row groups of 4 columns of 8-byte values are on disk
-    wait_for(lambda: results.is_file() and results.stat().st_size > 2 * GROUP_ROWS * 4 * 8, run)
+    # two row groups of 3 columns of 8-byte values are on disk
+    wait_for(lambda: results.is_file() and results.stat().st_size > 2 * GROUP_ROWS * 3 * 8, run)
     run.send_signal(signal.SIGKILL)
     run.wait(timeout=60)
     columns, data = read_results(results)
@@ -166,14 +167,14 @@ def test_a_sweep_into_a_folder_that_holds_no_sweep_is_refused(tmp_path, ramp_gai
     assert sorted(p.name for p in output.iterdir()) == ["results.csv"]
 
 
-def test_the_default_folder_is_replaced_by_each_run_but_a_foreign_one_is_not(capsys, tmp_path, ramp_gain,
-                                                                           monkeypatch):
+def test_each_run_replaces_the_earlier_runs_files_in_the_default_folder_but_no_foreign_folder(capsys, tmp_path,
+                                                                                               ramp_gain, monkeypatch):
     monkeypatch.chdir(tmp_path)
     default = tmp_path / "results" / "test"
     assert main(["run", str(ramp_gain), "--no-plot"]) == 0
-    (default / "stale.txt").write_text("from an earlier run")
+    (default / "notes.txt").write_text("the user's")
     assert main(["run", str(ramp_gain), "--no-plot", "--stop-time", "1"]) == 0, capsys.readouterr().err
-    assert sorted(p.name for p in default.iterdir()) == ["results.csv", "results.json"]
+    assert sorted(p.name for p in default.iterdir()) == ["notes.txt", "results.csv", "results.json"]
     assert sidecar(default)["stop_time"] == 1.0
     (default / "results.json").unlink()
     line = refused(capsys, "run", ramp_gain, "--no-plot")

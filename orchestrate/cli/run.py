@@ -52,8 +52,9 @@ def add_arguments(run):
                      help="record every connector, the connected inputs beside their sources too")
     run.add_argument("--output", metavar="DIR", help="results folder (default: results/<system>)")
     run.add_argument("--overwrite", action="store_true",
-                     help="replace the --output folder of an earlier run (without it, a folder that "
-                          "holds anything is refused; the default folder is replaced by each run)")
+                     help="replace the files an earlier run wrote into the --output folder, keeping any "
+                          "other (without it, a folder that holds anything is refused; in the default "
+                          "folder each run replaces the earlier run's files)")
     run.add_argument("--format", choices=FORMATS, default="csv",
                      help="results file format (default csv; parquet is smaller and faster to write)")
     run.add_argument("--no-plot", action="store_true", help="write no PNG figures")

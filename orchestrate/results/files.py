@@ -1,5 +1,6 @@
 """Results files: where they go, reading them back, the run's JSON sidecar, and the run's
-folder (refused when it holds something, replaced whole with ``overwrite``)."""
+folder (refused when it holds something; with ``overwrite`` the files of the earlier run
+there are replaced, no others)."""
 
 import collections
 import csv
@@ -8,9 +9,7 @@ import json
 import math
 import os
 import platform
-import shutil
 import sys
-import time
 import zlib
 from pathlib import Path
 
@@ -400,8 +399,9 @@ def rewrite_in_place(path, info):
 # ------------------------------------------------------------------------------ a run's folder
 def check_output_folder(folder, overwrite=False):
     """Before a run: ``folder`` may take its results if it is absent or empty, or, with
-    ``overwrite``, if it is the folder of an earlier run (it holds a results.json), which
-    the run then replaces whole. Anything else is refused, naming the folder and the flag."""
+    ``overwrite``, if it is the folder of an earlier run (it holds a results.json), whose
+    files the run then replaces (``remove_earlier_run``: only those, every other file is
+    kept). Anything else is refused, naming the folder and the flag."""
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
         raise OrchestrateError(f"{folder} exists and is not a folder: give another --output (output=)")
@@ -412,27 +412,44 @@ def check_output_folder(folder, overwrite=False):
                                "this run's results, or another --output (output=)")
     if not (folder / "results.json").is_file():
         raise OrchestrateError(f"{folder} holds no results.json: --overwrite (overwrite=True) replaces only "
-                               "the folder of an earlier run; give another --output (output=)")
-    resolved, here = folder.resolve(), Path.cwd().resolve()
-    if resolved == here or resolved in here.parents:
-        raise OrchestrateError(f"{folder} holds the current folder: --overwrite (overwrite=True) will not "
-                               "remove it; give another --output (output=)")
+                               "the files of an earlier run; give another --output (output=)")
 
 
-def replace_folder(folder):
-    """An empty ``folder``: an earlier one is first moved aside (renamed, so no reader sees
-    it half-removed) and then removed."""
+#: What a run wrote, for a sidecar that does not list its files: its results file, whichever
+#: format, and the sidecar.
+RUN_FILES = ("results.csv", "results.parquet", "results.json")
+
+
+def earlier_run_files(folder):
+    """The files of ``folder`` its earlier run wrote, as its results.json lists them
+    (``files``: the results file, the sidecar, the figures), each a plain name in the folder;
+    a sidecar that lists none (or cannot be read) stands for RUN_FILES."""
     folder = Path(folder)
-    if folder.is_dir() and any(folder.iterdir()):
-        aside = folder.with_name(f".{folder.name}.replaced-{os.getpid()}-{time.monotonic_ns()}")
-        os.replace(folder, aside)
-        shutil.rmtree(aside, ignore_errors=True)
+    try:
+        listed = json.loads((folder / "results.json").read_text(encoding="utf-8")).get("files")
+    except (OSError, ValueError, AttributeError):
+        listed = None
+    names = listed if isinstance(listed, list) else RUN_FILES
+    # a name from the file is trusted as a name only: never a path out of the folder
+    return [folder / name for name in names
+            if isinstance(name, str) and name not in ("", ".", "..") and Path(name).name == name]
+
+
+def remove_earlier_run(folder):
+    """``folder`` made, without the files its earlier run wrote (earlier_run_files); the files
+    it wrote not (notes, figures of ``orchestrate plot``) stay as they are."""
+    folder = Path(folder)
+    if (folder / "results.json").is_file():
+        for path in earlier_run_files(folder):
+            if path.is_symlink() or path.is_file():
+                path.unlink()
     folder.mkdir(parents=True, exist_ok=True)
 
 
 class RunFolder(TeeWriter):
     """A run's results folder, made when the first row comes (so a run that fails before
-    leaves an earlier folder as it was): the folder (replaced if ``replace``), then the
+    leaves an earlier folder as it was): the folder (with ``replace``, the earlier run's files
+    removed from it, remove_earlier_run), then the
     sidecar ``describe(columns)`` (status "running"), then the results file, in that order;
     the caller writes the sidecar again at the end. A killed run thus leaves a sidecar that
     says "running" beside its rows, never an earlier run's."""
@@ -444,7 +461,7 @@ class RunFolder(TeeWriter):
 
     def open(self):
         if self.replace:
-            replace_folder(self.folder)
+            remove_earlier_run(self.folder)
         else:
             self.folder.mkdir(parents=True, exist_ok=True)
         write_sidecar(sidecar_path(self.results.path), self.describe(self.columns), room=SIDECAR_ROOM)

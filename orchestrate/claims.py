@@ -3,8 +3,8 @@ looked at, so the check that a folder may take a run's results and its use are o
 that a second run cannot slip between.
 
 A claim of folder ``o`` is an ``flock``ed file ``.o.orchestrate-lock`` beside it (beside,
-not inside: an ``--overwrite`` renames the folder aside, and a claim inside would move with
-it). The file says who holds it (the command, the process, the host, since when), for the
+not inside: a folder not yet used must stay empty, and one of an earlier run must hold
+only that run's files and its user's). The file says who holds it (the command, the process, the host, since when), for the
 message a second run gets. It is removed when the claim ends; a process killed outright
 leaves it behind, but the kernel drops the lock as the process dies, and the next claim
 takes the file over. A claim released while another process opens the file is noticed by

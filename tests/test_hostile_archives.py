@@ -330,7 +330,8 @@ def test_components_sharing_an_fmu_extract_it_once_and_charge_the_limits_once(ca
     monkeypatch.setenv("ORCHESTRATE_MAX_ARCHIVE_ENTRIES", str(ssp_entries + 2 * fmu_entries))
     assert main(["run", str(ssp), "--no-plot", "--output", str(tmp_path / "out")]) == 0, capsys.readouterr().err
     columns, data = read_results(tmp_path / "out" / "results.csv")
-    assert len(data) == 3 and len(columns) == 1 + 3 * 200
+    # each echo feeds the next one's input, recorded once as the echo
+    assert len(data) == 3 and len(columns) == 1 + 3 * 200 - 199
     with api.planned(ssp) as plan:
         unpacked = UnpackedFmus(tmp_path / "fmus")
         folders = {unpacked.unzip_directory(component) for component in plan.components.values()}

@@ -75,8 +75,8 @@ def test_a_run_that_fills_the_disk_says_failed_and_counts_the_rows_its_file_hold
     assert described["status"] == "failed" and "No space left on device" in described["error"]
     columns, data = read_results(results)
     rows = len(data)
-    assert described["rows"] == rows > 0 and columns == ["time", "ramp.s", "gain.u", "gain.y"]
-    assert np.array_equal(data[:, 0], 0.5 * np.arange(rows)) and np.array_equal(data[:, 3], 2 * data[:, 0])
+    assert described["rows"] == rows > 0 and columns == ["time", "ramp.s", "gain.y"]
+    assert np.array_equal(data[:, 0], 0.5 * np.arange(rows)) and np.array_equal(data[:, 2], 2 * data[:, 0])
     if format_name == "parquet":  # any reader, not only ours: the file ends in its last footer
         assert pq.read_table(results).num_rows == rows and rows % GROUP_ROWS == 0
     else:  # the file ends with its last whole row

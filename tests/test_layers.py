@@ -247,7 +247,7 @@ def test_the_generic_layer_runs_a_system_without_the_application(tmp_path, toy_s
     assert "status      ok" in completed.stdout
     assert completed.stderr.count("application 'auv'") == 1, completed.stderr
     header = (tmp_path / "out" / "results.csv").read_text().splitlines()[0]
-    assert header == "time,ramp.s,gain.u,gain.y"
+    assert header == "time,ramp.s,gain.y"  # gain.u is ramp.s's column
 
 
 TOY_STUDY = """

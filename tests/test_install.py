@@ -1,6 +1,7 @@
 """A regular install: the wheel ``python -m build`` makes, installed into a fresh venv, runs
 ``orchestrate build`` and the default system from a folder outside the checkout, with its
-builds in the user's cache folder, nothing written into site-packages or the checkout."""
+builds in the user's cache folder, nothing written into site-packages or the checkout, and
+the README's commands and Python example from empty folders."""
 
 import os
 import subprocess
@@ -98,3 +99,26 @@ def test_the_installed_wheel_builds_and_runs_the_default_system_from_any_folder(
     assert snapshot(site) == installed
     assert snapshot(REPOSITORY / "build") == checkout_build
     assert sorted(p.name for p in work.iterdir()) == ["results"]
+
+    # the README's other commands and its Python example, each from an empty folder
+    listed = run([orchestrate, "list"], cwd=empty_folder(tmp_path, "list"), env=environment).stdout
+    assert "\n  auv_sp_native " in listed and "monte_carlo" in listed
+    native = empty_folder(tmp_path, "native")
+    ran = run([orchestrate, "run", "auv_sp_native", "--algorithm", "jacobi", "--format", "parquet", "--output",
+               "results/native", "--stop-time", "2"], cwd=native, env=environment).stdout
+    assert "status      ok" in ran and (native / "results" / "native" / "results.parquet").is_file()
+    example = empty_folder(tmp_path, "example")
+    printed = run([python, "-c", readme_python_example()], cwd=example, env=environment).stdout
+    assert printed.splitlines()[0] == "ok 120.0" and (example / "e_h.png").is_file()
+
+
+def empty_folder(tmp_path, name):
+    folder = tmp_path / name
+    folder.mkdir()
+    return folder
+
+
+def readme_python_example():
+    """The README's Python example, as the README shows it."""
+    text = (REPOSITORY / "README.md").read_text(encoding="utf-8")
+    return text.split("## From Python", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]

@@ -134,8 +134,8 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
     ("component.variable" names) choose the rows and columns of the results; by default
     every input and output connector is recorded, but an input that a connection sets to
     its source's value unchanged (no unit conversion, no LinearTransformation) is the
-    source's column already and is left out, unless ``record_all``. ``algorithm`` names the coupling scheme
-    (orchestrate.master.schemes.SCHEMES), which says which of ``order``, ``iterate_loops``,
+    source's column already and is left out, unless ``record_all``. ``algorithm`` names the
+    coupling scheme (orchestrate.master.schemes.SCHEMES), which says which of ``order``, ``iterate_loops``,
     ``output_interval``, ``tolerance``, ``min_step`` and ``max_step`` it takes and fills in
     its part of the plan; for "adaptive", ``step_size`` is the first step."""
     scheme_options = dict(order=order, iterate_loops=iterate_loops, output_interval=output_interval,
@@ -233,9 +233,9 @@ def select_recorded(components, names):
     """Record only ``names`` ("component.variable", or a variable name only one component
     has: the rule of results.table.resolve_name), in the order given."""
     chosen = {name: [] for name in components}
-    named = {}
+    named, every_name = {}, {}
     for name in names:
-        component_name, variable_name = named_variable_of(name, components)
+        component_name, variable_name = named_variable_of(name, components, every_name)
         component = components.get(component_name)
         variable = component.variables.get(variable_name) if component else None
         if variable is None:
@@ -265,13 +265,17 @@ def leave_out_aliases(plan):
         component.recorded = [v for v in component.recorded if (name, v.name) not in aliases]
 
 
-def named_variable_of(name, components):
+def named_variable_of(name, components, names=None):
     """(component, variable) that ``name`` means: "component.variable", or a variable name
-    only one component has (the rule of results.table.resolve_name); (None, None) if neither."""
+    only one component has (the rule of results.table.resolve_name); (None, None) if neither.
+    ``names``: a dict that keeps the list of every "component.variable" from one call to the
+    next, made at the first bare name."""
     component_name, variable_name = split_name(name, components)
     if component_name is None:
-        qualified = [f"{c}.{v}" for c, plan in components.items() for v in plan.variables]
-        full = resolve_name(name, qualified, list(components))
+        names = {} if names is None else names
+        if "qualified" not in names:
+            names["qualified"] = [f"{c}.{v}" for c, plan in components.items() for v in plan.variables]
+        full = resolve_name(name, names["qualified"], list(components))
         if full is not None:
             component_name, variable_name = split_name(full, components)
     return component_name, variable_name
@@ -441,10 +445,10 @@ def resolve_start_values(components, start_values):
     """{"component.variable": (component, fmpy ModelVariable, value)} of ``start_values`` ({name: value
     or its text}), each checked: the variable exists and can take a start value, the value
     is of its type and within its type's range and the FMU's declared min and max."""
-    resolved = {}
+    resolved, every_name = {}, {}
     for name, given in start_values.items():
         where = f"start value {name}={given}"
-        component_name, variable_name = named_variable_of(name, components)
+        component_name, variable_name = named_variable_of(name, components, every_name)
         if component_name is None:
             raise OrchestrateError(f"{where}: no component.variable of that name (components: "
                                    f"{', '.join(components)})")

@@ -14,7 +14,8 @@ SIGTERM did (``status`` "interrupted",
 ``orchestrate run`` exits with 130 or 143). With
 ``output`` it also streams the rows to ``output``/results.csv (or .parquet) and writes the
 JSON sidecar beside it (first with status "running", again at the end); ``output`` must be
-absent or empty unless ``overwrite`` replaces an earlier run's folder.
+absent or empty unless ``overwrite`` replaces an earlier run's files there (only those:
+results.json lists them, ``files``; anything else in the folder is kept).
 """
 
 import time as clock
@@ -102,16 +103,22 @@ def run(ssp=None, *, output=None, format="csv", progress=None, loop="auto", over
 @contextmanager
 def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, step_size=None,
             algorithm="default", iterate_loops=False, order=None, output_interval=None,
-            variables=None, tolerance=None, min_step=None, max_step=None):
+            variables=None, tolerance=None, min_step=None, max_step=None, start_values=None,
+            parameter_files=(), inputs=None, record_all=False):
     """The checked Plan of a run of ``ssp``, valid inside the ``with`` (an archive's FMUs
     are extracted for as long). Times default to the SSD's DefaultExperiment, then to the
     FMUs'; ``variables``: the "component.variable" names to record (default: every
-    connector); the rest as ``orchestrate run --help`` says."""
+    connector, a connected input that equals its source's value only as its source's
+    column unless ``record_all``); ``start_values`` ({"component.variable": value}, as fmpy's simulate_fmu
+    takes them) and ``parameter_files`` (.ssv files) are applied after the parameter sets;
+    ``inputs`` (a CSV file, or a structured array as fmpy's ``input=``): an FMU run alone
+    gets its inputs from it (orchestrate.master.inputs); the rest as ``orchestrate run
+    --help`` says."""
     ssp = apps.find_system(ssp) if ssp is not None else default_system()
     with open_system(ssp) as system:
         plan = make_plan(system, parameter_set, start_time, stop_time, step_size, algorithm,
                          iterate_loops, order, output_interval, variables, tolerance, min_step,
-                         max_step)
+                         max_step, start_values, parameter_files, inputs, record_all)
         plan.ssp = ssp
         yield plan
 
@@ -119,7 +126,7 @@ def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, st
 def execute(plan, output=None, format="csv", progress=None, loop="auto", overwrite=False,
             unpacked=None):
     """Run ``plan`` (from ``planned``); a Run. With ``output`` (a folder: absent or empty,
-    or with ``overwrite`` an earlier run's, which is replaced whole) the rows are also
+    or with ``overwrite`` an earlier run's, whose files are replaced, the others kept) the rows are also
     streamed to its results.csv or .parquet (``format``), after a sidecar that says
     "running", written again when the run ends; ``progress(k, steps)`` is called at every
     communication point. The first error is the one reported: a failing cleanup after it
@@ -229,6 +236,13 @@ def record_figures(outcome, figures, signal_number=None):
         write_sidecar(outcome.sidecar, run_record(outcome, outcome.results_file.suffix[1:]))
 
 
+def written_files(outcome):
+    """The names of the files a run wrote into its folder: results file, sidecar, figures."""
+    if outcome.results_file is None:
+        return []
+    return [outcome.results_file.name, sidecar_path(outcome.results_file).name, *(outcome.figures or [])]
+
+
 def run_record(outcome, format_name):
     """The JSON sidecar of a run: what ran, how, how it ended, what the columns are, the
     rows its results file holds and, once it ended, ``results_file``: the file's name, rows
@@ -240,6 +254,9 @@ def run_record(outcome, format_name):
         "ssp": str(Path(outcome.ssp).resolve()),
         "parameter_set": plan.parameter_set,
         "parameter_sets_applied": plan.applied_sets,
+        "parameter_files": plan.parameter_files,
+        "start_values": plan.start_values,
+        "inputs": None if plan.inputs is None else plan.inputs.source,
         "algorithm": plan.algorithm,
         "gauss_seidel_order": plan.order or None,
         "iterate_loops": plan.iterate_loops,
@@ -263,5 +280,6 @@ def run_record(outcome, format_name):
         "units": outcome.result.units,
         "causalities": outcome.result.causalities,
         "figures": outcome.figures,
+        "files": written_files(outcome),
         "tool_versions": tool_versions(),
     }

@@ -20,6 +20,10 @@ def add_arguments(run):
                      "of a shipped system (orchestrate list), or one .fmu alone (as fmpy simulate runs it); "
                      "default: the application's default system, built first if missing")
     run.add_argument("--parameter-set", metavar="NAME", help="apply only the named parameter set")
+    add_start_value_arguments(run, parameter_files=True)
+    run.add_argument("--input", metavar="FILE.csv",
+                     help="an FMU run alone: its inputs from a CSV file (time, then input names), continuous "
+                          "Real ones interpolated linearly, the others held, as fmpy sets them")
     run.add_argument("--start-time", type=float, metavar="S",
                      help="start of the run (default: the SSD's DefaultExperiment, else 0)")
     run.add_argument("--stop-time", type=float, metavar="S",
@@ -42,19 +46,47 @@ def add_arguments(run):
     run.add_argument("--output-interval", type=float, metavar="S",
                      help="a results row every S seconds, a multiple of the step (default: every step)")
     run.add_argument("--variables", metavar="A.X,B.Y,...",
-                     help="record only these component.variable names (default: every connector)")
+                     help="record only these component.variable names (default: every connector, an input "
+                          "a connection sets to its source's value unchanged as the source's column only)")
+    run.add_argument("--record-all", action="store_true",
+                     help="record every connector, the connected inputs beside their sources too")
     run.add_argument("--output", metavar="DIR", help="results folder (default: results/<system>)")
     run.add_argument("--overwrite", action="store_true",
-                     help="replace the --output folder of an earlier run (without it, a folder that "
-                          "holds anything is refused; the default folder is replaced by each run)")
+                     help="replace the files an earlier run wrote into the --output folder, keeping any "
+                          "other (without it, a folder that holds anything is refused; in the default "
+                          "folder each run replaces the earlier run's files)")
     run.add_argument("--format", choices=FORMATS, default="csv",
                      help="results file format (default csv; parquet is smaller and faster to write)")
     run.add_argument("--no-plot", action="store_true", help="write no PNG figures")
     run.set_defaults(command=run_command)
 
 
+def add_start_value_arguments(parser, parameter_files=False):
+    """--set (and ``parameter_files``: --parameter-file), applied after the parameter sets."""
+    parser.add_argument("--set", action="append", default=[], metavar="COMPONENT.VARIABLE=VALUE",
+                        help="a start value, after the parameter sets (repeatable; a variable only one "
+                             "component has may go without the component)")
+    if parameter_files:
+        parser.add_argument("--parameter-file", action="append", default=[], metavar="FILE.ssv",
+                            help="an SSP parameter set file ('component.variable' names) applied after "
+                                 "the parameter sets and before --set (repeatable)")
+
+
+def start_values_of(settings):
+    """{name: text} of --set's "NAME=VALUE" words, in order."""
+    values = {}
+    for setting in settings:
+        name, equals, text = setting.partition("=")
+        if not equals or not name.strip():
+            raise OrchestrateError(f"--set {setting!r}: give COMPONENT.VARIABLE=VALUE")
+        values[name.strip()] = text.strip()
+    return values
+
+
 def run_command(arguments):
-    options = dict(parameter_set=arguments.parameter_set, start_time=arguments.start_time,
+    options = dict(start_values=start_values_of(arguments.set), parameter_files=arguments.parameter_file,
+                   inputs=arguments.input, record_all=arguments.record_all,
+                   parameter_set=arguments.parameter_set, start_time=arguments.start_time,
                    stop_time=arguments.stop_time, step_size=arguments.step_size,
                    algorithm=arguments.algorithm, iterate_loops=arguments.iterate_loops,
                    order=arguments.order.split(",") if arguments.order else None,

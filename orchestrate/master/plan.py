@@ -15,13 +15,14 @@ from fmpy.model_description import read_model_description
 
 from ..errors import OrchestrateError, one_line, warn
 from ..fmi.platforms import missing_binary
-from ..fmi.values import checked_value
+from ..fmi.values import checked_value, enumeration_number, parsed_value, within_declared_range
 from ..fmi.variables import (MOVABLE_TYPES, REAL_TYPES, SSP_TYPES, check_single_writer, connection_problem,
                              start_value_variable, variable_unit)
-from ..ssp.reader import select_parameter_sets
+from ..ssp.reader import read_parameter_file, select_parameter_sets
 from ..results.table import resolve_name
 from ..times import MAX_STEPS, check_times
 from ..unit_conversion import checked_unit, conversion, unit_from_fmpy
+from .inputs import input_table
 from .schemes import chosen
 from .steps import Stage
 
@@ -87,6 +88,9 @@ class Plan:
     adaptive: object = None                      # AdaptiveStepping, for algorithm "adaptive"
     ssp: object = None                           # the archive or folder it came from, if known
     applied_sets: list = field(default_factory=list)  # names of the parameter sets applied, in order
+    start_values: dict = field(default_factory=dict)  # {"component.variable": value} set after the sets
+    parameter_files: list = field(default_factory=list)  # the .ssv files applied after the sets
+    inputs: object = None                        # an inputs.InputTable set before each step
 
     def links_into(self, name):
         """The links whose target is component ``name`` (grouped once, for every component)."""
@@ -113,13 +117,25 @@ class Plan:
 
 def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_size=None,
               algorithm="default", iterate_loops=False, order=None, output_interval=None,
-              variables=None, tolerance=None, min_step=None, max_step=None):
+              variables=None, tolerance=None, min_step=None, max_step=None, start_values=None,
+              parameter_files=(), inputs=None, record_all=False):
     """Check ``system`` against its FMUs and the options; the Plan to simulate.
 
+    ``inputs`` (a CSV file, or a structured array as fmpy's simulate_fmu takes): the inputs
+    of a system of one FMU, set before each step (orchestrate.master.inputs).
+
+    The start values are the parameter sets' (``parameter_set`` adds the one named), then
+    those of each ``parameter_files`` (SSP parameter set files, .ssv, with "component.variable"
+    names), then ``start_values`` ({"component.variable": value}; a value may be the text a
+    command line gives), each later one winning; a bare variable name is taken where one
+    component has it (the rule of results.table.resolve_name).
+
     ``output_interval`` (a multiple of the step, default: the step) and ``variables``
-    ("component.variable" names, default: every input and output connector) choose the
-    rows and columns of the results. ``algorithm`` names the coupling scheme
-    (orchestrate.master.schemes.SCHEMES), which says which of ``order``, ``iterate_loops``,
+    ("component.variable" names) choose the rows and columns of the results; by default
+    every input and output connector is recorded, but an input that a connection sets to
+    its source's value unchanged (no unit conversion, no LinearTransformation) is the
+    source's column already and is left out, unless ``record_all``. ``algorithm`` names the
+    coupling scheme (orchestrate.master.schemes.SCHEMES), which says which of ``order``, ``iterate_loops``,
     ``output_interval``, ``tolerance``, ``min_step`` and ``max_step`` it takes and fills in
     its part of the plan; for "adaptive", ``step_size`` is the first step."""
     scheme_options = dict(order=order, iterate_loops=iterate_loops, output_interval=output_interval,
@@ -131,20 +147,31 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
                                                         whole_steps=scheme.own_loop is None)
     links = [resolve_link(system, components, connection) for connection in system.connections]
     check_single_writer((link.source_name, link.target_name) for link in links)
-    applied_sets = select_parameter_sets(system, parameter_set)
+    applied_sets = select_parameter_sets(system, parameter_set) + \
+        [read_parameter_file(path) for path in parameter_files or ()]
     parameter_values = resolve_parameters(system, components, applied_sets)
+    start_values = resolve_start_values(components, start_values or {})
+    parameter_values += [(component, variable, value) for component, variable, value in start_values.values()]
     if variables:
         select_recorded(components, variables)
     check_column_names(components)
     iterate_loops = iterate_loops or scheme.iterates_loops
+    if inputs is not None and scheme.own_loop is not None:
+        raise OrchestrateError(f"inputs from a table are set at the fixed-step schemes' points; the "
+                               f"{scheme.name} scheme chooses its own steps")
     plan = Plan(system, components, links, parameter_values, parameter_set, start_time,
                 stop_time, step_size, scheme, iterate_loops,
                 record_every=record_every(output_interval, step_size),
-                applied_sets=list(dict.fromkeys(s.name for s in applied_sets)))
+                applied_sets=list(dict.fromkeys(s.name for s in applied_sets)),
+                start_values={name: value for name, (_, _, value) in start_values.items()},
+                parameter_files=[str(path) for path in parameter_files or ()],
+                inputs=None if inputs is None else input_table(inputs, components))
     graph = feedthrough_graph(components, links)
     plan.loops = algebraic_loops(graph)
     plan.initial_stages = dependency_stages(graph, links, iterate_loops)
     scheme.plan(plan, scheme_options)
+    if not variables and not record_all:
+        leave_out_aliases(plan)
     return plan
 
 
@@ -206,14 +233,9 @@ def select_recorded(components, names):
     """Record only ``names`` ("component.variable", or a variable name only one component
     has: the rule of results.table.resolve_name), in the order given."""
     chosen = {name: [] for name in components}
-    qualified, named = None, {}
+    named, every_name = {}, {}
     for name in names:
-        component_name, variable_name = split_name(name, components)
-        if component_name is None:
-            qualified = qualified or [f"{c}.{v}" for c, plan in components.items() for v in plan.variables]
-            full = resolve_name(name, qualified, list(components))
-            if full is not None:
-                component_name, variable_name = split_name(full, components)
+        component_name, variable_name = named_variable_of(name, components, every_name)
         component = components.get(component_name)
         variable = component.variables.get(variable_name) if component else None
         if variable is None:
@@ -229,6 +251,34 @@ def select_recorded(components, names):
         chosen[component_name].append(variable)
     for component_name, component in components.items():
         component.recorded = chosen[component_name]
+
+
+def leave_out_aliases(plan):
+    """Record each connected value once: the inputs that links set to their source's value
+    unchanged are no columns of their own (the source's column is theirs). Not those of an
+    iterated algebraic loop, which at a row hold the last iterate, within the tolerance of
+    their source's value but not equal to it."""
+    iterated = {id(link) for stage in plan.initial_stages + plan.stages if stage.loop for link in stage.links}
+    aliases = {(link.target_component, link.target.name) for link in plan.links
+               if (link.a, link.b) == (1.0, 0.0) and id(link) not in iterated}
+    for name, component in plan.components.items():
+        component.recorded = [v for v in component.recorded if (name, v.name) not in aliases]
+
+
+def named_variable_of(name, components, names=None):
+    """(component, variable) that ``name`` means: "component.variable", or a variable name
+    only one component has (the rule of results.table.resolve_name); (None, None) if neither.
+    ``names``: a dict that keeps the list of every "component.variable" from one call to the
+    next, made at the first bare name."""
+    component_name, variable_name = split_name(name, components)
+    if component_name is None:
+        names = {} if names is None else names
+        if "qualified" not in names:
+            names["qualified"] = [f"{c}.{v}" for c, plan in components.items() for v in plan.variables]
+        full = resolve_name(name, names["qualified"], list(components))
+        if full is not None:
+            component_name, variable_name = split_name(full, components)
+    return component_name, variable_name
 
 
 def check_column_names(components):
@@ -371,10 +421,12 @@ def resolve_parameters(system, components, parameter_sets):
             component = components[component_name]
             where = f"parameter '{parameter.name}' in {parameter_set.origin}"
             variable = start_value_variable(component.variables, component_name, variable_name, where)
-            value = parameter_value(system, component, variable, parameter, where)
-            values.append((component_name, variable,
-                           checked_value(variable, value, where, component.fmi_version == "3.0")))
-            if id(parameter_set) in chosen:
+            value = checked_value(variable, parameter_value(system, component, variable, parameter, where),
+                                  where, component.fmi_version == "3.0")
+            if parameter_set.from_user:  # the FMUs' own sets are the FMUs' authors' to keep in range
+                value = within_declared_range(variable, value, where)
+            values.append((component_name, variable, value))
+            if id(parameter_set) in chosen or parameter_set.from_user:  # chosen to replace what is bound
                 continue
             key = (component_name, variable.name)
             if key in bound:
@@ -389,10 +441,35 @@ def resolve_parameters(system, components, parameter_sets):
 
 
 
+def resolve_start_values(components, start_values):
+    """{"component.variable": (component, fmpy ModelVariable, value)} of ``start_values`` ({name: value
+    or its text}), each checked: the variable exists and can take a start value, the value
+    is of its type and within its type's range and the FMU's declared min and max."""
+    resolved, every_name = {}, {}
+    for name, given in start_values.items():
+        where = f"start value {name}={given}"
+        component_name, variable_name = named_variable_of(name, components, every_name)
+        if component_name is None:
+            raise OrchestrateError(f"{where}: no component.variable of that name (components: "
+                                   f"{', '.join(components)})")
+        component = components[component_name]
+        variable = start_value_variable(component.variables, component_name, variable_name, where)
+        value = given
+        if isinstance(given, str) and variable.type != "String":
+            value = parsed_value(variable, given, where)
+        elif variable.type == "Enumeration":
+            value = enumeration_number(variable, given, where)
+        value = checked_value(variable, value, where, component.fmi_version == "3.0")
+        resolved[f"{component_name}.{variable_name}"] = (component_name, variable,
+                                                         within_declared_range(variable, value, where))
+    return resolved
+
+
 def split_parameter_name(parameter_set, name, components):
     if parameter_set.element is not None:
         return parameter_set.element, name
-    component_name, variable_name = split_name(name, components)
+    component_name, variable_name = named_variable_of(name, components) if parameter_set.from_user \
+        else split_name(name, components)
     if component_name is None:
         raise OrchestrateError(f"parameter '{name}' in {parameter_set.origin}: a system-level name must be "
                                f"'component.variable' with a component of {', '.join(components)}")
@@ -404,11 +481,7 @@ def parameter_value(system, component, variable, parameter, where):
     if fmu_type != parameter.type_name:
         raise OrchestrateError(f"{where}: a {parameter.type_name} value for the {variable.type} variable '{variable.name}'")
     if fmu_type == "Enumeration":
-        items = {item.name: item.value for item in variable.declaredType.items}
-        if parameter.value not in items:
-            raise OrchestrateError(f"{where}: '{parameter.value}' is no item of enumeration "
-                                   f"'{variable.declaredType.name}' ({', '.join(items)})")
-        return int(items[parameter.value])
+        return enumeration_number(variable, parameter.value, where)
     if fmu_type != "Real" or not parameter.unit:
         return parameter.value
     fmu_unit_name = variable_unit(variable)

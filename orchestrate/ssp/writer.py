@@ -27,7 +27,7 @@ the SSP 1.0 schemas.
 
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from fmpy.model_description import read_model_description
@@ -103,7 +103,7 @@ def system_documents(system):
             path_component(f"{set_name}.{element}.ssv", f"system '{system.name}': the parameter set file",
                            "use shorter component and parameter set names")
     check_single_writer(system.connections)  # as a run does: two connections into one input
-    interfaces = {element: read_interface(fmu, element) for element, fmu in system.components.items()}
+    interfaces = read_interfaces(system.components)
     sources = {element: f"resources/{Path(fmu).name}" for element, fmu in system.components.items()}
     fmu_files = {}
     for element, source in sources.items():
@@ -140,6 +140,18 @@ class Interface:
     variables: dict
     units: dict
     fmi3: bool = False
+
+
+def read_interfaces(components):
+    """{element: Interface} of ``components`` ({element: .fmu path}), each FMU file read once
+    however many components share it (a fleet's hundreds of vehicles share two)."""
+    read, interfaces = {}, {}
+    for element, fmu in components.items():
+        key = Path(fmu).resolve()
+        if key not in read:
+            read[key] = read_interface(fmu, element)
+        interfaces[element] = replace(read[key], element=element)
+    return interfaces
 
 
 def read_interface(fmu, element):

@@ -93,6 +93,29 @@ def test_only_fmu_binaries_are_found_each_with_its_whole_address_range():
     }
 
 
+def test_install_after_one_load_looks_at_that_binary_only_and_at_each_binary_once(monkeypatch):
+    """Hundreds of FMUs loaded one after another: each install opens the binary just loaded,
+    never the earlier ones again (once per load made loading quadratic)."""
+    import ctypes
+
+    import pythonfmu_exit_guard as guard
+    assert loaded_fmu_binaries(MAPS, only="/tmp/gone/binaries/linux64/Ctrl.so") == {
+        "/tmp/gone/binaries/linux64/Ctrl.so": (0x7f1000000000, 0x7f1000002000)}
+    opened = []
+
+    def no_finalizer(path, mode):
+        opened.append(path)
+        raise OSError("not a pythonfmu binary")
+    monkeypatch.setattr(guard, "_maps_text", lambda: MAPS)
+    monkeypatch.setattr(guard, "_finalizers", {})
+    monkeypatch.setattr(guard, "_examined", {})
+    monkeypatch.setattr(ctypes, "CDLL", no_finalizer)
+    guard.remember_pythonfmu_binaries(only="/tmp/x/binaries/linux64/Plant.so")
+    guard.remember_pythonfmu_binaries(only="/tmp/x/binaries/linux64/Plant.so")
+    guard.remember_pythonfmu_binaries()
+    assert opened == ["/tmp/x/binaries/linux64/Plant.so", "/tmp/gone/binaries/linux64/Ctrl.so"]
+
+
 def test_at_exit_only_the_finalizers_resolved_at_install_of_binaries_still_mapped_are_called(monkeypatch):
     """The handler may run while another thread's dlclose holds the loader's lock (INTO-CPS
     Maestro unloading two pythonfmu FMUs hung so): it must not call the loader, and a binary

@@ -99,7 +99,7 @@ def instantiate(component, unpacked):
         raise FmuFailed(f"component '{component.name}' ({component.fmu_path}): "
                         f"{unloadable(unzip_directory, identifier, fmi3, error)}", None, "instantiation",
                         component.name) from None
-    exit_guard.install()  # its binary is loaded now; any pythonfmu FMU, ours or not
+    exit_guard.install(fmu.dll._name)  # its binary is loaded now; any pythonfmu FMU, ours or not
     log = LOGS[component.name] = []
     try:
         # pythonfmu FMUs send nothing, not even errors, to the logger unless logging is on

@@ -41,11 +41,14 @@ FINALIZER = "finalizePythonInterpreter"
 _installed = False
 
 
-def loaded_fmu_binaries(maps_text):
+def loaded_fmu_binaries(maps_text, only=None):
     """{path: (lowest, highest address)} of the shared objects mapped from an FMU's
-    ``binaries/`` folder, read from the text of ``/proc/self/maps``."""
+    ``binaries/`` folder, read from the text of ``/proc/self/maps``; ``only``: the path of
+    one binary, the others not looked at."""
     ranges = {}
     for line in maps_text.splitlines():
+        if only is not None and only not in line:
+            continue
         fields = line.split(maxsplit=5)
         if len(fields) < 6:
             continue
@@ -65,19 +68,24 @@ def _maps_text():
 
 #: {binary path: (lowest, highest address, its finalizePythonInterpreter)}, resolved at install
 _finalizers = {}
+#: {binary path: (lowest, highest address)} of every binary looked at, pythonfmu's or not:
+#: each is asked once, so a run of hundreds of FMUs does not open every earlier one per FMU
+_examined = {}
 
 
-def remember_pythonfmu_binaries():
+def remember_pythonfmu_binaries(only=None):
     """Resolve ``finalizePythonInterpreter`` of every pythonfmu binary loaded now and not seen
-    before (it calls the loader: never at exit); returns the paths of those resolved."""
+    before (it calls the loader: never at exit), of the binary ``only`` (a path) if given;
+    returns the paths of those resolved."""
     try:
-        binaries = loaded_fmu_binaries(_maps_text())
+        binaries = loaded_fmu_binaries(_maps_text(), only)
     except OSError:
         return []
     found = []
     for path, (low, high) in binaries.items():
-        if path in _finalizers:
+        if path in _finalizers or _examined.get(path) == (low, high):
             continue
+        _examined[path] = (low, high)
         try:
             # RTLD_NOLOAD: a handle to the copy already mapped (matched by its name, so a
             # binary whose extraction folder was deleted is still found), never a new load
@@ -117,15 +125,20 @@ def started_by_python():
     return bool(getattr(sys, "orig_argv", sys.argv))
 
 
-def install():
+def install(binary=None):
     """Resolve the finalizers of the pythonfmu binaries loaded now, and register
     ``release_pythonfmu_states`` to run at interpreter exit (once per process). Call it again
-    after loading more FMUs; it does nothing outside Linux and in an interpreter that a host
-    which is not Python has embedded (see the module's doc)."""
+    after loading more FMUs, with ``binary`` the path of the one just loaded where it is
+    known: the others are then not read again (in a process with hundreds of FMUs loaded,
+    reading them all per FMU made loading quadratic). It does nothing outside Linux and in
+    an interpreter that a host which is not Python has embedded (see the module's doc)."""
     global _installed
     if not sys.platform.startswith("linux") or not started_by_python():
         return
-    remember_pythonfmu_binaries()
+    if binary is None:
+        remember_pythonfmu_binaries()
+    elif os.path.realpath(binary) not in _examined:  # loaded again (one FMU, many instances)
+        remember_pythonfmu_binaries(os.path.realpath(binary))
     if not _installed:
         atexit.register(release_pythonfmu_states)
         _installed = True

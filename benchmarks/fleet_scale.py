@@ -56,8 +56,19 @@ def one_size(count, stop_time, threads, folder):
         return run
     for name in ("instantiate", "apply_parameters", "initialize"):
         setattr(loop, name, timed("instantiate", getattr(loop, name)))
-    loop.run_steps = timed("simulate", loop.run_steps)
+    # the writer writes from inside the loop (a row group when one is full) and at its close
     writers.ParquetWriter.write_block = timed("write", writers.ParquetWriter.write_block)
+    writers.ParquetWriter.finish = timed("write", writers.ParquetWriter.finish)
+    run_steps = loop.run_steps
+
+    def stepping(*arguments):
+        written_before = timings["write"]
+        started = time.perf_counter()
+        try:
+            return run_steps(*arguments)
+        finally:
+            timings["simulate"] += time.perf_counter() - started - (timings["write"] - written_before)
+    loop.run_steps = stepping
     variables = [f"plant_{i:03d}.{name}" for i in range(count) for name in ("x", "y", "z")]
     started = time.perf_counter()
     with api.planned(ssp, stop_time=stop_time, output_interval=OUTPUT_INTERVAL, variables=variables) as plan:
@@ -67,7 +78,6 @@ def one_size(count, stop_time, threads, folder):
         steps = plan.steps
     if outcome.status != "ok":
         raise SystemExit(f"fleet of {count}: {outcome.status}: {outcome.error}")
-    timings["simulate"] -= timings["write"]  # the writer's blocks are written from inside the loop
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return dict(count=count, fmus=2 * count, steps=steps, peak_mib=peak, load=os.getloadavg()[0], **timings)
 
@@ -77,10 +87,7 @@ def measured(count, stop_time, threads):
     command = [sys.executable, __file__, "--one", str(count), "--stop-time", str(stop_time)]
     if threads is not None:
         command += ["--threads", str(threads)]
-    # where each component extracts its FMU of its own, 512 of them exceed the default limit
-    # of archive entries of a run; the limit is not what is measured
-    environment = {"ORCHESTRATE_MAX_ARCHIVE_ENTRIES": "1000000", **os.environ}
-    done = subprocess.run(command, capture_output=True, text=True, check=False, env=environment)
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise SystemExit(f"fleet of {count}: {done.stderr.strip() or done.stdout.strip()}")
     return json.loads(done.stdout.strip().splitlines()[-1])

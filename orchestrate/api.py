@@ -45,7 +45,7 @@ class Run:
     ``terminated`` (for "terminated", the orchestrate.fmi.termination.TerminateRequested:
     which FMU asked in the step from which time, where the run ended), ``time_reached``
     (s), ``wall_time`` (s of the co-simulation), ``statistics`` (the adaptive steps'
-    counts), where it came from (``ssp``, ``plan``), the files written (``results_file``,
+    counts; ``threads``: how many stepped the compiled loop's points), where it came from (``ssp``, ``plan``), the files written (``results_file``,
     ``sidecar``: None without ``output``) and, if interrupted, the ``signal_number``."""
     result: Result
     status: str
@@ -88,7 +88,8 @@ def default_system():
     return ssp
 
 
-def run(ssp=None, *, output=None, format="csv", progress=None, loop="auto", overwrite=False, **options):
+def run(ssp=None, *, output=None, format="csv", progress=None, loop="auto", overwrite=False, threads=None,
+        **options):
     """Co-simulate the SSP ``ssp`` (an .ssp archive or a folder with SystemStructure.ssd;
     default: ``default_system()``): ``planned`` and ``execute`` in one. ``options`` are
     those of ``planned`` (the options of ``orchestrate run``)."""
@@ -96,7 +97,7 @@ def run(ssp=None, *, output=None, format="csv", progress=None, loop="auto", over
         if output is not None:  # refused before anything is extracted
             check_output_folder(output, overwrite)
         with planned(ssp, **options) as plan:
-            return execute(plan, output, format, progress, loop, overwrite)
+            return execute(plan, output, format, progress, loop, overwrite, threads=threads)
 
 
 @contextmanager
@@ -117,7 +118,7 @@ def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, st
 
 
 def execute(plan, output=None, format="csv", progress=None, loop="auto", overwrite=False,
-            unpacked=None):
+            unpacked=None, threads=None):
     """Run ``plan`` (from ``planned``); a Run. With ``output`` (a folder: absent or empty,
     or with ``overwrite`` an earlier run's, which is replaced whole) the rows are also
     streamed to its results.csv or .parquet (``format``), after a sidecar that says
@@ -125,17 +126,20 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
     communication point. The first error is the one reported: a failing cleanup after it
     (closing the file, the sidecar on a full disk) does not replace it. ``unpacked``
     (master.instances.UnpackedFmus): FMUs extracted once for many runs (a sweep's worker).
-    ``output`` is claimed for the run (orchestrate.claims): a second run into it is refused."""
+    ``output`` is claimed for the run (orchestrate.claims): a second run into it is refused.
+    ``threads``: the threads of the compiled loop that step the FMUs of a point (1: one; None:
+    one per core for a system large enough; docs/performance.md#threads says which FMUs
+    never step in threads)."""
     if output is None:
-        return execute_claimed(plan, None, format, progress, loop, overwrite, unpacked)
+        return execute_claimed(plan, None, format, progress, loop, overwrite, unpacked, threads)
     with claimed_folder(output):
         check_output_folder(output, overwrite)
         if overwrite:  # the folder is replaced whole: never with the run's own SSP in it
             check_folder_free_of_inputs(output, [plan.ssp])
-        return execute_claimed(plan, output, format, progress, loop, overwrite, unpacked)
+        return execute_claimed(plan, output, format, progress, loop, overwrite, unpacked, threads)
 
 
-def execute_claimed(plan, output, format, progress, loop, overwrite, unpacked):
+def execute_claimed(plan, output, format, progress, loop, overwrite, unpacked, threads=None):
     """``execute`` once ``output`` (if any) is claimed and checked."""
     memory = MemoryWriter()
     results_file = results_path(output, format) if output is not None else None
@@ -156,7 +160,7 @@ def execute_claimed(plan, output, format, progress, loop, overwrite, unpacked):
     # SIGINT and SIGTERM only set a flag while FMUs run; the loop stops at the next point
     with interrupts.deferred():
         try:
-            reached = simulate(plan, writer, progress, statistics, loop, unpacked)
+            reached = simulate(plan, writer, progress, statistics, loop, unpacked, threads)
             status = "ok"
         except interrupts.Interrupted as interrupted:
             interrupts.acknowledge()

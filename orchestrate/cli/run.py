@@ -1,6 +1,7 @@
 """``orchestrate run``: co-simulate a system (orchestrate.api.run), write its results, its
 figures (the application's) and a summary."""
 
+import argparse
 import math
 import sys
 from contextlib import ExitStack
@@ -47,10 +48,21 @@ def add_arguments(run):
     run.add_argument("--overwrite", action="store_true",
                      help="replace the --output folder of an earlier run (without it, a folder that "
                           "holds anything is refused; the default folder is replaced by each run)")
+    run.add_argument("--threads", type=positive_count, metavar="N",
+                     help="threads of the compiled loop that step the FMUs of a point (1: one; default: one "
+                     "per core from 16 FMUs that may step in threads; never gauss-seidel, pythonfmu FMUs, or "
+                     "FMUs that declare canBeInstantiatedOnlyOncePerProcess)")
     run.add_argument("--format", choices=FORMATS, default="csv",
                      help="results file format (default csv; parquet is smaller and faster to write)")
     run.add_argument("--no-plot", action="store_true", help="write no PNG figures")
     run.set_defaults(command=run_command)
+
+
+def positive_count(text):
+    """--threads: a whole number, 1 or more."""
+    if not text.strip().isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number of threads (1 or more)")
+    return int(text)
 
 
 def run_command(arguments):
@@ -81,7 +93,8 @@ def run_command(arguments):
             # between points, the drawing between figures (orchestrate.plotting), each whole
             held.enter_context(interrupts.deferred())
             try:
-                outcome = api.execute(plan, output, arguments.format, progress, overwrite=overwrite)
+                outcome = api.execute(plan, output, arguments.format, progress, overwrite=overwrite,
+                                      threads=arguments.threads)
             finally:
                 if progress is not None:
                     progress(None, None)

@@ -32,6 +32,7 @@ from ..fmi.termination import TerminateRequested
 from ..interrupts import Interrupted, pending
 from ..interrupts import check as check_interrupt
 from ..interrupts import flag as interrupt_flag
+from ..python_fmu.exit_guard import is_pythonfmu_binary
 from ..scratch import scratch_folder
 from . import kernel, last_words
 from .instances import UnpackedFmus, apply_parameters, initialize, instantiate, release
@@ -43,7 +44,7 @@ from .steps import (VALUE_KINDS, FmuFailed, call, compile_stage, move, non_finit
 POINTS_PER_CALL = 10000
 
 
-def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked=None):
+def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked=None, threads=None):
     """Run ``plan``, writing a row per communication point to ``writer`` (results.py).
 
     Returns the time reached. Raises FmuFailed when an FMU fails, TerminateRequested when one
@@ -54,7 +55,8 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
     use_compiled_loop); the environment's ORCHESTRATE_LOOP overrides "auto".
     ``unpacked`` (instances.UnpackedFmus): FMUs extracted there once, for many runs; by
     default each run extracts its FMUs (each distinct archive once) into a scratch folder of
-    its own."""
+    its own. ``threads``: how many threads of the compiled loop step the FMUs of a point
+    (None: as thread_count chooses)."""
     # an FMU that ends the process (exit(), a crash) still leaves a failed run behind
     with scratch_folder("fmus") as scratch, last_words.guarded(plan.start_time, writer):
         unpacked = unpacked or UnpackedFmus(scratch)
@@ -76,7 +78,7 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
             for instance in instances.values():  # what an FMU logs from here on goes with its steps
                 instance.log_mark = len(instance.log)
             try:
-                time = run_steps(plan, instances, recorded, writer, progress, statistics, loop)
+                time = run_steps(plan, instances, recorded, writer, progress, statistics, loop, threads)
             except TerminateRequested as request:
                 terminate(instances, request.ended)
                 raise
@@ -87,7 +89,7 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
                 release(instance)
 
 
-def run_steps(plan, instances, recorded, writer, progress, statistics, loop):
+def run_steps(plan, instances, recorded, writer, progress, statistics, loop, threads=None):
     """The communication steps of the plan's scheme, by the loop chosen; the time reached."""
     scheme = plan.scheme
     if scheme.own_loop is not None:  # a scheme that chooses its steps itself (adaptive)
@@ -95,7 +97,9 @@ def run_steps(plan, instances, recorded, writer, progress, statistics, loop):
     point_stages = scheme.point_stages(plan, instances)
     stepping_order = scheme.stepping_order(plan, instances)
     if use_compiled_loop(plan, loop):
-        return run_points_compiled(plan, point_stages, stepping_order, recorded, writer, progress)
+        count, pinned = thread_count(plan, stepping_order, threads)
+        return run_points_compiled(plan, point_stages, stepping_order, recorded, writer, progress, count, pinned,
+                                   {} if statistics is None else statistics)
     return run_points(plan, point_stages, stepping_order, recorded, writer, progress)
 
 
@@ -159,12 +163,54 @@ def use_compiled_loop(plan, loop="auto"):
     return kernel.available()
 
 
-def run_points_compiled(plan, point_stages, stepping_order, recorded, writer, progress):
+#: The FMUs a point steps from which the compiled loop uses threads unasked: a point's two
+#: barriers cost some 10 us, the AUV FMUs 1 to 3 us a step each (benchmarks/fleet_scale.py
+#: --threads measures both ways).
+AUTO_THREADS_FROM = 32
+
+
+def thread_count(plan, stepping_order, requested=None):
+    """(threads, pinned places) of the compiled loop's steps: the threads that step a point's
+    FMUs, and the places in the stepping order that must step in the caller's thread.
+
+    Threads step a point only where nothing moves between its steps (no inflows: not
+    gauss-seidel). An FMU steps in the caller's thread when its modelDescription declares
+    canBeInstantiatedOnlyOncePerProcess (it assumes one instance in a process, so two of its
+    instances, or it beside another FMU, may share state with no lock) or when it is a
+    pythonfmu FMU, by its generationTool or its binary (its doStep runs Python, which holds
+    one lock for the process: threads would only take turns). ``requested``: a number of threads (1: the caller alone), or
+    None: from AUTO_THREADS_FROM FMUs that may step in threads, one per core the load average
+    leaves idle (a busy core would keep every point waiting for its thread), else 1."""
+    if requested is not None and (isinstance(requested, bool) or not isinstance(requested, int) or requested < 1):
+        raise OrchestrateError(f"threads: {requested!r} is not a number of threads (1 or more)")
+    if any(inflow is not None for _, inflow in stepping_order):
+        return 1, ()
+    pinned = tuple(place for place, (instance, _) in enumerate(stepping_order)
+                   if must_step_alone(plan.components[instance.name], instance))
+    free = len(stepping_order) - len(pinned)
+    if requested is None:  # the cores the machine's other work leaves idle
+        idle = (os.cpu_count() or 1) - int(os.getloadavg()[0])
+        requested = max(1, idle) if free >= AUTO_THREADS_FROM else 1
+    return (min(requested, free + bool(pinned)) if free else 1), pinned
+
+
+def must_step_alone(component, instance):
+    """Whether an FMU steps in the caller's thread only (thread_count says why)."""
+    description = component.model_description
+    return bool(description.coSimulation.canBeInstantiatedOnlyOncePerProcess) \
+        or (description.generationTool or "").lower().startswith("pythonfmu") or is_pythonfmu_binary(instance.fmu.dll)
+
+
+def run_points_compiled(plan, point_stages, stepping_order, recorded, writer, progress, threads=1, pinned=(),
+                        statistics=None):
     """run_points by kernel/step_loop.c, a block of rows at a time: each block goes to the
     writer before the next is run, and a failure's message is made by the functions the
     Python loop uses (raise_if_failed, report_non_finite, non_finite_move), from what the kernel says
-    failed where."""
-    compiled = kernel.CompiledLoop(plan, point_stages, stepping_order, recorded)
+    failed where. ``threads``, ``pinned``: see thread_count; ``statistics["threads"]``
+    receives the threads that stepped."""
+    compiled = kernel.CompiledLoop(plan, point_stages, stepping_order, recorded, threads, pinned)
+    if statistics is not None:
+        statistics["threads"] = compiled.threads
     # back in Python every POINTS_PER_CALL points or so: a signal's Python handler (native
     # FMUs run no Python) and the writer get their turn, whatever the output interval
     rows_per_call = max(1, POINTS_PER_CALL // plan.record_every)

@@ -120,6 +120,14 @@ def release_pythonfmu_states():
     return released
 
 
+def is_pythonfmu_binary(library):
+    """Whether a loaded FMU binary (a ctypes library) is pythonfmu's: it exports the finalizer."""
+    try:
+        return hasattr(library, FINALIZER)
+    except OSError:
+        return False
+
+
 def started_by_python():
     """Whether a Python program runs this interpreter (not a host that embeds it)."""
     return bool(getattr(sys, "orig_argv", sys.argv))

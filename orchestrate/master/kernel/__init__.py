@@ -24,7 +24,7 @@ from ...times import MAX_STEPS
 from .. import last_words
 
 SOURCE = Path(__file__).resolve().parent / "step_loop.c"
-FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-O2", "-fPIC", "-shared",
+FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-O2", "-fPIC", "-shared", "-pthread",
          # the same rounding as Python: no fused multiply-add, no fast-math
          "-ffp-contract=off")
 #: step_loop.c's failure kinds
@@ -78,7 +78,8 @@ class System(ctypes.Structure):
                 ("start_time", ctypes.c_double), ("step_size", ctypes.c_double),
                 ("steps", ctypes.c_longlong), ("record_every", ctypes.c_longlong),
                 ("row_width", ctypes.c_int), ("interrupted", ctypes.POINTER(ctypes.c_int)),
-                ("texts", ctypes.POINTER(Texts)), ("where", ctypes.POINTER(last_words.Where))]
+                ("texts", ctypes.POINTER(Texts)), ("where", ctypes.POINTER(last_words.Where)),
+                ("pool", ctypes.c_void_p)]
 
 
 class Failure(ctypes.Structure):
@@ -105,6 +106,11 @@ def declare(loaded):
     function.restype = ctypes.c_longlong
     loaded.orchestrate_free_texts.argtypes = [ctypes.POINTER(System), ctypes.c_int]
     loaded.orchestrate_free_texts.restype = None
+    int_array = ctypes.POINTER(ctypes.c_int)
+    loaded.orchestrate_pool_start.argtypes = [ctypes.POINTER(System), ctypes.c_int, int_array, int_array, int_array]
+    loaded.orchestrate_pool_start.restype = ctypes.c_void_p
+    loaded.orchestrate_pool_stop.argtypes = [ctypes.c_void_p]
+    loaded.orchestrate_pool_stop.restype = None
 
 
 LIBRARY = compiled.Library(lambda: build(), "kernel", declare)
@@ -138,9 +144,13 @@ class CompiledLoop:
     point_stages: the CompiledStages moved at every point k > 0; stepping_order:
     [(Instance, inflow CompiledStage or None)] in the order the FMUs step (an inflow is
     moved right before its FMU steps), as the plan's scheme gives them
-    (Scheme.point_stages, Scheme.stepping_order); recorded: the Ports of a row."""
+    (Scheme.point_stages, Scheme.stepping_order); recorded: the Ports of a row.
 
-    def __init__(self, plan, point_stages, stepping_order, recorded):
+    threads > 1 (stepping orders without inflows only): that many threads step each point,
+    the caller's among them, each a fixed slice of the stepping order; the places in
+    ``pinned`` (FMUs that must not step beside others) all go to the caller's thread."""
+
+    def __init__(self, plan, point_stages, stepping_order, recorded, threads=1, pinned=()):
         if not 0 <= plan.steps <= MAX_STEPS:  # step_loop.c counts points in a long long
             raise OrchestrateError(f"{plan.steps} steps: the compiled loop runs 0 .. {MAX_STEPS}")
         self.instances, self.ports, self.moves = [], [], []
@@ -217,6 +227,21 @@ class CompiledLoop:
         self.rows = np.empty((BLOCK_ROWS, self.row_width))
         self.rows_filled = ctypes.c_longlong()
         self.failure = Failure()
+        self.threads = 1
+        if threads > 1:
+            if any(inflow is not None for _, inflow in stepping_order):
+                raise ValueError("threads step only a stepping order without inflows")
+            slices = thread_slices(len(stepping_order), set(pinned), threads)
+            if len(slices) > 1:
+                self.start_pool(slices)
+
+    def start_pool(self, slices):
+        places = [place for piece in slices for place in piece]
+        firsts = [sum(len(piece) for piece in slices[:t]) for t in range(len(slices))]
+        self._slices = (array(ctypes.c_int, places), array(ctypes.c_int, firsts),
+                        array(ctypes.c_int, [len(piece) for piece in slices]))
+        self.system.pool = library().orchestrate_pool_start(ctypes.byref(self.system), len(slices), *self._slices)
+        self.threads = len(slices) if self.system.pool else 1  # no thread to be had: the caller alone
 
     def run(self, first, rows=BLOCK_ROWS):
         """Run points from ``first`` until ``rows`` rows (at most BLOCK_ROWS) are written, the
@@ -232,5 +257,26 @@ class CompiledLoop:
         return ctypes.string_at(self.texts.arena + int(cell)).decode("utf-8")
 
     def close(self):
-        """Free the kernel's copies of the texts (the String ports point nowhere after)."""
+        """Stop the threads; free the kernel's copies of the texts (the String ports point
+        nowhere after)."""
+        if self.system.pool:
+            library().orchestrate_pool_stop(self.system.pool)
+            self.system.pool = None
         library().orchestrate_free_texts(ctypes.byref(self.system), len(self.ports))
+
+
+def thread_slices(count, pinned, threads):
+    """The places 0 .. count - 1 of a stepping order in ``threads`` slices as even as they
+    can be, each contiguous but for the first, the caller's thread's, which holds every
+    place in ``pinned`` (and is then larger where they are many)."""
+    sizes = [count // threads + (t < count % threads) for t in range(threads)]
+    free = [place for place in range(count) if place not in pinned]
+    first = sorted(pinned) + free[:max(0, sizes[0] - len(pinned))]
+    rest = free[len(first) - len(pinned):]
+    others = threads - 1
+    slices, start = [first], 0
+    for t in range(others):
+        size = len(rest) // others + (t < len(rest) % others)
+        slices.append(rest[start:start + size])
+        start += size
+    return [piece for piece in slices if piece] or [[]]

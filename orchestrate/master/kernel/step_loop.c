@@ -25,7 +25,15 @@
  * points the values at them; a text that is a null pointer or not UTF-8 ends the block
  * (TEXT_REFUSED), as master.steps.text_getter does in Python. A String move copies the text
  * into the target port's buffer; a recorded text goes into the block's arena (Texts) and its
- * row cell holds its offset there, which Python turns into the text. */
+ * row cell holds its offset there, which Python turns into the text.
+ *
+ * Threads: where nothing moves between the steps of a point (no inflows: every scheme but
+ * gauss-seidel), the FMUs' doStep calls of a point are independent, and a pool of threads
+ * (orchestrate_pool_start) may make them: each thread, the caller's included, steps a fixed
+ * slice of the stepping order, and two barriers a point bracket the steps. Each FMU's doStep
+ * gets the same arguments in either case, so the results are bit-identical; a failure is the
+ * one the sequential loop meets first (the lowest place in the stepping order). */
+#include <pthread.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -194,6 +202,8 @@ typedef struct {          /* master.last_words.Where: the call under way, for la
     volatile long long rows;
 } Where;
 
+typedef struct Pool Pool;
+
 typedef struct {
     const Fmu *fmus;
     const Port *ports;
@@ -208,7 +218,8 @@ typedef struct {
     int row_width;                                    /* 1 + the recorded values */
     const volatile int *interrupted;  /* orchestrate.interrupts.flag: set by SIGINT/SIGTERM */
     Texts *texts;                     /* the recorded texts of the block */
-    Where *where;                     /* noted before each FMU call */
+    Where *where;                     /* noted before each FMU call (with threads: the last begun) */
+    Pool *pool;                       /* the threads that step a point, or NULL: the caller alone */
 } System;
 
 typedef struct {
@@ -404,6 +415,149 @@ static int step(const System *system, int index, double time, long long k, Failu
     return status > FMI_OK_OR_WARNING ? fail_status(failure, index, DO_STEP, status, k) : 1;
 }
 
+/* ---------------------------------------------------------------- threads */
+typedef struct {          /* a barrier whose count may shrink while threads wait at it */
+    pthread_mutex_t lock;
+    pthread_cond_t turn;
+    int count, waiting;
+    unsigned long generation;
+} Barrier;
+
+static void barrier_wait(Barrier *barrier) {
+    pthread_mutex_lock(&barrier->lock);
+    unsigned long generation = barrier->generation;
+    if (++barrier->waiting >= barrier->count) {
+        barrier->waiting = 0;
+        barrier->generation++;
+        pthread_cond_broadcast(&barrier->turn);
+    } else {
+        while (generation == barrier->generation)
+            pthread_cond_wait(&barrier->turn, &barrier->lock);
+    }
+    pthread_mutex_unlock(&barrier->lock);
+}
+
+typedef struct {          /* one thread of a pool: its slice of the stepping order */
+    Pool *pool;
+    pthread_t thread;
+    int first, count;     /* its places in Pool.places */
+    long long failed_at;  /* the place in the stepping order of its failed step, or -1 */
+    Failure failure;
+} Worker;
+
+struct Pool {
+    const System *system;
+    int thread_count;     /* the workers; worker 0 is the caller's thread */
+    const int *places;    /* the places in the stepping order (System.steps_of_a_point), by slice */
+    Barrier start, done;  /* before and after the steps of a point */
+    double time;          /* the point stepped from */
+    long long k;
+    int stop;
+    Worker workers[];
+};
+
+static void step_slice(Worker *worker) {
+    const Pool *pool = worker->pool;
+    worker->failed_at = -1;
+    for (int i = worker->first; i < worker->first + worker->count; i++) {
+        int place = pool->places[i];
+        if (!step(pool->system, pool->system->steps_of_a_point[place].fmu, pool->time, pool->k, &worker->failure)) {
+            worker->failed_at = place;
+            return;
+        }
+    }
+}
+
+static void *work(void *argument) {
+    Worker *worker = argument;
+    Pool *pool = worker->pool;
+    for (;;) {
+        barrier_wait(&pool->start);
+        if (pool->stop)
+            return NULL;
+        step_slice(worker);
+        barrier_wait(&pool->done);
+    }
+}
+
+/* Step every FMU of a point by the pool's threads; 0 with *failure the first failure in
+ * stepping order. */
+static int step_in_parallel(Pool *pool, double time, long long k, Failure *failure) {
+    pool->time = time;
+    pool->k = k;
+    barrier_wait(&pool->start);
+    step_slice(&pool->workers[0]);
+    barrier_wait(&pool->done);
+    const Worker *first_failed = NULL;
+    for (int t = 0; t < pool->thread_count; t++) {
+        const Worker *worker = &pool->workers[t];
+        if (worker->failed_at >= 0 && (!first_failed || worker->failed_at < first_failed->failed_at))
+            first_failed = worker;
+    }
+    if (first_failed) {
+        *failure = first_failed->failure;
+        return 0;
+    }
+    return 1;
+}
+
+static void barrier_init(Barrier *barrier, int count) {
+    pthread_mutex_init(&barrier->lock, NULL);
+    pthread_cond_init(&barrier->turn, NULL);
+    barrier->count = count;
+}
+
+static void barrier_destroy(Barrier *barrier) {
+    pthread_mutex_destroy(&barrier->lock);
+    pthread_cond_destroy(&barrier->turn);
+}
+
+/* Stop the pool's threads (the first ``started``) and free it. */
+static void pool_free(Pool *pool, int started) {
+    pthread_mutex_lock(&pool->start.lock);
+    pool->start.count = started;  /* the threads that wait there are all there will be */
+    pool->stop = 1;
+    pthread_mutex_unlock(&pool->start.lock);
+    barrier_wait(&pool->start);
+    for (int t = 1; t < started; t++)
+        pthread_join(pool->workers[t].thread, NULL);
+    barrier_destroy(&pool->start);
+    barrier_destroy(&pool->done);
+    free(pool);
+}
+
+/* Start thread_count - 1 threads that, with the caller's, step the points of ``system``:
+ * thread t steps the places slice_first[t] .. + slice_count[t] of ``places`` (indices into
+ * the stepping order; the caller keeps ``places`` alive). NULL if a thread or the memory
+ * cannot be had: the caller then steps alone. */
+Pool *orchestrate_pool_start(const System *system, int thread_count, const int *places, const int *slice_first,
+                             const int *slice_count) {
+    Pool *pool = calloc(1, sizeof(Pool) + (size_t)thread_count * sizeof(Worker));
+    if (!pool)
+        return NULL;
+    pool->system = system;
+    pool->thread_count = thread_count;
+    pool->places = places;
+    barrier_init(&pool->start, thread_count);
+    barrier_init(&pool->done, thread_count);
+    for (int t = 0; t < thread_count; t++) {
+        pool->workers[t].pool = pool;
+        pool->workers[t].first = slice_first[t];
+        pool->workers[t].count = slice_count[t];
+    }
+    for (int t = 1; t < thread_count; t++)
+        if (pthread_create(&pool->workers[t].thread, NULL, work, &pool->workers[t]) != 0) {
+            pool_free(pool, t);
+            return NULL;
+        }
+    return pool;
+}
+
+void orchestrate_pool_stop(Pool *pool) {
+    if (pool)
+        pool_free(pool, pool->thread_count);
+}
+
 /* Run communication points k = first, first + 1, ... as master.simulate's loop does, until
  * the row buffer (row_capacity rows of row_width) is full (the point that fills it is
  * finished, its step included), the last point is recorded, something fails, or a signal
@@ -439,7 +593,10 @@ long long orchestrate_run_points(const System *system, long long first, double *
             failure->k = k;
             return k;
         }
-        for (int s = 0; s < system->step_count; s++) {
+        if (system->pool) {
+            if (!step_in_parallel(system->pool, time, k, failure))
+                return k;
+        } else for (int s = 0; s < system->step_count; s++) {
             const Step *next = &system->steps_of_a_point[s];
             /* each FMU sees what the ones before it have just produced (gauss-seidel) */
             if (next->inflow_stage >= 0

@@ -25,7 +25,6 @@ import argparse
 import ctypes
 import json
 import os
-import platform
 import re
 import statistics
 import subprocess
@@ -39,6 +38,7 @@ import numpy as np
 import pyarrow.parquet as pq
 
 import python_fmu_floor as floor
+from printed import kept_sections, machine
 from orchestrate.paths import build_dir, ssp_dir
 from orchestrate.results import CsvWriter
 
@@ -177,13 +177,6 @@ def monte_carlo(runs, scratch):
     return wall, stdout
 
 
-def machine():
-    model = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                  if line.startswith("model name")), platform.processor()) if Path("/proc/cpuinfo").exists() \
-        else platform.processor()
-    return f"{os.cpu_count()} cores ({model}), {platform.system()} {platform.release()}, Python {platform.python_version()}"
-
-
 def main():
     options = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     options.add_argument("--repeat", type=int, default=3)
@@ -213,7 +206,7 @@ def main():
     report = render(arguments, results, floors, pythons, (csv_us, repr_us, exact), sweep, mc,
                     started_at, load_before, load_after)
     print(report)
-    arguments.output.write_text(report, encoding="utf-8")
+    arguments.output.write_text(report + kept_sections(arguments.output), encoding="utf-8")
 
 
 def median(values):

@@ -13,11 +13,10 @@ are timed around the master's own functions, wrapped, so that the run is the one
 - simulate: the communication points, writing excluded;
 - write: the results writer's blocks (ParquetWriter.write_block).
 
-    python benchmarks/fleet_scale.py [--write FILE] [--stop-time S] [--threads N] [N ...]
+    python benchmarks/fleet_scale.py [--write docs/performance.md] [--stop-time S] [--threads N] [N ...]
 
-``--threads N`` runs the points with N threads of the compiled loop (0: sequential, the
-default; "auto": as orchestrate chooses). With --write, the lines printed are also written
-to FILE.
+Each size runs twice, with one thread and with ``--threads`` (default 2) of the compiled
+loop. With --write, the report becomes the scale section of that page.
 """
 
 import argparse
@@ -30,7 +29,8 @@ import tempfile
 import time
 from pathlib import Path
 
-REPOSITORY = Path(__file__).resolve().parent.parent
+from printed import machine, write_section
+
 SIZES = [1, 4, 16, 64, 256]
 STOP_TIME = 60.0
 OUTPUT_INTERVAL = 0.1
@@ -73,20 +73,18 @@ def one_size(count, stop_time, threads, folder):
     started = time.perf_counter()
     with api.planned(ssp, stop_time=stop_time, output_interval=OUTPUT_INTERVAL, variables=variables) as plan:
         timings["plan"] = time.perf_counter() - started
-        options = {} if threads is None else {"threads": threads}
-        outcome = api.execute(plan, Path(folder) / "results", format="parquet", **options)
+        outcome = api.execute(plan, Path(folder) / "results", format="parquet", threads=threads)
         steps = plan.steps
     if outcome.status != "ok":
         raise SystemExit(f"fleet of {count}: {outcome.status}: {outcome.error}")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    return dict(count=count, fmus=2 * count, steps=steps, peak_mib=peak, load=os.getloadavg()[0], **timings)
+    return dict(count=count, fmus=2 * count, steps=steps, peak_mib=peak, load=os.getloadavg()[0],
+                threads=outcome.statistics.get("threads", 1), **timings)
 
 
 def measured(count, stop_time, threads):
     """one_size in a process of its own."""
-    command = [sys.executable, __file__, "--one", str(count), "--stop-time", str(stop_time)]
-    if threads is not None:
-        command += ["--threads", str(threads)]
+    command = [sys.executable, __file__, "--one", str(count), "--stop-time", str(stop_time), "--threads", str(threads)]
     done = subprocess.run(command, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise SystemExit(f"fleet of {count}: {done.stderr.strip() or done.stdout.strip()}")
@@ -97,39 +95,55 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("sizes", nargs="*", type=int, default=SIZES)
     parser.add_argument("--stop-time", type=float, default=STOP_TIME)
-    parser.add_argument("--threads", default=None)
-    parser.add_argument("--write", metavar="FILE")
+    parser.add_argument("--threads", type=int, default=2, help="the parallel runs' threads (default 2)")
+    parser.add_argument("--write", metavar="FILE", help="also write the report as the scale section of FILE "
+                        "(docs/performance.md)")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)
     arguments = parser.parse_args()
-    threads = arguments.threads if arguments.threads in (None, "auto") else int(arguments.threads)
     if arguments.one is not None:
         with tempfile.TemporaryDirectory() as folder:
-            print(json.dumps(one_size(arguments.one, arguments.stop_time, threads, folder)))
+            print(json.dumps(one_size(arguments.one, arguments.stop_time, arguments.threads, folder)))
         return
-    lines = []
-
-    def say(line):
-        print(line, flush=True)
-        lines.append(line)
-    say(f"fleet_scale.py: the native fleet, {arguments.stop_time:g} s at 10 ms, x, y, z of each vehicle every "
-        f"{OUTPUT_INTERVAL:g} s to Parquet, threads {arguments.threads or 0}; "
-        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {os.cpu_count()} cores, load average "
-        f"{os.getloadavg()[0]:.1f} at the start")
-    say(f"{'N':>4} {'FMUs':>5} {'plan ms/FMU':>11} {'inst ms/FMU':>11} {'simulate s':>10} {'us/FMU/step':>11} "
-        f"{'x N=1':>6} {'write s':>8} {'write us/value':>14} {'peak MiB':>9} {'load':>5}")
-    first = None
+    started, load = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), os.getloadavg()[0]
+    rows, first = [], None
     for count in arguments.sizes:
-        r = measured(count, arguments.stop_time, threads)
-        per_step = 1e6 * r["simulate"] / (r["fmus"] * r["steps"])
-        first = first or per_step
-        values = 3 * count * (r["steps"] * 0.01 / OUTPUT_INTERVAL + 1)
-        say(f"{count:>4} {r['fmus']:>5} {1e3 * r['plan'] / r['fmus']:>11.2f} {1e3 * r['instantiate'] / r['fmus']:>11.2f} "
-            f"{r['simulate']:>10.3f} {per_step:>11.3f} {per_step / first:>6.2f} {r['write']:>8.3f} "
-            f"{1e6 * r['write'] / values:>14.4f} {r['peak_mib']:>9.0f} {r['load']:>5.1f}")
+        sequential, parallel = measured(count, arguments.stop_time, 1), measured(count, arguments.stop_time,
+                                                                                 arguments.threads)
+        per_step = {r["threads"]: 1e6 * r["simulate"] / (r["fmus"] * r["steps"]) for r in (sequential, parallel)}
+        first = first or per_step[1]
+        values = 3 * count * (sequential["steps"] * 0.01 / OUTPUT_INTERVAL + 1)
+        r = sequential
+        rows.append(f"| {count} | {r['fmus']} | {1e3 * r['plan'] / r['fmus']:.2f} | "
+                    f"{1e3 * r['instantiate'] / r['fmus']:.2f} | {r['simulate']:.3f} | {per_step[1]:.2f} | "
+                    f"{per_step[1] / first:.2f} | {parallel['simulate']:.3f} ({parallel['threads']}) | "
+                    f"{sequential['simulate'] / parallel['simulate']:.2f} | {1e9 * r['write'] / values:.0f} | "
+                    f"{r['peak_mib']:.0f} | {max(sequential['load'], parallel['load']):.1f} |")
+        print(rows[-1], flush=True)
+    report = "\n".join([
+        "## Scale: a fleet of N vehicles",
+        "",
+        "Written by `python benchmarks/fleet_scale.py --write docs/performance.md`; do not edit by hand.",
+        "",
+        f"Measured {started} on {machine()}; load average {load:.1f} at the start (1 min; the machine is "
+        f"shared: the last column is the load when each size ended). The native fleet "
+        f"(`python -m auv_cosim.fleet N`, FMI 2.0), {arguments.stop_time:g} s at h = 0.01 s, recording x, y, z "
+        f"of each vehicle every {OUTPUT_INTERVAL:g} s to Parquet; each size a process of its own, run once "
+        f"with 1 thread and once with {arguments.threads}. Plan: reading the SSD and planning; instantiate: "
+        "extracting, instantiating, parameters and initialization; simulate: the points, writing excluded; "
+        "write: the Parquet writer's time per value.",
+        "",
+        f"| N | FMUs | plan ms/FMU | instantiate ms/FMU | simulate s, 1 thread | us/FMU/step | x N = 1 | "
+        f"simulate s (threads) | speed-up | write ns/value | peak MiB | load |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        *rows,
+        "",
+        "Targets: simulate per FMU and step at N = 256 within 1.3 x of N = 1; peak memory linear in N; "
+        "the 64-vehicle fleet 1.6 x faster with 2 threads than with 1 on a quiet machine.",
+    ])
+    print(report)
     if arguments.write:
-        Path(arguments.write).write_text("\n".join(lines) + "\n")
+        write_section(arguments.write, "fleet_scale.py", report)
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(REPOSITORY / "benchmarks"))
     main()

@@ -128,8 +128,8 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
     (master.instances.UnpackedFmus): FMUs extracted once for many runs (a sweep's worker).
     ``output`` is claimed for the run (orchestrate.claims): a second run into it is refused.
     ``threads``: the threads of the compiled loop that step the FMUs of a point (1: one; None:
-    one per core for a system large enough; docs/performance.md#threads says which FMUs
-    never step in threads)."""
+    one per idle core for a system large enough; docs/command-line.md, "Threads", says
+    which FMUs never step in threads)."""
     if output is None:
         return execute_claimed(plan, None, format, progress, loop, overwrite, unpacked, threads)
     with claimed_folder(output):

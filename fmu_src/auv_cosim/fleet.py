@@ -29,6 +29,8 @@ from orchestrate.errors import OrchestrateError
 from orchestrate.ssp.writer import SystemDescription, write_ssp
 
 from . import registry
+from .build import build_python_fmus
+from .native_build import build_native_fmu
 from .systems import component_defaults, needed_models
 
 MAX_VEHICLES = 256
@@ -108,10 +110,8 @@ def fleet_fmus(fmi="2", fmu_dir=None):
     fmus = {"plant": fmu_dir / f"{plant}{VARIANTS[fmi]}.fmu", "controller": fmu_dir / f"{controller}{VARIANTS[fmi]}.fmu"}
     missing = [path for path in fmus.values() if not path.is_file()]
     if missing and fmi == "python":
-        from .build import build_python_fmus
         build_python_fmus(fmu_dir, names=[plant, controller])
     elif missing:
-        from .native_build import build_native_fmu
         for model, path in zip((plant, controller), fmus.values()):
             if not path.is_file():
                 build_native_fmu(model, int(fmi), fmu_dir)

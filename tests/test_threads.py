@@ -85,3 +85,21 @@ def test_a_pythonfmu_fleet_steps_in_one_thread(project_fmus, tmp_path):
 def test_threads_must_be_a_whole_number_from_one(fleet_of_three):
     with pytest.raises(OrchestrateError, match="not a number of threads"):
         orchestrate.run(fleet_of_three, stop_time=0.1, loop="compiled", threads=0)
+
+
+def test_the_command_line_runs_a_fleet_with_the_threads_asked_and_refuses_zero_threads(
+        fleet_of_three, capsys, tmp_path):
+    from conftest import run_cli
+    from orchestrate.results import load_result
+    code, _, err = run_cli(capsys, "run", fleet_of_three, "--stop-time", "0.5", "--threads", "2", "--no-plot",
+                           "--variables", "plant_000.x,plant_002.x", "--output", tmp_path / "two")
+    assert code == 0, err
+    code, _, err = run_cli(capsys, "run", fleet_of_three, "--stop-time", "0.5", "--threads", "1", "--no-plot",
+                           "--variables", "plant_000.x,plant_002.x", "--output", tmp_path / "one")
+    assert code == 0, err
+    assert np.array_equal(load_result(tmp_path / "two" / "results.csv").data,
+                          load_result(tmp_path / "one" / "results.csv").data)
+    with pytest.raises(SystemExit) as refused:
+        run_cli(capsys, "run", fleet_of_three, "--threads", "0")
+    assert refused.value.code == 2
+    assert "argument --threads: '0' is not a number of threads (1 or more)" in capsys.readouterr().err

@@ -13,16 +13,18 @@ are timed around the master's own functions, wrapped, so that the run is the one
 - simulate: the communication points, writing excluded;
 - write: the results writer's blocks (ParquetWriter.write_block).
 
-    python benchmarks/fleet_scale.py [--write docs/performance.md] [--stop-time S] [--threads N] [N ...]
+    python benchmarks/fleet_scale.py [--write docs/performance.md] [--stop-time S] [--threads N]
+                                     [--repeat R] [N ...]
 
-Each size runs twice, with one thread and with ``--threads`` (default 2) of the compiled
-loop. With --write, the report becomes the scale section of that page.
+Each size runs R times (default 3) with one thread and R times with ``--threads`` (default
+2) of the compiled loop; the figures are medians. With --write, the report becomes the scale section of that page.
 """
 
 import argparse
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -82,7 +84,13 @@ def one_size(count, stop_time, threads, folder):
                 threads=outcome.statistics.get("threads", 1), **timings)
 
 
-def measured(count, stop_time, threads):
+def measured(count, stop_time, threads, repeat=1):
+    """one_size in a process of its own, ``repeat`` times: each figure the median."""
+    runs = [measured_once(count, stop_time, threads) for _ in range(repeat)]
+    return {key: statistics.median(run[key] for run in runs) for key in runs[0]}
+
+
+def measured_once(count, stop_time, threads):
     """one_size in a process of its own."""
     command = [sys.executable, __file__, "--one", str(count), "--stop-time", str(stop_time), "--threads", str(threads)]
     done = subprocess.run(command, capture_output=True, text=True, check=False)
@@ -96,6 +104,7 @@ def main():
     parser.add_argument("sizes", nargs="*", type=int, default=SIZES)
     parser.add_argument("--stop-time", type=float, default=STOP_TIME)
     parser.add_argument("--threads", type=int, default=2, help="the parallel runs' threads (default 2)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of each size and thread count (medians)")
     parser.add_argument("--write", metavar="FILE", help="also write the report as the scale section of FILE "
                         "(docs/performance.md)")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)
@@ -105,17 +114,17 @@ def main():
             print(json.dumps(one_size(arguments.one, arguments.stop_time, arguments.threads, folder)))
         return
     started, load = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), os.getloadavg()[0]
-    rows, first = [], None
+    rows, first = [], None  # first: the smallest size's us per FMU and step
     for count in arguments.sizes:
-        sequential, parallel = measured(count, arguments.stop_time, 1), measured(count, arguments.stop_time,
-                                                                                 arguments.threads)
-        per_step = {r["threads"]: 1e6 * r["simulate"] / (r["fmus"] * r["steps"]) for r in (sequential, parallel)}
-        first = first or per_step[1]
+        sequential, parallel = (measured(count, arguments.stop_time, threads, arguments.repeat)
+                                for threads in (1, arguments.threads))
+        per_step = 1e6 * sequential["simulate"] / (sequential["fmus"] * sequential["steps"])
+        first = first or per_step
         values = 3 * count * (sequential["steps"] * 0.01 / OUTPUT_INTERVAL + 1)
         r = sequential
-        rows.append(f"| {count} | {r['fmus']} | {1e3 * r['plan'] / r['fmus']:.2f} | "
-                    f"{1e3 * r['instantiate'] / r['fmus']:.2f} | {r['simulate']:.3f} | {per_step[1]:.2f} | "
-                    f"{per_step[1] / first:.2f} | {parallel['simulate']:.3f} ({parallel['threads']}) | "
+        rows.append(f"| {count} | {2 * count} | {1e3 * r['plan'] / r['fmus']:.2f} | "
+                    f"{1e3 * r['instantiate'] / r['fmus']:.2f} | {r['simulate']:.3f} | {per_step:.2f} | "
+                    f"{per_step / first:.2f} | {parallel['simulate']:.3f} ({parallel['threads']:g}) | "
                     f"{sequential['simulate'] / parallel['simulate']:.2f} | {1e9 * r['write'] / values:.0f} | "
                     f"{r['peak_mib']:.0f} | {max(sequential['load'], parallel['load']):.1f} |")
         print(rows[-1], flush=True)
@@ -127,8 +136,8 @@ def main():
         f"Measured {started} on {machine()}; load average {load:.1f} at the start (1 min; the machine is "
         f"shared: the last column is the load when each size ended). The native fleet "
         f"(`python -m auv_cosim.fleet N`, FMI 2.0), {arguments.stop_time:g} s at h = 0.01 s, recording x, y, z "
-        f"of each vehicle every {OUTPUT_INTERVAL:g} s to Parquet; each size a process of its own, run once "
-        f"with 1 thread and once with {arguments.threads}. Plan: reading the SSD and planning; instantiate: "
+        f"of each vehicle every {OUTPUT_INTERVAL:g} s to Parquet; each size a process of its own, run "
+        f"{arguments.repeat} times with 1 thread and {arguments.repeat} times with {arguments.threads}, medians. Plan: reading the SSD and planning; instantiate: "
         "extracting, instantiating, parameters and initialization; simulate: the points, writing excluded; "
         "write: the Parquet writer's time per value.",
         "",

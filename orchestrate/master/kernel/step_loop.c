@@ -420,20 +420,31 @@ typedef struct {          /* a barrier whose count may shrink while threads wait
     pthread_mutex_t lock;
     pthread_cond_t turn;
     int count, waiting;
-    unsigned long generation;
+    unsigned long generation;  /* one more each time all have come: read without the lock too */
 } Barrier;
+
+/* How often a thread that waits first looks whether the others have come before it sleeps:
+ * tens of microseconds, the time of some AUV steps, so that on idle cores the threads of a
+ * point meet without the scheduler, and a thread that waits for a busy core soon sleeps. */
+enum { BARRIER_SPINS = 20000 };
 
 static void barrier_wait(Barrier *barrier) {
     pthread_mutex_lock(&barrier->lock);
     unsigned long generation = barrier->generation;
     if (++barrier->waiting >= barrier->count) {
         barrier->waiting = 0;
-        barrier->generation++;
+        __atomic_store_n(&barrier->generation, generation + 1, __ATOMIC_RELEASE);
         pthread_cond_broadcast(&barrier->turn);
-    } else {
-        while (generation == barrier->generation)
-            pthread_cond_wait(&barrier->turn, &barrier->lock);
+        pthread_mutex_unlock(&barrier->lock);
+        return;
     }
+    pthread_mutex_unlock(&barrier->lock);
+    for (int spin = 0; spin < BARRIER_SPINS; spin++)
+        if (__atomic_load_n(&barrier->generation, __ATOMIC_ACQUIRE) != generation)
+            return;
+    pthread_mutex_lock(&barrier->lock);
+    while (barrier->generation == generation)
+        pthread_cond_wait(&barrier->turn, &barrier->lock);
     pthread_mutex_unlock(&barrier->lock);
 }
 

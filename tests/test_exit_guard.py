@@ -95,10 +95,10 @@ def test_only_fmu_binaries_are_found_each_with_its_whole_address_range():
 
 def test_install_after_one_load_looks_at_that_binary_only_and_at_each_binary_once(monkeypatch):
     """Hundreds of FMUs loaded one after another: each install opens the binary just loaded,
-    never the earlier ones again (once per load made loading quadratic)."""
+    never the earlier ones again (all of them per load would make loading quadratic)."""
     import ctypes
 
-    import pythonfmu_exit_guard as guard
+    from orchestrate.python_fmu import exit_guard as guard
     assert loaded_fmu_binaries(MAPS, only="/tmp/gone/binaries/linux64/Ctrl.so") == {
         "/tmp/gone/binaries/linux64/Ctrl.so": (0x7f1000000000, 0x7f1000002000)}
     opened = []

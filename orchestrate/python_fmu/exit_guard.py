@@ -138,7 +138,7 @@ def install(binary=None):
     ``release_pythonfmu_states`` to run at interpreter exit (once per process). Call it again
     after loading more FMUs, with ``binary`` the path of the one just loaded where it is
     known: the others are then not read again (in a process with hundreds of FMUs loaded,
-    reading them all per FMU made loading quadratic). It does nothing outside Linux and in
+    reading them all per FMU would make loading quadratic). It does nothing outside Linux and in
     an interpreter that a host which is not Python has embedded (see the module's doc)."""
     global _installed
     if not sys.platform.startswith("linux") or not started_by_python():

@@ -1,0 +1,158 @@
+"""The cost of a fleet against its size (not a test): planning, instantiation, stepping and
+writing of the fleet system (auv_cosim.fleet) for N = 1, 4, 16, 64, 256 vehicles (2 N
+FMUs), each per FMU (and per FMU and step for stepping), and the peak memory of the process.
+
+Each size runs in a process of its own (its peak resident memory is that run's alone), the
+fleet archive written first (python -m auv_cosim.fleet). The run records each vehicle's
+x, y, z every 10th step into a Parquet file, as a large fleet is meant to run. The phases
+are timed around the master's own functions, wrapped, so that the run is the one
+``orchestrate run`` does:
+
+- plan: reading the SSD and planning (orchestrate.api.planned);
+- instantiate: extracting, instantiating, applying the parameters and initializing;
+- simulate: the communication points, writing excluded;
+- write: the results writer's blocks (ParquetWriter.write_block).
+
+    python benchmarks/fleet_scale.py [--write docs/performance.md] [--stop-time S] [--threads N]
+                                     [--repeat R] [N ...]
+
+Each size runs R times (default 3) with one thread and R times with ``--threads`` (default
+2) of the compiled loop; the figures are medians. With --write, the report becomes the scale section of that page.
+"""
+
+import argparse
+import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from printed import machine, write_section
+
+SIZES = [1, 4, 16, 64, 256]
+STOP_TIME = 60.0
+OUTPUT_INTERVAL = 0.1
+
+
+def one_size(count, stop_time, threads, folder):
+    """The phase times (s) and peak memory (MiB) of one run of the fleet of ``count``."""
+    from auv_cosim.fleet import write_fleet
+    from orchestrate import api
+    from orchestrate.master import loop
+    from orchestrate.results import writers
+
+    ssp = write_fleet(count, target=Path(folder) / f"fleet_{count}.ssp")
+    timings = {"instantiate": 0.0, "simulate": 0.0, "write": 0.0}
+
+    def timed(phase, function):
+        def run(*arguments, **keywords):
+            started = time.perf_counter()
+            try:
+                return function(*arguments, **keywords)
+            finally:
+                timings[phase] += time.perf_counter() - started
+        return run
+    for name in ("instantiate", "apply_parameters", "initialize"):
+        setattr(loop, name, timed("instantiate", getattr(loop, name)))
+    # the writer writes from inside the loop (a row group when one is full) and at its close
+    writers.ParquetWriter.write_block = timed("write", writers.ParquetWriter.write_block)
+    writers.ParquetWriter.finish = timed("write", writers.ParquetWriter.finish)
+    run_steps = loop.run_steps
+
+    def stepping(*arguments):
+        written_before = timings["write"]
+        started = time.perf_counter()
+        try:
+            return run_steps(*arguments)
+        finally:
+            timings["simulate"] += time.perf_counter() - started - (timings["write"] - written_before)
+    loop.run_steps = stepping
+    variables = [f"plant_{i:03d}.{name}" for i in range(count) for name in ("x", "y", "z")]
+    started = time.perf_counter()
+    with api.planned(ssp, stop_time=stop_time, output_interval=OUTPUT_INTERVAL, variables=variables) as plan:
+        timings["plan"] = time.perf_counter() - started
+        outcome = api.execute(plan, Path(folder) / "results", format="parquet", threads=threads)
+        steps = plan.steps
+    if outcome.status != "ok":
+        raise SystemExit(f"fleet of {count}: {outcome.status}: {outcome.error}")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return dict(count=count, fmus=2 * count, steps=steps, peak_mib=peak, load=os.getloadavg()[0],
+                threads=outcome.statistics.get("threads", 1), **timings)
+
+
+def measured(count, stop_time, threads, repeat=1):
+    """one_size in a process of its own, ``repeat`` times: each figure the median."""
+    runs = [measured_once(count, stop_time, threads) for _ in range(repeat)]
+    return {key: statistics.median(run[key] for run in runs) for key in runs[0]}
+
+
+def measured_once(count, stop_time, threads):
+    """one_size in a process of its own."""
+    command = [sys.executable, __file__, "--one", str(count), "--stop-time", str(stop_time), "--threads", str(threads)]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise SystemExit(f"fleet of {count}: {done.stderr.strip() or done.stdout.strip()}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("sizes", nargs="*", type=int, default=SIZES)
+    parser.add_argument("--stop-time", type=float, default=STOP_TIME)
+    parser.add_argument("--threads", type=int, default=2, help="the parallel runs' threads (default 2)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of each size and thread count (medians)")
+    parser.add_argument("--write", metavar="FILE", help="also write the report as the scale section of FILE "
+                        "(docs/performance.md)")
+    parser.add_argument("--one", type=int, help=argparse.SUPPRESS)
+    arguments = parser.parse_args()
+    if arguments.one is not None:
+        with tempfile.TemporaryDirectory() as folder:
+            print(json.dumps(one_size(arguments.one, arguments.stop_time, arguments.threads, folder)))
+        return
+    started, load = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), os.getloadavg()[0]
+    rows, first = [], None  # first: the smallest size's us per FMU and step
+    for count in arguments.sizes:
+        sequential, parallel = (measured(count, arguments.stop_time, threads, arguments.repeat)
+                                for threads in (1, arguments.threads))
+        per_step = 1e6 * sequential["simulate"] / (sequential["fmus"] * sequential["steps"])
+        first = first or per_step
+        values = 3 * count * (sequential["steps"] * 0.01 / OUTPUT_INTERVAL + 1)
+        r = sequential
+        rows.append(f"| {count} | {2 * count} | {1e3 * r['plan'] / r['fmus']:.2f} | "
+                    f"{1e3 * r['instantiate'] / r['fmus']:.2f} | {r['simulate']:.3f} | {per_step:.2f} | "
+                    f"{per_step / first:.2f} | {parallel['simulate']:.3f} ({parallel['threads']:g}) | "
+                    f"{sequential['simulate'] / parallel['simulate']:.2f} | {1e9 * r['write'] / values:.0f} | "
+                    f"{r['peak_mib']:.0f} | {max(sequential['load'], parallel['load']):.1f} |")
+        print(rows[-1], flush=True)
+    report = "\n".join([
+        "## Scale: a fleet of N vehicles",
+        "",
+        "Written by `python benchmarks/fleet_scale.py --write docs/performance.md`; do not edit by hand.",
+        "",
+        f"Measured {started} on {machine()}; load average {load:.1f} at the start (1 min; the machine is "
+        f"shared: the last column is the load when each size ended). The native fleet "
+        f"(`python -m auv_cosim.fleet N`, FMI 2.0), {arguments.stop_time:g} s at h = 0.01 s, recording x, y, z "
+        f"of each vehicle every {OUTPUT_INTERVAL:g} s to Parquet; each size a process of its own, run "
+        f"{arguments.repeat} times with 1 thread and {arguments.repeat} times with {arguments.threads}, medians. Plan: reading the SSD and planning; instantiate: "
+        "extracting, instantiating, parameters and initialization; simulate: the points, writing excluded; "
+        "write: the Parquet writer's time per value.",
+        "",
+        f"| N | FMUs | plan ms/FMU | instantiate ms/FMU | simulate s, 1 thread | us/FMU/step | x N = 1 | "
+        f"simulate s (threads) | speed-up | write ns/value | peak MiB | load |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        *rows,
+        "",
+        "Targets: simulate per FMU and step at N = 256 within 1.3 x of N = 1; peak memory linear in N; "
+        "the 64-vehicle fleet 1.6 x faster with 2 threads than with 1 on a quiet machine.",
+    ])
+    print(report)
+    if arguments.write:
+        write_section(arguments.write, "fleet_scale.py", report)
+
+
+if __name__ == "__main__":
+    main()

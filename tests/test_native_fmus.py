@@ -157,7 +157,8 @@ CROSS_CHECK_FIGURES = {}
 @pytest.mark.parametrize("controller, parameter_set", [
     ("SpController", "paper"), ("SpController", "no_disturbance"), ("SpController", "perturbed_model"),
     ("SpController", "saturated"), ("SpController", "gaussian_noise"),
-    ("BacksteppingController", "paper"), ("BacksteppingController", "saturated")])
+    ("BacksteppingController", "paper"), ("BacksteppingController", "saturated"),
+    ("SpAntiWindupController", "paper"), ("SpAntiWindupController", "saturated")])
 def test_native_fmus_give_the_python_outputs_at_every_communication_point(
         project_fmus, native_fmus, python_reference, controller, parameter_set, fmi_version):
     reference = python_reference(project_fmus, controller, parameter_set)

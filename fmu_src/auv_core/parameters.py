@@ -167,6 +167,20 @@ BACKSTEPPING_GAINS = (
     _positive("yaw_integral_frequency", 3.0, "1/s", "w_r: d_r estimate' = m66 w_r^2 z_r, natural frequency of the rate loop's integral"),
 )
 
+#: The actuators the saturation-aware SP controller (``auv_core.anti_windup``) is designed
+#: for: the fins of ``ACTUATORS``, the same numbers. It never commands more than the torque
+#: limit, and its ESO is fed the torque an actuator of these limits applies.
+SP_ANTI_WINDUP = (
+    _positive("pitch_torque_limit", FIN_MOMENT_LIMIT, "N.m",
+              "largest |tau_q| the controller commands: the pitch actuator's limit (as max_pitch_torque)"),
+    _positive("yaw_torque_limit", FIN_MOMENT_LIMIT, "N.m",
+              "largest |tau_r| the controller commands: the yaw actuator's limit (as max_yaw_torque)"),
+    _positive("pitch_torque_rate_limit", FIN_MOMENT_RATE_LIMIT, "N.m/s",
+              "the pitch actuator's rate limit in the controller's actuator model (as max_pitch_torque_rate)"),
+    _positive("yaw_torque_rate_limit", FIN_MOMENT_RATE_LIMIT, "N.m/s",
+              "the yaw actuator's rate limit in the controller's actuator model (as max_yaw_torque_rate)"),
+)
+
 CONTROLLER_NUMERICS = (
     Parameter("min_cos_theta", 0.5, "1",
               "the law's region of validity |cos theta| > this (the paper's section 5)",
@@ -180,4 +194,4 @@ def defaults(*tables):
 
 
 ALL_TABLES = (MODEL, INITIAL_STATE, DISTURBANCES, ACTUATORS, PLANT_NUMERICS, PATH, SP_GAINS,
-              BACKSTEPPING_GAINS, CONTROLLER_NUMERICS)
+              BACKSTEPPING_GAINS, SP_ANTI_WINDUP, CONTROLLER_NUMERICS)

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
 
-from auv_core.parameters import BACKSTEPPING_GAINS, SP_GAINS
+from auv_core.parameters import BACKSTEPPING_GAINS, SP_ANTI_WINDUP, SP_GAINS
 from orchestrate.fmi.pythonfmu_build import importable
 
 from . import reference_laws
@@ -117,7 +117,7 @@ register(Model(
 
 register(Model(
     "SpController", CONTROLLER, _CONTROLLER_SCRIPTS / "SpController.py", carries=(_PATH_CONTROLLER,),
-    native=NativeTwin(("path_controller.c", "sp_controller_model.c"), "sp_controller_model.h",
+    native=NativeTwin(("path_controller.c", "sp_law.c", "sp_controller_model.c"), "sp_controller_model.h",
                       ("plant.c", "guidance.c", "sp_controller.c")),
     # the ESO's integral torque: -tau_2 estimates the disturbance (docs/model.md#integral-eso)
     estimates={"q": ("tau_q2", -1.0), "r": ("tau_r2", -1.0)},
@@ -136,3 +136,14 @@ register(Model(
     description="Underactuated AUV, 3D helix following, backstepping controller",
     label="backstepping controller",
     reference_law=reference_laws.backstepping_law, gains=(BACKSTEPPING_GAINS,)))
+
+register(Model(
+    "SpAntiWindupController", CONTROLLER, _CONTROLLER_SCRIPTS / "SpAntiWindupController.py",
+    carries=(_PATH_CONTROLLER, _CONTROLLER_SCRIPTS / "SpController.py"),
+    native=NativeTwin(("path_controller.c", "sp_law.c", "sp_anti_windup_model.c"), "sp_anti_windup_model.h",
+                      ("plant.c", "guidance.c", "sp_controller.c", "actuators.c", "anti_windup.c")),
+    estimates={"q": ("tau_q2", -1.0), "r": ("tau_r2", -1.0)},
+    system="auv_sp_antiwindup",
+    description="Underactuated AUV, 3D helix following, saturation-aware singular-perturbation controller",
+    label="saturation-aware SP controller",
+    gains=(SP_GAINS, SP_ANTI_WINDUP)))

@@ -1,7 +1,6 @@
 /* SpController: the singular perturbation path-following controller, the twin of
- * controller_fmu/SpController.py. Maps the FMI variables onto sp_controller.c. */
+ * controller_fmu/SpController.py. The law's hooks are the SP law's glue (sp_law.c). */
 #include "model.h"
-#include "sp_controller.h"
 
 const StateField MODEL_INTERNAL_FIELDS[] = {PATH_CONTROLLER_STATE(GUIDANCE_STATE_FIELD)
                                             SP_LAW_STATE(LAW_STATE_FIELD)};
@@ -9,39 +8,21 @@ const size_t MODEL_INTERNAL_FIELD_COUNT = sizeof MODEL_INTERNAL_FIELDS / sizeof 
 
 void law_initialize(ModelInstance *instance)
 {
-    instance->s.internal.law.xi_q = instance->s.internal.law.xi_r = 0.0;
+    sp_law_initialize(instance);
 }
 
 void law_calculated_parameters(ModelInstance *instance)
 {
-    ModelValues *values = &instance->s.values;
-    values->k8 = pitch_cross_gain(values->model.m11, values->model.m33, values->model.m55,
-                                  values->model.surge_speed);
-    values->k10 = yaw_cross_gain(values->model.m11, values->model.m22, values->model.m66,
-                                 values->model.surge_speed);
+    sp_law_calculated_parameters(instance);
 }
 
 void law_apply(ModelInstance *instance, const PathPoint *point, const PathErrors *errors,
                double q_initial, double r_initial)
 {
-    ModelValues *values = &instance->s.values;
-    SpLawState *law = &instance->s.internal.law;
-    SpTorques torques;
-    torques = sp_torques(&values->model, &values->sp_gains, values->k8, values->k10, values->theta,
-                         values->u, values->v, values->w, values->q, values->r, errors, point, law->xi_q,
-                         law->xi_r, q_initial, r_initial);
-    values->tau_q = torques.tau_q;
-    values->tau_r = torques.tau_r;
-    values->tau_q2 = torques.tau_q2;
-    values->tau_r2 = torques.tau_r2;
-    law->rates[0] = torques.xi_q_rate;
-    law->rates[1] = torques.xi_r_rate;
+    sp_law_apply(instance, point, errors, q_initial, r_initial);
 }
 
 void law_advance(ModelInstance *instance, double step)
 {
-    /* The controller samples its inputs: the ESO integrates them held over the step. */
-    SpLawState *law = &instance->s.internal.law;
-    law->xi_q += step * law->rates[0];
-    law->xi_r += step * law->rates[1];
+    sp_law_advance(instance, step);
 }

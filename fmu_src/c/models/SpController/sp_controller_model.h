@@ -4,16 +4,7 @@
 #define AUV_SP_CONTROLLER_MODEL_H
 
 #include "path_controller.h"
-
-/* Integrator states of the law and their rates: extreme (finite) inputs can overflow them. */
-#define SP_LAW_STATE(FIELD)                                                                        \
-    FIELD(REAL, xi_q, )     /* ESO states (rad/s) */                                               \
-    FIELD(REAL, xi_r, )                                                                            \
-    FIELD(REAL, rates, [2]) /* their rates at the last output evaluation (rad/s^2) */
-
-typedef struct {
-    SP_LAW_STATE(STATE_MEMBER)
-} SpLawState;
+#include "sp_law.h"
 
 typedef struct {
     PathControllerState guidance;

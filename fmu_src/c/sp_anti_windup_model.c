@@ -1,0 +1,50 @@
+/* SpAntiWindupController: the SP controller with command limiting and an ESO fed the applied
+ * torque, the twin of controller_fmu/SpAntiWindupController.py. The SP law's glue (sp_law.c),
+ * then anti_windup.c on its commands. */
+#include "actuators.h"
+#include "anti_windup.h"
+#include "model.h"
+
+const StateField MODEL_INTERNAL_FIELDS[] = {PATH_CONTROLLER_STATE(GUIDANCE_STATE_FIELD)
+                                            SP_LAW_STATE(LAW_STATE_FIELD)
+                                            ACTUATOR_MODEL_STATE(ACTUATOR_STATE_FIELD)};
+const size_t MODEL_INTERNAL_FIELD_COUNT = sizeof MODEL_INTERNAL_FIELDS / sizeof MODEL_INTERNAL_FIELDS[0];
+
+void law_initialize(ModelInstance *instance)
+{
+    sp_law_initialize(instance);
+    /* the paper's tau_q(0) = tau_r(0) = 0, where the plant's limiter starts */
+    instance->s.internal.actuators.applied[0] = instance->s.internal.actuators.applied[1] = 0.0;
+}
+
+void law_calculated_parameters(ModelInstance *instance)
+{
+    sp_law_calculated_parameters(instance);
+}
+
+void law_apply(ModelInstance *instance, const PathPoint *point, const PathErrors *errors,
+               double q_initial, double r_initial)
+{
+    ModelValues *values = &instance->s.values;
+    ActuatorModelState *actuators = &instance->s.internal.actuators;
+    sp_law_apply(instance, point, errors, q_initial, r_initial);
+    actuators->law_commands[0] = values->tau_q_law = values->tau_q;
+    actuators->law_commands[1] = values->tau_r_law = values->tau_r;
+    values->tau_q = saturated_torque(values->tau_q, values->sp_anti_windup.pitch_torque_limit);
+    values->tau_r = saturated_torque(values->tau_r, values->sp_anti_windup.yaw_torque_limit);
+}
+
+void law_advance(ModelInstance *instance, double step)
+{
+    const ModelValues *values = &instance->s.values;
+    const SpAntiWindupParameters *limits = &values->sp_anti_windup;
+    ActuatorModelState *actuators = &instance->s.internal.actuators;
+    double *rates = instance->s.internal.law.rates;
+    actuators->applied[0] = limited_torque_step(actuators->law_commands[0], actuators->applied[0], rates[0],
+                                                limits->pitch_torque_limit, limits->pitch_torque_rate_limit,
+                                                values->model.m55, step, &rates[0]);
+    actuators->applied[1] = limited_torque_step(actuators->law_commands[1], actuators->applied[1], rates[1],
+                                                limits->yaw_torque_limit, limits->yaw_torque_rate_limit,
+                                                values->model.m66, step, &rates[1]);
+    sp_law_advance(instance, step);
+}

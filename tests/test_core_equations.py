@@ -14,7 +14,7 @@ from fractions import Fraction
 
 import pytest
 
-from auv_core import guidance, integrator, parameters, plant, sp_controller
+from auv_core import actuators, anti_windup, guidance, integrator, parameters, plant, sp_controller
 from auv_core.parameters import HELIX, STRAIGHT_LINE
 
 PI = math.pi
@@ -822,6 +822,95 @@ def test_sp_torques_add_the_integral_part_and_use_the_nominal_model_for_the_eso(
                                     (5.0, 25.0, 3.0, 0.1, 0.2, 0.05, -0.02, 0.004, -0.01),
                                     torques.tau_q1, torques.tau_r1, 0.0, 0.0)
     assert (torques.xi_q_rate, torques.xi_r_rate) == pytest.approx(rates[7:], rel=1e-14)
+
+
+# ------------------------------------------------------------------- saturation-aware SP law
+
+@pytest.mark.parametrize("start, target, expected", [
+    (0.0, 0.25, 0.25),      # within 26 N m/s x 0.01 s = 0.26 N m: the target itself
+    (1.0, 1.26, 1.26),      # exactly reachable: the target, not 1.0 + 0.26
+    (0.0, 13.0, 0.26),      # beyond: the full rate toward it
+    (5.0, -13.0, 4.74),
+    (-3.0, -3.0, -3.0),
+])
+def test_expected_applied_torque_ramps_at_the_rate_and_returns_a_reached_target_as_it_is(start, target, expected):
+    applied = anti_windup.expected_applied_torque(start, target, 26.0, 0.01)
+    if abs(target - start) <= 0.26:
+        assert applied == target  # exactly: no start + (target - start) rounding
+    else:
+        assert applied == pytest.approx(expected, rel=1e-14)
+
+
+def test_limited_torque_step_below_the_limits_leaves_the_command_and_the_eso_rate_bit_for_bit():
+    rng = random.Random(5)
+    for _ in range(200):
+        start = rng.uniform(-12.0, 12.0)
+        command = start + rng.uniform(-0.26, 0.26) * 0.999
+        command = max(min(command, 13.0), -13.0)
+        rate = rng.uniform(-1.0, 1.0)
+        applied, limited_rate = anti_windup.limited_torque_step(command, start, rate, 13.0, 26.0, 80.0, 0.01)
+        assert applied == command and limited_rate == rate
+
+
+def test_limited_torque_step_at_the_limit_is_the_eso_rate_of_the_applied_torque():
+    # command 40 N m from an applied 12.9 N m: saturated at 13, reached within the step (0.1 < 0.26);
+    # the rate is the SP's + (13 - 40) / 80 = rate - 0.3375
+    applied, rate = anti_windup.limited_torque_step(40.0, 12.9, 0.5, 13.0, 26.0, 80.0, 0.01)
+    assert (applied, rate) == pytest.approx((13.0, 0.5 - 27.0 / 80.0), rel=1e-14)
+
+
+def saturated_closed_loop(p, c, path, noise, phi_reference, phi_0, initial_rates, limit, eso_sees_applied):
+    """Derivative of (plant state, xi_q, xi_r) with the plant applying the law's torques
+    saturated at +/- ``limit``; the ESO fed the applied torque, or the command."""
+    k8 = sp_controller.pitch_cross_gain(c.m11, c.m33, c.m55, c.surge_speed)
+    k10 = sp_controller.yaw_cross_gain(c.m11, c.m22, c.m66, c.surge_speed)
+    kinetics = plant.kinetics_constants(c)
+
+    def derivatives(time, state):
+        x, y, z, theta, psi, v, w, q, r, xi_q, xi_r = state
+        point, errors, _ = guidance.follow_path(path, x, y, z, theta, psi, p.surge_speed, v, w, q, r,
+                                                phi_reference, phi_0)
+        torques = sp_controller.sp_torques(c, kinetics, k8, k10, theta, p.surge_speed, v, w, q, r, errors, point,
+                                           xi_q, xi_r, *initial_rates)
+        applied = [actuators.saturated_torque(t, limit) for t in (torques.tau_q, torques.tau_r)]
+        rates = [torques.xi_q_rate, torques.xi_r_rate]
+        if eso_sees_applied:
+            rates = [anti_windup.applied_torque_eso_rate(rate, a, t, inertia) for rate, a, t, inertia in
+                     zip(rates, applied, (torques.tau_q, torques.tau_r), (c.m55, c.m66))]
+        return (*plant_rates(p, time, state[:9], *applied, *noise), *rates)
+
+    return derivatives
+
+
+@pytest.mark.parametrize("eso_sees_applied", [True, False], ids=["applied", "commanded"])
+def test_an_eso_fed_the_applied_torque_keeps_its_error_equation_under_saturation(eso_sees_applied):
+    # With the plant saturating the torques at 1 N m (every command of these states is beyond),
+    # tau_2' = -(tau_2 + d) / (lambda m55) still holds for the ESO fed the applied torque; fed
+    # the command, tau_2' has the extra -(command - applied) / (lambda m55): the windup.
+    p, c, path = vehicle(), controller(), path_config()
+    rng = random.Random(21)
+    for _ in range(10):
+        pose, body = random_vehicle(rng, path)
+        time, noise = rng.uniform(0.0, 600.0), (rng.uniform(-1, 1), rng.uniform(-1, 1))
+        initial_rates = (rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2))
+        phi = guidance.helix_angle(path, pose[0], pose[1])
+        state = (*pose, *body[1:], rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05))
+        f = saturated_closed_loop(p, c, path, noise, phi, phi - 1.0, initial_rates, 1.0, eso_sees_applied)
+
+        def estimates(dt):
+            s = integrator.rk4_step(f, time, state, dt)
+            return (sp_controller.integral_torque(s[9], s[7], initial_rates[0], c.lambda_q),
+                    sp_controller.integral_torque(s[10], s[8], initial_rates[1], c.lambda_r))
+
+        tau_q2, tau_r2 = estimates(0.0)
+        d_q, d_r = plant.plant_disturbances(p, plant.kinetics_constants(p), time, state[:9], *noise)
+        rates = (central_difference(lambda dt: estimates(dt)[0], 1e-5),
+                 central_difference(lambda dt: estimates(dt)[1], 1e-5))
+        unsaturated = (-(tau_q2 + d_q) / (c.lambda_q * c.m55), -(tau_r2 + d_r) / (c.lambda_r * c.m66))
+        if eso_sees_applied:
+            assert rates == pytest.approx(unsaturated, rel=1e-6, abs=1e-6)
+        else:
+            assert all(abs(a - b) > 1.0 for a, b in zip(rates, unsaturated))
 
 
 # ------------------------------------------------------------------- RK4 integrator

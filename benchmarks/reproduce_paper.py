@@ -49,6 +49,8 @@ STUDIES = REPOSITORY / "ssp" / "studies"
 FIGURES = "reproduction"
 #: Report label and figure folder of each system, the proposed controller first.
 CONTROLLERS = {"auv_sp": ("SP", "sp"), "auv_backstepping": ("backstepping", "backstepping")}
+#: Controllers beyond the paper, run in the actuator section only: (report label, folder).
+ACTUATOR_CONTROLLERS = {"auv_sp_antiwindup": ("SP with anti-windup", "sp_antiwindup")}
 #: Each controller's guidance gains (k1, k2): theta_e* = k1 e_v + alpha, psi_e* = -k2 e_h - beta_h.
 GAINS = {"auv_sp": ("k1", "k2"), "auv_backstepping": ("depth_error_gain", "cross_track_gain")}
 #: The runs of each controller: (parameter set, values replacing the set's).
@@ -115,18 +117,20 @@ def run_summary(outcome, run, transient):
 def single_runs(ssps, stop_time, step_size, transient, log):
     """{system: {run name: (AuvRun, summary, measurements or None)}}."""
     runs = {}
-    for system in CONTROLLERS:
-        gain_names = GAINS[system]
-        gains = tuple(getattr(defaults(SP_GAINS, BACKSTEPPING_GAINS), name) for name in gain_names)
-        cases = dict(RUNS) | ({name: ("paper", values) for name, values in STEEP_RUNS.items()}
-                              if system == "auv_sp" else {})
+    for system in (*CONTROLLERS, *ACTUATOR_CONTROLLERS):
+        if system in ACTUATOR_CONTROLLERS:
+            gains, cases = None, {case: RUNS[case] for case, _ in ACTUATOR_CASES}
+        else:
+            gains = tuple(getattr(defaults(SP_GAINS, BACKSTEPPING_GAINS), name) for name in GAINS[system])
+            cases = dict(RUNS) | ({name: ("paper", values) for name, values in STEEP_RUNS.items()}
+                                  if system == "auv_sp" else {})
         runs[system] = {}
         for name, (parameter_set, values) in cases.items():
             outcome, run = outcome_run(ssps[system], parameter_set, stop_time, step_size, values)
             log(f"{system} {name}: {outcome.status}, {outcome.time_reached:g} s in {outcome.wall_time:.1f} s wall")
             summary = run_summary(outcome, run, transient)
             measured = claims.run_measurements(run, gains, transient) if name in ("paper", "no_noise", "perturbed") \
-                and "metrics" in summary else None
+                and "metrics" in summary and gains is not None else None
             runs[system][name] = (run, summary, measured)
     return runs
 
@@ -200,7 +204,7 @@ def run_report(stop_time, step_size, transient, output, fmu_dir=None, workers=No
     noise_figure = noise_study_figure({t: measured["noise_study"][t] for t in ("tau_q", "tau_r")},
                                       measured["noise_study"]["no_noise"], measured["noise"]["slot"],
                                       figures_dir / "noise_study.png")
-    actuators = actuator_figure({CONTROLLERS[s][0]: runs[s]["saturated"][0] for s in CONTROLLERS},
+    actuators = actuator_figure({label: runs[s]["saturated"][0] for s, (label, _) in (CONTROLLERS | ACTUATOR_CONTROLLERS).items()},
                                 defaults(ACTUATORS).max_pitch_torque, figures_dir / "actuators.png")
     measured["machine"] = {"platform": platform.platform(), "cpus": os.cpu_count(), "start": start_state,
                            "end": machine_state(), "wall_time_s": round(clock.perf_counter() - started, 1)}
@@ -249,7 +253,8 @@ def assemble(runs, swept, transient):
         "turn_rate": path.surge_speed / path.path_radius,
         "controllers": {labels[s]: {case: runs[s][case][2] for case in ("paper", "no_noise", "perturbed")}
                         for s in CONTROLLERS},
-        "runs": {labels[s]: {name: summary for name, (_, summary, _) in runs[s].items()} for s in CONTROLLERS},
+        "runs": {label: {name: summary for name, (_, summary, _) in runs[s].items()}
+                 for s, (label, _) in (CONTROLLERS | ACTUATOR_CONTROLLERS).items()},
     }
     if any(measured["controllers"][label][case] is None for label in labels.values()
            for case in ("paper", "no_noise", "perturbed")):
@@ -482,8 +487,11 @@ def actuator_section(measured, runs, figure, rate_maps):
         + f" of pitch torque. The `saturated` set limits each torque to {limits.max_pitch_torque:g} N m and its rate "
         f"to {limits.max_pitch_torque_rate:g} N m/s, what fins could give a vehicle of this size: a REMUS 100's fin "
         "moment at 20 degrees and 1 m/s scaled to 185 kg, and a full fin reversal in the fin servo's time "
-        "constant (`ACTUATORS` in `fmu_src/auv_core/parameters.py` gives the sources). The controllers do not "
-        "know the limits (no anti-windup: neither law has one). The time at the limit is the applied "
+        "constant (`ACTUATORS` in `fmu_src/auv_core/parameters.py` gives the sources). The paper's controllers do "
+        "not know the limits (neither law has an anti-windup). The third controller, SP with anti-windup "
+        "([docs/model.md](model.md#saturation-aware-sp-controller)), is the SP law with its command saturated "
+        "at the same limits and its ESO fed the torque its model of the actuators applies; it is not the paper's. "
+        "The time at the limit is the applied "
         f"torque's at +/- {limits.max_pitch_torque:g} N m (for the unlimited run: at or beyond it); the largest "
         "command is the controller's, which the limits do not reach back to.",
         "",
@@ -491,7 +499,7 @@ def actuator_section(measured, runs, figure, rate_maps):
         "| time at the limit tau_q, tau_r | largest \\|command\\| tau_q, tau_r [N m] |",
         "|---|---|---|---:|---:|---:|---:|",
     ]
-    for system, (label, _) in CONTROLLERS.items():
+    for system, (label, _) in (CONTROLLERS | ACTUATOR_CONTROLLERS).items():
         for case, case_label in ACTUATOR_CASES:
             summary = runs[system][case][1]
             metrics = summary.get("metrics")
@@ -514,7 +522,9 @@ def actuator_section(measured, runs, figure, rate_maps):
     lines += [
         "",
         "With both limits (the `saturated` set) the commanded torque, the law's integral part included, runs "
-        "away from the torque the fins apply (windup): " + "; ".join(windup(s) for s in CONTROLLERS) + ".",
+        "away from the torque the fins apply (windup): " + "; ".join(windup(s) for s in CONTROLLERS) + ". "
+        + " ".join(anti_windup_sentence(runs[s]["saturated"][1], label, limits)
+                   for s, (label, _) in ACTUATOR_CONTROLLERS.items()),
         "",
         f"![commanded and applied torques with the saturated set]({figure})",
         "",
@@ -540,6 +550,18 @@ def actuator_section(measured, runs, figure, rate_maps):
     for system, path in rate_maps.items():
         lines += [figure_line(f"{CONTROLLERS[system][0]}: settling time over the rate limits", path), ""]
     return lines
+
+
+def anti_windup_sentence(summary, label, limits):
+    """What the saturation-aware controller does with the `saturated` set."""
+    metrics, actuators = summary.get("metrics"), summary["actuators"]
+    if metrics is None or metrics["settling_time"] is None:
+        return f"{label} does not settle either ({how_it_ended(summary)})."
+    return (f"{label} never commands more than the {limits.max_pitch_torque:g} N m the fins give (largest command "
+            + ", ".join(f"{actuators[a]['max_command']:.3g} N m (tau_{a})" for a in "qr")
+            + f"), settles to the {SETTLING_BAND:g} m band at {metrics['settling_time']:.1f} s and stays within "
+            f"{max(metrics['max_e_v'], metrics['max_e_h']):.3g} m after the transient, with the torques at the limit "
+            + " and ".join(f"{actuators[a]['saturation_time']:.1f} s (tau_{a})" for a in "qr") + " of the run.")
 
 
 def main(argv=None):

@@ -110,7 +110,7 @@ def test_paper_report_runs_end_to_end_with_its_claims_studies_and_actuator_secti
     assert measured["k1_k2"]["outcomes"] == {"left_region": 1, "ok": 1}
     assert "(0.6 rad/m, 0.55 s)" in text
     # the actuator section: each controller with each limit, the windup figure
-    assert text.count("| both: the `saturated` set |") == 2
+    assert text.count("| both: the `saturated` set |") == 3
     for figure in ("noise_study", "actuators", "comparison"):
         assert is_png(output / "reproduction" / f"{figure}.png") and f"reproduction/{figure}.png" in text
     # no run of the 5 s grids settles: their settling-time maps would be empty panels, so the

@@ -35,7 +35,9 @@ from auv_runs import REPOSITORY, auv_ssps, native_auv_ssps, outcome_run
 from auv_core.parameters import (ACTUATORS, BACKSTEPPING_GAINS, DISTURBANCES, MODEL, PATH, SP_GAINS,
                                  defaults)
 from auv_cosim import claims, studies
-from auv_cosim.figures import actuator_figure, auv_figures, controller_comparison, noise_study_figure
+from auv_cosim.figures import (actuator_figure, auv_figures, controller_comparison, gain_condition_figure,
+                               noise_study_figure)
+from auv_cosim.gain_conditions import PAPER_BOUNDS, sp_gain_conditions
 from auv_cosim.metrics import (SETTLING_BAND, TRANSIENT, actuator_metrics, metric_columns,
                                path_following_metrics)
 from auv_cosim.studies import DISTRIBUTION_NAMES
@@ -194,7 +196,10 @@ def run_report(stop_time, step_size, transient, output, fmu_dir=None, workers=No
         k1_k2_map = settling_map(scratch / "sweeps" / "k1_k2_auv_sp", output / "sweep_k1_k2_settling_time.png")
 
     measured = assemble(runs, swept, transient)
-    written = []
+    conditions = gain_conditions_of(runs)
+    gain_map = gain_condition_figure(map_runs(swept["k1_k2"]["auv_sp"]), conditions, figures_dir / "gain_conditions.png")
+    measured["gain_conditions"] = gain_condition_comparison(swept["k1_k2"]["auv_sp"], conditions)
+    written = [gain_map]
     for system, (label, folder) in CONTROLLERS.items():
         target = figures_dir / folder
         target.mkdir(parents=True, exist_ok=True)
@@ -212,9 +217,44 @@ def run_report(stop_time, step_size, transient, output, fmu_dir=None, workers=No
     report = output / "results.md"
     report.write_text(markdown(measured, runs, output, stop_time, step_size, transient,
                                {"comparison": comparison, "noise": noise_figure, "actuators": actuators,
-                                "rates": rate_maps, "k1_k2": k1_k2_map}))
+                                "rates": rate_maps, "k1_k2": k1_k2_map, "gain_conditions": gain_map}))
     maps = [path for path in (k1_k2_map, *rate_maps.values()) if path is not None]
     return [report, figures_dir / "measurements.json", comparison, noise_figure, actuators, *maps, *written]
+
+
+def gain_conditions_of(runs):
+    """conditions(k1, k2): the paper's gain conditions for the SP gains with these k1, k2, from
+    the default scenario's initial errors (its first communication point)."""
+    gains, paper = defaults(SP_GAINS), runs["auv_sp"]["paper"][0]
+    e_v, e_h = float(paper["e_v"][0]), float(paper["e_h"][0])
+    surge = defaults(MODEL).surge_speed
+    return lambda k1, k2: sp_gain_conditions(k1, k2, gains.k3, gains.k4, gains.k5, gains.k6, surge, e_v, e_h)
+
+
+def map_outcome(row):
+    if studies.converged(row):
+        return "converged"
+    return row["status"] if row["status"] in ("ok", "left_region") else "diverged"
+
+
+def map_runs(rows):
+    """[(k1, k2, outcome, settling time)] of the k1 x k2 map's rows."""
+    return [(row["controller.k1"], row["controller.k2"], map_outcome(row), row.get("settling_time")) for row in rows]
+
+
+def gain_condition_comparison(rows, conditions):
+    """The paper's gains' conditions, and over the map each condition's prediction against the
+    runs: {condition: {"holds, converged": n, "holds, not converged": n, ...}}."""
+    gains = defaults(SP_GAINS)
+    table = {}
+    for name in ("quarter_turn_at_start", "quarter_turn_over_the_bounds", "conditions_50_51"):
+        counts = {}
+        for k1, k2, outcome, _ in map_runs(rows):
+            key = ("holds" if getattr(conditions(k1, k2), name) else "fails") + ", " + (
+                "converged" if outcome == "converged" else "not converged")
+            counts[key] = counts.get(key, 0) + 1
+        table[name] = counts
+    return {"paper": conditions(gains.k1, gains.k2).record(), "bounds": PAPER_BOUNDS, "map": table}
 
 
 def settling_map(sweep_folder, target):
@@ -268,6 +308,50 @@ def assemble(runs, swept, transient):
                                                 for row in k1_k2 if row["status"] == "left_region"})}
     measured["claims"] = [claim.record() for claim in claims.paper_claims(measured)]
     return measured
+
+
+CONDITION_LABELS = {"quarter_turn_at_start": "\\|k1 e_v\\|, \\|k2 e_h\\| < pi/2 at the start",
+                    "quarter_turn_over_the_bounds": "\\|k1 e_v\\|, \\|k2 e_h\\| < pi/2 over the bounds",
+                    "conditions_50_51": "[50] and [51] for a common eta_2"}
+
+
+def gain_condition_section(measured, figure):
+    found = measured["gain_conditions"]
+    paper, bounds = found["paper"], found["bounds"]
+    weights = paper["weights"]
+    lines = [
+        "## The paper's gain conditions",
+        "",
+        "The paper's stability argument ([docs/model.md](model.md#the-papers-gain-conditions)) asks for |k1 e_v| < pi/2 "
+        "and |k2 e_h| < pi/2 and for the matrices of its composite Lyapunov function to be positive definite, "
+        "conditions [50]-[53]; `auv_cosim/gain_conditions.py` evaluates the first two and [50], [51] (the fast "
+        "layer's [52], [53] are not evaluated: their constants are not recoverable from the paper's text), with the "
+        f"speeds U_1, U_2 bounded by the paper's section-5 bounds (\|e_v\| < {bounds['e_v']:g} m, \|e_h\| < "
+        f"{bounds['e_h']:g} m, \|v\|, \|w\| < {bounds['v']:g} m/s, \|zdot_p\| < {bounds['zdot_p']:g} m/s, "
+        f"\|cos(theta - alpha)\| > {bounds['cos_theta_alpha']:g}).",
+        "",
+        f"For the paper's gains: \|k1 e_v(0)\| = {paper['initial_depth_angle']:.3g} rad and \|k2 e_h(0)\| = "
+        f"{paper['initial_cross_track_angle']:.3g} rad at the start (below pi/2 = 1.571), "
+        f"{paper['region_depth_angle']:.3g} and {paper['region_cross_track_angle']:.3g} rad at the bounds' largest "
+        "errors; [50] and [51] hold "
+        + (f"for eta_2 in ({weights[0]:.4f}, {weights[1]:.4f}), a narrow band next to 1: the weight the composite "
+           "function must put on the angle errors' layer" if weights is not None else "for no common eta_2")
+        + ".",
+        "",
+        "Over the k1 x k2 map (`ssp/studies/k1_k2_grid.toml`), each condition's prediction against the runs:",
+        "",
+        "| condition | holds, converged | holds, not converged | fails, converged | fails, not converged |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for name, counts in found["map"].items():
+        lines.append(f"| {CONDITION_LABELS[name]} | " + " | ".join(
+            str(counts.get(key, 0)) for key in ("holds, converged", "holds, not converged", "fails, converged",
+                                                "fails, not converged")) + " |")
+    lines += ["", "The conditions are sufficient, not necessary: a run that converges where they fail does not "
+              "contradict them, one that does not converge where they hold does (within the bounds they assume; "
+              "a run that leaves those bounds is outside what they speak of).", "",
+              f"![the paper's gain conditions over the k1 x k2 map]({figure})", ""]
+    return lines
 
 
 # ------------------------------------------------------------------ writing
@@ -333,6 +417,7 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
     ]
     lines += noise_section(measured, relative(figures["noise"]))
     lines += region_section(measured, runs, figures["k1_k2"] and relative(figures["k1_k2"]))
+    lines += gain_condition_section(measured, relative(figures["gain_conditions"]))
     lines += actuator_section(measured, runs, relative(figures["actuators"]),
                               {s: p and relative(p) for s, p in figures["rates"].items()})
     lines += [

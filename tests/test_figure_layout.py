@@ -27,6 +27,7 @@ from matplotlib.text import Text
 
 import orchestrate
 from auv_cosim import figures, studies
+from auv_cosim.gain_conditions import sp_gain_conditions
 from auv_cosim.runs import AuvRun
 from orchestrate import plotting
 from orchestrate.sweep import summary_plots as sweep_plots
@@ -291,6 +292,17 @@ def test_the_noise_study_figure_has_no_overlapping_labels(recorded, tmp_path):
          for hold in holds for distribution in studies.DISTRIBUTION_NAMES for seed in seeds})
         for torque in ("tau_q", "tau_r")}
     figures.noise_study_figure(summaries, {"tau_q": 1.31, "tau_r": 0.87}, 0.5, tmp_path / "noise.png")
+    [figure] = drawn_figures(recorded)
+    assert_laid_out(recorded, figure)
+
+
+def test_the_gain_condition_figure_has_no_overlapping_labels(recorded, tmp_path):
+    k1s, k2s = (0.009375, 0.0375, 0.075, 0.3, 0.6), (0.005, 0.02, 0.04, 0.16, 0.32)
+    outcomes = ("converged", "ok", "left_region")
+    runs = [(k1, k2, outcomes[(i + j) % 3], 110.0 if (i + j) % 3 == 0 else None)
+            for i, k1 in enumerate(k1s) for j, k2 in enumerate(k2s)]
+    conditions = lambda k1, k2: sp_gain_conditions(k1, k2, 0.4, 0.4, 0.0, 0.0, 1.0, -10.0, -10.0)  # noqa: E731
+    figures.gain_condition_figure(runs, conditions, tmp_path / "gains.png", samples=40)
     [figure] = drawn_figures(recorded)
     assert_laid_out(recorded, figure)
 

@@ -260,3 +260,49 @@ def noise_study_figure(summaries, no_noise, paper_slot, target):
         panel.legend(fontsize=7)
     fixed_layout(figure, right=0.2, top=0.35, wgap=COLUMN_GAP)
     return save(figure, target)
+
+
+#: How each run of a gain map is drawn: (marker, colour, legend label), by outcome.
+MAP_OUTCOMES = {"converged": ("o", "tab:green", "run converged (in the band after the transient)"),
+                "ok": ("s", "tab:orange", "run ended, not converged"),
+                "left_region": ("x", "tab:red", "run left the law's region"),
+                "diverged": ("v", "k", "run diverged or failed")}
+
+
+def gain_condition_figure(runs, conditions, target, samples=120):
+    """The runs of a k1 x k2 map against the paper's gain conditions. ``runs``: [(k1, k2,
+    outcome, settling time or None)], outcome a key of MAP_OUTCOMES; ``conditions(k1, k2)``:
+    a gain_conditions.GainConditions. Shaded where [50]-[51] hold; hatched where |k e| < pi/2
+    holds at the start but not over the analysis' bounds; the runs as markers, with their
+    settling time."""
+    plt = pyplot()
+    figure, panel = plt.subplots(figsize=(7.4, 5.6))
+    k1s = [run[0] for run in runs]
+    k2s = [run[1] for run in runs]
+    grid_k1 = np.geomspace(min(k1s) / 1.5, max(k1s) * 1.5, samples)
+    grid_k2 = np.geomspace(min(k2s) / 1.5, max(k2s) * 1.5, samples)
+    held = {name: np.array([[getattr(conditions(a, b), name) for a in grid_k1] for b in grid_k2], dtype=float)
+            for name in ("conditions_50_51", "quarter_turn_at_start", "quarter_turn_over_the_bounds")}
+    panel.contourf(grid_k1, grid_k2, held["conditions_50_51"], levels=[0.5, 1.5], colors=["tab:blue"], alpha=0.18)
+    panel.contourf(grid_k1, grid_k2, held["quarter_turn_at_start"] - held["quarter_turn_over_the_bounds"],
+                   levels=[0.5, 1.5], colors="none", hatches=["//"])
+    panel.contour(grid_k1, grid_k2, held["quarter_turn_at_start"], levels=[0.5], colors="k", linewidths=1.0)
+    handles = [plt.Rectangle((0, 0), 1, 1, color="tab:blue", alpha=0.18, label="[50]-[51] hold"),
+               plt.Rectangle((0, 0), 1, 1, fill=False, hatch="//", label="|k e| < pi/2 at the start only, not over the bounds"),
+               plt.Line2D([], [], color="k", linewidth=1.0, label="|k1 e_v(0)| or |k2 e_h(0)| = pi/2")]
+    for outcome, (marker, colour, label) in MAP_OUTCOMES.items():
+        chosen = [run for run in runs if run[2] == outcome]
+        if chosen:
+            handles.append(panel.scatter([r[0] for r in chosen], [r[1] for r in chosen], marker=marker,
+                                         color=colour, s=36, label=label, zorder=3))
+        for k1, k2, _, settling in chosen:
+            if settling is not None:
+                panel.annotate(f"{settling:.0f} s", (k1, k2), textcoords="offset points", xytext=(4, 4), fontsize=6)
+    panel.set_xscale("log")
+    panel.set_yscale("log")
+    panel.set_xlabel("k1 [rad/m]")
+    panel.set_ylabel("k2 [rad/m]")
+    panel.set_title("SP controller: the paper's gain conditions against the runs", fontsize=10)
+    panel.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    fixed_layout(figure, right=3.2, top=0.35)
+    return save(figure, target)

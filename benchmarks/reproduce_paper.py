@@ -8,7 +8,7 @@ metrics table.
     python benchmarks/reproduce_paper.py [--stop-time 600] [--step-size 0.01]
         [--transient 200] [--output docs] [--fmu-dir build/fmu] [--workers N]
         [--noise-study ssp/studies/noise_hold.toml] [--rates-study ssp/studies/actuator_rates.toml]
-        [--k1-k2-study ssp/studies/k1_k2_grid.toml]
+        [--k1-k2-study ssp/studies/k1_k2_grid.toml] [--robustness-study ssp/studies/robustness.toml]
 
 Writes OUTPUT/results.md; under OUTPUT/reproduction/ the figures of each controller, the
 comparison, noise_study.png, actuators.png, actuator_rates_<controller>.png and
@@ -36,7 +36,7 @@ from auv_core.parameters import (ACTUATORS, BACKSTEPPING_GAINS, DISTURBANCES, MO
                                  defaults)
 from auv_cosim import claims, studies
 from auv_cosim.figures import (actuator_figure, auv_figures, controller_comparison, gain_condition_figure,
-                               noise_study_figure)
+                               noise_study_figure, steady_error_figure)
 from auv_cosim.gain_conditions import PAPER_BOUNDS, sp_gain_conditions
 from auv_cosim.metrics import (SETTLING_BAND, TRANSIENT, actuator_metrics, metric_columns,
                                path_following_metrics)
@@ -69,6 +69,17 @@ RUNS = {
 RELAXED_BOUND = 0.05
 STEEP_RUNS = {"steep": {"controller.k1": 2 * defaults(SP_GAINS).k1},
               "steep_relaxed": {"controller.k1": 2 * defaults(SP_GAINS).k1, "controller.min_cos_theta": RELAXED_BOUND}}
+#: One coefficient group of the plant off the controller's model at a time: (label, {plant
+#: parameter: factor}). Sway and heave enter v_bar, w_bar and the velocity coupling, not the
+#: pitch and yaw equations the ESO watches; pitch and yaw damping are its matched case.
+SWAY_HEAVE_DAMPING = ("Y_v", "Y_vv", "Z_w", "Z_ww")
+ONE_AT_A_TIME = (
+    ("sway and heave damping x 0.5", {name: 0.5 for name in SWAY_HEAVE_DAMPING}),
+    ("sway and heave damping x 1.2", {name: 1.2 for name in SWAY_HEAVE_DAMPING}),
+    ("sway and heave masses x 0.8", {"m22": 0.8, "m33": 0.8}),
+    ("sway and heave masses x 1.2", {"m22": 1.2, "m33": 1.2}),
+    ("pitch and yaw damping x 0.5", {name: 0.5 for name in ("M_q", "M_qq", "N_r", "N_rr")}),
+)
 #: The actuator section's configurations: (run, label).
 ACTUATOR_CASES = (("paper", "unlimited (the paper)"), ("torque_limit", "saturation only"),
                   ("rate_limit", "rate limit only"), ("saturated", "both: the `saturated` set"))
@@ -137,6 +148,23 @@ def single_runs(ssps, stop_time, step_size, transient, log):
     return runs
 
 
+def one_at_a_time(native, stop_time, step_size, transient, log):
+    """{case label: {controller label: steady error (m) or None}} of the ONE_AT_A_TIME cases,
+    on the native systems."""
+    table = defaults(MODEL)
+    cases = {}
+    for case, factors in ONE_AT_A_TIME:
+        values = {f"plant.{name}": factor * getattr(table, name) for name, factor in factors.items()}
+        cases[case] = {}
+        for system, (label, _) in CONTROLLERS.items():
+            outcome, run = outcome_run(native[system], PARAMETER_SET, stop_time, step_size, values)
+            summary = run_summary(outcome, run, transient)
+            metrics = summary.get("metrics")
+            cases[case][label] = None if metrics is None else max(metrics["max_e_v"], metrics["max_e_h"])
+            log(f"{system} {case}: {outcome.status}")
+    return cases
+
+
 def sweeps(native, studies_files, output, workers, log):
     """Run each study of ``studies_files`` ({key: (study file, [systems])}) on the native
     systems, on one local cluster; {key: {system: rows}}."""
@@ -181,25 +209,30 @@ def run_report(stop_time, step_size, transient, output, fmu_dir=None, workers=No
     fmu_log.SHOW["enabled"] = False  # a run's refusal is in its status, not on the terminal
     started, start_state = clock.perf_counter(), machine_state()
     study_files = {"noise": STUDIES / "noise_hold.toml", "rates": STUDIES / "actuator_rates.toml",
-                   "k1_k2": STUDIES / "k1_k2_grid.toml"} | (study_files or {})
+                   "k1_k2": STUDIES / "k1_k2_grid.toml", "robustness": STUDIES / "robustness.toml"} | (study_files or {})
     with tempfile.TemporaryDirectory(prefix="reproduce_") as scratch:
         scratch = Path(scratch)
         runs = single_runs(auv_ssps(scratch / "python", fmu_dir), stop_time, step_size, transient, log)
         native = native_auv_ssps(scratch / "native", fmu_dir)
         swept = sweeps(native, {"noise": (study_files["noise"], list(CONTROLLERS)),
                                 "rates": (study_files["rates"], list(CONTROLLERS)),
-                                "k1_k2": (study_files["k1_k2"], ["auv_sp"])}, scratch / "sweeps", workers, log)
+                                "k1_k2": (study_files["k1_k2"], ["auv_sp"]),
+                                "robustness": (study_files["robustness"], list(CONTROLLERS))},
+                        scratch / "sweeps", workers, log)
+        cases = one_at_a_time(native, stop_time, step_size, transient, log)
         figures_dir.mkdir(parents=True, exist_ok=True)
         rate_maps = {system: settling_map(scratch / "sweeps" / f"rates_{system}",
                                           figures_dir / f"actuator_rates_{CONTROLLERS[system][1]}.png")
                      for system in CONTROLLERS}
         k1_k2_map = settling_map(scratch / "sweeps" / "k1_k2_auv_sp", output / "sweep_k1_k2_settling_time.png")
 
-    measured = assemble(runs, swept, transient)
+    measured = assemble(runs, swept, cases, transient)
     conditions = gain_conditions_of(runs)
     gain_map = gain_condition_figure(map_runs(swept["k1_k2"]["auv_sp"]), conditions, figures_dir / "gain_conditions.png")
     measured["gain_conditions"] = gain_condition_comparison(swept["k1_k2"]["auv_sp"], conditions)
-    written = [gain_map]
+    robustness_figure = steady_error_figure(measured["robustness"]["draws"], SETTLING_BAND,
+                                            figures_dir / "robustness.png")
+    written = [gain_map, robustness_figure]
     for system, (label, folder) in CONTROLLERS.items():
         target = figures_dir / folder
         target.mkdir(parents=True, exist_ok=True)
@@ -217,7 +250,8 @@ def run_report(stop_time, step_size, transient, output, fmu_dir=None, workers=No
     report = output / "results.md"
     report.write_text(markdown(measured, runs, output, stop_time, step_size, transient,
                                {"comparison": comparison, "noise": noise_figure, "actuators": actuators,
-                                "rates": rate_maps, "k1_k2": k1_k2_map, "gain_conditions": gain_map}))
+                                "rates": rate_maps, "k1_k2": k1_k2_map, "gain_conditions": gain_map,
+                                "robustness": robustness_figure}))
     maps = [path for path in (k1_k2_map, *rate_maps.values()) if path is not None]
     return [report, figures_dir / "measurements.json", comparison, noise_figure, actuators, *maps, *written]
 
@@ -274,7 +308,7 @@ def figure_line(alt, path):
     return f"![{alt}]({path})"
 
 
-def assemble(runs, swept, transient):
+def assemble(runs, swept, cases, transient):
     """Every number of the report, JSON-able: the claims' inputs and the sections' tables."""
     plant, path = defaults(DISTURBANCES), defaults(PATH, MODEL)
     labels = {system: CONTROLLERS[system][0] for system in CONTROLLERS}
@@ -306,6 +340,8 @@ def assemble(runs, swept, transient):
                          "converged": sum(1 for row in k1_k2 if studies.converged(row)),
                          "left_region": sorted({(row["controller.k1"], round(row["time_reached"], 2))
                                                 for row in k1_k2 if row["status"] == "left_region"})}
+    measured["robustness"] = {"draws": {labels[s]: studies.steady_error_distribution(swept["robustness"][s], SETTLING_BAND)
+                                        for s in CONTROLLERS}, "cases": cases}
     measured["claims"] = [claim.record() for claim in claims.paper_claims(measured)]
     return measured
 
@@ -313,6 +349,50 @@ def assemble(runs, swept, transient):
 CONDITION_LABELS = {"quarter_turn_at_start": "\\|k1 e_v\\|, \\|k2 e_h\\| < pi/2 at the start",
                     "quarter_turn_over_the_bounds": "\\|k1 e_v\\|, \\|k2 e_h\\| < pi/2 over the bounds",
                     "conditions_50_51": "[50] and [51] for a common eta_2"}
+
+
+def robustness_section(measured, figure):
+    found = measured["robustness"]
+    band = measured["band"]
+    labels = list(found["draws"])
+
+    def metres(value):
+        return "not finished" if value is None else f"{value:.3g}"
+    lines = [
+        "## Robustness to model errors",
+        "",
+        "Claim 1 rests on this study. The plant's 13 hydrodynamic coefficients (masses with added mass, linear and "
+        "quadratic damping) are drawn independently within +/-20 % of the paper's values while the controllers keep "
+        "the nominal model (`ssp/studies/robustness.toml`, the paper's disturbances and noise seed; the same draws "
+        "for both controllers), and one coefficient group is put off at a time. The steady error is the larger of "
+        f"the largest \\|e_v\\| and \\|e_h\\| after {measured['transient']:g} s; the band is {band:g} m.",
+        "",
+        "| controller | draws | finished | in the band | median [m] | 90 % [m] | largest [m] |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for label, draws in found["draws"].items():
+        lines.append(f"| {label} | {draws['runs']} | {draws['runs'] - draws['not_finished']} | {draws['in_band']} | "
+                     f"{metres(draws['median'])} | {metres(draws['p90'])} | {metres(draws['max'])} |")
+    lines += ["", "| one group off the model | " + " | ".join(f"{label} steady error [m]" for label in labels) + " |",
+              "|---|" + "---:|" * len(labels)]
+    for case, errors in found["cases"].items():
+        lines.append(f"| {case} | " + " | ".join(metres(errors[label]) for label in labels) + " |")
+    lines += [
+        "",
+        "Why the SP controller is the sensitive one. Its ESO estimates whatever enters the pitch and yaw equations "
+        "beside its nominal model ([docs/model.md](model.md#integral-eso)): the disturbances and any error of the "
+        "pitch and yaw coefficients, which it rejects (the last row). An error in the sway or heave equations is not "
+        "matched: it changes the sway and heave velocities the vehicle settles at, while the law computes v_bar, "
+        "w_bar from the nominal d22, d33 ([41]). The term -k10 (v - v_bar) of tau_r1 ([45], k10 = -64.9 N s) then "
+        "turns the sway mismatch into a yaw torque that the yaw loop balances with a yaw-error offset, and the "
+        "offset is a cross-track error (and -k8 (w - w_bar) the same in depth). Scaling every coefficient by one "
+        "factor (the `perturbed_model` set) leaves v_bar and w_bar exact, which is why that test could not fail. "
+        "The backstepping law has no such term: its integral estimates act on the rate errors alone.",
+        "",
+        f"![steady error over the draws]({figure})",
+        "",
+    ]
+    return lines
 
 
 def gain_condition_section(measured, figure):
@@ -326,11 +406,11 @@ def gain_condition_section(measured, figure):
         "and |k2 e_h| < pi/2 and for the matrices of its composite Lyapunov function to be positive definite, "
         "conditions [50]-[53]; `auv_cosim/gain_conditions.py` evaluates the first two and [50], [51] (the fast "
         "layer's [52], [53] are not evaluated: their constants are not recoverable from the paper's text), with the "
-        f"speeds U_1, U_2 bounded by the paper's section-5 bounds (\|e_v\| < {bounds['e_v']:g} m, \|e_h\| < "
-        f"{bounds['e_h']:g} m, \|v\|, \|w\| < {bounds['v']:g} m/s, \|zdot_p\| < {bounds['zdot_p']:g} m/s, "
-        f"\|cos(theta - alpha)\| > {bounds['cos_theta_alpha']:g}).",
+        f"speeds U_1, U_2 bounded by the paper's section-5 bounds (\\|e_v\\| < {bounds['e_v']:g} m, \\|e_h\\| < "
+        f"{bounds['e_h']:g} m, \\|v\\|, \\|w\\| < {bounds['v']:g} m/s, \\|zdot_p\\| < {bounds['zdot_p']:g} m/s, "
+        f"\\|cos(theta - alpha)\\| > {bounds['cos_theta_alpha']:g}).",
         "",
-        f"For the paper's gains: \|k1 e_v(0)\| = {paper['initial_depth_angle']:.3g} rad and \|k2 e_h(0)\| = "
+        f"For the paper's gains: \\|k1 e_v(0)\\| = {paper['initial_depth_angle']:.3g} rad and \\|k2 e_h(0)\\| = "
         f"{paper['initial_cross_track_angle']:.3g} rad at the start (below pi/2 = 1.571), "
         f"{paper['region_depth_angle']:.3g} and {paper['region_cross_track_angle']:.3g} rad at the bounds' largest "
         "errors; [50] and [51] hold "
@@ -417,6 +497,7 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
     ]
     lines += noise_section(measured, relative(figures["noise"]))
     lines += region_section(measured, runs, figures["k1_k2"] and relative(figures["k1_k2"]))
+    lines += robustness_section(measured, relative(figures["robustness"]))
     lines += gain_condition_section(measured, relative(figures["gain_conditions"]))
     lines += actuator_section(measured, runs, relative(figures["actuators"]),
                               {s: p and relative(p) for s, p in figures["rates"].items()})
@@ -658,11 +739,12 @@ def main(argv=None):
     parser.add_argument("--output", default=str(REPOSITORY / "docs"), metavar="DIR")
     parser.add_argument("--fmu-dir", metavar="DIR", help="the FMUs (default build/fmu, built if missing)")
     parser.add_argument("--workers", type=int, metavar="N", help="sweep processes (default: one per core)")
-    for key, name in (("noise", "noise_hold"), ("rates", "actuator_rates"), ("k1_k2", "k1_k2_grid")):
+    for key, name in (("noise", "noise_hold"), ("rates", "actuator_rates"), ("k1_k2", "k1_k2_grid"),
+                      ("robustness", "robustness")):
         parser.add_argument(f"--{key.replace('_', '-')}-study", dest=key, metavar="STUDY",
                             default=str(STUDIES / f"{name}.toml"), help=f"default ssp/studies/{name}.toml")
     arguments = parser.parse_args(argv)
-    study_files = {key: Path(getattr(arguments, key)) for key in ("noise", "rates", "k1_k2")}
+    study_files = {key: Path(getattr(arguments, key)) for key in ("noise", "rates", "k1_k2", "robustness")}
     for path in run_report(arguments.stop_time, arguments.step_size, arguments.transient, arguments.output,
                            arguments.fmu_dir, arguments.workers, study_files,
                            log=lambda text: print(text, flush=True)):

@@ -143,6 +143,10 @@ def measured_case(**changes):
         "controllers": {"SP": controller((2695.0, 2811.0), (207.0, 190.0)),
                         "backstepping": controller((1135.0, 968.0), (238.0, 230.0))},
         "noise_study": {"tau_q": {"uniform": {"flip": 0.46}}, "tau_r": {"uniform": {"flip": 0.61}}},
+        "robustness": {
+            "draws": {label: {"runs": 200, "in_band": 200, "median": 0.02, "max": 0.04, "not_finished": 0}
+                      for label in ("SP", "backstepping")},
+            "cases": {"sway and heave damping x 0.5": {"SP": 0.05, "backstepping": 0.004}}},
     }
     for path, value in changes.items():
         target = measured
@@ -173,7 +177,16 @@ def test_the_paper_runs_numbers_give_the_verdicts_the_rules_say():
 
 
 @pytest.mark.parametrize("changes, number, verdict", [
-    ({"controllers__SP__perturbed__metrics__max_e_h": 0.2}, 0, "holds only with the controller's model exact"),
+    ({"robustness__cases__sway and heave damping x 0.5__SP": 0.135}, 0,
+     "holds with the controller's model exact and in 200 of 200 draws of independent +/-20 % coefficient errors; "
+     "not with sway and heave damping x 0.5 (135 mm): the ESO rejects only what enters the pitch and yaw equations"),
+    ({"robustness__draws__SP__in_band": 190}, 0,
+     "holds with the controller's model exact and in 190 of 200 draws of independent +/-20 % coefficient errors: "
+     "the ESO rejects only what enters the pitch and yaw equations"),
+    ({"robustness__cases__sway and heave damping x 0.5__SP": None}, 0,
+     "holds with the controller's model exact and in 200 of 200 draws of independent +/-20 % coefficient errors; "
+     "not with sway and heave damping x 0.5 (not finished): the ESO rejects only what enters the pitch and yaw "
+     "equations"),
     ({"controllers__SP__paper__metrics__max_e_v": 0.11}, 0, "does not hold"),
     ({"controllers__SP__paper__response_time__r": None}, 3, "does not hold"),       # never settles
     ({"controllers__SP__paper__response_time__theta_e": 10.0,
@@ -194,6 +207,16 @@ def test_the_paper_runs_numbers_give_the_verdicts_the_rules_say():
 ])
 def test_each_rule_turns_on_its_threshold(changes, number, verdict):
     assert verdicts(measured_case(**changes))[number] == verdict
+
+
+def test_steady_error_distribution_counts_the_band_and_interpolates_its_quantiles():
+    rows = [{"status": "ok", "max_e_v": 0.001, "max_e_h": e} for e in (0.01, 0.03, 0.02, 0.2)]
+    rows.append({"status": "left_region", "max_e_v": None, "max_e_h": None})
+    found = studies.steady_error_distribution(rows, 0.1)
+    assert (found["runs"], found["not_finished"], found["in_band"]) == (5, 1, 3)
+    # sorted 0.01, 0.02, 0.03, 0.2: median halfway between 0.02 and 0.03; p90 at 2.7 of 3
+    assert found["median"] == pytest.approx(0.025) and found["max"] == 0.2
+    assert found["p90"] == pytest.approx(0.03 + 0.7 * 0.17)
 
 
 def test_every_claim_shows_both_controllers_a_metric_and_where_in_the_paper():

@@ -76,6 +76,8 @@ SHORT_STUDIES = {
     "k1-k2": short_study("paper", ["settling_time", "converged"], [
         '"controller.k1" = { values = [0.075, 0.6], unit = "rad/m" }',
         '"controller.k2" = { values = [0.04], unit = "rad/m" }']),
+    "robustness": short_study("paper", ["max_e_v", "max_e_h", "converged"], [
+        '"plant.Y_v" = { values = [-300.0, -150.0], unit = "kg/s" }']),
 }
 
 
@@ -111,6 +113,12 @@ def test_paper_report_runs_end_to_end_with_its_claims_studies_and_actuator_secti
     assert "(0.6 rad/m, 0.55 s)" in text
     # the actuator section: each controller with each limit, the windup figure
     assert text.count("| both: the `saturated` set |") == 3
+    # the robustness study's distribution per controller and the one-at-a-time cases
+    assert measured["robustness"]["draws"]["SP"]["runs"] == 2
+    assert "| sway and heave damping x 0.5 |" in text and is_png(output / "reproduction" / "robustness.png")
+    # the gain conditions over the map, counted against its two runs
+    assert sum(measured["gain_conditions"]["map"]["conditions_50_51"].values()) == 2
+    assert is_png(output / "reproduction" / "gain_conditions.png")
     for figure in ("noise_study", "actuators", "comparison"):
         assert is_png(output / "reproduction" / f"{figure}.png") and f"reproduction/{figure}.png" in text
     # no run of the 5 s grids settles: their settling-time maps would be empty panels, so the

@@ -120,22 +120,41 @@ def values_of(measured, labels, text):
 
 
 def follows_the_path(measured, labels):
+    """Claim 1 rests on the robustness study: the paper's run, the draws of independent
+    coefficient errors and the one-at-a-time cases (``measured["robustness"]``)."""
     band, transient = measured["band"], measured["transient"]
+    robustness = measured["robustness"]
 
     def largest(m):
         return max(m["metrics"]["max_e_v"], m["metrics"]["max_e_h"])
-    sp = measured["controllers"][labels[0]]
-    verdict = ("holds" if largest(sp["paper"]) <= band and largest(sp["perturbed"]) <= band else
-               "holds only with the controller's model exact" if largest(sp["paper"]) <= band else
-               "does not hold")
+
+    def shown(label):
+        m, draws = measured["controllers"][label], robustness["draws"][label]
+        return (f"paper {mm(m['paper']['metrics']['max_e_v'])}, {mm(m['paper']['metrics']['max_e_h'])}; "
+                f"+/-20 % draws: median {mm(draws['median'])}, largest {mm(draws['max'])} "
+                f"({draws['in_band']} of {draws['runs']} in the band); "
+                + "; ".join(f"{case} {'not finished' if errors[label] is None else mm(errors[label])}"
+                            for case, errors in robustness["cases"].items()))
+    sp = labels[0]
+    draws = robustness["draws"][sp]
+    failing = [(case, errors[sp]) for case, errors in robustness["cases"].items()
+               if errors[sp] is None or errors[sp] > band]
+    if largest(measured["controllers"][sp]["paper"]) > band:
+        verdict = "does not hold"
+    elif draws["in_band"] == draws["runs"] and not failing:
+        verdict = "holds"
+    else:
+        verdict = (f"holds with the controller's model exact and in {draws['in_band']} of {draws['runs']} draws of "
+                   "independent +/-20 % coefficient errors"
+                   + ("" if not failing else "; not with " + ", ".join(
+                       f"{case} ({'not finished' if error is None else mm(error)})" for case, error in failing))
+                   + ": the ESO rejects only what enters the pitch and yaw equations")
     return Claim("Fig. 5", "the underactuated AUV is capable of following the reference path even though "
                  "perturbed by internal and external disturbances",
-                 f"largest |e_v|, |e_h| after {transient:g} s, within the {band:g} m band? Paper's "
-                 "disturbances; and with the plant's hydrodynamics 1.2 x the controller's model (`perturbed_model`)",
-                 values_of(measured, labels, lambda m: (
-                     f"{mm(m['paper']['metrics']['max_e_v'])}, {mm(m['paper']['metrics']['max_e_h'])}; "
-                     f"perturbed {mm(m['perturbed']['metrics']['max_e_v'])}, {mm(m['perturbed']['metrics']['max_e_h'])}")),
-                 verdict)
+                 f"largest |e_v|, |e_h| after {transient:g} s, within the {band:g} m band? The paper's scenario; "
+                 "over draws of independent +/-20 % errors of the plant's 13 hydrodynamic coefficients "
+                 "(`ssp/studies/robustness.toml`); and one coefficient group at a time",
+                 {label: shown(label) for label in labels}, verdict)
 
 
 def errors_converge(measured, labels):

@@ -306,3 +306,26 @@ def gain_condition_figure(runs, conditions, target, samples=120):
     panel.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     fixed_layout(figure, right=3.2, top=0.35)
     return save(figure, target)
+
+
+def steady_error_figure(distributions, band, target):
+    """The distribution of the steady error over a robustness study: for each controller of
+    ``distributions`` ({label: studies.steady_error_distribution}) the share of its runs with
+    a steady error at most x (an empirical distribution function, log x), and the band (m)."""
+    plt = pyplot()
+    figure, panel = plt.subplots(figsize=(7.0, 4.4))
+    for label, found in distributions.items():
+        errors = found["errors"]
+        if errors:
+            shares = np.arange(1, len(errors) + 1) / found["runs"]
+            panel.step(errors, shares, where="post", label=f"{label} ({found['in_band']} of {found['runs']} in the band)")
+    panel.axvline(band, color="k", linestyle=":", linewidth=0.9, label=f"band {band:g} m")
+    panel.set_xscale("log")
+    panel.set_ylim(0.0, 1.02)
+    panel.set_xlabel("largest |e_v|, |e_h| after the transient [m]")
+    panel.set_ylabel(f"share of the runs [{DIMENSIONLESS}]")
+    panel.set_title("independent +/-20 % errors of the plant's hydrodynamic coefficients", fontsize=10)
+    panel.grid(True, alpha=0.3, which="both")
+    panel.legend(fontsize=7, loc="lower right")
+    fixed_layout(figure, right=0.25, top=0.35)
+    return save(figure, target)

@@ -102,3 +102,29 @@ def convergence_thresholds(rows, pitch=PITCH_RATE, yaw=YAW_RATE):
         outcomes[outcome] = outcomes.get(outcome, 0) + 1
     return {"both": both, "yaw_at_fastest_pitch": yaw_threshold, "pitch_at_fastest_yaw": pitch_threshold,
             "fastest_pitch": fastest_pitch, "fastest_yaw": fastest_yaw, "outcomes": outcomes}
+
+
+def steady_error(row):
+    """The larger of a run's largest |e_v| and |e_h| after the transient (m); None if the run
+    did not finish or did not get past the transient."""
+    if row["status"] != "ok" or row.get("max_e_v") is None or row.get("max_e_h") is None:
+        return None
+    return max(row["max_e_v"], row["max_e_h"])
+
+
+def steady_error_distribution(rows, band):
+    """The steady error over a study's runs: how many ran, stayed within ``band`` (m), did not
+    finish; the median, 90th percentile and largest of those that finished (m)."""
+    errors = sorted(e for e in map(steady_error, rows) if e is not None)
+
+    def quantile(fraction):
+        if not errors:
+            return None
+        position = fraction * (len(errors) - 1)
+        low = math.floor(position)
+        high = min(low + 1, len(errors) - 1)
+        return errors[low] + (position - low) * (errors[high] - errors[low])
+    return {"runs": len(rows), "not_finished": len(rows) - len(errors),
+            "in_band": sum(1 for e in errors if e <= band),
+            "median": quantile(0.5), "p90": quantile(0.9), "max": errors[-1] if errors else None,
+            "errors": errors}

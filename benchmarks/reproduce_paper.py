@@ -474,6 +474,14 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
         "indicative, every other number is exact and repeatable). Every number below is in "
         f"[`{FIGURES}/measurements.json`]({FIGURES}/measurements.json).",
         "",
+        "What \"reproduction\" means here: each claim of the paper's section 5 is checked qualitatively, by a "
+        "metric and a threshold of the project's choosing, on the project's scenario. No number is compared with "
+        "the paper's figures (the paper prints none of the quantities, and its scenario is not fully specified): "
+        "the helix's radius, slope, depth and centre, the noise's distribution and 0.1 s hold, q_p = 0 and the "
+        "backstepping controller are the project's choices, marked as such in "
+        "[docs/model.md](model.md#choices) beside what the paper fixes (vehicle, gains, initial state, the "
+        "disturbances' sizes).",
+        "",
         "## The paper's claims, checked",
         "",
         "Each claim of the paper's section 5 (its simulation results, Figs. 5-8 and the text), the "

@@ -168,8 +168,11 @@ def test_the_paper_runs_numbers_give_the_verdicts_the_rules_say():
     assert found[2].startswith("holds only for w and q: v and r settle at the helix's steady turn (v = 0.0235 m/s, "
                                "r = -0.0333 rad/s; u / R = 0.0333 rad/s)")
     assert found[3] == "holds"                                            # 4.0 s before 14.2 s
-    assert found[4].startswith("holds only for the angle errors' distance to their targets")
-    assert found[5] == "holds"                                            # 0.01 / 1.6 < 5 %; 0.54 < 0.577
+    assert found[4].startswith("does not hold as the paper states it: the angle errors themselves decay with")
+    # 0.02 / 1.6 = 1.25 % < 5 %; 0.54 against 0.577 (1 - 0.54 sqrt(3) = 6.5 %)
+    assert found[5] == ("holds for the disturbance's slow part (1.2 % without the noise); with the noise the error, "
+                        "0.54 N m, is 6.5 % below the 0.577 N m of an estimate that ignores the noise entirely: the "
+                        "noise itself is hardly estimated")
     assert found[6] == "holds"                                            # the same settling time
     assert found[7] == ("holds only when the noise is held for at least 0.46 s (tau_q) and 0.61 s (tau_r) or is "
                         "absent: held 0.1 s, the SP torques vary 2.4 x and 2.9 x as much")

@@ -247,9 +247,9 @@ def angles_faster(measured, labels):
     themselves = all(before(response[angle], response[error]) for angle, error in pairs)
     to_target = all(before(response[f"{angle}_to_target"], response[error]) for angle, error in pairs)
     verdict = ("holds" if themselves else
-               "holds only for the angle errors' distance to their targets k1 e_v + alpha, -k2 e_h - beta_h; "
-               "the angle errors themselves decay with the cross-track errors they follow" if to_target else
-               "does not hold")
+               "does not hold as the paper states it: the angle errors themselves decay with the cross-track errors "
+               "they follow; what is faster is their distance to their targets k1 e_v + alpha, -k2 e_h - beta_h"
+               if to_target else "does not hold")
 
     def text(m):
         r = m["paper"]["response_time"]
@@ -272,7 +272,10 @@ def disturbances_estimated(measured, labels):
                 for a in "qr")
     noisy = max(sp["paper"]["metrics"][f"rms_disturbance_estimate_error_{a}"] for a in "qr")
     if quiet <= ESTIMATE_SHARE and noisy <= noise["rms"]:
-        verdict = "holds"
+        # an estimate of the slow part alone, blind to the noise, errs by the noise: its RMS
+        verdict = (f"holds for the disturbance's slow part ({100 * quiet:.2g} % without the noise); with the noise the "
+                   f"error, {noisy:.3g} N m, is {100 * (1 - noisy / noise['rms']):.2g} % below the {noise['rms']:.3g} "
+                   "N m of an estimate that ignores the noise entirely: the noise itself is hardly estimated")
     elif quiet <= ESTIMATE_SHARE:
         verdict = ("holds only for the disturbance's slow part: with the noise the error exceeds the noise's own "
                    f"RMS ({noise['rms']:.3g} N m)")

@@ -35,6 +35,7 @@ from auv_runs import REPOSITORY, auv_ssps, native_auv_ssps, outcome_run
 from auv_core.parameters import (ACTUATORS, BACKSTEPPING_GAINS, DISTURBANCES, MODEL, PATH, SP_GAINS,
                                  defaults)
 from auv_cosim import claims, studies
+from auv_cosim.baseline_gains import bandwidth_matched_backstepping_gains
 from auv_cosim.figures import (actuator_figure, auv_figures, controller_comparison, gain_condition_figure,
                                noise_study_figure, steady_error_figure)
 from auv_cosim.gain_conditions import PAPER_BOUNDS, sp_gain_conditions
@@ -64,6 +65,12 @@ RUNS = {
     "rate_limit": ("paper", {"plant.rate_limit_enabled": True}),
     "saturated": ("saturated", {}),
 }
+#: The backstepping baseline with each loop's bandwidth matched to the SP controller's
+#: (auv_cosim.baseline_gains), its paper and noise-free runs: claims 7 and 8 re-judged on it.
+MATCHED_GAINS = {f"controller.{name}": value
+                 for name, value in bandwidth_matched_backstepping_gains(defaults(MODEL), defaults(SP_GAINS)).items()}
+MATCHED_RUNS = {"matched": ("paper", MATCHED_GAINS),
+                "matched_no_noise": ("paper", MATCHED_GAINS | {"plant.noise_enabled": False})}
 #: The SP controller at twice the paper's k1 (the k1 x k2 map's first column past it), with
 #: the law's bound as shipped and relaxed to the plant's singularity bound.
 RELAXED_BOUND = 0.05
@@ -136,13 +143,16 @@ def single_runs(ssps, stop_time, step_size, transient, log):
         else:
             gains = tuple(getattr(defaults(SP_GAINS, BACKSTEPPING_GAINS), name) for name in GAINS[system])
             cases = dict(RUNS) | ({name: ("paper", values) for name, values in STEEP_RUNS.items()}
-                                  if system == "auv_sp" else {})
+                                  if system == "auv_sp" else MATCHED_RUNS)
         runs[system] = {}
         for name, (parameter_set, values) in cases.items():
             outcome, run = outcome_run(ssps[system], parameter_set, stop_time, step_size, values)
             log(f"{system} {name}: {outcome.status}, {outcome.time_reached:g} s in {outcome.wall_time:.1f} s wall")
             summary = run_summary(outcome, run, transient)
-            measured = claims.run_measurements(run, gains, transient) if name in ("paper", "no_noise", "perturbed") \
+            if name in MATCHED_RUNS:
+                gains = (MATCHED_GAINS["controller.depth_error_gain"], MATCHED_GAINS["controller.cross_track_gain"])
+            measured = claims.run_measurements(run, gains, transient) if name in ("paper", "no_noise", "perturbed",
+                                                                                   *MATCHED_RUNS) \
                 and "metrics" in summary and gains is not None else None
             runs[system][name] = (run, summary, measured)
     return runs
@@ -343,7 +353,51 @@ def assemble(runs, swept, cases, transient):
     measured["robustness"] = {"draws": {labels[s]: studies.steady_error_distribution(swept["robustness"][s], SETTLING_BAND)
                                         for s in CONTROLLERS}, "cases": cases}
     measured["claims"] = [claim.record() for claim in claims.paper_claims(measured)]
+    measured["matched_baseline"] = matched_baseline(measured, runs)
     return measured
+
+
+def matched_baseline(measured, runs):
+    """Claims 7 and 8 on the bandwidth-matched baseline: the same rules, the baseline's paper
+    and noise-free runs those of MATCHED_RUNS; the noise study ran on the shipped tuning only,
+    so no hold time is known for this one."""
+    sp, backstepping = (CONTROLLERS[s][0] for s in CONTROLLERS)
+    matched = dict(measured, controllers={
+        sp: measured["controllers"][sp],
+        backstepping: {"paper": runs["auv_backstepping"]["matched"][2],
+                       "no_noise": runs["auv_backstepping"]["matched_no_noise"][2]}},
+        noise_study={t: {measured["noise"]["distribution"]: {"flip": None}} for t in ("tau_q", "tau_r")})
+    return {"gains": {name.removeprefix("controller."): value for name, value in MATCHED_GAINS.items()},
+            "claims": [rule(matched, [sp, backstepping]).record()
+                       for rule in (claims.performance_close, claims.inputs_smoother)]}
+
+
+def matched_baseline_section(measured):
+    found = measured["matched_baseline"]
+    gains = found["gains"]
+    shipped = defaults(BACKSTEPPING_GAINS)
+    lines = [
+        "## The baseline tuned by a stated criterion",
+        "",
+        "The shipped backstepping gains (k_1 = "
+        f"{shipped.depth_error_gain:g}, k_2 = {shipped.cross_track_gain:g}, k_q = k_r = {shipped.pitch_rate_gain:g}, "
+        f"w_q = w_r = {shipped.pitch_integral_frequency:g}) were tuned to converge about as fast as the SP controller, "
+        "so claim 7 above holds by construction. A criterion fixed before any comparison "
+        "(`auv_cosim/baseline_gains.py`): each loop of the baseline gets the linearized bandwidth of the SP loop "
+        f"doing the same job: k_1 = k1 = {gains['depth_error_gain']:g}, k_2 = k2 = {gains['cross_track_gain']:g}, "
+        f"k_3 = k3 + k5 = {gains['pitch_tracking_gain']:g}, k_q = (\\|M_q\\| + k7) / m55 = {gains['pitch_rate_gain']:.4g}, "
+        f"k_r = (\\|N_r\\| + k9) / m66 = {gains['yaw_rate_gain']:.4g} 1/s, w_q = 1 / (lambda_q m55) = "
+        f"{gains['pitch_integral_frequency']:.4g} 1/s (the ESO's rate). Claims 7 and 8 by the same rules on that "
+        "baseline (the noise study's hold times were run on the shipped tuning only):",
+        "",
+        "| claim | metric | SP | bandwidth-matched backstepping | verdict |",
+        "|---|---|---|---|---|",
+    ]
+    sp, backstepping = (CONTROLLERS[s][0] for s in CONTROLLERS)
+    for claim in found["claims"]:
+        lines.append(f"| \"{cell(claim['quote'])}\" | {cell(claim['metric'])} | {cell(claim['values'][sp])} | "
+                     f"{cell(claim['values'][backstepping])} | {cell(claim['verdict'])} |")
+    return lines + [""]
 
 
 CONDITION_LABELS = {"quarter_turn_at_start": "\\|k1 e_v\\|, \\|k2 e_h\\| < pi/2 at the start",
@@ -503,6 +557,7 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
         "`fmu_src/auv_core/backstepping.py`, so its complexity says nothing of the paper's.",
         "",
     ]
+    lines += matched_baseline_section(measured)
     lines += noise_section(measured, relative(figures["noise"]))
     lines += region_section(measured, runs, figures["k1_k2"] and relative(figures["k1_k2"]))
     lines += robustness_section(measured, relative(figures["robustness"]))

@@ -93,12 +93,33 @@ def failed_checks(report):
 
 
 # ------------------------------------------------------------------------------ the project's FMUs
+#: Models whose torque outputs sit at their limit at the start values (the paper's initial
+#: errors ask for some 200 N m, the saturation-aware controller commands 13): there the torques'
+#: dependencies are inactive, which FMI allows and the dependencies check warns of.
+SATURATED_AT_START = {"SpAntiWindupController"}
+
+
+def expected_statuses(report, name):
+    """Every check passes; for a model of SATURATED_AT_START the dependencies check warns, and
+    only of its two limited torques."""
+    found = statuses(report)
+    if name not in SATURATED_AT_START:
+        return found, {check: "pass" for check in found}
+    dependencies = next(c for c in report["checks"] if c["name"] == "dependencies")
+    inactive = [line for line in dependencies["info"] if "did not show" in line]
+    assert inactive and all(line.startswith(("'tau_q' declares", "'tau_r' declares")) for line in inactive), \
+        format_report(report)
+    return found, {check: "warn" if check == "dependencies" else "pass" for check in found}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", list(registry.MODELS))
 def test_project_python_fmu_passes_every_check(project_fmus, name):
-    """The verdict the README's tour promises: every check passes, none warns or skips."""
+    """The verdict the README's tour promises: every check passes, none warns or skips (but
+    for the inactive dependencies of torques at their limit, SATURATED_AT_START)."""
     report = check_fmu(project_fmus[name], GENEROUS_TIME_LIMIT)
-    assert set(statuses(report).values()) == {"pass"}, format_report(report)
+    found, expected = expected_statuses(report, name)
+    assert found == expected, format_report(report)
 
 
 @pytest.mark.slow
@@ -107,9 +128,10 @@ def test_project_native_fmus_pass_every_check(native_fmus, fmi_version):
     suffix = registry.NATIVE_SUFFIX[fmi_version]
     built = {name: path for name, path in native_fmus.items() if name.endswith(suffix)}
     assert sorted(built) == sorted(name + suffix for name in native_models())
-    reports = [check_fmu(path, GENEROUS_TIME_LIMIT) for path in built.values()]
-    assert {status for report in reports for status in statuses(report).values()} == {"pass"}, \
-        "\n".join(map(format_report, reports))
+    for name, path in built.items():
+        report = check_fmu(path, GENEROUS_TIME_LIMIT)
+        found, expected = expected_statuses(report, name.removesuffix(suffix))
+        assert found == expected, format_report(report)
 
 
 @pytest.mark.parametrize("name", [model.name for model in registry.controllers()])
@@ -121,8 +143,8 @@ def test_project_controllers_show_their_declared_dependencies_off_the_symmetric_
     point, so the check passes without a warning."""
     report = check_fmu(project_fmus[name], GENEROUS_TIME_LIMIT, only=["dependencies"])
     dependencies = next(c for c in report["checks"] if c["name"] == "dependencies")
-    assert dependencies["status"] == "pass", format_report(report)
-    (shown_off_start,) = dependencies["info"]
+    assert dependencies["status"] == ("warn" if name in SATURATED_AT_START else "pass"), format_report(report)
+    (shown_off_start,) = [line for line in dependencies["info"] if "showed only" in line]
     assert "showed only with the Real inputs moved off their start values" in shown_off_start
     assert all(pair in shown_off_start for pair in ("'e_v' on 'y'", "'psi_e' on 'y'", "'theta_e' on 'v'",
                                                     "'theta_e' on 'w'"))

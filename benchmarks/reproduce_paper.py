@@ -278,7 +278,9 @@ def gain_conditions_of(runs):
 def map_outcome(row):
     if studies.converged(row):
         return "converged"
-    return row["status"] if row["status"] in ("ok", "left_region") else "diverged"
+    if row["status"] == "ok":
+        return "settled" if row.get("settling_time") is not None else "ok"
+    return row["status"] if row["status"] == "left_region" else "diverged"
 
 
 def map_runs(rows):
@@ -288,17 +290,27 @@ def map_runs(rows):
 
 def gain_condition_comparison(rows, conditions):
     """The paper's gains' conditions, and over the map each condition's prediction against the
-    runs: {condition: {"holds, converged": n, "holds, not converged": n, ...}}."""
+    runs: {condition: {"holds, settled": n, "holds, not settled": n, ...}}. Settled: within the
+    band by the end of the run, which is what asymptotic stability predicts (a small gain settles
+    after the transient's end, and is no counterexample)."""
     gains = defaults(SP_GAINS)
     table = {}
     for name in ("quarter_turn_at_start", "quarter_turn_over_the_bounds", "conditions_50_51"):
         counts = {}
         for k1, k2, outcome, _ in map_runs(rows):
             key = ("holds" if getattr(conditions(k1, k2), name) else "fails") + ", " + (
-                "converged" if outcome == "converged" else "not converged")
+                "settled" if outcome in ("converged", "settled") else "not settled")
             counts[key] = counts.get(key, 0) + 1
         table[name] = counts
-    return {"paper": conditions(gains.k1, gains.k2).record(), "bounds": PAPER_BOUNDS, "map": table}
+    found = [(k1, k2, outcome, conditions(k1, k2)) for k1, k2, outcome, _ in map_runs(rows)]
+    return {"paper": conditions(gains.k1, gains.k2).record(), "bounds": PAPER_BOUNDS, "map": table,
+            # where [50]-[51] hold and the run did not settle; where only the start's |k e| < pi/2 held
+            # and the run left the law's region
+            "holds_not_settled": sorted((k1, k2, outcome) for k1, k2, outcome, held in found
+                                        if held.conditions_50_51 and outcome not in ("converged", "settled")),
+            "start_only_left_region": sorted((k1, k2) for k1, k2, outcome, held in found
+                                             if outcome == "left_region" and held.quarter_turn_at_start
+                                             and not held.conditions_50_51)}
 
 
 def settling_map(sweep_folder, target):
@@ -474,17 +486,32 @@ def gain_condition_section(measured, figure):
         "",
         "Over the k1 x k2 map (`ssp/studies/k1_k2_grid.toml`), each condition's prediction against the runs:",
         "",
-        "| condition | holds, converged | holds, not converged | fails, converged | fails, not converged |",
+        "| condition | holds, settled | holds, not settled | fails, settled | fails, not settled |",
         "|---|---:|---:|---:|---:|",
     ]
     for name, counts in found["map"].items():
         lines.append(f"| {CONDITION_LABELS[name]} | " + " | ".join(
-            str(counts.get(key, 0)) for key in ("holds, converged", "holds, not converged", "fails, converged",
-                                                "fails, not converged")) + " |")
-    lines += ["", "The conditions are sufficient, not necessary: a run that converges where they fail does not "
-              "contradict them, one that does not converge where they hold does (within the bounds they assume; "
-              "a run that leaves those bounds is outside what they speak of).", "",
-              f"![the paper's gain conditions over the k1 x k2 map]({figure})", ""]
+            str(counts.get(key, 0)) for key in ("holds, settled", "holds, not settled", "fails, settled",
+                                                "fails, not settled")) + " |")
+    lines += ["", "Settled: within the band from some time of the 600 s run on (a small gain settles after the "
+              "transient's end; the map's \"converged\" asks for the band from 200 s). The conditions are sufficient, "
+              "not necessary: a run that settles where they fail does not contradict them, one that does not settle "
+              "where they hold would (within the bounds they assume; a run that leaves those bounds is outside what "
+              "they speak of).", ""]
+    unsettled = found["holds_not_settled"]
+    if unsettled:
+        lines += ["Where [50] and [51] hold, the runs that did not settle: " + ", ".join(
+            f"(k1, k2) = ({k1:g}, {k2:g}) rad/m, {outcome}" for k1, k2, outcome in unsettled)
+            + (": each ran to the end, still approaching the band: the error decays at about k u, and the smallest "
+               f"k2, {min(k2 for _, k2, _ in unsettled):g} rad/m, gives a time constant near "
+               f"{1 / (min(k2 for _, k2, _ in unsettled) * defaults(MODEL).surge_speed):.0f} s"
+               if all(outcome == "ok" for _, _, outcome in unsettled) else "") + ".", ""]
+    if found["start_only_left_region"]:
+        lines += [f"{len(found['start_only_left_region'])} runs left the law's region where \\|k e\\| < pi/2 held at "
+                  "the start but [50] and [51] do not (k1 = " + ", ".join(sorted({f"{k1:g}" for k1, _ in
+                                                                              found["start_only_left_region"]}))
+                  + " rad/m): the conditions ask for it over the bounds' errors, and exclude them.", ""]
+    lines += [f"![the paper's gain conditions over the k1 x k2 map]({figure})", ""]
     return lines
 
 

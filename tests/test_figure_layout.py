@@ -298,7 +298,7 @@ def test_the_noise_study_figure_has_no_overlapping_labels(recorded, tmp_path):
 
 def test_the_gain_condition_figure_has_no_overlapping_labels(recorded, tmp_path):
     k1s, k2s = (0.009375, 0.0375, 0.075, 0.3, 0.6), (0.005, 0.02, 0.04, 0.16, 0.32)
-    outcomes = ("converged", "ok", "left_region")
+    outcomes = ("converged", "settled", "left_region")
     runs = [(k1, k2, outcomes[(i + j) % 3], 110.0 if (i + j) % 3 == 0 else None)
             for i, k1 in enumerate(k1s) for j, k2 in enumerate(k2s)]
     conditions = lambda k1, k2: sp_gain_conditions(k1, k2, 0.4, 0.4, 0.0, 0.0, 1.0, -10.0, -10.0)  # noqa: E731

@@ -264,7 +264,8 @@ def noise_study_figure(summaries, no_noise, paper_slot, target):
 
 #: How each run of a gain map is drawn: (marker, colour, legend label), by outcome.
 MAP_OUTCOMES = {"converged": ("o", "tab:green", "run converged (in the band after the transient)"),
-                "ok": ("s", "tab:orange", "run ended, not converged"),
+                "settled": ("D", "tab:olive", "run settled, after the transient's end"),
+                "ok": ("s", "tab:orange", "run ended, not settled"),
                 "left_region": ("x", "tab:red", "run left the law's region"),
                 "diverged": ("v", "k", "run diverged or failed")}
 

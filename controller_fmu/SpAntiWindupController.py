@@ -6,7 +6,7 @@ saturated, its ESO fed the torque the actuators apply. Maps FMI variables onto
 from auv_core.actuators import saturated_torque
 from auv_core.anti_windup import limited_torque_step
 from auv_core.parameters import SP_ANTI_WINDUP
-from fmi_wrapper import InternalField, Variable, parameter_variables
+from orchestrate.python_fmu import InternalField, Variable, parameter_variables
 from path_controller import TORQUE_DEPENDENCIES
 from SpController import SpController
 

@@ -1,5 +1,5 @@
-/* What a model file (auv_plant_model.c, path_controller.c with sp_controller_model.c or
- * backstepping_model.c) provides to the FMI layer: the three hooks of slave.TableSlave.
+/* What a model file (auv_plant_model.c, path_controller.c with sp_controller_model.c,
+ * sp_anti_windup_model.c or backstepping_model.c) provides to the FMI layer: the three hooks of slave.TableSlave.
  * Each returns false with the reason in ``why`` (Python's StepRefused / ValueError message). */
 #ifndef AUV_MODEL_H
 #define AUV_MODEL_H

@@ -8,7 +8,7 @@ metrics table.
     python benchmarks/reproduce_paper.py [--stop-time 600] [--step-size 0.01]
         [--transient 200] [--output docs] [--fmu-dir build/fmu] [--workers N]
         [--noise-study ssp/studies/noise_hold.toml] [--rates-study ssp/studies/actuator_rates.toml]
-        [--k1-k2-study ssp/studies/k1_k2_grid.toml]
+        [--k1-k2-study ssp/studies/k1_k2_grid.toml] [--robustness-study ssp/studies/robustness.toml]
 
 Writes OUTPUT/results.md; under OUTPUT/reproduction/ the figures of each controller, the
 comparison, noise_study.png, actuators.png, actuator_rates_<controller>.png and
@@ -35,7 +35,10 @@ from auv_runs import REPOSITORY, auv_ssps, native_auv_ssps, outcome_run
 from auv_core.parameters import (ACTUATORS, BACKSTEPPING_GAINS, DISTURBANCES, MODEL, PATH, SP_GAINS,
                                  defaults)
 from auv_cosim import claims, studies
-from auv_cosim.figures import actuator_figure, auv_figures, controller_comparison, noise_study_figure
+from auv_cosim.baseline_gains import bandwidth_matched_backstepping_gains
+from auv_cosim.figures import (actuator_figure, auv_figures, controller_comparison, gain_condition_figure,
+                               noise_study_figure, steady_error_figure)
+from auv_cosim.gain_conditions import PAPER_BOUNDS, sp_gain_conditions
 from auv_cosim.metrics import (SETTLING_BAND, TRANSIENT, actuator_metrics, metric_columns,
                                path_following_metrics)
 from auv_cosim.studies import DISTRIBUTION_NAMES
@@ -49,6 +52,8 @@ STUDIES = REPOSITORY / "ssp" / "studies"
 FIGURES = "reproduction"
 #: Report label and figure folder of each system, the proposed controller first.
 CONTROLLERS = {"auv_sp": ("SP", "sp"), "auv_backstepping": ("backstepping", "backstepping")}
+#: Controllers beyond the paper, run in the actuator section only: (report label, folder).
+ACTUATOR_CONTROLLERS = {"auv_sp_antiwindup": ("SP with anti-windup", "sp_antiwindup")}
 #: Each controller's guidance gains (k1, k2): theta_e* = k1 e_v + alpha, psi_e* = -k2 e_h - beta_h.
 GAINS = {"auv_sp": ("k1", "k2"), "auv_backstepping": ("depth_error_gain", "cross_track_gain")}
 #: The runs of each controller: (parameter set, values replacing the set's).
@@ -60,11 +65,28 @@ RUNS = {
     "rate_limit": ("paper", {"plant.rate_limit_enabled": True}),
     "saturated": ("saturated", {}),
 }
+#: The backstepping baseline with each loop's bandwidth matched to the SP controller's
+#: (auv_cosim.baseline_gains), its paper and noise-free runs: claims 7 and 8 re-judged on it.
+MATCHED_GAINS = {f"controller.{name}": value
+                 for name, value in bandwidth_matched_backstepping_gains(defaults(MODEL), defaults(SP_GAINS)).items()}
+MATCHED_RUNS = {"matched": ("paper", MATCHED_GAINS),
+                "matched_no_noise": ("paper", MATCHED_GAINS | {"plant.noise_enabled": False})}
 #: The SP controller at twice the paper's k1 (the k1 x k2 map's first column past it), with
 #: the law's bound as shipped and relaxed to the plant's singularity bound.
 RELAXED_BOUND = 0.05
 STEEP_RUNS = {"steep": {"controller.k1": 2 * defaults(SP_GAINS).k1},
               "steep_relaxed": {"controller.k1": 2 * defaults(SP_GAINS).k1, "controller.min_cos_theta": RELAXED_BOUND}}
+#: One coefficient group of the plant off the controller's model at a time: (label, {plant
+#: parameter: factor}). Sway and heave enter v_bar, w_bar and the velocity coupling, not the
+#: pitch and yaw equations the ESO watches; pitch and yaw damping are its matched case.
+SWAY_HEAVE_DAMPING = ("Y_v", "Y_vv", "Z_w", "Z_ww")
+ONE_AT_A_TIME = (
+    ("sway and heave damping x 0.5", {name: 0.5 for name in SWAY_HEAVE_DAMPING}),
+    ("sway and heave damping x 1.2", {name: 1.2 for name in SWAY_HEAVE_DAMPING}),
+    ("sway and heave masses x 0.8", {"m22": 0.8, "m33": 0.8}),
+    ("sway and heave masses x 1.2", {"m22": 1.2, "m33": 1.2}),
+    ("pitch and yaw damping x 0.5", {name: 0.5 for name in ("M_q", "M_qq", "N_r", "N_rr")}),
+)
 #: The actuator section's configurations: (run, label).
 ACTUATOR_CASES = (("paper", "unlimited (the paper)"), ("torque_limit", "saturation only"),
                   ("rate_limit", "rate limit only"), ("saturated", "both: the `saturated` set"))
@@ -115,20 +137,42 @@ def run_summary(outcome, run, transient):
 def single_runs(ssps, stop_time, step_size, transient, log):
     """{system: {run name: (AuvRun, summary, measurements or None)}}."""
     runs = {}
-    for system in CONTROLLERS:
-        gain_names = GAINS[system]
-        gains = tuple(getattr(defaults(SP_GAINS, BACKSTEPPING_GAINS), name) for name in gain_names)
-        cases = dict(RUNS) | ({name: ("paper", values) for name, values in STEEP_RUNS.items()}
-                              if system == "auv_sp" else {})
+    for system in (*CONTROLLERS, *ACTUATOR_CONTROLLERS):
+        if system in ACTUATOR_CONTROLLERS:
+            gains, cases = None, {case: RUNS[case] for case, _ in ACTUATOR_CASES}
+        else:
+            gains = tuple(getattr(defaults(SP_GAINS, BACKSTEPPING_GAINS), name) for name in GAINS[system])
+            cases = dict(RUNS) | ({name: ("paper", values) for name, values in STEEP_RUNS.items()}
+                                  if system == "auv_sp" else MATCHED_RUNS)
         runs[system] = {}
         for name, (parameter_set, values) in cases.items():
             outcome, run = outcome_run(ssps[system], parameter_set, stop_time, step_size, values)
             log(f"{system} {name}: {outcome.status}, {outcome.time_reached:g} s in {outcome.wall_time:.1f} s wall")
             summary = run_summary(outcome, run, transient)
-            measured = claims.run_measurements(run, gains, transient) if name in ("paper", "no_noise", "perturbed") \
-                and "metrics" in summary else None
+            if name in MATCHED_RUNS:
+                gains = (MATCHED_GAINS["controller.depth_error_gain"], MATCHED_GAINS["controller.cross_track_gain"])
+            measured = claims.run_measurements(run, gains, transient) if name in ("paper", "no_noise", "perturbed",
+                                                                                   *MATCHED_RUNS) \
+                and "metrics" in summary and gains is not None else None
             runs[system][name] = (run, summary, measured)
     return runs
+
+
+def one_at_a_time(native, stop_time, step_size, transient, log):
+    """{case label: {controller label: steady error (m) or None}} of the ONE_AT_A_TIME cases,
+    on the native systems."""
+    table = defaults(MODEL)
+    cases = {}
+    for case, factors in ONE_AT_A_TIME:
+        values = {f"plant.{name}": factor * getattr(table, name) for name, factor in factors.items()}
+        cases[case] = {}
+        for system, (label, _) in CONTROLLERS.items():
+            outcome, run = outcome_run(native[system], PARAMETER_SET, stop_time, step_size, values)
+            summary = run_summary(outcome, run, transient)
+            metrics = summary.get("metrics")
+            cases[case][label] = None if metrics is None else max(metrics["max_e_v"], metrics["max_e_h"])
+            log(f"{system} {case}: {outcome.status}")
+    return cases
 
 
 def sweeps(native, studies_files, output, workers, log):
@@ -175,22 +219,30 @@ def run_report(stop_time, step_size, transient, output, fmu_dir=None, workers=No
     fmu_log.SHOW["enabled"] = False  # a run's refusal is in its status, not on the terminal
     started, start_state = clock.perf_counter(), machine_state()
     study_files = {"noise": STUDIES / "noise_hold.toml", "rates": STUDIES / "actuator_rates.toml",
-                   "k1_k2": STUDIES / "k1_k2_grid.toml"} | (study_files or {})
+                   "k1_k2": STUDIES / "k1_k2_grid.toml", "robustness": STUDIES / "robustness.toml"} | (study_files or {})
     with tempfile.TemporaryDirectory(prefix="reproduce_") as scratch:
         scratch = Path(scratch)
         runs = single_runs(auv_ssps(scratch / "python", fmu_dir), stop_time, step_size, transient, log)
         native = native_auv_ssps(scratch / "native", fmu_dir)
         swept = sweeps(native, {"noise": (study_files["noise"], list(CONTROLLERS)),
                                 "rates": (study_files["rates"], list(CONTROLLERS)),
-                                "k1_k2": (study_files["k1_k2"], ["auv_sp"])}, scratch / "sweeps", workers, log)
+                                "k1_k2": (study_files["k1_k2"], ["auv_sp"]),
+                                "robustness": (study_files["robustness"], list(CONTROLLERS))},
+                        scratch / "sweeps", workers, log)
+        cases = one_at_a_time(native, stop_time, step_size, transient, log)
         figures_dir.mkdir(parents=True, exist_ok=True)
         rate_maps = {system: settling_map(scratch / "sweeps" / f"rates_{system}",
                                           figures_dir / f"actuator_rates_{CONTROLLERS[system][1]}.png")
                      for system in CONTROLLERS}
         k1_k2_map = settling_map(scratch / "sweeps" / "k1_k2_auv_sp", output / "sweep_k1_k2_settling_time.png")
 
-    measured = assemble(runs, swept, transient)
-    written = []
+    measured = assemble(runs, swept, cases, transient)
+    conditions = gain_conditions_of(runs)
+    gain_map = gain_condition_figure(map_runs(swept["k1_k2"]["auv_sp"]), conditions, figures_dir / "gain_conditions.png")
+    measured["gain_conditions"] = gain_condition_comparison(swept["k1_k2"]["auv_sp"], conditions)
+    robustness_figure = steady_error_figure(measured["robustness"]["draws"], SETTLING_BAND,
+                                            figures_dir / "robustness.png")
+    written = [gain_map, robustness_figure]
     for system, (label, folder) in CONTROLLERS.items():
         target = figures_dir / folder
         target.mkdir(parents=True, exist_ok=True)
@@ -200,7 +252,7 @@ def run_report(stop_time, step_size, transient, output, fmu_dir=None, workers=No
     noise_figure = noise_study_figure({t: measured["noise_study"][t] for t in ("tau_q", "tau_r")},
                                       measured["noise_study"]["no_noise"], measured["noise"]["slot"],
                                       figures_dir / "noise_study.png")
-    actuators = actuator_figure({CONTROLLERS[s][0]: runs[s]["saturated"][0] for s in CONTROLLERS},
+    actuators = actuator_figure({label: runs[s]["saturated"][0] for s, (label, _) in (CONTROLLERS | ACTUATOR_CONTROLLERS).items()},
                                 defaults(ACTUATORS).max_pitch_torque, figures_dir / "actuators.png")
     measured["machine"] = {"platform": platform.platform(), "cpus": os.cpu_count(), "start": start_state,
                            "end": machine_state(), "wall_time_s": round(clock.perf_counter() - started, 1)}
@@ -208,9 +260,57 @@ def run_report(stop_time, step_size, transient, output, fmu_dir=None, workers=No
     report = output / "results.md"
     report.write_text(markdown(measured, runs, output, stop_time, step_size, transient,
                                {"comparison": comparison, "noise": noise_figure, "actuators": actuators,
-                                "rates": rate_maps, "k1_k2": k1_k2_map}))
+                                "rates": rate_maps, "k1_k2": k1_k2_map, "gain_conditions": gain_map,
+                                "robustness": robustness_figure}))
     maps = [path for path in (k1_k2_map, *rate_maps.values()) if path is not None]
     return [report, figures_dir / "measurements.json", comparison, noise_figure, actuators, *maps, *written]
+
+
+def gain_conditions_of(runs):
+    """conditions(k1, k2): the paper's gain conditions for the SP gains with these k1, k2, from
+    the default scenario's initial errors (its first communication point)."""
+    gains, paper = defaults(SP_GAINS), runs["auv_sp"]["paper"][0]
+    e_v, e_h = float(paper["e_v"][0]), float(paper["e_h"][0])
+    surge = defaults(MODEL).surge_speed
+    return lambda k1, k2: sp_gain_conditions(k1, k2, gains.k3, gains.k4, gains.k5, gains.k6, surge, e_v, e_h)
+
+
+def map_outcome(row):
+    if studies.converged(row):
+        return "converged"
+    if row["status"] == "ok":
+        return "settled" if row.get("settling_time") is not None else "ok"
+    return row["status"] if row["status"] == "left_region" else "diverged"
+
+
+def map_runs(rows):
+    """[(k1, k2, outcome, settling time)] of the k1 x k2 map's rows."""
+    return [(row["controller.k1"], row["controller.k2"], map_outcome(row), row.get("settling_time")) for row in rows]
+
+
+def gain_condition_comparison(rows, conditions):
+    """The paper's gains' conditions, and over the map each condition's prediction against the
+    runs: {condition: {"holds, settled": n, "holds, not settled": n, ...}}. Settled: within the
+    band by the end of the run, which is what asymptotic stability predicts (a small gain settles
+    after the transient's end, and is no counterexample)."""
+    gains = defaults(SP_GAINS)
+    table = {}
+    for name in ("quarter_turn_at_start", "quarter_turn_over_the_bounds", "conditions_50_51"):
+        counts = {}
+        for k1, k2, outcome, _ in map_runs(rows):
+            key = ("holds" if getattr(conditions(k1, k2), name) else "fails") + ", " + (
+                "settled" if outcome in ("converged", "settled") else "not settled")
+            counts[key] = counts.get(key, 0) + 1
+        table[name] = counts
+    found = [(k1, k2, outcome, conditions(k1, k2)) for k1, k2, outcome, _ in map_runs(rows)]
+    return {"paper": conditions(gains.k1, gains.k2).record(), "bounds": PAPER_BOUNDS, "map": table,
+            # where [50]-[51] hold and the run did not settle; where only the start's |k e| < pi/2 held
+            # and the run left the law's region
+            "holds_not_settled": sorted((k1, k2, outcome) for k1, k2, outcome, held in found
+                                        if held.conditions_50_51 and outcome not in ("converged", "settled")),
+            "start_only_left_region": sorted((k1, k2) for k1, k2, outcome, held in found
+                                             if outcome == "left_region" and held.quarter_turn_at_start
+                                             and not held.conditions_50_51)}
 
 
 def settling_map(sweep_folder, target):
@@ -230,7 +330,7 @@ def figure_line(alt, path):
     return f"![{alt}]({path})"
 
 
-def assemble(runs, swept, transient):
+def assemble(runs, swept, cases, transient):
     """Every number of the report, JSON-able: the claims' inputs and the sections' tables."""
     plant, path = defaults(DISTURBANCES), defaults(PATH, MODEL)
     labels = {system: CONTROLLERS[system][0] for system in CONTROLLERS}
@@ -249,7 +349,8 @@ def assemble(runs, swept, transient):
         "turn_rate": path.surge_speed / path.path_radius,
         "controllers": {labels[s]: {case: runs[s][case][2] for case in ("paper", "no_noise", "perturbed")}
                         for s in CONTROLLERS},
-        "runs": {labels[s]: {name: summary for name, (_, summary, _) in runs[s].items()} for s in CONTROLLERS},
+        "runs": {label: {name: summary for name, (_, summary, _) in runs[s].items()}
+                 for s, (label, _) in (CONTROLLERS | ACTUATOR_CONTROLLERS).items()},
     }
     if any(measured["controllers"][label][case] is None for label in labels.values()
            for case in ("paper", "no_noise", "perturbed")):
@@ -261,8 +362,157 @@ def assemble(runs, swept, transient):
                          "converged": sum(1 for row in k1_k2 if studies.converged(row)),
                          "left_region": sorted({(row["controller.k1"], round(row["time_reached"], 2))
                                                 for row in k1_k2 if row["status"] == "left_region"})}
+    measured["robustness"] = {"draws": {labels[s]: studies.steady_error_distribution(swept["robustness"][s], SETTLING_BAND)
+                                        for s in CONTROLLERS}, "cases": cases}
     measured["claims"] = [claim.record() for claim in claims.paper_claims(measured)]
+    measured["matched_baseline"] = matched_baseline(measured, runs)
     return measured
+
+
+def matched_baseline(measured, runs):
+    """Claims 7 and 8 on the bandwidth-matched baseline: the same rules, the baseline's paper
+    and noise-free runs those of MATCHED_RUNS; the noise study ran on the shipped tuning only,
+    so no hold time is known for this one."""
+    sp, backstepping = (CONTROLLERS[s][0] for s in CONTROLLERS)
+    matched = dict(measured, controllers={
+        sp: measured["controllers"][sp],
+        backstepping: {"paper": runs["auv_backstepping"]["matched"][2],
+                       "no_noise": runs["auv_backstepping"]["matched_no_noise"][2]}},
+        noise_study={t: {measured["noise"]["distribution"]: {"flip": None}} for t in ("tau_q", "tau_r")})
+    return {"gains": {name.removeprefix("controller."): value for name, value in MATCHED_GAINS.items()},
+            "claims": [rule(matched, [sp, backstepping]).record()
+                       for rule in (claims.performance_close, claims.inputs_smoother)]}
+
+
+def matched_baseline_section(measured):
+    found = measured["matched_baseline"]
+    gains = found["gains"]
+    shipped = defaults(BACKSTEPPING_GAINS)
+    lines = [
+        "## The baseline tuned by a stated criterion",
+        "",
+        "The shipped backstepping gains (k_1 = "
+        f"{shipped.depth_error_gain:g}, k_2 = {shipped.cross_track_gain:g}, k_q = k_r = {shipped.pitch_rate_gain:g}, "
+        f"w_q = w_r = {shipped.pitch_integral_frequency:g}) were tuned to converge about as fast as the SP controller, "
+        "so claim 7 above holds by construction. A criterion fixed before any comparison "
+        "(`auv_cosim/baseline_gains.py`): each loop of the baseline gets the linearized bandwidth of the SP loop "
+        f"doing the same job: k_1 = k1 = {gains['depth_error_gain']:g}, k_2 = k2 = {gains['cross_track_gain']:g}, "
+        f"k_3 = k3 + k5 = {gains['pitch_tracking_gain']:g}, k_q = (\\|M_q\\| + k7) / m55 = {gains['pitch_rate_gain']:.4g}, "
+        f"k_r = (\\|N_r\\| + k9) / m66 = {gains['yaw_rate_gain']:.4g} 1/s, w_q = 1 / (lambda_q m55) = "
+        f"{gains['pitch_integral_frequency']:.4g} 1/s (the ESO's rate). Claims 7 and 8 by the same rules on that "
+        "baseline (the noise study's hold times were run on the shipped tuning only):",
+        "",
+        "| claim | metric | SP | bandwidth-matched backstepping | verdict |",
+        "|---|---|---|---|---|",
+    ]
+    sp, backstepping = (CONTROLLERS[s][0] for s in CONTROLLERS)
+    for claim in found["claims"]:
+        lines.append(f"| \"{cell(claim['quote'])}\" | {cell(claim['metric'])} | {cell(claim['values'][sp])} | "
+                     f"{cell(claim['values'][backstepping])} | {cell(claim['verdict'])} |")
+    return lines + [""]
+
+
+CONDITION_LABELS = {"quarter_turn_at_start": "\\|k1 e_v\\|, \\|k2 e_h\\| < pi/2 at the start",
+                    "quarter_turn_over_the_bounds": "\\|k1 e_v\\|, \\|k2 e_h\\| < pi/2 over the bounds",
+                    "conditions_50_51": "[50] and [51] for a common eta_2"}
+
+
+def robustness_section(measured, figure):
+    found = measured["robustness"]
+    band = measured["band"]
+    labels = list(found["draws"])
+
+    def metres(value):
+        return "not finished" if value is None else f"{value:.3g}"
+    lines = [
+        "## Robustness to model errors",
+        "",
+        "Claim 1 rests on this study. The plant's 13 hydrodynamic coefficients (masses with added mass, linear and "
+        "quadratic damping) are drawn independently within +/-20 % of the paper's values while the controllers keep "
+        "the nominal model (`ssp/studies/robustness.toml`, the paper's disturbances and noise seed; the same draws "
+        "for both controllers), and one coefficient group is put off at a time. The steady error is the larger of "
+        f"the largest \\|e_v\\| and \\|e_h\\| after {measured['transient']:g} s; the band is {band:g} m.",
+        "",
+        "| controller | draws | finished | in the band | median [m] | 90 % [m] | largest [m] |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for label, draws in found["draws"].items():
+        lines.append(f"| {label} | {draws['runs']} | {draws['runs'] - draws['not_finished']} | {draws['in_band']} | "
+                     f"{metres(draws['median'])} | {metres(draws['p90'])} | {metres(draws['max'])} |")
+    lines += ["", "| one group off the model | " + " | ".join(f"{label} steady error [m]" for label in labels) + " |",
+              "|---|" + "---:|" * len(labels)]
+    for case, errors in found["cases"].items():
+        lines.append(f"| {case} | " + " | ".join(metres(errors[label]) for label in labels) + " |")
+    lines += [
+        "",
+        "Why the SP controller is the sensitive one. Its ESO estimates whatever enters the pitch and yaw equations "
+        "beside its nominal model ([docs/model.md](model.md#integral-eso)): the disturbances and any error of the "
+        "pitch and yaw coefficients, which it rejects (the last row). An error in the sway or heave equations is not "
+        "matched: it changes the sway and heave velocities the vehicle settles at, while the law computes v_bar, "
+        "w_bar from the nominal d22, d33 ([41]). The term -k10 (v - v_bar) of tau_r1 ([45], k10 = -64.9 N s) then "
+        "turns the sway mismatch into a yaw torque that the yaw loop balances with a yaw-error offset, and the "
+        "offset is a cross-track error (and -k8 (w - w_bar) the same in depth). Scaling every coefficient by one "
+        "factor (the `perturbed_model` set) leaves v_bar and w_bar exact, which is why that test could not fail. "
+        "The backstepping law has no such term: its integral estimates act on the rate errors alone.",
+        "",
+        f"![steady error over the draws]({figure})",
+        "",
+    ]
+    return lines
+
+
+def gain_condition_section(measured, figure):
+    found = measured["gain_conditions"]
+    paper, bounds = found["paper"], found["bounds"]
+    weights = paper["weights"]
+    lines = [
+        "## The paper's gain conditions",
+        "",
+        "The paper's stability argument ([docs/model.md](model.md#the-papers-gain-conditions)) asks for |k1 e_v| < pi/2 "
+        "and |k2 e_h| < pi/2 and for the matrices of its composite Lyapunov function to be positive definite, "
+        "conditions [50]-[53]; `auv_cosim/gain_conditions.py` evaluates the first two and [50], [51] (the fast "
+        "layer's [52], [53] are not evaluated: their constants are not recoverable from the paper's text), with the "
+        f"speeds U_1, U_2 bounded by the paper's section-5 bounds (\\|e_v\\| < {bounds['e_v']:g} m, \\|e_h\\| < "
+        f"{bounds['e_h']:g} m, \\|v\\|, \\|w\\| < {bounds['v']:g} m/s, \\|zdot_p\\| < {bounds['zdot_p']:g} m/s, "
+        f"\\|cos(theta - alpha)\\| > {bounds['cos_theta_alpha']:g}).",
+        "",
+        f"For the paper's gains: \\|k1 e_v(0)\\| = {paper['initial_depth_angle']:.3g} rad and \\|k2 e_h(0)\\| = "
+        f"{paper['initial_cross_track_angle']:.3g} rad at the start (below pi/2 = 1.571), "
+        f"{paper['region_depth_angle']:.3g} and {paper['region_cross_track_angle']:.3g} rad at the bounds' largest "
+        "errors; [50] and [51] hold "
+        + (f"for eta_2 in ({weights[0]:.4f}, {weights[1]:.4f}), a narrow band next to 1: the weight the composite "
+           "function must put on the angle errors' layer" if weights is not None else "for no common eta_2")
+        + ".",
+        "",
+        "Over the k1 x k2 map (`ssp/studies/k1_k2_grid.toml`), each condition's prediction against the runs:",
+        "",
+        "| condition | holds, settled | holds, not settled | fails, settled | fails, not settled |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for name, counts in found["map"].items():
+        lines.append(f"| {CONDITION_LABELS[name]} | " + " | ".join(
+            str(counts.get(key, 0)) for key in ("holds, settled", "holds, not settled", "fails, settled",
+                                                "fails, not settled")) + " |")
+    lines += ["", "Settled: within the band from some time of the 600 s run on (a small gain settles after the "
+              "transient's end; the map's \"converged\" asks for the band from 200 s). The conditions are sufficient, "
+              "not necessary: a run that settles where they fail does not contradict them, one that does not settle "
+              "where they hold would (within the bounds they assume; a run that leaves those bounds is outside what "
+              "they speak of).", ""]
+    unsettled = found["holds_not_settled"]
+    if unsettled:
+        lines += ["Where [50] and [51] hold, the runs that did not settle: " + ", ".join(
+            f"(k1, k2) = ({k1:g}, {k2:g}) rad/m, {outcome}" for k1, k2, outcome in unsettled)
+            + (": each ran to the end, still approaching the band: the error decays at about k u, and the smallest "
+               f"k2, {min(k2 for _, k2, _ in unsettled):g} rad/m, gives a time constant near "
+               f"{1 / (min(k2 for _, k2, _ in unsettled) * defaults(MODEL).surge_speed):.0f} s"
+               if all(outcome == "ok" for _, _, outcome in unsettled) else "") + ".", ""]
+    if found["start_only_left_region"]:
+        lines += [f"{len(found['start_only_left_region'])} runs left the law's region where \\|k e\\| < pi/2 held at "
+                  "the start but [50] and [51] do not (k1 = " + ", ".join(sorted({f"{k1:g}" for k1, _ in
+                                                                              found["start_only_left_region"]}))
+                  + " rad/m): the conditions ask for it over the bounds' errors, and exclude them.", ""]
+    lines += [f"![the paper's gain conditions over the k1 x k2 map]({figure})", ""]
+    return lines
 
 
 # ------------------------------------------------------------------ writing
@@ -305,6 +555,14 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
         "indicative, every other number is exact and repeatable). Every number below is in "
         f"[`{FIGURES}/measurements.json`]({FIGURES}/measurements.json).",
         "",
+        "What \"reproduction\" means here: each claim of the paper's section 5 is checked qualitatively, by a "
+        "metric and a threshold of the project's choosing, on the project's scenario. No number is compared with "
+        "the paper's figures (the paper prints none of the quantities, and its scenario is not fully specified): "
+        "the helix's radius, slope, depth and centre, the noise's distribution and 0.1 s hold, q_p = 0 and the "
+        "backstepping controller are the project's choices, marked as such in "
+        "[docs/model.md](model.md#choices) beside what the paper fixes (vehicle, gains, initial state, the "
+        "disturbances' sizes).",
+        "",
         "## The paper's claims, checked",
         "",
         "Each claim of the paper's section 5 (its simulation results, Figs. 5-8 and the text), the "
@@ -326,8 +584,11 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
         "`fmu_src/auv_core/backstepping.py`, so its complexity says nothing of the paper's.",
         "",
     ]
+    lines += matched_baseline_section(measured)
     lines += noise_section(measured, relative(figures["noise"]))
     lines += region_section(measured, runs, figures["k1_k2"] and relative(figures["k1_k2"]))
+    lines += robustness_section(measured, relative(figures["robustness"]))
+    lines += gain_condition_section(measured, relative(figures["gain_conditions"]))
     lines += actuator_section(measured, runs, relative(figures["actuators"]),
                               {s: p and relative(p) for s, p in figures["rates"].items()})
     lines += [
@@ -482,8 +743,11 @@ def actuator_section(measured, runs, figure, rate_maps):
         + f" of pitch torque. The `saturated` set limits each torque to {limits.max_pitch_torque:g} N m and its rate "
         f"to {limits.max_pitch_torque_rate:g} N m/s, what fins could give a vehicle of this size: a REMUS 100's fin "
         "moment at 20 degrees and 1 m/s scaled to 185 kg, and a full fin reversal in the fin servo's time "
-        "constant (`ACTUATORS` in `fmu_src/auv_core/parameters.py` gives the sources). The controllers do not "
-        "know the limits (no anti-windup: neither law has one). The time at the limit is the applied "
+        "constant (`ACTUATORS` in `fmu_src/auv_core/parameters.py` gives the sources). The paper's controllers do "
+        "not know the limits (neither law has an anti-windup). The third controller, SP with anti-windup "
+        "([docs/model.md](model.md#saturation-aware-sp-controller)), is the SP law with its command saturated "
+        "at the same limits and its ESO fed the torque its model of the actuators applies; it is not the paper's. "
+        "The time at the limit is the applied "
         f"torque's at +/- {limits.max_pitch_torque:g} N m (for the unlimited run: at or beyond it); the largest "
         "command is the controller's, which the limits do not reach back to.",
         "",
@@ -491,7 +755,7 @@ def actuator_section(measured, runs, figure, rate_maps):
         "| time at the limit tau_q, tau_r | largest \\|command\\| tau_q, tau_r [N m] |",
         "|---|---|---|---:|---:|---:|---:|",
     ]
-    for system, (label, _) in CONTROLLERS.items():
+    for system, (label, _) in (CONTROLLERS | ACTUATOR_CONTROLLERS).items():
         for case, case_label in ACTUATOR_CASES:
             summary = runs[system][case][1]
             metrics = summary.get("metrics")
@@ -514,7 +778,9 @@ def actuator_section(measured, runs, figure, rate_maps):
     lines += [
         "",
         "With both limits (the `saturated` set) the commanded torque, the law's integral part included, runs "
-        "away from the torque the fins apply (windup): " + "; ".join(windup(s) for s in CONTROLLERS) + ".",
+        "away from the torque the fins apply (windup): " + "; ".join(windup(s) for s in CONTROLLERS) + ". "
+        + " ".join(anti_windup_sentence(runs[s]["saturated"][1], label, limits)
+                   for s, (label, _) in ACTUATOR_CONTROLLERS.items()),
         "",
         f"![commanded and applied torques with the saturated set]({figure})",
         "",
@@ -542,6 +808,18 @@ def actuator_section(measured, runs, figure, rate_maps):
     return lines
 
 
+def anti_windup_sentence(summary, label, limits):
+    """What the saturation-aware controller does with the `saturated` set."""
+    metrics, actuators = summary.get("metrics"), summary["actuators"]
+    if metrics is None or metrics["settling_time"] is None:
+        return f"{label} does not settle either ({how_it_ended(summary)})."
+    return (f"{label} never commands more than the {limits.max_pitch_torque:g} N m the fins give (largest command "
+            + ", ".join(f"{actuators[a]['max_command']:.3g} N m (tau_{a})" for a in "qr")
+            + f"), settles to the {SETTLING_BAND:g} m band at {metrics['settling_time']:.1f} s and stays within "
+            f"{max(metrics['max_e_v'], metrics['max_e_h']):.3g} m after the transient, with the torques at the limit "
+            + " and ".join(f"{actuators[a]['saturation_time']:.1f} s (tau_{a})" for a in "qr") + " of the run.")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--stop-time", type=float, default=600.0)
@@ -551,11 +829,12 @@ def main(argv=None):
     parser.add_argument("--output", default=str(REPOSITORY / "docs"), metavar="DIR")
     parser.add_argument("--fmu-dir", metavar="DIR", help="the FMUs (default build/fmu, built if missing)")
     parser.add_argument("--workers", type=int, metavar="N", help="sweep processes (default: one per core)")
-    for key, name in (("noise", "noise_hold"), ("rates", "actuator_rates"), ("k1_k2", "k1_k2_grid")):
+    for key, name in (("noise", "noise_hold"), ("rates", "actuator_rates"), ("k1_k2", "k1_k2_grid"),
+                      ("robustness", "robustness")):
         parser.add_argument(f"--{key.replace('_', '-')}-study", dest=key, metavar="STUDY",
                             default=str(STUDIES / f"{name}.toml"), help=f"default ssp/studies/{name}.toml")
     arguments = parser.parse_args(argv)
-    study_files = {key: Path(getattr(arguments, key)) for key in ("noise", "rates", "k1_k2")}
+    study_files = {key: Path(getattr(arguments, key)) for key in ("noise", "rates", "k1_k2", "robustness")}
     for path in run_report(arguments.stop_time, arguments.step_size, arguments.transient, arguments.output,
                            arguments.fmu_dir, arguments.workers, study_files,
                            log=lambda text: print(text, flush=True)):

@@ -143,6 +143,10 @@ def measured_case(**changes):
         "controllers": {"SP": controller((2695.0, 2811.0), (207.0, 190.0)),
                         "backstepping": controller((1135.0, 968.0), (238.0, 230.0))},
         "noise_study": {"tau_q": {"uniform": {"flip": 0.46}}, "tau_r": {"uniform": {"flip": 0.61}}},
+        "robustness": {
+            "draws": {label: {"runs": 200, "in_band": 200, "median": 0.02, "max": 0.04, "not_finished": 0}
+                      for label in ("SP", "backstepping")},
+            "cases": {"sway and heave damping x 0.5": {"SP": 0.05, "backstepping": 0.004}}},
     }
     for path, value in changes.items():
         target = measured
@@ -164,8 +168,11 @@ def test_the_paper_runs_numbers_give_the_verdicts_the_rules_say():
     assert found[2].startswith("holds only for w and q: v and r settle at the helix's steady turn (v = 0.0235 m/s, "
                                "r = -0.0333 rad/s; u / R = 0.0333 rad/s)")
     assert found[3] == "holds"                                            # 4.0 s before 14.2 s
-    assert found[4].startswith("holds only for the angle errors' distance to their targets")
-    assert found[5] == "holds"                                            # 0.01 / 1.6 < 5 %; 0.54 < 0.577
+    assert found[4].startswith("does not hold as the paper states it: the angle errors themselves decay with")
+    # 0.02 / 1.6 = 1.25 % < 5 %; 0.54 against 0.577 (1 - 0.54 sqrt(3) = 6.5 %)
+    assert found[5] == ("holds for the disturbance's slow part (1.2 % without the noise); with the noise the error, "
+                        "0.54 N m, is 6.5 % below the 0.577 N m of an estimate that ignores the noise entirely: the "
+                        "noise itself is hardly estimated")
     assert found[6] == "holds"                                            # the same settling time
     assert found[7] == ("holds only when the noise is held for at least 0.46 s (tau_q) and 0.61 s (tau_r) or is "
                         "absent: held 0.1 s, the SP torques vary 2.4 x and 2.9 x as much")
@@ -173,7 +180,16 @@ def test_the_paper_runs_numbers_give_the_verdicts_the_rules_say():
 
 
 @pytest.mark.parametrize("changes, number, verdict", [
-    ({"controllers__SP__perturbed__metrics__max_e_h": 0.2}, 0, "holds only with the controller's model exact"),
+    ({"robustness__cases__sway and heave damping x 0.5__SP": 0.135}, 0,
+     "holds with the controller's model exact and in 200 of 200 draws of independent +/-20 % coefficient errors; "
+     "not with sway and heave damping x 0.5 (135 mm): the ESO rejects only what enters the pitch and yaw equations"),
+    ({"robustness__draws__SP__in_band": 190}, 0,
+     "holds with the controller's model exact and in 190 of 200 draws of independent +/-20 % coefficient errors: "
+     "the ESO rejects only what enters the pitch and yaw equations"),
+    ({"robustness__cases__sway and heave damping x 0.5__SP": None}, 0,
+     "holds with the controller's model exact and in 200 of 200 draws of independent +/-20 % coefficient errors; "
+     "not with sway and heave damping x 0.5 (not finished): the ESO rejects only what enters the pitch and yaw "
+     "equations"),
     ({"controllers__SP__paper__metrics__max_e_v": 0.11}, 0, "does not hold"),
     ({"controllers__SP__paper__response_time__r": None}, 3, "does not hold"),       # never settles
     ({"controllers__SP__paper__response_time__theta_e": 10.0,
@@ -194,6 +210,16 @@ def test_the_paper_runs_numbers_give_the_verdicts_the_rules_say():
 ])
 def test_each_rule_turns_on_its_threshold(changes, number, verdict):
     assert verdicts(measured_case(**changes))[number] == verdict
+
+
+def test_steady_error_distribution_counts_the_band_and_interpolates_its_quantiles():
+    rows = [{"status": "ok", "max_e_v": 0.001, "max_e_h": e} for e in (0.01, 0.03, 0.02, 0.2)]
+    rows.append({"status": "left_region", "max_e_v": None, "max_e_h": None})
+    found = studies.steady_error_distribution(rows, 0.1)
+    assert (found["runs"], found["not_finished"], found["in_band"]) == (5, 1, 3)
+    # sorted 0.01, 0.02, 0.03, 0.2: median halfway between 0.02 and 0.03; p90 at 2.7 of 3
+    assert found["median"] == pytest.approx(0.025) and found["max"] == 0.2
+    assert found["p90"] == pytest.approx(0.03 + 0.7 * 0.17)
 
 
 def test_every_claim_shows_both_controllers_a_metric_and_where_in_the_paper():

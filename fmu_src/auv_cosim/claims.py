@@ -120,22 +120,41 @@ def values_of(measured, labels, text):
 
 
 def follows_the_path(measured, labels):
+    """Claim 1 rests on the robustness study: the paper's run, the draws of independent
+    coefficient errors and the one-at-a-time cases (``measured["robustness"]``)."""
     band, transient = measured["band"], measured["transient"]
+    robustness = measured["robustness"]
 
     def largest(m):
         return max(m["metrics"]["max_e_v"], m["metrics"]["max_e_h"])
-    sp = measured["controllers"][labels[0]]
-    verdict = ("holds" if largest(sp["paper"]) <= band and largest(sp["perturbed"]) <= band else
-               "holds only with the controller's model exact" if largest(sp["paper"]) <= band else
-               "does not hold")
+
+    def shown(label):
+        m, draws = measured["controllers"][label], robustness["draws"][label]
+        return (f"paper {mm(m['paper']['metrics']['max_e_v'])}, {mm(m['paper']['metrics']['max_e_h'])}; "
+                f"+/-20 % draws: median {mm(draws['median'])}, largest {mm(draws['max'])} "
+                f"({draws['in_band']} of {draws['runs']} in the band); "
+                + "; ".join(f"{case} {'not finished' if errors[label] is None else mm(errors[label])}"
+                            for case, errors in robustness["cases"].items()))
+    sp = labels[0]
+    draws = robustness["draws"][sp]
+    failing = [(case, errors[sp]) for case, errors in robustness["cases"].items()
+               if errors[sp] is None or errors[sp] > band]
+    if largest(measured["controllers"][sp]["paper"]) > band:
+        verdict = "does not hold"
+    elif draws["in_band"] == draws["runs"] and not failing:
+        verdict = "holds"
+    else:
+        verdict = (f"holds with the controller's model exact and in {draws['in_band']} of {draws['runs']} draws of "
+                   "independent +/-20 % coefficient errors"
+                   + ("" if not failing else "; not with " + ", ".join(
+                       f"{case} ({'not finished' if error is None else mm(error)})" for case, error in failing))
+                   + ": the ESO rejects only what enters the pitch and yaw equations")
     return Claim("Fig. 5", "the underactuated AUV is capable of following the reference path even though "
                  "perturbed by internal and external disturbances",
-                 f"largest |e_v|, |e_h| after {transient:g} s, within the {band:g} m band? Paper's "
-                 "disturbances; and with the plant's hydrodynamics 1.2 x the controller's model (`perturbed_model`)",
-                 values_of(measured, labels, lambda m: (
-                     f"{mm(m['paper']['metrics']['max_e_v'])}, {mm(m['paper']['metrics']['max_e_h'])}; "
-                     f"perturbed {mm(m['perturbed']['metrics']['max_e_v'])}, {mm(m['perturbed']['metrics']['max_e_h'])}")),
-                 verdict)
+                 f"largest |e_v|, |e_h| after {transient:g} s, within the {band:g} m band? The paper's scenario; "
+                 "over draws of independent +/-20 % errors of the plant's 13 hydrodynamic coefficients "
+                 "(`ssp/studies/robustness.toml`); and one coefficient group at a time",
+                 {label: shown(label) for label in labels}, verdict)
 
 
 def errors_converge(measured, labels):
@@ -228,9 +247,9 @@ def angles_faster(measured, labels):
     themselves = all(before(response[angle], response[error]) for angle, error in pairs)
     to_target = all(before(response[f"{angle}_to_target"], response[error]) for angle, error in pairs)
     verdict = ("holds" if themselves else
-               "holds only for the angle errors' distance to their targets k1 e_v + alpha, -k2 e_h - beta_h; "
-               "the angle errors themselves decay with the cross-track errors they follow" if to_target else
-               "does not hold")
+               "does not hold as the paper states it: the angle errors themselves decay with the cross-track errors "
+               "they follow; what is faster is their distance to their targets k1 e_v + alpha, -k2 e_h - beta_h"
+               if to_target else "does not hold")
 
     def text(m):
         r = m["paper"]["response_time"]
@@ -253,7 +272,10 @@ def disturbances_estimated(measured, labels):
                 for a in "qr")
     noisy = max(sp["paper"]["metrics"][f"rms_disturbance_estimate_error_{a}"] for a in "qr")
     if quiet <= ESTIMATE_SHARE and noisy <= noise["rms"]:
-        verdict = "holds"
+        # an estimate of the slow part alone, blind to the noise, errs by the noise: its RMS
+        verdict = (f"holds for the disturbance's slow part ({100 * quiet:.2g} % without the noise); with the noise the "
+                   f"error, {noisy:.3g} N m, is {100 * (1 - noisy / noise['rms']):.2g} % below the {noise['rms']:.3g} "
+                   "N m of an estimate that ignores the noise entirely: the noise itself is hardly estimated")
     elif quiet <= ESTIMATE_SHARE:
         verdict = ("holds only for the disturbance's slow part: with the noise the error exceeds the noise's own "
                    f"RMS ({noise['rms']:.3g} N m)")

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from . import apps, interrupts
-from .claims import claimed_folder
+from .folder_claims import claimed_folder
 from .errors import OrchestrateError, one_line
 from .fmi.termination import TerminateRequested
 from .master import SCHEMES, FmuFailed, last_words, make_plan, simulate
@@ -133,7 +133,7 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
     communication point. The first error is the one reported: a failing cleanup after it
     (closing the file, the sidecar on a full disk) does not replace it. ``unpacked``
     (master.instances.UnpackedFmus): FMUs extracted once for many runs (a sweep's worker).
-    ``output`` is claimed for the run (orchestrate.claims): a second run into it is refused.
+    ``output`` is claimed for the run (orchestrate.folder_claims): a second run into it is refused.
     ``threads``: the threads of the compiled loop that step the FMUs of a point (1: one; None:
     one per idle core for a system large enough; docs/command-line.md, "Threads", says
     which FMUs never step in threads)."""

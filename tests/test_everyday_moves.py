@@ -4,6 +4,7 @@ and read its summary, find what the docs show."""
 import json
 import zipfile
 from pathlib import Path
+from pathlib import Path
 
 import fmpy
 import numpy as np
@@ -381,3 +382,25 @@ def test_a_sidecar_cannot_make_a_rerun_remove_a_file_outside_its_folder(capsys, 
                                                                          "results.json"]}))
     assert run_cli(capsys, "run", system, "--output", output, "--overwrite")[0] == 0
     assert (tmp_path / "precious.txt").read_text() == "keep"
+
+
+# ------------------------------------------------------------------------------ the docs' examples
+DOCS = Path(__file__).resolve().parent.parent / "docs"
+
+
+def test_the_ssp_guides_python_example_names_what_it_imports():
+    text = DOCS.joinpath("ssp.md").read_text(encoding="utf-8")
+    line = next(part for part in text.split("`") if part.startswith("from orchestrate"))
+    namespace = {}
+    exec(line, namespace)  # the import the guide gives, as a reader would type it
+    assert {"SystemDescription", "write_ssp"} <= set(namespace)
+
+
+def test_the_sweep_guides_usage_line_names_every_option_of_sweep():
+    import re
+    from orchestrate.cli import argument_parser
+    usage = DOCS.joinpath("sweeps.md").read_text(encoding="utf-8").split("```")[1]
+    sweep = argument_parser(["sweep"])._subparsers._group_actions[0].choices["sweep"]
+    options = {option for action in sweep._actions for option in action.option_strings
+               if option.startswith("--") and option not in ("--help", "--build-dir")}
+    assert options <= set(re.findall(r"--[a-z-]+", usage)), options - set(re.findall(r"--[a-z-]+", usage))

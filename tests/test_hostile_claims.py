@@ -12,7 +12,7 @@ import time
 import pytest
 
 from conftest import GAIN, REPOSITORY, write_ssd
-from orchestrate import claims
+from orchestrate import folder_claims as claims
 from orchestrate.errors import OrchestrateError
 
 RAMP = [("s", "output", "m")]
@@ -79,7 +79,7 @@ def test_of_two_runs_started_together_into_one_folder_exactly_one_runs(tmp_path,
 
 HOLD_A_CLAIM = """
 import sys, time
-from orchestrate.claims import claim_folder
+from orchestrate.folder_claims import claim_folder
 claim_folder(sys.argv[1], "orchestrate sweep (a test's)")
 print("held", flush=True)
 time.sleep(600)

@@ -94,7 +94,7 @@ def test_an_output_folder_on_a_read_only_mount_is_reported_as_read_only(tmp_path
     result = in_a_small_file_system(mount, "ro", orchestrate("run", folder, "--no-plot", "--output", mount / "out"))
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 1 and len(lines) == 1, result.stderr
-    # the folder is claimed first (orchestrate.claims), by a file beside it: that is refused
+    # the folder is claimed first (orchestrate.folder_claims), by a file beside it: that is refused
     assert lines[0] == (f"orchestrate: error: cannot write the results to {mount / 'out'}: Read-only file "
                         f"system (claiming it with {mount / '.out.orchestrate-lock'})")
 

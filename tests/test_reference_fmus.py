@@ -205,8 +205,9 @@ def delayed(values, points):
 
 def run_chain(chain_ssp, output, algorithm, loop, monkeypatch, format_name="csv"):
     monkeypatch.setenv("ORCHESTRATE_LOOP", loop)
+    # every connector recorded: the tests follow each value from its output into each input
     assert orchestrate(["run", str(chain_ssp), "--algorithm", algorithm, "--output", str(output),
-                        "--format", format_name, "--no-plot"]) == 0
+                        "--format", format_name, "--no-plot", "--record-all"]) == 0
     return output / f"results.{format_name}"
 
 

@@ -8,7 +8,7 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from .. import api, apps, interrupts, plotting
-from ..claims import claimed_folder
+from ..folder_claims import claimed_folder
 from ..errors import OrchestrateError
 from ..master.schemes import SCHEMES
 from ..paths import path_component

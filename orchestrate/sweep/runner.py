@@ -48,7 +48,7 @@ from pathlib import Path
 
 from .. import api, apps
 from ..extraction import ExtractionBudget, extract_archive
-from ..claims import claimed_folder
+from ..folder_claims import claimed_folder
 from ..errors import OrchestrateError, one_line, require_modules, warn
 from ..fmi.values import checked_value
 from ..interrupts import Interrupted
@@ -319,7 +319,7 @@ def run_sweep(ssp, study, workers=None, scheduler=None, output=None, resume=Fals
     description = {"study": study, "ssp": str(ssp), "ssp_sha256": file_digest(ssp),
                    "experiment": experiment, "runs": len(runs)}
     inputs = (ssp, study_file)
-    with claimed_folder(output):  # one sweep at a time in a folder (orchestrate.claims)
+    with claimed_folder(output):  # one sweep at a time in a folder (orchestrate.folder_claims)
         finished = start_output(output, description, resume, inputs)
         missing = ((k, run) for k, run in enumerate(runs) if run_id(run) not in finished)
         count = len(runs) - len(finished)

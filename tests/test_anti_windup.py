@@ -58,6 +58,7 @@ def steady_errors(recorded):
     return max(np.max(np.abs(recorded["e_v"][steady])), np.max(np.abs(recorded["e_h"][steady])))
 
 
+@pytest.mark.slow  # two 600 s closed loops at h = 10 ms through the Python FMUs
 @pytest.mark.parametrize("controller, converges", [("SpAntiWindupController", True), ("SpController", False)])
 def test_under_the_saturated_set_it_converges_to_the_band_where_the_sp_controller_winds_up(
         project_fmus, controller, converges):

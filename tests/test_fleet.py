@@ -93,6 +93,7 @@ def test_a_fleet_has_one_to_256_vehicles(fleet_fmus):
             fleet_system(count, fleet_fmus)
 
 
+@pytest.mark.slow  # starts the generator's process for each size
 def test_the_fleet_command_refuses_a_size_out_of_range_in_one_line(capsys):
     assert main(["0"]) == 2
     assert capsys.readouterr().err.strip().count("\n") == 0

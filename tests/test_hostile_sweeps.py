@@ -22,6 +22,9 @@ pq = pytest.importorskip("pyarrow.parquet")
 from conftest import run_cli  # noqa: E402
 from orchestrate.sweep import runner  # noqa: E402
 
+#: every test here starts real dask clusters and kills their processes
+pytestmark = pytest.mark.slow
+
 #: Eight runs of about a second each (native FMUs): long enough to kill a worker in one.
 STUDY = """
 description = "test: eight noise seeds, long enough runs to lose a worker in"

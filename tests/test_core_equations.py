@@ -714,8 +714,9 @@ def test_integral_torque_hand_value():
     assert sp_controller.integral_torque(0.0, 0.2, 0.2, 0.003) == 0.0
 
 
-def closed_loop(p, c, path, noise, phi_reference, phi_0, initial_rates):
-    """Derivative of (plant state, xi_q, xi_r) in the closed loop of the core functions."""
+def closed_loop(p, c, path, noise, phi_reference, phi_0, initial_rates, actuate=None):
+    """Derivative of (plant state, xi_q, xi_r) in the closed loop of the core functions;
+    ``actuate(torques)``: (tau_q, tau_r the plant applies, xi_q', xi_r'), default the law's own."""
     k8 = sp_controller.pitch_cross_gain(c.m11, c.m33, c.m55, c.surge_speed)
     k10 = sp_controller.yaw_cross_gain(c.m11, c.m22, c.m66, c.surge_speed)
     kinetics = plant.kinetics_constants(c)
@@ -726,9 +727,9 @@ def closed_loop(p, c, path, noise, phi_reference, phi_0, initial_rates):
                                                 phi_reference, phi_0)
         torques = sp_controller.sp_torques(c, kinetics, k8, k10, theta, p.surge_speed, v, w, q, r, errors, point,
                                            xi_q, xi_r, *initial_rates)
-        return (*plant_rates(p, time, state[:9], torques.tau_q, torques.tau_r, *noise),
-                torques.xi_q_rate, torques.xi_r_rate)
-
+        tau_q, tau_r, xi_q_rate, xi_r_rate = (torques.tau_q, torques.tau_r, torques.xi_q_rate, torques.xi_r_rate) \
+            if actuate is None else actuate(torques)
+        return (*plant_rates(p, time, state[:9], tau_q, tau_r, *noise), xi_q_rate, xi_r_rate)
     return derivatives
 
 
@@ -862,24 +863,14 @@ def test_limited_torque_step_at_the_limit_is_the_eso_rate_of_the_applied_torque(
 def saturated_closed_loop(p, c, path, noise, phi_reference, phi_0, initial_rates, limit, eso_sees_applied):
     """Derivative of (plant state, xi_q, xi_r) with the plant applying the law's torques
     saturated at +/- ``limit``; the ESO fed the applied torque, or the command."""
-    k8 = sp_controller.pitch_cross_gain(c.m11, c.m33, c.m55, c.surge_speed)
-    k10 = sp_controller.yaw_cross_gain(c.m11, c.m22, c.m66, c.surge_speed)
-    kinetics = plant.kinetics_constants(c)
-
-    def derivatives(time, state):
-        x, y, z, theta, psi, v, w, q, r, xi_q, xi_r = state
-        point, errors, _ = guidance.follow_path(path, x, y, z, theta, psi, p.surge_speed, v, w, q, r,
-                                                phi_reference, phi_0)
-        torques = sp_controller.sp_torques(c, kinetics, k8, k10, theta, p.surge_speed, v, w, q, r, errors, point,
-                                           xi_q, xi_r, *initial_rates)
+    def actuate(torques):
         applied = [actuators.saturated_torque(t, limit) for t in (torques.tau_q, torques.tau_r)]
         rates = [torques.xi_q_rate, torques.xi_r_rate]
         if eso_sees_applied:
             rates = [anti_windup.applied_torque_eso_rate(rate, a, t, inertia) for rate, a, t, inertia in
                      zip(rates, applied, (torques.tau_q, torques.tau_r), (c.m55, c.m66))]
-        return (*plant_rates(p, time, state[:9], *applied, *noise), *rates)
-
-    return derivatives
+        return (*applied, *rates)
+    return closed_loop(p, c, path, noise, phi_reference, phi_0, initial_rates, actuate)
 
 
 @pytest.mark.parametrize("eso_sees_applied", [True, False], ids=["applied", "commanded"])

@@ -9,7 +9,7 @@ from fmpy.model_description import read_model_description
 
 from .. import apps, paths
 from ..errors import OrchestrateError
-from ..fmi.platforms import carried_platforms, machine_platform
+from ..fmi.platforms import machine_platform, missing_binary
 from ..master import kernel, last_words
 from ..results import csv_format
 
@@ -52,17 +52,9 @@ def build_command(arguments):
 
 
 def runs_here(fmu):
-    """Whether the FMU ``fmu`` carries a binary for this machine's platform."""
+    """Whether the FMU ``fmu`` carries a binary for this machine's platform (fmi.platforms.missing_binary)."""
     md = read_model_description(str(fmu), validate=False)
-    folder = machine_folder(md.fmiVersion)
     with zipfile.ZipFile(fmu) as archive:
         names = archive.namelist()
     identifiers = [kind.modelIdentifier for kind in (md.coSimulation, md.modelExchange) if kind is not None]
-    return any(folder in carried_platforms(names, identifier) for identifier in identifiers)
-
-
-def machine_folder(fmi_version):
-    """The binaries/ folder of this machine's platform in an FMU of ``fmi_version``: FMI 2.0
-    names it linux64 / win64 / darwin64, FMI 3.0 by the platform tuple."""
-    import fmpy
-    return fmpy.platform if fmi_version.startswith("2") else machine_platform()
+    return any(missing_binary(names, identifier, md.fmiVersion) is None for identifier in identifiers)

@@ -26,6 +26,8 @@ from pathlib import Path
 
 import pytest
 
+from auv_cosim import registry
+
 from orchestrate.fmi.driver import DISCARD, ERROR, OK
 from orchestrate.fmi.driver import FmuDriver as Driver
 
@@ -33,8 +35,9 @@ sys.path.insert(0, str(Path(__file__).parent / "state_fuzz"))
 from state_fuzz import (build_native_fuzzer, run_native_fuzzer, run_python_fuzzer,  # noqa: E402
                         sanitizers_available)
 
-MODELS = ("AuvPlant", "SpController", "BacksteppingController")
-CONTROLLERS = MODELS[1:]
+#: Every registered model with a native twin: its misuses are answered by Python and C alike.
+MODELS = tuple(name for name, model in registry.MODELS.items() if model.native)
+CONTROLLERS = tuple(model.name for model in registry.controllers() if model.native)
 IMPLEMENTATIONS = ("python", "native-fmi2", "native-fmi3")
 NATIVE_HEADER = struct.Struct("<8sII64s64s")  # fmu_state.c: magic, format, payload bytes, identifier, token
 ELEMENT = {"d": struct.Struct("<d"), "i": struct.Struct("<i"), "b": struct.Struct("<B")}
@@ -262,8 +265,9 @@ def test_the_deserialized_state_is_taken_whole_and_only_then(native_fmus, projec
 @pytest.mark.parametrize("model", CONTROLLERS)
 def test_python_and_native_declare_the_same_internal_state(project_fmus, native_fmus, implementation, model):
     """Every internal entry of the Python FMU exists in the native one, and a NaN there is
-    refused by both or taken by both: the law's integrator states may overflow in a live
-    instance (taken), the guidance angles and rates cannot (refused)."""
+    refused by both or taken by both: the law's integrator states, and the unlimited commands
+    of a law whose actuators saturate, may overflow in a live instance (taken), the guidance
+    angles and rates cannot (refused)."""
     internal = json.loads(serialized(running(project_fmus[model])))["internal"]
     verdicts = {}
     for key, value in internal.items():
@@ -272,7 +276,7 @@ def test_python_and_native_declare_the_same_internal_state(project_fmus, native_
         blob = serialized(driver)
         hostile = python_with(blob, field, math.nan) if implementation == "python" else native_with(blob, field, math.nan)
         verdicts[key] = any("state refused" in m for m in offered(driver, hostile))
-    assert verdicts == {key: not key.startswith(("xi_", "rates", "estimate")) for key in internal}
+    assert verdicts == {key: not key.startswith(("xi_", "rates", "estimate", "law_commands")) for key in internal}
 
 
 @pytest.mark.parametrize("implementation", IMPLEMENTATIONS)

@@ -24,6 +24,8 @@ import math
 from dataclasses import dataclass, field
 
 import pytest
+
+from auv_cosim import registry
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
@@ -31,12 +33,13 @@ from orchestrate.fmi.driver import DISCARD, ERROR, OK
 from orchestrate.fmi.driver import FmuDriver as Driver
 from orchestrate.fmi.log import shared_callbacks
 
-MODELS = ("AuvPlant", "SpController", "BacksteppingController")
+#: Every registered model with a native twin: its misuses are answered by Python and C alike.
+MODELS = tuple(name for name, model in registry.MODELS.items() if model.native)
 STEP = 0.01
 NO_VARIABLE = 9999
 SUFFIX = {2: "_native", 3: "_fmi3"}
 #: An output of each model, and a parameter, that misuses set.
-OUTPUT = {"AuvPlant": "x", "SpController": "tau_q", "BacksteppingController": "tau_r"}
+OUTPUT = {"AuvPlant": "x", "SpController": "tau_q", "BacksteppingController": "tau_r", "SpAntiWindupController": "tau_q"}
 #: (Python FMU's status, native FMU's status) of a misused call where they cannot be the same.
 PYTHONFMU_ANSWERS = {"call": (OK, ERROR), "doStep": (DISCARD, ERROR)}
 FMI3_NAMES = {"fmi3GetFloat64": "fmi2GetReal", "fmi3SetFloat64": "fmi2SetReal", "fmi3GetInt32": "fmi2GetInteger",

@@ -201,6 +201,16 @@ def test_iterated_algebraic_loops_stay_in_python(tmp_path, toy_fmus):
         assert master.use_compiled_loop(make_plan(system, algorithm="jacobi"))
 
 
+def test_the_adaptive_scheme_refuses_the_compiled_loop_instead_of_running_python(open_chain):
+    """ORCHESTRATE_LOOP=compiled (or loop="compiled") asks for the kernel: a scheme that
+    chooses its steps in Python says so rather than running in Python unasked."""
+    with open_system(open_chain) as system:
+        plan = make_plan(system, algorithm="adaptive")
+    assert not master.use_compiled_loop(plan)
+    with pytest.raises(OrchestrateError, match="adaptive scheme chooses its steps in Python"):
+        master.use_compiled_loop(plan, "compiled")
+
+
 def test_kernel_compiles_without_a_warning(tmp_path):
     result = subprocess.run([kernel.compiler(), *kernel.FLAGS, str(kernel.SOURCE), "-o",
                              str(tmp_path / "step_loop.so")], capture_output=True, text=True)

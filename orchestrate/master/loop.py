@@ -98,11 +98,12 @@ def run_steps(plan, instances, recorded, writer, progress, statistics, loop, inp
     ``inputs`` (inputs.InputSetter, or None): set before the FMUs step from each point;
     ``threads``: how many threads of the compiled loop step the FMUs (None: chosen by size)."""
     scheme = plan.scheme
+    compiled = use_compiled_loop(plan, loop)  # refuses loop="compiled" where the scheme cannot have it
     if scheme.own_loop is not None:  # a scheme that chooses its steps itself (adaptive)
         return scheme.own_loop(plan, instances, recorded, writer, progress, {} if statistics is None else statistics)
     point_stages = scheme.point_stages(plan, instances)
     stepping_order = scheme.stepping_order(plan, instances)
-    if use_compiled_loop(plan, loop):
+    if compiled:
         count, pinned = thread_count(plan, stepping_order, threads)
         return run_points_compiled(plan, point_stages, stepping_order, recorded, writer, progress, count, pinned,
                                    {} if statistics is None else statistics)

@@ -41,6 +41,9 @@ class Adaptive(Scheme):
         """For the progress bar: the steps of the first step's size (the step varies)."""
         return max(1, math.ceil((plan.stop_time - plan.start_time) / plan.step_size - 1e-9))
 
+    def kernel_refusal(self, plan):
+        return "the adaptive scheme chooses its steps in Python (the compiled loop runs fixed steps)"
+
     def own_loop(self, plan, instances, recorded, writer, progress, statistics):
         return simulate_adaptive(plan, instances, recorded, writer, progress, statistics)
 

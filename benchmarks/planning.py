@@ -6,9 +6,10 @@ The system is a chain of N copies of the C test FMU ``Failing`` (every one the s
 file, as a large system of many instances of few models is): each one's ``echo`` (direct
 feedthrough of its input ``u``) feeds the next one's ``u``, so the feedthrough graph is one
 path of 2N - 1 edges, and one more connection closes it into a ring: an algebraic loop of
-2N variables, planned with --iterate-loops. Each size is planned with the default scheme and
-with Gauss-Seidel (whose order is derived from the connections). Medians of REPEAT runs, in
-one process; the target is 1000 components in under 2 s.
+2N variables, planned with --iterate-loops. Each size is planned with the default scheme
+(which, iterating loops, is the iterate-loops scheme) and with Gauss-Seidel (whose order is
+derived from the connections). Medians of REPEAT runs, in one process; the target is 1000
+components in under 2 s.
 
     python benchmarks/planning.py [--write FILE] [REPEAT] [N ...]
 
@@ -45,14 +46,14 @@ def ring(folder, fmus, count):
 
 
 def timed(folder, algorithm):
-    """(read s, plan s, links) of one opening and planning of ``folder``."""
+    """(read s, plan s, links, the scheme planned) of one opening and planning of ``folder``."""
     started = time.perf_counter()
     with open_system(folder) as system:
         read = time.perf_counter()
         plan = make_plan(system, start_time=0.0, stop_time=1.0, step_size=0.1, algorithm=algorithm,
                          iterate_loops=True)
         planned = time.perf_counter()
-    return read - started, planned - read, len(plan.links)
+    return read - started, planned - read, len(plan.links), plan.scheme.name
 
 
 def main():
@@ -63,7 +64,7 @@ def main():
     say(f"planning: a ring of N copies of one C FMU, medians of {repeat}; "
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average "
           f"{os.getloadavg()[0]:.1f}, {os.cpu_count()} cores")
-    say(f"{'N':>6} {'connections':>11} {'algorithm':<13} {'read s':>8} {'plan s':>8} {'total s':>8} "
+    say(f"{'N':>6} {'connections':>11} {'scheme':<13} {'read s':>8} {'plan s':>8} {'total s':>8} "
           f"{'total us per component':>23}")
     with tempfile.TemporaryDirectory() as scratch:
         folder = Path(scratch)
@@ -74,7 +75,7 @@ def main():
                 runs = [timed(system, algorithm) for _ in range(repeat)]
                 read = statistics.median(r[0] for r in runs)
                 plan = statistics.median(r[1] for r in runs)
-                say(f"{count:>6} {runs[0][2]:>11} {algorithm:<13} {read:>8.3f} {plan:>8.3f} "
+                say(f"{count:>6} {runs[0][2]:>11} {runs[0][3]:<13} {read:>8.3f} {plan:>8.3f} "
                     f"{read + plan:>8.3f} {1e6 * (read + plan) / count:>23.0f}")
     printed.save()
 

@@ -28,12 +28,35 @@ def package_folder(package):
 
 
 @dataclass(frozen=True)
+class ContinuousState:
+    """A continuous state of a native FMU's Model Exchange interface, in the order the model
+    file's ``model_get_states`` gives them. ``name``: an output of the FMU, or a local variable
+    of its own (then with ``unit`` and ``description``); ``nominal``: its magnitude, in its
+    unit (what a solver scales the absolute tolerance by). Its derivative depends on the states
+    and inputs ``derivative_depends_on`` names and, with ``derivative_inputs_of``, on the inputs
+    that output feeds through; the outputs ``drives`` names depend on it (an output state on
+    itself); it starts from the parameters ``start_from`` names (none: from 0)."""
+    name: str
+    nominal: float
+    derivative_depends_on: tuple = ()
+    derivative_inputs_of: str = None
+    drives: tuple = ()
+    start_from: tuple = ()
+    unit: str = ""
+    description: str = ""
+
+
+@dataclass(frozen=True)
 class NativeTwin:
     """The C files of a model's native FMU besides the shared FMI layer (fmi_common.c and a
-    wrapper): file names, in fmu_src/c's ``models/<model>/`` and ``core/``."""
+    wrapper): file names, in fmu_src/c's ``models/<model>/`` and ``core/``; and its Model
+    Exchange interface: the continuous states, and whether it follows the solver's accepted
+    steps (fmi2CompletedIntegratorStep / fmi3CompletedIntegratorStep)."""
     model_sources: tuple   # the model file(s): FMI variables onto the core
     internal_header: str   # defines ModelInternal, the state not held in FMI variables
     core_sources: tuple    # the model-core files it uses
+    continuous_states: tuple = ()
+    needs_completed_integrator_step: bool = False
 
 
 @dataclass(frozen=True)
@@ -111,14 +134,46 @@ _PLANT_SCRIPTS = package_folder("auv_cosim.plant_fmu")
 _CONTROLLER_SCRIPTS = package_folder("auv_cosim.controller_fmu")
 _PATH_CONTROLLER = _CONTROLLER_SCRIPTS / "path_controller.py"
 
+#: The plant's states, eqs. [1], [2] (docs/model.md#kinematics): each derivative's states and
+#: inputs; nominals: the path's size for positions (m), a radian for angles, 0.1 m/s and
+#: 0.1 rad/s for the velocities and rates (their size in a turn of the helix).
+_PLANT_STATES = (
+    ContinuousState("x", 10.0, ("theta", "psi", "v", "w"), start_from=("x0",)),
+    ContinuousState("y", 10.0, ("theta", "psi", "v", "w"), start_from=("y0",)),
+    ContinuousState("z", 10.0, ("theta", "w"), start_from=("z0",)),
+    ContinuousState("theta", 1.0, ("q",), start_from=("theta0",)),
+    ContinuousState("psi", 1.0, ("theta", "r"), start_from=("psi0",)),
+    ContinuousState("v", 0.1, ("v", "r"), start_from=("v0",)),
+    ContinuousState("w", 0.1, ("w", "q"), start_from=("w0",)),
+    # the damping error f d55 q of d_q depends on q
+    ContinuousState("q", 0.1, ("theta", "w", "q", "tau_q"), drives=("d_q",), start_from=("q0",)),
+    ContinuousState("r", 0.1, ("v", "r", "tau_r"), drives=("d_r",), start_from=("r0",)),
+)
+
 register(Model(
     "AuvPlant", PLANT, _PLANT_SCRIPTS / "AuvPlant.py",
-    native=NativeTwin(("auv_plant_model.c",), "auv_plant_model.h", ("plant.c", "actuators.c", "integrator.c"))))
+    native=NativeTwin(("auv_plant_model.c",), "auv_plant_model.h", ("plant.c", "actuators.c", "integrator.c"),
+                      continuous_states=_PLANT_STATES)))
+
+#: The SP law's ESO states xi_q, xi_r [12] (docs/model.md#integral-eso): their rates are [2]
+#: under tau_1, which reads what the torque reads; nominal: lambda times a torque of 3 N m.
+_ESO_STATES = (
+    ContinuousState("xi_q", 0.01, derivative_inputs_of="tau_q", drives=("tau_q", "tau_q2"), unit="rad/s",
+                    description="ESO state of the pitch channel [12]: tau_q2 = (xi_q - (q - q(t0))) / lambda_q"),
+    ContinuousState("xi_r", 0.01, derivative_inputs_of="tau_r", drives=("tau_r", "tau_r2"), unit="rad/s",
+                    description="ESO state of the yaw channel [12]: tau_r2 = (xi_r - (r - r(t0))) / lambda_r"),
+)
+#: The saturation-aware ESO's rates read the limited command, so their own state too.
+_ANTI_WINDUP_ESO_STATES = tuple(
+    ContinuousState(state.name, state.nominal, (state.name,), state.derivative_inputs_of,
+                    (*state.drives, state.drives[0] + "_law"), unit=state.unit, description=state.description)
+    for state in _ESO_STATES)
 
 register(Model(
     "SpController", CONTROLLER, _CONTROLLER_SCRIPTS / "SpController.py", carries=(_PATH_CONTROLLER,),
     native=NativeTwin(("path_controller.c", "sp_law.c", "sp_controller_model.c"), "sp_controller_model.h",
-                      ("plant.c", "guidance.c", "sp_controller.c")),
+                      ("plant.c", "guidance.c", "sp_controller.c"), continuous_states=_ESO_STATES,
+                      needs_completed_integrator_step=True),
     # the ESO's integral torque: -tau_2 estimates the disturbance (docs/model.md#integral-eso)
     estimates={"q": ("tau_q2", -1.0), "r": ("tau_r2", -1.0)},
     system="auv_sp",
@@ -130,7 +185,12 @@ register(Model(
     "BacksteppingController", CONTROLLER, _CONTROLLER_SCRIPTS / "BacksteppingController.py",
     carries=(_PATH_CONTROLLER,),
     native=NativeTwin(("path_controller.c", "backstepping_model.c"), "backstepping_model.h",
-                      ("plant.c", "guidance.c", "sp_controller.c", "backstepping.c")),
+                      ("plant.c", "guidance.c", "sp_controller.c", "backstepping.c"),
+                      # the disturbance estimates: their rates read the rate error, which reads what the torque reads
+                      continuous_states=(
+                          ContinuousState("d_q_estimate", 1.0, derivative_inputs_of="tau_q", drives=("tau_q",)),
+                          ContinuousState("d_r_estimate", 1.0, derivative_inputs_of="tau_r", drives=("tau_r",))),
+                      needs_completed_integrator_step=True),
     estimates={"q": ("d_q_estimate", 1.0), "r": ("d_r_estimate", 1.0)},
     system="auv_backstepping",
     description="Underactuated AUV, 3D helix following, backstepping controller",
@@ -141,7 +201,8 @@ register(Model(
     "SpAntiWindupController", CONTROLLER, _CONTROLLER_SCRIPTS / "SpAntiWindupController.py",
     carries=(_PATH_CONTROLLER, _CONTROLLER_SCRIPTS / "SpController.py"),
     native=NativeTwin(("path_controller.c", "sp_law.c", "sp_anti_windup_model.c"), "sp_anti_windup_model.h",
-                      ("plant.c", "guidance.c", "sp_controller.c", "actuators.c", "anti_windup.c")),
+                      ("plant.c", "guidance.c", "sp_controller.c", "actuators.c", "anti_windup.c"),
+                      continuous_states=_ANTI_WINDUP_ESO_STATES, needs_completed_integrator_step=True),
     estimates={"q": ("tau_q2", -1.0), "r": ("tau_r2", -1.0)},
     system="auv_sp_antiwindup",
     description="Underactuated AUV, 3D helix following, saturation-aware singular-perturbation controller",

@@ -243,7 +243,7 @@ def outputs_problems(description):
                if description.resolved(element, type_name)[0] == "output"]
     listed = unknown_indices(description, "Outputs", "Output")
     problems = list_problems(description, "Outputs", listed, outputs)
-    states = {i for i, _ in unknown_indices(description, "Derivatives", "ContinuousStateDerivative")}
+    states = state_indices(description)
     for index, unknown in listed:
         for dependency in dependency_indices(description, unknown):
             element, _, type_name = description.variables[dependency - 1]
@@ -273,13 +273,8 @@ def initial_unknowns_problems(description):
         causality, variability, initial = description.resolved(element, type_name)
         initial = initial or legal_initials(causality, variability, description.fmi3)[1]
         resolved.append((causality, initial, element.get("clocks") is not None))
-    derivatives = unknown_indices(description, "Derivatives", "ContinuousStateDerivative")
-    continuous = {i for i, _ in derivatives}
-    for index, _ in derivatives:  # the state whose derivative it is
-        derivative_of = description.variables[index - 1][1].get("derivative")
-        if derivative_of is not None:
-            continuous.add(int(derivative_of) if not description.fmi3 else
-                           position_of_reference(description, int(derivative_of)))
+    continuous = {i for i, _ in unknown_indices(description, "Derivatives", "ContinuousStateDerivative")}
+    continuous |= state_indices(description)
     expected = [i for i, (causality, initial, clocked) in enumerate(resolved, start=1)
                 if (causality == "output" and initial in ("approx", "calculated") and not clocked)
                 or causality == "calculatedParameter"
@@ -307,6 +302,18 @@ def unknown_indices(description, fmi2_list, fmi3_element):
                 for e in structure.findall(fmi3_element)]
     container = structure.find(fmi2_list)
     return [] if container is None else [(int(e.get("index")), e) for e in container.findall("Unknown")]
+
+
+def state_indices(description):
+    """The 1-based ModelVariables positions of the continuous states: the variables the
+    Derivatives' derivative attributes name."""
+    states = set()
+    for index, _ in unknown_indices(description, "Derivatives", "ContinuousStateDerivative"):
+        derivative_of = description.variables[index - 1][1].get("derivative")
+        if derivative_of is not None:
+            states.add(int(derivative_of) if not description.fmi3 else
+                       position_of_reference(description, int(derivative_of)))
+    return states
 
 
 def dependency_indices(description, unknown):

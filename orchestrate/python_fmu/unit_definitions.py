@@ -40,6 +40,7 @@ UNITS = {unit.name: unit for unit in (
     UnitDefinition("m/s", m=1, s=-1),
     UnitDefinition("m/s2", m=1, s=-2),
     UnitDefinition("rad/s", rad=1, s=-1),
+    UnitDefinition("rad/s2", rad=1, s=-2),
     UnitDefinition("rad/m", rad=1, m=-1),
     UnitDefinition("1/s", s=-1),
     UnitDefinition("kg", kg=1),

@@ -1,5 +1,5 @@
-/* The FMI 2.0 co-simulation interface of the native FMUs: a thin layer over fmi_common.c,
- * shared by all three models (as the modelica Reference-FMUs share one model core across FMI
+/* The FMI 2.0 interfaces of the native FMUs, co-simulation and model exchange in one binary:
+ * a thin layer over fmi_common.c, shared by all the models (as the modelica Reference-FMUs share one model core across FMI
  * versions). Every function checks the call sequence, converts FMI 2.0 types and calls the
  * common code; fmi_common.h describes the one behavioural difference to the Python FMUs. */
 #include <stdlib.h>
@@ -14,8 +14,10 @@
         if (c == NULL) return fmi2Error;                                                           \
         if (!call_allowed(INSTANCE, function, states)) return fmi2Error;                           \
     } while (0)
-#define GET_AND_SET_STATES (IN_INSTANTIATED | IN_INITIALIZATION | IN_STEPPING)
-#define GET_STATES (IN_INITIALIZATION | IN_STEPPING | IN_TERMINATED)
+#define GET_AND_SET_STATES (IN_INSTANTIATED | IN_INITIALIZATION | IN_RUNNING)
+#define GET_STATES (IN_INITIALIZATION | IN_RUNNING | IN_TERMINATED)
+/* a model-exchange instance after initialization */
+#define ME_RUNNING (IN_EVENT | IN_CONTINUOUS_TIME)
 
 typedef struct {
     fmi2CallbackFunctions callbacks;
@@ -64,8 +66,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free(wrapper);
         return NULL;
     }
-    if (fmuType != fmi2CoSimulation) {
-        log_status(instance, STATUS_ERROR, "fmi2Instantiate: %s is a co-simulation FMU only", MODEL_IDENTIFIER);
+    instance->model_exchange = fmuType == fmi2ModelExchange;
+    if (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange) {
+        log_status(instance, STATUS_ERROR, "fmi2Instantiate: fmuType %d is neither fmi2ModelExchange (0) nor "
+                   "fmi2CoSimulation (1)", (int)fmuType);
     } else if (fmuGUID == NULL || strcmp(fmuGUID, MODEL_INSTANTIATION_TOKEN) != 0) {
         log_status(instance, STATUS_ERROR, "fmi2Instantiate: GUID %s does not match %s's %s",
                    fmuGUID != NULL ? fmuGUID : "(null)", MODEL_IDENTIFIER, MODEL_INSTANTIATION_TOKEN);
@@ -109,9 +113,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 
 fmi2Status fmi2Terminate(fmi2Component c)
 {
-    REQUIRE("fmi2Terminate", IN_STEPPING);
-    INSTANCE->s.mode = MODE_TERMINATED;
-    return fmi2OK;
+    REQUIRE("fmi2Terminate", IN_RUNNING);
+    return (fmi2Status)terminate(INSTANCE, "fmi2Terminate");
 }
 
 fmi2Status fmi2Reset(fmi2Component c)
@@ -328,4 +331,81 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     (void)value;
     REQUIRE("fmi2GetStringStatus", IN_STEPPING | IN_TERMINATED);
     return fmi2Discard;
+}
+
+/* ------------------------------------------------------------------ model exchange */
+
+fmi2Status fmi2EnterEventMode(fmi2Component c)
+{
+    REQUIRE("fmi2EnterEventMode", ME_RUNNING);
+    return (fmi2Status)enter_event_mode(INSTANCE, "fmi2EnterEventMode");
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *fmi2eventInfo)
+{
+    EventInfo info;
+    Status status;
+    REQUIRE("fmi2NewDiscreteStates", IN_EVENT);
+    status = update_discrete_states(INSTANCE, "fmi2NewDiscreteStates", &info);
+    if (fmi2eventInfo != NULL) {
+        fmi2eventInfo->newDiscreteStatesNeeded = fmi2False;
+        fmi2eventInfo->terminateSimulation = fmi2False;
+        fmi2eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
+        fmi2eventInfo->valuesOfContinuousStatesChanged = fmi2False;
+        fmi2eventInfo->nextEventTimeDefined = info.next_event_time_defined ? fmi2True : fmi2False;
+        fmi2eventInfo->nextEventTime = info.next_event_time;
+    }
+    return (fmi2Status)status;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
+{
+    REQUIRE("fmi2EnterContinuousTimeMode", IN_EVENT);
+    return (fmi2Status)enter_continuous_time_mode(INSTANCE, "fmi2EnterContinuousTimeMode");
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
+{
+    (void)noSetFMUStatePriorToCurrentPoint;
+    REQUIRE("fmi2CompletedIntegratorStep", IN_CONTINUOUS_TIME);
+    if (enterEventMode != NULL) *enterEventMode = fmi2False;
+    if (terminateSimulation != NULL) *terminateSimulation = fmi2False;
+    return (fmi2Status)completed_integrator_step(INSTANCE, "fmi2CompletedIntegratorStep");
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
+{
+    REQUIRE("fmi2SetTime", ME_RUNNING);
+    return (fmi2Status)set_time(INSTANCE, "fmi2SetTime", time);
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
+{
+    REQUIRE("fmi2SetContinuousStates", ME_RUNNING);
+    return (fmi2Status)set_continuous_states(INSTANCE, "fmi2SetContinuousStates", x, nx);
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
+{
+    REQUIRE("fmi2GetDerivatives", GET_STATES);
+    return (fmi2Status)get_derivatives(INSTANCE, "fmi2GetDerivatives", derivatives, nx);
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
+{
+    REQUIRE("fmi2GetEventIndicators", GET_STATES);
+    return (fmi2Status)get_event_indicators(INSTANCE, "fmi2GetEventIndicators", eventIndicators, ni);
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+{
+    REQUIRE("fmi2GetContinuousStates", GET_STATES);
+    return (fmi2Status)get_continuous_states(INSTANCE, "fmi2GetContinuousStates", x, nx);
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
+{
+    REQUIRE("fmi2GetNominalsOfContinuousStates", IN_ANY_STATE);
+    return (fmi2Status)get_nominals(INSTANCE, "fmi2GetNominalsOfContinuousStates", x_nominal, nx);
 }

@@ -1,7 +1,8 @@
-/* The FMI 3.0 co-simulation interface of the native FMUs: a thin layer over fmi_common.c,
- * shared by all three models, the twin of fmi2_wrapper.c. Float64, Int32 and Boolean are the
- * only variable types; every other type's getter and setter exists (a host may look them up)
- * and refuses any value reference. No event mode, no clocks, no intermediate update. */
+/* The FMI 3.0 interfaces of the native FMUs, co-simulation and model exchange in one binary:
+ * a thin layer over fmi_common.c, shared by all the models, the twin of fmi2_wrapper.c.
+ * Float64, Int32 and Boolean are the only variable types; every other type's getter and
+ * setter exists (a host may look them up) and refuses any value reference. No event mode in
+ * co-simulation, no clocks, no intermediate update. */
 #include <stdlib.h>
 #include <string.h>
 
@@ -14,13 +15,21 @@
         if (instance == NULL) return fmi3Error;                                                    \
         if (!call_allowed(INSTANCE, function, states)) return fmi3Error;                           \
     } while (0)
-#define SET_STATES (IN_INSTANTIATED | IN_INITIALIZATION | IN_STEPPING)
-#define GET_STATES (IN_INITIALIZATION | IN_STEPPING | IN_TERMINATED)
+#define SET_STATES (IN_INSTANTIATED | IN_INITIALIZATION | IN_RUNNING)
+#define GET_STATES (IN_INITIALIZATION | IN_RUNNING | IN_TERMINATED)
+/* a model-exchange instance after initialization */
+#define ME_RUNNING (IN_EVENT | IN_CONTINUOUS_TIME)
 
 typedef struct {
     fmi3InstanceEnvironment environment;
     fmi3LogMessageCallback log_message;
 } Fmi3Wrapper;
+
+static void free_instance(ModelInstance *instance)
+{
+    free(instance->wrapper);
+    instance_free(instance);
+}
 
 static void log_fmi3(ModelInstance *instance, Status status, const char *category, const char *message)
 {
@@ -51,21 +60,43 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, siz
     return fmi3OK;
 }
 
+/* A new instance, or NULL with why logged: the token is not this FMU's. */
+static ModelInstance *new_instance(const char *function, fmi3String instanceName, fmi3String instantiationToken,
+                                   fmi3InstanceEnvironment instanceEnvironment, fmi3LogMessageCallback logMessage)
+{
+    Fmi3Wrapper *wrapper = calloc(1, sizeof *wrapper);
+    ModelInstance *instance;
+    if (wrapper == NULL) return NULL;
+    wrapper->environment = instanceEnvironment;
+    wrapper->log_message = logMessage;
+    instance = instance_new(instanceName, "fmi3", log_fmi3, wrapper);
+    if (instance == NULL) {
+        free(wrapper);
+        return NULL;
+    }
+    if (instantiationToken == NULL || strcmp(instantiationToken, MODEL_INSTANTIATION_TOKEN) != 0) {
+        log_status(instance, STATUS_ERROR, "%s: instantiation token %s does not match %s's %s", function,
+                   instantiationToken != NULL ? instantiationToken : "(null)", MODEL_IDENTIFIER,
+                   MODEL_INSTANTIATION_TOKEN);
+        free_instance(instance);
+        return NULL;
+    }
+    return instance;
+}
+
 fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
                                           fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
                                           fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage)
 {
-    (void)instanceName;
-    (void)instantiationToken;
+    ModelInstance *instance;
     (void)resourcePath;
     (void)visible;
     (void)loggingOn;
-    if (logMessage != NULL) {
-        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
-                   MODEL_IDENTIFIER " is a co-simulation FMU only: no model exchange, no scheduled execution");
-    }
-    return NULL;
+    instance = new_instance("fmi3InstantiateModelExchange", instanceName, instantiationToken, instanceEnvironment,
+                            logMessage);
+    if (instance != NULL) instance->model_exchange = true;
+    return instance;
 }
 
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
@@ -77,7 +108,6 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
                                          fmi3LogMessageCallback logMessage,
                                          fmi3IntermediateUpdateCallback intermediateUpdate)
 {
-    Fmi3Wrapper *wrapper;
     ModelInstance *instance;
     (void)resourcePath;
     (void)visible;
@@ -85,20 +115,10 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     (void)earlyReturnAllowed;
     (void)requiredIntermediateVariables;
     (void)intermediateUpdate;
-    wrapper = calloc(1, sizeof *wrapper);
-    if (wrapper == NULL) return NULL;
-    wrapper->environment = instanceEnvironment;
-    wrapper->log_message = logMessage;
-    instance = instance_new(instanceName, "fmi3", log_fmi3, wrapper);
-    if (instance == NULL) {
-        free(wrapper);
-        return NULL;
-    }
-    if (instantiationToken == NULL || strcmp(instantiationToken, MODEL_INSTANTIATION_TOKEN) != 0) {
-        log_status(instance, STATUS_ERROR, "fmi3InstantiateCoSimulation: instantiation token %s does not match "
-                   "%s's %s", instantiationToken != NULL ? instantiationToken : "(null)", MODEL_IDENTIFIER,
-                   MODEL_INSTANTIATION_TOKEN);
-    } else if (eventModeUsed) {
+    instance = new_instance("fmi3InstantiateCoSimulation", instanceName, instantiationToken, instanceEnvironment,
+                            logMessage);
+    if (instance == NULL) return NULL;
+    if (eventModeUsed) {
         log_status(instance, STATUS_ERROR, "fmi3InstantiateCoSimulation: %s has no event mode "
                    "(hasEventMode is false)", MODEL_IDENTIFIER);
     } else if (nRequiredIntermediateVariables > 0) {
@@ -107,8 +127,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     } else {
         return instance;
     }
-    instance_free(instance);
-    free(wrapper);
+    free_instance(instance);
     return NULL;
 }
 
@@ -120,18 +139,25 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
                                                fmi3LockPreemptionCallback lockPreemption,
                                                fmi3UnlockPreemptionCallback unlockPreemption)
 {
+    (void)instanceName;
+    (void)instantiationToken;
+    (void)resourcePath;
+    (void)visible;
+    (void)loggingOn;
     (void)clockUpdate;
     (void)lockPreemption;
     (void)unlockPreemption;
-    return fmi3InstantiateModelExchange(instanceName, instantiationToken, resourcePath, visible, loggingOn,
-                                        instanceEnvironment, logMessage);
+    if (logMessage != NULL) {
+        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                   MODEL_IDENTIFIER " provides co-simulation and model exchange, not scheduled execution");
+    }
+    return NULL;
 }
 
 void fmi3FreeInstance(fmi3Instance instance)
 {
     if (instance == NULL) return;
-    free(INSTANCE->wrapper);
-    instance_free(INSTANCE);
+    free_instance(INSTANCE);
 }
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
@@ -154,15 +180,18 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
 
 fmi3Status fmi3EnterEventMode(fmi3Instance instance)
 {
-    REQUIRE("fmi3EnterEventMode", IN_ANY_STATE);
-    return (fmi3Status)not_provided(INSTANCE, "fmi3EnterEventMode", "it has no event mode");
+    if (instance != NULL && !INSTANCE->model_exchange) {
+        return (fmi3Status)not_provided(INSTANCE, "fmi3EnterEventMode", "it has no event mode in co-simulation "
+                                        "(hasEventMode is false)");
+    }
+    REQUIRE("fmi3EnterEventMode", ME_RUNNING);
+    return (fmi3Status)enter_event_mode(INSTANCE, "fmi3EnterEventMode");
 }
 
 fmi3Status fmi3Terminate(fmi3Instance instance)
 {
-    REQUIRE("fmi3Terminate", IN_STEPPING);
-    INSTANCE->s.mode = MODE_TERMINATED;
-    return fmi3OK;
+    REQUIRE("fmi3Terminate", IN_RUNNING);
+    return (fmi3Status)terminate(INSTANCE, "fmi3Terminate");
 }
 
 fmi3Status fmi3Reset(fmi3Instance instance)
@@ -403,28 +432,7 @@ NOT_PROVIDED(fmi3SetShiftDecimal, "it has no clocks", const fmi3ValueReference v
              size_t nValueReferences, const fmi3Float64 shifts[])
 NOT_PROVIDED(fmi3SetShiftFraction, "it has no clocks", const fmi3ValueReference valueReferences[],
              size_t nValueReferences, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
-NOT_PROVIDED_0(fmi3EvaluateDiscreteStates, "it has no event mode")
-NOT_PROVIDED(fmi3UpdateDiscreteStates, "it has no event mode", fmi3Boolean *discreteStatesNeedUpdate,
-             fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
-             fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
-             fmi3Float64 *nextEventTime)
-NOT_PROVIDED_0(fmi3EnterContinuousTimeMode, "it is a co-simulation FMU only")
-NOT_PROVIDED(fmi3CompletedIntegratorStep, "it is a co-simulation FMU only",
-             fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *enterEventMode,
-             fmi3Boolean *terminateSimulation)
-NOT_PROVIDED(fmi3SetTime, "it is a co-simulation FMU only", fmi3Float64 time)
-NOT_PROVIDED(fmi3SetContinuousStates, "it is a co-simulation FMU only", const fmi3Float64 continuousStates[],
-             size_t nContinuousStates)
-NOT_PROVIDED(fmi3GetContinuousStateDerivatives, "it is a co-simulation FMU only", fmi3Float64 derivatives[],
-             size_t nContinuousStates)
-NOT_PROVIDED(fmi3GetEventIndicators, "it is a co-simulation FMU only", fmi3Float64 eventIndicators[],
-             size_t nEventIndicators)
-NOT_PROVIDED(fmi3GetContinuousStates, "it is a co-simulation FMU only", fmi3Float64 continuousStates[],
-             size_t nContinuousStates)
-NOT_PROVIDED(fmi3GetNominalsOfContinuousStates, "it is a co-simulation FMU only", fmi3Float64 nominals[],
-             size_t nContinuousStates)
-NOT_PROVIDED(fmi3GetNumberOfEventIndicators, "it is a co-simulation FMU only", size_t *nEventIndicators)
-NOT_PROVIDED(fmi3GetNumberOfContinuousStates, "it is a co-simulation FMU only", size_t *nContinuousStates)
+NOT_PROVIDED_0(fmi3EvaluateDiscreteStates, "it has no clocks")
 NOT_PROVIDED_0(fmi3EnterStepMode, "it has no event mode, so it never leaves step mode")
 NOT_PROVIDED(fmi3GetOutputDerivatives, "maxOutputDerivativeOrder is 0", const fmi3ValueReference valueReferences[],
              size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues)
@@ -450,4 +458,95 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     if (earlyReturn != NULL) *earlyReturn = fmi3False;
     if (lastSuccessfulTime != NULL) *lastSuccessfulTime = INSTANCE->s.time;
     return (fmi3Status)status;
+}
+
+/* ------------------------------------------------------------------ model exchange */
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
+                                    fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                    fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
+                                    fmi3Float64 *nextEventTime)
+{
+    EventInfo info;
+    Status status;
+    REQUIRE("fmi3UpdateDiscreteStates", IN_EVENT);
+    status = update_discrete_states(INSTANCE, "fmi3UpdateDiscreteStates", &info);
+    if (discreteStatesNeedUpdate != NULL) *discreteStatesNeedUpdate = fmi3False;
+    if (terminateSimulation != NULL) *terminateSimulation = fmi3False;
+    if (nominalsOfContinuousStatesChanged != NULL) *nominalsOfContinuousStatesChanged = fmi3False;
+    if (valuesOfContinuousStatesChanged != NULL) *valuesOfContinuousStatesChanged = fmi3False;
+    if (nextEventTimeDefined != NULL) *nextEventTimeDefined = info.next_event_time_defined ? fmi3True : fmi3False;
+    if (nextEventTime != NULL) *nextEventTime = info.next_event_time;
+    return (fmi3Status)status;
+}
+
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
+{
+    REQUIRE("fmi3EnterContinuousTimeMode", IN_EVENT);
+    return (fmi3Status)enter_continuous_time_mode(INSTANCE, "fmi3EnterContinuousTimeMode");
+}
+
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
+{
+    (void)noSetFMUStatePriorToCurrentPoint;
+    REQUIRE("fmi3CompletedIntegratorStep", IN_CONTINUOUS_TIME);
+    if (enterEventMode != NULL) *enterEventMode = fmi3False;
+    if (terminateSimulation != NULL) *terminateSimulation = fmi3False;
+    return (fmi3Status)completed_integrator_step(INSTANCE, "fmi3CompletedIntegratorStep");
+}
+
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
+{
+    REQUIRE("fmi3SetTime", ME_RUNNING);
+    return (fmi3Status)set_time(INSTANCE, "fmi3SetTime", time);
+}
+
+fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
+                                   size_t nContinuousStates)
+{
+    REQUIRE("fmi3SetContinuousStates", ME_RUNNING);
+    return (fmi3Status)set_continuous_states(INSTANCE, "fmi3SetContinuousStates", continuousStates,
+                                             nContinuousStates);
+}
+
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
+                                             size_t nContinuousStates)
+{
+    REQUIRE("fmi3GetContinuousStateDerivatives", GET_STATES);
+    return (fmi3Status)get_derivatives(INSTANCE, "fmi3GetContinuousStateDerivatives", derivatives,
+                                       nContinuousStates);
+}
+
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators)
+{
+    REQUIRE("fmi3GetEventIndicators", GET_STATES);
+    return (fmi3Status)get_event_indicators(INSTANCE, "fmi3GetEventIndicators", eventIndicators, nEventIndicators);
+}
+
+fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates)
+{
+    REQUIRE("fmi3GetContinuousStates", GET_STATES);
+    return (fmi3Status)get_continuous_states(INSTANCE, "fmi3GetContinuousStates", continuousStates,
+                                             nContinuousStates);
+}
+
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates)
+{
+    REQUIRE("fmi3GetNominalsOfContinuousStates", IN_ANY_STATE);
+    return (fmi3Status)get_nominals(INSTANCE, "fmi3GetNominalsOfContinuousStates", nominals, nContinuousStates);
+}
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
+{
+    REQUIRE("fmi3GetNumberOfEventIndicators", IN_ANY_STATE);
+    *nEventIndicators = MODEL_EVENT_INDICATOR_COUNT;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
+{
+    REQUIRE("fmi3GetNumberOfContinuousStates", IN_ANY_STATE);
+    *nContinuousStates = MODEL_STATE_COUNT;
+    return fmi3OK;
 }

@@ -11,8 +11,9 @@
 
 #include "model.h"
 
-const char *const MODE_NAMES[] = {"instantiated", "initialization", "stepping", "terminated"};
-const char *const CAUSALITY_NAMES[] = {"parameter", "calculatedParameter", "input", "output"};
+const char *const MODE_NAMES[] = {"instantiated", "initialization", "stepping", "terminated", "eventMode",
+                                  "continuousTimeMode"};
+const char *const CAUSALITY_NAMES[] = {"parameter", "calculatedParameter", "input", "output", "local"};
 static const char *const VARIABILITY_NAMES[] = {"fixed", "tunable", "discrete", "continuous"};
 static const char *const TYPE_NAMES[] = {"Real", "Integer", "Boolean"};
 /* pythonfmu's log categories: logStatus<Status>, logAll for plain messages. */
@@ -155,7 +156,7 @@ bool call_allowed(ModelInstance *instance, const char *function, unsigned states
     char allowed[128] = "";
     int mode;
     if (states & (1u << instance->s.mode)) return true;
-    for (mode = MODE_INSTANTIATED; mode <= MODE_TERMINATED; mode++) {
+    for (mode = MODE_INSTANTIATED; mode < MODE_COUNT; mode++) {
         if (states & (1u << mode)) {
             size_t used = strlen(allowed);
             snprintf(allowed + used, sizeof allowed - used, "%s'%s'", used ? ", " : "", MODE_NAMES[mode]);
@@ -164,6 +165,11 @@ bool call_allowed(ModelInstance *instance, const char *function, unsigned states
     refuse(instance, "%s called in state '%s'; it is allowed in state %s only", function,
            MODE_NAMES[instance->s.mode], allowed);
     return false;
+}
+
+bool is_running(const ModelInstance *instance)
+{
+    return ((1u << instance->s.mode) & IN_RUNNING) != 0;
 }
 
 /* ------------------------------------------------------------------ variables */
@@ -260,13 +266,14 @@ Status set_value(ModelInstance *instance, const char *function, unsigned referen
 #endif
     variable = variable_for(instance, function, reference, type);
     if (variable == NULL) return STATUS_ERROR;
-    if (variable->causality == CAUSALITY_OUTPUT || variable->causality == CAUSALITY_CALCULATED_PARAMETER) {
+    if (variable->causality == CAUSALITY_OUTPUT || variable->causality == CAUSALITY_CALCULATED_PARAMETER
+        || variable->causality == CAUSALITY_LOCAL) {
         refuse(instance, "%s: %s '%s' cannot be set", function, CAUSALITY_NAMES[variable->causality],
                variable->name);
         return STATUS_ERROR;
     }
     /* the time is formatted only for a refusal: this runs for every value a master sets */
-    if (variable->causality != CAUSALITY_INPUT && instance->s.mode == MODE_STEPPING
+    if (variable->causality != CAUSALITY_INPUT && is_running(instance)
         && variable->variability != VARIABILITY_TUNABLE) {
         format_g(instance->s.time, "%g", time_text, sizeof time_text);
         refuse(instance, "%s '%s' is %s and cannot be set after initialization (t = %s s)",
@@ -286,6 +293,14 @@ Status set_value(ModelInstance *instance, const char *function, unsigned referen
            CAUSALITY_NAMES[variable->causality], variable->name, value_text, time_text, problem,
            previous_text);
     return STATUS_ERROR;
+}
+
+/* What the outputs are computed with: outputs, calculated parameters and the locals (the ME
+ * states that are not outputs and the derivatives). */
+static bool is_computed(const VariableInfo *variable)
+{
+    return variable->causality == CAUSALITY_OUTPUT || variable->causality == CAUSALITY_CALCULATED_PARAMETER
+           || variable->causality == CAUSALITY_LOCAL;
 }
 
 /* TableSlave.zero_outputs: every output 0, a defined value where the model has none yet. */
@@ -314,12 +329,41 @@ static Status refresh_outputs(ModelInstance *instance)
     }
     if (instance->s.refused) {
         for (i = 0; i < MODEL_VARIABLE_COUNT; i++) {
-            if (MODEL_VARIABLES[i].causality == CAUSALITY_OUTPUT && MODEL_VARIABLES[i].type == TYPE_REAL) {
+            if ((MODEL_VARIABLES[i].causality == CAUSALITY_OUTPUT || MODEL_VARIABLES[i].causality == CAUSALITY_LOCAL)
+                && MODEL_VARIABLES[i].type == TYPE_REAL) {
                 *(double *)value_address(instance, &MODEL_VARIABLES[i]) = NAN;
             }
         }
     }
     return failed ? STATUS_ERROR : STATUS_OK;
+}
+
+static bool is_derivative(unsigned reference)
+{
+    size_t i;
+    for (i = 0; i < MODEL_STATE_COUNT; i++) {
+        if (MODEL_DERIVATIVE_REFERENCES[i] == reference) return true;
+    }
+    return false;
+}
+
+/* The derivative variables der(...) from model_derivatives, outputs fresh (NaN if refused). */
+static Status refresh_derivatives(ModelInstance *instance)
+{
+    char why[MESSAGE_SIZE], time_text[48];
+    double derivatives[MODEL_STATE_COUNT];
+    Status status = instance->s.outputs_stale ? refresh_outputs(instance) : STATUS_OK;
+    size_t i;
+    if (!instance->s.refused && !model_derivatives(instance, derivatives, why, sizeof why)) {
+        format_g(instance->s.time, "%g", time_text, sizeof time_text);
+        refuse(instance, "derivatives at t = %s s: %s", time_text, why);
+        status = STATUS_ERROR;
+    }
+    for (i = 0; i < MODEL_STATE_COUNT; i++) {
+        *(double *)value_address(instance, &MODEL_VARIABLES[MODEL_DERIVATIVE_REFERENCES[i]]) =
+            instance->s.refused ? NAN : derivatives[i];
+    }
+    return status;
 }
 
 Status get_value(ModelInstance *instance, const char *function, unsigned reference, VariableType type,
@@ -345,9 +389,10 @@ Status get_value(ModelInstance *instance, const char *function, unsigned referen
         }
         return STATUS_ERROR;
     }
-    if ((variable->causality == CAUSALITY_OUTPUT || variable->causality == CAUSALITY_CALCULATED_PARAMETER)
-        && instance->s.outputs_stale) {
-        status = refresh_outputs(instance);
+    if (is_computed(variable) && instance->s.outputs_stale) status = refresh_outputs(instance);
+    if (variable->causality == CAUSALITY_LOCAL && is_derivative(reference)) {
+        const Status derivatives = refresh_derivatives(instance);
+        if (derivatives > status) status = derivatives;
     }
     switch (type) {
     case TYPE_REAL: *(double *)value = *(const double *)value_address(instance, variable); break;
@@ -382,7 +427,8 @@ Status exit_initialization_mode(ModelInstance *instance)
 {
     char why[MESSAGE_SIZE];
     Status status = STATUS_OK;
-    instance->s.mode = MODE_STEPPING;
+    /* FMI 2.0 and 3.0 alike: a Model Exchange instance leaves initialization in event mode */
+    instance->s.mode = instance->model_exchange ? MODE_EVENT : MODE_STEPPING;
     if (!instance->s.refused && !model_initialize(instance, why, sizeof why)) {
         refuse(instance, "initialization: %s", why);
         status = STATUS_ERROR;
@@ -475,4 +521,151 @@ Status not_provided(ModelInstance *instance, const char *function, const char *r
 {
     log_status(instance, STATUS_ERROR, "%s is not provided by %s: %s", function, MODEL_IDENTIFIER, reason);
     return STATUS_ERROR;
+}
+
+/* ------------------------------------------------------------------ Model Exchange */
+
+/* The ME calls after a refusal return Error (a solver cannot go on from a refused state, nor
+ * discard as a co-simulation step can): the refusal is logged again with the call. */
+static bool refused_before(ModelInstance *instance, const char *function)
+{
+    if (!instance->s.refused) return false;
+    log_status(instance, STATUS_ERROR, "%s: %s refused an earlier value or state: %s", function, MODEL_IDENTIFIER,
+               instance->s.refusal);
+    return true;
+}
+
+/* ``count`` is the modelDescription's count of ``what``: a master that gives another one has
+ * read another FMU's description. */
+static bool count_matches(ModelInstance *instance, const char *function, const char *what, size_t count,
+                          size_t expected)
+{
+    if (count == expected) return true;
+    log_status(instance, STATUS_ERROR, "%s: %lu %s given, %s has %lu", function, (unsigned long)count, what,
+               MODEL_IDENTIFIER, (unsigned long)expected);
+    return false;
+}
+
+/* The outputs are fresh and nothing was refused; else Error. */
+static bool fresh(ModelInstance *instance, const char *function)
+{
+    if (instance->s.outputs_stale) refresh_outputs(instance);
+    return !refused_before(instance, function);
+}
+
+/* A model hook's refusal, with the call and the time. */
+static Status refused_by_model(ModelInstance *instance, const char *function, const char *why)
+{
+    char time_text[48];
+    format_g(instance->s.time, "%g", time_text, sizeof time_text);
+    refuse(instance, "%s at t = %s s: %s", function, time_text, why);
+    return STATUS_ERROR;
+}
+
+Status enter_event_mode(ModelInstance *instance, const char *function)
+{
+    (void)function;
+    instance->s.mode = MODE_EVENT;
+    return STATUS_OK;
+}
+
+Status update_discrete_states(ModelInstance *instance, const char *function, EventInfo *info)
+{
+    char why[MESSAGE_SIZE];
+    info->next_event_time_defined = false;
+    info->next_event_time = 0.0;
+    if (!fresh(instance, function)) return STATUS_ERROR;
+    if (!model_update_discrete_states(instance, info, why, sizeof why)) return refused_by_model(instance, function, why);
+    instance->s.outputs_stale = true;
+    return STATUS_OK;
+}
+
+Status enter_continuous_time_mode(ModelInstance *instance, const char *function)
+{
+    (void)function;
+    instance->s.mode = MODE_CONTINUOUS_TIME;
+    return STATUS_OK;
+}
+
+Status completed_integrator_step(ModelInstance *instance, const char *function)
+{
+    char why[MESSAGE_SIZE];
+    if (!fresh(instance, function)) return STATUS_ERROR;
+    if (!model_completed_integrator_step(instance, why, sizeof why)) return refused_by_model(instance, function, why);
+    instance->s.outputs_stale = true;
+    return STATUS_OK;
+}
+
+Status set_time(ModelInstance *instance, const char *function, double time)
+{
+    char time_text[48];
+    if (!isfinite(time)) {
+        format_repr(time, time_text, sizeof time_text);
+        refuse(instance, "%s: time %s is not finite", function, time_text);
+        return STATUS_ERROR;
+    }
+    instance->s.time = time;
+    instance->s.outputs_stale = true;
+    return STATUS_OK;
+}
+
+Status set_continuous_states(ModelInstance *instance, const char *function, const double states[], size_t count)
+{
+    char why[MESSAGE_SIZE], value_text[48], time_text[48];
+    size_t i;
+    if (!count_matches(instance, function, "continuous states", count, MODEL_STATE_COUNT)) return STATUS_ERROR;
+    for (i = 0; i < count; i++) {
+        if (!isfinite(states[i])) {
+            format_repr(states[i], value_text, sizeof value_text);
+            format_g(instance->s.time, "%g", time_text, sizeof time_text);
+            refuse(instance, "%s: state '%s' = %s refused at t = %s s: it is not finite", function,
+                   MODEL_STATE_NAMES[i], value_text, time_text);
+            return STATUS_ERROR;
+        }
+    }
+    if (!model_set_states(instance, states, why, sizeof why)) return refused_by_model(instance, function, why);
+    instance->s.outputs_stale = true;
+    return STATUS_OK;
+}
+
+Status get_continuous_states(ModelInstance *instance, const char *function, double states[], size_t count)
+{
+    if (!count_matches(instance, function, "continuous states", count, MODEL_STATE_COUNT)) return STATUS_ERROR;
+    model_get_states(instance, states);
+    return STATUS_OK;
+}
+
+Status get_derivatives(ModelInstance *instance, const char *function, double derivatives[], size_t count)
+{
+    char why[MESSAGE_SIZE];
+    if (!count_matches(instance, function, "derivatives", count, MODEL_STATE_COUNT)) return STATUS_ERROR;
+    if (!fresh(instance, function)) return STATUS_ERROR;
+    if (!model_derivatives(instance, derivatives, why, sizeof why)) return refused_by_model(instance, function, why);
+    return STATUS_OK;
+}
+
+Status get_nominals(ModelInstance *instance, const char *function, double nominals[], size_t count)
+{
+    size_t i;
+    if (!count_matches(instance, function, "nominals", count, MODEL_STATE_COUNT)) return STATUS_ERROR;
+    for (i = 0; i < count; i++) nominals[i] = MODEL_STATE_NOMINALS[i];
+    return STATUS_OK;
+}
+
+Status get_event_indicators(ModelInstance *instance, const char *function, double indicators[], size_t count)
+{
+    if (!count_matches(instance, function, "event indicators", count, MODEL_EVENT_INDICATOR_COUNT)) {
+        return STATUS_ERROR;
+    }
+    if (count == 0) return STATUS_OK;
+    if (!fresh(instance, function)) return STATUS_ERROR;
+    model_event_indicators(instance, indicators);
+    return STATUS_OK;
+}
+
+Status terminate(ModelInstance *instance, const char *function)
+{
+    (void)function;
+    instance->s.mode = MODE_TERMINATED;
+    return STATUS_OK;
 }

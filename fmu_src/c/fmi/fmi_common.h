@@ -23,13 +23,22 @@
 /* Numbered as fmi2Status and fmi3Status. */
 typedef enum { STATUS_OK, STATUS_WARNING, STATUS_DISCARD, STATUS_ERROR, STATUS_FATAL } Status;
 
-/* The life-cycle states; the names are slave.py's ``_mode`` values. */
-typedef enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEPPING, MODE_TERMINATED } Mode;
+/* The life-cycle states; the first four names are slave.py's ``_mode`` values (co-simulation),
+ * the last two Model Exchange's event mode and continuous-time mode, where an ME instance is
+ * after initialization (a CS instance is stepping). */
+typedef enum {
+    MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEPPING, MODE_TERMINATED, MODE_EVENT, MODE_CONTINUOUS_TIME,
+    MODE_COUNT
+} Mode;
 #define IN_INSTANTIATED (1u << MODE_INSTANTIATED)
 #define IN_INITIALIZATION (1u << MODE_INITIALIZATION)
 #define IN_STEPPING (1u << MODE_STEPPING)
 #define IN_TERMINATED (1u << MODE_TERMINATED)
-#define IN_ANY_STATE (IN_INSTANTIATED | IN_INITIALIZATION | IN_STEPPING | IN_TERMINATED)
+#define IN_EVENT (1u << MODE_EVENT)
+#define IN_CONTINUOUS_TIME (1u << MODE_CONTINUOUS_TIME)
+/* after initialization, before termination: stepping (CS), event or continuous-time mode (ME) */
+#define IN_RUNNING (IN_STEPPING | IN_EVENT | IN_CONTINUOUS_TIME)
+#define IN_ANY_STATE (IN_INSTANTIATED | IN_INITIALIZATION | IN_RUNNING | IN_TERMINATED)
 
 #define MESSAGE_SIZE 2048
 
@@ -52,6 +61,7 @@ struct ModelInstance {
     ModelSnapshot s;
     char *instance_name;
     const char *fmi_prefix; /* "fmi2" or "fmi3": the function names in messages */
+    bool model_exchange;    /* instantiated for Model Exchange, else co-simulation */
     LogFunction log;
     void *wrapper; /* the FMI version's callbacks */
 };
@@ -64,6 +74,8 @@ void log_status(ModelInstance *instance, Status status, const char *format, ...)
 void refuse(ModelInstance *instance, const char *format, ...);
 void zero_outputs(ModelInstance *instance);
 bool call_allowed(ModelInstance *instance, const char *function, unsigned states);
+/* After initialization and before termination (stepping, event or continuous-time mode). */
+bool is_running(const ModelInstance *instance);
 
 void format_repr(double value, char *text, size_t size);
 void format_g(double value, const char *format, char *text, size_t size);
@@ -103,5 +115,23 @@ Status serialize_fmu_state(ModelInstance *instance, const char *function, const 
 Status deserialize_fmu_state(ModelInstance *instance, const char *function, const unsigned char *bytes,
                              size_t size, void **state);
 Status not_provided(ModelInstance *instance, const char *function, const char *reason);
+
+/* Model Exchange (model.h's model_* hooks of the continuous states and events); ``function``
+ * names the FMI call in messages. The counts are the modelDescription's, checked here. */
+typedef struct {
+    bool next_event_time_defined;
+    double next_event_time;
+} EventInfo;
+Status enter_event_mode(ModelInstance *instance, const char *function);
+Status update_discrete_states(ModelInstance *instance, const char *function, EventInfo *info);
+Status enter_continuous_time_mode(ModelInstance *instance, const char *function);
+Status completed_integrator_step(ModelInstance *instance, const char *function);
+Status set_time(ModelInstance *instance, const char *function, double time);
+Status set_continuous_states(ModelInstance *instance, const char *function, const double states[], size_t count);
+Status get_continuous_states(ModelInstance *instance, const char *function, double states[], size_t count);
+Status get_derivatives(ModelInstance *instance, const char *function, double derivatives[], size_t count);
+Status get_nominals(ModelInstance *instance, const char *function, double nominals[], size_t count);
+Status get_event_indicators(ModelInstance *instance, const char *function, double indicators[], size_t count);
+Status terminate(ModelInstance *instance, const char *function);
 
 #endif

@@ -406,9 +406,10 @@ static bool take_state(const unsigned char *bytes, size_t size, ModelSnapshot *s
         return false;
     }
     if (!take_integer(&reader, "mode", &mode, why, why_size)) return false;
-    if (mode < MODE_INSTANTIATED || mode > MODE_TERMINATED) {
-        snprintf(why, why_size, "mode = %ld: it must be one of 0 (%s), 1 (%s), 2 (%s), 3 (%s)", (long)mode,
-                 MODE_NAMES[0], MODE_NAMES[1], MODE_NAMES[2], MODE_NAMES[3]);
+    if (mode < MODE_INSTANTIATED || mode >= MODE_COUNT) {
+        snprintf(why, why_size, "mode = %ld: it must be one of 0 (%s), 1 (%s), 2 (%s), 3 (%s), 4 (%s), 5 (%s)",
+                 (long)mode, MODE_NAMES[0], MODE_NAMES[1], MODE_NAMES[2], MODE_NAMES[3], MODE_NAMES[4],
+                 MODE_NAMES[5]);
         return false;
     }
     snapshot->mode = (Mode)mode;

@@ -1,6 +1,12 @@
 /* AuvPlant: the 5-DOF underactuated AUV of Lei, Li & Pang (2021), the twin of
  * plant_fmu/AuvPlant.py. Maps the FMI variables (model_variables.h, generated from that
- * class's ``variables``) onto plant.c and integrator.c; the math lives there. */
+ * class's ``variables``) onto plant.c and integrator.c; the math lives there.
+ *
+ * In Model Exchange the nine states are the solver's and plant_derivatives, the function the
+ * co-simulation's RK4 integrates, is the right-hand side. The noise is a discrete state there:
+ * the slot's values held from one time event to the next, an event at every slot boundary. The
+ * rate limit is refused: it ramps toward a command held over a communication step, which Model
+ * Exchange does not have. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -17,17 +23,34 @@ static bool noise_active(const ModelValues *values)
     return values->disturbances.disturbance_enabled && values->disturbances.noise_enabled;
 }
 
-/* n_q, n_r of the noise slot holding ``time`` (zero when the noise is off). */
-static void noise_at(const ModelValues *values, double time, double *noise_q, double *noise_r)
+/* n_q, n_r of noise slot ``slot`` (zero when the noise is off). */
+static void noise_of_slot(const ModelValues *values, int64_t slot, double *noise_q, double *noise_r)
 {
-    int64_t slot;
     if (!noise_active(values)) {
         *noise_q = *noise_r = 0.0;
         return;
     }
-    slot = noise_slot_index(time, values->disturbances.noise_slot);
     noise_values(values->disturbances.noise_distribution, values->disturbances.noise_seed, slot, noise_q,
                  noise_r);
+}
+
+/* n_q, n_r of the noise slot holding ``time`` (zero when the noise is off). */
+static void noise_at(const ModelValues *values, double time, double *noise_q, double *noise_r)
+{
+    noise_of_slot(values, noise_active(values) ? noise_slot_index(time, values->disturbances.noise_slot) : 0,
+                  noise_q, noise_r);
+}
+
+/* The noise acting now: in Model Exchange after initialization the slot held since the last
+ * event (at a slot's end, before its event, the solver still integrates that slot), else the
+ * slot of the current time. */
+static void current_noise(const ModelInstance *instance, double *noise_q, double *noise_r)
+{
+    if (instance->model_exchange && is_running(instance)) {
+        noise_of_slot(&instance->s.values, (int64_t)instance->s.internal.held_slot, noise_q, noise_r);
+    } else {
+        noise_at(&instance->s.values, instance->s.time, noise_q, noise_r);
+    }
 }
 
 static void initial_state(const ModelValues *values, double state[STATE_SIZE])
@@ -63,9 +86,21 @@ static bool check_pitch(const ModelValues *values, const double state[STATE_SIZE
 
 bool model_initialize(ModelInstance *instance, char *why, size_t why_size)
 {
-    initial_state(&instance->s.values, instance->s.internal.state);
+    const ModelValues *values = &instance->s.values;
+    initial_state(values, instance->s.internal.state);
     instance->s.internal.applied_q = instance->s.internal.applied_r = 0.0; /* tau_q(0) = tau_r(0) = 0 */
-    return check_pitch(&instance->s.values, instance->s.internal.state, instance->s.time, why, why_size);
+    instance->s.internal.held_slot = 0.0;
+    if (instance->model_exchange && values->actuators.rate_limit_enabled) {
+        snprintf(why, why_size, "rate_limit_enabled is true, and the rate limit ramps the applied torque toward "
+                 "a command held over a communication step: in Model Exchange there is none (use the "
+                 "co-simulation interface, or the saturation alone)");
+        return false;
+    }
+    if (noise_active(values)) {
+        if (noise_slot_problem(instance->s.time, values->disturbances.noise_slot, why, why_size)) return false;
+        instance->s.internal.held_slot = (double)noise_slot_index(instance->s.time, values->disturbances.noise_slot);
+    }
+    return check_pitch(values, instance->s.internal.state, instance->s.time, why, why_size);
 }
 
 bool model_compute_outputs(ModelInstance *instance, char *why, size_t why_size)
@@ -76,7 +111,7 @@ bool model_compute_outputs(ModelInstance *instance, char *why, size_t why_size)
         return false;
     }
     /* In initialization mode the outputs follow the initial-state parameters as set. */
-    if (instance->s.mode == MODE_STEPPING) {
+    if (is_running(instance)) {
         memcpy(state, instance->s.internal.state, sizeof state);
     } else {
         initial_state(values, state);
@@ -91,7 +126,7 @@ bool model_compute_outputs(ModelInstance *instance, char *why, size_t why_size)
     values->q = state[STATE_Q];
     values->r = state[STATE_R];
     values->u = values->model.surge_speed;
-    noise_at(values, instance->s.time, &noise_q, &noise_r);
+    current_noise(instance, &noise_q, &noise_r);
     plant_disturbances(&values->model, &values->disturbances, instance->s.time, state, noise_q, noise_r,
                        &values->d_q, &values->d_r);
     applied_torques(&values->actuators, instance->s.internal.applied_q, instance->s.internal.applied_r,
@@ -181,4 +216,64 @@ bool model_advance(ModelInstance *instance, double time, double step, char *why,
     internal->applied_q = applied_q;
     internal->applied_r = applied_r;
     return true;
+}
+
+/* ------------------------------------------------------------------ Model Exchange */
+
+void model_get_states(const ModelInstance *instance, double states[])
+{
+    if (is_running(instance) || instance->s.mode == MODE_TERMINATED) {
+        memcpy(states, instance->s.internal.state, sizeof instance->s.internal.state);
+    } else {
+        initial_state(&instance->s.values, states);
+    }
+}
+
+bool model_set_states(ModelInstance *instance, const double states[], char *why, size_t why_size)
+{
+    (void)why;
+    (void)why_size;
+    memcpy(instance->s.internal.state, states, sizeof instance->s.internal.state);
+    return true;
+}
+
+/* Eqs. [1], [2] with the disturbances: plant_derivatives under the torques applied now. */
+bool model_derivatives(ModelInstance *instance, double derivatives[], char *why, size_t why_size)
+{
+    const ModelValues *values = &instance->s.values;
+    double state[STATE_SIZE], noise_q, noise_r;
+    (void)why;
+    (void)why_size;
+    model_get_states(instance, state);
+    current_noise(instance, &noise_q, &noise_r);
+    plant_derivatives(&values->model, &values->disturbances, instance->s.time, state, values->tau_q_applied,
+                      values->tau_r_applied, noise_q, noise_r, derivatives);
+    return true;
+}
+
+void model_event_indicators(ModelInstance *instance, double indicators[])
+{
+    (void)instance; /* none: the saturation is continuous, the noise's switching is in time */
+    (void)indicators;
+}
+
+/* An event takes the noise slot of its time; the next event is the slot's end. */
+bool model_update_discrete_states(ModelInstance *instance, EventInfo *info, char *why, size_t why_size)
+{
+    const ModelValues *values = &instance->s.values;
+    double slot;
+    if (!check_pitch(values, instance->s.internal.state, instance->s.time, why, why_size)) return false;
+    if (!noise_active(values)) return true;
+    if (noise_slot_problem(instance->s.time, values->disturbances.noise_slot, why, why_size)) return false;
+    slot = (double)noise_slot_index(instance->s.time, values->disturbances.noise_slot);
+    instance->s.internal.held_slot = slot;
+    info->next_event_time_defined = true;
+    info->next_event_time = (slot + 1.0) * values->disturbances.noise_slot;
+    return true;
+}
+
+/* The co-simulation's refusal at a step's end, at an accepted step's. */
+bool model_completed_integrator_step(ModelInstance *instance, char *why, size_t why_size)
+{
+    return check_pitch(&instance->s.values, instance->s.internal.state, instance->s.time, why, why_size);
 }

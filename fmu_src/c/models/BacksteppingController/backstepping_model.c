@@ -43,3 +43,22 @@ void law_advance(ModelInstance *instance, double step)
     law->estimates[0] = law->estimates[0] + step * law->estimate_rates[0];
     law->estimates[1] = law->estimates[1] + step * law->estimate_rates[1];
 }
+
+void law_get_states(const ModelInstance *instance, double states[])
+{
+    states[0] = instance->s.internal.law.estimates[0];
+    states[1] = instance->s.internal.law.estimates[1];
+}
+
+void law_set_states(ModelInstance *instance, const double states[])
+{
+    instance->s.internal.law.estimates[0] = states[0];
+    instance->s.internal.law.estimates[1] = states[1];
+}
+
+/* disturbance_estimate_rate of backstepping_torques: what law_advance steps with. */
+void law_derivatives(ModelInstance *instance, double derivatives[])
+{
+    derivatives[0] = instance->s.internal.law.estimate_rates[0];
+    derivatives[1] = instance->s.internal.law.estimate_rates[1];
+}

@@ -48,3 +48,28 @@ void law_advance(ModelInstance *instance, double step)
                                                 values->model.m66, step, &rates[1]);
     sp_law_advance(instance, step);
 }
+
+void law_get_states(const ModelInstance *instance, double states[])
+{
+    sp_law_get_states(instance, states);
+}
+
+void law_set_states(ModelInstance *instance, const double states[])
+{
+    sp_law_set_states(instance, states);
+}
+
+/* The ESO fed the applied torque, which in continuous time is the limited command itself: the
+ * actuator model's rate limit needs a command held over a step, which Model Exchange does not
+ * have (the plant refuses its rate limit there for the same reason). */
+void law_derivatives(ModelInstance *instance, double derivatives[])
+{
+    const ModelValues *values = &instance->s.values;
+    const SpAntiWindupParameters *limits = &values->sp_anti_windup;
+    const double *commands = instance->s.internal.actuators.law_commands;
+    const double *rates = instance->s.internal.law.rates;
+    derivatives[0] = applied_torque_eso_rate(rates[0], saturated_torque(commands[0], limits->pitch_torque_limit),
+                                             commands[0], values->model.m55);
+    derivatives[1] = applied_torque_eso_rate(rates[1], saturated_torque(commands[1], limits->yaw_torque_limit),
+                                             commands[1], values->model.m66);
+}

@@ -26,3 +26,20 @@ void law_advance(ModelInstance *instance, double step)
 {
     sp_law_advance(instance, step);
 }
+
+void law_get_states(const ModelInstance *instance, double states[])
+{
+    sp_law_get_states(instance, states);
+}
+
+void law_set_states(ModelInstance *instance, const double states[])
+{
+    sp_law_set_states(instance, states);
+}
+
+/* The ESO's rates, sp_torques' xi_q_rate and xi_r_rate: what sp_law_advance steps with. */
+void law_derivatives(ModelInstance *instance, double derivatives[])
+{
+    derivatives[0] = instance->s.internal.law.rates[0];
+    derivatives[1] = instance->s.internal.law.rates[1];
+}

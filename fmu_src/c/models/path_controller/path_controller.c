@@ -1,6 +1,13 @@
 /* The controllers' common FMU behaviour, the twin of PathFollowingController in
  * controller_fmu/path_controller.py: the law's region of validity, guidance with helix angle
- * unwrapping, the start-time references; the law itself is behind the law_* hooks. */
+ * unwrapping, the start-time references; the law itself is behind the law_* hooks.
+ *
+ * In co-simulation the law is sampled: evaluated at each communication point, its integrators
+ * stepped over the step with the rates of that point. In Model Exchange it is continuous in
+ * time: the torques follow the states and inputs at every instant, the law's integrators are
+ * the solver's states with the same rates as derivatives; the start-time references latch at
+ * the first event with a path point, and the helix angle unwraps from one accepted step to
+ * the next (fmi2CompletedIntegratorStep), as from one communication point to the next. */
 #include <math.h>
 #include <stdio.h>
 
@@ -66,14 +73,14 @@ bool model_compute_outputs(ModelInstance *instance, char *why, size_t why_size)
     return true;
 }
 
-bool model_advance(ModelInstance *instance, double time, double step, char *why, size_t why_size)
+/* The point of the last output evaluation is the one the controller moves on from: the start
+ * references latch at the first (the controller engages), phi unwraps from it. False if the
+ * controller is not engaged yet (nothing latched). */
+static bool accept_point(ModelInstance *instance)
 {
     PathControllerState *guidance = &instance->s.internal.guidance;
-    (void)time;
-    (void)why;
-    (void)why_size;
     if (guidance->not_engaged) {
-        return true; /* nothing latched, no law state integrated: it engages at a later step */
+        return false; /* nothing latched, no law state integrated: it engages at a later step */
     }
     if (!guidance->has_phi_0) {
         guidance->phi_0 = guidance->phi;
@@ -83,6 +90,66 @@ bool model_advance(ModelInstance *instance, double time, double step, char *why,
     }
     guidance->phi_previous = guidance->phi;
     guidance->has_phi_previous = true;
-    law_advance(instance, step);
+    return true;
+}
+
+bool model_advance(ModelInstance *instance, double time, double step, char *why, size_t why_size)
+{
+    (void)time;
+    (void)why;
+    (void)why_size;
+    if (accept_point(instance)) law_advance(instance, step);
+    return true;
+}
+
+/* ------------------------------------------------------------------ Model Exchange */
+
+void model_get_states(const ModelInstance *instance, double states[])
+{
+    law_get_states(instance, states);
+}
+
+bool model_set_states(ModelInstance *instance, const double states[], char *why, size_t why_size)
+{
+    (void)why;
+    (void)why_size;
+    law_set_states(instance, states);
+    return true;
+}
+
+/* The law's rates; none before it engages (its integrators wait, as in co-simulation). */
+bool model_derivatives(ModelInstance *instance, double derivatives[], char *why, size_t why_size)
+{
+    size_t i;
+    (void)why;
+    (void)why_size;
+    if (instance->s.internal.guidance.not_engaged || !is_running(instance)) {
+        for (i = 0; i < MODEL_STATE_COUNT; i++) derivatives[i] = 0.0;
+        return true;
+    }
+    law_derivatives(instance, derivatives);
+    return true;
+}
+
+void model_event_indicators(ModelInstance *instance, double indicators[])
+{
+    (void)instance; /* none: see docs/fmus.md */
+    (void)indicators;
+}
+
+bool model_update_discrete_states(ModelInstance *instance, EventInfo *info, char *why, size_t why_size)
+{
+    (void)info; /* no time events: the law is continuous in time */
+    (void)why;
+    (void)why_size;
+    accept_point(instance);
+    return true;
+}
+
+bool model_completed_integrator_step(ModelInstance *instance, char *why, size_t why_size)
+{
+    (void)why;
+    (void)why_size;
+    accept_point(instance);
     return true;
 }

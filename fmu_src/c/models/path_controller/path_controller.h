@@ -39,5 +39,11 @@ void law_calculated_parameters(struct ModelInstance *instance);
 void law_apply(struct ModelInstance *instance, const PathPoint *point, const PathErrors *errors,
                double q_initial, double r_initial);
 void law_advance(struct ModelInstance *instance, double step);
+/* Model Exchange: the law's continuous states (the integrators law_advance steps in
+ * co-simulation), in the order of the registry's continuous states, and their derivatives at
+ * the last law_apply. */
+void law_get_states(const struct ModelInstance *instance, double states[]);
+void law_set_states(struct ModelInstance *instance, const double states[]);
+void law_derivatives(struct ModelInstance *instance, double derivatives[]);
 
 #endif

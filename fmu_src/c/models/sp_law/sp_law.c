@@ -31,6 +31,8 @@ void sp_law_apply(ModelInstance *instance, const PathPoint *point, const PathErr
     values->tau_r2 = torques.tau_r2;
     law->rates[0] = torques.xi_q_rate;
     law->rates[1] = torques.xi_r_rate;
+    values->xi_q = law->xi_q;
+    values->xi_r = law->xi_r;
 }
 
 void sp_law_advance(ModelInstance *instance, double step)
@@ -39,4 +41,16 @@ void sp_law_advance(ModelInstance *instance, double step)
     SpLawState *law = &instance->s.internal.law;
     law->xi_q += step * law->rates[0];
     law->xi_r += step * law->rates[1];
+}
+
+void sp_law_get_states(const ModelInstance *instance, double states[])
+{
+    states[0] = instance->s.internal.law.xi_q;
+    states[1] = instance->s.internal.law.xi_r;
+}
+
+void sp_law_set_states(ModelInstance *instance, const double states[])
+{
+    instance->s.internal.law.xi_q = states[0];
+    instance->s.internal.law.xi_r = states[1];
 }

@@ -24,5 +24,8 @@ void sp_law_calculated_parameters(struct ModelInstance *instance);
 void sp_law_apply(struct ModelInstance *instance, const PathPoint *point, const PathErrors *errors,
                   double q_initial, double r_initial);
 void sp_law_advance(struct ModelInstance *instance, double step);
+/* Model Exchange: xi_q, xi_r as continuous states. */
+void sp_law_get_states(const struct ModelInstance *instance, double states[]);
+void sp_law_set_states(struct ModelInstance *instance, const double states[]);
 
 #endif

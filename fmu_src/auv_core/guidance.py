@@ -35,6 +35,13 @@ def wrap_angle(angle):
     return math.pi if wrapped == -math.pi else wrapped
 
 
+def yaw_error_wrap_indicator(difference):
+    """cos(difference / 2) (1) of the unwrapped yaw difference psi - psi_p (rad): zero, changing
+    sign, exactly where ``wrap_angle(difference)`` jumps by 2 pi (difference an odd multiple of
+    pi), and nowhere else. The event indicator of that jump in the yaw error psi_e [9]."""
+    return math.cos(0.5 * difference)
+
+
 def unwrap_angle(previous, raw):
     """The angle equal to ``raw`` modulo 2 pi that is nearest to ``previous`` (rad)."""
     return previous + wrap_angle(raw - previous)

@@ -160,13 +160,20 @@ def continuous_states(name):
     return registry.MODELS[name].native.continuous_states
 
 
+def event_indicators(name):
+    return registry.MODELS[name].native.event_indicators
+
+
 def model_exchange_variables(name, fmu_class):
     """The variables Model Exchange adds after the Python FMU's: the states that are not its
-    outputs (locals, starting at 0), then the derivative of each state, in state order."""
+    outputs (locals, starting at 0), the event indicators, then the derivative of each state,
+    in state order."""
     states = continuous_states(name)
     own = {variable.name: variable for variable in fmu_class.variables}
     added = [Variable(state.name, "local", 0.0, unit=state.unit, description=state.description)
              for state in states if state.name not in own]
+    added += [Variable(indicator.name, "local", 1.0, unit="1", description=indicator.description)
+              for indicator in event_indicators(name)]
     units = {variable.name: variable.unit for variable in (*fmu_class.variables, *added)}
     added += [Variable(derivative_name(state.name), "local", 0.0, unit=_PER_SECOND[units[state.name]],
                        description=f"time derivative of {state.name}") for state in states]
@@ -210,7 +217,7 @@ def variables_header(name, fmu_class, identifier, token, independent_reference=N
              f"#define MODEL_VARIABLE_COUNT {len(variables)}u",
              *([f"#define MODEL_TIME_REFERENCE {independent_reference}u"] if independent_reference is not None else []),
              f"#define MODEL_STATE_COUNT {len(continuous_states(name))}u",
-             "#define MODEL_EVENT_INDICATOR_COUNT 0u",
+             f"#define MODEL_EVENT_INDICATOR_COUNT {len(event_indicators(name))}u",
              "",
              "typedef struct {"]
     for table_name in embedded:
@@ -299,7 +306,7 @@ def with_model_exchange(python_description, name, fmu_class):
         if variable.name.startswith("der("):
             real.set("derivative", str(index[variable.name[4:-1]]))
     _define_units(root, {variable.unit for variable in model_exchange_variables(name, fmu_class)})
-    root.set("numberOfEventIndicators", "0")
+    root.set("numberOfEventIndicators", str(len(event_indicators(name))))
 
     def continuous_dependencies(state):
         inputs = () if state.derivative_inputs_of is None else by_name[state.derivative_inputs_of].depends_on
@@ -351,6 +358,17 @@ def with_model_exchange(python_description, name, fmu_class):
         structure.remove(child)
     structure.extend([outputs, derivatives, initial])
     return root
+
+
+def _fmi3_event_indicators(name, fmu_class, structure, references):
+    """FMI 3.0's EventIndicator elements (FMI 2.0 has only their number)."""
+    variables = table_variables(name, fmu_class)
+    index = {variable.name: str(i + 1) for i, variable in enumerate(variables)}
+    by_name = {variable.name: variable for variable in variables}
+    for indicator in event_indicators(name):
+        dependencies = sorted(int(references[index[n]]) for n in by_name[indicator.inputs_of].depends_on)
+        SubElement(structure, "EventIndicator", valueReference=references[index[indicator.name]],
+                   **_dependency_attributes(dependencies))
 
 
 # ------------------------------------------------------------------ modelDescription
@@ -411,7 +429,7 @@ def time_reference(python_description):
     return max(int(e.get("valueReference")) for e in python_description.find("ModelVariables")) + 1
 
 
-def fmi3_model_description(name, description, identifier, token):
+def fmi3_model_description(name, fmu_class, description, identifier, token):
     """The same interfaces in FMI 3.0 terms: Float64/Int32/Boolean, value-reference based
     ModelStructure, instantiationToken; plus the independent variable ``time``."""
     source = description
@@ -448,6 +466,7 @@ def fmi3_model_description(name, description, identifier, token):
             if unknown.get("dependenciesKind"):
                 attributes["dependenciesKind"] = unknown.get("dependenciesKind")
             SubElement(structure, fmi3_element, attributes)
+    _fmi3_event_indicators(name, fmu_class, structure, references)
     return root
 
 
@@ -557,7 +576,7 @@ def build_native_fmu(name, fmi_version, dest_dir=None, platforms=None):
         if fmi_version == 2:
             description = fmi2_model_description(name, python_description, identifier, token, c_files)
         else:
-            description = fmi3_model_description(name, python_description, identifier, token)
+            description = fmi3_model_description(name, fmu_class, python_description, identifier, token)
         (sources / "buildDescription.xml").write_bytes(_xml_bytes(build_description(identifier, c_files)))
         (root / "modelDescription.xml").write_bytes(_xml_bytes(description))
         for platform in targets:

@@ -47,6 +47,16 @@ class ContinuousState:
 
 
 @dataclass(frozen=True)
+class EventIndicator:
+    """An event indicator of a native FMU's Model Exchange interface: a local variable
+    ``name`` (unit 1) whose sign change is an event; it depends on the inputs the output
+    ``inputs_of`` feeds through."""
+    name: str
+    description: str
+    inputs_of: str
+
+
+@dataclass(frozen=True)
 class NativeTwin:
     """The C files of a model's native FMU besides the shared FMI layer (fmi_common.c and a
     wrapper): file names, in fmu_src/c's ``models/<model>/`` and ``core/``; and its Model
@@ -56,6 +66,7 @@ class NativeTwin:
     internal_header: str   # defines ModelInternal, the state not held in FMI variables
     core_sources: tuple    # the model-core files it uses
     continuous_states: tuple = ()
+    event_indicators: tuple = ()
     needs_completed_integrator_step: bool = False
 
 
@@ -163,6 +174,9 @@ _ESO_STATES = (
     ContinuousState("xi_r", 0.01, derivative_inputs_of="tau_r", drives=("tau_r", "tau_r2"), unit="rad/s",
                     description="ESO state of the yaw channel [12]: tau_r2 = (xi_r - (r - r(t0))) / lambda_r"),
 )
+#: The controllers' one switching: the wrapped yaw error's jump (guidance.yaw_error_wrap_indicator).
+_YAW_ERROR_WRAP = (EventIndicator("yaw_error_wrap", "cos((psi - psi_p) / 2): its sign changes where the wrapped "
+                                  "yaw error psi_e jumps by 2 pi", inputs_of="psi_e"),)
 #: The saturation-aware ESO's rates read the limited command, so their own state too.
 _ANTI_WINDUP_ESO_STATES = tuple(
     ContinuousState(state.name, state.nominal, (state.name,), state.derivative_inputs_of,
@@ -173,7 +187,7 @@ register(Model(
     "SpController", CONTROLLER, _CONTROLLER_SCRIPTS / "SpController.py", carries=(_PATH_CONTROLLER,),
     native=NativeTwin(("path_controller.c", "sp_law.c", "sp_controller_model.c"), "sp_controller_model.h",
                       ("plant.c", "guidance.c", "sp_controller.c"), continuous_states=_ESO_STATES,
-                      needs_completed_integrator_step=True),
+                      event_indicators=_YAW_ERROR_WRAP, needs_completed_integrator_step=True),
     # the ESO's integral torque: -tau_2 estimates the disturbance (docs/model.md#integral-eso)
     estimates={"q": ("tau_q2", -1.0), "r": ("tau_r2", -1.0)},
     system="auv_sp",
@@ -189,8 +203,10 @@ register(Model(
                       # the disturbance estimates: their rates read the rate error, which reads what the torque reads
                       continuous_states=(
                           ContinuousState("d_q_estimate", 1.0, derivative_inputs_of="tau_q", drives=("tau_q",)),
-                          ContinuousState("d_r_estimate", 1.0, derivative_inputs_of="tau_r", drives=("tau_r",))),
-                      needs_completed_integrator_step=True),
+                          # (r_d reads no q: tau_r reads q only through r_d's rate)
+                          ContinuousState("d_r_estimate", 1.0, ("x", "y", "theta", "psi", "u", "v", "w", "r"),
+                                          drives=("tau_r",))),
+                      event_indicators=_YAW_ERROR_WRAP, needs_completed_integrator_step=True),
     estimates={"q": ("d_q_estimate", 1.0), "r": ("d_r_estimate", 1.0)},
     system="auv_backstepping",
     description="Underactuated AUV, 3D helix following, backstepping controller",
@@ -202,7 +218,8 @@ register(Model(
     carries=(_PATH_CONTROLLER, _CONTROLLER_SCRIPTS / "SpController.py"),
     native=NativeTwin(("path_controller.c", "sp_law.c", "sp_anti_windup_model.c"), "sp_anti_windup_model.h",
                       ("plant.c", "guidance.c", "sp_controller.c", "actuators.c", "anti_windup.c"),
-                      continuous_states=_ANTI_WINDUP_ESO_STATES, needs_completed_integrator_step=True),
+                      continuous_states=_ANTI_WINDUP_ESO_STATES, event_indicators=_YAW_ERROR_WRAP,
+                      needs_completed_integrator_step=True),
     estimates={"q": ("tau_q2", -1.0), "r": ("tau_r2", -1.0)},
     system="auv_sp_antiwindup",
     description="Underactuated AUV, 3D helix following, saturation-aware singular-perturbation controller",

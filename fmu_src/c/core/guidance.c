@@ -26,6 +26,14 @@ double wrap_angle(double angle)
     return wrapped == -M_PI ? M_PI : wrapped;
 }
 
+/* cos(difference / 2) (1) of the unwrapped yaw difference psi - psi_p (rad): zero, changing
+ * sign, exactly where wrap_angle(difference) jumps by 2 pi (difference an odd multiple of pi),
+ * and nowhere else. The event indicator of that jump in the yaw error psi_e [9]. */
+double yaw_error_wrap_indicator(double difference)
+{
+    return cos(0.5 * difference);
+}
+
 /* The angle equal to ``raw`` modulo 2 pi that is nearest to ``previous`` (rad). */
 double unwrap_angle(double previous, double raw)
 {

@@ -25,6 +25,7 @@ typedef struct {
 } PathErrors;
 
 double wrap_angle(double angle);
+double yaw_error_wrap_indicator(double difference);
 double unwrap_angle(double previous, double raw);
 bool on_helix_axis(const PathParameters *path, double x, double y);
 bool path_point_undefined(const PathParameters *path, double x, double y, double u, double w, char *why,

@@ -54,6 +54,7 @@ bool model_compute_outputs(ModelInstance *instance, char *why, size_t why_size)
                    "not engaged yet, torques are 0 and its references latch at the first step with a "
                    "measurable state", time_text, why);
         zero_outputs(instance);
+        values->yaw_error_wrap = 1.0; /* no yaw error yet: nowhere near its jump */
         return true;
     }
     if (!follow_path(&values->path, values->x, values->y, values->z, values->theta, values->psi, values->u,
@@ -67,6 +68,7 @@ bool model_compute_outputs(ModelInstance *instance, char *why, size_t why_size)
     values->e_h = errors.e_h;
     values->theta_e = errors.theta_e;
     values->psi_e = errors.psi_e;
+    values->yaw_error_wrap = yaw_error_wrap_indicator(values->psi - point.psi);
     /* Before the first step, the start-time references are the current inputs. */
     law_apply(instance, &point, &errors, guidance->has_initial_rates ? guidance->q_initial : values->q,
               guidance->has_initial_rates ? guidance->r_initial : values->r);
@@ -131,10 +133,11 @@ bool model_derivatives(ModelInstance *instance, double derivatives[], char *why,
     return true;
 }
 
+/* The one switching of the law: psi_e, wrapped into (-pi, pi], jumps by 2 pi where psi - psi_p
+ * passes an odd multiple of pi, and with it the yaw torque. */
 void model_event_indicators(ModelInstance *instance, double indicators[])
 {
-    (void)instance; /* none: see docs/fmus.md */
-    (void)indicators;
+    indicators[0] = instance->s.values.yaw_error_wrap;
 }
 
 bool model_update_discrete_states(ModelInstance *instance, EventInfo *info, char *why, size_t why_size)

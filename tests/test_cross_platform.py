@@ -46,13 +46,14 @@ SOURCES_STEPS = 2000  # 20 s of closed loop: every branch of the models runs in 
 
 
 def fmi_functions(fmi_version):
-    """The functions a co-simulation FMU exports: FMI 2.0's common and co-simulation functions
-    (the standard's tables, as orchestrate check lists them), FMI 3.0's every function of
+    """The functions a native FMU exports: every function of fmi2Functions.h (FMI 2.0's common,
+    co-simulation and model-exchange functions: the native FMUs offer both interfaces) or of
     fmi3Functions.h (a binary FMU has them all, whatever its interface types)."""
-    if fmi_version == 2:
-        return set(FMI2_REQUIRED_FUNCTIONS)
-    header = (fmi_header_dir() / "fmi3Functions.h").read_text()
-    return set(re.findall(r"^FMI3_Export\s+\w+TYPE\s+(fmi3\w+);", header, re.MULTILINE))
+    header = (fmi_header_dir() / f"fmi{fmi_version}Functions.h").read_text()
+    functions = set(re.findall(rf"^\s*FMI{fmi_version}_Export\s+\w+TYPE\s+(fmi{fmi_version}\w+);", header,
+                               re.MULTILINE))
+    assert fmi_version == 3 or set(FMI2_REQUIRED_FUNCTIONS) < functions
+    return functions
 
 
 def require_all_platforms():
@@ -179,9 +180,11 @@ def build_from_sources(fmu_path, folder):
     (configuration,) = build.iter("BuildConfiguration")
     (file_set,) = configuration.iter("SourceFileSet")
     listed = [f.get("name") for f in file_set.iter("SourceFile")]
-    if model.get("fmiVersion") == "2.0":
-        assert [f.get("name") for f in model.iter("File")] == listed
+    if model.get("fmiVersion") == "2.0":  # both interfaces, one binary of the same sources
+        for interface in ("ModelExchange", "CoSimulation"):
+            assert [f.get("name") for f in model.find(interface).iter("File")] == listed
     identifier = model.find("CoSimulation").get("modelIdentifier")
+    assert model.find("ModelExchange").get("modelIdentifier") == identifier
     assert configuration.get("modelIdentifier") == identifier
     library = folder / f"{identifier}.so"
     command = [os.environ.get("CC", "cc"), "-shared", "-fPIC", *file_set.get("compilerOptions").split(),

@@ -65,10 +65,11 @@ def native_records(blob):
 
 def native_with(blob, field, value):
     """``blob`` with one element of a record replaced: ``field`` is a name or (name, index);
-    a Python internal name ('phi') finds the native record of its part ('guidance.phi')."""
+    a Python internal name ('phi') finds the native record of its part ('guidance.phi'), before
+    a variable of the same name (the ME state variable 'xi_q' shows 'law.xi_q')."""
     name, index = field if isinstance(field, tuple) else (field, 0)
     records = native_records(blob)
-    (name,) = [n for n in records if n == name or n.endswith("." + name)]
+    (name,) = [n for n in records if n.endswith("." + name)] or [n for n in records if n == name]
     kind, count, offset = records[name]
     blob = bytearray(blob)
     if kind == "t":

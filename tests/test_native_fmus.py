@@ -30,7 +30,7 @@ from lxml import etree
 
 from auv_core.parameters import NOISE_GAUSSIAN
 from fmpy_loop import MEASURED
-from auv_cosim import native_build
+from auv_cosim import native_build, registry
 from auv_cosim.native_build import NativeBuildError, hand_written_c_files, native_models
 from orchestrate.fmi.driver import FmuDriver
 from auv_cosim.ssp.auv_systems import PARAMETER_CHANGES, TABLE_DEFAULTS
@@ -253,7 +253,20 @@ def fmi3_structure(document):
 @pytest.mark.parametrize("fmi_version", FMI_VERSIONS)
 @pytest.mark.parametrize("name", NAMES)
 def test_native_model_description_matches_the_python_twin(project_fmus, native_fmus, name, fmi_version):
+    """The Python twin's variables, structure and units, and Model Exchange's after them: the
+    variables native_build adds (local states, event indicators, derivatives), the states
+    among the outputs' dependencies, the states and derivatives among the initial unknowns."""
+    from auv_cosim.native_build import model_exchange_variables
+    added = [v.name for v in model_exchange_variables(name, registry.MODELS[name].python_class())]
+    states = {state.name for state in registry.MODELS[name].native.continuous_states}
+
+    def without_model_exchange(structure):
+        outputs, initial = structure
+        return ({output: (tuple(n for n in names if n not in states or n in twin_dependencies.get(output, ())),
+                          kinds) for output, (names, kinds) in outputs.items()},
+                initial - set(added))
     twin = model_description_xml(project_fmus[name])
+    twin_dependencies = {output: names for output, (names, _) in fmi2_structure(twin)[0].items()}
     document = model_description_xml(native(native_fmus, name, fmi_version))
     co_simulation = document.find("CoSimulation")
     state_flag = "FMUstate" if fmi_version == 2 else "FMUState"
@@ -269,9 +282,11 @@ def test_native_model_description_matches_the_python_twin(project_fmus, native_f
     expected = scalar_variables(twin)
     if fmi_version == 2:
         assert document.get("guid") != twin.get("guid")
-        assert scalar_variables(document) == expected
-        assert [v.get("name") for v in document.iter("ScalarVariable")] == list(expected)
-        assert fmi2_structure(document) == fmi2_structure(twin)
+        assert {k: v for k, v in scalar_variables(document).items() if k in expected} == expected
+        assert [v.get("name") for v in document.iter("ScalarVariable")] == [*expected, *added]
+        outputs, initial = without_model_exchange(fmi2_structure(document))
+        assert {o: names for o, (names, _) in outputs.items()} == twin_dependencies
+        assert initial == fmi2_structure(twin)[1]
         listed = {f.get("name") for f in co_simulation.iter("File")}
         with zipfile.ZipFile(native(native_fmus, name, fmi_version)) as archive:
             assert listed <= {Path(n).name for n in archive.namelist() if n.startswith("sources/")}
@@ -280,12 +295,14 @@ def test_native_model_description_matches_the_python_twin(project_fmus, native_f
         variables = {v.get("name"): v for v in document.find("ModelVariables")}
         time = variables.pop("time")
         assert (time.get("causality"), time.tag) == ("independent", "Float64")
-        assert list(variables) == list(expected)
+        assert list(variables) == [*expected, *added]
         for variable_name, (attributes, tag, type_attributes) in expected.items():
             element = variables[variable_name]
             assert element.tag == fmi3_type[tag]
             assert dict(element.attrib) == {**attributes, **type_attributes}, variable_name
-        assert fmi3_structure(document) == fmi2_structure(twin)
+        outputs, initial = without_model_exchange(fmi3_structure(document))
+        assert {o: names for o, (names, _) in outputs.items()} == twin_dependencies
+        assert initial == fmi2_structure(twin)[1]
 
 
 def test_instantiation_token_is_fixed(native_fmus, tmp_path):

@@ -43,6 +43,23 @@ def fmu_path(fmus, name, version):
     return fmus[name + registry.NATIVE_SUFFIX[version]]
 
 
+_UNZIPPED = {}
+_DESCRIPTIONS = {}
+
+
+def description_of(path):
+    if path not in _DESCRIPTIONS:
+        _DESCRIPTIONS[path] = fmpy.read_model_description(str(path))
+    return _DESCRIPTIONS[path]
+
+
+def unzipped(path):
+    """The FMU extracted once per test session (each instance loads its binary from there)."""
+    if path not in _UNZIPPED:
+        _UNZIPPED[path] = fmpy.extract(str(path))
+    return _UNZIPPED[path]
+
+
 def _pointer(array):
     return array.ctypes.data_as(POINTER(c_double))
 
@@ -53,14 +70,14 @@ class MeInstance:
     iteration, then continuous-time mode."""
 
     def __init__(self, path, start=None, start_time=0.0):
-        self.description = fmpy.read_model_description(str(path))
+        self.description = description_of(path)
         self.fmi3 = self.description.fmiVersion.startswith("3")
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.states = [d.variable.derivative.name for d in self.description.derivatives]
         self.count = len(self.states)
         self.indicator_count = self.description.numberOfEventIndicators
         model_class = FMU3Model if self.fmi3 else FMU2Model
-        self.fmu = model_class(guid=self.description.guid, unzipDirectory=fmpy.extract(str(path)),
+        self.fmu = model_class(guid=self.description.guid, unzipDirectory=unzipped(path),
                                modelIdentifier=self.description.modelExchange.modelIdentifier,
                                instanceName="me")
         self.fmu.instantiate()
@@ -219,6 +236,7 @@ def me_closed_loop(plant_path, controller_path, stop_time, tolerance):
     return states[:plant.count]
 
 
+@pytest.mark.slow  # some 3 s each
 @pytest.mark.parametrize("version", VERSIONS)
 def test_the_me_plant_and_sp_controller_as_one_ode_are_the_continuous_closed_loop(me_fmus, version):
     """The continuous-time closed loop of docs/model.md, solved independently
@@ -456,4 +474,46 @@ def test_the_plant_refuses_its_rate_limit_in_model_exchange_with_why(me_fmus, ve
     with pytest.raises(FMICallException):
         fmpy.simulate_fmu(str(fmu_path(me_fmus, "AuvPlant", version)), fmi_type="ModelExchange", stop_time=1.0,
                           start_values={"rate_limit_enabled": True})
-    assert "initialization: rate_limit_enabled is true, and the rate limit ramps" in capfd.readouterr().out
+    captured = capfd.readouterr()  # fmpy's logger, or the one a test before installed
+    assert "initialization: rate_limit_enabled is true, and the rate limit ramps" in captured.out + captured.err
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("name", MODELS)
+def test_initial_unknowns_depend_on_no_start_value_or_input_they_do_not_declare(me_fmus, name, version):
+    """In initialization mode, moving a parameter or an input moves only the initial unknowns
+    that declare it (the declarations list every parameter for all but the states, so this
+    pins the states, whose initial values depend on their start parameters alone, and the
+    inputs)."""
+    path = fmu_path(me_fmus, name, version)
+    description = fmpy.read_model_description(str(path))
+    declared = {u.variable.name: {v.name for v in u.dependencies} for u in description.initialUnknowns}
+    knowns = [v for v in description.modelVariables
+              if v.type in ("Real", "Float64") and (v.causality == "input" or (v.causality == "parameter"
+                                                                                  and v.variability != "constant"))]
+
+    def initial_values(moved=None):
+        instance = MeInstance.__new__(MeInstance)
+        instance.description, instance.fmi3 = description, version == 3
+        instance.variables = {v.name: v for v in description.modelVariables}
+        model_class = FMU3Model if instance.fmi3 else FMU2Model
+        instance.fmu = model_class(guid=description.guid, unzipDirectory=unzipped(path),
+                                   modelIdentifier=description.modelExchange.modelIdentifier, instanceName="init")
+        instance.fmu.instantiate()
+        if instance.fmi3:
+            instance.fmu.enterInitializationMode()
+        else:
+            instance.fmu.setupExperiment(startTime=0.0)
+            instance.fmu.enterInitializationMode()
+        if moved is not None:
+            start = float(moved.start or 0.0)
+            instance.set(moved.name, start + 1e-3 * max(1.0, abs(start)) if moved.max is None else start - 1e-4)
+        values = {unknown: instance.get(unknown) for unknown in declared}
+        instance.fmu.freeInstance()
+        return values
+
+    base = initial_values()
+    for known in knowns:
+        for unknown, value in initial_values(known).items():
+            if value != base[unknown]:
+                assert known.name in declared[unknown], (unknown, known.name)

@@ -156,6 +156,8 @@ bool call_allowed(ModelInstance *instance, const char *function, unsigned states
     char allowed[128] = "";
     int mode;
     if (states & (1u << instance->s.mode)) return true;
+    /* the message names the states of the instance's own interface */
+    states &= instance->model_exchange ? ~IN_STEPPING : ~(IN_EVENT | IN_CONTINUOUS_TIME);
     for (mode = MODE_INSTANTIATED; mode < MODE_COUNT; mode++) {
         if (states & (1u << mode)) {
             size_t used = strlen(allowed);

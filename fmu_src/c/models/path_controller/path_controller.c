@@ -125,7 +125,7 @@ bool model_derivatives(ModelInstance *instance, double derivatives[], char *why,
     size_t i;
     (void)why;
     (void)why_size;
-    if (instance->s.internal.guidance.not_engaged || !is_running(instance)) {
+    if (instance->s.internal.guidance.not_engaged) {
         for (i = 0; i < MODEL_STATE_COUNT; i++) derivatives[i] = 0.0;
         return true;
     }

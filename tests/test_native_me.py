@@ -5,6 +5,7 @@ event per hold; the yaw error's wrap is its controllers' one state event; get/se
 serialized FMU state restore an ME instance; the plant and a controller, both ME, solved as
 one ODE equal the independent monolithic closed loop."""
 
+import ctypes
 import math
 import random
 import sys
@@ -517,3 +518,37 @@ def test_initial_unknowns_depend_on_no_start_value_or_input_they_do_not_declare(
         for unknown, value in initial_values(known).items():
             if value != base[unknown]:
                 assert known.name in declared[unknown], (unknown, known.name)
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_a_call_of_the_other_interface_is_refused_saying_which_the_instance_has(me_fmus, version, capfd):
+    """fmi2DoStep / fmi3DoStep on a Model Exchange instance, and getting derivatives from a
+    co-simulation one: Error, naming both interfaces."""
+    path = fmu_path(me_fmus, "AuvPlant", version)
+    error = 3  # fmi2Error, fmi3Error
+    model_exchange = MeInstance(path)
+    do_step = getattr(model_exchange.fmu.dll, f"fmi{version}DoStep")
+    do_step.restype = ctypes.c_int
+    do_step.argtypes = [ctypes.c_void_p, c_double, c_double, ctypes.c_int] if version == 2 else [
+        ctypes.c_void_p, c_double, c_double, ctypes.c_bool, *[ctypes.c_void_p] * 4]
+    arguments = (0.0, 0.01, 1) + ((None,) * 4 if version == 3 else ())
+    assert do_step(model_exchange.fmu.component, *arguments) == error
+    model_exchange.fmu.freeInstance()
+    co_simulation = fmpy.instantiate_fmu(unzipped(path), description_of(path), fmi_type="CoSimulation")
+    if version == 3:
+        co_simulation.enterInitializationMode()
+    else:
+        co_simulation.setupExperiment(startTime=0.0)
+        co_simulation.enterInitializationMode()
+    co_simulation.exitInitializationMode()
+    function = "fmi3GetContinuousStateDerivatives" if version == 3 else "fmi2GetDerivatives"
+    get_derivatives = getattr(co_simulation.dll, function)
+    get_derivatives.restype = ctypes.c_int
+    get_derivatives.argtypes = [ctypes.c_void_p, POINTER(c_double), ctypes.c_size_t]
+    derivatives = np.zeros(9)
+    assert get_derivatives(co_simulation.component, _pointer(derivatives), 9) == error
+    co_simulation.freeInstance()
+    captured = capfd.readouterr()
+    text = captured.out + captured.err
+    assert f"fmi{version}DoStep is a co-simulation call, and the instance was instantiated for Model Exchange" in text
+    assert f"{function} is a Model Exchange call, and the instance was instantiated for co-simulation" in text

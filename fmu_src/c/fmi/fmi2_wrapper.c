@@ -16,6 +16,13 @@
     } while (0)
 #define GET_AND_SET_STATES (IN_INSTANTIATED | IN_INITIALIZATION | IN_RUNNING)
 #define GET_STATES (IN_INITIALIZATION | IN_RUNNING | IN_TERMINATED)
+/* A Model Exchange call: refused on a co-simulation instance. */
+#define REQUIRE_ME(function, states)                                                               \
+    do {                                                                                           \
+        if (c == NULL) return fmi2Error;                                                           \
+        if (!interface_allows(INSTANCE, function, true)) return fmi2Error;                         \
+        if (!call_allowed(INSTANCE, function, states)) return fmi2Error;                           \
+    } while (0)
 /* a model-exchange instance after initialization */
 #define ME_RUNNING (IN_EVENT | IN_CONTINUOUS_TIME)
 
@@ -337,7 +344,7 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 
 fmi2Status fmi2EnterEventMode(fmi2Component c)
 {
-    REQUIRE("fmi2EnterEventMode", ME_RUNNING);
+    REQUIRE_ME("fmi2EnterEventMode", ME_RUNNING);
     return (fmi2Status)enter_event_mode(INSTANCE, "fmi2EnterEventMode");
 }
 
@@ -345,7 +352,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *fmi2eventInfo)
 {
     EventInfo info;
     Status status;
-    REQUIRE("fmi2NewDiscreteStates", IN_EVENT);
+    REQUIRE_ME("fmi2NewDiscreteStates", IN_EVENT);
     status = update_discrete_states(INSTANCE, "fmi2NewDiscreteStates", &info);
     if (fmi2eventInfo != NULL) {
         fmi2eventInfo->newDiscreteStatesNeeded = fmi2False;
@@ -360,7 +367,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *fmi2eventInfo)
 
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
 {
-    REQUIRE("fmi2EnterContinuousTimeMode", IN_EVENT);
+    REQUIRE_ME("fmi2EnterContinuousTimeMode", IN_EVENT);
     return (fmi2Status)enter_continuous_time_mode(INSTANCE, "fmi2EnterContinuousTimeMode");
 }
 
@@ -368,7 +375,7 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStat
                                        fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
 {
     (void)noSetFMUStatePriorToCurrentPoint;
-    REQUIRE("fmi2CompletedIntegratorStep", IN_CONTINUOUS_TIME);
+    REQUIRE_ME("fmi2CompletedIntegratorStep", IN_CONTINUOUS_TIME);
     if (enterEventMode != NULL) *enterEventMode = fmi2False;
     if (terminateSimulation != NULL) *terminateSimulation = fmi2False;
     return (fmi2Status)completed_integrator_step(INSTANCE, "fmi2CompletedIntegratorStep");
@@ -376,36 +383,36 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStat
 
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
 {
-    REQUIRE("fmi2SetTime", ME_RUNNING);
+    REQUIRE_ME("fmi2SetTime", ME_RUNNING);
     return (fmi2Status)set_time(INSTANCE, "fmi2SetTime", time);
 }
 
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
 {
-    REQUIRE("fmi2SetContinuousStates", ME_RUNNING);
+    REQUIRE_ME("fmi2SetContinuousStates", ME_RUNNING);
     return (fmi2Status)set_continuous_states(INSTANCE, "fmi2SetContinuousStates", x, nx);
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
 {
-    REQUIRE("fmi2GetDerivatives", GET_STATES);
+    REQUIRE_ME("fmi2GetDerivatives", GET_STATES);
     return (fmi2Status)get_derivatives(INSTANCE, "fmi2GetDerivatives", derivatives, nx);
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
 {
-    REQUIRE("fmi2GetEventIndicators", GET_STATES);
+    REQUIRE_ME("fmi2GetEventIndicators", GET_STATES);
     return (fmi2Status)get_event_indicators(INSTANCE, "fmi2GetEventIndicators", eventIndicators, ni);
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
 {
-    REQUIRE("fmi2GetContinuousStates", GET_STATES);
+    REQUIRE_ME("fmi2GetContinuousStates", GET_STATES);
     return (fmi2Status)get_continuous_states(INSTANCE, "fmi2GetContinuousStates", x, nx);
 }
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
 {
-    REQUIRE("fmi2GetNominalsOfContinuousStates", IN_ANY_STATE);
+    REQUIRE_ME("fmi2GetNominalsOfContinuousStates", IN_ANY_STATE);
     return (fmi2Status)get_nominals(INSTANCE, "fmi2GetNominalsOfContinuousStates", x_nominal, nx);
 }

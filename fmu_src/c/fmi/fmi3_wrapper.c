@@ -17,6 +17,13 @@
     } while (0)
 #define SET_STATES (IN_INSTANTIATED | IN_INITIALIZATION | IN_RUNNING)
 #define GET_STATES (IN_INITIALIZATION | IN_RUNNING | IN_TERMINATED)
+/* A Model Exchange call: refused on a co-simulation instance. */
+#define REQUIRE_ME(function, states)                                                               \
+    do {                                                                                           \
+        if (instance == NULL) return fmi3Error;                                                    \
+        if (!interface_allows(INSTANCE, function, true)) return fmi3Error;                         \
+        if (!call_allowed(INSTANCE, function, states)) return fmi3Error;                           \
+    } while (0)
 /* a model-exchange instance after initialization */
 #define ME_RUNNING (IN_EVENT | IN_CONTINUOUS_TIME)
 
@@ -469,7 +476,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
 {
     EventInfo info;
     Status status;
-    REQUIRE("fmi3UpdateDiscreteStates", IN_EVENT);
+    REQUIRE_ME("fmi3UpdateDiscreteStates", IN_EVENT);
     status = update_discrete_states(INSTANCE, "fmi3UpdateDiscreteStates", &info);
     if (discreteStatesNeedUpdate != NULL) *discreteStatesNeedUpdate = fmi3False;
     if (terminateSimulation != NULL) *terminateSimulation = fmi3False;
@@ -482,7 +489,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
 
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
 {
-    REQUIRE("fmi3EnterContinuousTimeMode", IN_EVENT);
+    REQUIRE_ME("fmi3EnterContinuousTimeMode", IN_EVENT);
     return (fmi3Status)enter_continuous_time_mode(INSTANCE, "fmi3EnterContinuousTimeMode");
 }
 
@@ -490,7 +497,7 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetF
                                        fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
 {
     (void)noSetFMUStatePriorToCurrentPoint;
-    REQUIRE("fmi3CompletedIntegratorStep", IN_CONTINUOUS_TIME);
+    REQUIRE_ME("fmi3CompletedIntegratorStep", IN_CONTINUOUS_TIME);
     if (enterEventMode != NULL) *enterEventMode = fmi3False;
     if (terminateSimulation != NULL) *terminateSimulation = fmi3False;
     return (fmi3Status)completed_integrator_step(INSTANCE, "fmi3CompletedIntegratorStep");
@@ -498,14 +505,14 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetF
 
 fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
 {
-    REQUIRE("fmi3SetTime", ME_RUNNING);
+    REQUIRE_ME("fmi3SetTime", ME_RUNNING);
     return (fmi3Status)set_time(INSTANCE, "fmi3SetTime", time);
 }
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
                                    size_t nContinuousStates)
 {
-    REQUIRE("fmi3SetContinuousStates", ME_RUNNING);
+    REQUIRE_ME("fmi3SetContinuousStates", ME_RUNNING);
     return (fmi3Status)set_continuous_states(INSTANCE, "fmi3SetContinuousStates", continuousStates,
                                              nContinuousStates);
 }
@@ -513,40 +520,40 @@ fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 cont
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
                                              size_t nContinuousStates)
 {
-    REQUIRE("fmi3GetContinuousStateDerivatives", GET_STATES);
+    REQUIRE_ME("fmi3GetContinuousStateDerivatives", GET_STATES);
     return (fmi3Status)get_derivatives(INSTANCE, "fmi3GetContinuousStateDerivatives", derivatives,
                                        nContinuousStates);
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators)
 {
-    REQUIRE("fmi3GetEventIndicators", GET_STATES);
+    REQUIRE_ME("fmi3GetEventIndicators", GET_STATES);
     return (fmi3Status)get_event_indicators(INSTANCE, "fmi3GetEventIndicators", eventIndicators, nEventIndicators);
 }
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates)
 {
-    REQUIRE("fmi3GetContinuousStates", GET_STATES);
+    REQUIRE_ME("fmi3GetContinuousStates", GET_STATES);
     return (fmi3Status)get_continuous_states(INSTANCE, "fmi3GetContinuousStates", continuousStates,
                                              nContinuousStates);
 }
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates)
 {
-    REQUIRE("fmi3GetNominalsOfContinuousStates", IN_ANY_STATE);
+    REQUIRE_ME("fmi3GetNominalsOfContinuousStates", IN_ANY_STATE);
     return (fmi3Status)get_nominals(INSTANCE, "fmi3GetNominalsOfContinuousStates", nominals, nContinuousStates);
 }
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
 {
-    REQUIRE("fmi3GetNumberOfEventIndicators", IN_ANY_STATE);
+    REQUIRE_ME("fmi3GetNumberOfEventIndicators", IN_ANY_STATE);
     *nEventIndicators = MODEL_EVENT_INDICATOR_COUNT;
     return fmi3OK;
 }
 
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
 {
-    REQUIRE("fmi3GetNumberOfContinuousStates", IN_ANY_STATE);
+    REQUIRE_ME("fmi3GetNumberOfContinuousStates", IN_ANY_STATE);
     *nContinuousStates = MODEL_STATE_COUNT;
     return fmi3OK;
 }

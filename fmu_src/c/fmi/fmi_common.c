@@ -169,6 +169,15 @@ bool call_allowed(ModelInstance *instance, const char *function, unsigned states
     return false;
 }
 
+bool interface_allows(ModelInstance *instance, const char *function, bool model_exchange_call)
+{
+    static const char *const INTERFACES[] = {"co-simulation", "Model Exchange"};
+    if (model_exchange_call == instance->model_exchange) return true;
+    refuse(instance, "%s is a %s call, and the instance was instantiated for %s", function,
+           INTERFACES[model_exchange_call], INTERFACES[instance->model_exchange]);
+    return false;
+}
+
 bool is_running(const ModelInstance *instance)
 {
     return ((1u << instance->s.mode) & IN_RUNNING) != 0;
@@ -452,6 +461,7 @@ Status do_step(ModelInstance *instance, double current_time, double step_size)
 {
     char function[32], why[MESSAGE_SIZE], current_text[48], other_text[48];
     snprintf(function, sizeof function, "%sDoStep", instance->fmi_prefix);
+    if (!interface_allows(instance, function, false)) return STATUS_ERROR;
     if (instance->s.mode == MODE_INSTANTIATED || instance->s.mode == MODE_INITIALIZATION) {
         refuse(instance, "%s called in state '%s'; initialization must be exited first", function,
                MODE_NAMES[instance->s.mode]);

@@ -74,6 +74,9 @@ void log_status(ModelInstance *instance, Status status, const char *format, ...)
 void refuse(ModelInstance *instance, const char *format, ...);
 void zero_outputs(ModelInstance *instance);
 bool call_allowed(ModelInstance *instance, const char *function, unsigned states);
+/* True if ``function``, a Model Exchange call if ``model_exchange_call`` else a co-simulation
+ * one, is a call of the interface the instance was instantiated for; else refused, saying so. */
+bool interface_allows(ModelInstance *instance, const char *function, bool model_exchange_call);
 /* After initialization and before termination (stepping, event or continuous-time mode). */
 bool is_running(const ModelInstance *instance);
 

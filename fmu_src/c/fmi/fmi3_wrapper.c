@@ -547,6 +547,10 @@ fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
 {
     REQUIRE_ME("fmi3GetNumberOfEventIndicators", IN_ANY_STATE);
+    if (nEventIndicators == NULL) {
+        log_status(INSTANCE, STATUS_ERROR, "fmi3GetNumberOfEventIndicators: the pointer for the count is NULL");
+        return fmi3Error;
+    }
     *nEventIndicators = MODEL_EVENT_INDICATOR_COUNT;
     return fmi3OK;
 }
@@ -554,6 +558,10 @@ fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventI
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
 {
     REQUIRE_ME("fmi3GetNumberOfContinuousStates", IN_ANY_STATE);
+    if (nContinuousStates == NULL) {
+        log_status(INSTANCE, STATUS_ERROR, "fmi3GetNumberOfContinuousStates: the pointer for the count is NULL");
+        return fmi3Error;
+    }
     *nContinuousStates = MODEL_STATE_COUNT;
     return fmi3OK;
 }

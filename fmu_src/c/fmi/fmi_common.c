@@ -549,12 +549,16 @@ static bool refused_before(ModelInstance *instance, const char *function)
 
 /* ``count`` is the modelDescription's count of ``what``: a master that gives another one has
  * read another FMU's description. */
-static bool count_matches(ModelInstance *instance, const char *function, const char *what, size_t count,
-                          size_t expected)
+static bool count_matches(ModelInstance *instance, const char *function, const char *what, const void *array,
+                          size_t count, size_t expected)
 {
-    if (count == expected) return true;
-    log_status(instance, STATUS_ERROR, "%s: %lu %s given, %s has %lu", function, (unsigned long)count, what,
-               MODEL_IDENTIFIER, (unsigned long)expected);
+    if (count == expected && (array != NULL || count == 0)) return true;
+    if (count == expected) {
+        log_status(instance, STATUS_ERROR, "%s: the array of %lu %s is NULL", function, (unsigned long)count, what);
+    } else {
+        log_status(instance, STATUS_ERROR, "%s: %lu %s given, %s has %lu", function, (unsigned long)count, what,
+                   MODEL_IDENTIFIER, (unsigned long)expected);
+    }
     return false;
 }
 
@@ -625,7 +629,7 @@ Status set_continuous_states(ModelInstance *instance, const char *function, cons
 {
     char why[MESSAGE_SIZE], value_text[48], time_text[48];
     size_t i;
-    if (!count_matches(instance, function, "continuous states", count, MODEL_STATE_COUNT)) return STATUS_ERROR;
+    if (!count_matches(instance, function, "continuous states", states, count, MODEL_STATE_COUNT)) return STATUS_ERROR;
     for (i = 0; i < count; i++) {
         if (!isfinite(states[i])) {
             format_repr(states[i], value_text, sizeof value_text);
@@ -642,7 +646,7 @@ Status set_continuous_states(ModelInstance *instance, const char *function, cons
 
 Status get_continuous_states(ModelInstance *instance, const char *function, double states[], size_t count)
 {
-    if (!count_matches(instance, function, "continuous states", count, MODEL_STATE_COUNT)) return STATUS_ERROR;
+    if (!count_matches(instance, function, "continuous states", states, count, MODEL_STATE_COUNT)) return STATUS_ERROR;
     model_get_states(instance, states);
     return STATUS_OK;
 }
@@ -650,7 +654,7 @@ Status get_continuous_states(ModelInstance *instance, const char *function, doub
 Status get_derivatives(ModelInstance *instance, const char *function, double derivatives[], size_t count)
 {
     char why[MESSAGE_SIZE];
-    if (!count_matches(instance, function, "derivatives", count, MODEL_STATE_COUNT)) return STATUS_ERROR;
+    if (!count_matches(instance, function, "derivatives", derivatives, count, MODEL_STATE_COUNT)) return STATUS_ERROR;
     if (!fresh(instance, function)) return STATUS_ERROR;
     if (!model_derivatives(instance, derivatives, why, sizeof why)) return refused_by_model(instance, function, why);
     return STATUS_OK;
@@ -659,14 +663,14 @@ Status get_derivatives(ModelInstance *instance, const char *function, double der
 Status get_nominals(ModelInstance *instance, const char *function, double nominals[], size_t count)
 {
     size_t i;
-    if (!count_matches(instance, function, "nominals", count, MODEL_STATE_COUNT)) return STATUS_ERROR;
+    if (!count_matches(instance, function, "nominals", nominals, count, MODEL_STATE_COUNT)) return STATUS_ERROR;
     for (i = 0; i < count; i++) nominals[i] = MODEL_STATE_NOMINALS[i];
     return STATUS_OK;
 }
 
 Status get_event_indicators(ModelInstance *instance, const char *function, double indicators[], size_t count)
 {
-    if (!count_matches(instance, function, "event indicators", count, MODEL_EVENT_INDICATOR_COUNT)) {
+    if (!count_matches(instance, function, "event indicators", indicators, count, MODEL_EVENT_INDICATOR_COUNT)) {
         return STATUS_ERROR;
     }
     if (count == 0) return STATUS_OK;

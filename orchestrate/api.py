@@ -105,7 +105,8 @@ def run(ssp=None, *, output=None, format="csv", progress=None, loop="auto", over
 def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, step_size=None,
             algorithm="default", iterate_loops=False, order=None, output_interval=None,
             variables=None, tolerance=None, min_step=None, max_step=None, start_values=None,
-            parameter_files=(), inputs=None, record_all=False):
+            parameter_files=(), inputs=None, record_all=False, interface=None, relative_tolerance=None,
+            integrator_max_step=None):
     """The checked Plan of a run of ``ssp``, valid inside the ``with`` (an archive's FMUs
     are extracted for as long). Times default to the SSD's DefaultExperiment, then to the
     FMUs'; ``variables``: the "component.variable" names to record (default: every
@@ -119,7 +120,8 @@ def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, st
     with open_system(ssp) as system:
         plan = make_plan(system, parameter_set, start_time, stop_time, step_size, algorithm,
                          iterate_loops, order, output_interval, variables, tolerance, min_step,
-                         max_step, start_values, parameter_files, inputs, record_all)
+                         max_step, start_values, parameter_files, inputs, record_all, interface,
+                         relative_tolerance, integrator_max_step)
         plan.ssp = ssp
         yield plan
 

@@ -159,21 +159,24 @@ def run_cli(capsys, *arguments):
 
 
 def write_ssd(folder, fmus, components, connections, name="test", experiment=None,
-              system_bindings="", units="", extra_component_xml=None):
+              system_bindings="", units="", extra_component_xml=None, implementations=None):
     """Write ``folder``/SystemStructure.ssd and copy the FMUs under ``folder``/resources.
 
     components: {element: (fmu name, [(connector, kind, unit), ...])};
     connections: [(start "element.connector", end "element.connector", factor, offset)] or
     shorter tuples; experiment: (start, stop, step) or None; system_bindings: the XML of
-    ssd:ParameterBindings (see ``parameter_bindings_xml``)."""
+    ssd:ParameterBindings (see ``parameter_bindings_xml``); implementations: {element: SSP 1.0's
+    implementation attribute, "ModelExchange" or "CoSimulation"}."""
     folder = Path(folder)
     (folder / "resources").mkdir(parents=True, exist_ok=True)
     parts = [SSD_HEAD.format(name=name), f'<ssd:System name="{name}">', system_bindings]
     parts.append("<ssd:Elements>")
     for element, (fmu_name, connectors) in components.items():
         shutil.copy(fmus[fmu_name], folder / "resources" / f"{fmu_name}.fmu")
+        implementation = (implementations or {}).get(element)
+        implementation = f' implementation="{implementation}"' if implementation else ""
         parts.append(f'<ssd:Component name="{element}" type="application/x-fmu-sharedlibrary" '
-                     f'source="resources/{fmu_name}.fmu"><ssd:Connectors>')
+                     f'source="resources/{fmu_name}.fmu"{implementation}><ssd:Connectors>')
         parts += [connector_xml(*c) for c in connectors]
         parts.append("</ssd:Connectors>")
         if extra_component_xml and element in extra_component_xml:

@@ -24,51 +24,13 @@ from auv_cosim.native_build import native_models
 from orchestrate.check import check_fmu, format_report, run_check
 from orchestrate.check.isolation import WorkerPool
 
+from c_fixtures import C_FIXTURES, build_c_fixture
+
 FIXTURES = Path(__file__).resolve().parent / "check_fixtures"
 GENEROUS_TIME_LIMIT = 600.0
 HANG_TIME_LIMIT = 5.0
 PYTHON_FIXTURES = ("MissingInitialUnknown", "WrongDependency", "Nondeterministic", "LosesState",
                    "AcceptsNaN")
-#: C fixture FMU name -> (source, the BROKEN_* macro compiled in, or None for the correct one)
-C_FIXTURES = {
-    "Lag2": ("Lag2", None),
-    "Lag3": ("Lag3", None),
-    "Lag2_segfault": ("Lag2", "BROKEN_SEGFAULT_IN_DO_STEP"),
-    "Lag2_endless": ("Lag2", "BROKEN_ENDLESS_DO_STEP"),
-    "Lag2_missing_exports": ("Lag2", "BROKEN_MISSING_EXPORTS"),
-    "Lag2_shared_state": ("Lag2", "BROKEN_SHARED_STATE"),
-    "Lag2_unreadable_parameter": ("Lag2", "BROKEN_UNREADABLE_PARAMETER"),
-    "Lag3_unreadable_time": ("Lag3", "BROKEN_UNREADABLE_TIME"),
-    "Lag2_ignored_start": ("Lag2", "BROKEN_IGNORED_START"),
-}
-
-
-def build_c_fixture(name, dest_dir):
-    """Compile C fixture ``name`` with gcc into ``dest_dir``/<name>.fmu (FMI 3.0 fixtures get
-    fmi3Error stubs for the functions they do not define, from the C test FMUs' helper)."""
-    source, broken = C_FIXTURES[name]
-    fmi3 = source.endswith("3")
-    with tempfile.TemporaryDirectory() as scratch:
-        sources = [str(FIXTURES / f"{source}.c")]
-        if fmi3:
-            sys.path.insert(0, str(Path(__file__).resolve().parent / "fmus" / "c"))
-            from c_fmus import missing_function_stubs
-            stubs = Path(scratch) / "stubs.c"
-            stubs.write_text(missing_function_stubs((FIXTURES / f"{source}.c").read_text(), "3.0"))
-            sources.append(str(stubs))
-        library = Path(scratch) / f"{source}.so"
-        headers = Path(fmpy.__file__).parent / "c-code"
-        macros = [f"-D{broken}"] if broken else []
-        subprocess.run(["gcc", "-shared", "-fPIC", "-O1", f"-I{headers}", *macros, *sources, "-lm",
-                        "-o", str(library)], check=True)
-        target = Path(dest_dir) / f"{name}.fmu"
-        with zipfile.ZipFile(target, "w") as fmu:
-            fmu.write(FIXTURES / f"{source}.xml", "modelDescription.xml")
-            platform = fmpy.platform_tuple if fmi3 else fmpy.platform
-            fmu.write(library, f"binaries/{platform}/{source}.so")
-    return target
-
-
 @pytest.fixture(scope="module")
 def fixture_fmus(tmp_path_factory):
     """{name: path} of every check fixture, built for this module."""

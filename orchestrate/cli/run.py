@@ -10,6 +10,7 @@ from pathlib import Path
 from .. import api, apps, interrupts, plotting
 from ..folder_claims import claimed_folder
 from ..errors import OrchestrateError
+from ..master.model_exchange import DEFAULT_RELATIVE_TOLERANCE, INTERFACES
 from ..master.schemes import SCHEMES
 from ..paths import path_component
 from ..results import FORMATS, check_output_folder
@@ -39,6 +40,16 @@ def add_arguments(run):
     run.add_argument("--min-step", type=float, metavar="S", help="adaptive: smallest step (default 1e-6 s)")
     run.add_argument("--max-step", type=float, metavar="S",
                      help="adaptive: largest step (default 100 x --step-size)")
+    run.add_argument("--interface", choices=INTERFACES,
+                     help="for an FMU that has both (and SSD components with implementation=\"any\"): "
+                          "CoSimulation (the FMU steps itself; the default where it has it) or ModelExchange "
+                          "(the master integrates it, every ModelExchange component of the system in one ODE)")
+    run.add_argument("--relative-tolerance", type=float, metavar="TOL",
+                     help=f"Model Exchange: CVODE's relative tolerance (default {DEFAULT_RELATIVE_TOLERANCE:g}; "
+                          "absolute: this times each state's nominal value)")
+    run.add_argument("--integrator-max-step", type=float, metavar="S",
+                     help="Model Exchange: CVODE's largest step (default: none; it stops at every "
+                          "communication point and time event anyway)")
     run.add_argument("--order", metavar="A,B,...", help="gauss-seidel: stepping order (default: derived)")
     run.add_argument("--iterate-loops", action="store_true",
                      help="solve algebraic loops by fixed-point iteration: the default scheme becomes "
@@ -105,7 +116,9 @@ def run_command(arguments):
                    output_interval=arguments.output_interval,
                    variables=arguments.variables.split(",") if arguments.variables else None,
                    tolerance=arguments.tolerance, min_step=arguments.min_step,
-                   max_step=arguments.max_step)
+                   max_step=arguments.max_step, interface=arguments.interface,
+                   relative_tolerance=arguments.relative_tolerance,
+                   integrator_max_step=arguments.integrator_max_step)
     # the folder is claimed for the run and its figures: a second run into it is refused
     with ExitStack() as held:
         if arguments.output:  # refused before the SSP is even read

@@ -8,8 +8,8 @@ import shutil
 from pathlib import Path
 
 import fmpy
-from fmpy.fmi2 import FMU2Slave
-from fmpy.fmi3 import FMU3Slave
+from fmpy.fmi2 import FMU2Model, FMU2Slave
+from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 from ..extraction import ExtractionBudget, extract_archive
 from ..errors import one_line
@@ -70,7 +70,7 @@ def archive_digest(path):
 
 
 def once_per_process(component):
-    return bool(getattr(component.model_description.coSimulation, "canBeInstantiatedOnlyOncePerProcess", False))
+    return bool(getattr(component.kind, "canBeInstantiatedOnlyOncePerProcess", False))
 
 
 def extract_fmu(component, folder, budget=None):
@@ -81,17 +81,23 @@ def extract_fmu(component, folder, budget=None):
 
 
 def instantiate(component, unpacked):
-    """Instantiate ``component``'s FMU (FMI 2 or 3 co-simulation) from its folder in
-    ``unpacked`` (an UnpackedFmus, which extracts it the first time); an Instance whose C
-    functions all take (component, ...) the FMI 2 way, whatever the FMU's version."""
+    """Instantiate ``component``'s FMU (FMI 2 or 3, co-simulation or model exchange as its
+    plan says) from its folder in ``unpacked`` (an UnpackedFmus, which extracts it the first
+    time); an Instance whose C functions all take (component, ...) the FMI 2 way, whatever
+    the FMU's version (a Model Exchange one has no doStep: orchestrate.master.model_exchange
+    integrates it)."""
     model_description = component.model_description
     unzip_directory = unpacked.unzip_directory(component)
     fmi3 = component.fmi_version == "3.0"
-    last_words.note(component.name, "fmi3InstantiateCoSimulation" if fmi3 else "fmi2Instantiate")
-    identifier = model_description.coSimulation.modelIdentifier
+    model_exchange = component.model_exchange
+    function = ("fmi3InstantiateModelExchange" if model_exchange else "fmi3InstantiateCoSimulation") if fmi3 \
+        else "fmi2Instantiate"
+    last_words.note(component.name, function)
+    identifier = component.model_identifier
     working_folder = os.getcwd()
+    classes = (FMU3Model, FMU2Model) if model_exchange else (FMU3Slave, FMU2Slave)
     try:
-        fmu = (FMU3Slave if fmi3 else FMU2Slave)(
+        fmu = (classes[0] if fmi3 else classes[1])(
             guid=model_description.guid, unzipDirectory=unzip_directory,
             modelIdentifier=identifier, instanceName=component.name)
     except Exception as error:  # fmpy raises plain Exceptions, after changing the folder
@@ -109,7 +115,6 @@ def instantiate(component, unpacked):
             fmu.instantiate(callbacks=shared_callbacks(), loggingOn=True)
     except Exception:
         fmu.freeLibrary()
-        function = "fmi3InstantiateCoSimulation" if fmi3 else "fmi2Instantiate"
         raise FmuFailed(f"FMU '{component.name}': {function} failed", None, "instantiation") from None
     handle = ctypes.c_void_p(fmu.component)
     prefix = "fmi3" if fmi3 else "fmi2"
@@ -117,8 +122,8 @@ def instantiate(component, unpacked):
     suffix_of_kind = {kind: suffixes[fmi_type] for fmi_type, kind in
                       (FMI3_VALUE_KINDS if fmi3 else FMI2_VALUE_KINDS).items()}
     accessors = {kind: accessor(fmu, prefix, suffix, fmi3) for kind, suffix in suffix_of_kind.items()}
-    c_do_step = raw_function(fmu, f"{prefix}DoStep")
-    do_step, terminate_simulation, last_successful_time = fmi3_do_step(c_do_step) if fmi3 else \
+    c_do_step = None if model_exchange else raw_function(fmu, f"{prefix}DoStep")
+    do_step, terminate_simulation, last_successful_time = fmi3_do_step(c_do_step) if fmi3 and c_do_step else \
         (c_do_step, None, None)
     instance = Instance(component.name, fmu, handle, accessors, do_step, c_do_step, log,
                         prefix=prefix, do_step_name=f"{prefix}DoStep",

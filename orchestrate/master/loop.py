@@ -38,6 +38,7 @@ from . import kernel, last_words
 from .inputs import InputSetter
 from .instances import UnpackedFmus, apply_parameters, initialize, instantiate, release
 from .last_words import NOW
+from .model_exchange import ModelExchangeSystem
 from .steps import (VALUE_KINDS, FmuFailed, call, compile_stage, move, non_finite_move, raise_if_failed, record,
                     refused_text, report_non_finite, step, step_failed)
 
@@ -75,6 +76,11 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
 
             for stage in plan.initial_stages:
                 move(compile_stage(stage, instances), time, plan.iterate_loops)
+            model_exchange = None
+            if plan.model_exchange is not None:  # their initial event iteration, with the inputs just set
+                model_exchange = ModelExchangeSystem(plan.model_exchange, instances, plan, time)
+                for stage in plan.initial_stages:  # what their outputs are after it
+                    move(compile_stage(stage, instances), time, plan.iterate_loops)
             recorded = [p for name in plan.components for p in instances[name].recorded]
             writer.start([f"{p.instance.name}.{name}" for p in recorded for name in p.names],
                          [p.values for p in recorded],
@@ -82,7 +88,8 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
             for instance in instances.values():  # what an FMU logs from here on goes with its steps
                 instance.log_mark = len(instance.log)
             try:
-                time = run_steps(plan, instances, recorded, writer, progress, statistics, loop, inputs, threads)
+                time = run_steps(plan, instances, recorded, writer, progress, statistics, loop, inputs, threads,
+                                 model_exchange)
             except TerminateRequested as request:
                 terminate(instances, request.ended)
                 raise
@@ -93,21 +100,30 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
                 release(instance)
 
 
-def run_steps(plan, instances, recorded, writer, progress, statistics, loop, inputs=None, threads=None):
+def run_steps(plan, instances, recorded, writer, progress, statistics, loop, inputs=None, threads=None,
+              model_exchange=None):
     """The communication steps of the plan's scheme, by the loop chosen; the time reached.
     ``inputs`` (inputs.InputSetter, or None): set before the FMUs step from each point;
-    ``threads``: how many threads of the compiled loop step the FMUs (None: chosen by size)."""
+    ``threads``: how many threads of the compiled loop step the FMUs (None: chosen by size);
+    ``model_exchange`` (model_exchange.ModelExchangeSystem): the components integrated, not
+    stepped, advanced as one after the others have stepped."""
     scheme = plan.scheme
     compiled = use_compiled_loop(plan, loop)  # refuses loop="compiled" where the scheme cannot have it
     if scheme.own_loop is not None:  # a scheme that chooses its steps itself (adaptive)
         return scheme.own_loop(plan, instances, recorded, writer, progress, {} if statistics is None else statistics)
     point_stages = scheme.point_stages(plan, instances)
-    stepping_order = scheme.stepping_order(plan, instances)
+    stepping_order = [(instance, inflow) for instance, inflow in scheme.stepping_order(plan, instances)
+                      if not plan.components[instance.name].model_exchange]
     if compiled:
         count, pinned = thread_count(plan, stepping_order, threads)
         return run_points_compiled(plan, point_stages, stepping_order, recorded, writer, progress, count, pinned,
                                    {} if statistics is None else statistics)
-    return run_points(plan, point_stages, stepping_order, recorded, writer, progress, inputs)
+    try:
+        return run_points(plan, point_stages, stepping_order, recorded, writer, progress, inputs, model_exchange)
+    finally:
+        if model_exchange is not None and statistics is not None:
+            statistics["events"] = len(model_exchange.events)
+            statistics["event_times"] = list(model_exchange.events)
 
 
 def terminate(instances, time):
@@ -121,14 +137,16 @@ def column_type(kind):
     return {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}[VALUE_KINDS[kind].move]
 
 
-def run_points(plan, point_stages, stepping_order, recorded, writer, progress, inputs=None):
+def run_points(plan, point_stages, stepping_order, recorded, writer, progress, inputs=None, model_exchange=None):
     """The fixed-step schemes' loop over the communication points, in Python.
 
     point_stages are moved at every point k > 0; ``stepping_order`` lists (Instance, inflow
     stage or None) in the order the FMUs step, an inflow being moved right before its FMU
     steps (the scheme's Scheme.point_stages and stepping_order say which); ``inputs`` (an
-    inputs.InputSetter) are set before the steps, after the row. kernel/step_loop.c is this
-    function in C, without ``inputs``."""
+    inputs.InputSetter) are set before the steps, after the row; ``model_exchange`` (a
+    model_exchange.ModelExchangeSystem) is integrated to the next point after the steps,
+    its inputs as the point set them. kernel/step_loop.c is this function in C, without
+    ``inputs`` and ``model_exchange``."""
     t0, h, steps = plan.start_time, plan.step_size, plan.steps
     step_size = ctypes.c_double(h)
     for k in range(steps + 1):
@@ -153,6 +171,8 @@ def run_points(plan, point_stages, stepping_order, recorded, writer, progress, i
                 # each FMU sees what the ones before it have just produced (gauss-seidel)
                 move(inflow, time, False)
             step(instance, time, step_size)
+        if model_exchange is not None:  # one ODE over the step, its inputs held
+            model_exchange.advance(time, t0 + (k + 1) * h)
     return time
 
 
@@ -164,7 +184,8 @@ def use_compiled_loop(plan, loop="auto"):
     if loop not in ("auto", "python", "compiled"):
         raise OrchestrateError(f"unknown loop '{loop}' (choose from auto, python, compiled)")
     refusal = plan.scheme.kernel_refusal(plan) or \
-        (None if plan.inputs is None else "the compiled loop does not set inputs from a table")
+        (None if plan.inputs is None else "the compiled loop does not set inputs from a table") or \
+        (None if plan.model_exchange is None else "the compiled loop does not integrate Model Exchange components")
     if loop == "python" or (loop == "auto" and refusal is not None):
         return False
     if loop == "compiled" and refusal is not None:

@@ -23,6 +23,7 @@ from ..results.table import resolve_name
 from ..times import MAX_STEPS, check_times
 from ..unit_conversion import checked_unit, conversion, unit_from_fmpy
 from .inputs import input_table
+from .model_exchange import CO_SIMULATION, INTERFACES, MODEL_EXCHANGE, ModelExchangePlan, checked_settings
 from .schemes import chosen
 from .steps import Stage
 
@@ -35,14 +36,26 @@ class ComponentPlan:
     variables: dict          # name -> fmpy ModelVariable
     units: dict              # name -> Unit, from the FMU's UnitDefinitions
     recorded: list           # the variables written to the results, in SSD connector order
+    interface: str = CO_SIMULATION   # the FMU's interface the run uses: CO_SIMULATION or MODEL_EXCHANGE
 
     @property
     def fmi_version(self):
         return self.model_description.fmiVersion
 
     @property
+    def model_exchange(self):
+        """Whether the master integrates this component (Model Exchange) rather than step it."""
+        return self.interface == MODEL_EXCHANGE
+
+    @property
     def model_identifier(self):
-        return self.model_description.coSimulation.modelIdentifier
+        return self.kind.modelIdentifier
+
+    @property
+    def kind(self):
+        """The modelDescription's element of the interface used (fmpy's CoSimulation or ModelExchange)."""
+        description = self.model_description
+        return description.modelExchange if self.model_exchange else description.coSimulation
 
     def unit_of(self, name):
         """The unit name of variable ``name`` (None if it has none)."""
@@ -91,6 +104,7 @@ class Plan:
     start_values: dict = field(default_factory=dict)  # {"component.variable": value} set after the sets
     parameter_files: list = field(default_factory=list)  # the .ssv files applied after the sets
     inputs: object = None                        # an inputs.InputTable set before each step
+    model_exchange: object = None                # model_exchange.ModelExchangePlan, if components are ME
 
     def links_into(self, name):
         """The links whose target is component ``name`` (grouped once, for every component)."""
@@ -118,8 +132,15 @@ class Plan:
 def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_size=None,
               algorithm="default", iterate_loops=False, order=None, output_interval=None,
               variables=None, tolerance=None, min_step=None, max_step=None, start_values=None,
-              parameter_files=(), inputs=None, record_all=False):
+              parameter_files=(), inputs=None, record_all=False, interface=None, relative_tolerance=None,
+              integrator_max_step=None):
     """Check ``system`` against its FMUs and the options; the Plan to simulate.
+
+    ``interface`` ("CoSimulation" or "ModelExchange"): the interface of the components whose
+    SSD says implementation="any" (or of an FMU run alone); by default co-simulation where
+    the FMU has it. The Model Exchange components are integrated together by CVODE
+    (orchestrate.master.model_exchange) at ``relative_tolerance``, with steps of at most
+    ``integrator_max_step``.
 
     ``inputs`` (a CSV file, or a structured array as fmpy's simulate_fmu takes): the inputs
     of a system of one FMU, set before each step (orchestrate.master.inputs).
@@ -142,7 +163,8 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
                           tolerance=tolerance, min_step=min_step, max_step=max_step)
     scheme = chosen(algorithm, scheme_options)
     described = {}
-    components = {name: component_plan(component, described) for name, component in system.components.items()}
+    components = {name: component_plan(component, described, interface)
+                  for name, component in system.components.items()}
     start_time, stop_time, step_size = experiment_times(system, components, start_time, stop_time, step_size,
                                                         whole_steps=scheme.own_loop is None)
     links = [resolve_link(system, components, connection) for connection in system.connections]
@@ -167,6 +189,7 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
                 parameter_files=[str(path) for path in parameter_files or ()],
                 inputs=None if inputs is None else input_table(inputs, components))
     graph = feedthrough_graph(components, links)
+    plan.model_exchange = plan_model_exchange(plan, graph, relative_tolerance, integrator_max_step)
     plan.loops = algebraic_loops(graph)
     plan.initial_stages = dependency_stages(graph, links, iterate_loops)
     scheme.plan(plan, scheme_options)
@@ -296,15 +319,21 @@ def check_column_names(components):
 
 
 # ------------------------------------------------------------------------------ FMUs
-def component_plan(component, described=None):
+def component_plan(component, described=None, interface=None):
     """The ComponentPlan of ``component`` after checking its connectors against its FMU;
     ``described`` ({FMU path: what read_fmu gave}) lets components of one FMU share one
-    reading of it (a system of a thousand copies reads its FMU once)."""
+    reading of it (a system of a thousand copies reads its FMU once). ``interface``: the
+    one chosen for a component whose SSD leaves it open (make_plan says)."""
     where = f"component '{component.name}' ({component.source})"
     described = {} if described is None else described
     if component.fmu_path not in described:
         described[component.fmu_path] = read_fmu(component.fmu_path, where)
-    model_description, variables, fmu_units = described[component.fmu_path]
+    model_description, variables, fmu_units, members = described[component.fmu_path]
+    chosen_interface = interface_of(component, model_description, interface, where)
+    kind = model_description.modelExchange if chosen_interface == MODEL_EXCHANGE else model_description.coSimulation
+    missing = missing_binary(members, kind.modelIdentifier, model_description.fmiVersion)
+    if missing:
+        raise OrchestrateError(f"{where}: {missing}")
     for connector in component.connectors.values():
         variable = variables.get(connector.name)
         if variable is None:
@@ -323,29 +352,47 @@ def component_plan(component, described=None):
     recorded = [variables[c.name] for c in component.connectors.values()
                 if c.kind in ("input", "output", "inout") and variables[c.name].type in MOVABLE_TYPES]
     return ComponentPlan(component.name, component.fmu_path, model_description, variables,
-                         fmu_units, recorded)
+                         fmu_units, recorded, chosen_interface)
+
+
+def interface_of(component, model_description, interface, where):
+    """CO_SIMULATION or MODEL_EXCHANGE for ``component``: what its SSD's implementation names
+    (SSP 1.0: "it is an error if the specified type of FMU implementation is not present"),
+    else ``interface`` (the run's choice), else co-simulation where the FMU has it."""
+    offered = [name for name, kind in ((CO_SIMULATION, model_description.coSimulation),
+                                       (MODEL_EXCHANGE, model_description.modelExchange)) if kind is not None]
+    implementation = getattr(component, "implementation", "any") or "any"
+    if implementation not in ("any",) + INTERFACES:
+        raise OrchestrateError(f"{where}: implementation '{implementation}' is none of any, "
+                               f"{', '.join(INTERFACES)} (SSP 1.0)")
+    if interface is not None and interface not in INTERFACES:
+        raise OrchestrateError(f"interface '{interface}' is none of {', '.join(INTERFACES)}")
+    wanted = implementation if implementation != "any" else interface
+    if wanted is None:
+        return offered[0]
+    if wanted not in offered:
+        asked = f"its implementation=\"{wanted}\"" if implementation != "any" else f"--interface {wanted}"
+        raise OrchestrateError(f"{where}: {asked}, but the FMU offers {' and '.join(offered)} only")
+    return wanted
 
 
 def read_fmu(fmu_path, where):
-    """(model description, {name: variable}, {name: Unit}) of the FMU at ``fmu_path``,
-    checked: FMI 2.0 or 3.0 co-simulation with a binary for this platform."""
+    """(model description, {name: variable}, {name: Unit}, the archive's member names) of the
+    FMU at ``fmu_path``, checked: FMI 2.0 or 3.0, co-simulation or model exchange."""
     try:
         model_description = read_model_description(str(fmu_path))
     except Exception as error:  # fmpy raises plain Exceptions for every kind of bad FMU
         raise OrchestrateError(f"{where}: not a readable FMU: {one_line(error)}") from None
     if model_description.fmiVersion not in ("2.0", "3.0"):
         raise OrchestrateError(f"{where}: FMI {model_description.fmiVersion} is not supported (2.0 or 3.0)")
-    if model_description.coSimulation is None:
-        raise OrchestrateError(f"{where}: the FMU does not support co-simulation")
+    if model_description.coSimulation is None and model_description.modelExchange is None:
+        raise OrchestrateError(f"{where}: the FMU supports neither co-simulation nor model exchange")
     with zipfile.ZipFile(fmu_path) as archive:  # checked when the system was opened
-        missing = missing_binary(archive.namelist(), model_description.coSimulation.modelIdentifier,
-                                 model_description.fmiVersion)
-    if missing:
-        raise OrchestrateError(f"{where}: {missing}")
+        members = archive.namelist()
     variables = {v.name: v for v in model_description.modelVariables}
     fmu_units = {u.name: checked_unit(unit_from_fmpy(u), f"{where}: UnitDefinitions")
                  for u in model_description.unitDefinitions}
-    return model_description, variables, fmu_units
+    return model_description, variables, fmu_units, members
 
 
 # ------------------------------------------------------------------------------ connections
@@ -494,6 +541,36 @@ def parameter_value(system, component, variable, parameter, where):
     if result is None:
         raise OrchestrateError(f"{where}: unit '{parameter.unit}' cannot be converted to '{fmu_unit_name}'")
     return result[0] * parameter.value + result[1]
+
+
+# ------------------------------------------------------------------------------ model exchange
+def plan_model_exchange(plan, graph, relative_tolerance, max_step):
+    """The ModelExchangePlan of the plan's ME components (None without any): the links among
+    them in dependency order, an algebraic loop among them refused, the scheme asked whether
+    it takes them, CVODE's settings checked."""
+    names = [name for name, component in plan.components.items() if component.model_exchange]
+    if not names:
+        for value, option in ((relative_tolerance, "--relative-tolerance"), (max_step, "--integrator-max-step")):
+            if value is not None:
+                raise OrchestrateError(f"{option} is for Model Exchange components, which CVODE integrates; "
+                                       f"the system has none (each FMU of it steps itself in co-simulation)")
+        return None
+    co_simulation = [name for name in plan.components if name not in names]
+    refusal = plan.scheme.model_exchange_refusal(bool(co_simulation))
+    if refusal:
+        raise OrchestrateError(f"--algorithm {plan.scheme.name} cannot apply: {refusal} (Model Exchange "
+                               f"components: {', '.join(names)})")
+    inside = set(names)
+    links = [link for link in plan.links if link.source_component in inside and link.target_component in inside]
+    me_graph = feedthrough_graph({name: plan.components[name] for name in names}, links)
+    loops = algebraic_loops(me_graph)
+    if loops:
+        raise OrchestrateError("algebraic loop among the Model Exchange components: "
+                               + "; ".join(" -> ".join(loop + loop[:1]) for loop in loops)
+                               + " (their outputs must follow from their states and inputs in some order)")
+    tolerance, step = checked_settings(relative_tolerance, max_step)
+    fed = any(link.target_component in inside and link.source_component not in inside for link in plan.links)
+    return ModelExchangePlan(names, dependency_stages(me_graph, links, False), fed, tolerance, step)
 
 
 # ------------------------------------------------------------------------------ coupling

@@ -57,6 +57,8 @@ class Component:
     source: str
     fmu_path: Path
     connectors: dict   # name -> Connector, in SSD order
+    #: SSP 1.0's ssd:Component implementation: "any", "ModelExchange" or "CoSimulation"
+    implementation: str = "any"
 
 
 @dataclass
@@ -217,7 +219,7 @@ def read_component(element, root, where):
         if connector.name in connectors:
             raise OrchestrateError(f"{where}: component '{name}' has two connectors named '{connector.name}'")
         connectors[connector.name] = connector
-    return Component(name, source, fmu_path, connectors)
+    return Component(name, source, fmu_path, connectors, element.get("implementation", "any"))
 
 
 def resolve_source(root, source, where, what):

@@ -37,6 +37,10 @@ class Adaptive(Scheme):
                                           plan.step_size, plan.start_time, plan.stop_time)
         super().plan(plan, options)
 
+    def model_exchange_refusal(self, with_co_simulation):
+        return ("it rolls every FMU back through its FMU state to retry a step; CVODE integrates the Model "
+                "Exchange components with its own error control (--relative-tolerance)")
+
     def step_count(self, plan):
         """For the progress bar: the steps of the first step's size (the step varies)."""
         return max(1, math.ceil((plan.stop_time - plan.start_time) / plan.step_size - 1e-9))

@@ -59,6 +59,14 @@ class Scheme:
         CompiledStage, or None) is moved right before its FMU steps."""
         return [(instance, None) for instance in instances.values()]
 
+    def model_exchange_refusal(self, with_co_simulation):
+        """Why this scheme cannot couple Model Exchange components (integrated as one ODE over
+        each communication step, orchestrate.master.model_exchange) to the co-simulation
+        components beside them (``with_co_simulation``: whether there are any), or None."""
+        if not with_co_simulation and self.name != "default":
+            return "the system has no co-simulation component to couple; CVODE integrates it as one ODE"
+        return None
+
     def kernel_refusal(self, plan):
         """Why the compiled kernel cannot run ``plan``'s points, or None when it can."""
         if any(stage.loop for stage in plan.stages):

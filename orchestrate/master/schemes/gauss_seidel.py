@@ -18,6 +18,9 @@ class GaussSeidel(Scheme):
     def plan(self, plan, options):
         plan.order = gauss_seidel_order(plan.components, plan.links, options["order"])
 
+    def model_exchange_refusal(self, with_co_simulation):
+        return "its stepping order is of FMUs that step; the Model Exchange components advance as one ODE"
+
     def point_stages(self, plan, instances):
         return []
 

@@ -24,6 +24,9 @@ C_FIXTURES = {
     "Lag2_ignored_start": ("Lag2", "BROKEN_IGNORED_START"),
     "LagME2": ("LagME2", None),
     "LagME2_nan_derivative": ("LagME2", "BROKEN_NAN_DERIVATIVE"),
+    "LagME2_states_ignored": ("LagME2", "BROKEN_STATES_IGNORED"),
+    "LagME2_zero_nominal": ("LagME2", "BROKEN_ZERO_NOMINAL"),
+    "LagME2_wrong_derivative": ("LagME2", "BROKEN_WRONG_DERIVATIVE"),
 }
 
 

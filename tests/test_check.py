@@ -382,3 +382,26 @@ def test_units_ranges_and_the_causality_table_read_as_written(tmp_path):
         "'continuous' (it must be absent)",
         "'x0' (line 24): causality 'parameter' with variability 'continuous' is not allowed "
         "(allowed: fixed, tunable)"]
+
+
+# ------------------------------------------------------------------------------ Model Exchange
+ME_CHECKS = ["ME call sequence", "ME continuous states", "ME derivatives"]
+
+
+def test_a_correct_model_exchange_fmu_passes_the_model_exchange_checks(fixture_fmus):
+    report = check_fmu(fixture_fmus["LagME2"], GENEROUS_TIME_LIMIT)
+    assert failed_checks(report) == [], format_report(report)
+    verdicts = {check["name"]: check["status"] for check in report["checks"]}
+    assert [verdicts[name] for name in ME_CHECKS] == ["pass"] * 3
+    assert verdicts["call sequence"] == "skip"  # the co-simulation one: it has no co-simulation
+
+
+@pytest.mark.parametrize("name, check, said", [
+    ("LagME2_states_ignored", "ME continuous states", "is got back as"),
+    ("LagME2_zero_nominal", "ME continuous states", "is 0.0, not > 0"),
+    ("LagME2_wrong_derivative", "ME derivatives", "whose variable reads"),
+])
+def test_each_broken_model_exchange_fixture_fails_its_own_check(fixture_fmus, name, check, said):
+    report = check_fmu(fixture_fmus[name], GENEROUS_TIME_LIMIT, only=ME_CHECKS)
+    assert failed_checks(report) == [check], format_report(report)
+    assert said in detail(report, check)

@@ -28,7 +28,7 @@ from ..scratch import scratch_folder
 from . import static
 from .declare import slug
 from .isolation import WorkerPool, isolated_runner, stop_every_worker
-from .registry import BEHAVIOUR, BINARY_EXPORTS, BY_NAME
+from .registry import BEHAVIOUR, BINARY_EXPORTS, BY_NAME, MODEL_EXCHANGE
 from .static import Description, fmpy_problems, xsd_problems
 
 #: Seconds one behaviour check may take before it counts as a hang. Generous: the project's
@@ -138,10 +138,11 @@ def check_fmu(fmu_path, time_limit=DEFAULT_TIME_LIMIT, only=None, progress=None,
                 held = "SystemStructure.ssd: an SSP archive (orchestrate info shows it)" \
                     if (Path(unzip_dir) / "SystemStructure.ssd").is_file() else "no modelDescription.xml"
                 add(report, static.READABLE_FMU, "fail", f"{fmu_path.name} is not an FMU: it holds {held}")
-            elif static_checks(report, fmu_path, unzip_dir):
+            elif (md := static_checks(report, fmu_path, unzip_dir)):
                 traces = scratch / "traces"
                 traces.mkdir()
-                behaviour_checks(report, unzip_dir, time_limit, only, progress, traces, run_isolated)
+                behaviour_checks(report, unzip_dir, time_limit, only, progress, traces, run_isolated,
+                                 md.coSimulation is not None)
     fmi3 = (report["fmiVersion"] or "").startswith("3")
     for check in report["checks"]:
         check["clause"] = BY_NAME[check["name"]].clause(fmi3)
@@ -157,7 +158,8 @@ def add(report, check, status, detail="", info=(), seconds=None):
 
 
 def static_checks(report, fmu_path, unzip_dir):
-    """The checks of the modelDescription; True if the behaviour checks can run."""
+    """The checks of the modelDescription; fmpy's reading of it if the behaviour checks can
+    run (it has co-simulation or Model Exchange), else False."""
     try:
         problems = xsd_problems(unzip_dir)
     except Exception as error:  # no modelDescription.xml, not XML at all
@@ -185,14 +187,14 @@ def static_checks(report, fmu_path, unzip_dir):
         add(report, static.READABLE_DESCRIPTION, "fail",
             f"fmpy cannot read it, so no behaviour check can run: {description.md_error}")
         return False
-    if description.md.coSimulation is None:
+    if description.md.coSimulation is None and description.md.modelExchange is None:
         interfaces = [name for name in ("modelExchange", "scheduledExecution")
                       if getattr(description.md, name, None) is not None]
         add(report, static.CO_SIMULATION, "skip",
             "the FMU has no co-simulation interface (it offers "
             + (", ".join(interfaces) if interfaces else "none") + "), so no behaviour check applies")
         return False
-    return True
+    return description.md
 
 
 def add_problems(report, check, problems):
@@ -202,11 +204,14 @@ def add_problems(report, check, problems):
         add(report, check, "pass")
 
 
-def behaviour_checks(report, unzip_dir, time_limit, only, progress, traces, run_isolated):
+def behaviour_checks(report, unzip_dir, time_limit, only, progress, traces, run_isolated, co_simulation=True):
     exports = run_isolated(BINARY_EXPORTS.name, unzip_dir, time_limit)
     add(report, BINARY_EXPORTS, **exports)
     for check in BEHAVIOUR:
         if only is not None and check.name not in only:
+            continue
+        if not co_simulation and check not in MODEL_EXCHANGE:
+            add(report, check, "skip", "the FMU has no co-simulation interface (it offers Model Exchange)")
             continue
         if exports["status"] == "fail":
             add(report, check, "skip", f"not run: the binary cannot be used ({BINARY_EXPORTS.name})")

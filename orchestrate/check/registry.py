@@ -6,7 +6,7 @@ function, in the module of its topic) and add it to the list below where the rep
 show it.
 """
 
-from . import sequence, state, static, variables
+from . import model_exchange, sequence, state, static, variables
 from .declare import DeclarationError
 
 #: The modelDescription's checks, in the order the runner makes them.
@@ -28,7 +28,12 @@ ISOLATED = (
     variables.nan_inputs,
     variables.dependencies,
     variables.start_values_kept,
+    model_exchange.call_sequence,
+    model_exchange.continuous_states,
+    model_exchange.derivatives,
 )
+#: The behaviour checks of the Model Exchange interface, the only ones an FMU without co-simulation gets.
+MODEL_EXCHANGE = (model_exchange.call_sequence, model_exchange.continuous_states, model_exchange.derivatives)
 BINARY_EXPORTS = sequence.binary_exports
 #: The behaviour checks: what ``--checks`` chooses from.
 BEHAVIOUR = tuple(check for check in ISOLATED if check is not BINARY_EXPORTS)

@@ -61,7 +61,7 @@ def binary_exports(unzip_dir, md):
     import fmpy
     fmi3 = md.fmiVersion.startswith("3")
     platform = fmpy.platform_tuple if fmi3 else fmpy.platform
-    identifier = md.coSimulation.modelIdentifier
+    identifier = (md.coSimulation or md.modelExchange).modelIdentifier
     suffix = {"linux": ".so", "darwin": ".dylib", "windows": ".dll"}[fmpy.system]
     library = Path(unzip_dir) / "binaries" / platform / (identifier + suffix)
     if not library.exists():

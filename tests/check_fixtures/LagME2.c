@@ -1,6 +1,9 @@
 /* A fixture: the first-order lag of lag_model.h, x' = (u - x) / T, y = x + k u, as an FMI 2.0
  * Model Exchange FMU (the master integrates x), correct unless compiled with a BROKEN_* macro:
- *   BROKEN_NAN_DERIVATIVE  fmi2GetDerivatives gives NaN from t = 0.5 s on
+ *   BROKEN_NAN_DERIVATIVE    fmi2GetDerivatives gives NaN from t = 0.5 s on
+ *   BROKEN_STATES_IGNORED    fmi2SetContinuousStates ignores the states it is given
+ *   BROKEN_ZERO_NOMINAL      fmi2GetNominalsOfContinuousStates gives 0
+ *   BROKEN_WRONG_DERIVATIVE  fmi2GetDerivatives gives twice what der(x) reads
  * Variables (value references): 0 k, 4 x0, 5 T (parameters), 1 u (input), 2 x (the state),
  * 3 y (outputs), 6 der(x). */
 #include "lag_model.h"
@@ -129,13 +132,18 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) { ((Instance *)c)->v.time
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
     Instance *self = c;
     if (nx != 1) return refuse(self, fmi2Error, "fmi2SetContinuousStates: the FMU has 1 state");
+#ifndef BROKEN_STATES_IGNORED
     self->v.x = x[0];
+#endif
     return fmi2OK;
 }
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
     Instance *self = c;
     if (nx != 1) return refuse(self, fmi2Error, "fmi2GetDerivatives: the FMU has 1 state");
     dx[0] = derivative(&self->v);
+#ifdef BROKEN_WRONG_DERIVATIVE
+    dx[0] *= 2;
+#endif
 #ifdef BROKEN_NAN_DERIVATIVE
     if (self->v.time >= 0.5) dx[0] = NAN;
 #endif
@@ -151,6 +159,9 @@ fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
     if (nx != 1) return fmi2Error;
     x_nominal[0] = 1.0;
+#ifdef BROKEN_ZERO_NOMINAL
+    x_nominal[0] = 0.0;
+#endif
     return fmi2OK;
 }
 

@@ -1,0 +1,271 @@
+"""Behaviour checks of the Model Exchange interface: the ME call sequence over a short
+integration (with its events), the continuous states' get/set round trip and nominals, and
+derivatives equal to the variables ModelStructure names as the states' derivatives. Each skips an FMU without Model Exchange.
+
+The integration is the checker's own, explicit Euler on steps of a hundredth of the default
+step, short (MAX_STEPS): a check of the calls, not of accuracy; the master's solver is
+orchestrate.master.model_exchange. Not checked yet: the derivatives against the states'
+motion in co-simulation (the Reference FMUs' co-simulation steps by a fixed internal step,
+so a short doStep does not show it).
+"""
+
+import ctypes
+import math
+from contextlib import contextmanager
+
+import numpy as np
+
+from .declare import Finding, behaviour_check, passed, skipped
+
+#: Euler steps of the call-sequence run
+MAX_STEPS = 200
+#: rounds of discrete-state updates at one event before the FMU is said not to settle
+MAX_EVENT_ITERATIONS = 100
+POINTER = ctypes.POINTER(ctypes.c_double)
+
+
+class ModelExchangeRun:
+    """One ME instance driven by fmpy (FMU2Model / FMU3Model), every refused call a Finding
+    naming the call and the time."""
+
+    def __init__(self, unzip_dir, md):
+        from fmpy.fmi2 import FMU2Model
+        from fmpy.fmi3 import FMU3Model
+        self.md, self.fmi3 = md, md.fmiVersion.startswith("3")
+        self.prefix = "fmi3" if self.fmi3 else "fmi2"
+        self.nx, self.nz = md.numberOfContinuousStates, md.numberOfEventIndicators
+        self.fmu = (FMU3Model if self.fmi3 else FMU2Model)(
+            guid=md.guid, unzipDirectory=unzip_dir, modelIdentifier=md.modelExchange.modelIdentifier,
+            instanceName="check")
+        self.time = 0.0
+        self.next_event = None
+        self.events = []
+        self.call("Instantiate" + ("ModelExchange" if self.fmi3 else ""), self.fmu.instantiate)
+
+    def call(self, name, function, *arguments):
+        try:
+            return function(*arguments)
+        except Exception as error:
+            status = getattr(error, "status", None)
+            raise Finding(f"{self.prefix}{name} at t = {self.time:g} s "
+                          f"{'returned status ' + str(status) if status is not None else 'failed: ' + str(error)}") \
+                from None
+
+    def initialize(self, start, stop):
+        self.time = start
+        if self.fmi3:
+            self.call("EnterInitializationMode", lambda: self.fmu.enterInitializationMode(startTime=start,
+                                                                                           stopTime=stop))
+        else:
+            self.call("SetupExperiment", lambda: self.fmu.setupExperiment(startTime=start, stopTime=stop))
+            self.call("EnterInitializationMode", self.fmu.enterInitializationMode)
+        self.call("ExitInitializationMode", self.fmu.exitInitializationMode)
+        self.update_discrete_states()
+        self.call("EnterContinuousTimeMode", self.fmu.enterContinuousTimeMode)
+
+    def update_discrete_states(self):
+        name = "UpdateDiscreteStates" if self.fmi3 else "NewDiscreteStates"
+        update = self.fmu.updateDiscreteStates if self.fmi3 else self.fmu.newDiscreteStates
+        for _ in range(MAX_EVENT_ITERATIONS):
+            more, terminate, _, _, defined, next_time = self.call(name, update)
+            if terminate:
+                return True
+            if not more:
+                self.next_event = next_time if defined else None
+                return False
+        raise Finding(f"{self.prefix}{name} still asks for new discrete states after {MAX_EVENT_ITERATIONS} "
+                      f"rounds at t = {self.time:g} s")
+
+    def states(self):
+        x = np.zeros(self.nx)
+        if self.nx:
+            self.call("GetContinuousStates", self.fmu.getContinuousStates, x.ctypes.data_as(POINTER), self.nx)
+        return x
+
+    def set_states(self, x):
+        x = np.ascontiguousarray(x, dtype=float)
+        self.call("SetContinuousStates", self.fmu.setContinuousStates, x.ctypes.data_as(POINTER), self.nx)
+
+    def derivatives(self):
+        dx = np.zeros(self.nx)
+        get = self.fmu.getContinuousStateDerivatives if self.fmi3 else self.fmu.getDerivatives
+        if self.nx:
+            self.call("GetContinuousStateDerivatives" if self.fmi3 else "GetDerivatives", get,
+                      dx.ctypes.data_as(POINTER), self.nx)
+        return dx
+
+    def indicators(self):
+        z = np.zeros(self.nz)
+        if self.nz:
+            self.call("GetEventIndicators", self.fmu.getEventIndicators, z.ctypes.data_as(POINTER), self.nz)
+        return z
+
+    def nominals(self):
+        n = np.zeros(self.nx)
+        if self.nx:
+            self.call("GetNominalsOfContinuousStates", self.fmu.getNominalsOfContinuousStates,
+                      n.ctypes.data_as(POINTER), self.nx)
+        return n
+
+    def set_time(self, time):
+        self.time = time
+        self.call("SetTime", self.fmu.setTime, time)
+
+    def event(self):
+        """Event mode, the discrete states updated, continuous-time mode; True if the FMU asks
+        to terminate."""
+        self.events.append(self.time)
+        self.call("EnterEventMode", self.fmu.enterEventMode)
+        if self.update_discrete_states():
+            return True
+        self.call("EnterContinuousTimeMode", self.fmu.enterContinuousTimeMode)
+        return False
+
+    def euler(self, h, steps):
+        """Up to ``steps`` explicit Euler steps of ``h`` with time, state and step events;
+        the indicators' sign changes that the event iteration met (a list of times)."""
+        crossings = []
+        z = self.indicators()
+        for _ in range(steps):
+            target = self.time + h
+            if self.next_event is not None and self.next_event < target:
+                target = max(self.next_event, self.time)
+            x, dx = self.states(), self.derivatives()
+            step = target - self.time
+            self.set_time(target)
+            if self.nx:
+                self.set_states(x + step * dx)
+            z_new = self.indicators()
+            crossed = bool(np.any(np.sign(z_new) != np.sign(z)))
+            enter, terminate = self.call("CompletedIntegratorStep", self.fmu.completedIntegratorStep)
+            if terminate:
+                return crossings
+            time_event = self.next_event is not None and abs(self.time - self.next_event) <= 1e-12
+            if crossed:
+                crossings.append(self.time)
+            if crossed or time_event or enter:
+                if self.event():
+                    return crossings
+            z = self.indicators()
+        return crossings
+
+    def terminate(self):
+        self.call("Terminate", self.fmu.terminate)
+
+
+
+
+@contextmanager
+def model_exchange_run(unzip_dir, md):
+    run = ModelExchangeRun(unzip_dir, md)
+    try:
+        yield run
+    finally:
+        try:
+            run.fmu.freeInstance()
+        except Exception:  # a failed FMU may refuse even this; the finding matters more
+            pass
+
+
+def experiment(md):
+    """(start, stop, the Euler step) from the default experiment."""
+    default = md.defaultExperiment
+    start = float(default.startTime) if default and default.startTime is not None else 0.0
+    stop = float(default.stopTime) if default and default.stopTime is not None else start + 1.0
+    step = float(default.stepSize) if default and default.stepSize is not None else (stop - start) / 500
+    return start, stop, step / 100
+
+
+def without_model_exchange(md):
+    return None if md.modelExchange is not None else skipped("the FMU has no Model Exchange interface")
+
+
+@behaviour_check(
+    "ME call sequence",
+    fmi2="FMI 2.0.3 §3.2.3: the state machine of Model Exchange (instantiate, set up, initialization, event "
+         "mode, continuous-time mode, fmi2SetTime, fmi2SetContinuousStates, fmi2GetDerivatives, "
+         "fmi2GetEventIndicators, fmi2CompletedIntegratorStep, fmi2Terminate); §3.2.2 the event iteration",
+    fmi3="FMI 3.0 'Model Exchange' state machine and 'Event Mode': the same calls with "
+         "fmi3UpdateDiscreteStates and fmi3GetContinuousStateDerivatives",
+    fails="a call of the sequence is refused, the event iteration does not settle, or a derivative or event "
+          "indicator is NaN or infinite",
+    skips="the FMU has no Model Exchange interface")
+def call_sequence(unzip_dir, md):
+    """A short explicit-Euler integration through every call of the ME sequence, events handled."""
+    skip = without_model_exchange(md)
+    if skip:
+        return skip
+    start, stop, h = experiment(md)
+    with model_exchange_run(unzip_dir, md) as run:
+        run.initialize(start, stop)
+        crossings = run.euler(h, MAX_STEPS)
+        for name, values in (("derivative", run.derivatives()), ("event indicator", run.indicators())):
+            if not np.all(np.isfinite(values)):
+                raise Finding(f"a {name} is {float(values[~np.isfinite(values)][0])!r} at t = {run.time:g} s")
+        run.terminate()
+    return passed(f"{MAX_STEPS} Euler steps of {h:g} s from t = {start:g} s: {len(run.events)} events, "
+                  f"{len(crossings)} event-indicator crossings")
+
+
+@behaviour_check(
+    "ME continuous states",
+    fmi2="FMI 2.0.3 §3.2.2: fmi2SetContinuousStates / fmi2GetContinuousStates set and return the state "
+         "vector; fmi2GetNominalsOfContinuousStates: nominal values > 0",
+    fmi3="FMI 3.0 'Model Exchange': fmi3SetContinuousStates / fmi3GetContinuousStates; "
+         "fmi3GetNominalsOfContinuousStates: nominals > 0",
+    fails="the states got back differ from the states set, or a nominal is not a positive finite number",
+    skips="the FMU has no Model Exchange interface or no continuous states")
+def continuous_states(unzip_dir, md):
+    """Set the states (moved by their nominals), get them back equal; nominals positive."""
+    skip = without_model_exchange(md)
+    if skip:
+        return skip
+    if md.numberOfContinuousStates == 0:
+        return skipped("the FMU has no continuous states")
+    start, stop, _ = experiment(md)
+    with model_exchange_run(unzip_dir, md) as run:
+        run.initialize(start, stop)
+        nominals = run.nominals()
+        bad = [i for i, n in enumerate(nominals) if not (math.isfinite(n) and n > 0)]
+        if bad:
+            raise Finding(f"the nominal of continuous state {bad[0]} is {float(nominals[bad[0]])!r}, not > 0")
+        moved = run.states() + 0.01 * nominals
+        run.set_states(moved)
+        back = run.states()
+        if not np.array_equal(back, moved):
+            i = int(np.flatnonzero(back != moved)[0])
+            raise Finding(f"continuous state {i} set to {float(moved[i])!r} is got back as {float(back[i])!r}")
+        run.terminate()
+    return passed(f"{md.numberOfContinuousStates} states round trip; nominals {', '.join(f'{n:g}' for n in nominals)}")
+
+
+@behaviour_check(
+    "ME derivatives",
+    fmi2="FMI 2.0.3 §3.2.2 fmi2GetDerivatives and §2.2.8 ModelStructure/Derivatives: the derivative "
+         "variables are the derivatives of the states (the same model as the co-simulation interface)",
+    fmi3="FMI 3.0 'Model Exchange' fmi3GetContinuousStateDerivatives and 'ModelStructure' "
+         "ContinuousStateDerivative: the derivatives of the states",
+    fails="the derivatives got disagree with the values of the variables ModelStructure names as the states' "
+          "derivatives",
+    skips="the FMU has no Model Exchange interface or no continuous states")
+def derivatives(unzip_dir, md):
+    """getDerivatives equals the der(x) variables' values."""
+    skip = without_model_exchange(md)
+    if skip:
+        return skip
+    if md.numberOfContinuousStates == 0:
+        return skipped("the FMU has no continuous states")
+    start, stop, _ = experiment(md)
+    getter = "getFloat64" if md.fmiVersion.startswith("3") else "getReal"
+    derivative_refs = [d.variable.valueReference for d in md.derivatives]
+    with model_exchange_run(unzip_dir, md) as run:
+        run.initialize(start, stop)
+        dx = run.derivatives()
+        declared = np.array(run.call("Get" + getter[3:], getattr(run.fmu, getter), derivative_refs))
+        run.terminate()
+    scale = 1e-9 * (1 + np.abs(dx))
+    if np.any(np.abs(declared - dx) > scale):
+        i = int(np.argmax(np.abs(declared - dx) - scale))
+        raise Finding(f"{run.prefix}GetDerivatives gives {float(dx[i])!r} for '{md.derivatives[i].variable.name}', "
+                      f"whose variable reads {float(declared[i])!r} at t = {start:g} s")
+    return passed(f"the {len(dx)} derivatives equal their variables at t = {start:g} s")

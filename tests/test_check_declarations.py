@@ -9,14 +9,14 @@ from pathlib import Path
 
 import pytest
 
-from orchestrate.check import check_fmu, run_check, sequence, state, static, variables
+from orchestrate.check import check_fmu, model_exchange, run_check, sequence, state, static, variables
 from orchestrate.check.declare import Check, DeclarationError, behaviour_check, declaration_problems, static_rule
 from orchestrate.check.registry import BEHAVIOUR, CHECKS, registry_problems
 from orchestrate.check.tables import SECTION, checks_tables, section
 from orchestrate.errors import OrchestrateError
 
 COMPLIANCE_DOC = Path(__file__).resolve().parents[1] / "docs" / "compliance.md"
-CHECK_MODULES = (sequence, state, static, variables)
+CHECK_MODULES = (model_exchange, sequence, state, static, variables)
 
 
 def toy_function(unzip_dir, md):

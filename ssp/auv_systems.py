@@ -40,6 +40,15 @@ PARAMETER_CHANGES = {
     "saturated": {"plant": {"torque_limit_enabled": True, "rate_limit_enabled": True}},
 }
 
+#: The interface variants of each native system, by the suffix of their archive's name
+#: (auv_sp_native_me.ssp, ...): the components the master integrates as Model Exchange (one
+#: ODE) rather than steps. "_me": the whole loop one ODE, no communication-step delay; "_me_plant":
+#: the plant integrated, the controller sampled at the communication step, as a Simulink model
+#: places a discrete controller around an FMU Import block of the plant.
+INTERFACE_VARIANTS = {"": {},
+                      "_me": {"plant": "ModelExchange", "controller": "ModelExchange"},
+                      "_me_plant": {"plant": "ModelExchange", "controller": "CoSimulation"}}
+
 DEFAULT_EXPERIMENT = {"start_time": 0.0, "stop_time": 600.0, "step_size": 0.01}
 TABLE_DEFAULTS = {p.name: p.default for table in ALL_TABLES for p in table}
 

@@ -5,6 +5,7 @@ an algebraic loop among them is named; ME beside co-simulation runs with the ME 
 over each communication step; and bad input ends in one line."""
 
 import math
+import re
 
 import fmpy
 import numpy as np
@@ -200,6 +201,7 @@ def test_nan_derivatives_fail_the_run_naming_component_call_and_time(tmp_path, l
     assert "Traceback" not in err
     message = err + out
     assert "FMU 'LagME2'" in message and "fmi2GetDerivatives" in message and "'der(x)' = nan" in message
-    assert "t = 0.5 s" in message
+    failed_at = float(re.search(r"'der\(x\)' = nan at t = ([0-9.e+-]+) s", message).group(1))
+    assert 0.5 <= failed_at < 0.7  # NaN from 0.5 s: CVODE's first evaluation there or after
     written = results(tmp_path)  # the rows before it are kept
-    assert written["time"][-1] == pytest.approx(0.49)
+    assert 0.4 < written["time"][-1] <= failed_at

@@ -12,6 +12,7 @@ from .figures import AUV_VARIABLES, auv_figures
 from .native_build import (FMI_VERSIONS, SUFFIX, NativeBuildError, build_native_fmus, build_native_ssps, native_models,
                            platform_notes)
 from .runs import AuvRun
+from .ssp.auv_systems import INTERFACE_VARIANTS
 from .validity import law_region_exit
 
 
@@ -21,8 +22,10 @@ STUDIES = registry.package_folder("auv_cosim.ssp") / "studies"
 
 def native_systems():
     """{archive name: FMI version} of the native twins of the AUV systems (auv_sp_native,
-    auv_sp_fmi3, ...): every system whose models all have a C twin."""
-    return {f"{system}{SUFFIX[version]}": version for version in FMI_VERSIONS for system in registry.systems()
+    auv_sp_fmi3, ...): every system whose models all have a C twin, with their Model
+    Exchange variants (auv_sp_native_me, auv_sp_native_me_plant, ...)."""
+    return {f"{system}{SUFFIX[version]}{variant}": version for version in FMI_VERSIONS
+            for system in registry.systems() for variant in INTERFACE_VARIANTS
             if all(registry.MODELS[model].native is not None for model in systems.needed_models(system))}
 
 

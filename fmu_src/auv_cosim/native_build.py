@@ -53,6 +53,7 @@ from orchestrate.fmi.platforms import CompileError
 from orchestrate.overwrite import check_target
 
 from . import registry
+from .ssp.auv_systems import INTERFACE_VARIANTS
 from .systems import needed_models, write_auv_ssp
 
 C_SOURCES = registry.package_folder("auv_cosim.c")
@@ -625,7 +626,8 @@ def build_native_fmus(dest_dir=None, fmi_versions=FMI_VERSIONS, names=None, plat
 def build_native_ssps(fmu_dir=None, ssp_dir=None, fmi_versions=FMI_VERSIONS, rebuild=False):
     """Write ``<system><suffix>.ssp`` (e.g. auv_sp_native.ssp, auv_sp_fmi3.ssp) for every AUV
     system whose models all have a C twin, with the native FMUs in place of the Python ones:
-    the same structure, connections and parameter sets. Native FMUs missing from ``fmu_dir``
+    the same structure, connections and parameter sets; and its Model Exchange variants
+    (auv_sp_native_me.ssp, auv_sp_native_me_plant.ssp: auv_systems.INTERFACE_VARIANTS). Native FMUs missing from ``fmu_dir``
     are built (all of them if ``rebuild``). Returns {archive name: path}."""
     fmu_dir, ssp_dir = Path(fmu_dir or paths.fmu_dir()), Path(ssp_dir or paths.ssp_dir())
     built, written = set(), {}
@@ -641,6 +643,7 @@ def build_native_ssps(fmu_dir=None, ssp_dir=None, fmi_versions=FMI_VERSIONS, reb
                     path = build_native_fmu(model, version, fmu_dir)
                     built.add(path)
                 fmus[model] = path
-            target = ssp_dir / f"{system}{SUFFIX[version]}.ssp"
-            written[target.stem] = write_auv_ssp(system, fmus, target)
+            for variant, implementations in INTERFACE_VARIANTS.items():
+                target = ssp_dir / f"{system}{SUFFIX[version]}{variant}.ssp"
+                written[target.stem] = write_auv_ssp(system, fmus, target, implementations)
     return written

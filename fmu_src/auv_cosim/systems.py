@@ -22,14 +22,16 @@ DESCRIPTION_SOURCES = (Path(auv_systems.__file__), Path(auv_core.parameters.__fi
                        Path(__file__), Path(registry.__file__), Path(writer.__file__))
 
 
-def auv_system(name, fmus):
+def auv_system(name, fmus, implementations=None):
     """The SystemDescription of the AUV system ``name`` (its controller's ``system``);
-    ``fmus``: {model name: .fmu path} (a native twin's path for a native system)."""
+    ``fmus``: {model name: .fmu path} (a native twin's path for a native system);
+    ``implementations``: {element: the interface it uses} (auv_systems.INTERFACE_VARIANTS)."""
     controller = registry.systems()[name]
     components = {"plant": fmus[registry.plant().name], "controller": fmus[controller.name]}
     return SystemDescription(name=name, components=components, connections=CONNECTIONS,
                              parameter_sets=parameter_sets(components),
-                             description=controller.description, **DEFAULT_EXPERIMENT)
+                             description=controller.description, implementations=dict(implementations or {}),
+                             **DEFAULT_EXPERIMENT)
 
 
 def needed_models(name):
@@ -66,9 +68,10 @@ def component_defaults(element, fmu):
     return values
 
 
-def write_auv_ssp(name, fmus, target):
-    """Write the AUV system ``name`` to ``target``; ``fmus``: {model name: .fmu path}."""
-    return write_ssp(auv_system(name, fmus), target)
+def write_auv_ssp(name, fmus, target, implementations=None):
+    """Write the AUV system ``name`` to ``target``; ``fmus``: {model name: .fmu path};
+    ``implementations`` as auv_system takes them."""
+    return write_ssp(auv_system(name, fmus, implementations), target)
 
 
 def build_auv_ssps(names=None, rebuild=False, fmu_dir=None, ssp_dir=None):

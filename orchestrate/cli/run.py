@@ -10,7 +10,7 @@ from pathlib import Path
 from .. import api, apps, interrupts, plotting
 from ..folder_claims import claimed_folder
 from ..errors import OrchestrateError
-from ..master.model_exchange import DEFAULT_RELATIVE_TOLERANCE, INTERFACES
+from ..master.model_exchange import DEFAULT_MAX_STEP_IN_STEPS, DEFAULT_RELATIVE_TOLERANCE, INTERFACES
 from ..master.schemes import SCHEMES
 from ..paths import path_component
 from ..results import FORMATS, check_output_folder
@@ -48,8 +48,7 @@ def add_arguments(run):
                      help=f"Model Exchange: CVODE's relative tolerance (default {DEFAULT_RELATIVE_TOLERANCE:g}; "
                           "absolute: this times each state's nominal value)")
     run.add_argument("--integrator-max-step", type=float, metavar="S",
-                     help="Model Exchange: CVODE's largest step (default: none; it stops at every "
-                          "communication point and time event anyway)")
+                     help=f"Model Exchange: CVODE's largest step (default {DEFAULT_MAX_STEP_IN_STEPS} x --step-size)")
     run.add_argument("--order", metavar="A,B,...", help="gauss-seidel: stepping order (default: derived)")
     run.add_argument("--iterate-loops", action="store_true",
                      help="solve algebraic loops by fixed-point iteration: the default scheme becomes "

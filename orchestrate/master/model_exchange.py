@@ -55,12 +55,20 @@ class ModelExchangePlan:
     max_step: float
 
 
-def checked_settings(relative_tolerance, max_step):
-    """(relative tolerance, maximum step) of CVODE: the run's, checked, or the defaults."""
+#: CVODE's largest step when the run gives none, in communication steps (the adaptive
+#: scheme's default largest step too): BDF left free takes steps of seconds on a smooth
+#: closed loop, whose error over a long run then grows past what the tolerance suggests
+#: (benchmarks/model_exchange.py shows it)
+DEFAULT_MAX_STEP_IN_STEPS = 100
+
+
+def checked_settings(relative_tolerance, max_step, step_size):
+    """(relative tolerance, maximum step) of CVODE: the run's, checked, or the defaults
+    (``step_size``: the communication step)."""
     tolerance = DEFAULT_RELATIVE_TOLERANCE if relative_tolerance is None else relative_tolerance
     if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and 0 < tolerance < 1):
         raise OrchestrateError(f"relative tolerance {relative_tolerance!r} must be a number between 0 and 1")
-    step = math.inf if max_step is None else max_step
+    step = DEFAULT_MAX_STEP_IN_STEPS * step_size if max_step is None else max_step
     if not (isinstance(step, (int, float)) and step > 0 and not math.isnan(step)):
         raise OrchestrateError(f"integrator maximum step {max_step!r} must be a number > 0")
     return float(tolerance), float(step)
@@ -251,7 +259,13 @@ class ModelExchangeSystem:
     def integrate(self, time, target):
         """CVODE from ``time`` towards ``target``, which it does not pass; the time reached (a
         state event's, or ``target``). Sets ``state_event``."""
-        self.stop_time(self.solver.cvode_mem, target)
+        # a stop where the model or its inputs change discontinuously: at a time event, and
+        # with co-simulation inputs at the point; else CVODE steps on and interpolates
+        stop = self.next_event
+        if self.plan.fed_from_co_simulation:
+            stop = target if stop is None else min(stop, target)
+        if stop is not None:
+            self.stop_time(self.solver.cvode_mem, stop)
         self.failure = None
         try:
             _, roots, reached = self.solver.step(time, target)

@@ -568,7 +568,7 @@ def plan_model_exchange(plan, graph, relative_tolerance, max_step):
         raise OrchestrateError("algebraic loop among the Model Exchange components: "
                                + "; ".join(" -> ".join(loop + loop[:1]) for loop in loops)
                                + " (their outputs must follow from their states and inputs in some order)")
-    tolerance, step = checked_settings(relative_tolerance, max_step)
+    tolerance, step = checked_settings(relative_tolerance, max_step, plan.step_size)
     fed = any(link.target_component in inside and link.source_component not in inside for link in plan.links)
     return ModelExchangePlan(names, dependency_stages(me_graph, links, False), fed, tolerance, step)
 

@@ -69,6 +69,8 @@ class SystemDescription:
     stop_time: float = None
     step_size: float = None
     description: str = ""
+    #: element -> SSP 1.0's implementation, "ModelExchange" or "CoSimulation" (absent: "any")
+    implementations: dict = field(default_factory=dict)
 
 
 # ------------------------------------------------------------------------------ archive
@@ -189,6 +191,8 @@ def ssd_document(system, interfaces, sources, bindings):
     for element, interface in interfaces.items():
         component = etree.SubElement(elements, q("ssd", "Component"), name=element,
                                      type=FMU_TYPE, source=sources[element])
+        if element in system.implementations:
+            component.set("implementation", system.implementations[element])
         connectors_element = etree.SubElement(component, q("ssd", "Connectors"))
         for variable in connectors(interface):
             connector = etree.SubElement(connectors_element, q("ssd", "Connector"),

@@ -205,3 +205,76 @@ def test_nan_derivatives_fail_the_run_naming_component_call_and_time(tmp_path, l
     assert 0.5 <= failed_at < 0.7  # NaN from 0.5 s: CVODE's first evaluation there or after
     written = results(tmp_path)  # the rows before it are kept
     assert 0.4 < written["time"][-1] <= failed_at
+
+
+# ------------------------------------------------------------------------------ the AUV in Model Exchange
+def auv_run(path, folder, **options):
+    run = orchestrate.run(path, output=folder, parameter_set="paper", **options)
+    assert run.ok, run.error
+    return run, results(folder)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("system", ["auv_sp_native_me", "auv_sp_fmi3_me"])
+def test_the_all_model_exchange_auv_loop_is_the_independent_continuous_closed_loop(native_ssps, tmp_path, system):
+    """Plant and controller one ODE, the default 600 s scenario with its disturbances, the
+    noise off: within 1e-5 m of docs/model.md's closed loop solved by scipy at rtol 1e-10."""
+    from reference_closed_loop import reference_positions
+    _, ours = auv_run(native_ssps[system], tmp_path, relative_tolerance=1e-8, output_interval=1.0,
+                      start_values={"plant.noise_enabled": False})
+    x, y, z = reference_positions(ours["time"], 1e-10, disturbed=True)
+    error = np.sqrt((ours["plant.x"] - x) ** 2 + (ours["plant.y"] - y) ** 2 + (ours["plant.z"] - z) ** 2)
+    assert ours["time"][-1] == 600.0
+    assert error.max() <= 1e-5
+
+
+@pytest.mark.slow
+def test_the_model_exchange_plant_beside_the_sampled_controller_is_the_co_simulation_loop(native_ssps, tmp_path):
+    """Plant integrated, controller sampled every 10 ms: the co-simulation's loop, millimetres
+    from the continuous closed loop (docs/numerics.md), not the all-ME system's 1e-6 m, and
+    within CVODE's tolerance of the co-simulated plant."""
+    from reference_closed_loop import reference_positions
+    _, ours = auv_run(native_ssps["auv_sp_native_me_plant"], tmp_path / "me", relative_tolerance=1e-10,
+                      output_interval=1.0, start_values={"plant.noise_enabled": False}, stop_time=100.0)
+    _, co_simulated = auv_run(native_ssps["auv_sp_native"], tmp_path / "cs", output_interval=1.0,
+                              start_values={"plant.noise_enabled": False}, stop_time=100.0)
+    x, y, z = reference_positions(ours["time"], 1e-10, disturbed=True)
+    to_truth = np.sqrt((ours["plant.x"] - x) ** 2 + (ours["plant.y"] - y) ** 2 + (ours["plant.z"] - z) ** 2)
+    to_co_simulation = np.abs(ours["plant.x"] - co_simulated["plant.x"]).max()
+    assert 1e-4 < to_truth.max() < 1e-2
+    # CVODE restarts at every point (the torques jump there): its error adds up over the
+    # 10^4 restarts, some rtol x |x| each; the plant's own RK4 is exact to 1e-9 m here
+    assert to_co_simulation < 5e-5
+
+
+@pytest.mark.slow
+def test_the_noise_holds_are_time_events_of_the_model_exchange_plant(native_ssps, tmp_path):
+    run, _ = auv_run(native_ssps["auv_sp_native_me"], tmp_path, stop_time=10.0)
+    holds = [round(t, 9) for t in run.statistics["event_times"]]
+    assert holds == [round(0.1 * k, 9) for k in range(1, len(holds) + 1)]
+    assert len(holds) >= 99
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", ["AuvPlant_native", "AuvPlant_fmi3", "SpController_native",
+                                   "BacksteppingController_fmi3"])
+def test_fmpy_and_the_master_simulate_each_auv_fmu_alike_in_model_exchange(native_fmus, tmp_path, model):
+    path = native_fmus[model]
+    run = orchestrate.run(path, output=tmp_path, interface="ModelExchange", relative_tolerance=1e-8, stop_time=20.0,
+                          output_interval=0.1)
+    assert run.ok, run.error
+    ours = results(tmp_path)
+    theirs = fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", relative_tolerance=1e-8, stop_time=20.0,
+                               output_interval=0.1)
+    regular = theirs[np.r_[np.diff(theirs["time"]) > 1e-12, True]]
+    at = np.searchsorted(regular["time"], ours["time"] - 1e-9)
+    assert np.allclose(regular["time"][at], ours["time"], atol=1e-9)
+    compared = 0
+    for column in ours:
+        name = column.split(".", 1)[-1]
+        if column == "time" or name not in regular.dtype.names:
+            continue
+        expected = regular[name][at]
+        assert np.max(np.abs(ours[column] - expected)) <= 1e-5 * (1 + np.max(np.abs(expected))), column
+        compared += 1
+    assert compared >= 2

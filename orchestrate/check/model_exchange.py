@@ -261,11 +261,14 @@ def derivatives(unzip_dir, md):
     with model_exchange_run(unzip_dir, md) as run:
         run.initialize(start, stop)
         dx = run.derivatives()
-        declared = np.array(run.call("Get" + getter[3:], getattr(run.fmu, getter), derivative_refs))
+        # FMI 3: a derivative may be an array variable, read whole (the values as many as the states)
+        count = {"nValues": md.numberOfContinuousStates} if md.fmiVersion.startswith("3") else {}
+        declared = np.array(run.call("Get" + getter[3:], lambda: getattr(run.fmu, getter)(derivative_refs, **count)))
         run.terminate()
     scale = 1e-9 * (1 + np.abs(dx))
     if np.any(np.abs(declared - dx) > scale):
         i = int(np.argmax(np.abs(declared - dx) - scale))
-        raise Finding(f"{run.prefix}GetDerivatives gives {float(dx[i])!r} for '{md.derivatives[i].variable.name}', "
+        name = md.derivatives[i].variable.name if len(md.derivatives) == len(dx) else f"derivative {i}"
+        raise Finding(f"{run.prefix}GetDerivatives gives {float(dx[i])!r} for '{name}', "
                       f"whose variable reads {float(declared[i])!r} at t = {start:g} s")
     return passed(f"the {len(dx)} derivatives equal their variables at t = {start:g} s")

@@ -34,8 +34,8 @@ from orchestrate.results import MemoryWriter
 from orchestrate.ssp.reader import open_system
 
 TOLERANCES = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
-#: CVODE's largest steps tried: the master's default (100 communication steps) and a tenth of it
-MAX_STEPS = (1.0, 0.1)
+#: CVODE's largest steps tried: the master's default (10 communication steps) and ten times it
+MAX_STEPS = (0.1, 1.0)
 STEPS = (0.01, 0.005, 0.002, 0.001, 0.0005)
 NOISE_OFF = {"plant.noise_enabled": False}
 POSITION = ("plant.x", "plant.y", "plant.z")

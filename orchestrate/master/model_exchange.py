@@ -55,11 +55,11 @@ class ModelExchangePlan:
     max_step: float
 
 
-#: CVODE's largest step when the run gives none, in communication steps (the adaptive
-#: scheme's default largest step too): BDF left free takes steps of seconds on a smooth
-#: closed loop, whose error over a long run then grows past what the tolerance suggests
-#: (benchmarks/model_exchange.py shows it)
-DEFAULT_MAX_STEP_IN_STEPS = 100
+#: CVODE's largest step when the run gives none, in communication steps: BDF left free (or
+#: at 100 steps) takes steps of a second on the AUV's smooth closed loop, whose error over
+#: 600 s then stops shrinking with the tolerance at 2e-6 m; at 10 steps it follows the
+#: tolerance down to 1.5e-9 m (benchmarks/model_exchange.py prints both)
+DEFAULT_MAX_STEP_IN_STEPS = 10
 
 
 def checked_settings(relative_tolerance, max_step, step_size):

@@ -34,8 +34,12 @@ from orchestrate.results import MemoryWriter
 from orchestrate.ssp.reader import open_system
 
 TOLERANCES = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
-#: CVODE's largest steps tried: the master's default (10 communication steps) and ten times it
-MAX_STEPS = (0.1, 1.0)
+#: The all-ME runs, each a column: (communication step, CVODE's largest step), s. The first is
+#: the master's default at the system's step (10 communication steps), the second lets CVODE
+#: take ten times longer steps, the third keeps CVODE's steps and writes the rows every 1 s
+#: from a communication step of 1 s (with nothing co-simulated, the step is only the grid of
+#: the rows: fewer stops of the Python loop).
+CONFIGURATIONS = ((0.01, 0.1), (0.01, 1.0), (1.0, 0.1))
 STEPS = (0.01, 0.005, 0.002, 0.001, 0.0005)
 NOISE_OFF = {"plant.noise_enabled": False}
 POSITION = ("plant.x", "plant.y", "plant.z")
@@ -68,13 +72,10 @@ def main(arguments=None):
     parser.add_argument("--stop-time", type=float, default=600.0)
     parser.add_argument("--tolerances", default=",".join(f"{t:g}" for t in TOLERANCES))
     parser.add_argument("--steps", default=",".join(f"{h:g}" for h in STEPS))
-    parser.add_argument("--max-steps", default=",".join(f"{h:g}" for h in MAX_STEPS),
-                        help="CVODE's largest steps (s), each a column of the ME table")
     parser.add_argument("--fmu-dir", default=None)
     options = parser.parse_args(arguments)
     tolerances = [float(t) for t in options.tolerances.split(",")]
     steps = [float(h) for h in options.steps.split(",")]
-    max_steps = [float(h) for h in options.max_steps.split(",")]
     print(f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, {platform.node()} "
           f"({platform.machine()}, {os.cpu_count()} cores), load average {os.getloadavg()[0]:.1f} at the start")
     print(f"AUV loop (plant + SP controller, native FMI 2.0), {options.stop_time:g} s, parameter set paper, "
@@ -86,19 +87,19 @@ def main(arguments=None):
     with tempfile.TemporaryDirectory(prefix="model_exchange_") as scratch:
         ssps = build_native_ssps(fmu_dir=Path(options.fmu_dir or paths.fmu_dir()), ssp_dir=Path(scratch),
                                  fmi_versions=(2,))
-        print("all Model Exchange (auv_sp_native_me), CVODE, rows every 1 s (step 0.01 s); error and wall "
-              "time for each largest step of CVODE")
-        print(f"  {'rtol':>8}" + "".join(f"  {'max ' + format(h, 'g') + ' s: error (m)':>22}  {'wall (s)':>8}"
-                                         for h in max_steps))
+        print("all Model Exchange (auv_sp_native_me), CVODE, rows every 1 s; error and wall time for each "
+              "communication step h and largest step of CVODE")
+        print(f"  {'rtol':>8}" + "".join(f"  {f'h {h:g}, max {m:g}: error (m)':>24}  {'wall (s)':>8}"
+                                         for h, m in CONFIGURATIONS))
         me = []
         for tolerance in tolerances:
             cells = []
-            for max_step in max_steps:
-                positions, times, wall = run(ssps["auv_sp_native_me"], options.stop_time, 0.01,
+            for step, max_step in CONFIGURATIONS:
+                positions, times, wall = run(ssps["auv_sp_native_me"], options.stop_time, step,
                                              relative_tolerance=tolerance, integrator_max_step=max_step)
                 cells.append((position_error(positions, times, reference), wall))
             me.append((tolerance, *cells[0]))  # the default's, for the equal-accuracy table
-            print(f"  {tolerance:>8g}" + "".join(f"  {error:>22.3g}  {wall:>8.2f}" for error, wall in cells))
+            print(f"  {tolerance:>8g}" + "".join(f"  {error:>24.3g}  {wall:>8.2f}" for error, wall in cells))
         print("\nco-simulation (auv_sp_native, default scheme, compiled loop)")
         print(f"  {'step (s)':>8}  {'error (m)':>10}  {'wall (s)':>8}")
         cs = []
@@ -109,8 +110,8 @@ def main(arguments=None):
     # first order: error = c h; the constant and the cost per step from the finest run
     finest_step, finest_error, finest_wall = cs[-1]
     per_step = finest_wall / (options.stop_time / finest_step)
-    print(f"\nequal accuracy: the co-simulation step reaching each ME error (ME with CVODE's largest step "
-          f"{max_steps[0]:g} s; CS first order from its finest step run, {per_step * 1e6:.2f} us per step)")
+    print(f"\nequal accuracy: the co-simulation step reaching each ME error (ME as the first column; CS first "
+          f"order from its finest step run, {per_step * 1e6:.2f} us per step)")
     print(f"  {'rtol':>8}  {'ME error':>10}  {'ME wall':>8}  {'CS step':>10}  {'CS wall':>9}")
     for tolerance, error, wall in me:
         measured = [(h, w) for h, e, w in cs if e <= error]

@@ -27,6 +27,7 @@ C_FIXTURES = {
     "LagME2_states_ignored": ("LagME2", "BROKEN_STATES_IGNORED"),
     "LagME2_zero_nominal": ("LagME2", "BROKEN_ZERO_NOMINAL"),
     "LagME2_wrong_derivative": ("LagME2", "BROKEN_WRONG_DERIVATIVE"),
+    "LagME2_no_continuous_time": ("LagME2", "BROKEN_NO_CONTINUOUS_TIME"),
 }
 
 

@@ -397,11 +397,15 @@ def test_a_correct_model_exchange_fmu_passes_the_model_exchange_checks(fixture_f
 
 
 @pytest.mark.parametrize("name, check, said", [
+    ("LagME2_no_continuous_time", "ME call sequence", "fmi2EnterContinuousTimeMode at t = 0 s returned status error"),
     ("LagME2_states_ignored", "ME continuous states", "is got back as"),
     ("LagME2_zero_nominal", "ME continuous states", "is 0.0, not > 0"),
     ("LagME2_wrong_derivative", "ME derivatives", "whose variable reads"),
 ])
 def test_each_broken_model_exchange_fixture_fails_its_own_check(fixture_fmus, name, check, said):
     report = check_fmu(fixture_fmus[name], GENEROUS_TIME_LIMIT, only=ME_CHECKS)
-    assert failed_checks(report) == [check], format_report(report)
+    if name == "LagME2_no_continuous_time":  # every ME check enters continuous-time mode
+        assert check in failed_checks(report), format_report(report)
+    else:
+        assert failed_checks(report) == [check], format_report(report)
     assert said in detail(report, check)

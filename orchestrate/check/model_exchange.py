@@ -15,6 +15,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from ..fmi.driver import status_name
 from .declare import Finding, behaviour_check, passed, skipped
 
 #: Euler steps of the call-sequence run
@@ -47,9 +48,8 @@ class ModelExchangeRun:
             return function(*arguments)
         except Exception as error:
             status = getattr(error, "status", None)
-            raise Finding(f"{self.prefix}{name} at t = {self.time:g} s "
-                          f"{'returned status ' + str(status) if status is not None else 'failed: ' + str(error)}") \
-                from None
+            outcome = f"returned {status_name(status)}" if status is not None else f"failed: {error}"
+            raise Finding(f"{self.prefix}{name} at t = {self.time:g} s {outcome}") from None
 
     def initialize(self, start, stop):
         self.time = start

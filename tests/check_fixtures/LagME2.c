@@ -4,6 +4,7 @@
  *   BROKEN_STATES_IGNORED    fmi2SetContinuousStates ignores the states it is given
  *   BROKEN_ZERO_NOMINAL      fmi2GetNominalsOfContinuousStates gives 0
  *   BROKEN_WRONG_DERIVATIVE  fmi2GetDerivatives gives twice what der(x) reads
+ *   BROKEN_NO_CONTINUOUS_TIME fmi2EnterContinuousTimeMode refuses
  * Variables (value references): 0 k, 4 x0, 5 T (parameters), 1 u (input), 2 x (the state),
  * 3 y (outputs), 6 der(x). */
 #include "lag_model.h"
@@ -121,7 +122,12 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
     info->nextEventTime = 0.0;
     return fmi2OK;
 }
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { return fmi2OK; }
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
+#ifdef BROKEN_NO_CONTINUOUS_TIME
+    return refuse(c, fmi2Error, "fmi2EnterContinuousTimeMode: refused");
+#endif
+    return fmi2OK;
+}
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetPrior, fmi2Boolean *enterEventMode,
                                        fmi2Boolean *terminateSimulation) {
     *enterEventMode = fmi2False;

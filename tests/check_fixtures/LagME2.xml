@@ -33,7 +33,7 @@
   <ModelStructure>
     <Outputs>
       <Unknown index="3" dependencies=""/>
-      <Unknown index="4" dependencies="2"/>
+      <Unknown index="4" dependencies="2 3"/>
     </Outputs>
     <Derivatives>
       <Unknown index="7" dependencies="2 3"/>

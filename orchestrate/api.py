@@ -282,6 +282,11 @@ def run_record(outcome, format_name):
         "adaptive": None if plan.adaptive is None else {
             "tolerance": plan.adaptive.tolerance, "min_step": plan.adaptive.min_step,
             "max_step": plan.adaptive.max_step, **outcome.statistics},
+        "model_exchange": None if plan.model_exchange is None else {
+            "components": plan.model_exchange.components,
+            "relative_tolerance": plan.model_exchange.relative_tolerance,
+            "max_step": plan.model_exchange.max_step,
+            "events": outcome.statistics.get("events"), "event_times": outcome.statistics.get("event_times")},
         "models": outcome.result.models,
         "units": outcome.result.units,
         "causalities": outcome.result.causalities,

@@ -213,6 +213,11 @@ def print_summary(outcome, figures, note, application):
                         "minimum step" if statistics['steps_over_tolerance_at_minimum'] else "")
                      + (f"; step {statistics['smallest_step']:.3g} .. {statistics['largest_step']:.3g} s"
                         if statistics['steps_accepted'] else ""))
+    if plan.model_exchange is not None:
+        me = plan.model_exchange
+        lines.append(f"integrated  {', '.join(me.components)} (Model Exchange) by CVODE, relative tolerance "
+                     f"{me.relative_tolerance:g}, steps up to {me.max_step:g} s, "
+                     f"{statistics.get('events', 0)} event{'s' if statistics.get('events', 0) != 1 else ''}")
     if figures:
         lines.append("figures     " + ", ".join(str(f) for f in figures))
     if note:

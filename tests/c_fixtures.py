@@ -11,7 +11,8 @@ import fmpy
 
 FIXTURES = Path(__file__).resolve().parent / "check_fixtures"
 
-#: C fixture FMU name -> (source, the BROKEN_* macro compiled in, or None for the correct one)
+#: C fixture FMU name -> (source, the BROKEN_* macro compiled in, or None for the correct one[,
+#: its modelDescription when not <source>.xml])
 C_FIXTURES = {
     "Lag2": ("Lag2", None),
     "Lag3": ("Lag3", None),
@@ -28,13 +29,14 @@ C_FIXTURES = {
     "LagME2_zero_nominal": ("LagME2", "BROKEN_ZERO_NOMINAL"),
     "LagME2_wrong_derivative": ("LagME2", "BROKEN_WRONG_DERIVATIVE"),
     "LagME2_no_continuous_time": ("LagME2", "BROKEN_NO_CONTINUOUS_TIME"),
+    "LagME2_idle_indicator": ("LagME2", "BROKEN_IDLE_EVENT_INDICATOR", "LagME2_indicator"),
 }
 
 
 def build_c_fixture(name, dest_dir):
     """Compile C fixture ``name`` with gcc into ``dest_dir``/<name>.fmu (FMI 3.0 fixtures get
     fmi3Error stubs for the functions they do not define, from the C test FMUs' helper)."""
-    source, broken = C_FIXTURES[name]
+    source, broken, *description = C_FIXTURES[name]
     fmi3 = source.endswith("3")
     with tempfile.TemporaryDirectory() as scratch:
         sources = [str(FIXTURES / f"{source}.c")]
@@ -51,7 +53,7 @@ def build_c_fixture(name, dest_dir):
                         "-o", str(library)], check=True)
         target = Path(dest_dir) / f"{name}.fmu"
         with zipfile.ZipFile(target, "w") as fmu:
-            fmu.write(FIXTURES / f"{source}.xml", "modelDescription.xml")
+            fmu.write(FIXTURES / f"{(description or [source])[0]}.xml", "modelDescription.xml")
             platform = fmpy.platform_tuple if fmi3 else fmpy.platform
             fmu.write(library, f"binaries/{platform}/{source}.so")
     return target

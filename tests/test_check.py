@@ -61,17 +61,22 @@ def failed_checks(report):
 SATURATED_AT_START = {"SpAntiWindupController"}
 
 
-def expected_statuses(report, name):
+def expected_statuses(report, name, model_exchange):
     """Every check passes; for a model of SATURATED_AT_START the dependencies check warns, and
-    only of its two limited torques."""
+    only of its two limited torques. The Model Exchange checks skip an FMU without
+    ``model_exchange`` (pythonfmu has none), and the state events check every FMU of ours:
+    none has event indicators (the models have no switching)."""
     found = statuses(report)
+    skipping = {"ME state events"} | (set() if model_exchange else
+                                      {"ME call sequence", "ME continuous states", "ME derivatives"})
     if name not in SATURATED_AT_START:
-        return found, {check: "pass" for check in found}
+        return found, {check: "skip" if check in skipping else "pass" for check in found}
     dependencies = next(c for c in report["checks"] if c["name"] == "dependencies")
     inactive = [line for line in dependencies["info"] if "did not show" in line]
     assert inactive and all(line.startswith(("'tau_q' declares", "'tau_r' declares")) for line in inactive), \
         format_report(report)
-    return found, {check: "warn" if check == "dependencies" else "pass" for check in found}
+    return found, {check: "warn" if check == "dependencies" else "skip" if check in skipping else "pass"
+                   for check in found}
 
 
 @pytest.mark.slow
@@ -80,7 +85,7 @@ def test_project_python_fmu_passes_every_check(project_fmus, name):
     """The verdict the README's tour promises: every check passes, none warns or skips (but
     for the inactive dependencies of torques at their limit, SATURATED_AT_START)."""
     report = check_fmu(project_fmus[name], GENEROUS_TIME_LIMIT)
-    found, expected = expected_statuses(report, name)
+    found, expected = expected_statuses(report, name, model_exchange=False)
     assert found == expected, format_report(report)
 
 
@@ -92,7 +97,7 @@ def test_project_native_fmus_pass_every_check(native_fmus, fmi_version):
     assert sorted(built) == sorted(name + suffix for name in native_models())
     for name, path in built.items():
         report = check_fmu(path, GENEROUS_TIME_LIMIT)
-        found, expected = expected_statuses(report, name.removesuffix(suffix))
+        found, expected = expected_statuses(report, name.removesuffix(suffix), model_exchange=True)
         assert found == expected, format_report(report)
 
 
@@ -385,14 +390,14 @@ def test_units_ranges_and_the_causality_table_read_as_written(tmp_path):
 
 
 # ------------------------------------------------------------------------------ Model Exchange
-ME_CHECKS = ["ME call sequence", "ME continuous states", "ME derivatives"]
+ME_CHECKS = ["ME call sequence", "ME continuous states", "ME derivatives", "ME state events"]
 
 
 def test_a_correct_model_exchange_fmu_passes_the_model_exchange_checks(fixture_fmus):
     report = check_fmu(fixture_fmus["LagME2"], GENEROUS_TIME_LIMIT)
     assert failed_checks(report) == [], format_report(report)
     verdicts = {check["name"]: check["status"] for check in report["checks"]}
-    assert [verdicts[name] for name in ME_CHECKS] == ["pass"] * 3
+    assert [verdicts[name] for name in ME_CHECKS] == ["pass", "pass", "pass", "skip"]  # no event indicators
     assert verdicts["call sequence"] == "skip"  # the co-simulation one: it has no co-simulation
 
 
@@ -409,3 +414,11 @@ def test_each_broken_model_exchange_fixture_fails_its_own_check(fixture_fmus, na
     else:
         assert failed_checks(report) == [check], format_report(report)
     assert said in detail(report, check)
+
+
+def test_an_event_indicator_whose_crossing_changes_nothing_is_questioned(fixture_fmus):
+    report = check_fmu(fixture_fmus["LagME2_idle_indicator"], GENEROUS_TIME_LIMIT, only=ME_CHECKS)
+    verdicts = {check["name"]: check["status"] for check in report["checks"]}
+    assert verdicts["ME state events"] == "warn", format_report(report)
+    assert "event indicator 0 crossed at t = " in detail(report, "ME state events")
+    assert failed_checks(report) == []

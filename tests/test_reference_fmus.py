@@ -46,25 +46,27 @@ CORPUS_FMUS = [(2, name) for name in ("BouncingBall", "Dahlquist", "Feedthrough"
 STATIC = ["XSD", "fmpy validate_fmu", *RULES]
 #: No inputs: nothing to feed NaN to, no dependency to perturb.
 NO_INPUTS = {"NaN inputs": "skip", "dependencies": "skip"}
-#: No continuous states: no Model Exchange state or derivative to check.
-NO_STATES = {"ME continuous states": "skip", "ME derivatives": "skip"}
+#: No event indicators: no state event to check (all but BouncingBall).
+NO_INDICATORS = {"ME state events": "skip"}
+#: No continuous states: no Model Exchange state or derivative to check (nor event indicators).
+NO_STATES = {"ME continuous states": "skip", "ME derivatives": "skip", **NO_INDICATORS}
 #: Every verdict that is not "pass", per FMU; the reasons are the module's docstring.
 NOT_PASSING = {
     (2, "BouncingBall"): NO_INPUTS,
-    (2, "Dahlquist"): NO_INPUTS,
+    (2, "Dahlquist"): {**NO_INPUTS, **NO_INDICATORS},
     (2, "Feedthrough"): {"fmpy validate_fmu": "fail", "Outputs": "fail", "NaN inputs": "warn",
                          "readable variables": "warn", **NO_STATES},
     (2, "Resource"): {**NO_INPUTS, **NO_STATES, "start values kept": "skip", "readable variables": "warn"},
     (2, "Stair"): {**NO_INPUTS, **NO_STATES, "reset": "fail"},
-    (2, "VanDerPol"): NO_INPUTS,
+    (2, "VanDerPol"): {**NO_INPUTS, **NO_INDICATORS},
     (3, "BouncingBall"): NO_INPUTS,
     (3, "Clocks"): {"co-simulation": "skip"},
-    (3, "Dahlquist"): NO_INPUTS,
+    (3, "Dahlquist"): {**NO_INPUTS, **NO_INDICATORS},
     (3, "Feedthrough"): {"NaN inputs": "warn", "readable variables": "warn", **NO_STATES},
     (3, "Resource"): {**NO_INPUTS, **NO_STATES, "start values kept": "skip", "readable variables": "warn"},
     (3, "Stair"): {**NO_INPUTS, **NO_STATES, "reset": "fail"},
-    (3, "StateSpace"): NO_INPUTS,
-    (3, "VanDerPol"): NO_INPUTS,
+    (3, "StateSpace"): {**NO_INPUTS, **NO_INDICATORS},
+    (3, "VanDerPol"): {**NO_INPUTS, **NO_INDICATORS},
 }
 
 

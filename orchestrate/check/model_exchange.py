@@ -1,6 +1,8 @@
 """Behaviour checks of the Model Exchange interface: the ME call sequence over a short
-integration (with its events), the continuous states' get/set round trip and nominals, and
-derivatives equal to the variables ModelStructure names as the states' derivatives. Each skips an FMU without Model Exchange.
+integration (with its events), the continuous states' get/set round trip and nominals,
+derivatives equal to the variables ModelStructure names as the states' derivatives, and
+state events (a longer integration: each crossing of an event indicator an event that
+changes something). Each skips an FMU without Model Exchange.
 
 The integration is the checker's own, explicit Euler on steps of a hundredth of the default
 step, short (MAX_STEPS): a check of the calls, not of accuracy; the master's solver is
@@ -16,7 +18,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from ..fmi.driver import status_name
-from .declare import Finding, behaviour_check, passed, skipped
+from .declare import Finding, Questionable, behaviour_check, passed, skipped
 
 #: Euler steps of the call-sequence run
 MAX_STEPS = 200
@@ -41,6 +43,10 @@ class ModelExchangeRun:
         self.time = 0.0
         self.next_event = None
         self.events = []
+        self.values_changed = False   # valuesOfContinuousStatesChanged since the last look
+        self.idle_crossings = []      # (time, indicator) of crossings whose event changed nothing
+        self.real_outputs = [v.valueReference for v in md.modelVariables
+                             if v.causality == "output" and v.type in ("Real", "Float64")]
         self.call("Instantiate" + ("ModelExchange" if self.fmi3 else ""), self.fmu.instantiate)
 
     def call(self, name, function, *arguments):
@@ -67,7 +73,8 @@ class ModelExchangeRun:
         name = "UpdateDiscreteStates" if self.fmi3 else "NewDiscreteStates"
         update = self.fmu.updateDiscreteStates if self.fmi3 else self.fmu.newDiscreteStates
         for _ in range(MAX_EVENT_ITERATIONS):
-            more, terminate, _, _, defined, next_time = self.call(name, update)
+            more, terminate, _, values_changed, defined, next_time = self.call(name, update)
+            self.values_changed = self.values_changed or values_changed
             if terminate:
                 return True
             if not more:
@@ -143,11 +150,23 @@ class ModelExchangeRun:
             time_event = self.next_event is not None and abs(self.time - self.next_event) <= 1e-12
             if crossed:
                 crossings.append(self.time)
+                before = self.observed()
+                self.values_changed = False
             if crossed or time_event or enter:
                 if self.event():
                     return crossings
+            if crossed and not self.values_changed and np.array_equal(before, self.observed()):
+                which = int(np.flatnonzero(np.sign(z_new) != np.sign(z))[0])
+                self.idle_crossings.append((self.time, which))
             z = self.indicators()
         return crossings
+
+    def observed(self):
+        """The states and the Real outputs now: what an event may change."""
+        getter = self.fmu.getFloat64 if self.fmi3 else self.fmu.getReal
+        outputs = self.call("GetFloat64" if self.fmi3 else "GetReal", getter, self.real_outputs) \
+            if self.real_outputs else []
+        return np.concatenate([self.states(), np.array(outputs, dtype=float)])
 
     def terminate(self):
         self.call("Terminate", self.fmu.terminate)
@@ -272,3 +291,42 @@ def derivatives(unzip_dir, md):
         raise Finding(f"{run.prefix}GetDerivatives gives {float(dx[i])!r} for '{name}', "
                       f"whose variable reads {float(declared[i])!r} at t = {start:g} s")
     return passed(f"the {len(dx)} derivatives equal their variables at t = {start:g} s")
+
+
+#: The state-events run: Euler steps of a tenth of the default step, to the stop time or this many
+STATE_EVENT_STEPS = 20000
+
+
+@behaviour_check(
+    "ME state events",
+    fmi2="FMI 2.0.3 §3.1: an event indicator's change of sign is a state event, at which the master calls "
+         "fmi2EnterEventMode and fmi2NewDiscreteStates; the indicators are declared for the model's switching",
+    fmi3="FMI 3.0 'Model Exchange' / 'Event Indicators': a sign change of an event indicator is a state event "
+         "handled in Event Mode",
+    fails="the event mode of a crossing is refused or does not settle",
+    warns="an event indicator crosses and its event changes nothing: no state, no output, no "
+          "valuesOfContinuousStatesChanged (an indicator for no switching)",
+    skips="the FMU has no Model Exchange interface or no event indicators, or none crosses over the run")
+def state_events(unzip_dir, md):
+    """Euler from the start towards the stop time: every crossing an event, and each such
+    event changing something."""
+    skip = without_model_exchange(md)
+    if skip:
+        return skip
+    if md.numberOfEventIndicators == 0:
+        return skipped("the FMU has no event indicators")
+    start, stop, h = experiment(md)
+    h *= 10
+    with model_exchange_run(unzip_dir, md) as run:
+        run.initialize(start, stop)
+        crossings = run.euler(h, min(STATE_EVENT_STEPS, max(1, int((stop - start) / h))))
+        run.terminate()
+    if not crossings:
+        return skipped(f"no event indicator crossed over {run.time - start:g} s of Euler steps of {h:g} s")
+    if run.idle_crossings:
+        time, which = run.idle_crossings[0]
+        raise Questionable(f"event indicator {which} crossed at t = {time:g} s and its event changed no state, "
+                           f"no output and no continuous state value ({len(run.idle_crossings)} of "
+                           f"{len(crossings)} crossings alike)")
+    return passed(f"{len(crossings)} crossings over {run.time - start:g} s, each an event that changed the model")
+

@@ -31,9 +31,11 @@ ISOLATED = (
     model_exchange.call_sequence,
     model_exchange.continuous_states,
     model_exchange.derivatives,
+    model_exchange.state_events,
 )
 #: The behaviour checks of the Model Exchange interface, the only ones an FMU without co-simulation gets.
-MODEL_EXCHANGE = (model_exchange.call_sequence, model_exchange.continuous_states, model_exchange.derivatives)
+MODEL_EXCHANGE = (model_exchange.call_sequence, model_exchange.continuous_states, model_exchange.derivatives,
+                  model_exchange.state_events)
 BINARY_EXPORTS = sequence.binary_exports
 #: The behaviour checks: what ``--checks`` chooses from.
 BEHAVIOUR = tuple(check for check in ISOLATED if check is not BINARY_EXPORTS)

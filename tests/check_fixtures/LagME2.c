@@ -5,6 +5,8 @@
  *   BROKEN_ZERO_NOMINAL      fmi2GetNominalsOfContinuousStates gives 0
  *   BROKEN_WRONG_DERIVATIVE  fmi2GetDerivatives gives twice what der(x) reads
  *   BROKEN_NO_CONTINUOUS_TIME fmi2EnterContinuousTimeMode refuses
+ *   BROKEN_IDLE_EVENT_INDICATOR an event indicator x - 0.75 (LagME2_indicator.xml declares it) whose
+ *                            crossing changes nothing: an indicator of no switching
  * Variables (value references): 0 k, 4 x0, 5 T (parameters), 1 u (input), 2 x (the state),
  * 3 y (outputs), 6 der(x). */
 #include "lag_model.h"
@@ -155,7 +157,12 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
 #endif
     return fmi2OK;
 }
-fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) { return nz ? fmi2Error : fmi2OK; }
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
+#ifdef BROKEN_IDLE_EVENT_INDICATOR
+    if (nz == 1) { z[0] = ((Instance *)c)->v.x - 0.75; return fmi2OK; }
+#endif
+    return nz ? fmi2Error : fmi2OK;
+}
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
     Instance *self = c;
     if (nx != 1) return refuse(self, fmi2Error, "fmi2GetContinuousStates: the FMU has 1 state");

@@ -69,14 +69,21 @@ def expected_statuses(report, name, model_exchange):
     found = statuses(report)
     skipping = {"ME state events"} | (set() if model_exchange else
                                       {"ME call sequence", "ME continuous states", "ME derivatives"})
-    if name not in SATURATED_AT_START:
-        return found, {check: "skip" if check in skipping else "pass" for check in found}
-    dependencies = next(c for c in report["checks"] if c["name"] == "dependencies")
-    inactive = [line for line in dependencies["info"] if "did not show" in line]
-    assert inactive and all(line.startswith(("'tau_q' declares", "'tau_r' declares")) for line in inactive), \
-        format_report(report)
-    return found, {check: "warn" if check == "dependencies" else "skip" if check in skipping else "pass"
-                   for check in found}
+    expected = {check: "skip" if check in skipping else "pass" for check in found}
+    if model_exchange and name == "SpAntiWindupController":
+        # its ESO is fed the applied torque: in co-simulation the rate-limited actuator's, from
+        # 0 at the start, in Model Exchange the limited command (no rate limit without a held
+        # command): the interfaces' states move apart from the first step, which the check names
+        warned = next(c for c in report["checks"] if c["name"] == "ME derivatives")
+        assert "state 'xi_q' moves at" in warned["detail"], format_report(report)
+        expected["ME derivatives"] = "warn"
+    if name in SATURATED_AT_START:
+        dependencies = next(c for c in report["checks"] if c["name"] == "dependencies")
+        inactive = [line for line in dependencies["info"] if "did not show" in line]
+        assert inactive and all(line.startswith(("'tau_q' declares", "'tau_r' declares")) for line in inactive), \
+            format_report(report)
+        expected["dependencies"] = "warn"
+    return found, expected
 
 
 @pytest.mark.slow

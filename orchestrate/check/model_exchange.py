@@ -168,6 +168,26 @@ class ModelExchangeRun:
             if self.real_outputs else []
         return np.concatenate([self.states(), np.array(outputs, dtype=float)])
 
+    def rk4(self, span, substeps):
+        """(the states now, the states after integrating ``span`` by classical RK4 in ``substeps``
+        steps, inputs held); the FMU is left at the end."""
+        initial = self.states()
+        x, t, h = initial.copy(), self.time, span / substeps
+
+        def f(time, states):
+            self.set_time(time)
+            self.set_states(states)
+            return self.derivatives()
+        for _ in range(substeps):
+            k1 = f(t, x)
+            k2 = f(t + h / 2, x + h / 2 * k1)
+            k3 = f(t + h / 2, x + h / 2 * k2)
+            k4 = f(t + h, x + h * k3)
+            x, t = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), t + h
+        self.set_time(t)
+        self.set_states(x)
+        return initial, x
+
     def terminate(self):
         self.call("Terminate", self.fmu.terminate)
 
@@ -266,9 +286,13 @@ def continuous_states(unzip_dir, md):
          "ContinuousStateDerivative: the derivatives of the states",
     fails="the derivatives got disagree with the values of the variables ModelStructure names as the states' "
           "derivatives",
+    warns="an FMU with co-simulation too: the states' mean rate over one default co-simulation step differs "
+          "from their Model Exchange integration's by more than 5 % and what a first-order solver inside the "
+          "FMU would miss (no clause makes the two interfaces one model, but a tool's user expects it)",
     skips="the FMU has no Model Exchange interface or no continuous states")
 def derivatives(unzip_dir, md):
-    """getDerivatives equals the der(x) variables' values."""
+    """getDerivatives equals the der(x) variables' values; with co-simulation too, the states
+    move over one default step as the derivatives, integrated (RK4), move them."""
     skip = without_model_exchange(md)
     if skip:
         return skip
@@ -283,6 +307,9 @@ def derivatives(unzip_dir, md):
         # FMI 3: a derivative may be an array variable, read whole (the values as many as the states)
         count = {"nValues": md.numberOfContinuousStates} if md.fmiVersion.startswith("3") else {}
         declared = np.array(run.call("Get" + getter[3:], lambda: getattr(run.fmu, getter)(derivative_refs, **count)))
+        step = motion_step(md)
+        integrated = run.rk4(step, MOTION_SUBSTEPS) if step is not None else None
+        dx_end = run.derivatives() if step is not None else None
         run.terminate()
     scale = 1e-9 * (1 + np.abs(dx))
     if np.any(np.abs(declared - dx) > scale):
@@ -290,7 +317,69 @@ def derivatives(unzip_dir, md):
         name = md.derivatives[i].variable.name if len(md.derivatives) == len(dx) else f"derivative {i}"
         raise Finding(f"{run.prefix}GetDerivatives gives {float(dx[i])!r} for '{name}', "
                       f"whose variable reads {float(declared[i])!r} at t = {start:g} s")
-    return passed(f"the {len(dx)} derivatives equal their variables at t = {start:g} s")
+    if integrated is None:
+        return passed(f"the {len(dx)} derivatives equal their variables at t = {start:g} s (no co-simulation "
+                      "interface, or array states, to compare their motion with)")
+    initial, integrated = integrated
+    moved = co_simulation_motion(unzip_dir, md, start, stop, step)
+    if moved is None:
+        return passed(f"the {len(dx)} derivatives equal their variables at t = {start:g} s (the states are not "
+                      "readable in co-simulation)")
+    slope_me, slope_cs = (integrated - initial) / step, (moved - initial) / step
+    # a first-order solver inside the FMU misses the mean rate by up to half the rate's change
+    bound = MOTION_AGREEMENT * (np.abs(slope_me) + np.abs(dx)) + 0.5 * np.abs(dx_end - dx) + \
+        1e-9 * (1 + np.abs(initial)) / step
+    if np.any(np.abs(slope_cs - slope_me) > bound):
+        i = int(np.argmax(np.abs(slope_cs - slope_me) - bound))
+        name = md.derivatives[i].variable.derivative.name
+        raise Questionable(f"state '{name}' moves at {float(slope_cs[i]):.6g}/s over a co-simulation step of "
+                           f"{step:g} s from t = {start:g} s, at {float(slope_me[i]):.6g}/s by the Model Exchange "
+                           "derivatives: the two interfaces are not the same model there")
+    return passed(f"the {len(dx)} derivatives equal their variables, and move the states as co-simulation does "
+                  f"over {step:g} s")
+
+
+#: How far the states' mean rates over one co-simulation step may differ from their Model
+#: Exchange integration's, relative: the FMU's own co-simulation solver (a fixed Euler or RK4
+#: step inside the FMU) is not the checker's RK4
+MOTION_AGREEMENT = 0.05
+MOTION_SUBSTEPS = 50
+
+
+def motion_step(md):
+    """The co-simulation step over which the motions are compared (the default step), or None
+    where there is no co-simulation or a state is an array."""
+    if md.coSimulation is None or any(getattr(d.variable, "dimensions", None) for d in md.derivatives):
+        return None
+    default = md.defaultExperiment
+    return float(default.stepSize) if default and default.stepSize else 1e-3
+
+
+def co_simulation_motion(unzip_dir, md, start, stop, step):
+    """The states after one co-simulation step from the start (None: not got)."""
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+    fmi3 = md.fmiVersion.startswith("3")
+    references = [d.variable.derivative.valueReference for d in md.derivatives]
+    fmu = (FMU3Slave if fmi3 else FMU2Slave)(guid=md.guid, unzipDirectory=unzip_dir,
+                                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName="motion")
+    try:
+        fmu.instantiate()
+        if fmi3:
+            fmu.enterInitializationMode(startTime=start, stopTime=stop)
+        else:
+            fmu.setupExperiment(startTime=start, stopTime=stop)
+            fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        fmu.doStep(start, step)
+        return np.array((fmu.getFloat64 if fmi3 else fmu.getReal)(references), dtype=float)
+    except Exception:  # the subject is Model Exchange: a co-simulation that refuses is its own checks' finding
+        return None
+    finally:
+        try:
+            fmu.freeInstance()
+        except Exception:
+            pass
 
 
 #: The state-events run: Euler steps of a tenth of the default step, to the stop time or this many

@@ -256,8 +256,9 @@ def test_the_noise_holds_are_time_events_of_the_model_exchange_plant(native_ssps
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("model", ["AuvPlant_native", "AuvPlant_fmi3", "SpController_native",
-                                   "BacksteppingController_fmi3"])
+@pytest.mark.parametrize("model", [f"{name}{suffix}" for name in ("AuvPlant", "SpController", "BacksteppingController",
+                                                                   "SpAntiWindupController")
+                                   for suffix in ("_native", "_fmi3")])
 def test_fmpy_and_the_master_simulate_each_auv_fmu_alike_in_model_exchange(native_fmus, tmp_path, model):
     path = native_fmus[model]
     run = orchestrate.run(path, output=tmp_path, interface="ModelExchange", relative_tolerance=1e-8, stop_time=20.0,

@@ -279,3 +279,24 @@ def test_fmpy_and_the_master_simulate_each_auv_fmu_alike_in_model_exchange(nativ
         assert np.max(np.abs(ours[column] - expected)) <= 1e-5 * (1 + np.max(np.abs(expected))), column
         compared += 1
     assert compared >= 2
+
+
+@needs_corpus
+def test_the_ssp_writer_names_each_component_s_interface_and_the_run_follows_it(tmp_path):
+    """VanDerPol integrated, Dahlquist stepping, in one system: the archive says so per
+    component (SSP 1.0's implementation), and each runs as its SSD says."""
+    from orchestrate.ssp.writer import SystemDescription, write_ssp
+    archive = write_ssp(SystemDescription(
+        name="mixed", components={"oscillator": CORPUS / "fmi2" / "VanDerPol.fmu",
+                                  "decay": CORPUS / "fmi2" / "Dahlquist.fmu"},
+        connections=[], stop_time=2.0, step_size=0.01, implementations={"oscillator": "ModelExchange"}),
+        tmp_path / "mixed.ssp")
+    with api.planned(archive) as plan:
+        assert plan.model_exchange.components == ["oscillator"]
+        assert not plan.components["decay"].model_exchange
+    run = orchestrate.run(archive, output=tmp_path / "out", relative_tolerance=1e-9)
+    assert run.ok, run.error
+    ours = results(tmp_path / "out")
+    alone = fmpy.simulate_fmu(str(CORPUS / "fmi2" / "VanDerPol.fmu"), fmi_type="ModelExchange",
+                              relative_tolerance=1e-9, stop_time=2.0, output_interval=0.01)
+    assert np.max(np.abs(ours["oscillator.x0"] - np.interp(ours["time"], alone["time"], alone["x0"]))) <= 1e-5

@@ -300,3 +300,23 @@ def test_the_ssp_writer_names_each_component_s_interface_and_the_run_follows_it(
     alone = fmpy.simulate_fmu(str(CORPUS / "fmi2" / "VanDerPol.fmu"), fmi_type="ModelExchange",
                               relative_tolerance=1e-9, stop_time=2.0, output_interval=0.01)
     assert np.max(np.abs(ours["oscillator.x0"] - np.interp(ours["time"], alone["time"], alone["x0"]))) <= 1e-5
+
+
+def test_pack_writes_a_chain_of_model_exchange_fmus_that_runs_as_one_ode(tmp_path, lags, capsys):
+    """`orchestrate pack --implementation`: the lag chain as an archive (an FMU with Model
+    Exchange only), then run, equal to the scipy solution."""
+    archive = tmp_path / "chain.ssp"
+    parameters = [f"--parameter=chain:{name}={value}" for name, value in CHAIN.items()]
+    code, out, err = run_cli(capsys, "pack", archive, *(f"--component={name}={lags['LagME2']}" for name in "ABC"),
+                             "--connect=B.x=A.u", "--connect=A.y=B.u", "--connect=B.y=C.u", *parameters,
+                             *(f"--implementation={name}=ModelExchange" for name in "ABC"),
+                             "--stop-time=2", "--step-size=0.05")
+    assert code == 0, err
+    run = orchestrate.run(archive, output=tmp_path / "out", relative_tolerance=1e-9)
+    assert run.ok, run.error
+    ours = results(tmp_path / "out")
+    truth = chain_truth(ours["time"])
+    assert np.max(np.abs(ours["C.x"] - truth[2])) <= 1e-6
+    code, out, err = run_cli(capsys, "pack", tmp_path / "bad.ssp", f"--component=A={lags['LagME2']}",
+                             "--implementation=A=CoSimulation")
+    assert code != 0 and "implementation 'CoSimulation', but" in err and "offers ModelExchange" in err

@@ -11,6 +11,7 @@ the SSP schemas before the archive is written (see ``orchestrate.ssp.writer``).
 from pathlib import Path
 
 from ..errors import OrchestrateError
+from ..master.model_exchange import INTERFACES
 from ..overwrite import check_target
 from ..ssp.pack import is_ssp_archive
 from ..ssp.writer import SystemDescription, read_interface, value_from_text, write_ssp
@@ -30,6 +31,9 @@ def add_arguments(pack):
                       help="a connection from an output to an input (repeat for each)")
     pack.add_argument("--parameter", action="append", default=[], metavar="SET:ELEMENT.VARIABLE=VALUE",
                       help="a value in a named parameter set (the first set named is the default)")
+    pack.add_argument("--implementation", action="append", default=[], metavar="NAME=ModelExchange",
+                      help="the interface a component's FMU is used by (SSP 1.0's implementation: ModelExchange "
+                           "or CoSimulation; default any: co-simulation where the FMU has it)")
     pack.add_argument("--name", help="system name (default: the archive's file name)")
     pack.add_argument("--start-time", type=float, default=0.0, metavar="S",
                       help="the DefaultExperiment's start time (default 0)")
@@ -62,10 +66,18 @@ def pack_command(arguments):
             interfaces[element] = read_interface(components[element], element)
         parameter_sets.setdefault(set_name, {}).setdefault(element, {})[variable] = \
             value_from_text(interfaces[element], variable, value)
+    implementations = dict(split_pair(text, "=", "--implementation", "NAME=ModelExchange")
+                           for text in arguments.implementation)
+    for element, implementation in implementations.items():
+        if element not in components:
+            raise OrchestrateError(f"--implementation {element}={implementation}: no component named '{element}' "
+                                   f"({', '.join(components)})")
+        if implementation not in INTERFACES:
+            raise OrchestrateError(f"--implementation {element}={implementation}: give {' or '.join(INTERFACES)}")
     system = SystemDescription(name=arguments.name or output.stem, components=components,
                                connections=connections, parameter_sets=parameter_sets,
                                start_time=arguments.start_time, stop_time=arguments.stop_time,
-                               step_size=arguments.step_size)
+                               step_size=arguments.step_size, implementations=implementations)
     print(write_ssp(system, output, may_replace, REPLACES_ONLY_ARCHIVES))
     return 0
 

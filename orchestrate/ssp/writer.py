@@ -106,6 +106,12 @@ def system_documents(system):
                            "use shorter component and parameter set names")
     check_single_writer(system.connections)  # as a run does: two connections into one input
     interfaces = read_interfaces(system.components)
+    for element, implementation in system.implementations.items():  # SSP 1.0: an error if it is not there
+        if element not in interfaces:
+            raise OrchestrateError(f"system '{system.name}': implementation of '{element}', which is no component")
+        if implementation not in interfaces[element].offered:
+            raise OrchestrateError(f"component '{element}': implementation '{implementation}', but "
+                                   f"{interfaces[element].fmu} offers {' and '.join(interfaces[element].offered)}")
     sources = {element: f"resources/{Path(fmu).name}" for element, fmu in system.components.items()}
     fmu_files = {}
     for element, source in sources.items():
@@ -142,6 +148,7 @@ class Interface:
     variables: dict
     units: dict
     fmi3: bool = False
+    offered: tuple = ("CoSimulation",)   # its interfaces: "CoSimulation", "ModelExchange"
 
 
 def read_interfaces(components):
@@ -166,11 +173,14 @@ def read_interface(fmu, element):
     except Exception as error:  # fmpy raises plain Exceptions for unreadable FMUs
         raise OrchestrateError(f"component '{element}': {fmu} is not a readable FMU: "
                                f"{one_line(error)}") from None
-    if model_description.coSimulation is None:
-        raise OrchestrateError(f"component '{element}': {fmu} has no co-simulation interface")
+    offered = tuple(name for name, kind in (("CoSimulation", model_description.coSimulation),
+                                            ("ModelExchange", model_description.modelExchange)) if kind is not None)
+    if not offered:
+        raise OrchestrateError(f"component '{element}': {fmu} has neither a co-simulation nor a model exchange "
+                               "interface")
     variables = {v.name: v for v in model_description.modelVariables}
     units = {u.name: unit_from_fmpy(u) for u in model_description.unitDefinitions}
-    return Interface(element, fmu, variables, units, model_description.fmiVersion.startswith("3"))
+    return Interface(element, fmu, variables, units, model_description.fmiVersion.startswith("3"), offered)
 
 
 def connectors(interface):

@@ -65,7 +65,8 @@ def expected_statuses(report, name, model_exchange):
     """Every check passes; for a model of SATURATED_AT_START the dependencies check warns, and
     only of its two limited torques. The Model Exchange checks skip an FMU without
     ``model_exchange`` (pythonfmu has none), and the state events check every FMU of ours:
-    none has event indicators (the models have no switching)."""
+    the plant has no event indicator, and a controller's (the wrapped yaw error's jump) does
+    not cross with its inputs held at their start values."""
     found = statuses(report)
     skipping = {"ME state events"} | (set() if model_exchange else
                                       {"ME call sequence", "ME continuous states", "ME derivatives"})

@@ -35,7 +35,7 @@ from auv_runs import REPOSITORY, auv_ssps, native_auv_ssps, outcome_run
 from auv_core.parameters import (ACTUATORS, BACKSTEPPING_GAINS, DISTURBANCES, MODEL, PATH, SP_GAINS,
                                  defaults)
 from auv_cosim import claims, studies
-from auv_cosim.baseline_gains import bandwidth_matched_backstepping_gains
+from auv_core.baseline_gains import bandwidth_matched_backstepping_gains
 from auv_cosim.figures import (actuator_figure, auv_figures, controller_comparison, gain_condition_figure,
                                noise_study_figure, steady_error_figure)
 from auv_cosim.gain_conditions import PAPER_BOUNDS, sp_gain_conditions

@@ -6,7 +6,8 @@ Every number comes from ``auv_core.parameters``; the parameter sets are the tabl
 defaults and declared changes to them.
 """
 
-from auv_core.parameters import ALL_TABLES, DISTURBANCES, INITIAL_STATE, MODEL
+from auv_core.parameters import (ALL_TABLES, BACKSTEPPING_GAINS, BACKSTEPPING_MATCHED_CONVERGENCE, DISTURBANCES,
+                                 INITIAL_STATE, MODEL)
 
 #: The system ``orchestrate run`` runs when given none. Each controller of the registry
 #: (auv_cosim.registry) names the system it makes with the plant: auv_sp, auv_backstepping.
@@ -38,6 +39,9 @@ PARAMETER_CHANGES = {
                                   for name in HYDRODYNAMIC_COEFFICIENTS}},
     # fin-sized actuators: the limits' values and their sources are in auv_core.parameters
     "saturated": {"plant": {"torque_limit_enabled": True, "rate_limit_enabled": True}},
+    # the backstepping baseline's first, hand tuning (its reason in auv_core.parameters); a set
+    # that changes a variable a system's components lack is not written into that system
+    "matched_convergence": {"controller": dict(BACKSTEPPING_MATCHED_CONVERGENCE)},
 }
 
 #: The interface variants of each native system, by the suffix of their archive's name
@@ -56,3 +60,4 @@ TABLE_DEFAULTS = {p.name: p.default for table in ALL_TABLES for p in table}
 assert set(HYDRODYNAMIC_COEFFICIENTS) <= {p.name for p in MODEL}
 assert set(INITIAL_OUTPUT.values()) <= {p.name for p in INITIAL_STATE + MODEL}
 assert "disturbance_enabled" in {p.name for p in DISTURBANCES}
+assert set(BACKSTEPPING_MATCHED_CONVERGENCE) == {p.name for p in BACKSTEPPING_GAINS}

@@ -46,16 +46,17 @@ STOP_TIME, STEP = 600.0, 0.01
 #: by one ulp now and then; 1e-13 leaves a margin of about 1000 for that to grow elsewhere.
 RELATIVE_TOLERANCE = 1e-13
 
-#: The project's parameter sets (ssp/auv_systems.py: the SSP packages use the same), as the
-#: plant's start values; the controller keeps the table's defaults, its nominal model. In
+#: The project's parameter sets of the plant (ssp/auv_systems.py: the SSP packages use the same),
+#: as the plant's start values; the controller keeps the table's defaults, its nominal model (the
+#: one set of controller gains, matched_convergence, is the backstepping law's, not a plant's). In
 #: perturbed_model the plant's m11..m66, Y_v..N_rr are 1.2 x the table's values; saturated
 #: switches on the actuators' torque and rate limits.
 PLANT_PARAMETER_SETS = {
     set_name: {variable: change(TABLE_DEFAULTS[variable]) if callable(change) else change
                for variable, change in changes.get("plant", {}).items()}
-    for set_name, changes in PARAMETER_CHANGES.items()}
+    for set_name, changes in PARAMETER_CHANGES.items() if set(changes) <= {"plant"}}
 assert set(PLANT_PARAMETER_SETS) == {"paper", "no_disturbance", "perturbed_model", "saturated"}
-assert not any("controller" in changes for changes in PARAMETER_CHANGES.values())
+assert [name for name, changes in PARAMETER_CHANGES.items() if "controller" in changes] == ["matched_convergence"]
 #: The other distribution of the noise, drawn anew at every communication step.
 PLANT_PARAMETER_SETS["gaussian_noise"] = {"noise_distribution": NOISE_GAUSSIAN, "noise_slot": STEP}
 

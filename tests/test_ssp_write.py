@@ -20,6 +20,8 @@ from auv_core.parameters import ALL_TABLES
 DEFAULTS = {p.name: p.default for table in ALL_TABLES for p in table}
 AUV_SYSTEMS = ("auv_sp", "auv_backstepping")
 PARAMETER_SETS = ("paper", "no_disturbance", "perturbed_model", "saturated")
+#: Each system's sets: those of the plant, and the backstepping law's hand tuning in its own system.
+SYSTEM_SETS = {"auv_sp": PARAMETER_SETS, "auv_backstepping": (*PARAMETER_SETS, "matched_convergence")}
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +42,7 @@ def test_every_document_of_the_auv_archives_passes_the_ssp_schemas(archives, nam
         members = archive.namelist()
         assert SSD_NAME in members
         ssvs = [m for m in members if m.endswith(".ssv")]
-        assert sorted(ssvs) == sorted(f"resources/{s}.{e}.ssv" for s in PARAMETER_SETS
+        assert sorted(ssvs) == sorted(f"resources/{s}.{e}.ssv" for s in SYSTEM_SETS[name]
                                       for e in ("plant", "controller"))
         assert all(m.startswith("resources/") for m in members if m != SSD_NAME)
         documents = [(SSD_NAME, "SystemStructureDescription.xsd")] + \
@@ -64,7 +66,7 @@ def test_auv_archives_hold_plant_and_controller_with_twelve_typed_connections(ar
         assert system.components["controller"].connectors["q"].unit == "rad/s"
         assert {"m", "rad", "m/s", "rad/s", "N.m"} <= set(system.units)
         assert (system.start_time, system.stop_time, system.step_size) == (0.0, 600.0, 0.01)
-        assert system.parameter_set_names() == list(PARAMETER_SETS)
+        assert system.parameter_set_names() == list(SYSTEM_SETS[name])
         # the whole system checks out against its FMUs, in every parameter set
         for parameter_set in system.parameter_set_names():
             make_plan(system, parameter_set)
@@ -104,6 +106,15 @@ def test_no_disturbance_switches_the_disturbances_off_and_changes_nothing_else(a
     calm = applied_values(archives["auv_sp"], "no_disturbance")
     assert calm[("plant", "disturbance_enabled")] is False
     assert {key for key in paper if paper[key] != calm[key]} == {("plant", "disturbance_enabled")}
+
+
+def test_matched_convergence_is_the_backstepping_hand_tuning_and_changes_nothing_else(archives):
+    from auv_core.parameters import BACKSTEPPING_MATCHED_CONVERGENCE
+    paper = applied_values(archives["auv_backstepping"], "paper")
+    tuned = applied_values(archives["auv_backstepping"], "matched_convergence")
+    assert {key[1]: tuned[key] for key in tuned if tuned[key] != paper[key]} == {
+        name: value for name, value in BACKSTEPPING_MATCHED_CONVERGENCE.items() if value != DEFAULTS[name]}
+    assert all(key[0] == "controller" for key in tuned if tuned[key] != paper[key])
 
 
 def test_saturated_switches_the_plants_actuator_limits_on_and_changes_nothing_else(archives):

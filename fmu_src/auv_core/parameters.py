@@ -6,6 +6,8 @@ project's own).
 from dataclasses import dataclass
 from types import SimpleNamespace
 
+from .baseline_gains import bandwidth_matched_backstepping_gains
+
 
 @dataclass(frozen=True)
 class Parameter:
@@ -16,6 +18,11 @@ class Parameter:
     min: float = None
     max: float = None
     exclusive_min: bool = False
+
+
+def defaults(*tables):
+    """The defaults of ``tables`` as a namespace (attribute per parameter name)."""
+    return SimpleNamespace(**{p.name: p.default for table in tables for p in table})
 
 
 def _positive(name, default, unit, description):
@@ -155,17 +162,40 @@ SP_GAINS = (
     _positive("k9", 600.0, "N.m.s/rad", "yaw-rate error gain"),
 )
 
-#: Gains of the backstepping controller (``backstepping``'s module docstring has the derivation).
+#: Gains of the backstepping controller (``backstepping``'s module docstring has the derivation):
+#: by the criterion of ``baseline_gains``, fixed before any comparison, each loop the linearized
+#: bandwidth of the SP loop doing the same job, computed from the SP gains and the nominal model.
+_BASELINE = bandwidth_matched_backstepping_gains(defaults(MODEL), defaults(SP_GAINS))
 BACKSTEPPING_GAINS = (
-    _positive("depth_error_gain", 0.09, "rad/m", "k_1: depth error to pitch-error target theta_e* = k_1 e_v + alpha"),
-    _positive("cross_track_gain", 0.045, "rad/m", "k_2: cross-track error to yaw-error target psi_e* = -k_2 e_h - beta_h"),
-    _positive("pitch_tracking_gain", 0.4, "1/s", "k_3: pitch tracking error z_theta to virtual pitch rate q_d"),
-    _positive("yaw_tracking_gain", 0.4, "1/s", "k_4: yaw tracking error z_psi to virtual yaw rate r_d"),
-    _positive("pitch_rate_gain", 3.0, "1/s", "k_q: pitch rate error z_q = q - q_d to pitch acceleration"),
-    _positive("yaw_rate_gain", 3.0, "1/s", "k_r: yaw rate error z_r = r - r_d to yaw acceleration"),
-    _positive("pitch_integral_frequency", 3.0, "1/s", "w_q: d_q estimate' = m55 w_q^2 z_q, natural frequency of the rate loop's integral"),
-    _positive("yaw_integral_frequency", 3.0, "1/s", "w_r: d_r estimate' = m66 w_r^2 z_r, natural frequency of the rate loop's integral"),
+    _positive("depth_error_gain", _BASELINE["depth_error_gain"], "rad/m",
+              "k_1: depth error to pitch-error target theta_e* = k_1 e_v + alpha (the SP law's k1)"),
+    _positive("cross_track_gain", _BASELINE["cross_track_gain"], "rad/m",
+              "k_2: cross-track error to yaw-error target psi_e* = -k_2 e_h - beta_h (the SP law's k2)"),
+    _positive("pitch_tracking_gain", _BASELINE["pitch_tracking_gain"], "1/s",
+              "k_3: pitch tracking error z_theta to virtual pitch rate q_d (the SP law's k3 + k5)"),
+    _positive("yaw_tracking_gain", _BASELINE["yaw_tracking_gain"], "1/s",
+              "k_4: yaw tracking error z_psi to virtual yaw rate r_d (the SP law's k4 + k6)"),
+    _positive("pitch_rate_gain", _BASELINE["pitch_rate_gain"], "1/s",
+              "k_q: pitch rate error z_q = q - q_d to pitch acceleration ((|M_q| + k7) / m55, the SP rate loop's)"),
+    _positive("yaw_rate_gain", _BASELINE["yaw_rate_gain"], "1/s",
+              "k_r: yaw rate error z_r = r - r_d to yaw acceleration ((|N_r| + k9) / m66, the SP rate loop's)"),
+    _positive("pitch_integral_frequency", _BASELINE["pitch_integral_frequency"], "1/s",
+              "w_q: d_q estimate' = m55 w_q^2 z_q, natural frequency of the rate loop's integral "
+              "(1 / (lambda_q m55), the SP ESO's rate)"),
+    _positive("yaw_integral_frequency", _BASELINE["yaw_integral_frequency"], "1/s",
+              "w_r: d_r estimate' = m66 w_r^2 z_r, natural frequency of the rate loop's integral "
+              "(1 / (lambda_r m66), the SP ESO's rate)"),
 )
+
+#: The backstepping gains the project shipped first, kept as the parameter set
+#: ``matched_convergence``: tuned by hand until the closed loop on the default scenario
+#: converged about as fast as the SP controller (settling 108.4 s against its 108.8 s), so
+#: that "close to backstepping" held by construction. Kept to show what the comparison claims
+#: owe to the baseline's tuning (docs/results.md judges them with both).
+BACKSTEPPING_MATCHED_CONVERGENCE = {
+    "depth_error_gain": 0.09, "cross_track_gain": 0.045, "pitch_tracking_gain": 0.4, "yaw_tracking_gain": 0.4,
+    "pitch_rate_gain": 3.0, "yaw_rate_gain": 3.0, "pitch_integral_frequency": 3.0, "yaw_integral_frequency": 3.0,
+}
 
 #: The actuators the saturation-aware SP controller (``auv_core.anti_windup``) is designed
 #: for: the fins of ``ACTUATORS``, the same numbers. It never commands more than the torque
@@ -186,11 +216,6 @@ CONTROLLER_NUMERICS = (
               "the law's region of validity |cos theta| > this (the paper's section 5)",
               min=0.0, max=1.0, exclusive_min=True),
 )
-
-
-def defaults(*tables):
-    """The defaults of ``tables`` as a namespace (attribute per parameter name)."""
-    return SimpleNamespace(**{p.name: p.default for table in tables for p in table})
 
 
 ALL_TABLES = (MODEL, INITIAL_STATE, DISTURBANCES, ACTUATORS, PLANT_NUMERICS, PATH, SP_GAINS,

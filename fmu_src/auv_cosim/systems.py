@@ -45,6 +45,8 @@ def parameter_sets(components):
     defaults = {element: component_defaults(element, fmu) for element, fmu in components.items()}
     sets = {}
     for set_name, changes in PARAMETER_CHANGES.items():
+        if not applies(changes, defaults):
+            continue
         sets[set_name] = {}
         for element, values in defaults.items():
             values = dict(values)
@@ -52,6 +54,12 @@ def parameter_sets(components):
                 values[variable] = change(values[variable]) if callable(change) else change
             sets[set_name][element] = values
     return sets
+
+
+def applies(changes, defaults):
+    """Whether every variable a set changes is a parameter of its component: a set of one
+    controller's gains (``matched_convergence``) belongs to that controller's system only."""
+    return all(element in defaults and set(values) <= set(defaults[element]) for element, values in changes.items())
 
 
 def component_defaults(element, fmu):

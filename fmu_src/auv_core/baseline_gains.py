@@ -1,7 +1,7 @@
 """The backstepping baseline's gains by a criterion fixed before any comparison: each loop of
 the baseline gets the linearized closed-loop bandwidth of the SP controller's loop that does
 the same job (docs/model.md#backstepping-baseline), computed from the SP gains and the nominal
-model alone.
+model alone. ``parameters.BACKSTEPPING_GAINS`` takes its defaults from here.
 
 - guidance: both laws steer to the same targets theta_e* = k1 e_v + alpha, psi_e* = -k2 e_h - beta_h,
   linearized e_v' = -U_1 k1 e_v: the same k1, k2;

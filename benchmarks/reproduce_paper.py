@@ -32,13 +32,13 @@ import time as clock
 from pathlib import Path
 
 from auv_runs import REPOSITORY, auv_ssps, native_auv_ssps, outcome_run
-from auv_core.parameters import (ACTUATORS, BACKSTEPPING_GAINS, DISTURBANCES, MODEL, PATH, SP_GAINS,
-                                 defaults)
+from auv_core.parameters import (ACTUATORS, BACKSTEPPING_GAINS, BACKSTEPPING_MATCHED_CONVERGENCE,
+                                 CONTROLLER_NUMERICS, DISTURBANCES, INITIAL_STATE, MODEL, PATH, PLANT_NUMERICS,
+                                 SP_GAINS, defaults)
 from auv_cosim import claims, studies
-from auv_core.baseline_gains import bandwidth_matched_backstepping_gains
 from auv_cosim.figures import (actuator_figure, auv_figures, controller_comparison, gain_condition_figure,
                                noise_study_figure, steady_error_figure)
-from auv_cosim.gain_conditions import PAPER_BOUNDS, sp_gain_conditions
+from auv_cosim.gain_conditions import PAPER_BOUNDS, PAPER_SPEEDS, fast_layer, path_speed_bounds, sp_gain_conditions
 from auv_cosim.metrics import (SETTLING_BAND, TRANSIENT, actuator_metrics, metric_columns,
                                path_following_metrics)
 from auv_cosim.studies import DISTRIBUTION_NAMES
@@ -65,12 +65,11 @@ RUNS = {
     "rate_limit": ("paper", {"plant.rate_limit_enabled": True}),
     "saturated": ("saturated", {}),
 }
-#: The backstepping baseline with each loop's bandwidth matched to the SP controller's
-#: (auv_cosim.baseline_gains), its paper and noise-free runs: claims 7 and 8 re-judged on it.
-MATCHED_GAINS = {f"controller.{name}": value
-                 for name, value in bandwidth_matched_backstepping_gains(defaults(MODEL), defaults(SP_GAINS)).items()}
-MATCHED_RUNS = {"matched": ("paper", MATCHED_GAINS),
-                "matched_no_noise": ("paper", MATCHED_GAINS | {"plant.noise_enabled": False})}
+#: The backstepping baseline's first, hand tuning (the parameter set matched_convergence, tuned
+#: to converge like the SP controller), its paper and noise-free runs: claims 7 and 8 on it,
+#: beside the defaults' (the criterion's, auv_core.baseline_gains).
+HAND_TUNING = "matched_convergence"
+MATCHED_RUNS = {"matched": (HAND_TUNING, {}), "matched_no_noise": (HAND_TUNING, {"plant.noise_enabled": False})}
 #: The SP controller at twice the paper's k1 (the k1 x k2 map's first column past it), with
 #: the law's bound as shipped and relaxed to the plant's singularity bound.
 RELAXED_BOUND = 0.05
@@ -150,7 +149,7 @@ def single_runs(ssps, stop_time, step_size, transient, log):
             log(f"{system} {name}: {outcome.status}, {outcome.time_reached:g} s in {outcome.wall_time:.1f} s wall")
             summary = run_summary(outcome, run, transient)
             if name in MATCHED_RUNS:
-                gains = (MATCHED_GAINS["controller.depth_error_gain"], MATCHED_GAINS["controller.cross_track_gain"])
+                gains = tuple(BACKSTEPPING_MATCHED_CONVERGENCE[name] for name in GAINS[system])
             measured = claims.run_measurements(run, gains, transient) if name in ("paper", "no_noise", "perturbed",
                                                                                    *MATCHED_RUNS) \
                 and "metrics" in summary and gains is not None else None
@@ -237,8 +236,9 @@ def run_report(stop_time, step_size, transient, output, fmu_dir=None, workers=No
         k1_k2_map = settling_map(scratch / "sweeps" / "k1_k2_auv_sp", output / "sweep_k1_k2_settling_time.png")
 
     measured = assemble(runs, swept, cases, transient)
-    conditions = gain_conditions_of(runs)
-    gain_map = gain_condition_figure(map_runs(swept["k1_k2"]["auv_sp"]), conditions, figures_dir / "gain_conditions.png")
+    conditions = {"bounds": gain_conditions_of(runs), "printed": gain_conditions_of(runs, PAPER_SPEEDS)}
+    gain_map = gain_condition_figure(map_runs(swept["k1_k2"]["auv_sp"]), conditions["bounds"],
+                                     figures_dir / "gain_conditions.png", printed=conditions["printed"])
     measured["gain_conditions"] = gain_condition_comparison(swept["k1_k2"]["auv_sp"], conditions)
     robustness_figure = steady_error_figure(measured["robustness"]["draws"], SETTLING_BAND,
                                             figures_dir / "robustness.png")
@@ -266,13 +266,16 @@ def run_report(stop_time, step_size, transient, output, fmu_dir=None, workers=No
     return [report, figures_dir / "measurements.json", comparison, noise_figure, actuators, *maps, *written]
 
 
-def gain_conditions_of(runs):
+def gain_conditions_of(runs, speeds=None):
     """conditions(k1, k2): the paper's gain conditions for the SP gains with these k1, k2, from
-    the default scenario's initial errors (its first communication point)."""
+    the default scenario's initial errors (its first communication point); the speeds U_1, U_2
+    those of the bounds through [5], or ``speeds``."""
     gains, paper = defaults(SP_GAINS), runs["auv_sp"]["paper"][0]
     e_v, e_h = float(paper["e_v"][0]), float(paper["e_h"][0])
     surge = defaults(MODEL).surge_speed
-    return lambda k1, k2: sp_gain_conditions(k1, k2, gains.k3, gains.k4, gains.k5, gains.k6, surge, e_v, e_h)
+    fast = fast_layer(defaults(MODEL), gains.k7, gains.k9, surge)
+    return lambda k1, k2: sp_gain_conditions(k1, k2, gains.k3, gains.k4, gains.k5, gains.k6, surge, e_v, e_h, fast,
+                                             speeds=speeds)
 
 
 def map_outcome(row):
@@ -288,27 +291,46 @@ def map_runs(rows):
     return [(row["controller.k1"], row["controller.k2"], map_outcome(row), row.get("settling_time")) for row in rows]
 
 
+#: The rows of the gain conditions' table: (key, speeds: "bounds" or "printed", GainConditions property).
+CONDITION_ROWS = (("quarter_turn_at_start", "bounds", "quarter_turn_at_start"),
+                  ("quarter_turn_over_the_bounds", "bounds", "quarter_turn_over_the_bounds"),
+                  ("conditions_50_51", "bounds", "conditions_50_51"),
+                  ("conditions_50_53", "bounds", "conditions_50_53"),
+                  ("conditions_50_53_printed", "printed", "conditions_50_53"))
+
+
 def gain_condition_comparison(rows, conditions):
     """The paper's gains' conditions, and over the map each condition's prediction against the
-    runs: {condition: {"holds, settled": n, "holds, not settled": n, ...}}. Settled: within the
-    band by the end of the run, which is what asymptotic stability predicts (a small gain settles
-    after the transient's end, and is no counterexample)."""
+    runs: {condition: {"holds, settled": n, "holds, not settled": n, ...}}. ``conditions``:
+    {"bounds": conditions(k1, k2) over the speeds of the bounds, "printed": over the paper's
+    printed speeds}. Settled: within the band by the end of the run, which is what asymptotic
+    stability predicts (a small gain settles after the transient's end, and is no counterexample)."""
     gains = defaults(SP_GAINS)
     table = {}
-    for name in ("quarter_turn_at_start", "quarter_turn_over_the_bounds", "conditions_50_51"):
+    for name, speeds, held in CONDITION_ROWS:
         counts = {}
         for k1, k2, outcome, _ in map_runs(rows):
-            key = ("holds" if getattr(conditions(k1, k2), name) else "fails") + ", " + (
+            key = ("holds" if getattr(conditions[speeds](k1, k2), held) else "fails") + ", " + (
                 "settled" if outcome in ("converged", "settled") else "not settled")
             counts[key] = counts.get(key, 0) + 1
         table[name] = counts
-    found = [(k1, k2, outcome, conditions(k1, k2)) for k1, k2, outcome, _ in map_runs(rows)]
-    return {"paper": conditions(gains.k1, gains.k2).record(), "bounds": PAPER_BOUNDS, "map": table,
-            # where [50]-[51] hold and the run did not settle; where only the start's |k e| < pi/2 held
-            # and the run left the law's region
-            "holds_not_settled": sorted((k1, k2, outcome) for k1, k2, outcome, held in found
-                                        if held.conditions_50_51 and outcome not in ("converged", "settled")),
-            "start_only_left_region": sorted((k1, k2) for k1, k2, outcome, held in found
+    found = [(k1, k2, outcome, conditions["bounds"](k1, k2), conditions["printed"](k1, k2))
+             for k1, k2, outcome, _ in map_runs(rows)]
+    unsettled = lambda outcome: outcome not in ("converged", "settled")  # noqa: E731
+    return {"paper": conditions["bounds"](gains.k1, gains.k2).record(),
+            "paper_printed": conditions["printed"](gains.k1, gains.k2).record(),
+            "bounds": PAPER_BOUNDS, "speeds": {"bounds": path_speed_bounds(defaults(MODEL).surge_speed),
+                                               "printed": PAPER_SPEEDS},
+            "map": table,
+            # where a condition holds and the run did not settle; where only the start's
+            # |k e| < pi/2 held and the run left the law's region
+            "holds_not_settled": sorted((k1, k2, outcome) for k1, k2, outcome, held, _ in found
+                                        if held.conditions_50_51 and unsettled(outcome)),
+            "all_hold_not_settled": sorted((k1, k2, outcome) for k1, k2, outcome, held, printed in found
+                                           if (held.conditions_50_53 or printed.conditions_50_53) and unsettled(outcome)),
+            "settled_where_52_53_fail": sorted((k1, k2) for k1, k2, outcome, held, _ in found
+                                               if not held.conditions_50_53 and not unsettled(outcome)),
+            "start_only_left_region": sorted((k1, k2) for k1, k2, outcome, held, _ in found
                                              if outcome == "left_region" and held.quarter_turn_at_start
                                              and not held.conditions_50_51)}
 
@@ -370,51 +392,62 @@ def assemble(runs, swept, cases, transient):
 
 
 def matched_baseline(measured, runs):
-    """Claims 7 and 8 on the bandwidth-matched baseline: the same rules, the baseline's paper
-    and noise-free runs those of MATCHED_RUNS; the noise study ran on the shipped tuning only,
-    so no hold time is known for this one."""
+    """Claims 7 and 8 on the hand-tuned baseline (matched_convergence): the same rules, the
+    baseline's paper and noise-free runs those of MATCHED_RUNS; the noise study ran on the
+    defaults only, so no hold time is known for this one."""
     sp, backstepping = (CONTROLLERS[s][0] for s in CONTROLLERS)
     matched = dict(measured, controllers={
         sp: measured["controllers"][sp],
         backstepping: {"paper": runs["auv_backstepping"]["matched"][2],
                        "no_noise": runs["auv_backstepping"]["matched_no_noise"][2]}},
         noise_study={t: {measured["noise"]["distribution"]: {"flip": None}} for t in ("tau_q", "tau_r")})
-    return {"gains": {name.removeprefix("controller."): value for name, value in MATCHED_GAINS.items()},
+    return {"gains": dict(BACKSTEPPING_MATCHED_CONVERGENCE),
             "claims": [rule(matched, [sp, backstepping]).record()
                        for rule in (claims.performance_close, claims.inputs_smoother)]}
 
 
 def matched_baseline_section(measured):
     found = measured["matched_baseline"]
-    gains = found["gains"]
+    tuned = found["gains"]
     shipped = defaults(BACKSTEPPING_GAINS)
+    sp, backstepping = (CONTROLLERS[s][0] for s in CONTROLLERS)
+    by_number = {claim["quote"]: number for number, claim in enumerate(measured["claims"], start=1)}
     lines = [
         "## The baseline tuned by a stated criterion",
         "",
-        "The shipped backstepping gains (k_1 = "
-        f"{shipped.depth_error_gain:g}, k_2 = {shipped.cross_track_gain:g}, k_q = k_r = {shipped.pitch_rate_gain:g}, "
-        f"w_q = w_r = {shipped.pitch_integral_frequency:g}) were tuned to converge about as fast as the SP controller, "
-        "so claim 7 above holds by construction. A criterion fixed before any comparison "
-        "(`auv_cosim/baseline_gains.py`): each loop of the baseline gets the linearized bandwidth of the SP loop "
-        f"doing the same job: k_1 = k1 = {gains['depth_error_gain']:g}, k_2 = k2 = {gains['cross_track_gain']:g}, "
-        f"k_3 = k3 + k5 = {gains['pitch_tracking_gain']:g}, k_q = (\\|M_q\\| + k7) / m55 = {gains['pitch_rate_gain']:.4g}, "
-        f"k_r = (\\|N_r\\| + k9) / m66 = {gains['yaw_rate_gain']:.4g} 1/s, w_q = 1 / (lambda_q m55) = "
-        f"{gains['pitch_integral_frequency']:.4g} 1/s (the ESO's rate). Claims 7 and 8 by the same rules on that "
-        "baseline (the noise study's hold times were run on the shipped tuning only):",
+        "The paper gives neither its backstepping law nor its gains; the project's baseline "
+        "([docs/model.md](model.md#backstepping-baseline)) takes its gains from a criterion fixed before any "
+        "comparison (`auv_core/baseline_gains.py`, the defaults of `BACKSTEPPING_GAINS`): each loop of the baseline "
+        "gets the linearized bandwidth of the SP loop doing the same job: "
+        f"k_1 = k1 = {shipped.depth_error_gain:g}, k_2 = k2 = {shipped.cross_track_gain:g}, "
+        f"k_3 = k3 + k5 = {shipped.pitch_tracking_gain:g}, k_q = (\\|M_q\\| + k7) / m55 = {shipped.pitch_rate_gain:.4g}, "
+        f"k_r = (\\|N_r\\| + k9) / m66 = {shipped.yaw_rate_gain:.4g} 1/s, w_q = 1 / (lambda_q m55) = "
+        f"{shipped.pitch_integral_frequency:.4g} 1/s (the ESO's rate). The claims above, the noise study, the "
+        "robustness study and the actuator runs use it. Its rate loop (k_q "
+        f"{shipped.pitch_rate_gain:.2g} 1/s, the integral at {shipped.pitch_integral_frequency:.2g} 1/s) is as fast as "
+        f"the SP law's, where the first tuning's was {tuned['pitch_rate_gain']:g} 1/s against the ESO's "
+        f"{defaults(SP_GAINS).lambda_q * defaults(MODEL).m55:g} s time constant: claim 8 depends on that bandwidth.",
         "",
-        "| claim | metric | SP | bandwidth-matched backstepping | verdict |",
-        "|---|---|---|---|---|",
+        f"The project's first tuning, the parameter set `{HAND_TUNING}` (k_1 {tuned['depth_error_gain']:g}, "
+        f"k_2 {tuned['cross_track_gain']:g} rad/m, k_q, k_r, w_q, w_r {tuned['pitch_rate_gain']:g} 1/s), was tuned by "
+        "hand until the baseline converged about as fast as the SP controller, so that claim 7 held by "
+        "construction. Claims 7 and 8 by the same rules on it (the noise study's hold times were run on the "
+        "defaults only):",
+        "",
+        f"| # | claim | metric | SP | backstepping, `{HAND_TUNING}` | verdict |",
+        "|---|---|---|---|---|---|",
     ]
-    sp, backstepping = (CONTROLLERS[s][0] for s in CONTROLLERS)
     for claim in found["claims"]:
-        lines.append(f"| \"{cell(claim['quote'])}\" | {cell(claim['metric'])} | {cell(claim['values'][sp])} | "
-                     f"{cell(claim['values'][backstepping])} | {cell(claim['verdict'])} |")
+        lines.append(f"| {by_number.get(claim['quote'], '')} | \"{cell(claim['quote'])}\" | {cell(claim['metric'])} | "
+                     f"{cell(claim['values'][sp])} | {cell(claim['values'][backstepping])} | {cell(claim['verdict'])} |")
     return lines + [""]
 
 
 CONDITION_LABELS = {"quarter_turn_at_start": "\\|k1 e_v\\|, \\|k2 e_h\\| < pi/2 at the start",
                     "quarter_turn_over_the_bounds": "\\|k1 e_v\\|, \\|k2 e_h\\| < pi/2 over the bounds",
-                    "conditions_50_51": "[50] and [51] for a common eta_2"}
+                    "conditions_50_51": "[50] and [51] for a common eta_2",
+                    "conditions_50_53": "[50]-[53] for a common (eta_1, eta_2)",
+                    "conditions_50_53_printed": "[50]-[53], over the paper's printed speeds"}
 
 
 def robustness_section(measured, figure):
@@ -463,18 +496,33 @@ def robustness_section(measured, figure):
 
 def gain_condition_section(measured, figure):
     found = measured["gain_conditions"]
-    paper, bounds = found["paper"], found["bounds"]
+    paper, printed, bounds = found["paper"], found["paper_printed"], found["bounds"]
+    u1_min, u1_max, u2_min, u2_max = found["speeds"]["bounds"]
+    p1_min, p1_max, p2_min, p2_max = found["speeds"]["printed"]
     weights = paper["weights"]
+
+    def fast_verdict(record):
+        if record["fast_weights"] is None:
+            return "fail: no pair (eta_1, eta_2) makes Pi_1 and Pi_2 positive definite"
+        low, high = record["fast_weights"]
+        eta_1, eta_2 = record["fast_example"]
+        return (f"hold, for eta_2 in ({low:.4f}, {high:.4f}) with a matching eta_1 (for example eta_1 = "
+                f"{eta_1:.3f} at eta_2 = {eta_2:.4f})")
     lines = [
         "## The paper's gain conditions",
         "",
         "The paper's stability argument ([docs/model.md](model.md#the-papers-gain-conditions)) asks for |k1 e_v| < pi/2 "
         "and |k2 e_h| < pi/2 and for the matrices of its composite Lyapunov function to be positive definite, "
-        "conditions [50]-[53]; `auv_cosim/gain_conditions.py` evaluates the first two and [50], [51] (the fast "
-        "layer's [52], [53] are not evaluated: their constants are not recoverable from the paper's text), with the "
-        f"speeds U_1, U_2 bounded by the paper's section-5 bounds (\\|e_v\\| < {bounds['e_v']:g} m, \\|e_h\\| < "
-        f"{bounds['e_h']:g} m, \\|v\\|, \\|w\\| < {bounds['v']:g} m/s, \\|zdot_p\\| < {bounds['zdot_p']:g} m/s, "
-        f"\\|cos(theta - alpha)\\| > {bounds['cos_theta_alpha']:g}).",
+        "conditions [50]-[53]: A_1, A_2 ([50], [51]: the ultra-slow errors against the angle layer) and Pi_1, Pi_2 "
+        "([52], [53]: the same with the fast velocity errors added), for one pair of weights (eta_1, eta_2). "
+        "`auv_cosim/gain_conditions.py` evaluates all of them, the constants of Pi_1, Pi_2 re-derived from the paper's "
+        "appendix (the fast layer's bounds on the quasi-steady states' motion), with the speeds U_1, U_2 bounded by "
+        f"the paper's section-5 bounds (\\|e_v\\| < {bounds['e_v']:g} m, \\|e_h\\| < {bounds['e_h']:g} m, \\|v\\|, "
+        f"\\|w\\| < {bounds['v']:g} m/s, \\|zdot_p\\| < {bounds['zdot_p']:g} m/s, \\|cos theta\\|, "
+        f"\\|cos(theta - alpha)\\| > {bounds['cos_theta_alpha']:g}) in two ways: through [5], which gives "
+        f"{u1_min:g} <= U_1 <= {u1_max:.3g} and {u2_min:g} <= U_2 <= {u2_max:.3g} m/s, and the narrower ranges the "
+        f"paper prints for the same bounds, {p1_min:g} < U_1 < {p1_max:g} and {p2_min:g} < U_2 < {p2_max:g} m/s "
+        "(as if the path's descent entered U_1 without the 1 / cos(theta - alpha) of [5]).",
         "",
         f"For the paper's gains: \\|k1 e_v(0)\\| = {paper['initial_depth_angle']:.3g} rad and \\|k2 e_h(0)\\| = "
         f"{paper['initial_cross_track_angle']:.3g} rad at the start (below pi/2 = 1.571), "
@@ -482,9 +530,14 @@ def gain_condition_section(measured, figure):
         "errors; [50] and [51] hold "
         + (f"for eta_2 in ({weights[0]:.4f}, {weights[1]:.4f}), a narrow band next to 1: the weight the composite "
            "function must put on the angle errors' layer" if weights is not None else "for no common eta_2")
-        + ".",
+        + f". [50]-[53] together, over the speeds of [5], {fast_verdict(paper)}; over the paper's printed speeds, "
+        f"{fast_verdict(printed)}."
+        + (" The paper's own gains are inside its region only with its printed speed ranges; the run with them "
+           "settles (claim 7's table), so over the wider speeds the conditions are conservative, as sufficient "
+           "conditions may be." if printed["conditions_50_53"] and not paper["conditions_50_53"] else ""),
         "",
-        "Over the k1 x k2 map (`ssp/studies/k1_k2_grid.toml`), each condition's prediction against the runs:",
+        "Over the k1 x k2 map (`ssp/studies/k1_k2_grid.toml`; k3 ... k9 the paper's), each condition's prediction "
+        "against the runs:",
         "",
         "| condition | holds, settled | holds, not settled | fails, settled | fails, not settled |",
         "|---|---:|---:|---:|---:|",
@@ -498,14 +551,27 @@ def gain_condition_section(measured, figure):
               "not necessary: a run that settles where they fail does not contradict them, one that does not settle "
               "where they hold would (within the bounds they assume; a run that leaves those bounds is outside what "
               "they speak of).", ""]
-    unsettled = found["holds_not_settled"]
+
+    def cells(found_runs):
+        return ", ".join(f"(k1, k2) = ({k1:g}, {k2:g}) rad/m, {outcome}" for k1, k2, outcome in found_runs)
+
+    def slow_decay(found_runs):
+        if not all(outcome == "ok" for _, _, outcome in found_runs):
+            return ""
+        smallest = min(min(k1, k2) for k1, k2, _ in found_runs)
+        return (": each ran to the end, still approaching the band: the error decays at about k u, and the "
+                f"smallest gain, {smallest:g} rad/m, gives a time constant near "
+                f"{1 / (smallest * defaults(MODEL).surge_speed):.0f} s, beyond what a 600 s run shows")
+    unsettled, all_unsettled = found["holds_not_settled"], found["all_hold_not_settled"]
     if unsettled:
-        lines += ["Where [50] and [51] hold, the runs that did not settle: " + ", ".join(
-            f"(k1, k2) = ({k1:g}, {k2:g}) rad/m, {outcome}" for k1, k2, outcome in unsettled)
-            + (": each ran to the end, still approaching the band: the error decays at about k u, and the smallest "
-               f"k2, {min(k2 for _, k2, _ in unsettled):g} rad/m, gives a time constant near "
-               f"{1 / (min(k2 for _, k2, _ in unsettled) * defaults(MODEL).surge_speed):.0f} s"
-               if all(outcome == "ok" for _, _, outcome in unsettled) else "") + ".", ""]
+        lines += ["Where [50] and [51] hold, the runs that did not settle: " + cells(unsettled) + slow_decay(unsettled)
+                  + ".", ""]
+    lines += [("Where [50]-[53] hold (either speed range), the runs that did not settle: " + cells(all_unsettled)
+               + slow_decay(all_unsettled) + "." if all_unsettled else
+               "Every run where [50]-[53] hold (either speed range) settled: no run contradicts them."),
+              "", f"{len(found['settled_where_52_53_fail'])} runs settled where [50]-[53] fail over the speeds of [5]"
+              + (" (the paper's own gains among them)" if (defaults(SP_GAINS).k1, defaults(SP_GAINS).k2)
+                 in found["settled_where_52_53_fail"] else "") + ".", ""]
     if found["start_only_left_region"]:
         lines += [f"{len(found['start_only_left_region'])} runs left the law's region where \\|k e\\| < pi/2 held at "
                   "the start but [50] and [51] do not (k1 = " + ", ".join(sorted({f"{k1:g}" for k1, _ in
@@ -539,7 +605,6 @@ def how_it_ended(summary):
 
 
 def markdown(measured, runs, output, stop_time, step_size, transient, figures):
-    plant = defaults(DISTURBANCES)
     relative = lambda path: Path(path).relative_to(output).as_posix()  # noqa: E731
     labels = [CONTROLLERS[system][0] for system in CONTROLLERS]
     machine = measured["machine"]
@@ -559,9 +624,10 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
         "metric and a threshold of the project's choosing, on the project's scenario. No number is compared with "
         "the paper's figures (the paper prints none of the quantities, and its scenario is not fully specified): "
         "the helix's radius, slope, depth and centre, the noise's distribution and 0.1 s hold, q_p = 0 and the "
-        "backstepping controller are the project's choices, marked as such in "
-        "[docs/model.md](model.md#choices) beside what the paper fixes (vehicle, gains, initial state, the "
-        "disturbances' sizes).",
+        "backstepping controller are the project's choices, marked as such in the scenario table below and in "
+        "[docs/model.md](model.md#choices), beside what the paper fixes (vehicle, gains, initial state, the "
+        "disturbances' sizes). A verdict says whether the paper's statement holds on this scenario, not that our "
+        "curves match the paper's.",
         "",
         "## The paper's claims, checked",
         "",
@@ -592,22 +658,7 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
     lines += actuator_section(measured, runs, relative(figures["actuators"]),
                               {s: p and relative(p) for s, p in figures["rates"].items()})
     lines += [
-        "## Scenario",
-        "",
-        f"- Systems `auv_sp` (AuvPlant + SpController) and `auv_backstepping` (AuvPlant + "
-        f"BacksteppingController), parameter set `{PARAMETER_SET}` (the vehicle, gains, initial state "
-        "and disturbances of the paper's section 5, on the project's helix and with its reading of the "
-        "noise: [docs/model.md](model.md#choices) tells which is which), run by the master's Python API "
-        "with the Python "
-        "FMUs (what `orchestrate run build/ssp/<system>.ssp --parameter-set paper` does); the studies "
-        "are `orchestrate sweep`s of their study files on the native twins.",
-        f"- {stop_time:g} s, communication step h = {step_size:g} s, `default` coupling "
-        "(delay-free sampled controller).",
-        f"- Disturbances: sinusoid {plant.sinusoid_amplitude:g} N m at {plant.sinusoid_frequency:g} "
-        f"rad/s, bias {plant.bias:g} N m, {100 * plant.damping_error_fraction:g} % damping error, "
-        f"{measured['noise']['label']}, noise seed {plant.noise_seed}. The noise is a function of the seed "
-        "and the slot index only, so both controllers meet the same realization (d_q, d_r differ "
-        "between the runs only by the damping error, which depends on each run's velocities).",
+        *scenario_section(measured, stop_time, step_size, transient),
         f"- Metrics (`auv_cosim.metrics.path_following_metrics`): the steady-state ones after "
         f"t = {transient:g} s (the transient), the settling times to a {SETTLING_BAND:g} m band "
         "(from then on |e| stays inside), the torque integrals and total variations over the "
@@ -633,6 +684,78 @@ def markdown(measured, runs, output, stop_time, step_size, transient, figures):
         for title, name in zip(titles, ("path", "errors_velocities", "torques", "disturbances")):
             lines += [f"![{label}: {title}]({FIGURES}/{folder}/{name}.png)", ""]
     return "\n".join(lines)
+
+
+PAPER, PROJECT = "the paper's", "**the project's choice**"
+
+
+def scenario_section(measured, stop_time, step_size, transient):
+    """The scenario's table: each parameter, its value, whose choice it is, where docs/model.md
+    says more."""
+    table = defaults(MODEL, INITIAL_STATE, PATH, DISTURBANCES, SP_GAINS, CONTROLLER_NUMERICS, PLANT_NUMERICS)
+    noise = measured["noise"]
+    rows = [
+        ("vehicle: masses, inertias, damping coefficients, u", f"section 5's, u = {table.surge_speed:g} m/s", PAPER,
+         "kinetics"),
+        ("\"d = 0.02\"", f"read as the metacentric offset zg = {table.zg:g} m", PROJECT, "kinetics"),
+        ("g", f"{table.g:g} m/s^2", PROJECT, "kinetics"),
+        ("initial state", f"x, y, z = {table.x0:g}, {table.y0:g}, {table.z0:g} m; angles, v, w, q, r, torques 0",
+         PAPER, "initial-state"),
+        ("path type", "a cylindrical spiral (helix)", PAPER, "path-projection"),
+        ("helix centre, radius, turning direction",
+         f"({table.path_center_x:g}, {table.path_center_y:g}) m, {table.path_radius:g} m, "
+         + ("clockwise" if table.path_direction < 0 else "counter-clockwise"), PROJECT, "path-projection"),
+        ("helix first depth, slope", f"{table.path_start_depth:g} m, dz_p/ds = {table.path_slope:g}", PROJECT,
+         "path-projection"),
+        ("path point followed", "the orthogonal projection of the vehicle", PROJECT, "path-projection"),
+        ("q_p (the path pitch's rate)", "0 (the paper's analysis takes the path angles as slowly varying)", PROJECT,
+         "path-projection"),
+        ("SP law and gains", f"[11]-[45], lambda = {table.lambda_q:g}, k1 = {table.k1:g}, k2 = {table.k2:g}, "
+         f"k3 = k4 = {table.k3:g}, k7 = {table.k7:g}, k9 = {table.k9:g}", PAPER, "gains-and-region-of-validity"),
+        ("backstepping law and gains", "derived by the project; gains by the bandwidth criterion above", PROJECT,
+         "backstepping-baseline"),
+        ("disturbances: slow sinusoid, bias, damping error",
+         f"{table.sinusoid_amplitude:g} N m at {table.sinusoid_frequency:g} rad/s, {table.bias:g} N m, "
+         f"{100 * table.damping_error_fraction:g} % of d55 q (d66 r)", PAPER, "disturbances"),
+        ("noise amplitude", f"{table.noise_amplitude:g} N m", PAPER, "noise"),
+        ("noise distribution", "uniform on [-1, 1) times the amplitude (zero mean); a Gaussian of the same variance "
+         "in the noise study. The paper writes `1 x rand(1)` and calls it zero-mean noise of amplitude 1: MATLAB's "
+         "`rand(1)` is uniform on [0, 1], not zero-mean (mean 0.5 N m, which would add to the 1 N m bias); the project "
+         "follows the words (zero-mean, amplitude 1), not the code", PROJECT, "noise"),
+        ("noise hold, seed", f"held {noise['slot']:g} s in slots of absolute time, seed {noise['seed']}: the same "
+         "realization for both controllers whatever the step", PROJECT, "noise"),
+        ("bounds of the analysis", "\\|e_v\\| < 20 m, \\|e_h\\| < 30 m, \\|v\\|, \\|w\\| < 0.2 m/s, "
+         f"\\|cos theta\\| > {table.min_cos_theta:g}", PAPER, "gains-and-region-of-validity"),
+        ("region enforced", f"only \\|cos theta\\| > {table.min_cos_theta:g}: a step outside is refused "
+         "(`left_region`)", PROJECT, "gains-and-region-of-validity"),
+        ("duration", f"{stop_time:g} s (the paper's figures span 600 s)", PAPER, "integration"),
+        ("solver, steps, coupling", f"RK4 of at most {table.integration_step:g} s in the plant, communication step "
+         f"h = {step_size:g} s, `default` coupling (a delay-free sampled controller)", PROJECT, "integration"),
+        ("actuators", "unbounded torques; the limits only in the actuator section", PAPER, "actuator-limits"),
+        ("metrics: transient, band", f"steady state after {transient:g} s, settling to a {SETTLING_BAND:g} m band",
+         PROJECT, None),
+    ]
+    lines = [
+        "## Scenario",
+        "",
+        f"Systems `auv_sp` (AuvPlant + SpController) and `auv_backstepping` (AuvPlant + BacksteppingController), "
+        f"parameter set `{PARAMETER_SET}`, run by the master's Python API with the Python FMUs (what `orchestrate run "
+        "build/ssp/<system>.ssp --parameter-set paper` does); the studies are `orchestrate sweep`s of their study "
+        "files on the native twins. Every parameter of the scenario, and whose it is ([docs/model.md](model.md#choices) "
+        "has the reasons):",
+        "",
+        "| parameter | value | source | in docs/model.md |",
+        "|---|---|---|---|",
+    ]
+    for name, value, source, anchor in rows:
+        lines.append(f"| {name} | {value} | {source} | " + (f"[{anchor.replace('-', ' ')}](model.md#{anchor})"
+                                                          if anchor else "") + " |")
+    lines += [
+        "",
+        "The noise is a function of the seed and the slot index only, so both controllers meet the same realization "
+        "(d_q, d_r differ between the runs only by the damping error, which depends on each run's velocities).",
+    ]
+    return lines
 
 
 def noise_section(measured, figure):

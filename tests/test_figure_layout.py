@@ -27,7 +27,8 @@ from matplotlib.text import Text
 
 import orchestrate
 from auv_cosim import figures, studies
-from auv_cosim.gain_conditions import sp_gain_conditions
+from auv_cosim.gain_conditions import PAPER_SPEEDS, fast_layer, sp_gain_conditions
+from auv_core.parameters import MODEL, defaults
 from auv_cosim.runs import AuvRun
 from orchestrate import plotting
 from orchestrate.sweep import summary_plots as sweep_plots
@@ -301,8 +302,11 @@ def test_the_gain_condition_figure_has_no_overlapping_labels(recorded, tmp_path)
     outcomes = ("converged", "settled", "left_region")
     runs = [(k1, k2, outcomes[(i + j) % 3], 110.0 if (i + j) % 3 == 0 else None)
             for i, k1 in enumerate(k1s) for j, k2 in enumerate(k2s)]
-    conditions = lambda k1, k2: sp_gain_conditions(k1, k2, 0.4, 0.4, 0.0, 0.0, 1.0, -10.0, -10.0)  # noqa: E731
-    figures.gain_condition_figure(runs, conditions, tmp_path / "gains.png", samples=40)
+    fast = fast_layer(defaults(MODEL), 500.0, 600.0, 1.0)
+    conditions, printed = (lambda k1, k2, speeds=speeds: sp_gain_conditions(k1, k2, 0.4, 0.4, 0.0, 0.0, 1.0, -10.0, -10.0,
+                                                                             fast, speeds=speeds)
+                           for speeds in (None, PAPER_SPEEDS))
+    figures.gain_condition_figure(runs, conditions, tmp_path / "gains.png", samples=40, printed=printed)
     [figure] = drawn_figures(recorded)
     assert_laid_out(recorded, figure)
 

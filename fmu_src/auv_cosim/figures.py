@@ -270,10 +270,12 @@ MAP_OUTCOMES = {"converged": ("o", "tab:green", "run converged (in the band afte
                 "diverged": ("v", "k", "run diverged or failed")}
 
 
-def gain_condition_figure(runs, conditions, target, samples=120):
+def gain_condition_figure(runs, conditions, target, samples=120, printed=None):
     """The runs of a k1 x k2 map against the paper's gain conditions. ``runs``: [(k1, k2,
     outcome, settling time or None)], outcome a key of MAP_OUTCOMES; ``conditions(k1, k2)``:
-    a gain_conditions.GainConditions. Shaded where [50]-[51] hold; hatched where |k e| < pi/2
+    a gain_conditions.GainConditions; ``printed(k1, k2)``: the same over the paper's printed
+    speed ranges, or None. Shaded where [50]-[51] hold, darker where [50]-[53] do; a dashed
+    line around where [50]-[53] hold over the printed speeds; hatched where |k e| < pi/2
     holds at the start but not over the analysis' bounds; the runs as markers, with their
     settling time."""
     plt = pyplot()
@@ -282,15 +284,25 @@ def gain_condition_figure(runs, conditions, target, samples=120):
     k2s = [run[1] for run in runs]
     grid_k1 = np.geomspace(min(k1s) / 1.5, max(k1s) * 1.5, samples)
     grid_k2 = np.geomspace(min(k2s) / 1.5, max(k2s) * 1.5, samples)
-    held = {name: np.array([[getattr(conditions(a, b), name) for a in grid_k1] for b in grid_k2], dtype=float)
-            for name in ("conditions_50_51", "quarter_turn_at_start", "quarter_turn_over_the_bounds")}
+    found = [[conditions(a, b) for a in grid_k1] for b in grid_k2]
+    held = {name: np.array([[getattr(c, name) for c in row] for row in found], dtype=float)
+            for name in ("conditions_50_51", "conditions_50_53", "quarter_turn_at_start", "quarter_turn_over_the_bounds")}
     panel.contourf(grid_k1, grid_k2, held["conditions_50_51"], levels=[0.5, 1.5], colors=["tab:blue"], alpha=0.18)
+    panel.contourf(grid_k1, grid_k2, held["conditions_50_53"], levels=[0.5, 1.5], colors=["tab:blue"], alpha=0.3)
     panel.contourf(grid_k1, grid_k2, held["quarter_turn_at_start"] - held["quarter_turn_over_the_bounds"],
                    levels=[0.5, 1.5], colors="none", hatches=["//"])
     panel.contour(grid_k1, grid_k2, held["quarter_turn_at_start"], levels=[0.5], colors="k", linewidths=1.0)
     handles = [plt.Rectangle((0, 0), 1, 1, color="tab:blue", alpha=0.18, label="[50]-[51] hold"),
+               plt.Rectangle((0, 0), 1, 1, color="tab:blue", alpha=0.45, label="[50]-[53] hold"),
                plt.Rectangle((0, 0), 1, 1, fill=False, hatch="//", label="|k e| < pi/2 at the start only, not over the bounds"),
                plt.Line2D([], [], color="k", linewidth=1.0, label="|k1 e_v(0)| or |k2 e_h(0)| = pi/2")]
+    if printed is not None:
+        over_printed = np.array([[printed(a, b).conditions_50_53 for a in grid_k1] for b in grid_k2], dtype=float)
+        if over_printed.any():
+            panel.contour(grid_k1, grid_k2, over_printed, levels=[0.5], colors="tab:purple", linewidths=1.2,
+                          linestyles="--")
+        handles.append(plt.Line2D([], [], color="tab:purple", linewidth=1.2, linestyle="--",
+                                  label="[50]-[53], the paper's U_1, U_2 ranges"))
     for outcome, (marker, colour, label) in MAP_OUTCOMES.items():
         chosen = [run for run in runs if run[2] == outcome]
         if chosen:

@@ -35,7 +35,7 @@ from auv_runs import REPOSITORY, auv_ssps, native_auv_ssps, outcome_run
 from auv_core.parameters import (ACTUATORS, BACKSTEPPING_GAINS, BACKSTEPPING_MATCHED_CONVERGENCE,
                                  CONTROLLER_NUMERICS, DISTURBANCES, INITIAL_STATE, MODEL, PATH, PLANT_NUMERICS,
                                  SP_GAINS, defaults)
-from auv_cosim import claims, studies
+from auv_cosim import claims, registry, studies
 from auv_cosim.figures import (actuator_figure, auv_figures, controller_comparison, gain_condition_figure,
                                noise_study_figure, steady_error_figure)
 from auv_cosim.gain_conditions import PAPER_BOUNDS, PAPER_SPEEDS, fast_layer, path_speed_bounds, sp_gain_conditions
@@ -52,8 +52,12 @@ STUDIES = REPOSITORY / "ssp" / "studies"
 FIGURES = "reproduction"
 #: Report label and figure folder of each system, the proposed controller first.
 CONTROLLERS = {"auv_sp": ("SP", "sp"), "auv_backstepping": ("backstepping", "backstepping")}
+#: The backstepping baseline with back-calculation anti-windup, where the registry has it.
+BACKSTEPPING_ANTI_WINDUP = "auv_backstepping_antiwindup"
 #: Controllers beyond the paper, run in the actuator section only: (report label, folder).
-ACTUATOR_CONTROLLERS = {"auv_sp_antiwindup": ("SP with anti-windup", "sp_antiwindup")}
+ACTUATOR_CONTROLLERS = {"auv_sp_antiwindup": ("SP with anti-windup", "sp_antiwindup")} | (
+    {BACKSTEPPING_ANTI_WINDUP: ("backstepping with anti-windup", "backstepping_antiwindup")}
+    if BACKSTEPPING_ANTI_WINDUP in registry.systems() else {})
 #: Each controller's guidance gains (k1, k2): theta_e* = k1 e_v + alpha, psi_e* = -k2 e_h - beta_h.
 GAINS = {"auv_sp": ("k1", "k2"), "auv_backstepping": ("depth_error_gain", "cross_track_gain")}
 #: The runs of each controller: (parameter set, values replacing the set's).
@@ -907,6 +911,16 @@ def actuator_section(measured, runs, figure, rate_maps):
         "",
         f"![commanded and applied torques with the saturated set]({figure})",
         "",
+        "Whether the scheme carries over to the backstepping baseline: command limiting does; the ESO fed the applied "
+        "torque does not as such, since the baseline's integral estimates are driven by its rate errors "
+        "(d_q_estimate' = m55 w_q^2 z_q), not by the torque: no observer of the torque is there to feed. Its "
+        "equivalent is back-calculation, d_q_estimate' = m55 w_q^2 z_q + (tau_q,law - tau_q,applied) / T_t, with a "
+        "tracking time T_t that the baseline's structure does not fix (T_t = 1 / w_q, "
+        f"{1 / defaults(BACKSTEPPING_GAINS).pitch_integral_frequency:.3g} s, would match the SP scheme's lambda_q m55 "
+        "under the bandwidth criterion). "
+        + (backstepping_anti_windup_sentence(runs) if BACKSTEPPING_ANTI_WINDUP in runs else
+           "That variant is not built as a controller FMU here, so no saturated run of it is reported."),
+        "",
     ]
     rate_text = []
     for label, found in measured["rate_study"].items():
@@ -929,6 +943,12 @@ def actuator_section(measured, runs, figure, rate_maps):
     for system, path in rate_maps.items():
         lines += [figure_line(f"{CONTROLLERS[system][0]}: settling time over the rate limits", path), ""]
     return lines
+
+
+def backstepping_anti_windup_sentence(runs):
+    summary = runs[BACKSTEPPING_ANTI_WINDUP]["saturated"][1]
+    return "Built as " + anti_windup_sentence(summary, ACTUATOR_CONTROLLERS[BACKSTEPPING_ANTI_WINDUP][0],
+                                              defaults(ACTUATORS))
 
 
 def anti_windup_sentence(summary, label, limits):

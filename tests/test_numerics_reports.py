@@ -117,7 +117,11 @@ def test_paper_report_runs_end_to_end_with_its_claims_studies_and_actuator_secti
     assert measured["robustness"]["draws"]["SP"]["runs"] == 2
     assert "| sway and heave damping x 0.5 |" in text and is_png(output / "reproduction" / "robustness.png")
     # the gain conditions over the map, counted against its two runs
-    assert sum(measured["gain_conditions"]["map"]["conditions_50_51"].values()) == 2
+    assert all(sum(counts.values()) == 2 for counts in measured["gain_conditions"]["map"].values())
+    assert "conditions_50_53" in measured["gain_conditions"]["map"]
+    # the scenario's table marks whose each parameter is; the hand-tuned baseline is judged beside the defaults
+    assert "| helix centre, radius, turning direction | (0, 0) m, 30 m, clockwise | **the project's choice** |" in text
+    assert "| backstepping, `matched_convergence` | verdict |" in text
     assert is_png(output / "reproduction" / "gain_conditions.png")
     for figure in ("noise_study", "actuators", "comparison"):
         assert is_png(output / "reproduction" / f"{figure}.png") and f"reproduction/{figure}.png" in text

@@ -758,6 +758,7 @@ def scenario_section(measured, stop_time, step_size, transient):
         "",
         "The noise is a function of the seed and the slot index only, so both controllers meet the same realization "
         "(d_q, d_r differ between the runs only by the damping error, which depends on each run's velocities).",
+        "",
     ]
     return lines
 
@@ -873,7 +874,8 @@ def actuator_section(measured, runs, figure, rate_maps):
         "constant (`ACTUATORS` in `fmu_src/auv_core/parameters.py` gives the sources). The paper's controllers do "
         "not know the limits (neither law has an anti-windup). The third controller, SP with anti-windup "
         "([docs/model.md](model.md#saturation-aware-sp-controller)), is the SP law with its command saturated "
-        "at the same limits and its ESO fed the torque its model of the actuators applies; it is not the paper's. "
+        "at the same limits and its ESO fed the torque its model of the actuators applies; it is not the paper's "
+        "(nor is the backstepping one below). "
         "The time at the limit is the applied "
         f"torque's at +/- {limits.max_pitch_torque:g} N m (for the unlimited run: at or beyond it); the largest "
         "command is the controller's, which the limits do not reach back to.",
@@ -907,7 +909,7 @@ def actuator_section(measured, runs, figure, rate_maps):
         "With both limits (the `saturated` set) the commanded torque, the law's integral part included, runs "
         "away from the torque the fins apply (windup): " + "; ".join(windup(s) for s in CONTROLLERS) + ". "
         + " ".join(anti_windup_sentence(runs[s]["saturated"][1], label, limits)
-                   for s, (label, _) in ACTUATOR_CONTROLLERS.items()),
+                   for s, (label, _) in ACTUATOR_CONTROLLERS.items() if s != BACKSTEPPING_ANTI_WINDUP),
         "",
         f"![commanded and applied torques with the saturated set]({figure})",
         "",
@@ -915,9 +917,9 @@ def actuator_section(measured, runs, figure, rate_maps):
         "torque does not as such, since the baseline's integral estimates are driven by its rate errors "
         "(d_q_estimate' = m55 w_q^2 z_q), not by the torque: no observer of the torque is there to feed. Its "
         "equivalent is back-calculation, d_q_estimate' = m55 w_q^2 z_q + (tau_q,law - tau_q,applied) / T_t, with a "
-        "tracking time T_t that the baseline's structure does not fix (T_t = 1 / w_q, "
-        f"{1 / defaults(BACKSTEPPING_GAINS).pitch_integral_frequency:.3g} s, would match the SP scheme's lambda_q m55 "
-        "under the bandwidth criterion). "
+        "tracking time T_t that the baseline's structure does not fix; T_t = 1 / w_q, "
+        f"{1 / defaults(BACKSTEPPING_GAINS).pitch_integral_frequency:.3g} s, is the SP scheme's lambda_q m55 under "
+        "the bandwidth criterion. "
         + (backstepping_anti_windup_sentence(runs) if BACKSTEPPING_ANTI_WINDUP in runs else
            "That variant is not built as a controller FMU here, so no saturated run of it is reported."),
         "",
@@ -947,8 +949,9 @@ def actuator_section(measured, runs, figure, rate_maps):
 
 def backstepping_anti_windup_sentence(runs):
     summary = runs[BACKSTEPPING_ANTI_WINDUP]["saturated"][1]
-    return "Built as " + anti_windup_sentence(summary, ACTUATOR_CONTROLLERS[BACKSTEPPING_ANTI_WINDUP][0],
-                                              defaults(ACTUATORS))
+    return ("So built, as `BacksteppingAntiWindupController` "
+            "([docs/model.md](model.md#saturation-aware-backstepping-controller)), with T_t = 1 / w_q: "
+            + anti_windup_sentence(summary, ACTUATOR_CONTROLLERS[BACKSTEPPING_ANTI_WINDUP][0], defaults(ACTUATORS)))
 
 
 def anti_windup_sentence(summary, label, limits):

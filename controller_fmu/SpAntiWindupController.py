@@ -6,8 +6,8 @@ saturated, its ESO fed the torque the actuators apply. Maps FMI variables onto
 from auv_core.actuators import saturated_torque
 from auv_core.anti_windup import limited_torque_step
 from auv_core.parameters import SP_ANTI_WINDUP
-from orchestrate.python_fmu import InternalField, Variable, parameter_variables
-from path_controller import TORQUE_DEPENDENCIES
+from orchestrate.python_fmu import InternalField, parameter_variables
+from path_controller import law_command_outputs
 from SpController import SpController
 
 
@@ -17,10 +17,7 @@ class SpAntiWindupController(SpController):
     variables = (
         *SpController.variables,
         *parameter_variables(SP_ANTI_WINDUP),
-        Variable("tau_q_law", "output", unit="N.m", depends_on=TORQUE_DEPENDENCIES["tau_q"],
-                 description="pitch torque the SP law asks for, before the limit"),
-        Variable("tau_r_law", "output", unit="N.m", depends_on=TORQUE_DEPENDENCIES["tau_r"],
-                 description="yaw torque the SP law asks for, before the limit"),
+        *law_command_outputs("SP"),
     )
 
     # the applied torques the actuator model expects (finite: saturated), the law's commands

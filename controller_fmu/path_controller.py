@@ -75,6 +75,17 @@ def torque_outputs(dependencies=TORQUE_DEPENDENCIES):
     )
 
 
+def law_command_outputs(law, dependencies=TORQUE_DEPENDENCIES):
+    """tau_q_law, tau_r_law: the torques ``law`` (its name) asks for, before a controller's own
+    command limit, feeding through as tau_q, tau_r do."""
+    return (
+        Variable("tau_q_law", "output", unit="N.m", depends_on=dependencies["tau_q"],
+                 description=f"pitch torque the {law} law asks for, before the limit"),
+        Variable("tau_r_law", "output", unit="N.m", depends_on=dependencies["tau_r"],
+                 description=f"yaw torque the {law} law asks for, before the limit"),
+    )
+
+
 class PathFollowingController(TableSlave):
     """Base: guidance and bookkeeping; subclasses implement ``apply_law`` and ``advance_law``.
 

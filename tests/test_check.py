@@ -56,9 +56,9 @@ def failed_checks(report):
 
 # ------------------------------------------------------------------------------ the project's FMUs
 #: Models whose torque outputs sit at their limit at the start values (the paper's initial
-#: errors ask for some 200 N m, the saturation-aware controller commands 13): there the torques'
+#: errors ask for some 200 N m, the saturation-aware controllers command 13): there the torques'
 #: dependencies are inactive, which FMI allows and the dependencies check warns of.
-SATURATED_AT_START = {"SpAntiWindupController"}
+SATURATED_AT_START = {"SpAntiWindupController", "BacksteppingAntiWindupController"}
 
 
 def expected_statuses(report, name, model_exchange):

@@ -45,6 +45,12 @@ STOP_TIME, STEP = 600.0, 0.01
 #: 1.2e-16 (perturbed_model), 2.1e-17 (backstepping), from C's and Python's hypot differing
 #: by one ulp now and then; 1e-13 leaves a margin of about 1000 for that to grow elsewhere.
 RELATIVE_TOLERANCE = 1e-13
+#: The saturation-aware backstepping controller under the saturated set, measured 2026-12-23:
+#: 5.8e-13 (tau_r, tau_r_applied), from a first difference of one ulp in tau_r at step 1498 (the
+#: guidance's psi_e one ulp off the step after, the hypot of above) that grows over 600 s of a
+#: loop held at its limits; relative to the limited torque's largest magnitude, 13 N m, where the
+#: law's own tau_r_law, of larger magnitude, differs by 7.4e-14. 2e-12 keeps a margin of 3.
+TOLERANCE_OF = {("BacksteppingAntiWindupController", "saturated"): 2e-12}
 
 #: The project's parameter sets of the plant (ssp/auv_systems.py: the SSP packages use the same),
 #: as the plant's start values; the controller keeps the table's defaults, its nominal model (the
@@ -159,7 +165,8 @@ CROSS_CHECK_FIGURES = {}
     ("SpController", "paper"), ("SpController", "no_disturbance"), ("SpController", "perturbed_model"),
     ("SpController", "saturated"), ("SpController", "gaussian_noise"),
     ("BacksteppingController", "paper"), ("BacksteppingController", "saturated"),
-    ("SpAntiWindupController", "paper"), ("SpAntiWindupController", "saturated")])
+    ("SpAntiWindupController", "paper"), ("SpAntiWindupController", "saturated"),
+    ("BacksteppingAntiWindupController", "paper"), ("BacksteppingAntiWindupController", "saturated")])
 def test_native_fmus_give_the_python_outputs_at_every_communication_point(
         project_fmus, native_fmus, python_reference, controller, parameter_set, fmi_version):
     reference = python_reference(project_fmus, controller, parameter_set)
@@ -173,7 +180,8 @@ def test_native_fmus_give_the_python_outputs_at_every_communication_point(
     print(f"\n{controller} {parameter_set} FMI {fmi_version}: max relative difference "
           f"{max(differences.values()):.3g}, bit-identical: {identical}")
     worst = max(differences, key=differences.get)
-    assert differences[worst] <= RELATIVE_TOLERANCE, (worst, differences[worst])
+    assert differences[worst] <= TOLERANCE_OF.get((controller, parameter_set), RELATIVE_TOLERANCE), \
+        (worst, differences[worst])
     assert not any(status for driver in (plant, control) for status in driver.statuses)
 
 

@@ -112,7 +112,7 @@ def test_paper_report_runs_end_to_end_with_its_claims_studies_and_actuator_secti
     assert measured["k1_k2"]["outcomes"] == {"left_region": 1, "ok": 1}
     assert "(0.6 rad/m, 0.55 s)" in text
     # the actuator section: each controller with each limit, the windup figure
-    assert text.count("| both: the `saturated` set |") == 3
+    assert text.count("| both: the `saturated` set |") == 4  # SP, backstepping and their anti-windup variants
     # the robustness study's distribution per controller and the one-at-a-time cases
     assert measured["robustness"]["draws"]["SP"]["runs"] == 2
     assert "| sway and heave damping x 0.5 |" in text and is_png(output / "reproduction" / "robustness.png")

@@ -16,6 +16,14 @@ with the tracking time constant the ESO's own structure fixes, m55 (m66 in yaw).
 Below the limits the applied torque is the command itself, the correction is exactly 0 and
 the law is the SP controller's bit for bit.
 
+The backstepping baseline (docs/model.md#saturation-aware-backstepping-controller) has no
+observer of the torque to feed: its disturbance estimates integrate the rate errors alone,
+d_q_estimate' = m55 w_q^2 z_q. The same command limiting and actuator model carry over; the
+estimate is corrected by back-calculation (Astrom & Murray 2008, section 10.4),
+d_q_estimate' + (command - applied) / T_t, with the tracking time T_t = 1 / w_q of the
+estimate's own loop (under the bandwidth criterion of ``baseline_gains`` the SP ESO's
+lambda_q m55). Below the limits the correction is exactly 0 again.
+
 Units: N m, N m/s, s, kg m^2, rad/s^2.
 """
 
@@ -50,3 +58,19 @@ def limited_torque_step(command, start, eso_rate, max_torque, max_rate, inertia,
     step's end from ``start`` (N m), and the ESO rate fed with it. Returns (applied, rate)."""
     applied = expected_applied_torque(start, saturated_torque(command, max_torque), max_rate, step)
     return applied, applied_torque_eso_rate(eso_rate, applied, command, inertia)
+
+
+def back_calculated_estimate_rate(estimate_rate, applied, command, integral_frequency):
+    """The backstepping disturbance estimate's rate (N m/s) with back-calculation: its own
+    rate plus w (command - applied), a tracking time of 1 / ``integral_frequency`` w (1/s):
+    where the actuator falls short of the command the estimate moves the command back to it."""
+    return estimate_rate + integral_frequency * (command - applied)
+
+
+def limited_estimate_step(command, start, estimate_rate, max_torque, max_rate, integral_frequency, step):
+    """One backstepping channel over a communication step of ``step`` s: the law's ``command``
+    (N m) saturated at +/- ``max_torque``, the torque the actuator is expected to apply at the
+    step's end from ``start`` (N m), and the estimate's back-calculated rate. Returns (applied,
+    rate)."""
+    applied = expected_applied_torque(start, saturated_torque(command, max_torque), max_rate, step)
+    return applied, back_calculated_estimate_rate(estimate_rate, applied, command, integral_frequency)

@@ -197,9 +197,9 @@ BACKSTEPPING_MATCHED_CONVERGENCE = {
     "pitch_rate_gain": 3.0, "yaw_rate_gain": 3.0, "pitch_integral_frequency": 3.0, "yaw_integral_frequency": 3.0,
 }
 
-#: The actuators the saturation-aware SP controller (``auv_core.anti_windup``) is designed
-#: for: the fins of ``ACTUATORS``, the same numbers. It never commands more than the torque
-#: limit, and its ESO is fed the torque an actuator of these limits applies.
+#: The actuators the saturation-aware controllers (SP and backstepping, ``auv_core.anti_windup``)
+#: are designed for: the fins of ``ACTUATORS``, the same numbers. They never command more than
+#: the torque limit, and their integral action is fed the torque an actuator of these limits applies.
 SP_ANTI_WINDUP = (
     _positive("pitch_torque_limit", FIN_MOMENT_LIMIT, "N.m",
               "largest |tau_q| the controller commands: the pitch actuator's limit (as max_pitch_torque)"),

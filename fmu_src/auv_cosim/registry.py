@@ -177,6 +177,17 @@ _ESO_STATES = (
 #: The controllers' one switching: the wrapped yaw error's jump (guidance.yaw_error_wrap_indicator).
 _YAW_ERROR_WRAP = (EventIndicator("yaw_error_wrap", "cos((psi - psi_p) / 2): its sign changes where the wrapped "
                                   "yaw error psi_e jumps by 2 pi", inputs_of="psi_e"),)
+#: The backstepping law's disturbance estimates: their rates read the rate error, which reads
+#: what the torque reads (r_d reads no q: tau_r reads q only through r_d's rate).
+_BACKSTEPPING_ESTIMATES = (
+    ContinuousState("d_q_estimate", 1.0, derivative_inputs_of="tau_q", drives=("tau_q",)),
+    ContinuousState("d_r_estimate", 1.0, ("x", "y", "theta", "psi", "u", "v", "w", "r"), drives=("tau_r",)),
+)
+#: The saturation-aware estimates' rates read the law's command (back-calculation), so their own
+#: state and what the torque reads; they drive the law's command too.
+_ANTI_WINDUP_ESTIMATES = tuple(
+    ContinuousState(state.name, state.nominal, (state.name,), "tau_" + axis, (*state.drives, state.drives[0] + "_law"))
+    for state, axis in zip(_BACKSTEPPING_ESTIMATES, "qr"))
 #: The saturation-aware ESO's rates read the limited command, so their own state too.
 _ANTI_WINDUP_ESO_STATES = tuple(
     ContinuousState(state.name, state.nominal, (state.name,), state.derivative_inputs_of,
@@ -198,15 +209,10 @@ register(Model(
 register(Model(
     "BacksteppingController", CONTROLLER, _CONTROLLER_SCRIPTS / "BacksteppingController.py",
     carries=(_PATH_CONTROLLER,),
-    native=NativeTwin(("path_controller.c", "backstepping_model.c"), "backstepping_model.h",
+    native=NativeTwin(("path_controller.c", "backstepping_law.c", "backstepping_model.c"), "backstepping_model.h",
                       ("plant.c", "guidance.c", "sp_controller.c", "backstepping.c"),
-                      # the disturbance estimates: their rates read the rate error, which reads what the torque reads
-                      continuous_states=(
-                          ContinuousState("d_q_estimate", 1.0, derivative_inputs_of="tau_q", drives=("tau_q",)),
-                          # (r_d reads no q: tau_r reads q only through r_d's rate)
-                          ContinuousState("d_r_estimate", 1.0, ("x", "y", "theta", "psi", "u", "v", "w", "r"),
-                                          drives=("tau_r",))),
-                      event_indicators=_YAW_ERROR_WRAP, needs_completed_integrator_step=True),
+                      continuous_states=_BACKSTEPPING_ESTIMATES, event_indicators=_YAW_ERROR_WRAP,
+                      needs_completed_integrator_step=True),
     estimates={"q": ("d_q_estimate", 1.0), "r": ("d_r_estimate", 1.0)},
     system="auv_backstepping",
     description="Underactuated AUV, 3D helix following, backstepping controller",
@@ -225,3 +231,17 @@ register(Model(
     description="Underactuated AUV, 3D helix following, saturation-aware singular-perturbation controller",
     label="saturation-aware SP controller",
     gains=(SP_GAINS, SP_ANTI_WINDUP)))
+
+register(Model(
+    "BacksteppingAntiWindupController", CONTROLLER, _CONTROLLER_SCRIPTS / "BacksteppingAntiWindupController.py",
+    carries=(_PATH_CONTROLLER, _CONTROLLER_SCRIPTS / "BacksteppingController.py"),
+    native=NativeTwin(("path_controller.c", "backstepping_law.c", "backstepping_anti_windup_model.c"),
+                      "backstepping_anti_windup_model.h",
+                      ("plant.c", "guidance.c", "sp_controller.c", "backstepping.c", "actuators.c", "anti_windup.c"),
+                      continuous_states=_ANTI_WINDUP_ESTIMATES, event_indicators=_YAW_ERROR_WRAP,
+                      needs_completed_integrator_step=True),
+    estimates={"q": ("d_q_estimate", 1.0), "r": ("d_r_estimate", 1.0)},
+    system="auv_backstepping_antiwindup",
+    description="Underactuated AUV, 3D helix following, saturation-aware backstepping controller",
+    label="saturation-aware backstepping controller",
+    gains=(BACKSTEPPING_GAINS, SP_ANTI_WINDUP)))

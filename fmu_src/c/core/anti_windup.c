@@ -35,3 +35,21 @@ double limited_torque_step(double command, double start, double eso_rate, double
     *rate = applied_torque_eso_rate(eso_rate, applied, command, inertia);
     return applied;
 }
+
+/* The backstepping disturbance estimate's rate (N m/s) with back-calculation: its own rate
+ * plus w (command - applied), a tracking time of 1 / ``integral_frequency`` w (1/s). */
+double back_calculated_estimate_rate(double estimate_rate, double applied, double command, double integral_frequency)
+{
+    return estimate_rate + integral_frequency * (command - applied);
+}
+
+/* One backstepping channel over a communication step: the law's ``command`` saturated at
+ * +/- max_torque, the torque the actuator is expected to apply at the step's end from ``start``
+ * (returned), and the estimate's back-calculated rate (in ``rate``). */
+double limited_estimate_step(double command, double start, double estimate_rate, double max_torque, double max_rate,
+                             double integral_frequency, double step, double *rate)
+{
+    const double applied = expected_applied_torque(start, saturated_torque(command, max_torque), max_rate, step);
+    *rate = back_calculated_estimate_rate(estimate_rate, applied, command, integral_frequency);
+    return applied;
+}

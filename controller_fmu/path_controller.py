@@ -5,6 +5,7 @@ the arc length, the rates at the start time). The math is in ``auv_core``."""
 import math
 from operator import attrgetter
 
+from auv_core.actuators import saturated_torque
 from auv_core.guidance import follow_path, path_point_undefined
 from auv_core.plant import kinetics_constants
 from auv_core.parameters import CONTROLLER_NUMERICS, INITIAL_STATE, MODEL, PATH
@@ -84,6 +85,40 @@ def law_command_outputs(law, dependencies=TORQUE_DEPENDENCIES):
         Variable("tau_r_law", "output", unit="N.m", depends_on=dependencies["tau_r"],
                  description=f"yaw torque the {law} law asks for, before the limit"),
     )
+
+
+class CommandLimiting:
+    """What the saturation-aware controllers add to their law (a mixin before the law's class):
+    the law's torques kept as tau_q_law, tau_r_law and limited to the actuators' limits
+    (pitch_torque_limit, yaw_torque_limit), and the torques an actuator model of those limits
+    is expected to apply, from which ``limited_integral_rates`` corrects the law's integral."""
+
+    # the applied torques the actuator model expects (finite: saturated), the law's commands
+    limiting_fields = (InternalField("_applied", length=2), InternalField("_law_commands", length=2, finite=False))
+    _applied = (0.0, 0.0)  # the paper's tau_q(0) = tau_r(0) = 0, where the plant's limiter starts
+    _law_commands = (0.0, 0.0)
+
+    def initialize_law(self):
+        super().initialize_law()
+        self._applied = (0.0, 0.0)
+
+    def apply_law(self, point, errors, q_initial, r_initial):
+        super().apply_law(point, errors, q_initial, r_initial)
+        self._law_commands = self.tau_q_law, self.tau_r_law = self.tau_q, self.tau_r
+        self.tau_q = saturated_torque(self.tau_q, self.pitch_torque_limit)
+        self.tau_r = saturated_torque(self.tau_r, self.yaw_torque_limit)
+
+    def limited_integral_rates(self, limited_step, rates, scales, step):
+        """The law's integral ``rates`` over a step of ``step`` s corrected by ``limited_step``
+        (an ``auv_core.anti_windup`` step of one channel, with its per-channel ``scales``);
+        the applied torques it expects kept for the next step."""
+        (applied_q, rate_q), (applied_r, rate_r) = (
+            limited_step(command, start, rate, limit, rate_limit, scale, step)
+            for command, start, rate, limit, rate_limit, scale in zip(
+                self._law_commands, self._applied, rates, (self.pitch_torque_limit, self.yaw_torque_limit),
+                (self.pitch_torque_rate_limit, self.yaw_torque_rate_limit), scales))
+        self._applied = (applied_q, applied_r)
+        return rate_q, rate_r
 
 
 class PathFollowingController(TableSlave):

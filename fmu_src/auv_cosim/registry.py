@@ -222,7 +222,8 @@ register(Model(
 register(Model(
     "SpAntiWindupController", CONTROLLER, _CONTROLLER_SCRIPTS / "SpAntiWindupController.py",
     carries=(_PATH_CONTROLLER, _CONTROLLER_SCRIPTS / "SpController.py"),
-    native=NativeTwin(("path_controller.c", "sp_law.c", "sp_anti_windup_model.c"), "sp_anti_windup_model.h",
+    native=NativeTwin(("path_controller.c", "sp_law.c", "actuator_model.c", "sp_anti_windup_model.c"),
+                      "sp_anti_windup_model.h",
                       ("plant.c", "guidance.c", "sp_controller.c", "actuators.c", "anti_windup.c"),
                       continuous_states=_ANTI_WINDUP_ESO_STATES, event_indicators=_YAW_ERROR_WRAP,
                       needs_completed_integrator_step=True),
@@ -235,7 +236,7 @@ register(Model(
 register(Model(
     "BacksteppingAntiWindupController", CONTROLLER, _CONTROLLER_SCRIPTS / "BacksteppingAntiWindupController.py",
     carries=(_PATH_CONTROLLER, _CONTROLLER_SCRIPTS / "BacksteppingController.py"),
-    native=NativeTwin(("path_controller.c", "backstepping_law.c", "backstepping_anti_windup_model.c"),
+    native=NativeTwin(("path_controller.c", "backstepping_law.c", "actuator_model.c", "backstepping_anti_windup_model.c"),
                       "backstepping_anti_windup_model.h",
                       ("plant.c", "guidance.c", "sp_controller.c", "backstepping.c", "actuators.c", "anti_windup.c"),
                       continuous_states=_ANTI_WINDUP_ESTIMATES, event_indicators=_YAW_ERROR_WRAP,

@@ -1,8 +1,8 @@
 /* BacksteppingAntiWindupController: the backstepping controller with command limiting and
  * back-calculated disturbance estimates, the twin of
  * controller_fmu/BacksteppingAntiWindupController.py. The backstepping law's glue
- * (backstepping_law.c), then anti_windup.c on its commands. */
-#include "actuators.h"
+ * (backstepping_law.c), then the actuator model (actuator_model.c) with anti_windup.c's step
+ * on its commands. */
 #include "anti_windup.h"
 #include "model.h"
 
@@ -14,8 +14,7 @@ const size_t MODEL_INTERNAL_FIELD_COUNT = sizeof MODEL_INTERNAL_FIELDS / sizeof 
 void law_initialize(ModelInstance *instance)
 {
     backstepping_law_initialize(instance);
-    /* the paper's tau_q(0) = tau_r(0) = 0, where the plant's limiter starts */
-    instance->s.internal.actuators.applied[0] = instance->s.internal.actuators.applied[1] = 0.0;
+    actuator_model_initialize(instance);
 }
 
 void law_calculated_parameters(ModelInstance *instance)
@@ -26,31 +25,18 @@ void law_calculated_parameters(ModelInstance *instance)
 void law_apply(ModelInstance *instance, const PathPoint *point, const PathErrors *errors,
                double q_initial, double r_initial)
 {
-    ModelValues *values = &instance->s.values;
-    ActuatorModelState *actuators = &instance->s.internal.actuators;
     (void)q_initial;
     (void)r_initial;
     backstepping_law_apply(instance, point, errors);
-    actuators->law_commands[0] = values->tau_q_law = values->tau_q;
-    actuators->law_commands[1] = values->tau_r_law = values->tau_r;
-    values->tau_q = saturated_torque(values->tau_q, values->sp_anti_windup.pitch_torque_limit);
-    values->tau_r = saturated_torque(values->tau_r, values->sp_anti_windup.yaw_torque_limit);
+    actuator_model_limit_commands(instance);
 }
 
 void law_advance(ModelInstance *instance, double step)
 {
-    const ModelValues *values = &instance->s.values;
-    const SpAntiWindupParameters *limits = &values->sp_anti_windup;
-    ActuatorModelState *actuators = &instance->s.internal.actuators;
-    double *rates = instance->s.internal.law.estimate_rates;
-    actuators->applied[0] = limited_estimate_step(actuators->law_commands[0], actuators->applied[0], rates[0],
-                                                  limits->pitch_torque_limit, limits->pitch_torque_rate_limit,
-                                                  values->backstepping_gains.pitch_integral_frequency, step,
-                                                  &rates[0]);
-    actuators->applied[1] = limited_estimate_step(actuators->law_commands[1], actuators->applied[1], rates[1],
-                                                  limits->yaw_torque_limit, limits->yaw_torque_rate_limit,
-                                                  values->backstepping_gains.yaw_integral_frequency, step,
-                                                  &rates[1]);
+    const BacksteppingGainsParameters *gains = &instance->s.values.backstepping_gains;
+    const double frequencies[2] = {gains->pitch_integral_frequency, gains->yaw_integral_frequency};
+    actuator_model_integral_rates(instance, limited_estimate_step, instance->s.internal.law.estimate_rates,
+                                  frequencies, step);
     backstepping_law_advance(instance, step);
 }
 
@@ -64,17 +50,11 @@ void law_set_states(ModelInstance *instance, const double states[])
     backstepping_law_set_states(instance, states);
 }
 
-/* The estimates back-calculated from the applied torque, which in continuous time is the
- * limited command itself: the actuator model's rate limit needs a command held over a step,
- * which Model Exchange does not have (as for the saturation-aware SP controller). */
+/* The estimates back-calculated from the applied torque (actuator_model_continuous_rates). */
 void law_derivatives(ModelInstance *instance, double derivatives[])
 {
-    const ModelValues *values = &instance->s.values;
-    const SpAntiWindupParameters *limits = &values->sp_anti_windup;
-    const double *commands = instance->s.internal.actuators.law_commands;
-    const double *rates = instance->s.internal.law.estimate_rates;
-    derivatives[0] = back_calculated_estimate_rate(rates[0], saturated_torque(commands[0], limits->pitch_torque_limit),
-                                                   commands[0], values->backstepping_gains.pitch_integral_frequency);
-    derivatives[1] = back_calculated_estimate_rate(rates[1], saturated_torque(commands[1], limits->yaw_torque_limit),
-                                                   commands[1], values->backstepping_gains.yaw_integral_frequency);
+    const BacksteppingGainsParameters *gains = &instance->s.values.backstepping_gains;
+    const double frequencies[2] = {gains->pitch_integral_frequency, gains->yaw_integral_frequency};
+    actuator_model_continuous_rates(instance, back_calculated_estimate_rate, instance->s.internal.law.estimate_rates,
+                                    frequencies, derivatives);
 }

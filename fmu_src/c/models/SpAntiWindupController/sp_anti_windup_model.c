@@ -1,7 +1,6 @@
 /* SpAntiWindupController: the SP controller with command limiting and an ESO fed the applied
  * torque, the twin of controller_fmu/SpAntiWindupController.py. The SP law's glue (sp_law.c),
- * then anti_windup.c on its commands. */
-#include "actuators.h"
+ * then the actuator model (actuator_model.c) with anti_windup.c's step on its commands. */
 #include "anti_windup.h"
 #include "model.h"
 
@@ -13,8 +12,7 @@ const size_t MODEL_INTERNAL_FIELD_COUNT = sizeof MODEL_INTERNAL_FIELDS / sizeof 
 void law_initialize(ModelInstance *instance)
 {
     sp_law_initialize(instance);
-    /* the paper's tau_q(0) = tau_r(0) = 0, where the plant's limiter starts */
-    instance->s.internal.actuators.applied[0] = instance->s.internal.actuators.applied[1] = 0.0;
+    actuator_model_initialize(instance);
 }
 
 void law_calculated_parameters(ModelInstance *instance)
@@ -25,27 +23,14 @@ void law_calculated_parameters(ModelInstance *instance)
 void law_apply(ModelInstance *instance, const PathPoint *point, const PathErrors *errors,
                double q_initial, double r_initial)
 {
-    ModelValues *values = &instance->s.values;
-    ActuatorModelState *actuators = &instance->s.internal.actuators;
     sp_law_apply(instance, point, errors, q_initial, r_initial);
-    actuators->law_commands[0] = values->tau_q_law = values->tau_q;
-    actuators->law_commands[1] = values->tau_r_law = values->tau_r;
-    values->tau_q = saturated_torque(values->tau_q, values->sp_anti_windup.pitch_torque_limit);
-    values->tau_r = saturated_torque(values->tau_r, values->sp_anti_windup.yaw_torque_limit);
+    actuator_model_limit_commands(instance);
 }
 
 void law_advance(ModelInstance *instance, double step)
 {
-    const ModelValues *values = &instance->s.values;
-    const SpAntiWindupParameters *limits = &values->sp_anti_windup;
-    ActuatorModelState *actuators = &instance->s.internal.actuators;
-    double *rates = instance->s.internal.law.rates;
-    actuators->applied[0] = limited_torque_step(actuators->law_commands[0], actuators->applied[0], rates[0],
-                                                limits->pitch_torque_limit, limits->pitch_torque_rate_limit,
-                                                values->model.m55, step, &rates[0]);
-    actuators->applied[1] = limited_torque_step(actuators->law_commands[1], actuators->applied[1], rates[1],
-                                                limits->yaw_torque_limit, limits->yaw_torque_rate_limit,
-                                                values->model.m66, step, &rates[1]);
+    const double inertias[2] = {instance->s.values.model.m55, instance->s.values.model.m66};
+    actuator_model_integral_rates(instance, limited_torque_step, instance->s.internal.law.rates, inertias, step);
     sp_law_advance(instance, step);
 }
 
@@ -59,17 +44,10 @@ void law_set_states(ModelInstance *instance, const double states[])
     sp_law_set_states(instance, states);
 }
 
-/* The ESO fed the applied torque, which in continuous time is the limited command itself: the
- * actuator model's rate limit needs a command held over a step, which Model Exchange does not
- * have (the plant refuses its rate limit there for the same reason). */
+/* The ESO fed the applied torque (actuator_model_continuous_rates). */
 void law_derivatives(ModelInstance *instance, double derivatives[])
 {
-    const ModelValues *values = &instance->s.values;
-    const SpAntiWindupParameters *limits = &values->sp_anti_windup;
-    const double *commands = instance->s.internal.actuators.law_commands;
-    const double *rates = instance->s.internal.law.rates;
-    derivatives[0] = applied_torque_eso_rate(rates[0], saturated_torque(commands[0], limits->pitch_torque_limit),
-                                             commands[0], values->model.m55);
-    derivatives[1] = applied_torque_eso_rate(rates[1], saturated_torque(commands[1], limits->yaw_torque_limit),
-                                             commands[1], values->model.m66);
+    const double inertias[2] = {instance->s.values.model.m55, instance->s.values.model.m66};
+    actuator_model_continuous_rates(instance, applied_torque_eso_rate, instance->s.internal.law.rates, inertias,
+                                    derivatives);
 }

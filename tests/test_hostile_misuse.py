@@ -39,7 +39,8 @@ STEP = 0.01
 NO_VARIABLE = 9999
 SUFFIX = {2: "_native", 3: "_fmi3"}
 #: An output of each model, and a parameter, that misuses set.
-OUTPUT = {"AuvPlant": "x", "SpController": "tau_q", "BacksteppingController": "tau_r", "SpAntiWindupController": "tau_q"}
+OUTPUT = {"AuvPlant": "x", "SpController": "tau_q", "BacksteppingController": "tau_r", "SpAntiWindupController": "tau_q",
+          "BacksteppingAntiWindupController": "tau_r"}
 #: (Python FMU's status, native FMU's status) of a misused call where they cannot be the same.
 PYTHONFMU_ANSWERS = {"call": (OK, ERROR), "doStep": (DISCARD, ERROR)}
 FMI3_NAMES = {"fmi3GetFloat64": "fmi2GetReal", "fmi3SetFloat64": "fmi2SetReal", "fmi3GetInt32": "fmi2GetInteger",

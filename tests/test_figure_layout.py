@@ -306,7 +306,7 @@ def test_the_gain_condition_figure_has_no_overlapping_labels(recorded, tmp_path)
     conditions, printed = (lambda k1, k2, speeds=speeds: sp_gain_conditions(k1, k2, 0.4, 0.4, 0.0, 0.0, 1.0, -10.0, -10.0,
                                                                              fast, speeds=speeds)
                            for speeds in (None, PAPER_SPEEDS))
-    figures.gain_condition_figure(runs, conditions, tmp_path / "gains.png", samples=40, printed=printed)
+    figures.gain_condition_figure(runs, conditions, tmp_path / "gains.png", samples=24, printed=printed)
     [figure] = drawn_figures(recorded)
     assert_laid_out(recorded, figure)
 

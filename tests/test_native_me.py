@@ -22,7 +22,7 @@ from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
 from auv_core.actuators import saturated_torque
-from auv_core.anti_windup import applied_torque_eso_rate
+from auv_core.anti_windup import applied_torque_eso_rate, back_calculated_estimate_rate
 from auv_core.backstepping import backstepping_torques
 from auv_core.guidance import follow_path, wrap_angle, yaw_error_wrap_indicator
 from auv_core.parameters import (ACTUATORS, BACKSTEPPING_GAINS, CONTROLLER_NUMERICS, DISTURBANCES, INITIAL_STATE,
@@ -34,7 +34,8 @@ from auv_cosim import registry
 sys.path.insert(0, str(Path(__file__).parent))
 from reference_closed_loop import closed_loop_rhs  # noqa: E402
 
-MODELS = ("AuvPlant", "SpController", "BacksteppingController", "SpAntiWindupController")
+MODELS = ("AuvPlant", "SpController", "BacksteppingController", "SpAntiWindupController",
+          "BacksteppingAntiWindupController")
 CONTROLLERS = MODELS[1:]
 VERSIONS = (2, 3)
 MEASURED = ("x", "y", "z", "theta", "psi", "u", "v", "w", "q", "r")
@@ -266,14 +267,22 @@ def plant_truth(start, time, states, tau_q, tau_r):
 def law_truth(name, inputs, states):
     """The law's rates from the Python core at ``inputs``, engaged there (q(t0), r(t0) latched)."""
     tables = {"SpController": (SP_GAINS,), "SpAntiWindupController": (SP_GAINS, SP_ANTI_WINDUP),
-              "BacksteppingController": (BACKSTEPPING_GAINS,)}[name]
+              "BacksteppingController": (BACKSTEPPING_GAINS,),
+              "BacksteppingAntiWindupController": (BACKSTEPPING_GAINS, SP_ANTI_WINDUP)}[name]
     c = defaults(MODEL, PATH, CONTROLLER_NUMERICS, *tables)
     measured = [inputs[n] for n in MEASURED]
     point, errors, _ = follow_path(c, *measured)
     x, y, z, theta, psi, u, v, w, q, r = measured
-    if name == "BacksteppingController":
+    if name in ("BacksteppingController", "BacksteppingAntiWindupController"):
         torques = backstepping_torques(c, kinetics_constants(c), theta, u, v, w, q, r, errors, point, *states)
-        return [torques.d_q_estimate_rate, torques.d_r_estimate_rate]
+        if name == "BacksteppingController":
+            return [torques.d_q_estimate_rate, torques.d_r_estimate_rate]
+        return [back_calculated_estimate_rate(torques.d_q_estimate_rate,
+                                              saturated_torque(torques.tau_q, c.pitch_torque_limit), torques.tau_q,
+                                              c.pitch_integral_frequency),
+                back_calculated_estimate_rate(torques.d_r_estimate_rate,
+                                              saturated_torque(torques.tau_r, c.yaw_torque_limit), torques.tau_r,
+                                              c.yaw_integral_frequency)]
     k8 = pitch_cross_gain(c.m11, c.m33, c.m55, c.surge_speed)
     k10 = yaw_cross_gain(c.m11, c.m22, c.m66, c.surge_speed)
     torques = sp_torques(c, kinetics_constants(c), k8, k10, theta, u, v, w, q, r, errors, point, *states, q, r)
@@ -319,7 +328,7 @@ def test_a_controllers_derivatives_are_the_python_laws_rates_at_random_states(me
         inputs = random_inputs(generator)
         controller = MeInstance(fmu_path(me_fmus, name, version), inputs)
         states = [generator.uniform(-0.05, 0.05), generator.uniform(-0.05, 0.05)]
-        if name == "BacksteppingController":
+        if name in ("BacksteppingController", "BacksteppingAntiWindupController"):
             states = [generator.uniform(-3, 3), generator.uniform(-3, 3)]
         controller.set_continuous_states(states)
         assert controller.derivatives() == pytest.approx(law_truth(name, inputs, states), rel=1e-12, abs=1e-14)
@@ -391,6 +400,10 @@ def test_a_controllers_declared_dependencies_are_what_perturbing_states_and_inpu
             "q": 0.0005, "r": -0.0334}  # r: turning with the helix
     far = {"x": 3.0, "y": 24.0, "z": 2.0, "theta": 0.1, "psi": 0.3, "u": 1.0, "v": 0.05, "w": -0.04,
            "q": 0.02, "r": -0.03}
+    if name == "BacksteppingAntiWindupController":
+        # on the path's pitch (-0.05 rad here): 0.05 rad off it the backstepping law already asks
+        # for 17.6 N m of pitch torque, beyond the 13 N m limit
+        near = dict(near, theta=-0.05)
     found = {}
     for inputs, states in ((near, [1e-6, -2e-6]), (far, [0.4, -0.5])):
         for listing, probe in (("derivatives", probe_derivatives), ("outputs", probe_outputs)):

@@ -59,6 +59,9 @@ def failed_checks(report):
 #: errors ask for some 200 N m, the saturation-aware controllers command 13): there the torques'
 #: dependencies are inactive, which FMI allows and the dependencies check warns of.
 SATURATED_AT_START = {"SpAntiWindupController", "BacksteppingAntiWindupController"}
+#: The saturation-aware controllers' integral states, fed the torque the actuators apply.
+FED_THE_APPLIED_TORQUE = {"SpAntiWindupController": ("xi_q", "xi_r"),
+                          "BacksteppingAntiWindupController": ("d_q_estimate", "d_r_estimate")}
 
 
 def expected_statuses(report, name, model_exchange):
@@ -71,12 +74,13 @@ def expected_statuses(report, name, model_exchange):
     skipping = {"ME state events"} | (set() if model_exchange else
                                       {"ME call sequence", "ME continuous states", "ME derivatives"})
     expected = {check: "skip" if check in skipping else "pass" for check in found}
-    if model_exchange and name == "SpAntiWindupController":
-        # its ESO is fed the applied torque: in co-simulation the rate-limited actuator's, from
-        # 0 at the start, in Model Exchange the limited command (no rate limit without a held
+    if model_exchange and name in FED_THE_APPLIED_TORQUE:
+        # its integral is fed the applied torque: in co-simulation the rate-limited actuator's,
+        # from 0 at the start, in Model Exchange the limited command (no rate limit without a held
         # command): the interfaces' states move apart from the first step, which the check names
         warned = next(c for c in report["checks"] if c["name"] == "ME derivatives")
-        assert "state 'xi_q' moves at" in warned["detail"], format_report(report)
+        assert any(f"state '{state}' moves at" in warned["detail"] for state in FED_THE_APPLIED_TORQUE[name]), \
+            format_report(report)
         expected["ME derivatives"] = "warn"
     if name in SATURATED_AT_START:
         dependencies = next(c for c in report["checks"] if c["name"] == "dependencies")

@@ -20,7 +20,7 @@ results.json lists them, ``files``; anything else in the folder is kept).
 
 import time as clock
 from contextlib import contextmanager, nullcontext
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +30,7 @@ from .folder_claims import claimed_folder
 from .errors import OrchestrateError, one_line
 from .fmi.termination import TerminateRequested
 from .master import SCHEMES, FmuFailed, last_words, make_plan, simulate
+from .master.isolation import chosen as isolation_of
 from .outcomes import failure_outcome
 from .overwrite import check_folder_free_of_inputs
 from .results import (MemoryWriter, Result, RunFolder, TeeWriter, check_output_folder, results_path,
@@ -90,15 +91,17 @@ def default_system():
 
 
 def run(ssp=None, *, output=None, format="csv", progress=None, loop="auto", overwrite=False, threads=None,
-        **options):
+        isolate=None, call_timeout=None, **options):
     """Co-simulate the SSP ``ssp`` (an .ssp archive or a folder with SystemStructure.ssd;
     default: ``default_system()``): ``planned`` and ``execute`` in one. ``options`` are
-    those of ``planned`` (the options of ``orchestrate run``)."""
+    those of ``planned`` (the options of ``orchestrate run``); ``isolate`` and
+    ``call_timeout``, those of ``execute``."""
     with claimed_folder(output) if output is not None else nullcontext():
         if output is not None:  # refused before anything is extracted
             check_output_folder(output, overwrite)
         with planned(ssp, **options) as plan:
-            return execute(plan, output, format, progress, loop, overwrite, threads=threads)
+            return execute(plan, output, format, progress, loop, overwrite, threads=threads, isolate=isolate,
+                           call_timeout=call_timeout)
 
 
 @contextmanager
@@ -127,7 +130,7 @@ def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, st
 
 
 def execute(plan, output=None, format="csv", progress=None, loop="auto", overwrite=False,
-            unpacked=None, threads=None):
+            unpacked=None, threads=None, isolate=None, call_timeout=None):
     """Run ``plan`` (from ``planned``); a Run. With ``output`` (a folder: absent or empty,
     or with ``overwrite`` an earlier run's, whose files are replaced, the others kept) the rows are also
     streamed to its results.csv or .parquet (``format``), after a sidecar that says
@@ -138,18 +141,25 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
     ``output`` is claimed for the run (orchestrate.folder_claims): a second run into it is refused.
     ``threads``: the threads of the compiled loop that step the FMUs of a point (1: one; None:
     one per idle core for a system large enough; docs/command-line.md, "Threads", says
-    which FMUs never step in threads)."""
+    which FMUs never step in threads). ``isolate``: the components that run in worker
+    processes of their own besides those the SSD marks (True: all; a name or a list of
+    names), each FMI call of theirs limited to ``call_timeout`` seconds (default
+    master.isolation.DEFAULT_CALL_TIMEOUT); their workers' output goes to
+    ``<component>.worker.log`` in ``output`` (docs/guarantees.md)."""
+    isolation = isolation_of(plan, isolate, call_timeout)
     if output is None:
-        return execute_claimed(plan, None, format, progress, loop, overwrite, unpacked, threads)
+        return execute_claimed(plan, None, format, progress, loop, overwrite, unpacked, threads, isolation)
     with claimed_folder(output):
         check_output_folder(output, overwrite)
         if overwrite:  # the folder is replaced whole: never with the run's own SSP in it
             check_folder_free_of_inputs(output, [plan.ssp])
-        return execute_claimed(plan, output, format, progress, loop, overwrite, unpacked, threads)
+        return execute_claimed(plan, output, format, progress, loop, overwrite, unpacked, threads,
+                               replace(isolation, log_folder=output))
 
 
-def execute_claimed(plan, output, format, progress, loop, overwrite, unpacked, threads=None):
-    """``execute`` once ``output`` (if any) is claimed and checked."""
+def execute_claimed(plan, output, format, progress, loop, overwrite, unpacked, threads=None, isolation=None):
+    """``execute`` once ``output`` (if any) is claimed and checked; ``isolation``: a
+    master.isolation.Isolation."""
     memory = MemoryWriter()
     results_file = results_path(output, format) if output is not None else None
 
@@ -169,7 +179,7 @@ def execute_claimed(plan, output, format, progress, loop, overwrite, unpacked, t
     # SIGINT and SIGTERM only set a flag while FMUs run; the loop stops at the next point
     with interrupts.deferred():
         try:
-            reached = simulate(plan, writer, progress, statistics, loop, unpacked, threads)
+            reached = simulate(plan, writer, progress, statistics, loop, unpacked, threads, isolation)
             status = "ok"
         except interrupts.Interrupted as interrupted:
             interrupts.acknowledge()

@@ -26,18 +26,22 @@ def compiler():
     return next((shutil.which(name) for name in candidates if shutil.which(name)), None)
 
 
-def library_path(source, flags, cc):
-    digest = hashlib.sha256(Path(source).read_bytes() + "\0".join((cc, *flags)).encode()).hexdigest()
-    return build_dir() / "kernel" / f"{Path(source).stem}-{digest[:16]}.so"
+def library_path(source, flags, cc, depends=(), suffix=".so"):
+    digest = hashlib.sha256(b"".join(Path(file).read_bytes() for file in (source, *depends))
+                            + "\0".join((cc, *flags)).encode()).hexdigest()
+    return build_dir() / "kernel" / f"{Path(source).stem}-{digest[:16]}{suffix}"
 
 
-def build(source, flags):
-    """Compile ``source`` with ``flags`` unless its build for this source, flags and compiler
-    exists; returns the library's path. Raises OSError / CalledProcessError when it cannot."""
-    cc = compiler()
+def build(source, flags, depends=(), suffix=".so", libraries=(), cc=None):
+    """Compile ``source`` with ``flags`` unless its build for this source (and the headers
+    ``depends``), flags and compiler exists; returns the library's path (``suffix``: "" or
+    ".exe" for a program, whose ``flags`` then lack -shared; ``libraries``: the -l options,
+    after the source). ``cc``: another compiler than ``compiler()`` (a cross compiler).
+    Raises OSError / CalledProcessError when it cannot."""
+    cc = cc or compiler()
     if cc is None:
         raise FileNotFoundError("no C compiler (set CC, or install cc, gcc or clang)")
-    target = library_path(source, flags, cc)
+    target = library_path(source, (*flags, *libraries), cc, depends, suffix)
     check_target(target)  # a folder or a device there is refused, never replaced
     if target.is_file():
         return target
@@ -45,7 +49,7 @@ def build(source, flags):
     # compile beside the target, then rename: a concurrent run never loads half a library
     with tempfile.TemporaryDirectory(dir=target.parent) as scratch:
         built = Path(scratch) / target.name
-        subprocess.run([cc, *flags, str(source), "-o", str(built)], check=True,
+        subprocess.run([cc, *flags, str(source), "-o", str(built), *libraries], check=True,
                        capture_output=True, text=True, timeout=120)
         os.replace(built, target)
     return target
@@ -69,7 +73,7 @@ class Library:
             try:
                 loaded = ctypes.CDLL(str(self.build()))
             except subprocess.CalledProcessError as error:
-                self._unavailable = (f"{Path(error.cmd[-3]).name} did not compile: "
+                self._unavailable = (f"{next(Path(a).name for a in error.cmd if a.endswith('.c'))} did not compile: "
                                      f"{' '.join((error.stderr or '').split())[:300]}")
             except (OSError, subprocess.SubprocessError, OrchestrateError) as error:
                 self._unavailable = f"no compiled {self.what}: {error}"

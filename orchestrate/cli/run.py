@@ -10,6 +10,7 @@ from pathlib import Path
 from .. import api, apps, interrupts, plotting
 from ..folder_claims import claimed_folder
 from ..errors import OrchestrateError
+from ..master.isolation import DEFAULT_CALL_TIMEOUT, parsed_isolate
 from ..master.model_exchange import DEFAULT_MAX_STEP_IN_STEPS, DEFAULT_RELATIVE_TOLERANCE, INTERFACES
 from ..master.schemes import SCHEMES
 from ..paths import path_component
@@ -70,6 +71,13 @@ def add_arguments(run):
                      help="threads of the compiled loop that step the FMUs of a point (1: one; default: one "
                      "per core from 16 FMUs that may step in threads; never gauss-seidel, pythonfmu FMUs, or "
                      "FMUs that declare canBeInstantiatedOnlyOncePerProcess)")
+    run.add_argument("--isolate", nargs="?", const="", metavar="A,B,...",
+                     help="run the named components (alone: every component) each in a worker process of its "
+                          "own, so that a crash, exit() or hang of its FMU fails the run cleanly (besides those "
+                          "the SSP marks isolated; docs/guarantees.md)")
+    run.add_argument("--call-timeout", type=float, metavar="SECONDS",
+                     help=f"isolated components: the longest an FMI call may take before its worker is killed and "
+                          f"the run fails (default {DEFAULT_CALL_TIMEOUT:g} s)")
     run.add_argument("--format", choices=FORMATS, default="csv",
                      help="results file format (default csv; parquet is smaller and faster to write)")
     run.add_argument("--no-plot", action="store_true", help="write no PNG figures")
@@ -138,7 +146,9 @@ def run_command(arguments):
             held.enter_context(interrupts.deferred())
             try:
                 outcome = api.execute(plan, output, arguments.format, progress, overwrite=overwrite,
-                                      threads=arguments.threads)
+                                      threads=arguments.threads,
+                                      isolate=None if arguments.isolate is None else parsed_isolate(arguments.isolate),
+                                      call_timeout=arguments.call_timeout)
             finally:
                 if progress is not None:
                     progress(None, None)

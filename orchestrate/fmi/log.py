@@ -23,25 +23,30 @@ SHOW = {"enabled": True}
 _callbacks = None
 
 
-def keep_and_show(name, status, message):
+#: The category of what the isolation proxy (orchestrate/master/isolation/proxy.c) says of a
+#: worker it lost: kept, not shown, as the master's error line says it.
+ISOLATION_CATEGORY = "orchestrate.isolation"
+
+
+def keep_and_show(name, status, message, category=None):
     """Keep warnings and worse, and print them to stderr, so that an FMU's explanation
-    precedes the master's error line."""
+    precedes the master's error line (the isolation proxy's own message is not printed)."""
     if status < 1:
         return
     text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
     LOGS.setdefault(name, []).append((status, text))
-    if SHOW["enabled"]:
+    if SHOW["enabled"] and category not in (ISOLATION_CATEGORY, ISOLATION_CATEGORY.encode()):
         label = STATUS[status] if status < len(STATUS) else status
         print(f"[{name}] {label}: {text}", file=sys.stderr, flush=True)
 
 
 def fmi2_logger(environment, instance_name, status, category, message):
-    keep_and_show(instance_name.decode("utf-8", "replace") if instance_name else "?", status, message)
+    keep_and_show(instance_name.decode("utf-8", "replace") if instance_name else "?", status, message, category)
 
 
 def fmi3_logger(name):
     """A logger for one FMI 3.0 instance (its messages carry no instance name)."""
-    return lambda environment, status, category, message: keep_and_show(name, status, message)
+    return lambda environment, status, category, message: keep_and_show(name, status, message, category)
 
 
 def shared_callbacks():

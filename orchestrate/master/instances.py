@@ -5,6 +5,7 @@ import ctypes
 import hashlib
 import os
 import shutil
+import tempfile
 from pathlib import Path
 
 import fmpy
@@ -17,8 +18,10 @@ from ..fmi.driver import FMI2_ACCESSORS, FMI3_ACCESSORS, raw_function
 from ..fmi.log import LOGS, fmi3_logger, shared_callbacks
 from ..fmi.platforms import binary_mismatch, carried_platforms, missing_binary
 from ..python_fmu import exit_guard
+from . import isolation as isolation_module
 from . import last_words
 from .steps import (ASKED_TO_TERMINATE, FMI2_VALUE_KINDS, FMI3_VALUE_KINDS, Accessor, FmuFailed, Instance, call,
+                    last_refusal_in,
                     ports_in_order, text_getter)
 
 
@@ -80,14 +83,19 @@ def extract_fmu(component, folder, budget=None):
                                label=f"component '{component.name}' ({component.fmu_path})"))
 
 
-def instantiate(component, unpacked):
+def instantiate(component, unpacked, isolation=None):
     """Instantiate ``component``'s FMU (FMI 2 or 3, co-simulation or model exchange as its
     plan says) from its folder in ``unpacked`` (an UnpackedFmus, which extracts it the first
     time); an Instance whose C functions all take (component, ...) the FMI 2 way, whatever
     the FMU's version (a Model Exchange one has no doStep: orchestrate.master.model_exchange
-    integrates it)."""
+    integrates it). A component ``isolation`` (master.isolation.Isolation) names runs in a
+    worker process: fmpy opens the isolation proxy in place of its binary."""
     model_description = component.model_description
-    unzip_directory = unpacked.unzip_directory(component)
+    real_directory = unpacked.unzip_directory(component)
+    isolated = isolation is not None and component.name in isolation
+    unzip_directory = isolation_module.proxy_directory(
+        component, real_directory, tempfile.mkdtemp(prefix="isolated-", dir=unpacked.folder)) \
+        if isolated else real_directory
     fmi3 = component.fmi_version == "3.0"
     model_exchange = component.model_exchange
     function = ("fmi3InstantiateModelExchange" if model_exchange else "fmi3InstantiateCoSimulation") if fmi3 \
@@ -105,7 +113,10 @@ def instantiate(component, unpacked):
         raise FmuFailed(f"component '{component.name}' ({component.fmu_path}): "
                         f"{unloadable(unzip_directory, identifier, fmi3, error)}", None, "instantiation",
                         component.name) from None
-    exit_guard.install(fmu.dll._name)  # its binary is loaded now; any pythonfmu FMU, ours or not
+    if isolated:
+        isolation_module.prepare(fmu.dll, component, real_directory, isolation, unpacked.folder)
+    else:
+        exit_guard.install(fmu.dll._name)  # its binary is loaded now; any pythonfmu FMU, ours or not
     log = LOGS[component.name] = []
     try:
         # pythonfmu FMUs send nothing, not even errors, to the logger unless logging is on
@@ -115,7 +126,9 @@ def instantiate(component, unpacked):
             fmu.instantiate(callbacks=shared_callbacks(), loggingOn=True)
     except Exception:
         fmu.freeLibrary()
-        raise FmuFailed(f"FMU '{component.name}': {function} failed", None, "instantiation") from None
+        why = last_refusal_in(log)
+        raise FmuFailed(f"FMU '{component.name}': {function} failed" + (f": {why[:300]}" if why else ""), None,
+                        "instantiation") from None
     handle = ctypes.c_void_p(fmu.component)
     prefix = "fmi3" if fmi3 else "fmi2"
     suffixes = FMI3_ACCESSORS if fmi3 else FMI2_ACCESSORS
@@ -127,7 +140,8 @@ def instantiate(component, unpacked):
         (c_do_step, None, None)
     instance = Instance(component.name, fmu, handle, accessors, do_step, c_do_step, log,
                         prefix=prefix, do_step_name=f"{prefix}DoStep",
-                        terminate_simulation=terminate_simulation, last_successful_time=last_successful_time)
+                        terminate_simulation=terminate_simulation, last_successful_time=last_successful_time,
+                        isolated=isolated)
     instance.recorded = ports_in_order(instance, component.recorded)
     instance.do_step_call = last_words.call_id(component.name, instance.do_step_name)
     for kind_accessor in accessors.values():

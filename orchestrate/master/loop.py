@@ -46,7 +46,8 @@ from .steps import (VALUE_KINDS, FmuFailed, call, compile_stage, move, non_finit
 POINTS_PER_CALL = 10000
 
 
-def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked=None, threads=None):
+def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked=None, threads=None,
+             isolation=None):
     """Run ``plan``, writing a row per communication point to ``writer`` (results.py).
 
     Returns the time reached. Raises FmuFailed when an FMU fails, TerminateRequested when one
@@ -58,14 +59,15 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
     ``unpacked`` (instances.UnpackedFmus): FMUs extracted there once, for many runs; by
     default each run extracts its FMUs (each distinct archive once) into a scratch folder of
     its own. ``threads``: how many threads of the compiled loop step the FMUs of a point
-    (None: as thread_count chooses)."""
+    (None: as thread_count chooses). ``isolation`` (master.isolation.Isolation): the
+    components that run in worker processes of their own (None: none)."""
     # an FMU that ends the process (exit(), a crash) still leaves a failed run behind
     with scratch_folder("fmus") as scratch, last_words.guarded(plan.start_time, writer):
         unpacked = unpacked or UnpackedFmus(scratch)
         instances = {}
         try:
             for name, component in plan.components.items():
-                instances[name] = instantiate(component, unpacked)
+                instances[name] = instantiate(component, unpacked, isolation)
             last_words.fmus_loaded()
             time = plan.start_time
             apply_parameters(plan, instances)
@@ -220,16 +222,20 @@ def thread_count(plan, stepping_order, requested=None):
     pinned = tuple(place for place, (instance, _) in enumerate(stepping_order)
                    if must_step_alone(plan.components[instance.name], instance))
     free = len(stepping_order) - len(pinned)
-    if requested is None:  # the cores the machine's other work leaves idle
+    isolated = sum(instance.isolated for instance, _ in stepping_order)
+    if requested is None and isolated > 1:  # their threads wait for the workers, which step at once
+        requested = isolated + bool(free - isolated)
+    elif requested is None:  # the cores the machine's other work leaves idle
         idle = (os.cpu_count() or 1) - int(os.getloadavg()[0])
         requested = max(1, idle) if free >= AUTO_THREADS_FROM else 1
     return (min(requested, free + bool(pinned)) if free else 1), pinned
 
 
 def must_step_alone(component, instance):
-    """Whether an FMU steps in the caller's thread only (thread_count says why)."""
+    """Whether an FMU steps in the caller's thread only (thread_count says why): never an
+    isolated one, whose thread only waits for its worker."""
     description = component.model_description
-    return bool(description.coSimulation.canBeInstantiatedOnlyOncePerProcess) \
+    return not instance.isolated and bool(description.coSimulation.canBeInstantiatedOnlyOncePerProcess) \
         or (description.generationTool or "").lower().startswith("pythonfmu") or is_pythonfmu_binary(instance.fmu.dll)
 
 

@@ -137,6 +137,7 @@ class Instance:
     last_successful_time: object = None            # the c_double
     log_mark: int = 0                              # messages logged before stepping began
     do_step_call: int = -1                         # its number in last_words
+    isolated: bool = False                         # in a worker process (master.isolation)
 
 
 @dataclass
@@ -445,5 +446,10 @@ def raise_if_failed(status, instance, function, time):
 
 def last_refusal(instance):
     """The last message of status discard or worse the instance logged, on one line; None."""
-    last = next((text for level, text in reversed(instance.log) if level >= 2), None)
+    return last_refusal_in(instance.log)
+
+
+def last_refusal_in(log):
+    """The last message of status discard or worse in ``log`` ((level, text) pairs), on one line; None."""
+    last = next((text for level, text in reversed(log) if level >= 2), None)
     return " ".join(last.split()) if last else None

@@ -1,0 +1,160 @@
+"""FMUs in processes of their own: an isolated component's FMI calls go to a worker process
+(worker.c) that loads the FMU's binary, through a proxy library (proxy.c) that the master
+loads in place of that binary. The proxy exports the FMU's FMI 2.0 / 3.0 functions, so the
+master resolves and calls them as any FMU's (instances.py, the Python loop, the compiled
+loop, every coupling scheme): nothing else knows a component is isolated.
+
+What it buys: an FMU that crashes, calls exit(), aborts or exceeds the call timeout ends its
+worker only; the call returns Fatal after a message naming the component, the call and the
+signal or exit status, the run fails as on any Fatal (its rows kept, the other FMUs freed),
+and the worker's stdout and stderr are in ``<component>.worker.log`` of the results folder.
+What it costs: one exchange over a socket pair per FMU and step (the proxy batches the sets
+before a doStep and the gets after it into it; protocol.h) -- benchmarks/isolation_cost.py
+measures it.
+
+Both are compiled with the machine's C compiler at first use into the build folder
+(orchestrate.compiled), as the stepping kernel.
+"""
+
+import ctypes
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import fmpy
+
+from ... import compiled
+from ...errors import OrchestrateError
+from ..steps import FMI2_VALUE_KINDS, FMI3_VALUE_KINDS, VALUE_KINDS
+
+FMI_KINDS = {"fmi2": FMI2_VALUE_KINDS, "fmi3": FMI3_VALUE_KINDS}
+
+HERE = Path(__file__).resolve().parent
+PROTOCOL = HERE / "protocol.h"
+WARNINGS = ("-std=c99", "-Wall", "-Wextra", "-O2")
+#: The call timeout of an isolated component unless the run sets one (seconds).
+DEFAULT_CALL_TIMEOUT = 60.0
+#: What the SSD says on a component to run it isolated: <ssd:Annotations><ssc:Annotation
+#: type="org.auv-cosim.isolation"><Isolation process="own"/></ssc:Annotation></ssd:Annotations>
+ANNOTATION = "org.auv-cosim.isolation"
+
+
+@dataclass(frozen=True)
+class Isolation:
+    """Which components of a run are isolated (names), their call timeout in seconds (None:
+    none) and the folder their workers' logs go to."""
+    components: frozenset
+    call_timeout: object = DEFAULT_CALL_TIMEOUT
+    log_folder: object = None
+
+    def __contains__(self, name):
+        return name in self.components
+
+
+def chosen(plan, isolate=None, call_timeout=None):
+    """The Isolation of a run of ``plan``: the components its SSD marks isolated and those
+    ``isolate`` names (True or "all": every one; a name or a list of names; None or False:
+    none more). An unknown name is refused in one line."""
+    names = {name for name, component in plan.components.items() if getattr(component, "isolated", False)}
+    if isolate is True or isolate == "all":
+        names = set(plan.components)
+    elif isolate:
+        asked = [isolate] if isinstance(isolate, str) else list(isolate)
+        unknown = [name for name in asked if name not in plan.components]
+        if unknown:
+            raise OrchestrateError(f"--isolate: no component named {', '.join(map(repr, unknown))} "
+                                   f"(the system has {', '.join(plan.components)})")
+        names |= set(asked)
+    if call_timeout is not None and (isinstance(call_timeout, bool) or not call_timeout > 0):
+        raise OrchestrateError(f"--call-timeout: {call_timeout!r} is not a number of seconds above 0")
+    return Isolation(frozenset(names), DEFAULT_CALL_TIMEOUT if call_timeout is None else float(call_timeout))
+
+
+def parsed_isolate(text):
+    """``--isolate`` as given: "" (the option alone) is every component, else a list of names."""
+    return True if text in ("", "all") else [name.strip() for name in text.split(",") if name.strip()]
+
+
+def build_proxy():
+    return compiled.build(HERE / "proxy.c", (*WARNINGS, "-fPIC", "-shared"), depends=(PROTOCOL,))
+
+
+def build_worker():
+    return compiled.build(HERE / "worker.c", WARNINGS, depends=(PROTOCOL,), suffix="", libraries=("-ldl",))
+
+
+def unavailable_reason():
+    """Why isolation cannot be had on this machine (no C compiler, a failed build), or None."""
+    try:
+        build_proxy()
+        build_worker()
+    except compiled.subprocess.CalledProcessError as error:
+        return f"the isolation worker did not compile: {' '.join((error.stderr or '').split())[:300]}"
+    except (OSError, compiled.subprocess.SubprocessError, OrchestrateError) as error:
+        return f"no isolation worker: {error}"
+    return None
+
+
+def log_name(component):
+    """The file name of a component's worker log (a component name may hold any character)."""
+    return re.sub(r"[^A-Za-z0-9._-]", "_", component) + ".worker.log"
+
+
+def proxy_directory(component, unzip_directory, folder):
+    """A folder fmpy opens as ``component``'s FMU: the proxy as its binary, the FMU's own
+    resources (linked); the FMU's binary is the one the worker loads."""
+    why = unavailable_reason()
+    if why:
+        raise OrchestrateError(f"component '{component.name}' cannot be isolated: {why}")
+    fmi3 = component.fmi_version == "3.0"
+    platform = fmpy.platform_tuple if fmi3 else fmpy.platform
+    identifier = component.model_identifier
+    binaries = Path(folder) / "binaries" / platform
+    binaries.mkdir(parents=True, exist_ok=True)
+    (binaries / f"{identifier}{fmpy.sharedLibraryExtension}").symlink_to(build_proxy())
+    resources = Path(unzip_directory) / "resources"
+    if resources.is_dir():
+        (Path(folder) / "resources").symlink_to(resources, target_is_directory=True)
+    return str(folder)
+
+
+def real_binary(component, unzip_directory):
+    fmi3 = component.fmi_version == "3.0"
+    platform = fmpy.platform_tuple if fmi3 else fmpy.platform
+    return Path(unzip_directory) / "binaries" / platform / f"{component.model_identifier}{fmpy.sharedLibraryExtension}"
+
+
+def prepare(dll, component, unzip_directory, isolation, scratch):
+    """Tell the proxy ``dll`` (as fmpy loaded it) which worker its next instantiate starts:
+    the worker on the FMU's real binary, its output to the component's log (in the
+    isolation's log folder, else in ``scratch``), with the call timeout. The log's path."""
+    folder = Path(isolation.log_folder or scratch)
+    folder.mkdir(parents=True, exist_ok=True)
+    log = folder / log_name(component.name)
+    argv = [str(build_worker()), "--fd", "3", str(real_binary(component, unzip_directory))]
+    array = (ctypes.c_char_p * (len(argv) + 1))(*[a.encode() for a in argv], None)
+    independent = independent_variables(component)
+    kinds = (ctypes.c_uint32 * max(1, len(independent)))(*[kind for kind, _ in independent])
+    references = (ctypes.c_uint32 * max(1, len(independent)))(*[reference for _, reference in independent])
+    dll.orchestrate_proxy_prepare.argtypes = [ctypes.POINTER(ctypes.c_char_p), ctypes.c_char_p, ctypes.c_double,
+                                              ctypes.c_size_t, ctypes.c_void_p, ctypes.c_void_p]
+    dll.orchestrate_proxy_prepare.restype = None
+    dll.orchestrate_proxy_prepare(array, str(log).encode(), float(isolation.call_timeout or 0), len(independent),
+                                  kinds, references)
+    return log
+
+
+def independent_variables(component):
+    """(value kind code, value reference) of the outputs whose ModelStructure says they depend
+    on no input: a set of inputs leaves their values as the last doStep left them, so the
+    proxy serves them from the doStep's reply. An output without declared dependencies
+    depends on every input (FMI), as does any other variable here."""
+    prefix = "fmi3" if component.fmi_version == "3.0" else "fmi2"
+    found = []
+    for unknown in component.model_description.outputs:
+        variable, dependencies = unknown.variable, unknown.dependencies
+        if dependencies is None or any(d.causality == "input" for d in dependencies):
+            continue
+        if variable.type in FMI_KINDS[prefix]:
+            found.append((VALUE_KINDS[FMI_KINDS[prefix][variable.type]].code, variable.valueReference))
+    return found

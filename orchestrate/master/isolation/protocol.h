@@ -1,0 +1,241 @@
+/* The message stream between the isolation proxy (proxy.c, loaded by the master in place of an
+ * FMU's binary) and the worker (worker.c, the process that loads the FMU's binary).
+ *
+ * Transport: a byte stream (today a Unix socket pair, the worker's end as a file descriptor; a
+ * TCP socket works the same), carrying messages. A message is a 4-byte little-endian length n
+ * and n bytes of body. Only channel_send / channel_receive touch the stream: the rest of the
+ * proxy and the worker read and write bodies (Buffer), so another transport replaces two
+ * functions.
+ *
+ * Request body: u32 count, then `count` calls, each u32 op and its arguments (below). The
+ * worker makes the calls in order and stops after the first whose status is fmi2Error /
+ * fmi3Error or worse. Batching: the proxy sends the set calls it buffered, the call the master
+ * made, and after a doStep the get calls the master made after the previous doStep, as one
+ * request: one exchange per FMU and step.
+ * Reply body: u32 nlogs, nlogs × (i32 status, text category, text message) -- what the FMU
+ * logged during the calls, in order --, u32 done (the calls made), done × (i32 status, results).
+ *
+ * Scalars are little-endian (both ends run on one machine); a text is u32 length (0xFFFFFFFF:
+ * a null pointer), then its bytes and a NUL. A value array of kind k is nvalues × SIZE[k]
+ * bytes, or for a String nvalues texts.
+ *
+ *   op               arguments                                               results
+ *   INSTANTIATE2     text name, i32 type, text guid, text resources,          -
+ *                    i32 visible, i32 loggingOn
+ *   INSTANTIATE3     text name, text token, text resources, i32 visible,      -
+ *                    i32 loggingOn
+ *   FREE             -                                                       - (the worker ends)
+ *   SIMPLE           u32 which (SIMPLE_*)                                    -
+ *   EXPERIMENT       i32 toleranceDefined, f64 tolerance, f64 start,          -
+ *                    i32 stopDefined, f64 stop (fmi2SetupExperiment /
+ *                    fmi3EnterInitializationMode)
+ *   GET              u32 kind, u64 nvr, nvr × u32 vr, u64 nvalues            values
+ *   SET              u32 kind, u64 nvr, nvr × u32 vr, u64 nvalues, values    -
+ *   DO_STEP          f64 time, f64 step, i32 noSetFMUStatePriorToCurrentPoint FMI 3: i32 event,
+ *                                                                            i32 terminate, i32 early,
+ *                                                                            f64 lastSuccessfulTime
+ *   GET_STATE        u64 state (0: a new one)                                u64 state
+ *   SET_STATE        u64 state                                               -
+ *   FREE_STATE       u64 state                                               -
+ *   SERIALIZE        u64 state                                               u64 n, n bytes
+ *   DESERIALIZE      u64 n, n bytes                                          u64 state
+ *   STATUS           u32 type (STATUS_*), i32 which (fmi2StatusKind)         i32 / f64 / text
+ *   DEBUG_LOGGING    i32 on, u64 n, n × text                                 -
+ *   CANCEL           -                                                       -
+ */
+#ifndef ORCHESTRATE_ISOLATION_PROTOCOL_H
+#define ORCHESTRATE_ISOLATION_PROTOCOL_H
+
+#include <errno.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+#ifdef _WIN32
+#include <winsock2.h>
+#else
+#include <sys/socket.h>
+#include <sys/time.h>
+#include <sys/uio.h>
+#include <unistd.h>
+#endif
+
+enum {
+    OP_INSTANTIATE2 = 1, OP_INSTANTIATE3, OP_FREE, OP_SIMPLE, OP_EXPERIMENT, OP_GET, OP_SET, OP_DO_STEP,
+    OP_GET_STATE, OP_SET_STATE, OP_FREE_STATE, OP_SERIALIZE, OP_DESERIALIZE, OP_STATUS, OP_DEBUG_LOGGING,
+    OP_CANCEL
+};
+/* SIMPLE calls: (instance) -> status */
+enum { SIMPLE_ENTER_INITIALIZATION, SIMPLE_EXIT_INITIALIZATION, SIMPLE_TERMINATE, SIMPLE_RESET, SIMPLE_COUNT };
+/* fmi2Get<Type>Status */
+enum { STATUS_STATUS, STATUS_REAL, STATUS_INTEGER, STATUS_BOOLEAN, STATUS_STRING };
+
+/* Value kinds, as orchestrate.master.steps.VALUE_KINDS numbers them. */
+enum {
+    KIND_FLOAT64, KIND_FLOAT32, KIND_INT8, KIND_UINT8, KIND_INT16, KIND_UINT16, KIND_INT32, KIND_UINT32,
+    KIND_INT64, KIND_UINT64, KIND_FMI2_BOOLEAN, KIND_FMI3_BOOLEAN, KIND_STRING, KIND_COUNT
+};
+static const size_t KIND_SIZE[KIND_COUNT] = {8, 4, 1, 1, 2, 2, 4, 4, 8, 8, sizeof(int), 1, sizeof(char *)};
+
+#define NULL_TEXT 0xFFFFFFFFu
+#define MAX_MESSAGE (1u << 30)
+
+typedef struct {
+    unsigned char *data;
+    size_t size, capacity, read; /* bytes held, room, bytes taken so far */
+    int short_read;              /* a take ran past the end */
+} Buffer;
+
+static inline int buffer_reserve(Buffer *b, size_t more) {
+    if (b->size + more <= b->capacity) return 0;
+    size_t capacity = b->capacity ? b->capacity : 256;
+    while (capacity < b->size + more) capacity *= 2;
+    unsigned char *grown = realloc(b->data, capacity);
+    if (!grown) return -1;
+    b->data = grown;
+    b->capacity = capacity;
+    return 0;
+}
+
+static inline void buffer_clear(Buffer *b) { b->size = b->read = 0; b->short_read = 0; }
+static inline void buffer_free(Buffer *b) { free(b->data); memset(b, 0, sizeof *b); }
+
+static inline void put(Buffer *b, const void *bytes, size_t n) {
+    if (n == 0 || buffer_reserve(b, n)) return;
+    memcpy(b->data + b->size, bytes, n);
+    b->size += n;
+}
+static inline void put_u32(Buffer *b, uint32_t v) { put(b, &v, 4); }
+static inline void put_i32(Buffer *b, int32_t v) { put(b, &v, 4); }
+static inline void put_u64(Buffer *b, uint64_t v) { put(b, &v, 8); }
+static inline void put_f64(Buffer *b, double v) { put(b, &v, 8); }
+static inline void put_text(Buffer *b, const char *text) {
+    if (!text) { put_u32(b, NULL_TEXT); return; }
+    uint32_t n = (uint32_t)strlen(text);
+    put_u32(b, n);
+    put(b, text, n);
+    put(b, "", 1);
+}
+
+static inline const void *take(Buffer *b, size_t n) {
+    if (b->short_read || b->size - b->read < n) { b->short_read = 1; return NULL; }
+    const void *at = b->data + b->read;
+    b->read += n;
+    return at;
+}
+static inline uint32_t take_u32(Buffer *b) { uint32_t v = 0; const void *p = take(b, 4); if (p) memcpy(&v, p, 4); return v; }
+static inline int32_t take_i32(Buffer *b) { int32_t v = 0; const void *p = take(b, 4); if (p) memcpy(&v, p, 4); return v; }
+static inline uint64_t take_u64(Buffer *b) { uint64_t v = 0; const void *p = take(b, 8); if (p) memcpy(&v, p, 8); return v; }
+static inline double take_f64(Buffer *b) { double v = 0; const void *p = take(b, 8); if (p) memcpy(&v, p, 8); return v; }
+/* a text inside the buffer (valid while it is), or NULL */
+static inline const char *take_text(Buffer *b) {
+    uint32_t n = take_u32(b);
+    if (n == NULL_TEXT || b->short_read) return NULL;
+    const char *text = take(b, (size_t)n + 1);
+    return text;
+}
+
+/* Values of a kind: numbers as bytes, texts one by one. */
+static inline void put_values(Buffer *b, int kind, const void *values, size_t n) {
+    if (kind == KIND_STRING) {
+        const char *const *texts = values;
+        for (size_t i = 0; i < n; i++) put_text(b, texts[i]);
+    } else {
+        put(b, values, n * KIND_SIZE[kind]);
+    }
+}
+
+/* ---- transport: the only functions that touch the stream ---- */
+
+typedef struct {
+#ifdef _WIN32
+    SOCKET fd;
+#else
+    int fd;
+#endif
+    Buffer ahead; /* bytes received beyond the last message */
+} Channel;
+
+enum { CHANNEL_OK = 0, CHANNEL_CLOSED = -1, CHANNEL_TIMEOUT = -2 };
+
+/* A reply's time limit in milliseconds (<= 0: none), as the socket's receive timeout: no
+ * system call per message is spent on it. */
+static inline void channel_timeout(Channel *c, int ms) {
+    if (ms <= 0) return;
+#ifdef _WIN32
+    DWORD limit = (DWORD)ms;
+    setsockopt(c->fd, SOL_SOCKET, SO_RCVTIMEO, (const char *)&limit, sizeof limit);
+#else
+    struct timeval limit = {ms / 1000, (ms % 1000) * 1000};
+    setsockopt(c->fd, SOL_SOCKET, SO_RCVTIMEO, &limit, sizeof limit);
+#endif
+}
+
+/* The length and the body in one write. */
+static inline int channel_send(Channel *c, const Buffer *body) {
+    uint32_t n = (uint32_t)body->size;
+    unsigned char header[4];
+    memcpy(header, &n, 4);
+#ifdef _WIN32
+    WSABUF parts[2] = {{4, (char *)header}, {(ULONG)body->size, (char *)body->data}};
+    DWORD sent = 0;
+    if (WSASend(c->fd, parts, 2, &sent, 0, NULL, NULL) != 0 || sent != 4 + body->size) return CHANNEL_CLOSED;
+    return CHANNEL_OK;
+#else
+    struct iovec parts[2] = {{header, 4}, {body->data, body->size}};
+    struct msghdr message = {0};
+    message.msg_iov = parts;
+    message.msg_iovlen = 2;
+    size_t left = 4 + body->size;
+    while (left) {
+        ssize_t done = sendmsg(c->fd, &message, MSG_NOSIGNAL);
+        if (done < 0 && errno == EINTR) continue;
+        if (done <= 0) return CHANNEL_CLOSED;
+        left -= (size_t)done;
+        while (done > 0 && message.msg_iovlen) { /* a partial write: skip what went */
+            size_t part = message.msg_iov[0].iov_len < (size_t)done ? message.msg_iov[0].iov_len : (size_t)done;
+            message.msg_iov[0].iov_base = (char *)message.msg_iov[0].iov_base + part;
+            message.msg_iov[0].iov_len -= part;
+            done -= (ssize_t)part;
+            if (message.msg_iov[0].iov_len == 0) { message.msg_iov++; message.msg_iovlen--; }
+        }
+    }
+    return CHANNEL_OK;
+#endif
+}
+
+/* Receive until ``ahead`` holds ``n`` bytes (as many as come at once). */
+static inline int channel_fill(Channel *c, size_t n) {
+    while (c->ahead.size < n) {
+        if (buffer_reserve(&c->ahead, (n > 65536 ? n : 65536) - c->ahead.size)) return CHANNEL_CLOSED;
+#ifdef _WIN32
+        int done = recv(c->fd, (char *)c->ahead.data + c->ahead.size, (int)(c->ahead.capacity - c->ahead.size), 0);
+        if (done < 0 && WSAGetLastError() == WSAETIMEDOUT) return CHANNEL_TIMEOUT;
+#else
+        ssize_t done = recv(c->fd, c->ahead.data + c->ahead.size, c->ahead.capacity - c->ahead.size, 0);
+        if (done < 0 && errno == EINTR) continue;
+        if (done < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) return CHANNEL_TIMEOUT;
+#endif
+        if (done <= 0) return CHANNEL_CLOSED;
+        c->ahead.size += (size_t)done;
+    }
+    return CHANNEL_OK;
+}
+
+/* The next message's body into ``body``: CHANNEL_OK, CHANNEL_CLOSED or CHANNEL_TIMEOUT. */
+static inline int channel_receive(Channel *c, Buffer *body) {
+    uint32_t n;
+    int got = channel_fill(c, 4);
+    if (got) return got;
+    memcpy(&n, c->ahead.data, 4);
+    if (n > MAX_MESSAGE) return CHANNEL_CLOSED;
+    got = channel_fill(c, 4 + (size_t)n);
+    if (got) return got;
+    buffer_clear(body);
+    put(body, c->ahead.data + 4, n);
+    if (body->size != n) return CHANNEL_CLOSED;
+    c->ahead.size -= 4 + (size_t)n;
+    memmove(c->ahead.data, c->ahead.data + 4 + n, c->ahead.size);
+    return CHANNEL_OK;
+}
+
+#endif

@@ -1,0 +1,848 @@
+/* The isolation proxy: a shared library with the FMI 2.0 and 3.0 co-simulation functions that the
+ * master loads in place of an FMU's binary (orchestrate.master.isolation). Each instance starts
+ * a worker process (worker.c) that loads the real binary, and forwards the calls to it over a
+ * socket pair (protocol.h says the messages). So the master's loops, the compiled one included,
+ * call the same functions as in process, and every coupling scheme works unchanged.
+ *
+ * Batching, one exchange per FMU and step: a set call is buffered (it returns OK) and sent with
+ * the next call that needs an answer; a doStep carries the gets the master made right after the
+ * previous doStep, and the values come back with its reply, served from there until any other
+ * call (a set, say, changes what a get would return). A buffered set the FMU refuses stops the
+ * batch; the call it was sent with returns the refusal, and the FMU's log names the set.
+ *
+ * A worker that crashes, exits, aborts or takes longer than the call timeout (killed then) makes
+ * the call return fmi2Fatal / fmi3Fatal, after one message of status fatal to the master's
+ * logger: the component, the call, the signal or exit status, and where the worker's output is.
+ * Every later call returns Fatal at once; fmi2FreeInstance ends the worker (killed if it does
+ * not end by itself within the call timeout). Nothing is left running.
+ *
+ * orchestrate_proxy_prepare(argv, log, timeout) says, before an instantiate, which worker
+ * command starts the next instance, where its stdout and stderr go and the call timeout. */
+#define _GNU_SOURCE
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "protocol.h"
+
+static long long now_ms(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (long long)t.tv_sec * 1000 + t.tv_nsec / 1000000;
+}
+
+typedef int Status;
+typedef unsigned int ValueReference;
+enum { OK, WARNING, DISCARD, ERROR, FATAL };
+
+typedef struct {
+    void (*logger)(void *, const char *, Status, const char *, const char *, ...);
+    void *allocate, *release, *step_finished;
+    void *environment;
+} Fmi2Callbacks;
+typedef void Fmi3Logger(void *, Status, const char *, const char *);
+
+#define MAX_LEARNED 64
+/* what the master keeps and does not print (orchestrate.fmi.log.ISOLATION_CATEGORY) */
+#define ISOLATION_CATEGORY "orchestrate.isolation"
+
+typedef struct { /* a get the master makes after each doStep, and its values after the last */
+    uint32_t kind;
+    size_t nvr, nvalues;
+    ValueReference *vr;
+    unsigned char *values;
+    Status status;
+    int valid;       /* values are what a get would return now */
+    int independent; /* every one depends on no input (ModelStructure): a set keeps them valid */
+} Learned;
+
+typedef struct {
+    int fmi3, failed;
+    char *name, *log_path;
+    pid_t pid;
+    Channel channel;
+    int timeout_ms; /* a call's limit (-1: none) */
+    Buffer request, reply, pending_kinds; /* pending_kinds: the kinds of the buffered sets */
+    uint32_t pending;
+    Fmi2Callbacks callbacks;
+    Fmi3Logger *log3;
+    void *environment3;
+    Learned learned[MAX_LEARNED];
+    int nlearned, since_step;
+    uint64_t *independent; /* (kind << 32 | vr) of the variables that depend on no input, sorted */
+    size_t nindependent;
+    char **texts;
+    size_t ntexts;
+    uint64_t serialized_state;
+    Buffer serialized;
+} Proxy;
+
+static char **pending_argv;
+static char *pending_log;
+static double pending_timeout;
+static uint64_t *pending_independent;
+static size_t pending_nindependent;
+
+static void free_argv(char **argv) {
+    for (char **a = argv; a && *a; a++) free(*a);
+    free(argv);
+}
+
+static int by_value(const void *a, const void *b) {
+    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* The next instantiate's worker command, log file, call timeout (seconds, 0: none) and the
+ * variables (value kind, value reference) that depend on no input. */
+void orchestrate_proxy_prepare(const char *const *argv, const char *log_path, double timeout_s, size_t nindependent,
+                               const uint32_t *kinds, const uint32_t *vrs) {
+    free(pending_independent);
+    pending_independent = malloc((nindependent ? nindependent : 1) * sizeof *pending_independent);
+    for (size_t i = 0; i < nindependent; i++) pending_independent[i] = (uint64_t)kinds[i] << 32 | vrs[i];
+    qsort(pending_independent, nindependent, sizeof *pending_independent, by_value);
+    pending_nindependent = nindependent;
+    free_argv(pending_argv);
+    size_t n = 0;
+    while (argv[n]) n++;
+    pending_argv = calloc(n + 1, sizeof *pending_argv);
+    for (size_t i = 0; i < n; i++) pending_argv[i] = strdup(argv[i]);
+    free(pending_log);
+    pending_log = strdup(log_path);
+    pending_timeout = timeout_s;
+}
+
+static const char *prefix(const Proxy *p) { return p->fmi3 ? "fmi3" : "fmi2"; }
+
+static void log_to_master(Proxy *p, Status status, const char *category, const char *message) {
+    if (p->fmi3) {
+        if (p->log3) p->log3(p->environment3, status, category, message);
+    } else if (p->callbacks.logger) {
+        p->callbacks.logger(p->callbacks.environment, p->name, status, category, "%s", message);
+    }
+}
+
+static const char *signal_name(int signal) {
+    switch (signal) {
+    case SIGSEGV: return "SIGSEGV, an invalid memory access";
+    case SIGABRT: return "SIGABRT, it aborted";
+    case SIGBUS: return "SIGBUS";
+    case SIGFPE: return "SIGFPE";
+    case SIGILL: return "SIGILL";
+    case SIGKILL: return "SIGKILL";
+    case SIGTERM: return "SIGTERM";
+    default: return "a signal";
+    }
+}
+
+/* Wait up to ``ms`` for the worker to end, then kill it; its wait status. */
+static int reap(Proxy *p, long long ms) {
+    int status = 0;
+    if (p->pid <= 0) return 0;
+    long long deadline = now_ms() + ms;
+    for (;;) {
+        pid_t done = waitpid(p->pid, &status, WNOHANG);
+        if (done == p->pid || (done < 0 && errno != EINTR)) break;
+        if (now_ms() >= deadline) {
+            kill(p->pid, SIGKILL);
+            while (waitpid(p->pid, &status, 0) < 0 && errno == EINTR) {}
+            break;
+        }
+        struct timespec pause = {0, 1000000};
+        nanosleep(&pause, NULL);
+    }
+    p->pid = 0;
+    return status;
+}
+
+/* The last line the worker printed (up to 160 characters), or "". */
+static void output_tail(const Proxy *p, char *line, size_t room) {
+    line[0] = 0;
+    FILE *log = fopen(p->log_path, "rb");
+    if (!log) return;
+    char block[512];
+    fseek(log, 0, SEEK_END);
+    long size = ftell(log);
+    fseek(log, size > (long)sizeof block - 1 ? size - (long)sizeof block + 1 : 0, SEEK_SET);
+    size_t n = fread(block, 1, sizeof block - 1, log);
+    fclose(log);
+    block[n] = 0;
+    while (n && (block[n - 1] == '\n' || block[n - 1] == '\r' || block[n - 1] == ' ')) block[--n] = 0;
+    char *start = strrchr(block, '\n');
+    start = start ? start + 1 : block;
+    snprintf(line, room, "%.160s", start);
+}
+
+/* The worker is gone or was killed (``how``: CHANNEL_CLOSED or CHANNEL_TIMEOUT) in ``call``. */
+static Status fail(Proxy *p, const char *call, int how) {
+    char what[160], tail[200], message[900];
+    if (how == CHANNEL_TIMEOUT) {
+        kill(p->pid, SIGKILL);
+        reap(p, 5000);
+        snprintf(what, sizeof what, "did not return within the call timeout of %g s (the worker was killed)",
+                 p->timeout_ms / 1000.0);
+    } else {
+        int status = reap(p, 2000);
+        if (WIFSIGNALED(status))
+            snprintf(what, sizeof what, "crashed: its worker process was killed by signal %d (%s)", WTERMSIG(status),
+                     signal_name(WTERMSIG(status)));
+        else if (WIFEXITED(status))
+            snprintf(what, sizeof what, "ended its worker process with exit status %d (exit() called)",
+                     WEXITSTATUS(status));
+        else
+            snprintf(what, sizeof what, "lost its worker process");
+    }
+    output_tail(p, tail, sizeof tail);
+    snprintf(message, sizeof message, "isolated FMU '%s' %s in %s; its output is in %s%s%s", p->name, what, call,
+             p->log_path, tail[0] ? ", ending: " : "", tail);
+    if (p->channel.fd >= 0) close(p->channel.fd);
+    p->channel.fd = -1;
+    p->failed = 1;
+    log_to_master(p, FATAL, ISOLATION_CATEGORY, message);
+    return FATAL;
+}
+
+static void start_call(Proxy *p, uint32_t op) {
+    if (p->request.size == 0) put_u32(&p->request, 0);
+    uint32_t count;
+    memcpy(&count, p->request.data, 4);
+    count++;
+    memcpy(p->request.data, &count, 4);
+    put_u32(&p->request, op);
+}
+
+/* Send the request (the buffered sets and the calls after them) and read the reply up to the
+ * first call after the sets: its status, which the caller reads first. Fatal if the worker is
+ * gone; the status of a buffered set that stopped the batch. Sets ``*done`` to the number of
+ * calls after the sets the worker made. */
+static Status exchange(Proxy *p, const char *call, uint32_t *done) {
+    *done = 0;
+    if (p->failed) { buffer_clear(&p->request); buffer_clear(&p->pending_kinds); p->pending = 0; return FATAL; }
+    int sent = channel_send(&p->channel, &p->request);
+    uint32_t sets = p->pending;
+    p->pending = 0;
+    buffer_clear(&p->request);
+    int got = sent ? sent : channel_receive(&p->channel, &p->reply);
+    if (got) { buffer_clear(&p->pending_kinds); return fail(p, call, got); }
+    Buffer *r = &p->reply;
+    uint32_t nlogs = take_u32(r);
+    for (uint32_t i = 0; i < nlogs && !r->short_read; i++) {
+        Status status = take_i32(r);
+        const char *category = take_text(r), *message = take_text(r);
+        log_to_master(p, status, category ? category : "", message ? message : "");
+    }
+    uint32_t all = take_u32(r);
+    Status refused = OK;
+    for (uint32_t i = 0; i < sets && i < all; i++) {
+        Status status = take_i32(r);
+        if (status >= ERROR) {
+            static const char *names[2][KIND_COUNT] = {
+                {"Real", "?", "?", "?", "?", "?", "Integer", "?", "?", "?", "Boolean", "?", "String"},
+                {"Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", "?",
+                 "Boolean", "String"}};
+            uint32_t kind = ((uint32_t *)p->pending_kinds.data)[i];
+            char message[200];
+            snprintf(message, sizeof message, "%sSet%s, sent with %s, returned status %d", prefix(p),
+                     kind < KIND_COUNT ? names[p->fmi3][kind] : "?", call, status);
+            log_to_master(p, status, "logStatusError", message);
+            refused = status;
+        }
+    }
+    buffer_clear(&p->pending_kinds);
+    if (r->short_read) return fail(p, call, CHANNEL_CLOSED);
+    if (refused) return refused;
+    *done = all - sets;
+    return OK;
+}
+
+/* One call that needs an answer: exchange, then its own status. */
+static Status answered(Proxy *p, const char *call) {
+    uint32_t done;
+    Status status = exchange(p, call, &done);
+    if (status != OK) return status;
+    if (done < 1) return fail(p, call, CHANNEL_CLOSED);
+    return take_i32(&p->reply);
+}
+
+static void forget_cache(Proxy *p) {
+    for (int i = 0; i < p->nlearned; i++) p->learned[i].valid = 0;
+    p->since_step = 0;
+}
+
+static int is_independent(const Proxy *p, uint32_t kind, ValueReference vr) {
+    uint64_t key = (uint64_t)kind << 32 | vr;
+    return bsearch(&key, p->independent, p->nindependent, sizeof key, by_value) != NULL;
+}
+
+/* A set of ``vr``: the cached values it may change are no longer valid. */
+static void forget_set(Proxy *p, uint32_t kind, const ValueReference vr[], size_t nvr) {
+    for (int i = 0; i < p->nlearned; i++) {
+        Learned *l = &p->learned[i];
+        if (!l->valid) continue;
+        if (!l->independent) { l->valid = 0; continue; }
+        for (size_t j = 0; j < l->nvr && l->kind == kind && l->valid; j++)
+            for (size_t k = 0; k < nvr; k++)
+                if (l->vr[j] == vr[k]) { l->valid = 0; break; }
+    }
+}
+
+static Status simple(Proxy *p, uint32_t which, const char *call) {
+    forget_cache(p);
+    start_call(p, OP_SIMPLE);
+    put_u32(&p->request, which);
+    return answered(p, call);
+}
+
+static Proxy *spawn(const char *name, int fmi3) {
+    if (!pending_argv) return NULL;
+    Proxy *p = calloc(1, sizeof *p);
+    p->fmi3 = fmi3;
+    p->name = strdup(name ? name : "");
+    p->log_path = strdup(pending_log);
+    p->independent = malloc((pending_nindependent ? pending_nindependent : 1) * sizeof *p->independent);
+    memcpy(p->independent, pending_independent, pending_nindependent * sizeof *p->independent);
+    p->nindependent = pending_nindependent;
+    p->channel.fd = -1;
+    p->timeout_ms = pending_timeout > 0 ? (int)(pending_timeout * 1000 + 0.5) : -1;
+    int ends[2];
+    if (socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, ends)) return p;
+    if (ends[1] == 3) { /* the worker's end goes to 3: never dup2 onto itself */
+        int moved = fcntl(ends[1], F_DUPFD_CLOEXEC, 10);
+        close(ends[1]);
+        ends[1] = moved;
+    }
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, p->log_path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    posix_spawn_file_actions_adddup2(&actions, ends[1], 3);
+    extern char **environ;
+    int spawned = posix_spawn(&p->pid, pending_argv[0], &actions, NULL, pending_argv, environ);
+    posix_spawn_file_actions_destroy(&actions);
+    close(ends[1]);
+    if (spawned) {
+        close(ends[0]);
+        p->pid = 0;
+        return p;
+    }
+    p->channel.fd = ends[0];
+    channel_timeout(&p->channel, p->timeout_ms);
+    return p;
+}
+
+static void release(Proxy *p) {
+    if (!p) return;
+    if (p->channel.fd >= 0) close(p->channel.fd);
+    reap(p, p->timeout_ms < 0 ? 10000 : p->timeout_ms);
+    buffer_free(&p->channel.ahead);
+    for (int i = 0; i < p->nlearned; i++) { free(p->learned[i].vr); free(p->learned[i].values); }
+    for (size_t i = 0; i < p->ntexts; i++) free(p->texts[i]);
+    free(p->texts);
+    buffer_free(&p->request);
+    buffer_free(&p->reply);
+    buffer_free(&p->pending_kinds);
+    buffer_free(&p->serialized);
+    free(p->name);
+    free(p->log_path);
+    free(p->independent);
+    free(p);
+}
+
+/* The instance, or NULL after its failure (logged) was cleaned up. */
+static Proxy *started(Proxy *p, const char *call) {
+    if (!p) return NULL;
+    if (p->channel.fd < 0) {
+        char message[600];
+        snprintf(message, sizeof message, "isolated FMU '%s': the worker process could not be started (%s)", p->name,
+                 pending_argv ? pending_argv[0] : "no worker prepared");
+        log_to_master(p, FATAL, ISOLATION_CATEGORY, message);
+        release(p);
+        return NULL;
+    }
+    if (answered(p, call) > WARNING) {
+        if (!p->failed) {
+            char message[300];
+            snprintf(message, sizeof message, "isolated FMU '%s': %s failed in its worker process", p->name, call);
+            log_to_master(p, ERROR, "logStatusError", message);
+        }
+        release(p);
+        return NULL;
+    }
+    return p;
+}
+
+/* ---- values ---- */
+
+static Status get_values(Proxy *p, uint32_t kind, const ValueReference vr[], size_t nvr, void *values, size_t nvalues,
+                         const char *call) {
+    Learned *found = NULL;
+    if (kind != KIND_STRING) {
+        for (int i = 0; i < p->nlearned; i++) {
+            Learned *l = &p->learned[i];
+            if (l->kind == kind && l->nvr == nvr && l->nvalues == nvalues && !memcmp(l->vr, vr, nvr * sizeof *vr)) {
+                found = l;
+                break;
+            }
+        }
+        if (found && found->valid) {
+            memcpy(values, found->values, nvalues * KIND_SIZE[kind]);
+            return found->status;
+        }
+    }
+    int since_step = p->since_step;
+    start_call(p, OP_GET);
+    put_u32(&p->request, kind);
+    put_u64(&p->request, nvr);
+    put(&p->request, vr, nvr * sizeof *vr);
+    put_u64(&p->request, nvalues);
+    /* the other gets the master makes between two doSteps, of values no longer valid: with
+     * this one, so that the next of them is served from here */
+    int ahead[MAX_LEARNED], nahead = 0;
+    for (int i = 0; i < p->nlearned && since_step; i++) {
+        Learned *l = &p->learned[i];
+        if (l == found || l->valid) continue;
+        ahead[nahead++] = i;
+        start_call(p, OP_GET);
+        put_u32(&p->request, l->kind);
+        put_u64(&p->request, l->nvr);
+        put(&p->request, l->vr, l->nvr * sizeof *l->vr);
+        put_u64(&p->request, l->nvalues);
+    }
+    uint32_t done;
+    Status status = exchange(p, call, &done);
+    if (status == OK && done < 1) status = fail(p, call, CHANNEL_CLOSED);
+    if (status != OK) return status;
+    status = take_i32(&p->reply);
+    if (status <= WARNING && !p->failed) {
+        if (kind == KIND_STRING) {
+            for (size_t i = 0; i < p->ntexts; i++) free(p->texts[i]);
+            free(p->texts);
+            p->texts = calloc(nvalues ? nvalues : 1, sizeof *p->texts);
+            p->ntexts = nvalues;
+            for (size_t i = 0; i < nvalues; i++) {
+                const char *text = take_text(&p->reply);
+                p->texts[i] = text ? strdup(text) : NULL;
+                ((const char **)values)[i] = p->texts[i];
+            }
+        } else {
+            const void *bytes = take(&p->reply, nvalues * KIND_SIZE[kind]);
+            if (!bytes) return fail(p, call, CHANNEL_CLOSED);
+            memcpy(values, bytes, nvalues * KIND_SIZE[kind]);
+        }
+        for (int a = 0; a < nahead && (uint32_t)a + 1 < done; a++) {
+            Learned *l = &p->learned[ahead[a]];
+            l->status = take_i32(&p->reply);
+            size_t n = l->status <= WARNING ? l->nvalues * KIND_SIZE[l->kind] : 0;
+            const void *bytes = take(&p->reply, n);
+            if (n && bytes) memcpy(l->values, bytes, n);
+            l->valid = l->status <= WARNING && (bytes || !n);
+        }
+        if (p->reply.short_read) return fail(p, call, CHANNEL_CLOSED);
+    }
+    p->since_step = since_step;
+    if (kind != KIND_STRING && since_step && !found && p->nlearned < MAX_LEARNED) { /* ask with each doStep */
+        Learned *l = &p->learned[p->nlearned++];
+        l->kind = kind;
+        l->nvr = nvr;
+        l->nvalues = nvalues;
+        l->vr = malloc(nvr * sizeof *vr + 1);
+        memcpy(l->vr, vr, nvr * sizeof *vr);
+        l->values = malloc(nvalues * KIND_SIZE[kind] + 1);
+        l->valid = 0;
+        l->independent = 1;
+        for (size_t i = 0; i < nvr; i++) l->independent &= is_independent(p, kind, vr[i]);
+    }
+    return status;
+}
+
+static Status set_values(Proxy *p, uint32_t kind, const ValueReference vr[], size_t nvr, const void *values,
+                         size_t nvalues) {
+    if (p->failed) return FATAL;
+    forget_set(p, kind, vr, nvr);
+    start_call(p, OP_SET);
+    put_u32(&p->request, kind);
+    put_u64(&p->request, nvr);
+    put(&p->request, vr, nvr * sizeof *vr);
+    put_u64(&p->request, nvalues);
+    put_values(&p->request, (int)kind, values, nvalues);
+    put_u32(&p->pending_kinds, kind);
+    p->pending++;
+    return OK;
+}
+
+/* doStep and, after it, the learned gets; FMI 3's flags from the reply when ``flags``. */
+static Status do_step(Proxy *p, double time, double step, int no_set_prior, int *flags, double *last,
+                      const char *call) {
+    forget_cache(p);
+    start_call(p, OP_DO_STEP);
+    put_f64(&p->request, time);
+    put_f64(&p->request, step);
+    put_i32(&p->request, no_set_prior);
+    for (int i = 0; i < p->nlearned; i++) {
+        Learned *l = &p->learned[i];
+        start_call(p, OP_GET);
+        put_u32(&p->request, l->kind);
+        put_u64(&p->request, l->nvr);
+        put(&p->request, l->vr, l->nvr * sizeof *l->vr);
+        put_u64(&p->request, l->nvalues);
+    }
+    uint32_t done;
+    Status status = exchange(p, call, &done);
+    if (status != OK) return status;
+    if (done < 1) return fail(p, call, CHANNEL_CLOSED);
+    Buffer *r = &p->reply;
+    status = take_i32(r);
+    if (p->fmi3) {
+        for (int i = 0; i < 3; i++) flags[i] = take_i32(r);
+        *last = take_f64(r);
+    }
+    for (int i = 0; i < p->nlearned && (uint32_t)i + 1 < done; i++) {
+        Learned *l = &p->learned[i];
+        l->status = take_i32(r);
+        size_t n = l->status <= WARNING ? l->nvalues * KIND_SIZE[l->kind] : 0;
+        const void *bytes = take(r, n);
+        if (n && bytes) memcpy(l->values, bytes, n);
+        l->valid = status <= WARNING && l->status <= WARNING && (bytes || !n);
+    }
+    if (r->short_read) return fail(p, call, CHANNEL_CLOSED);
+    p->since_step = status <= WARNING;
+    return status;
+}
+
+/* ---- FMU states ---- */
+
+static Status get_state(Proxy *p, void **state, const char *call) {
+    forget_cache(p);
+    start_call(p, OP_GET_STATE);
+    put_u64(&p->request, (uint64_t)(uintptr_t)*state);
+    Status status = answered(p, call);
+    if (status <= WARNING && !p->failed) *state = (void *)(uintptr_t)take_u64(&p->reply);
+    return status;
+}
+
+static Status state_call(Proxy *p, uint32_t op, void *state, const char *call) {
+    forget_cache(p);
+    start_call(p, op);
+    put_u64(&p->request, (uint64_t)(uintptr_t)state);
+    return answered(p, call);
+}
+
+static Status serialized_size(Proxy *p, void *state, size_t *size, const char *call) {
+    forget_cache(p);
+    start_call(p, OP_SERIALIZE);
+    put_u64(&p->request, (uint64_t)(uintptr_t)state);
+    Status status = answered(p, call);
+    if (status > WARNING || p->failed) return status;
+    uint64_t n = take_u64(&p->reply);
+    const void *bytes = take(&p->reply, n);
+    if (!bytes && n) return fail(p, call, CHANNEL_CLOSED);
+    buffer_clear(&p->serialized);
+    put(&p->serialized, bytes, n);
+    p->serialized_state = (uint64_t)(uintptr_t)state;
+    *size = n;
+    return status;
+}
+
+static Status serialize(Proxy *p, void *state, unsigned char *bytes, size_t size, const char *call) {
+    if (p->serialized_state != (uint64_t)(uintptr_t)state || p->serialized.size != size) {
+        size_t n = 0;
+        Status status = serialized_size(p, state, &n, call);
+        if (status > WARNING) return status;
+        if (n != size) return ERROR;
+    }
+    memcpy(bytes, p->serialized.data, size);
+    return OK;
+}
+
+static Status deserialize(Proxy *p, const unsigned char *bytes, size_t size, void **state, const char *call) {
+    forget_cache(p);
+    start_call(p, OP_DESERIALIZE);
+    put_u64(&p->request, size);
+    put(&p->request, bytes, size);
+    Status status = answered(p, call);
+    if (status <= WARNING && !p->failed) *state = (void *)(uintptr_t)take_u64(&p->reply);
+    return status;
+}
+
+static Status experiment(Proxy *p, int tolerance_defined, double tolerance, double start, int stop_defined,
+                         double stop, const char *call) {
+    forget_cache(p);
+    start_call(p, OP_EXPERIMENT);
+    put_i32(&p->request, tolerance_defined);
+    put_f64(&p->request, tolerance);
+    put_f64(&p->request, start);
+    put_i32(&p->request, stop_defined);
+    put_f64(&p->request, stop);
+    return answered(p, call);
+}
+
+static Status debug_logging(Proxy *p, int on, size_t n, const char *const categories[], const char *call) {
+    forget_cache(p);
+    start_call(p, OP_DEBUG_LOGGING);
+    put_i32(&p->request, on);
+    put_u64(&p->request, n);
+    for (size_t i = 0; i < n; i++) put_text(&p->request, categories[i]);
+    return answered(p, call);
+}
+
+static void free_instance(Proxy *p) {
+    if (!p) return;
+    if (!p->failed && p->channel.fd >= 0) {
+        start_call(p, OP_FREE);
+        uint32_t done;
+        if (exchange(p, p->fmi3 ? "fmi3FreeInstance" : "fmi2FreeInstance", &done) == OK) reap(p, 2000);
+    }
+    release(p);
+}
+
+/* ---- FMI 2.0 ---- */
+
+const char *fmi2GetTypesPlatform(void) { return "default"; }
+const char *fmi2GetVersion(void) { return "2.0"; }
+
+void *fmi2Instantiate(const char *name, int type, const char *guid, const char *resources,
+                      const Fmi2Callbacks *callbacks, int visible, int logging) {
+    Proxy *p = spawn(name, 0);
+    if (!p) return NULL;
+    if (callbacks) p->callbacks = *callbacks;
+    if (p->channel.fd >= 0) {
+        start_call(p, OP_INSTANTIATE2);
+        put_text(&p->request, name);
+        put_i32(&p->request, type);
+        put_text(&p->request, guid);
+        put_text(&p->request, resources);
+        put_i32(&p->request, visible);
+        put_i32(&p->request, logging);
+    }
+    return started(p, "fmi2Instantiate");
+}
+
+void fmi2FreeInstance(void *c) { free_instance(c); }
+Status fmi2SetDebugLogging(void *c, int on, size_t n, const char *const categories[]) {
+    return debug_logging(c, on, n, categories, "fmi2SetDebugLogging");
+}
+Status fmi2SetupExperiment(void *c, int tolerance_defined, double tolerance, double start, int stop_defined,
+                           double stop) {
+    return experiment(c, tolerance_defined, tolerance, start, stop_defined, stop, "fmi2SetupExperiment");
+}
+Status fmi2EnterInitializationMode(void *c) {
+    return simple(c, SIMPLE_ENTER_INITIALIZATION, "fmi2EnterInitializationMode");
+}
+Status fmi2ExitInitializationMode(void *c) { return simple(c, SIMPLE_EXIT_INITIALIZATION, "fmi2ExitInitializationMode"); }
+Status fmi2Terminate(void *c) { return simple(c, SIMPLE_TERMINATE, "fmi2Terminate"); }
+Status fmi2Reset(void *c) { return simple(c, SIMPLE_RESET, "fmi2Reset"); }
+
+#define FMI2_ACCESS(Type, kind)                                                                                  \
+    Status fmi2Get##Type(void *c, const ValueReference vr[], size_t n, void *values) {                          \
+        return get_values(c, kind, vr, n, values, n, "fmi2Get" #Type);                                          \
+    }                                                                                                           \
+    Status fmi2Set##Type(void *c, const ValueReference vr[], size_t n, const void *values) {                    \
+        return set_values(c, kind, vr, n, values, n);                                                           \
+    }
+FMI2_ACCESS(Real, KIND_FLOAT64)
+FMI2_ACCESS(Integer, KIND_INT32)
+FMI2_ACCESS(Boolean, KIND_FMI2_BOOLEAN)
+FMI2_ACCESS(String, KIND_STRING)
+
+Status fmi2DoStep(void *c, double time, double step, int no_set_prior) {
+    return do_step(c, time, step, no_set_prior, NULL, NULL, "fmi2DoStep");
+}
+Status fmi2CancelStep(void *c) {
+    Proxy *p = c;
+    forget_cache(p);
+    start_call(p, OP_CANCEL);
+    return answered(p, "fmi2CancelStep");
+}
+Status fmi2GetFMUstate(void *c, void **state) { return get_state(c, state, "fmi2GetFMUstate"); }
+Status fmi2SetFMUstate(void *c, void *state) { return state_call(c, OP_SET_STATE, state, "fmi2SetFMUstate"); }
+Status fmi2FreeFMUstate(void *c, void **state) {
+    Status status = state_call(c, OP_FREE_STATE, *state, "fmi2FreeFMUstate");
+    if (status <= WARNING) *state = NULL;
+    return status;
+}
+Status fmi2SerializedFMUstateSize(void *c, void *state, size_t *size) {
+    return serialized_size(c, state, size, "fmi2SerializedFMUstateSize");
+}
+Status fmi2SerializeFMUstate(void *c, void *state, unsigned char bytes[], size_t size) {
+    return serialize(c, state, bytes, size, "fmi2SerializeFMUstate");
+}
+Status fmi2DeSerializeFMUstate(void *c, const unsigned char bytes[], size_t size, void **state) {
+    return deserialize(c, bytes, size, state, "fmi2DeSerializeFMUstate");
+}
+
+static Status status_of(Proxy *p, uint32_t type, int which, void *value, const char *call) {
+    forget_cache(p);
+    start_call(p, OP_STATUS);
+    put_u32(&p->request, type);
+    put_i32(&p->request, which);
+    Status status = answered(p, call);
+    if (status > WARNING || p->failed) return status;
+    if (type == STATUS_REAL) {
+        *(double *)value = take_f64(&p->reply);
+    } else if (type == STATUS_STRING) {
+        const char *text = take_text(&p->reply);
+        for (size_t i = 0; i < p->ntexts; i++) free(p->texts[i]);
+        free(p->texts);
+        p->texts = calloc(1, sizeof *p->texts);
+        p->ntexts = 1;
+        p->texts[0] = text ? strdup(text) : NULL;
+        *(const char **)value = p->texts[0];
+    } else {
+        *(int *)value = take_i32(&p->reply);
+    }
+    return status;
+}
+Status fmi2GetStatus(void *c, int which, int *value) { return status_of(c, STATUS_STATUS, which, value, "fmi2GetStatus"); }
+Status fmi2GetRealStatus(void *c, int which, double *value) {
+    return status_of(c, STATUS_REAL, which, value, "fmi2GetRealStatus");
+}
+Status fmi2GetIntegerStatus(void *c, int which, int *value) {
+    return status_of(c, STATUS_INTEGER, which, value, "fmi2GetIntegerStatus");
+}
+Status fmi2GetBooleanStatus(void *c, int which, int *value) {
+    return status_of(c, STATUS_BOOLEAN, which, value, "fmi2GetBooleanStatus");
+}
+Status fmi2GetStringStatus(void *c, int which, const char **value) {
+    return status_of(c, STATUS_STRING, which, value, "fmi2GetStringStatus");
+}
+
+/* What a co-simulation master does not call, not forwarded: Error, and a message saying so. */
+static Status not_forwarded(Proxy *p, const char *call) {
+    char message[200];
+    snprintf(message, sizeof message, "%s is not forwarded to an isolated FMU", call);
+    if (p) log_to_master(p, ERROR, "logStatusError", message);
+    return ERROR;
+}
+Status fmi2GetDirectionalDerivative(void *c) { return not_forwarded(c, "fmi2GetDirectionalDerivative"); }
+Status fmi2SetRealInputDerivatives(void *c) { return not_forwarded(c, "fmi2SetRealInputDerivatives"); }
+Status fmi2GetRealOutputDerivatives(void *c) { return not_forwarded(c, "fmi2GetRealOutputDerivatives"); }
+
+/* ---- FMI 3.0 ---- */
+
+const char *fmi3GetVersion(void) { return "3.0"; }
+
+void *fmi3InstantiateCoSimulation(const char *name, const char *token, const char *resources, _Bool visible,
+                                  _Bool logging, _Bool event_mode, _Bool early_return,
+                                  const ValueReference required[], size_t nrequired, void *environment,
+                                  Fmi3Logger *logger, void *intermediate_update) {
+    (void)event_mode; (void)early_return; (void)required; (void)nrequired; (void)intermediate_update;
+    Proxy *p = spawn(name, 1);
+    if (!p) return NULL;
+    p->log3 = logger;
+    p->environment3 = environment;
+    if (p->channel.fd >= 0) {
+        start_call(p, OP_INSTANTIATE3);
+        put_text(&p->request, name);
+        put_text(&p->request, token);
+        put_text(&p->request, resources);
+        put_i32(&p->request, visible);
+        put_i32(&p->request, logging);
+    }
+    return started(p, "fmi3InstantiateCoSimulation");
+}
+
+void fmi3FreeInstance(void *c) { free_instance(c); }
+Status fmi3SetDebugLogging(void *c, _Bool on, size_t n, const char *const categories[]) {
+    return debug_logging(c, on, n, categories, "fmi3SetDebugLogging");
+}
+Status fmi3EnterInitializationMode(void *c, _Bool tolerance_defined, double tolerance, double start,
+                                   _Bool stop_defined, double stop) {
+    return experiment(c, tolerance_defined, tolerance, start, stop_defined, stop, "fmi3EnterInitializationMode");
+}
+Status fmi3ExitInitializationMode(void *c) { return simple(c, SIMPLE_EXIT_INITIALIZATION, "fmi3ExitInitializationMode"); }
+Status fmi3Terminate(void *c) { return simple(c, SIMPLE_TERMINATE, "fmi3Terminate"); }
+Status fmi3Reset(void *c) { return simple(c, SIMPLE_RESET, "fmi3Reset"); }
+
+#define FMI3_ACCESS(Type, kind)                                                                                  \
+    Status fmi3Get##Type(void *c, const ValueReference vr[], size_t nvr, void *values, size_t n) {              \
+        return get_values(c, kind, vr, nvr, values, n, "fmi3Get" #Type);                                       \
+    }                                                                                                           \
+    Status fmi3Set##Type(void *c, const ValueReference vr[], size_t nvr, const void *values, size_t n) {        \
+        return set_values(c, kind, vr, nvr, values, n);                                                         \
+    }
+FMI3_ACCESS(Float64, KIND_FLOAT64)
+FMI3_ACCESS(Float32, KIND_FLOAT32)
+FMI3_ACCESS(Int8, KIND_INT8)
+FMI3_ACCESS(UInt8, KIND_UINT8)
+FMI3_ACCESS(Int16, KIND_INT16)
+FMI3_ACCESS(UInt16, KIND_UINT16)
+FMI3_ACCESS(Int32, KIND_INT32)
+FMI3_ACCESS(UInt32, KIND_UINT32)
+FMI3_ACCESS(Int64, KIND_INT64)
+FMI3_ACCESS(UInt64, KIND_UINT64)
+FMI3_ACCESS(Boolean, KIND_FMI3_BOOLEAN)
+FMI3_ACCESS(String, KIND_STRING)
+
+Status fmi3DoStep(void *c, double time, double step, _Bool no_set_prior, _Bool *event, _Bool *terminate,
+                  _Bool *early, double *last) {
+    int flags[3] = {0, 0, 0};
+    double reached = time;
+    Status status = do_step(c, time, step, no_set_prior, flags, &reached, "fmi3DoStep");
+    if (event) *event = flags[0] != 0;
+    if (terminate) *terminate = flags[1] != 0;
+    if (early) *early = flags[2] != 0;
+    if (last) *last = reached;
+    return status;
+}
+Status fmi3GetFMUState(void *c, void **state) { return get_state(c, state, "fmi3GetFMUState"); }
+Status fmi3SetFMUState(void *c, void *state) { return state_call(c, OP_SET_STATE, state, "fmi3SetFMUState"); }
+Status fmi3FreeFMUState(void *c, void **state) {
+    Status status = state_call(c, OP_FREE_STATE, *state, "fmi3FreeFMUState");
+    if (status <= WARNING) *state = NULL;
+    return status;
+}
+Status fmi3SerializedFMUStateSize(void *c, void *state, size_t *size) {
+    return serialized_size(c, state, size, "fmi3SerializedFMUStateSize");
+}
+Status fmi3SerializeFMUState(void *c, void *state, unsigned char bytes[], size_t size) {
+    return serialize(c, state, bytes, size, "fmi3SerializeFMUState");
+}
+Status fmi3DeserializeFMUState(void *c, const unsigned char bytes[], size_t size, void **state) {
+    return deserialize(c, bytes, size, state, "fmi3DeserializeFMUState");
+}
+
+#define NOT_FORWARDED3(name) \
+    Status name(void *c) { return not_forwarded(c, #name); }
+NOT_FORWARDED3(fmi3ActivateModelPartition)
+NOT_FORWARDED3(fmi3CompletedIntegratorStep)
+NOT_FORWARDED3(fmi3EnterConfigurationMode)
+NOT_FORWARDED3(fmi3EnterContinuousTimeMode)
+NOT_FORWARDED3(fmi3EnterEventMode)
+NOT_FORWARDED3(fmi3EnterStepMode)
+NOT_FORWARDED3(fmi3EvaluateDiscreteStates)
+NOT_FORWARDED3(fmi3ExitConfigurationMode)
+NOT_FORWARDED3(fmi3GetAdjointDerivative)
+NOT_FORWARDED3(fmi3GetBinary)
+NOT_FORWARDED3(fmi3GetClock)
+NOT_FORWARDED3(fmi3GetContinuousStateDerivatives)
+NOT_FORWARDED3(fmi3GetContinuousStates)
+NOT_FORWARDED3(fmi3GetDirectionalDerivative)
+NOT_FORWARDED3(fmi3GetEventIndicators)
+NOT_FORWARDED3(fmi3GetIntervalDecimal)
+NOT_FORWARDED3(fmi3GetIntervalFraction)
+NOT_FORWARDED3(fmi3GetNominalsOfContinuousStates)
+NOT_FORWARDED3(fmi3GetNumberOfContinuousStates)
+NOT_FORWARDED3(fmi3GetNumberOfEventIndicators)
+NOT_FORWARDED3(fmi3GetNumberOfVariableDependencies)
+NOT_FORWARDED3(fmi3GetOutputDerivatives)
+NOT_FORWARDED3(fmi3GetShiftDecimal)
+NOT_FORWARDED3(fmi3GetShiftFraction)
+NOT_FORWARDED3(fmi3GetVariableDependencies)
+NOT_FORWARDED3(fmi3SetBinary)
+NOT_FORWARDED3(fmi3SetClock)
+NOT_FORWARDED3(fmi3SetContinuousStates)
+NOT_FORWARDED3(fmi3SetIntervalDecimal)
+NOT_FORWARDED3(fmi3SetIntervalFraction)
+NOT_FORWARDED3(fmi3SetShiftDecimal)
+NOT_FORWARDED3(fmi3SetShiftFraction)
+NOT_FORWARDED3(fmi3SetTime)
+NOT_FORWARDED3(fmi3UpdateDiscreteStates)
+void *fmi3InstantiateModelExchange(void) { return NULL; }      /* co-simulation only */
+void *fmi3InstantiateScheduledExecution(void) { return NULL; }

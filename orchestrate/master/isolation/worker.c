@@ -1,0 +1,392 @@
+/* The worker: one FMU instance in a process of its own. It loads the FMU's binary and makes the
+ * FMI calls the isolation proxy (proxy.c) sends, one request at a time (protocol.h says the
+ * format), until the instance is freed or the stream closes.
+ *
+ *   worker --fd N <binary>     the stream is file descriptor N (the proxy's socket pair)
+ *
+ * A crash, exit() or abort() of the FMU ends this process only: the proxy sees the stream
+ * close and names what happened. The worker ignores SIGINT (the master, not the worker,
+ * decides when a run stops) and, on Linux, dies with the master.
+ * Messages the FMU logs travel with the reply to the master's logger; what it prints goes to
+ * this process's stdout / stderr, which the proxy points at the component's log file. */
+#define _GNU_SOURCE
+#include <signal.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#ifdef _WIN32
+#include <windows.h>
+#else
+#include <dlfcn.h>
+#ifdef __linux__
+#include <sys/prctl.h>
+#endif
+#endif
+
+#include "protocol.h"
+
+typedef void *Instance;
+typedef int Status;
+typedef unsigned int ValueReference;
+
+/* fmi2CallbackFunctions */
+typedef struct {
+    void (*logger)(void *, const char *, Status, const char *, const char *, ...);
+    void *(*allocate)(size_t, size_t);
+    void (*release)(void *);
+    void *step_finished;
+    void *environment;
+} Fmi2Callbacks;
+
+static void *library;
+static int fmi3;
+static Instance instance;
+static Buffer logs;
+static uint32_t log_count;
+static Fmi2Callbacks callbacks;
+
+static void *function(const char *name) {
+#ifdef _WIN32
+    return (void *)GetProcAddress((HMODULE)library, name);
+#else
+    return dlsym(library, name);
+#endif
+}
+
+/* The FMU's function ``suffix`` of its FMI version ("DoStep": fmi2DoStep or fmi3DoStep). */
+static void *fmi(const char *suffix) {
+    char name[96];
+    snprintf(name, sizeof name, "%s%s", fmi3 ? "fmi3" : "fmi2", suffix);
+    return function(name);
+}
+
+static void keep_log(Status status, const char *category, const char *message) {
+    put_i32(&logs, status);
+    put_text(&logs, category);
+    put_text(&logs, message);
+    log_count++;
+}
+
+static void fmi2_logger(void *environment, const char *name, Status status, const char *category,
+                        const char *format, ...) {
+    (void)environment; (void)name;
+    char stack[1024];
+    va_list args;
+    va_start(args, format);
+    int n = vsnprintf(stack, sizeof stack, format, args);
+    va_end(args);
+    if (n >= (int)sizeof stack) {
+        char *whole = malloc((size_t)n + 1);
+        if (whole) {
+            va_start(args, format);
+            vsnprintf(whole, (size_t)n + 1, format, args);
+            va_end(args);
+            keep_log(status, category, whole);
+            free(whole);
+            return;
+        }
+    }
+    keep_log(status, category, stack);
+}
+
+static void fmi3_logger(void *environment, Status status, const char *category, const char *message) {
+    (void)environment;
+    keep_log(status, category, message);
+}
+
+static const char *SIMPLE_NAMES[SIMPLE_COUNT] = {"EnterInitializationMode", "ExitInitializationMode", "Terminate",
+                                                  "Reset"};
+static const char *KIND_NAMES[2][KIND_COUNT] = {
+    {"Real", 0, 0, 0, 0, 0, "Integer", 0, 0, 0, "Boolean", 0, "String"},
+    {"Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", 0, "Boolean",
+     "String"}};
+
+typedef Status Fmi2Access(Instance, const ValueReference *, size_t, void *);
+typedef Status Fmi3Access(Instance, const ValueReference *, size_t, void *, size_t);
+
+static void *accessor(const char *verb, uint32_t kind) {
+    if (kind >= KIND_COUNT || !KIND_NAMES[fmi3][kind]) return NULL;
+    char suffix[32];
+    snprintf(suffix, sizeof suffix, "%s%s", verb, KIND_NAMES[fmi3][kind]);
+    return fmi(suffix);
+}
+
+static Status missing(const char *what) {
+    char text[160];
+    snprintf(text, sizeof text, "the FMU's binary has no %s%s", fmi3 ? "fmi3" : "fmi2", what);
+    keep_log(3, "logStatusError", text);
+    return 3;
+}
+
+/* One call of a request: its arguments from ``in``, its status and results to ``out``. */
+static Status serve(uint32_t op, Buffer *in, Buffer *out, int *freed) {
+    switch (op) {
+    case OP_INSTANTIATE2: {
+        const char *name = take_text(in);
+        int32_t type = take_i32(in);
+        const char *guid = take_text(in), *resources = take_text(in);
+        int32_t visible = take_i32(in), logging = take_i32(in);
+        fmi3 = 0;
+        Instance (*instantiate)(const char *, int, const char *, const char *, const Fmi2Callbacks *, int, int) =
+            (Instance (*)(const char *, int, const char *, const char *, const Fmi2Callbacks *, int, int))
+                function("fmi2Instantiate");
+        if (!instantiate) return missing("Instantiate");
+        callbacks.logger = fmi2_logger;
+        callbacks.allocate = calloc;
+        callbacks.release = free;
+        instance = instantiate(name, type, guid, resources, &callbacks, visible, logging);
+        return instance ? 0 : 3;
+    }
+    case OP_INSTANTIATE3: {
+        const char *name = take_text(in), *token = take_text(in), *resources = take_text(in);
+        int32_t visible = take_i32(in), logging = take_i32(in);
+        fmi3 = 1;
+        typedef Instance Instantiate3(const char *, const char *, const char *, _Bool, _Bool, _Bool, _Bool,
+                                      const ValueReference *, size_t, void *,
+                                      void (*)(void *, Status, const char *, const char *), void *);
+        Instantiate3 *instantiate = (Instantiate3 *)function("fmi3InstantiateCoSimulation");
+        if (!instantiate) return missing("InstantiateCoSimulation");
+        instance = instantiate(name, token, resources, visible != 0, logging != 0, 0, 0, NULL, 0, NULL,
+                               fmi3_logger, NULL);
+        return instance ? 0 : 3;
+    }
+    case OP_FREE: {
+        void (*release)(Instance) = (void (*)(Instance))fmi("FreeInstance");
+        if (release && instance) release(instance);
+        instance = NULL;
+        *freed = 1;
+        return 0;
+    }
+    case OP_SIMPLE: {
+        uint32_t which = take_u32(in);
+        if (which >= SIMPLE_COUNT) return 3;
+        Status (*call)(Instance) = (Status (*)(Instance))fmi(SIMPLE_NAMES[which]);
+        return call ? call(instance) : missing(SIMPLE_NAMES[which]);
+    }
+    case OP_EXPERIMENT: {
+        int32_t tolerance_defined = take_i32(in);
+        double tolerance = take_f64(in), start = take_f64(in);
+        int32_t stop_defined = take_i32(in);
+        double stop = take_f64(in);
+        if (fmi3) {
+            Status (*enter)(Instance, _Bool, double, double, _Bool, double) =
+                (Status (*)(Instance, _Bool, double, double, _Bool, double))fmi("EnterInitializationMode");
+            return enter ? enter(instance, tolerance_defined != 0, tolerance, start, stop_defined != 0, stop)
+                         : missing("EnterInitializationMode");
+        }
+        Status (*setup)(Instance, int, double, double, int, double) =
+            (Status (*)(Instance, int, double, double, int, double))fmi("SetupExperiment");
+        return setup ? setup(instance, tolerance_defined, tolerance, start, stop_defined, stop)
+                     : missing("SetupExperiment");
+    }
+    case OP_GET:
+    case OP_SET: {
+        uint32_t kind = take_u32(in);
+        uint64_t nvr = take_u64(in);
+        const ValueReference *vr = take(in, nvr * sizeof(ValueReference));
+        uint64_t nvalues = take_u64(in);
+        void *call = accessor(op == OP_GET ? "Get" : "Set", kind);
+        if (in->short_read || !call) return call ? 3 : missing(op == OP_GET ? "Get (of this type)" : "Set (of this type)");
+        size_t size = KIND_SIZE[kind];
+        void *values = NULL;
+        const char **texts = NULL;
+        if (op == OP_SET && kind == KIND_STRING) {
+            texts = calloc(nvalues ? nvalues : 1, sizeof *texts);
+            for (uint64_t i = 0; i < nvalues; i++) texts[i] = take_text(in);
+            values = texts;
+        } else if (op == OP_SET) {
+            values = (void *)take(in, nvalues * size);
+        } else {
+            values = calloc(nvalues ? nvalues : 1, size);
+        }
+        Status status = fmi3 ? ((Fmi3Access *)call)(instance, vr, nvr, values, nvalues)
+                             : ((Fmi2Access *)call)(instance, vr, nvr, values);
+        if (op == OP_GET) {
+            put_i32(out, status);
+            put_values(out, kind, values, status <= 1 ? nvalues : 0);
+            free(values);
+            return -1000 - status; /* the status is written */
+        }
+        free(texts);
+        return status;
+    }
+    case OP_DO_STEP: {
+        double time = take_f64(in), step = take_f64(in);
+        int32_t no_set_prior = take_i32(in);
+        if (fmi3) {
+            _Bool event = 0, terminate = 0, early = 0;
+            double last = 0;
+            Status (*do_step)(Instance, double, double, _Bool, _Bool *, _Bool *, _Bool *, double *) =
+                (Status (*)(Instance, double, double, _Bool, _Bool *, _Bool *, _Bool *, double *))fmi("DoStep");
+            Status status = do_step ? do_step(instance, time, step, no_set_prior != 0, &event, &terminate, &early, &last)
+                                    : missing("DoStep");
+            put_i32(out, status);
+            put_i32(out, event);
+            put_i32(out, terminate);
+            put_i32(out, early);
+            put_f64(out, last);
+            return -1000 - status;
+        }
+        Status (*do_step)(Instance, double, double, int) = (Status (*)(Instance, double, double, int))fmi("DoStep");
+        return do_step ? do_step(instance, time, step, no_set_prior) : missing("DoStep");
+    }
+    case OP_GET_STATE: {
+        void *state = (void *)(uintptr_t)take_u64(in);
+        Status (*get)(Instance, void **) = (Status (*)(Instance, void **))fmi(fmi3 ? "GetFMUState" : "GetFMUstate");
+        Status status = get ? get(instance, &state) : missing("GetFMUstate");
+        put_i32(out, status);
+        put_u64(out, (uint64_t)(uintptr_t)state);
+        return -1000 - status;
+    }
+    case OP_SET_STATE:
+    case OP_FREE_STATE: {
+        void *state = (void *)(uintptr_t)take_u64(in);
+        if (op == OP_SET_STATE) {
+            Status (*set)(Instance, void *) = (Status (*)(Instance, void *))fmi(fmi3 ? "SetFMUState" : "SetFMUstate");
+            return set ? set(instance, state) : missing("SetFMUstate");
+        }
+        Status (*release)(Instance, void **) = (Status (*)(Instance, void **))fmi(fmi3 ? "FreeFMUState" : "FreeFMUstate");
+        return release ? release(instance, &state) : missing("FreeFMUstate");
+    }
+    case OP_SERIALIZE: {
+        void *state = (void *)(uintptr_t)take_u64(in);
+        Status (*size_of)(Instance, void *, size_t *) =
+            (Status (*)(Instance, void *, size_t *))fmi(fmi3 ? "SerializedFMUStateSize" : "SerializedFMUstateSize");
+        Status (*serialize)(Instance, void *, unsigned char *, size_t) =
+            (Status (*)(Instance, void *, unsigned char *, size_t))fmi(fmi3 ? "SerializeFMUState" : "SerializeFMUstate");
+        if (!size_of || !serialize) return missing("SerializeFMUstate");
+        size_t n = 0;
+        Status status = size_of(instance, state, &n);
+        unsigned char *bytes = NULL;
+        if (status <= 1) {
+            bytes = malloc(n ? n : 1);
+            status = bytes ? serialize(instance, state, bytes, n) : 3;
+        }
+        put_i32(out, status);
+        put_u64(out, status <= 1 ? n : 0);
+        if (status <= 1) put(out, bytes, n);
+        free(bytes);
+        return -1000 - status;
+    }
+    case OP_DESERIALIZE: {
+        uint64_t n = take_u64(in);
+        const unsigned char *bytes = take(in, n);
+        Status (*deserialize)(Instance, const unsigned char *, size_t, void **) =
+            (Status (*)(Instance, const unsigned char *, size_t, void **))fmi(fmi3 ? "DeserializeFMUState"
+                                                                                 : "DeSerializeFMUstate");
+        void *state = NULL;
+        Status status = deserialize && bytes ? deserialize(instance, bytes, n, &state) : missing("DeSerializeFMUstate");
+        put_i32(out, status);
+        put_u64(out, (uint64_t)(uintptr_t)state);
+        return -1000 - status;
+    }
+    case OP_STATUS: {
+        static const char *names[] = {"GetStatus", "GetRealStatus", "GetIntegerStatus", "GetBooleanStatus",
+                                      "GetStringStatus"};
+        uint32_t type = take_u32(in);
+        int32_t which = take_i32(in);
+        if (type > STATUS_STRING) return 3;
+        void *call = fmi(names[type]);
+        if (!call) return missing(names[type]);
+        Status status;
+        if (type == STATUS_REAL) {
+            double value = 0;
+            status = ((Status (*)(Instance, int, double *))call)(instance, which, &value);
+            put_i32(out, status);
+            put_f64(out, value);
+        } else if (type == STATUS_STRING) {
+            const char *value = NULL;
+            status = ((Status (*)(Instance, int, const char **))call)(instance, which, &value);
+            put_i32(out, status);
+            put_text(out, value);
+        } else {
+            int value = 0;
+            status = ((Status (*)(Instance, int, int *))call)(instance, which, &value);
+            put_i32(out, status);
+            put_i32(out, value);
+        }
+        return -1000 - status;
+    }
+    case OP_DEBUG_LOGGING: {
+        int32_t on = take_i32(in);
+        uint64_t n = take_u64(in);
+        const char **categories = calloc(n ? n : 1, sizeof *categories);
+        for (uint64_t i = 0; i < n && categories; i++) categories[i] = take_text(in);
+        void *call = fmi("SetDebugLogging");
+        Status status = !call ? missing("SetDebugLogging")
+                        : fmi3 ? ((Status (*)(Instance, _Bool, size_t, const char **))call)(instance, on != 0, n, categories)
+                               : ((Status (*)(Instance, int, size_t, const char **))call)(instance, on, n, categories);
+        free(categories);
+        return status;
+    }
+    case OP_CANCEL: {
+        Status (*cancel)(Instance) = (Status (*)(Instance))fmi("CancelStep");
+        return cancel ? cancel(instance) : missing("CancelStep");
+    }
+    default:
+        keep_log(3, "logStatusError", "the isolation worker got a call it does not know");
+        return 3;
+    }
+}
+
+/* Answer requests until the instance is freed or the stream ends. */
+static int serve_stream(Channel *channel) {
+    Buffer in = {0}, out = {0}, replies = {0};
+    for (;;) {
+        if (channel_receive(channel, &in) != CHANNEL_OK) return instance ? 1 : 0;
+        uint32_t count = take_u32(&in), done = 0;
+        int freed = 0;
+        buffer_clear(&logs);
+        log_count = 0;
+        buffer_clear(&replies);
+        for (uint32_t i = 0; i < count; i++) {
+            uint32_t op = take_u32(&in);
+            size_t mark = replies.size;
+            Status status = serve(op, &in, &replies, &freed);
+            if (status <= -1000) { /* written with its results */
+                status = -1000 - status;
+            } else {
+                replies.size = mark;
+                put_i32(&replies, status);
+            }
+            done++;
+            if (status >= 3 || freed) break;
+        }
+        buffer_clear(&out);
+        put_u32(&out, log_count);
+        put(&out, logs.data, logs.size);
+        put_u32(&out, done);
+        put(&out, replies.data, replies.size);
+        if (channel_send(channel, &out) != CHANNEL_OK) return 1;
+        if (freed) return 0;
+    }
+}
+
+int main(int argc, char **argv) {
+    if (argc != 4 || strcmp(argv[1], "--fd") != 0) {
+        fprintf(stderr, "usage: %s --fd N <FMU binary>\n", argv[0]);
+        return 2;
+    }
+#ifndef _WIN32
+    signal(SIGINT, SIG_IGN);
+#ifdef __linux__
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+#endif
+    if (getppid() == 1) return 1; /* the master is gone already */
+    library = dlopen(argv[3], RTLD_NOW | RTLD_LOCAL);
+    if (!library) {
+        fprintf(stderr, "cannot load %s: %s\n", argv[3], dlerror());
+        return 3;
+    }
+#else
+    library = LoadLibraryA(argv[3]);
+    if (!library) {
+        fprintf(stderr, "cannot load %s: error %lu\n", argv[3], (unsigned long)GetLastError());
+        return 3;
+    }
+#endif
+    Channel channel = {0};
+    channel.fd = atoi(argv[2]);
+    return serve_stream(&channel);
+}

@@ -75,7 +75,7 @@ def the_error_line(stderr, how, do_step="fmi2DoStep"):
     lines = [line for line in stderr.splitlines() if line.startswith("orchestrate:")]
     assert len(lines) == 1, stderr
     assert lines[0].startswith(f"orchestrate: error: FMU 'hostile' {how} in {do_step} at t = 2.5 s;"), lines
-    assert "process isolation (not available yet)" in lines[0]
+    assert "run it isolated (orchestrate run --isolate NAME)" in lines[0]
     return lines[0]
 
 

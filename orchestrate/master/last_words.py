@@ -18,8 +18,8 @@ holds, whole blocks (results.writers writes whole blocks, so the file never ends
 row), and the rows gathered since the last block are lost with the process.
 
 Built with the machine's C compiler at first use, as the compiled loop; without one a run is
-not guarded. Process isolation (not available yet) is the remedy for an FMU that hangs or
-corrupts memory long before it crashes, which no handler in the same process can help.
+not guarded. Process isolation (orchestrate.master.isolation) is the remedy for an FMU that
+hangs or corrupts memory long before it crashes, which no handler in the same process can help.
 """
 
 import ctypes
@@ -35,7 +35,7 @@ from ..scratch import remove_live_folders
 SOURCE = Path(__file__).resolve().parent / "last_words.c"
 FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-O2", "-fPIC", "-shared")
 #: how the message ends: what would have contained the FMU
-REMEDY = "process isolation (not available yet) would keep such an FMU from ending the run"
+REMEDY = "run it isolated (orchestrate run --isolate NAME) to keep such an FMU from ending the run"
 #: the fields of a template (last_words.c): "\x01" and a letter
 COMPONENT, FUNCTION, TIME, ROWS, WALL_TIME, HOW = (f"\x01{letter}" for letter in "cftrwh")
 

@@ -37,6 +37,7 @@ class ComponentPlan:
     units: dict              # name -> Unit, from the FMU's UnitDefinitions
     recorded: list           # the variables written to the results, in SSD connector order
     interface: str = CO_SIMULATION   # the FMU's interface the run uses: CO_SIMULATION or MODEL_EXCHANGE
+    isolated: bool = False   # the SSD asks for a worker process of its own (master.isolation)
 
     @property
     def fmi_version(self):
@@ -352,7 +353,7 @@ def component_plan(component, described=None, interface=None):
     recorded = [variables[c.name] for c in component.connectors.values()
                 if c.kind in ("input", "output", "inout") and variables[c.name].type in MOVABLE_TYPES]
     return ComponentPlan(component.name, component.fmu_path, model_description, variables,
-                         fmu_units, recorded, chosen_interface)
+                         fmu_units, recorded, chosen_interface, component.isolated)
 
 
 def interface_of(component, model_description, interface, where):

@@ -20,7 +20,7 @@ from ..extraction import ExtractionBudget, extract_archive, inspect_archive
 from ..errors import OrchestrateError, one_line
 from ..scratch import scratch_folder
 from ..unit_conversion import BASE_UNITS, Unit, checked_unit
-from .schema import (ALTERNATIVE_SETS_ANNOTATION, EXPERIMENT_ANNOTATION, FMU_TYPE, NS,
+from .schema import (ALTERNATIVE_SETS_ANNOTATION, EXPERIMENT_ANNOTATION, FMU_TYPE, ISOLATION_ANNOTATION, NS,
                      PARAMETER_SET_TYPE, SSD_NAME, parse_xml, q, validate)
 
 VALUE_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
@@ -59,6 +59,7 @@ class Component:
     connectors: dict   # name -> Connector, in SSD order
     #: SSP 1.0's ssd:Component implementation: "any", "ModelExchange" or "CoSimulation"
     implementation: str = "any"
+    isolated: bool = False  # our annotation asks for a worker process of its own (ISOLATION_ANNOTATION)
 
 
 @dataclass
@@ -219,7 +220,25 @@ def read_component(element, root, where):
         if connector.name in connectors:
             raise OrchestrateError(f"{where}: component '{name}' has two connectors named '{connector.name}'")
         connectors[connector.name] = connector
-    return Component(name, source, fmu_path, connectors, element.get("implementation", "any"))
+    return Component(name, source, fmu_path, connectors, element.get("implementation", "any"),
+                     isolation_asked(element, where))
+
+
+def isolation_asked(element, where):
+    """Whether a component's annotations ask to run it isolated:
+    ``<ssc:Annotation type="org.auv-cosim.isolation"><Isolation process="own"/></ssc:Annotation>``
+    (process="shared": in the master's process, the default)."""
+    for annotation in element.iterfind(f"{q('ssd', 'Annotations')}/{q('ssc', 'Annotation')}"):
+        if annotation.get("type") != ISOLATION_ANNOTATION:
+            continue
+        for child in annotation:
+            if etree.QName(child).localname == "Isolation":
+                process = child.get("process", "own")
+                if process not in ("own", "shared"):
+                    raise OrchestrateError(f"{where}: component '{element.get('name')}': {ISOLATION_ANNOTATION} "
+                                           f"annotation: process '{process}' is neither 'own' nor 'shared'")
+                return process == "own"
+    return False
 
 
 def resolve_source(root, source, where, what):

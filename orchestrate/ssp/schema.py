@@ -22,6 +22,9 @@ EXPERIMENT_ANNOTATION = "org.auv-cosim.experiment"
 #: ``--parameter-set`` applies over the bound one. Archives written before put it on each
 #: component (``<ParameterSet source=...>``), which is still read.
 ALTERNATIVE_SETS_ANNOTATION = "org.auv-cosim.parameter-sets"
+#: Our annotation on an ssd:Component asking for a worker process of its own
+#: (orchestrate.master.isolation): <Isolation process="own"/>.
+ISOLATION_ANNOTATION = "org.auv-cosim.isolation"
 
 
 def parse_xml(path, label=None):

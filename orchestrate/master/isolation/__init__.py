@@ -34,9 +34,6 @@ PROTOCOL = HERE / "protocol.h"
 WARNINGS = ("-std=c99", "-Wall", "-Wextra", "-O2")
 #: The call timeout of an isolated component unless the run sets one (seconds).
 DEFAULT_CALL_TIMEOUT = 60.0
-#: What the SSD says on a component to run it isolated: <ssd:Annotations><ssc:Annotation
-#: type="org.auv-cosim.isolation"><Isolation process="own"/></ssc:Annotation></ssd:Annotations>
-ANNOTATION = "org.auv-cosim.isolation"
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,170 @@
+"""FMUs in worker processes of their own (orchestrate.master.isolation, docs/guarantees.md):
+an isolated FMU that calls exit(), aborts, crashes or spins past the call timeout fails the
+run in one line naming the component, the FMI call, the simulated time and the exit status
+or signal, results.json says "failed" with every row recorded before, the worker's output is
+kept beside the results, and no worker is left running; an isolated run gives the same bits as
+one in process, in every coupling scheme.
+
+The hostile FMUs are tests/fmus/c/Hostile.c (FMI 2.0) and Hostile3.c (FMI 3.0), as in
+test_hostile_fmu_exits.py."""
+
+import json
+import os
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import orchestrate
+from conftest import c_fmu_builder
+from orchestrate.cli import main as orchestrate_main
+from orchestrate.errors import OrchestrateError
+from orchestrate.master import isolation
+
+EXIT, ABORT, NULL_WRITE, SPIN = 1, 2, 3, 4
+STEP = 0.001
+MISBEHAVE_AT = 2.5
+ROWS_BEFORE = 2501  # t = 0 .. 2.5: the master's process survives, every row recorded is kept
+#: how the line names the end of the worker, by mode
+ENDED = {EXIT: "ended its worker process with exit status 0 (exit() called)",
+         ABORT: "crashed: its worker process was killed by signal 6 (SIGABRT",
+         NULL_WRITE: "crashed: its worker process was killed by signal 11 (SIGSEGV",
+         SPIN: "did not return within the call timeout of 1 s (the worker was killed)"}
+
+pytestmark = pytest.mark.skipif(isolation.unavailable_reason() is not None,
+                                reason=str(isolation.unavailable_reason()))
+
+
+@pytest.fixture(scope="module")
+def hostile_fmus(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("hostile_fmus")
+    build = c_fmu_builder()
+    return {"2.0": build("Hostile", folder), "3.0": build("Hostile3", folder)}
+
+
+def hostile_ssp(folder, fmu, mode):
+    ssp = folder / f"mode{mode}.ssp"
+    assert orchestrate_main(["pack", str(ssp), "--component", f"hostile={fmu}", "--stop-time", "10",
+                             "--step-size", str(STEP), "--parameter", f"run:hostile.mode={mode}",
+                             "--parameter", f"run:hostile.misbehave_time={MISBEHAVE_AT}"]) == 0
+    return ssp
+
+
+def run_isolated(ssp, output, scratch, *options):
+    """``orchestrate run --isolate`` in a subprocess, its scratch folders (and so its workers'
+    FMU binaries) in ``scratch``."""
+    return subprocess.run([sys.executable, "-m", "orchestrate", "run", str(ssp), "--no-plot", "--output",
+                           str(output), "--isolate", *options], capture_output=True, text=True, timeout=120,
+                          env=dict(os.environ, TMPDIR=str(scratch)))
+
+
+def processes_mentioning(text):
+    """The processes whose command line holds ``text``."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            if entry.name.isdigit() and text in (entry / "cmdline").read_bytes().decode(errors="replace"):
+                found.append(int(entry.name))
+        except OSError:  # ended meanwhile
+            pass
+    return found
+
+
+@pytest.mark.parametrize("mode", [EXIT, ABORT, NULL_WRITE, SPIN])
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_an_isolated_fmu_ending_its_worker_fails_the_run_in_one_line_keeping_every_row(
+        hostile_fmus, tmp_path, mode, version):
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    started = time.monotonic()
+    ended = run_isolated(hostile_ssp(tmp_path, hostile_fmus[version], mode), tmp_path / "out", scratch,
+                         "--call-timeout", "1")
+    elapsed = time.monotonic() - started
+    assert ended.returncode == 1, ended.stderr
+    lines = [line for line in ended.stderr.splitlines() if line.startswith("orchestrate:")]
+    assert len(lines) == 1, ended.stderr
+    do_step = "fmi3DoStep" if version == "3.0" else "fmi2DoStep"
+    assert lines[0].startswith(f"orchestrate: error: FMU 'hostile': {do_step} returned "
+                               f"{do_step[:4]}Fatal at t = 2.5 s: isolated FMU 'hostile' {ENDED[mode]}"), lines
+    assert f"in {do_step}; its output is in {tmp_path / 'out' / 'hostile.worker.log'}" in lines[0]
+    sidecar = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert sidecar["status"] == "failed" and sidecar["time_reached"] == MISBEHAVE_AT
+    assert ENDED[mode] in sidecar["error"]
+    rows = (tmp_path / "out" / "results.csv").read_text().splitlines()[1:]
+    assert sidecar["rows"] == len(rows) == ROWS_BEFORE
+    assert [float(row.split(",")[0]) for row in rows] == pytest.approx([k * STEP for k in range(ROWS_BEFORE)])
+    assert (tmp_path / "out" / "hostile.worker.log").is_file()
+    assert processes_mentioning(str(scratch)) == []  # no worker left, none of the master's scratch either
+    if mode == SPIN:  # stopped at the call timeout, not at the test's limit
+        assert elapsed < 60
+
+
+def test_the_other_isolated_fmus_of_a_failed_run_are_freed_and_their_workers_end(hostile_fmus, tmp_path):
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    ssp = tmp_path / "two.ssp"
+    assert orchestrate_main(["pack", str(ssp), "--component", f"hostile={hostile_fmus['2.0']}",
+                             "--component", f"calm={hostile_fmus['2.0']}", "--stop-time", "10",
+                             "--step-size", str(STEP), "--parameter", f"run:hostile.mode={NULL_WRITE}",
+                             "--parameter", f"run:hostile.misbehave_time={MISBEHAVE_AT}"]) == 0
+    ended = run_isolated(ssp, tmp_path / "out", scratch)
+    assert ended.returncode == 1 and "isolated FMU 'hostile' crashed" in ended.stderr
+    assert sorted(p.name for p in (tmp_path / "out").glob("*.worker.log")) == ["calm.worker.log",
+                                                                                "hostile.worker.log"]
+    assert processes_mentioning(str(scratch)) == []
+
+
+def test_isolating_an_unknown_component_is_refused_in_one_line():
+    with pytest.raises(OrchestrateError, match=r"--isolate: no component named 'nobody' \(the system has plant, "
+                                               r"controller\)"):
+        orchestrate.run("auv_sp_native", stop_time=1, isolate=["nobody"])
+
+
+def test_a_call_timeout_that_is_not_a_positive_number_is_refused():
+    with pytest.raises(OrchestrateError, match="--call-timeout: 0 is not a number of seconds above 0"):
+        orchestrate.run("auv_sp_native", stop_time=1, isolate=True, call_timeout=0)
+
+
+def test_the_ssd_annotation_isolates_a_component(tmp_path):
+    """The org.auv-cosim.isolation annotation on a component isolates it in any run of the
+    system: its worker log appears, and the results are those of the run in process."""
+    ssp = Path(orchestrate.run("auv_sp_native", stop_time=1).ssp)
+    marked = tmp_path / "marked.ssp"
+    with zipfile.ZipFile(ssp) as original, zipfile.ZipFile(marked, "w") as copy:
+        for item in original.infolist():
+            data = original.read(item)
+            if item.filename == "SystemStructure.ssd":
+                text = data.decode()
+                start = text.index('<ssd:Component name="plant"')
+                end = text.index("</ssd:Component>", start)
+                annotation = ('<ssd:Annotations><ssc:Annotation type="org.auv-cosim.isolation">'
+                              '<Isolation process="own"/></ssc:Annotation></ssd:Annotations>')
+                data = (text[:end] + annotation + text[end:]).encode()
+            copy.writestr(item, data)
+    isolated = orchestrate.run(str(marked), stop_time=2, output=tmp_path / "out")
+    assert isolated.status == "ok"
+    assert [p.name for p in (tmp_path / "out").glob("*.worker.log")] == ["plant.worker.log"]
+    in_process = orchestrate.run(str(ssp), stop_time=2)
+    assert np.array_equal(isolated.result.data, in_process.result.data)
+
+
+def schemes_and_systems():
+    return [pytest.param(system, scheme, marks=[pytest.mark.slow] if system == "auv_sp" or scheme != "default" else [])
+            for system in ("auv_sp_native", "auv_sp_fmi3", "auv_sp") for scheme in orchestrate.coupling_schemes()]
+
+
+@pytest.mark.parametrize("system,scheme", schemes_and_systems())
+def test_an_isolated_run_gives_the_bits_of_the_run_in_process(system, scheme):
+    """Every value of every row equal, bit for bit: the FMUs compute the same in a worker, and
+    the batching serves a get only what the FMU would return (isolated with parallel steps
+    where the scheme allows them)."""
+    options = dict(stop_time=30, algorithm=scheme)
+    in_process = orchestrate.run(system, **options)
+    isolated = orchestrate.run(system, isolate=True, **options)
+    assert in_process.status == isolated.status == "ok"
+    assert in_process.result.columns == isolated.result.columns
+    assert in_process.result.data.tobytes() == isolated.result.data.tobytes()

@@ -24,6 +24,8 @@ cuts the master's own cost per FMU and step from microseconds to tens of nanosec
 
 import ctypes
 import os
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -151,6 +153,38 @@ def run_points(plan, point_stages, stepping_order, recorded, writer, progress, i
     ``inputs`` and ``model_exchange``."""
     t0, h, steps = plan.start_time, plan.step_size, plan.steps
     step_size = ctypes.c_double(h)
+    with parallel_steps(stepping_order) as step_all:
+        if step_all is not None:
+            stepping_order = [(None, None)]  # every FMU steps at once in step_all
+        return run_points_stepping(plan, t0, h, steps, step_size, point_stages, stepping_order, recorded, writer,
+                                   progress, inputs, step_all)
+
+
+@contextmanager
+def parallel_steps(stepping_order):
+    """Where two or more FMUs of a point are isolated and nothing moves between the steps (no
+    inflows), a function stepping all of the point's FMUs at once: a thread per FMU beyond the
+    first, each waiting for its worker in a ctypes call, which lets the others run; else
+    None."""
+    instances = [instance for instance, _ in stepping_order]
+    if sum(instance.isolated for instance in instances) < 2 or any(inflow for _, inflow in stepping_order):
+        yield None
+        return
+    with ThreadPoolExecutor(len(instances) - 1, thread_name_prefix="isolated-step") as pool:
+        def step_all(time, step_size):
+            others = [pool.submit(step, instance, time, step_size) for instance in instances[1:]]
+            try:
+                step(instances[0], time, step_size)
+            finally:
+                for other in others:
+                    other.result()  # the first failure in stepping order is raised
+        yield step_all
+
+
+def run_points_stepping(plan, t0, h, steps, step_size, point_stages, stepping_order, recorded, writer, progress,
+                        inputs, step_all):
+    """run_points' loop; ``step_all`` (parallel_steps): how the point's FMUs step, if at once."""
+    time = t0
     for k in range(steps + 1):
         # the communication point from the integer k: no drift accumulates over a run
         time = t0 + k * h
@@ -168,6 +202,9 @@ def run_points(plan, point_stages, stepping_order, recorded, writer, progress, i
             check_interrupt(time)
         if inputs is not None:
             inputs.apply(time)
+        if step_all is not None:
+            step_all(time, step_size)
+            continue
         for instance, inflow in stepping_order:
             if inflow is not None:
                 # each FMU sees what the ones before it have just produced (gauss-seidel)

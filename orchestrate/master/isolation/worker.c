@@ -119,6 +119,24 @@ static Status missing(const char *what) {
     return 3;
 }
 
+/* An FMU that runs Python (pythonfmu's) takes the interpreter's lock around each call with
+ * PyGILState_Ensure / Release: in a thread without a Python thread state of its own, as this
+ * one, each pair makes and destroys one, its frame stack mapped and unmapped (a dozen system
+ * calls per FMI call). One kept for good makes each pair a lock taken and given back, as in a
+ * Python host. */
+static void keep_python_thread_state(void) {
+#ifndef _WIN32
+    static int kept;
+    int (*initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    int (*ensure)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "PyGILState_Ensure");
+    void *(*save)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyEval_SaveThread");
+    if (kept || !initialized || !ensure || !save || !initialized()) return;
+    ensure();
+    save();
+    kept = 1;
+#endif
+}
+
 /* One call of a request: its arguments from ``in``, its status and results to ``out``. */
 static Status serve(uint32_t op, Buffer *in, Buffer *out, int *freed) {
     switch (op) {
@@ -136,6 +154,7 @@ static Status serve(uint32_t op, Buffer *in, Buffer *out, int *freed) {
         callbacks.allocate = calloc;
         callbacks.release = free;
         instance = instantiate(name, type, guid, resources, &callbacks, visible, logging);
+        keep_python_thread_state();
         return instance ? 0 : 3;
     }
     case OP_INSTANTIATE3: {
@@ -149,6 +168,7 @@ static Status serve(uint32_t op, Buffer *in, Buffer *out, int *freed) {
         if (!instantiate) return missing("InstantiateCoSimulation");
         instance = instantiate(name, token, resources, visible != 0, logging != 0, 0, 0, NULL, 0, NULL,
                                fmi3_logger, NULL);
+        keep_python_thread_state();
         return instance ? 0 : 3;
     }
     case OP_FREE: {

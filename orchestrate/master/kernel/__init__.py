@@ -107,7 +107,8 @@ def declare(loaded):
     loaded.orchestrate_free_texts.argtypes = [ctypes.POINTER(System), ctypes.c_int]
     loaded.orchestrate_free_texts.restype = None
     int_array = ctypes.POINTER(ctypes.c_int)
-    loaded.orchestrate_pool_start.argtypes = [ctypes.POINTER(System), ctypes.c_int, int_array, int_array, int_array]
+    loaded.orchestrate_pool_start.argtypes = [ctypes.POINTER(System), ctypes.c_int, int_array, int_array, int_array,
+                                              ctypes.c_int]
     loaded.orchestrate_pool_start.restype = ctypes.c_void_p
     loaded.orchestrate_pool_stop.argtypes = [ctypes.c_void_p]
     loaded.orchestrate_pool_stop.restype = None
@@ -233,14 +234,15 @@ class CompiledLoop:
                 raise ValueError("threads step only a stepping order without inflows")
             slices = thread_slices(len(stepping_order), set(pinned), threads)
             if len(slices) > 1:
-                self.start_pool(slices)
+                self.start_pool(slices, not any(instance.isolated for instance, _ in stepping_order))
 
-    def start_pool(self, slices):
+    def start_pool(self, slices, spin=True):
         places = [place for piece in slices for place in piece]
         firsts = [sum(len(piece) for piece in slices[:t]) for t in range(len(slices))]
         self._slices = (array(ctypes.c_int, places), array(ctypes.c_int, firsts),
                         array(ctypes.c_int, [len(piece) for piece in slices]))
-        self.system.pool = library().orchestrate_pool_start(ctypes.byref(self.system), len(slices), *self._slices)
+        self.system.pool = library().orchestrate_pool_start(ctypes.byref(self.system), len(slices), *self._slices,
+                                                            int(spin))
         self.threads = len(slices) if self.system.pool else 1  # no thread to be had: the caller alone
 
     def run(self, first, rows=BLOCK_ROWS):

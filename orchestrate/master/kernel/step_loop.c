@@ -420,6 +420,7 @@ typedef struct {          /* a barrier whose count may shrink while threads wait
     pthread_mutex_t lock;
     pthread_cond_t turn;
     int count, waiting;
+    int spins;                 /* BARRIER_SPINS, or 0 where the threads wait for worker processes */
     unsigned long generation;  /* one more each time all have come: read without the lock too */
 } Barrier;
 
@@ -439,7 +440,7 @@ static void barrier_wait(Barrier *barrier) {
         return;
     }
     pthread_mutex_unlock(&barrier->lock);
-    for (int spin = 0; spin < BARRIER_SPINS; spin++)
+    for (int spin = 0; spin < barrier->spins; spin++)
         if (__atomic_load_n(&barrier->generation, __ATOMIC_ACQUIRE) != generation)
             return;
     pthread_mutex_lock(&barrier->lock);
@@ -539,10 +540,12 @@ static void pool_free(Pool *pool, int started) {
 
 /* Start thread_count - 1 threads that, with the caller's, step the points of ``system``:
  * thread t steps the places slice_first[t] .. + slice_count[t] of ``places`` (indices into
- * the stepping order; the caller keeps ``places`` alive). NULL if a thread or the memory
- * cannot be had: the caller then steps alone. */
+ * the stepping order; the caller keeps ``places`` alive). ``spin``: whether a thread that
+ * waits at a barrier spins first (not where the FMUs are isolated: a spinning thread takes
+ * the core their worker processes need). NULL if a thread or the memory cannot be had: the
+ * caller then steps alone. */
 Pool *orchestrate_pool_start(const System *system, int thread_count, const int *places, const int *slice_first,
-                             const int *slice_count) {
+                             const int *slice_count, int spin) {
     Pool *pool = calloc(1, sizeof(Pool) + (size_t)thread_count * sizeof(Worker));
     if (!pool)
         return NULL;
@@ -551,6 +554,7 @@ Pool *orchestrate_pool_start(const System *system, int thread_count, const int *
     pool->places = places;
     barrier_init(&pool->start, thread_count);
     barrier_init(&pool->done, thread_count);
+    pool->start.spins = pool->done.spins = spin ? BARRIER_SPINS : 0;
     for (int t = 0; t < thread_count; t++) {
         pool->workers[t].pool = pool;
         pool->workers[t].first = slice_first[t];

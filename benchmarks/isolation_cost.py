@@ -1,0 +1,135 @@
+"""What running FMUs in worker processes of their own costs (orchestrate.master.isolation),
+beside the same runs in process, side by side in one run: the native FMUs' default system
+(auv_sp_native) and the Python FMUs' (auv_sp), each in the default scheme and in Jacobi, in
+process and isolated, Jacobi isolated with its FMUs stepping one after the other (1 thread)
+and at once (a thread per FMU); and one exchange between two processes by a socket pair (the
+worker's message stream) and by shared memory with a futex wake-up, which the choice of the
+stream rests on.
+
+    python benchmarks/isolation_cost.py [--write docs/performance.md] [--rounds N]
+                                         [--native-stop S] [--python-stop S]
+
+Figures are the co-simulation's wall time (orchestrate.run's wall_time: instantiating,
+initializing, stepping; rows kept in memory), medians of the rounds, each round running
+every configuration once, in turn. With --write the report becomes the isolation section of
+that page.
+"""
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import orchestrate  # noqa: E402
+from orchestrate import compiled  # noqa: E402
+from printed import machine, write_section  # noqa: E402
+
+TRANSPORT = Path(__file__).resolve().parent / "isolation_transport.c"
+#: (label, system, algorithm, isolate, threads)
+CONFIGURATIONS = [
+    ("default scheme, in process", "default", False, None),
+    ("default scheme, isolated", "default", True, None),
+    ("jacobi, in process", "jacobi", False, 1),
+    ("jacobi, isolated, sequential (1 thread)", "jacobi", True, 1),
+    ("jacobi, isolated, parallel (a thread per FMU)", "jacobi", True, 2),
+]
+SYSTEMS = (("native FMI 2.0 (auv_sp_native)", "auv_sp_native"), ("Python FMUs (auv_sp)", "auv_sp"))
+
+
+def one_run(system, algorithm, isolate, threads, stop_time):
+    outcome = orchestrate.run(system, algorithm=algorithm, isolate=isolate or None, threads=threads,
+                              stop_time=stop_time)
+    if outcome.status != "ok":
+        raise SystemExit(f"{system} {algorithm} isolate={isolate}: {outcome.status}: {outcome.error}")
+    return outcome.wall_time
+
+
+def transport_round_trips():
+    """{"socketpair": us, "futex": us} of one 200-byte exchange both ways."""
+    program = compiled.build(TRANSPORT, ("-O2",), suffix="")
+    done = subprocess.run([str(program), "20000", "200"], capture_output=True, text=True, check=True, timeout=300)
+    return {name: float(value) for name, value in (line.split() for line in done.stdout.splitlines())}
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--native-stop", type=float, default=600.0, help="the native runs' stop time (s)")
+    parser.add_argument("--python-stop", type=float, default=600.0, help="the Python FMUs' runs' stop time (s)")
+    parser.add_argument("--write", metavar="FILE", help="also write the report as the isolation section of FILE")
+    arguments = parser.parse_args()
+    started, load_before = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), os.getloadavg()[0]
+    stops = {"auv_sp_native": arguments.native_stop, "auv_sp": arguments.python_stop}
+    for _, system in SYSTEMS:  # built, compiled and warm before anything is timed
+        one_run(system, "default", True, None, 1.0)
+    times = {(system, label): [] for _, system in SYSTEMS for label, *_ in CONFIGURATIONS}
+    trips = []
+    for round_number in range(arguments.rounds):
+        trips.append(transport_round_trips())
+        for _, system in SYSTEMS:
+            for label, algorithm, isolate, threads in CONFIGURATIONS:
+                times[system, label].append(one_run(system, algorithm, isolate, threads, stops[system]))
+        print(f"round {round_number + 1} done, load {os.getloadavg()[0]:.2f}", flush=True)
+    load_after = os.getloadavg()[0]
+    median = {key: statistics.median(values) for key, values in times.items()}
+    lines = [
+        "## Isolation: FMUs in worker processes of their own",
+        "",
+        "Written by `python benchmarks/isolation_cost.py --write docs/performance.md`; do not edit by hand.",
+        "",
+        f"Measured {started} on {machine()}; load average {load_before:.2f} before, {load_after:.2f} after "
+        f"(1 min; the machine is shared, and every isolated exchange waits for a process to be scheduled, so "
+        f"load weighs on the isolated figures far more than on the others). The co-simulation's wall time "
+        f"(`orchestrate.run(...).wall_time`: instantiation, initialization, the steps; rows kept in memory), "
+        f"medians of {arguments.rounds} rounds, each running every configuration once, in turn. Per step: per "
+        f"communication point; the systems have 2 FMUs. Extra: isolated minus in process (same scheme) per "
+        f"step and per FMU.",
+        "",
+        "| system | configuration | wall s | us per step | x in process | extra us per step and FMU |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    for title, system in SYSTEMS:
+        steps = round(stops[system] / 0.01)
+        for label, algorithm, isolate, _ in CONFIGURATIONS:
+            seconds = median[system, label]
+            base = median[system, "default scheme, in process" if algorithm == "default" else "jacobi, in process"]
+            extra = f"{1e6 * (seconds - base) / steps / 2:.1f}" if isolate else ""
+            lines.append(f"| {title} | {label} | {seconds:.3f} | {1e6 * seconds / steps:.1f} | "
+                         f"{seconds / base:.2f} | {extra} |")
+    socket = statistics.median(t["socketpair"] for t in trips)
+    futex = statistics.median(t["futex"] for t in trips)
+    native_ratio = median["auv_sp_native", "default scheme, isolated"] / \
+        median["auv_sp_native", "default scheme, in process"]
+    python_parallel = median["auv_sp", "jacobi, isolated, parallel (a thread per FMU)"]
+    python_in = median["auv_sp", "jacobi, in process"]
+    python_default_in = median["auv_sp", "default scheme, in process"]
+    lines += [
+        "",
+        f"One exchange both ways between two processes (200 bytes, median of {arguments.rounds} x 20000): "
+        f"socket pair {socket:.1f} us, shared memory with a futex wake-up {futex:.1f} us. The isolation "
+        f"worker speaks a message stream over a socket pair: the same stream goes over TCP to a remote "
+        f"worker, and the batching (one exchange per FMU and step where the FMU's outputs do not depend on "
+        f"its inputs, two where they do: the gets after the inputs are set) matters more than the "
+        f"{socket - futex:.1f} us shared memory would save per exchange.",
+        "",
+        "Targets:",
+        "",
+        f"- native default run isolated <= 4 x its in-process co-simulation: {native_ratio:.1f} x, "
+        f"{'met' if native_ratio <= 4 else 'NOT met'}",
+        f"- Python FMUs' default system, isolated with parallel Jacobi, no slower than in process: "
+        f"{python_parallel:.2f} s beside {python_in:.2f} s (Jacobi) and {python_default_in:.2f} s (default "
+        f"scheme) in process, {'met' if python_parallel <= min(python_in, python_default_in) else 'NOT met'}",
+    ]
+    report = "\n".join(lines)
+    print(report)
+    if arguments.write:
+        write_section(arguments.write, "isolation_cost.py", report)
+
+
+if __name__ == "__main__":
+    main()

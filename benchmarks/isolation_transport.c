@@ -1,0 +1,64 @@
+/* One exchange between two processes, both ways, by the two means isolation could use: a
+* Unix socket pair (the message stream the isolation worker speaks) and shared memory with a
+* futex wake-up. Prints the round trip of each in microseconds (benchmarks/isolation_cost.py
+* compiles and runs it). */
+#define _GNU_SOURCE
+#include <linux/futex.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <sys/mman.h>
+#include <sys/socket.h>
+#include <sys/syscall.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+static double now(void) {
+   struct timespec t;
+   clock_gettime(CLOCK_MONOTONIC, &t);
+   return t.tv_sec + t.tv_nsec * 1e-9;
+}
+
+static void await_value(atomic_int *word, int wanted) {
+   int seen;
+   while ((seen = atomic_load(word)) != wanted) syscall(SYS_futex, word, FUTEX_WAIT, seen, NULL, NULL, 0);
+}
+
+static void post(atomic_int *word, int value) {
+   atomic_store(word, value);
+   syscall(SYS_futex, word, FUTEX_WAKE, 1, NULL, NULL, 0);
+}
+
+int main(int argc, char **argv) {
+   int n = argc > 1 ? atoi(argv[1]) : 20000, size = argc > 2 ? atoi(argv[2]) : 200;
+   char *message = calloc(1, (size_t)size);
+   int ends[2];
+   if (socketpair(AF_UNIX, SOCK_STREAM, 0, ends)) return 1;
+   if (!fork()) {
+       for (int i = 0; i < n; i++)
+           if (read(ends[1], message, size) <= 0 || write(ends[1], message, size) <= 0) break;
+       _exit(0);
+   }
+   double start = now();
+   for (int i = 0; i < n; i++)
+       if (write(ends[0], message, size) <= 0 || read(ends[0], message, size) <= 0) return 1;
+   printf("socketpair %.2f\n", (now() - start) / n * 1e6);
+   wait(NULL);
+   atomic_int *word = mmap(NULL, 4096, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+   if (!fork()) {
+       for (int i = 0; i < n; i++) {
+           await_value(word, 2 * i + 1);
+           post(word, 2 * i + 2);
+       }
+       _exit(0);
+   }
+   start = now();
+   for (int i = 0; i < n; i++) {
+       post(word, 2 * i + 1);
+       await_value(word, 2 * i + 2);
+   }
+   printf("futex %.2f\n", (now() - start) / n * 1e6);
+   wait(NULL);
+   return 0;
+}

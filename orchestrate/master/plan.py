@@ -24,6 +24,7 @@ from ..times import MAX_STEPS, check_times
 from ..unit_conversion import checked_unit, conversion, unit_from_fmpy
 from .inputs import input_table
 from .model_exchange import CO_SIMULATION, INTERFACES, MODEL_EXCHANGE, ModelExchangePlan, checked_settings
+from .isolation import windows_binary, windows_unavailable
 from .schemes import chosen
 from .steps import Stage
 
@@ -38,6 +39,7 @@ class ComponentPlan:
     recorded: list           # the variables written to the results, in SSD connector order
     interface: str = CO_SIMULATION   # the FMU's interface the run uses: CO_SIMULATION or MODEL_EXCHANGE
     isolated: bool = False   # the SSD asks for a worker process of its own (master.isolation)
+    windows_only: bool = False  # its only binary is Windows': it runs isolated, under Wine
 
     @property
     def fmi_version(self):
@@ -333,8 +335,14 @@ def component_plan(component, described=None, interface=None):
     chosen_interface = interface_of(component, model_description, interface, where)
     kind = model_description.modelExchange if chosen_interface == MODEL_EXCHANGE else model_description.coSimulation
     missing = missing_binary(members, kind.modelIdentifier, model_description.fmiVersion)
-    if missing:
-        raise OrchestrateError(f"{where}: {missing}")
+    windows_only = False
+    if missing:  # a co-simulation FMU with a Windows binary runs isolated under Wine, where Wine is
+        windows_only = chosen_interface == CO_SIMULATION and \
+            windows_binary(members, kind.modelIdentifier, model_description.fmiVersion) is not None
+        why_not = windows_unavailable() if windows_only else None
+        if not windows_only or why_not:
+            raise OrchestrateError(f"{where}: {missing}" + (f"; Wine would run its Windows binary in an "
+                                                            f"isolation worker, but {why_not}" if why_not else ""))
     for connector in component.connectors.values():
         variable = variables.get(connector.name)
         if variable is None:
@@ -353,7 +361,7 @@ def component_plan(component, described=None, interface=None):
     recorded = [variables[c.name] for c in component.connectors.values()
                 if c.kind in ("input", "output", "inout") and variables[c.name].type in MOVABLE_TYPES]
     return ComponentPlan(component.name, component.fmu_path, model_description, variables,
-                         fmu_units, recorded, chosen_interface, component.isolated)
+                         fmu_units, recorded, chosen_interface, component.isolated or windows_only, windows_only)
 
 
 def interface_of(component, model_description, interface, where):

@@ -17,7 +17,9 @@ Both are compiled with the machine's C compiler at first use into the build fold
 """
 
 import ctypes
+import os
 import re
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -80,6 +82,53 @@ def build_worker():
     return compiled.build(HERE / "worker.c", WARNINGS, depends=(PROTOCOL,), suffix="", libraries=("-ldl",))
 
 
+#: Where an FMU keeps its 64-bit Windows binary, by FMI version.
+WINDOWS_FOLDERS = {"2.0": "win64", "3.0": "x86_64-windows"}
+#: What runs a Windows worker here: Wine's 64-bit loader (Debian wine64) and the cross compiler
+#: that builds the worker (Debian gcc-mingw-w64-x86-64).
+WINE, CROSS_COMPILER = "wine64", "x86_64-w64-mingw32-gcc"
+#: Where Debian's wine64 package puts the loader when the wine package (its /usr/bin wrapper) is absent.
+DEBIAN_WINE64 = "/usr/lib/wine/wine64"
+
+
+def wine_loader():
+    """Wine's 64-bit loader: wine64 on PATH, else Debian's; None if neither is there."""
+    return shutil.which(WINE) or (DEBIAN_WINE64 if os.access(DEBIAN_WINE64, os.X_OK) else None)
+
+
+def windows_binary(member_names, identifier, fmi_version):
+    """The archive member of an FMU's 64-bit Windows binary (its namelist ``member_names``), or None."""
+    member = f"binaries/{WINDOWS_FOLDERS[fmi_version]}/{identifier}.dll"
+    return member if member in member_names else None
+
+
+def build_windows_worker():
+    cross = shutil.which(CROSS_COMPILER)
+    if cross is None:
+        raise FileNotFoundError(f"no {CROSS_COMPILER} (Debian gcc-mingw-w64-x86-64) to build the Windows worker")
+    return compiled.build(HERE / "worker.c", (*WARNINGS, "-static-libgcc"), depends=(PROTOCOL,), suffix=".exe",
+                          libraries=("-lws2_32",), cc=cross)
+
+
+def windows_unavailable():
+    """Why a Windows binary cannot run here in a worker under Wine (no wine64, no cross
+    compiler, no isolation at all), in words that follow "but"; None when it can."""
+    if os.name != "posix" or fmpy.platform_tuple != "x86_64-linux":
+        return f"this machine is {fmpy.platform_tuple}, not x86_64 Linux"
+    if wine_loader() is None:
+        return f"{WINE} is not installed (Debian wine64)"
+    why = unavailable_reason()
+    if why:
+        return why
+    try:
+        build_windows_worker()
+    except compiled.subprocess.CalledProcessError as error:
+        return f"the Windows worker did not compile: {' '.join((error.stderr or '').split())[:300]}"
+    except (OSError, compiled.subprocess.SubprocessError) as error:
+        return f"there is no Windows worker: {error}"
+    return None
+
+
 def unavailable_reason():
     """Why isolation cannot be had on this machine (no C compiler, a failed build), or None."""
     try:
@@ -116,9 +165,25 @@ def proxy_directory(component, unzip_directory, folder):
 
 
 def real_binary(component, unzip_directory):
+    """The FMU's own binary the worker loads: this machine's, or the Windows one."""
+    if getattr(component, "windows_only", False):
+        return Path(unzip_directory) / windows_binary([f"binaries/{WINDOWS_FOLDERS[component.fmi_version]}/"
+                                                       f"{component.model_identifier}.dll"],
+                                                      component.model_identifier, component.fmi_version)
     fmi3 = component.fmi_version == "3.0"
     platform = fmpy.platform_tuple if fmi3 else fmpy.platform
     return Path(unzip_directory) / "binaries" / platform / f"{component.model_identifier}{fmpy.sharedLibraryExtension}"
+
+
+def worker_command(component, unzip_directory):
+    """The worker's command line: the native worker handed the stream as file descriptor 3,
+    or the Windows worker under Wine, which connects to the port the proxy puts in place of
+    ADDRESS, loading the binary by its path on Wine's Z: drive (the root)."""
+    binary = real_binary(component, unzip_directory)
+    if not getattr(component, "windows_only", False):
+        return [str(build_worker()), "--fd", "3", str(binary)]
+    return [shutil.which("env") or "/usr/bin/env", "WINEDEBUG=-all", wine_loader(), str(build_windows_worker()),
+            "--connect", "ADDRESS", "Z:" + str(binary.resolve()).replace("/", "\\")]
 
 
 def prepare(dll, component, unzip_directory, isolation, scratch):
@@ -128,7 +193,7 @@ def prepare(dll, component, unzip_directory, isolation, scratch):
     folder = Path(isolation.log_folder or scratch)
     folder.mkdir(parents=True, exist_ok=True)
     log = folder / log_name(component.name)
-    argv = [str(build_worker()), "--fd", "3", str(real_binary(component, unzip_directory))]
+    argv = worker_command(component, unzip_directory)
     array = (ctypes.c_char_p * (len(argv) + 1))(*[a.encode() for a in argv], None)
     independent = independent_variables(component)
     kinds = (ctypes.c_uint32 * max(1, len(independent)))(*[kind for kind, _ in independent])

@@ -25,6 +25,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -300,6 +303,60 @@ static Status simple(Proxy *p, uint32_t which, const char *call) {
     return answered(p, call);
 }
 
+/* How long a worker that connects (under Wine, whose first start sets up its prefix) may take. */
+#define CONNECT_LIMIT_MS 300000
+
+/* A worker that connects to a TCP port of this host (a Windows worker under Wine): argv's
+ * element ``at`` becomes 127.0.0.1:<port>. */
+static Proxy *spawn_connecting(Proxy *p, int at) {
+    int listening = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    struct sockaddr_in address = {0};
+    socklen_t size = sizeof address;
+    address.sin_family = AF_INET;
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (listening < 0 || bind(listening, (struct sockaddr *)&address, sizeof address) || listen(listening, 1) ||
+        getsockname(listening, (struct sockaddr *)&address, &size)) {
+        if (listening >= 0) close(listening);
+        return p;
+    }
+    char where[64];
+    snprintf(where, sizeof where, "127.0.0.1:%d", ntohs(address.sin_port));
+    free(pending_argv[at]);
+    pending_argv[at] = strdup(where);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, p->log_path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    extern char **environ;
+    int spawned = posix_spawn(&p->pid, pending_argv[0], &actions, NULL, pending_argv, environ);
+    posix_spawn_file_actions_destroy(&actions);
+    free(pending_argv[at]);
+    pending_argv[at] = strdup("ADDRESS");
+    if (spawned) {
+        p->pid = 0;
+        close(listening);
+        return p;
+    }
+    struct pollfd ready = {listening, POLLIN, 0};
+    long long deadline = now_ms() + CONNECT_LIMIT_MS;
+    int polled;
+    do {
+        polled = poll(&ready, 1, (int)(deadline - now_ms() > 0 ? deadline - now_ms() : 0));
+    } while (polled < 0 && errno == EINTR);
+    int connected = polled > 0 ? accept4(listening, NULL, NULL, SOCK_CLOEXEC) : -1;
+    close(listening);
+    if (connected < 0) {
+        kill(p->pid, SIGKILL);
+        reap(p, 5000);
+        return p;
+    }
+    int on = 1;
+    setsockopt(connected, IPPROTO_TCP, TCP_NODELAY, &on, sizeof on);
+    p->channel.fd = connected;
+    channel_timeout(&p->channel, p->timeout_ms);
+    return p;
+}
+
 static Proxy *spawn(const char *name, int fmi3) {
     if (!pending_argv) return NULL;
     Proxy *p = calloc(1, sizeof *p);
@@ -311,6 +368,8 @@ static Proxy *spawn(const char *name, int fmi3) {
     p->nindependent = pending_nindependent;
     p->channel.fd = -1;
     p->timeout_ms = pending_timeout > 0 ? (int)(pending_timeout * 1000 + 0.5) : -1;
+    for (int i = 0; pending_argv[i]; i++)
+        if (!strcmp(pending_argv[i], "--connect") && pending_argv[i + 1]) return spawn_connecting(p, i + 1);
     int ends[2];
     if (socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, ends)) return p;
     if (ends[1] == 3) { /* the worker's end goes to 3: never dup2 onto itself */

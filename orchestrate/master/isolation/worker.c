@@ -16,6 +16,7 @@
 #include <stdlib.h>
 #include <string.h>
 #ifdef _WIN32
+#include <winsock2.h>
 #include <windows.h>
 #else
 #include <dlfcn.h>
@@ -383,11 +384,49 @@ static int serve_stream(Channel *channel) {
     }
 }
 
+#ifdef _WIN32
+/* The stream as a TCP connection to host:port (a Windows worker under Wine cannot be handed a
+ * Unix file descriptor). */
+static int connect_to(const char *address, Channel *channel) {
+    char host[256];
+    const char *colon = strrchr(address, ':');
+    if (!colon || colon - address >= (long)sizeof host) return -1;
+    memcpy(host, address, (size_t)(colon - address));
+    host[colon - address] = 0;
+    WSADATA data;
+    if (WSAStartup(MAKEWORD(2, 2), &data)) return -1;
+    SOCKET s = socket(AF_INET, SOCK_STREAM, IPPROTO_TCP);
+    if (s == INVALID_SOCKET) return -1;
+    struct sockaddr_in to = {0};
+    to.sin_family = AF_INET;
+    to.sin_port = htons((unsigned short)atoi(colon + 1));
+    to.sin_addr.s_addr = inet_addr(host);
+    if (connect(s, (struct sockaddr *)&to, sizeof to)) return -1;
+    BOOL on = TRUE;
+    setsockopt(s, IPPROTO_TCP, TCP_NODELAY, (const char *)&on, sizeof on);
+    channel->fd = s;
+    return 0;
+}
+#endif
+
 int main(int argc, char **argv) {
+    Channel channel = {0};
+#ifdef _WIN32
+    if (argc != 4 || strcmp(argv[1], "--connect") != 0) {
+        fprintf(stderr, "usage: %s --connect HOST:PORT <FMU binary>\n", argv[0]);
+        return 2;
+    }
+    if (connect_to(argv[2], &channel)) {
+        fprintf(stderr, "cannot connect to %s\n", argv[2]);
+        return 2;
+    }
+#else
     if (argc != 4 || strcmp(argv[1], "--fd") != 0) {
         fprintf(stderr, "usage: %s --fd N <FMU binary>\n", argv[0]);
         return 2;
     }
+    channel.fd = atoi(argv[2]);
+#endif
 #ifndef _WIN32
     signal(SIGINT, SIG_IGN);
 #ifdef __linux__
@@ -406,7 +445,5 @@ int main(int argc, char **argv) {
         return 3;
     }
 #endif
-    Channel channel = {0};
-    channel.fd = atoi(argv[2]);
     return serve_stream(&channel);
 }

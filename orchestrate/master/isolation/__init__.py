@@ -66,6 +66,9 @@ def chosen(plan, isolate=None, call_timeout=None):
         names |= set(asked)
     if call_timeout is not None and (isinstance(call_timeout, bool) or not call_timeout > 0):
         raise OrchestrateError(f"--call-timeout: {call_timeout!r} is not a number of seconds above 0")
+    if call_timeout is not None and not names:  # a call in the master's process cannot be stopped
+        raise OrchestrateError("--call-timeout limits the calls of isolated components, and none is: "
+                               "add --isolate (all) or --isolate NAME,...")
     return Isolation(frozenset(names), DEFAULT_CALL_TIMEOUT if call_timeout is None else float(call_timeout))
 
 

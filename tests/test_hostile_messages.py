@@ -67,8 +67,10 @@ def test_a_negative_time_in_any_spelling_is_a_value_not_an_option(capsys, tmp_pa
 
 @pytest.mark.parametrize("with_sources", [False, True], ids=["binaries only", "with sources"])
 def test_an_fmu_without_a_binary_for_this_platform_names_those_it_has_and_the_fix(capsys, tmp_path, toy_fmus,
-                                                                                with_sources):
+                                                                                with_sources, monkeypatch):
     import fmpy
+    from orchestrate.master import isolation
+    monkeypatch.setattr(isolation, "wine_loader", lambda: None)  # else Wine would try its Windows binary
     with zipfile.ZipFile(toy_fmus["Failing"]) as fmu:
         files = {info.filename: fmu.read(info) for info in fmu.infolist() if not info.is_dir()}
     library = f"binaries/{fmpy.platform}/Failing{fmpy.sharedLibraryExtension}"
@@ -84,7 +86,8 @@ def test_an_fmu_without_a_binary_for_this_platform_names_those_it_has_and_the_fi
            "writes") if with_sources else \
         f"run it on one of those platforms, or get a {fmpy.platform} build from whoever made it"
     assert line == (f"component 'f' (resources/Failing.fmu): no {library} for this platform "
-                    f"({fmpy.platform_tuple}): it has binaries for win64 only; {fix}")
+                    f"({fmpy.platform_tuple}): it has binaries for win64 only; {fix}; Wine would run its "
+                    f"Windows binary in an isolation worker, but wine64 is not installed (Debian wine64)")
     assert not (tmp_path / "out").exists()
 
 

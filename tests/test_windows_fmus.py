@@ -111,3 +111,28 @@ def test_without_wine_a_windows_only_fmu_is_refused_naming_its_platforms_and_wha
     assert "it has binaries for win64 only" in message
     assert message.endswith("; Wine would run its Windows binary in an isolation worker, but wine64 is not "
                             "installed (Debian wine64)")
+
+
+@needs_wine
+def test_a_windows_binary_that_is_no_windows_dll_is_one_line_saying_the_worker_could_not_load_it(tmp_path):
+    """A Linux library in the win64 folder: Wine's LoadLibrary refuses it, and the run says so
+    in one line, with what the worker printed."""
+    ssp = Path(orchestrate.run("auv_sp_native", stop_time=0.1).ssp)
+    with zipfile.ZipFile(ssp) as archive:
+        (tmp_path / "plant.fmu").write_bytes(archive.read("resources/AuvPlant_native.fmu"))
+    with zipfile.ZipFile(tmp_path / "plant.fmu") as original, \
+            zipfile.ZipFile(tmp_path / "AuvPlant_native.fmu", "w") as copy:
+        for item in original.infolist():
+            if item.filename == "binaries/win64/AuvPlant_native.dll":
+                continue
+            data = original.read(item)
+            if item.filename == "binaries/linux64/AuvPlant_native.so":
+                item.filename = "binaries/win64/AuvPlant_native.dll"
+            copy.writestr(item, data)
+    failed = orchestrate.run(str(tmp_path / "AuvPlant_native.fmu"), stop_time=1)
+    assert failed.status == "failed"
+    message = failed.error
+    assert "\n" not in message
+    assert "fmi2Instantiate failed: isolated FMU 'AuvPlant_native' could not be loaded by its worker process in " \
+           "fmi2Instantiate" in message
+    assert message.endswith("AuvPlant_native.dll: error 193")  # ERROR_BAD_EXE_FORMAT

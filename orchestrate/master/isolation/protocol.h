@@ -77,6 +77,8 @@ enum {
 static const size_t KIND_SIZE[KIND_COUNT] = {8, 4, 1, 1, 2, 2, 4, 4, 8, 8, sizeof(int), 1, sizeof(char *)};
 
 #define NULL_TEXT 0xFFFFFFFFu
+/* The worker's exit status when it cannot load the FMU's binary (before any request). */
+#define UNLOADABLE 125
 #define MAX_MESSAGE (1u << 30)
 
 typedef struct {

@@ -67,7 +67,7 @@ typedef struct { /* a get the master makes after each doStep, and its values aft
 } Learned;
 
 typedef struct {
-    int fmi3, failed;
+    int fmi3, failed, served; /* served: the worker has answered once */
     char *name, *log_path;
     pid_t pid;
     Channel channel;
@@ -196,6 +196,8 @@ static Status fail(Proxy *p, const char *call, int how) {
         if (WIFSIGNALED(status))
             snprintf(what, sizeof what, "crashed: its worker process was killed by signal %d (%s)", WTERMSIG(status),
                      signal_name(WTERMSIG(status)));
+        else if (WIFEXITED(status) && WEXITSTATUS(status) == UNLOADABLE && !p->served)
+            snprintf(what, sizeof what, "could not be loaded by its worker process");
         else if (WIFEXITED(status))
             snprintf(what, sizeof what, "ended its worker process with exit status %d (exit() called)",
                      WEXITSTATUS(status));
@@ -234,6 +236,7 @@ static Status exchange(Proxy *p, const char *call, uint32_t *done) {
     buffer_clear(&p->request);
     int got = sent ? sent : channel_receive(&p->channel, &p->reply);
     if (got) { buffer_clear(&p->pending_kinds); return fail(p, call, got); }
+    p->served = 1;
     Buffer *r = &p->reply;
     uint32_t nlogs = take_u32(r);
     for (uint32_t i = 0; i < nlogs && !r->short_read; i++) {

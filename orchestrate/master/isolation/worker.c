@@ -436,13 +436,13 @@ int main(int argc, char **argv) {
     library = dlopen(argv[3], RTLD_NOW | RTLD_LOCAL);
     if (!library) {
         fprintf(stderr, "cannot load %s: %s\n", argv[3], dlerror());
-        return 3;
+        return UNLOADABLE;
     }
 #else
     library = LoadLibraryA(argv[3]);
     if (!library) {
         fprintf(stderr, "cannot load %s: error %lu\n", argv[3], (unsigned long)GetLastError());
-        return 3;
+        return UNLOADABLE;
     }
 #endif
     return serve_stream(&channel);

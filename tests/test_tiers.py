@@ -22,6 +22,8 @@ FAST_TEST_OF = {
     "orchestrate.master": "tests/test_master.py::test_default_scheme_equals_a_hand_written_fmpy_loop_exactly",
     "orchestrate.master.schemes": "tests/test_schemes.py::test_iterate_loops_with_the_default_scheme_is_the_iterate_loops_scheme",
     "orchestrate.master.kernel": "tests/test_kernel.py::test_kernel_writes_the_python_loops_results_byte_for_byte",
+    "orchestrate.master.isolation":
+        "tests/test_isolation.py::test_an_isolated_fmu_ending_its_worker_fails_the_run_in_one_line_keeping_every_row",
     "orchestrate.results": "tests/test_csv_format.py::test_the_csv_writer_streams_rows_that_read_back_exactly",
     "orchestrate.check": "tests/test_check.py::test_state_round_trip_that_loses_state_is_caught",
     "orchestrate.sweep": "tests/test_hostile_bounds.py::test_a_grid_of_ten_billion_runs_is_refused_before_anything_is_made",

@@ -14,6 +14,7 @@ import subprocess
 import sys
 import time
 import zipfile
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -167,4 +168,62 @@ def test_an_isolated_run_gives_the_bits_of_the_run_in_process(system, scheme):
     isolated = orchestrate.run(system, isolate=True, **options)
     assert in_process.status == isolated.status == "ok"
     assert in_process.result.columns == isolated.result.columns
+    assert in_process.result.data.tobytes() == isolated.result.data.tobytes()
+
+
+@pytest.mark.parametrize("system", ["auv_sp_native", "auv_sp_fmi3"])
+def test_an_isolated_fmus_state_serialized_and_restored_in_its_worker_replays_its_steps(system, tmp_path):
+    """Get, serialize, deserialize and set an isolated plant's FMU state: the steps replayed
+    from the restored state give the bits they gave the first time."""
+    from orchestrate.api import planned
+    from orchestrate.master.instances import UnpackedFmus, initialize, instantiate, release
+    with planned(system, stop_time=1) as plan:
+        component = plan.components["plant"]
+        instance = instantiate(component, UnpackedFmus(tmp_path / "fmus"),
+                               isolation.Isolation(frozenset(["plant"]), 10.0, tmp_path))
+        try:
+            initialize(plan, {"plant": instance})
+            fmu = instance.fmu
+            references = [component.variables[name].valueReference for name in ("x", "y", "z", "u")]
+            get = fmu.getFloat64 if component.fmi_version == "3.0" else fmu.getReal
+
+            def steps():
+                for k in range(20):
+                    fmu.doStep(k * 0.01, 0.01)
+                return get(references)
+            get_at_start = get(references)
+            fmi3 = component.fmi_version == "3.0"
+            serialize, deserialize = (fmu.serializeFMUState, fmu.deserializeFMUState) if fmi3 else \
+                (fmu.serializeFMUstate, fmu.deSerializeFMUstate)
+            taken = fmu.getFMUState() if fmi3 else fmu.getFMUstate()
+            blob = serialize(taken)
+            first = steps()
+            assert first != get_at_start  # the plant moved
+            (fmu.setFMUState if fmi3 else fmu.setFMUstate)(deserialize(blob))
+            assert get(references) == get_at_start
+            assert steps() == first
+        finally:
+            release(instance)
+    assert (tmp_path / "plant.worker.log").is_file()
+
+
+@pytest.mark.parametrize("scheme", ["jacobi", "default"])
+def test_the_python_loop_steps_isolated_fmus_at_once_with_the_bits_of_the_run_in_process(scheme, monkeypatch):
+    from orchestrate.master import loop
+    stepped_at_once = []
+    parallel_steps = loop.parallel_steps
+
+    def watched(stepping_order):
+        context = parallel_steps(stepping_order)
+        step_all = context.__enter__()
+        stepped_at_once.append(step_all is not None)
+        try:
+            yield step_all
+        finally:
+            context.__exit__(None, None, None)
+    monkeypatch.setattr(loop, "parallel_steps", contextmanager(watched))
+    options = dict(stop_time=20, algorithm=scheme, loop="python")
+    in_process = orchestrate.run("auv_sp_native", **options)
+    isolated = orchestrate.run("auv_sp_native", isolate=True, **options)
+    assert stepped_at_once == [False, True]
     assert in_process.result.data.tobytes() == isolated.result.data.tobytes()

@@ -51,7 +51,8 @@ def windows_build_of_reference_fmu(name, version, folder):
     platforms.compile_shared_library(platforms.PLATFORMS["x86_64-windows"], files,
                                      unpacked / "binaries" / windows_folder / f"{name}.dll",
                                      # the FMI names themselves, as the Linux binary exports them
-                                     flags=("-DDISABLE_PREFIX", f"-DFMI_VERSION={version}"),
+                                     flags=("-DDISABLE_PREFIX", f"-DFMI_VERSION={version}", "-w"),  # its code, its warnings
+                                     libraries=("shlwapi",),  # Resource turns its URI into a path with it
                                      include_dirs=[sources, HEADERS])
     built = folder / f"{name}{version}-built.fmu"
     with zipfile.ZipFile(built, "w") as archive:
@@ -64,14 +65,15 @@ def windows_build_of_reference_fmu(name, version, folder):
 @needs_wine
 @pytest.mark.slow
 @pytest.mark.parametrize("version", [2, 3])
-def test_a_reference_fmu_built_for_windows_only_gives_the_values_of_its_linux_build(tmp_path, version):
-    linux_fmu, windows_fmu = windows_build_of_reference_fmu("Dahlquist", version, tmp_path)
+@pytest.mark.parametrize("name", ["Dahlquist", "Resource"])  # Resource reads a file of its resources folder
+def test_a_reference_fmu_built_for_windows_only_gives_the_values_of_its_linux_build(tmp_path, name, version):
+    linux_fmu, windows_fmu = windows_build_of_reference_fmu(name, version, tmp_path)
     on_linux = orchestrate.run(str(linux_fmu), stop_time=5, step_size=0.1)
     under_wine = orchestrate.run(str(windows_fmu), stop_time=5, step_size=0.1, output=tmp_path / "out")
     assert under_wine.status == on_linux.status == "ok", under_wine.error
     assert under_wine.result.columns == on_linux.result.columns
     assert np.allclose(under_wine.result.data, on_linux.result.data, rtol=1e-12, atol=0)
-    assert (tmp_path / "out" / "Dahlquist.worker.log").is_file()  # isolated, as a Windows binary must be
+    assert (tmp_path / "out" / f"{name}.worker.log").is_file()  # isolated, as a Windows binary must be
 
 
 @needs_wine

@@ -138,6 +138,29 @@ static void keep_python_thread_state(void) {
 #endif
 }
 
+#ifdef _WIN32
+/* A location the master (a Linux process) gave, as the Windows FMU under Wine needs it: a
+ * Unix path is on Wine's Z: drive. ``uri``: a file:// URI (FMI 2.0's resourceLocation), else
+ * a path (FMI 3.0's resourcePath). The result lives until the next call. */
+static const char *on_wine_drive(const char *location, int uri) {
+    static char converted[4096];
+    if (!location) return NULL;
+    const char *path = location;
+    if (uri && !strncmp(location, "file://", 7)) path = location + 7;
+    if (path[0] != '/') return location; /* a drive letter already, or not a local path */
+    if (uri) {
+        snprintf(converted, sizeof converted, "file:///Z:%s", path);
+        return converted;
+    }
+    snprintf(converted, sizeof converted, "Z:%s", path);
+    for (char *c = converted; *c; c++)
+        if (*c == '/') *c = '\\';
+    return converted;
+}
+#else
+static const char *on_wine_drive(const char *location, int uri) { (void)uri; return location; }
+#endif
+
 /* One call of a request: its arguments from ``in``, its status and results to ``out``. */
 static Status serve(uint32_t op, Buffer *in, Buffer *out, int *freed) {
     switch (op) {
@@ -154,7 +177,7 @@ static Status serve(uint32_t op, Buffer *in, Buffer *out, int *freed) {
         callbacks.logger = fmi2_logger;
         callbacks.allocate = calloc;
         callbacks.release = free;
-        instance = instantiate(name, type, guid, resources, &callbacks, visible, logging);
+        instance = instantiate(name, type, guid, on_wine_drive(resources, 1), &callbacks, visible, logging);
         keep_python_thread_state();
         return instance ? 0 : 3;
     }
@@ -167,7 +190,7 @@ static Status serve(uint32_t op, Buffer *in, Buffer *out, int *freed) {
                                       void (*)(void *, Status, const char *, const char *), void *);
         Instantiate3 *instantiate = (Instantiate3 *)function("fmi3InstantiateCoSimulation");
         if (!instantiate) return missing("InstantiateCoSimulation");
-        instance = instantiate(name, token, resources, visible != 0, logging != 0, 0, 0, NULL, 0, NULL,
+        instance = instantiate(name, token, on_wine_drive(resources, 0), visible != 0, logging != 0, 0, 0, NULL, 0, NULL,
                                fmi3_logger, NULL);
         keep_python_thread_state();
         return instance ? 0 : 3;

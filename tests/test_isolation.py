@@ -227,3 +227,17 @@ def test_the_python_loop_steps_isolated_fmus_at_once_with_the_bits_of_the_run_in
     isolated = orchestrate.run("auv_sp_native", isolate=True, **options)
     assert stepped_at_once == [False, True]
     assert in_process.result.data.tobytes() == isolated.result.data.tobytes()
+
+
+def test_isolate_names_the_components_that_run_in_workers(tmp_path):
+    assert orchestrate_main(["run", "auv_sp_native", "--no-plot", "--stop-time", "2", "--output",
+                             str(tmp_path / "out"), "--isolate", "plant"]) == 0
+    assert [p.name for p in (tmp_path / "out").glob("*.worker.log")] == ["plant.worker.log"]
+    assert json.loads((tmp_path / "out" / "results.json").read_text())["status"] == "ok"
+
+
+def test_a_call_timeout_without_an_isolated_component_is_refused(tmp_path, capsys):
+    assert orchestrate_main(["run", "auv_sp_native", "--no-plot", "--stop-time", "2", "--output",
+                             str(tmp_path / "out"), "--call-timeout", "5"]) != 0
+    assert "--call-timeout limits the calls of isolated components, and none is: add --isolate" in \
+        capsys.readouterr().err

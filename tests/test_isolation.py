@@ -241,3 +241,16 @@ def test_a_call_timeout_without_an_isolated_component_is_refused(tmp_path, capsy
                              str(tmp_path / "out"), "--call-timeout", "5"]) != 0
     assert "--call-timeout limits the calls of isolated components, and none is: add --isolate" in \
         capsys.readouterr().err
+
+
+@pytest.mark.parametrize("scheme", ["iterate-loops", "jacobi", "gauss-seidel"])
+def test_an_algebraic_loop_of_isolated_fmus_gives_the_bits_of_the_loop_in_process(scheme, toy_fmus, tmp_path):
+    """Two feedthrough gains in a loop and an accumulator (tests/scheme_reference.py): iterated
+    at every point, the loop's sets and gets alternate with no doStep between them, so every get
+    after a set must ask the worker."""
+    import scheme_reference
+    system = scheme_reference.loop_system(tmp_path, toy_fmus)
+    in_process = orchestrate.run(str(system), algorithm=scheme)
+    isolated = orchestrate.run(str(system), algorithm=scheme, isolate=True)
+    assert in_process.status == isolated.status == "ok", isolated.error
+    assert in_process.result.data.tobytes() == isolated.result.data.tobytes()

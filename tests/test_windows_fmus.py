@@ -116,6 +116,7 @@ def test_without_wine_a_windows_only_fmu_is_refused_naming_its_platforms_and_wha
 
 
 @needs_wine
+@pytest.mark.slow  # Wine's first start on a machine makes its prefix, which takes some seconds
 def test_a_windows_binary_that_is_no_windows_dll_is_one_line_saying_the_worker_could_not_load_it(tmp_path):
     """A Linux library in the win64 folder: Wine's LoadLibrary refuses it, and the run says so
     in one line, with what the worker printed."""

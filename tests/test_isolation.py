@@ -130,22 +130,28 @@ def test_a_call_timeout_that_is_not_a_positive_number_is_refused():
         orchestrate.run("auv_sp_native", stop_time=1, isolate=True, call_timeout=0)
 
 
-def test_the_ssd_annotation_isolates_a_component(tmp_path):
-    """The org.auv-cosim.isolation annotation on a component isolates it in any run of the
-    system: its worker log appears, and the results are those of the run in process."""
-    ssp = Path(orchestrate.run("auv_sp_native", stop_time=1).ssp)
-    marked = tmp_path / "marked.ssp"
-    with zipfile.ZipFile(ssp) as original, zipfile.ZipFile(marked, "w") as copy:
+def marked_isolated(ssp, target, components):
+    """A copy of the archive ``ssp`` at ``target`` whose SSD marks ``components`` isolated."""
+    with zipfile.ZipFile(ssp) as original, zipfile.ZipFile(target, "w") as copy:
         for item in original.infolist():
             data = original.read(item)
             if item.filename == "SystemStructure.ssd":
                 text = data.decode()
-                start = text.index('<ssd:Component name="plant"')
-                end = text.index("</ssd:Component>", start)
-                annotation = ('<ssd:Annotations><ssc:Annotation type="org.auv-cosim.isolation">'
-                              '<Isolation process="own"/></ssc:Annotation></ssd:Annotations>')
-                data = (text[:end] + annotation + text[end:]).encode()
+                for name in components:
+                    end = text.index("</ssd:Component>", text.index(f'<ssd:Component name="{name}"'))
+                    annotation = ('<ssd:Annotations><ssc:Annotation type="org.auv-cosim.isolation">'
+                                  '<Isolation process="own"/></ssc:Annotation></ssd:Annotations>')
+                    text = text[:end] + annotation + text[end:]
+                data = text.encode()
             copy.writestr(item, data)
+    return target
+
+
+def test_the_ssd_annotation_isolates_a_component(tmp_path):
+    """The org.auv-cosim.isolation annotation on a component isolates it in any run of the
+    system: its worker log appears, and the results are those of the run in process."""
+    ssp = Path(orchestrate.run("auv_sp_native", stop_time=1).ssp)
+    marked = marked_isolated(ssp, tmp_path / "marked.ssp", ["plant"])
     isolated = orchestrate.run(str(marked), stop_time=2, output=tmp_path / "out")
     assert isolated.status == "ok"
     assert [p.name for p in (tmp_path / "out").glob("*.worker.log")] == ["plant.worker.log"]
@@ -254,3 +260,17 @@ def test_an_algebraic_loop_of_isolated_fmus_gives_the_bits_of_the_loop_in_proces
     isolated = orchestrate.run(str(system), algorithm=scheme, isolate=True)
     assert in_process.status == isolated.status == "ok", isolated.error
     assert in_process.result.data.tobytes() == isolated.result.data.tobytes()
+
+
+@pytest.mark.slow
+def test_a_sweep_of_a_system_whose_components_are_isolated_gives_the_rows_of_the_sweep_in_process(tmp_path):
+    from orchestrate import sweep
+    from test_sweep import SMALL_STUDY, rows, without_wall_time
+    study = tmp_path / "small.toml"
+    study.write_text(SMALL_STUDY, encoding="utf-8")
+    ssp = Path(orchestrate.run("auv_sp_native", stop_time=0.1).ssp)
+    marked = marked_isolated(ssp, tmp_path / "marked.ssp", ["plant", "controller"])
+    in_process = rows(sweep.run_sweep(ssp, study, workers=1, output=tmp_path / "in_process"))
+    isolated = rows(sweep.run_sweep(marked, study, workers=1, output=tmp_path / "isolated"))
+    assert [row["status"] for row in isolated] == [row["status"] for row in in_process]
+    assert without_wall_time(isolated) == without_wall_time(in_process)

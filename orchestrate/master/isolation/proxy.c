@@ -4,8 +4,9 @@
  * socket pair (protocol.h says the messages). So the master's loops, the compiled one included,
  * call the same functions as in process, and every coupling scheme works unchanged.
  *
- * Batching, one exchange per FMU and step: a set call is buffered (it returns OK) and sent with
- * the next call that needs an answer; a doStep carries the gets the master made right after the
+ * Batching, one exchange per FMU and step: a set call in step mode is buffered (it returns OK)
+ * and sent with the next call that needs an answer (before, in the set-up, each set is its own
+ * exchange, so that a refused parameter is refused by its own call); a doStep carries the gets the master made right after the
  * previous doStep, and the values come back with its reply, served from there until any other
  * call (a set, say, changes what a get would return). A buffered set the FMU refuses stops the
  * batch; the call it was sent with returns the refusal, and the FMU's log names the set.
@@ -68,6 +69,7 @@ typedef struct { /* a get the master makes after each doStep, and its values aft
 
 typedef struct {
     int fmi3, failed, served; /* served: the worker has answered once */
+    int stepping;             /* initialized (step mode): sets are buffered */
     char *name, *log_path;
     pid_t pid;
     Channel channel;
@@ -303,7 +305,10 @@ static Status simple(Proxy *p, uint32_t which, const char *call) {
     forget_cache(p);
     start_call(p, OP_SIMPLE);
     put_u32(&p->request, which);
-    return answered(p, call);
+    Status status = answered(p, call);
+    if (which == SIMPLE_EXIT_INITIALIZATION) p->stepping = status <= WARNING;
+    if (which == SIMPLE_TERMINATE || which == SIMPLE_RESET) p->stepping = 0;
+    return status;
 }
 
 /* How long a worker that connects (under Wine, whose first start sets up its prefix) may take. */
@@ -525,7 +530,7 @@ static Status get_values(Proxy *p, uint32_t kind, const ValueReference vr[], siz
 }
 
 static Status set_values(Proxy *p, uint32_t kind, const ValueReference vr[], size_t nvr, const void *values,
-                         size_t nvalues) {
+                         size_t nvalues, const char *call) {
     if (p->failed) return FATAL;
     forget_set(p, kind, vr, nvr);
     start_call(p, OP_SET);
@@ -534,6 +539,8 @@ static Status set_values(Proxy *p, uint32_t kind, const ValueReference vr[], siz
     put(&p->request, vr, nvr * sizeof *vr);
     put_u64(&p->request, nvalues);
     put_values(&p->request, (int)kind, values, nvalues);
+    if (!p->stepping) /* a parameter or a start value: its own status, as in process */
+        return answered(p, call);
     put_u32(&p->pending_kinds, kind);
     p->pending++;
     return OK;
@@ -706,7 +713,7 @@ Status fmi2Reset(void *c) { return simple(c, SIMPLE_RESET, "fmi2Reset"); }
         return get_values(c, kind, vr, n, values, n, "fmi2Get" #Type);                                          \
     }                                                                                                           \
     Status fmi2Set##Type(void *c, const ValueReference vr[], size_t n, const void *values) {                    \
-        return set_values(c, kind, vr, n, values, n);                                                           \
+        return set_values(c, kind, vr, n, values, n, "fmi2Set" #Type);                                          \
     }
 FMI2_ACCESS(Real, KIND_FLOAT64)
 FMI2_ACCESS(Integer, KIND_INT32)
@@ -827,7 +834,7 @@ Status fmi3Reset(void *c) { return simple(c, SIMPLE_RESET, "fmi3Reset"); }
         return get_values(c, kind, vr, nvr, values, n, "fmi3Get" #Type);                                       \
     }                                                                                                           \
     Status fmi3Set##Type(void *c, const ValueReference vr[], size_t nvr, const void *values, size_t n) {        \
-        return set_values(c, kind, vr, nvr, values, n);                                                         \
+        return set_values(c, kind, vr, nvr, values, n, "fmi3Set" #Type);                                       \
     }
 FMI3_ACCESS(Float64, KIND_FLOAT64)
 FMI3_ACCESS(Float32, KIND_FLOAT32)

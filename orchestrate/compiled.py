@@ -1,10 +1,12 @@
-"""C sources of the package compiled at first use into shared libraries of the build folder.
+"""C sources of the package compiled at first use into shared libraries (and programs: the
+isolation worker) of the build folder.
 
 A library is built with the machine's C compiler (``$CC``, else cc, gcc or clang) into
 ``<build dir>/kernel/<stem>-<hash>.so`` (orchestrate.paths), the hash covering the source,
 the flags and the compiler, so an edited source or another compiler builds afresh and a built
 one is reused. Used by the stepping kernel (master/kernel) and the CSV formatter
-(results/csv_format.c); each falls back to Python when there is no compiler.
+(results/csv_format.c), which fall back to Python when there is no compiler, the run's last
+words (master/last_words.c) and process isolation (master/isolation), which need one.
 """
 
 import ctypes

@@ -274,3 +274,11 @@ def test_a_sweep_of_a_system_whose_components_are_isolated_gives_the_rows_of_the
     isolated = rows(sweep.run_sweep(marked, study, workers=1, output=tmp_path / "isolated"))
     assert [row["status"] for row in isolated] == [row["status"] for row in in_process]
     assert without_wall_time(isolated) == without_wall_time(in_process)
+
+
+def test_a_system_given_after_a_bare_isolate_is_refused_saying_where_it_goes(tmp_path, capsys):
+    ssp = orchestrate.run("auv_sp_native", stop_time=0.1).ssp
+    assert orchestrate_main(["run", "--isolate", str(ssp), "--no-plot", "--stop-time", "1", "--output",
+                             str(tmp_path / "out")]) != 0
+    assert capsys.readouterr().err.rstrip().endswith(
+        "--isolate takes the names that follow it: put the system before it")

@@ -61,8 +61,11 @@ def chosen(plan, isolate=None, call_timeout=None):
         asked = [isolate] if isinstance(isolate, str) else list(isolate)
         unknown = [name for name in asked if name not in plan.components]
         if unknown:
+            looks_like_a_system = any(name.endswith((".ssp", ".fmu")) or "/" in name for name in unknown)
             raise OrchestrateError(f"--isolate: no component named {', '.join(map(repr, unknown))} "
-                                   f"(the system has {', '.join(plan.components)})")
+                                   f"(the system has {', '.join(plan.components)})"
+                                   + ("; --isolate takes the names that follow it: put the system before it"
+                                      if looks_like_a_system else ""))
         names |= set(asked)
     if call_timeout is not None and (isinstance(call_timeout, bool) or not call_timeout > 0):
         raise OrchestrateError(f"--call-timeout: {call_timeout!r} is not a number of seconds above 0")

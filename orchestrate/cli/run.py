@@ -69,7 +69,7 @@ def add_arguments(run):
                           "folder each run replaces the earlier run's files)")
     run.add_argument("--threads", type=positive_count, metavar="N",
                      help="threads of the compiled loop that step the FMUs of a point (1: one; default: one "
-                     "per core from 16 FMUs that may step in threads, one per isolated FMU; never gauss-seidel, "
+                     "per core from 16 FMUs that may step in threads, one per isolated FMU beside FMUs in process; never gauss-seidel, "
                      "pythonfmu FMUs in process, or FMUs that declare canBeInstantiatedOnlyOncePerProcess)")
     run.add_argument("--isolate", nargs="?", const="", metavar="A,B,...",
                      help="run the named components (alone: every component) each in a worker process of its "

@@ -260,7 +260,9 @@ def thread_count(plan, stepping_order, requested=None):
                    if must_step_alone(plan.components[instance.name], instance))
     free = len(stepping_order) - len(pinned)
     isolated = sum(instance.isolated for instance, _ in stepping_order)
-    if requested is None and isolated > 1:  # their threads wait for the workers, which step at once
+    if requested is None and isolated == len(stepping_order):
+        requested = 1  # the compiled loop sends every doStep before it awaits a reply: the workers step at once
+    elif requested is None and isolated > 1:  # their threads wait for the workers, which step at once
         requested = isolated + bool(free - isolated)
     elif requested is None:  # the cores the machine's other work leaves idle
         idle = (os.cpu_count() or 1) - int(os.getloadavg()[0])
@@ -272,8 +274,9 @@ def must_step_alone(component, instance):
     """Whether an FMU steps in the caller's thread only (thread_count says why): never an
     isolated one, whose thread only waits for its worker."""
     description = component.model_description
-    return not instance.isolated and bool(description.coSimulation.canBeInstantiatedOnlyOncePerProcess) \
-        or (description.generationTool or "").lower().startswith("pythonfmu") or is_pythonfmu_binary(instance.fmu.dll)
+    return not instance.isolated and (
+        bool(description.coSimulation.canBeInstantiatedOnlyOncePerProcess)
+        or (description.generationTool or "").lower().startswith("pythonfmu") or is_pythonfmu_binary(instance.fmu.dll))
 
 
 def run_points_compiled(plan, point_stages, stepping_order, recorded, writer, progress, threads=1, pinned=(),

@@ -75,7 +75,7 @@ typedef struct {
     Channel channel;
     int timeout_ms; /* a call's limit (-1: none) */
     Buffer request, reply, pending_kinds; /* pending_kinds: the kinds of the buffered sets */
-    uint32_t pending;
+    uint32_t pending, sets_sent;          /* buffered sets; those in the request awaiting its reply */
     Fmi2Callbacks callbacks;
     Fmi3Logger *log3;
     void *environment3;
@@ -229,14 +229,29 @@ static void start_call(Proxy *p, uint32_t op) {
  * first call after the sets: its status, which the caller reads first. Fatal if the worker is
  * gone; the status of a buffered set that stopped the batch. Sets ``*done`` to the number of
  * calls after the sets the worker made. */
-static Status exchange(Proxy *p, const char *call, uint32_t *done) {
-    *done = 0;
+static Status exchange_send(Proxy *p, const char *call) {
     if (p->failed) { buffer_clear(&p->request); buffer_clear(&p->pending_kinds); p->pending = 0; return FATAL; }
     int sent = channel_send(&p->channel, &p->request);
-    uint32_t sets = p->pending;
+    p->sets_sent = p->pending;
     p->pending = 0;
     buffer_clear(&p->request);
-    int got = sent ? sent : channel_receive(&p->channel, &p->reply);
+    if (sent) { buffer_clear(&p->pending_kinds); return fail(p, call, sent); }
+    return OK;
+}
+
+static Status exchange_receive(Proxy *p, const char *call, uint32_t *done);
+
+static Status exchange(Proxy *p, const char *call, uint32_t *done) {
+    *done = 0;
+    Status sent = exchange_send(p, call);
+    return sent != OK ? sent : exchange_receive(p, call, done);
+}
+
+/* The reply to the request exchange_send sent (see exchange). */
+static Status exchange_receive(Proxy *p, const char *call, uint32_t *done) {
+    *done = 0;
+    uint32_t sets = p->sets_sent;
+    int got = channel_receive(&p->channel, &p->reply);
     if (got) { buffer_clear(&p->pending_kinds); return fail(p, call, got); }
     p->served = 1;
     Buffer *r = &p->reply;
@@ -546,9 +561,9 @@ static Status set_values(Proxy *p, uint32_t kind, const ValueReference vr[], siz
     return OK;
 }
 
-/* doStep and, after it, the learned gets; FMI 3's flags from the reply when ``flags``. */
-static Status do_step(Proxy *p, double time, double step, int no_set_prior, int *flags, double *last,
-                      const char *call) {
+/* doStep and, after it, the learned gets, sent (step_begin) and answered (step_end); FMI 3's
+ * flags from the reply when ``flags``. */
+static Status step_begin(Proxy *p, double time, double step, int no_set_prior, const char *call) {
     forget_cache(p);
     start_call(p, OP_DO_STEP);
     put_f64(&p->request, time);
@@ -562,8 +577,12 @@ static Status do_step(Proxy *p, double time, double step, int no_set_prior, int 
         put(&p->request, l->vr, l->nvr * sizeof *l->vr);
         put_u64(&p->request, l->nvalues);
     }
+    return exchange_send(p, call);
+}
+
+static Status step_end(Proxy *p, int *flags, double *last, const char *call) {
     uint32_t done;
-    Status status = exchange(p, call, &done);
+    Status status = exchange_receive(p, call, &done);
     if (status != OK) return status;
     if (done < 1) return fail(p, call, CHANNEL_CLOSED);
     Buffer *r = &p->reply;
@@ -582,6 +601,33 @@ static Status do_step(Proxy *p, double time, double step, int no_set_prior, int 
     }
     if (r->short_read) return fail(p, call, CHANNEL_CLOSED);
     p->since_step = status <= WARNING;
+    return status;
+}
+
+static Status do_step(Proxy *p, double time, double step, int no_set_prior, int *flags, double *last,
+                      const char *call) {
+    Status sent = step_begin(p, time, step, no_set_prior, call);
+    return sent != OK ? sent : step_end(p, flags, last, call);
+}
+
+/* A doStep in two halves, for a master that steps several isolated FMUs at once from one
+ * thread (the compiled loop): send every FMU's doStep, then take every reply. Between the two
+ * halves of one instance no other call of it may come. begin: OK, or the Fatal of a worker
+ * already gone (step_end then returns it again). end: the doStep's status, and for FMI 3
+ * terminateSimulation and lastSuccessfulTime. */
+Status orchestrate_proxy_step_begin(void *c, double time, double step, int no_set_prior) {
+    Proxy *p = c;
+    return step_begin(p, time, step, no_set_prior, p->fmi3 ? "fmi3DoStep" : "fmi2DoStep");
+}
+
+Status orchestrate_proxy_step_end(void *c, int *terminate, double *last) {
+    Proxy *p = c;
+    if (p->failed) return FATAL;
+    int flags[3] = {0, 0, 0};
+    double reached = 0;
+    Status status = step_end(p, flags, &reached, p->fmi3 ? "fmi3DoStep" : "fmi2DoStep");
+    if (terminate) *terminate = flags[1];
+    if (last) *last = reached;
     return status;
 }
 

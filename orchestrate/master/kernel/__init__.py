@@ -37,7 +37,7 @@ BLOCK_ROWS = 1000
 
 class Fmu(ctypes.Structure):
     _fields_ = [("component", ctypes.c_void_p), ("do_step", ctypes.c_void_p), ("fmi3", ctypes.c_int),
-                ("do_step_call", ctypes.c_longlong)]
+                ("do_step_call", ctypes.c_longlong), ("step_begin", ctypes.c_void_p), ("step_end", ctypes.c_void_p)]
 
 
 class Port(ctypes.Structure):
@@ -79,7 +79,7 @@ class System(ctypes.Structure):
                 ("steps", ctypes.c_longlong), ("record_every", ctypes.c_longlong),
                 ("row_width", ctypes.c_int), ("interrupted", ctypes.POINTER(ctypes.c_int)),
                 ("texts", ctypes.POINTER(Texts)), ("where", ctypes.POINTER(last_words.Where)),
-                ("pool", ctypes.c_void_p)]
+                ("pool", ctypes.c_void_p), ("steps_at_once", ctypes.c_int)]
 
 
 class Failure(ctypes.Structure):
@@ -133,6 +133,15 @@ def unavailable_reason():
 # ------------------------------------------------------------------------------ a prepared run
 def address(function):
     return ctypes.cast(function, ctypes.c_void_p).value
+
+
+def step_halves(instance):
+    """(step_begin, step_end) of an isolated instance: its proxy's doStep in two halves
+    (master/isolation/proxy.c); (None, None) for an FMU in process."""
+    if not instance.isolated:
+        return None, None
+    dll = instance.fmu.dll
+    return address(dll.orchestrate_proxy_step_begin), address(dll.orchestrate_proxy_step_end)
 
 
 def array(kind, items):
@@ -192,7 +201,7 @@ class CompiledLoop:
         recorded_ports = [port(p) for p in recorded]
 
         fmus = [Fmu(address(instance.component), address(instance.c_do_step), instance.prefix == "fmi3",
-                    instance.do_step_call)
+                    instance.do_step_call, *step_halves(instance))
                 for instance in self.instances]
         owned = {}  # String ports: the kernel's copies of their texts, and the capacities
         c_ports = []
@@ -229,6 +238,10 @@ class CompiledLoop:
         self.rows_filled = ctypes.c_longlong()
         self.failure = Failure()
         self.threads = 1
+        # every FMU of the point in a worker and nothing moving between their steps: each doStep
+        # sent before any reply is awaited, the workers stepping at once with no thread here
+        self.system.steps_at_once = int(threads == 1 and len(stepping_order) > 1 and all(
+            inflow is None and instance.isolated for instance, inflow in stepping_order))
         if threads > 1:
             if any(inflow is not None for _, inflow in stepping_order):
                 raise ValueError("threads step only a stepping order without inflows")

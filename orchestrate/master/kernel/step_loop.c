@@ -67,11 +67,17 @@ enum { NO_FAILURE = 0, FMI_STATUS = 1, MOVED_VALUE_NOT_FINITE = 2, RECORDED_VALU
 typedef union { Fmi2Values fmi2; Fmi3Values fmi3; } Values;
 typedef union { Fmi2DoStep fmi2; Fmi3DoStep fmi3; } DoStep;
 
+/* An isolated FMU's doStep in two halves (master/isolation/proxy.c): send, then the reply. */
+typedef int (*StepBegin)(void *component, double time, double step, int no_set_state_prior);
+typedef int (*StepEnd)(void *component, int *terminate, double *last_successful_time);
+
 typedef struct {          /* master.Instance: the FMU's own doStep, FMI 2 or FMI 3 */
     void *component;
     DoStep do_step;
     int fmi3;
     long long do_step_call;   /* its number in master.last_words */
+    StepBegin step_begin;     /* isolated FMUs: the doStep in two halves; else NULL */
+    StepEnd step_end;
 } Fmu;
 
 typedef struct {          /* master.Port: its FMU's get and set functions of its value kind */
@@ -220,6 +226,8 @@ typedef struct {
     Texts *texts;                     /* the recorded texts of the block */
     Where *where;                     /* noted before each FMU call (with threads: the last begun) */
     Pool *pool;                       /* the threads that step a point, or NULL: the caller alone */
+    int steps_at_once;                /* every FMU of the point isolated, no inflows: all doSteps sent,
+                                       * then all replies taken (step_at_once) */
 } System;
 
 typedef struct {
@@ -413,6 +421,32 @@ static int step(const System *system, int index, double time, long long k, Failu
     }
     status = fmu->do_step.fmi2(fmu->component, time, system->step_size, 1 /* fmi2True */);
     return status > FMI_OK_OR_WARNING ? fail_status(failure, index, DO_STEP, status, k) : 1;
+}
+
+/* Step every FMU of a point at once, all isolated (Fmu.step_begin): each doStep sent, then
+ * every reply taken, so that the workers step in parallel with no thread here. Every reply is
+ * taken even after a failure (each worker's stream stays in step); 0 with *failure the first
+ * failure in stepping order. */
+static int step_at_once(const System *system, double time, long long k, Failure *failure) {
+    int failed = 0;
+    for (int s = 0; s < system->step_count; s++) {
+        const Fmu *fmu = &system->fmus[system->steps_of_a_point[s].fmu];
+        system->where->call = fmu->do_step_call;
+        fmu->step_begin(fmu->component, time, system->step_size, 1 /* noSetFMUStatePriorToCurrentPoint */);
+    }
+    for (int s = 0; s < system->step_count; s++) {
+        int index = system->steps_of_a_point[s].fmu, terminate = 0;
+        const Fmu *fmu = &system->fmus[index];
+        double reached = time;
+        int status = fmu->step_end(fmu->component, &terminate, &reached);
+        if (!failed && (status > FMI_OK_OR_WARNING || (fmu->fmi3 && terminate))) {
+            fail_status(failure, index, DO_STEP, status, k);
+            failure->terminate = terminate;
+            failure->reached = reached;
+            failed = 1;
+        }
+    }
+    return !failed;
 }
 
 /* ---------------------------------------------------------------- threads */
@@ -610,6 +644,9 @@ long long orchestrate_run_points(const System *system, long long first, double *
         }
         if (system->pool) {
             if (!step_in_parallel(system->pool, time, k, failure))
+                return k;
+        } else if (system->steps_at_once) {
+            if (!step_at_once(system, time, k, failure))
                 return k;
         } else for (int s = 0; s < system->step_count; s++) {
             const Step *next = &system->steps_of_a_point[s];

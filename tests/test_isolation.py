@@ -22,6 +22,7 @@ import pytest
 
 import orchestrate
 from conftest import c_fmu_builder
+from orchestrate import paths
 from orchestrate.cli import main as orchestrate_main
 from orchestrate.errors import OrchestrateError
 from orchestrate.master import isolation
@@ -282,3 +283,14 @@ def test_a_system_given_after_a_bare_isolate_is_refused_saying_where_it_goes(tmp
                              str(tmp_path / "out")]) != 0
     assert capsys.readouterr().err.rstrip().endswith(
         "--isolate takes the names that follow it: put the system before it")
+
+
+def test_isolating_a_model_exchange_component_is_refused_in_one_line():
+    fmu = paths.reference_fmus_dir() / "fmi2" / "Dahlquist.fmu"
+    if not fmu.is_file():
+        pytest.skip(f"no Reference FMUs corpus at {paths.reference_fmus_dir()}")
+    with pytest.raises(OrchestrateError, match="component 'Dahlquist' runs as Model Exchange, which isolation does "
+                                               r"not forward \(co-simulation FMUs only\)"):
+        orchestrate.run(str(fmu), interface="ModelExchange", isolate=["Dahlquist"], stop_time=1)
+    # isolating every component leaves a Model Exchange one in process
+    assert orchestrate.run(str(fmu), interface="ModelExchange", isolate=True, stop_time=1).status == "ok"

@@ -154,10 +154,8 @@ def run_points(plan, point_stages, stepping_order, recorded, writer, progress, i
     t0, h, steps = plan.start_time, plan.step_size, plan.steps
     step_size = ctypes.c_double(h)
     with parallel_steps(stepping_order) as step_all:
-        if step_all is not None:
-            stepping_order = [(None, None)]  # every FMU steps at once in step_all
         return run_points_stepping(plan, t0, h, steps, step_size, point_stages, stepping_order, recorded, writer,
-                                   progress, inputs, step_all)
+                                   progress, inputs, step_all, model_exchange)
 
 
 @contextmanager
@@ -182,7 +180,7 @@ def parallel_steps(stepping_order):
 
 
 def run_points_stepping(plan, t0, h, steps, step_size, point_stages, stepping_order, recorded, writer, progress,
-                        inputs, step_all):
+                        inputs, step_all, model_exchange=None):
     """run_points' loop; ``step_all`` (parallel_steps): how the point's FMUs step, if at once."""
     time = t0
     for k in range(steps + 1):
@@ -204,12 +202,12 @@ def run_points_stepping(plan, t0, h, steps, step_size, point_stages, stepping_or
             inputs.apply(time)
         if step_all is not None:
             step_all(time, step_size)
-            continue
-        for instance, inflow in stepping_order:
-            if inflow is not None:
-                # each FMU sees what the ones before it have just produced (gauss-seidel)
-                move(inflow, time, False)
-            step(instance, time, step_size)
+        else:
+            for instance, inflow in stepping_order:
+                if inflow is not None:
+                    # each FMU sees what the ones before it have just produced (gauss-seidel)
+                    move(inflow, time, False)
+                step(instance, time, step_size)
         if model_exchange is not None:  # one ODE over the step, its inputs held
             model_exchange.advance(time, t0 + (k + 1) * h)
     return time

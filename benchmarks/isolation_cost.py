@@ -1,8 +1,8 @@
 """What running FMUs in worker processes of their own costs (orchestrate.master.isolation),
 beside the same runs in process, side by side in one run: the native FMUs' default system
 (auv_sp_native) and the Python FMUs' (auv_sp), each in the default scheme and in Jacobi, in
-process and isolated, Jacobi isolated with its FMUs stepping one after the other (1 thread)
-and at once (a thread per FMU); and one exchange between two processes by a socket pair (the
+process and isolated, Jacobi isolated with its FMUs stepping at once as by default (every
+doStep sent before any reply is awaited, no thread) and with a thread per FMU; and one exchange between two processes by a socket pair (the
 worker's message stream) and by shared memory with a futex wake-up, which the choice of the
 stream rests on.
 
@@ -35,8 +35,8 @@ CONFIGURATIONS = [
     ("default scheme, in process", "default", False, None),
     ("default scheme, isolated", "default", True, None),
     ("jacobi, in process", "jacobi", False, 1),
-    ("jacobi, isolated, sequential (1 thread)", "jacobi", True, 1),
-    ("jacobi, isolated, parallel (a thread per FMU)", "jacobi", True, 2),
+    ("jacobi, isolated, at once (every doStep sent, then the replies)", "jacobi", True, None),
+    ("jacobi, isolated, a thread per FMU (threads=2)", "jacobi", True, 2),
 ]
 SYSTEMS = (("native FMI 2.0 (auv_sp_native)", "auv_sp_native"), ("Python FMUs (auv_sp)", "auv_sp"))
 
@@ -105,7 +105,7 @@ def main():
     futex = statistics.median(t["futex"] for t in trips)
     native_ratio = median["auv_sp_native", "default scheme, isolated"] / \
         median["auv_sp_native", "default scheme, in process"]
-    python_parallel = median["auv_sp", "jacobi, isolated, parallel (a thread per FMU)"]
+    python_parallel = median["auv_sp", "jacobi, isolated, at once (every doStep sent, then the replies)"]
     python_in = median["auv_sp", "jacobi, in process"]
     python_default_in = median["auv_sp", "default scheme, in process"]
     lines += [

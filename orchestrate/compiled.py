@@ -1,10 +1,12 @@
-"""C sources of the package compiled at first use into shared libraries of the build folder.
+"""C sources of the package compiled at first use into shared libraries (and programs: the
+isolation worker) of the build folder.
 
 A library is built with the machine's C compiler (``$CC``, else cc, gcc or clang) into
 ``<build dir>/kernel/<stem>-<hash>.so`` (orchestrate.paths), the hash covering the source,
 the flags and the compiler, so an edited source or another compiler builds afresh and a built
 one is reused. Used by the stepping kernel (master/kernel) and the CSV formatter
-(results/csv_format.c); each falls back to Python when there is no compiler.
+(results/csv_format.c), which fall back to Python when there is no compiler, the run's last
+words (master/last_words.c) and process isolation (master/isolation), which need one.
 """
 
 import ctypes
@@ -26,18 +28,22 @@ def compiler():
     return next((shutil.which(name) for name in candidates if shutil.which(name)), None)
 
 
-def library_path(source, flags, cc):
-    digest = hashlib.sha256(Path(source).read_bytes() + "\0".join((cc, *flags)).encode()).hexdigest()
-    return build_dir() / "kernel" / f"{Path(source).stem}-{digest[:16]}.so"
+def library_path(source, flags, cc, depends=(), suffix=".so"):
+    digest = hashlib.sha256(b"".join(Path(file).read_bytes() for file in (source, *depends))
+                            + "\0".join((cc, *flags)).encode()).hexdigest()
+    return build_dir() / "kernel" / f"{Path(source).stem}-{digest[:16]}{suffix}"
 
 
-def build(source, flags):
-    """Compile ``source`` with ``flags`` unless its build for this source, flags and compiler
-    exists; returns the library's path. Raises OSError / CalledProcessError when it cannot."""
-    cc = compiler()
+def build(source, flags, depends=(), suffix=".so", libraries=(), cc=None):
+    """Compile ``source`` with ``flags`` unless its build for this source (and the headers
+    ``depends``), flags and compiler exists; returns the library's path (``suffix``: "" or
+    ".exe" for a program, whose ``flags`` then lack -shared; ``libraries``: the -l options,
+    after the source). ``cc``: another compiler than ``compiler()`` (a cross compiler).
+    Raises OSError / CalledProcessError when it cannot."""
+    cc = cc or compiler()
     if cc is None:
         raise FileNotFoundError("no C compiler (set CC, or install cc, gcc or clang)")
-    target = library_path(source, flags, cc)
+    target = library_path(source, (*flags, *libraries), cc, depends, suffix)
     check_target(target)  # a folder or a device there is refused, never replaced
     if target.is_file():
         return target
@@ -45,7 +51,7 @@ def build(source, flags):
     # compile beside the target, then rename: a concurrent run never loads half a library
     with tempfile.TemporaryDirectory(dir=target.parent) as scratch:
         built = Path(scratch) / target.name
-        subprocess.run([cc, *flags, str(source), "-o", str(built)], check=True,
+        subprocess.run([cc, *flags, str(source), "-o", str(built), *libraries], check=True,
                        capture_output=True, text=True, timeout=120)
         os.replace(built, target)
     return target
@@ -69,7 +75,7 @@ class Library:
             try:
                 loaded = ctypes.CDLL(str(self.build()))
             except subprocess.CalledProcessError as error:
-                self._unavailable = (f"{Path(error.cmd[-3]).name} did not compile: "
+                self._unavailable = (f"{next(Path(a).name for a in error.cmd if a.endswith('.c'))} did not compile: "
                                      f"{' '.join((error.stderr or '').split())[:300]}")
             except (OSError, subprocess.SubprocessError, OrchestrateError) as error:
                 self._unavailable = f"no compiled {self.what}: {error}"

@@ -24,6 +24,8 @@ cuts the master's own cost per FMU and step from microseconds to tens of nanosec
 
 import ctypes
 import os
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -46,7 +48,8 @@ from .steps import (VALUE_KINDS, FmuFailed, call, compile_stage, move, non_finit
 POINTS_PER_CALL = 10000
 
 
-def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked=None, threads=None):
+def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked=None, threads=None,
+             isolation=None):
     """Run ``plan``, writing a row per communication point to ``writer`` (results.py).
 
     Returns the time reached. Raises FmuFailed when an FMU fails, TerminateRequested when one
@@ -58,14 +61,15 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
     ``unpacked`` (instances.UnpackedFmus): FMUs extracted there once, for many runs; by
     default each run extracts its FMUs (each distinct archive once) into a scratch folder of
     its own. ``threads``: how many threads of the compiled loop step the FMUs of a point
-    (None: as thread_count chooses)."""
+    (None: as thread_count chooses). ``isolation`` (master.isolation.Isolation): the
+    components that run in worker processes of their own (None: none)."""
     # an FMU that ends the process (exit(), a crash) still leaves a failed run behind
     with scratch_folder("fmus") as scratch, last_words.guarded(plan.start_time, writer):
         unpacked = unpacked or UnpackedFmus(scratch)
         instances = {}
         try:
             for name, component in plan.components.items():
-                instances[name] = instantiate(component, unpacked)
+                instances[name] = instantiate(component, unpacked, isolation)
             last_words.fmus_loaded()
             time = plan.start_time
             apply_parameters(plan, instances)
@@ -149,6 +153,36 @@ def run_points(plan, point_stages, stepping_order, recorded, writer, progress, i
     ``inputs`` and ``model_exchange``."""
     t0, h, steps = plan.start_time, plan.step_size, plan.steps
     step_size = ctypes.c_double(h)
+    with parallel_steps(stepping_order) as step_all:
+        return run_points_stepping(plan, t0, h, steps, step_size, point_stages, stepping_order, recorded, writer,
+                                   progress, inputs, step_all, model_exchange)
+
+
+@contextmanager
+def parallel_steps(stepping_order):
+    """Where two or more FMUs of a point are isolated and nothing moves between the steps (no
+    inflows), a function stepping all of the point's FMUs at once: a thread per FMU beyond the
+    first, each waiting for its worker in a ctypes call, which lets the others run; else
+    None."""
+    instances = [instance for instance, _ in stepping_order]
+    if sum(instance.isolated for instance in instances) < 2 or any(inflow for _, inflow in stepping_order):
+        yield None
+        return
+    with ThreadPoolExecutor(len(instances) - 1, thread_name_prefix="isolated-step") as pool:
+        def step_all(time, step_size):
+            others = [pool.submit(step, instance, time, step_size) for instance in instances[1:]]
+            try:
+                step(instances[0], time, step_size)
+            finally:
+                for other in others:
+                    other.result()  # the first failure in stepping order is raised
+        yield step_all
+
+
+def run_points_stepping(plan, t0, h, steps, step_size, point_stages, stepping_order, recorded, writer, progress,
+                        inputs, step_all, model_exchange=None):
+    """run_points' loop; ``step_all`` (parallel_steps): how the point's FMUs step, if at once."""
+    time = t0
     for k in range(steps + 1):
         # the communication point from the integer k: no drift accumulates over a run
         time = t0 + k * h
@@ -166,11 +200,14 @@ def run_points(plan, point_stages, stepping_order, recorded, writer, progress, i
             check_interrupt(time)
         if inputs is not None:
             inputs.apply(time)
-        for instance, inflow in stepping_order:
-            if inflow is not None:
-                # each FMU sees what the ones before it have just produced (gauss-seidel)
-                move(inflow, time, False)
-            step(instance, time, step_size)
+        if step_all is not None:
+            step_all(time, step_size)
+        else:
+            for instance, inflow in stepping_order:
+                if inflow is not None:
+                    # each FMU sees what the ones before it have just produced (gauss-seidel)
+                    move(inflow, time, False)
+                step(instance, time, step_size)
         if model_exchange is not None:  # one ODE over the step, its inputs held
             model_exchange.advance(time, t0 + (k + 1) * h)
     return time
@@ -220,17 +257,24 @@ def thread_count(plan, stepping_order, requested=None):
     pinned = tuple(place for place, (instance, _) in enumerate(stepping_order)
                    if must_step_alone(plan.components[instance.name], instance))
     free = len(stepping_order) - len(pinned)
-    if requested is None:  # the cores the machine's other work leaves idle
+    isolated = sum(instance.isolated for instance, _ in stepping_order)
+    if requested is None and isolated == len(stepping_order):
+        requested = 1  # the compiled loop sends every doStep before it awaits a reply: the workers step at once
+    elif requested is None and isolated > 1:  # their threads wait for the workers, which step at once
+        requested = isolated + bool(free - isolated)
+    elif requested is None:  # the cores the machine's other work leaves idle
         idle = (os.cpu_count() or 1) - int(os.getloadavg()[0])
         requested = max(1, idle) if free >= AUTO_THREADS_FROM else 1
     return (min(requested, free + bool(pinned)) if free else 1), pinned
 
 
 def must_step_alone(component, instance):
-    """Whether an FMU steps in the caller's thread only (thread_count says why)."""
+    """Whether an FMU steps in the caller's thread only (thread_count says why): never an
+    isolated one, whose thread only waits for its worker."""
     description = component.model_description
-    return bool(description.coSimulation.canBeInstantiatedOnlyOncePerProcess) \
-        or (description.generationTool or "").lower().startswith("pythonfmu") or is_pythonfmu_binary(instance.fmu.dll)
+    return not instance.isolated and (
+        bool(description.coSimulation.canBeInstantiatedOnlyOncePerProcess)
+        or (description.generationTool or "").lower().startswith("pythonfmu") or is_pythonfmu_binary(instance.fmu.dll))
 
 
 def run_points_compiled(plan, point_stages, stepping_order, recorded, writer, progress, threads=1, pinned=(),

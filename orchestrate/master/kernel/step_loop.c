@@ -67,11 +67,17 @@ enum { NO_FAILURE = 0, FMI_STATUS = 1, MOVED_VALUE_NOT_FINITE = 2, RECORDED_VALU
 typedef union { Fmi2Values fmi2; Fmi3Values fmi3; } Values;
 typedef union { Fmi2DoStep fmi2; Fmi3DoStep fmi3; } DoStep;
 
+/* An isolated FMU's doStep in two halves (master/isolation/proxy.c): send, then the reply. */
+typedef int (*StepBegin)(void *component, double time, double step, int no_set_state_prior);
+typedef int (*StepEnd)(void *component, int *terminate, double *last_successful_time);
+
 typedef struct {          /* master.Instance: the FMU's own doStep, FMI 2 or FMI 3 */
     void *component;
     DoStep do_step;
     int fmi3;
     long long do_step_call;   /* its number in master.last_words */
+    StepBegin step_begin;     /* isolated FMUs: the doStep in two halves; else NULL */
+    StepEnd step_end;
 } Fmu;
 
 typedef struct {          /* master.Port: its FMU's get and set functions of its value kind */
@@ -220,6 +226,8 @@ typedef struct {
     Texts *texts;                     /* the recorded texts of the block */
     Where *where;                     /* noted before each FMU call (with threads: the last begun) */
     Pool *pool;                       /* the threads that step a point, or NULL: the caller alone */
+    int steps_at_once;                /* every FMU of the point isolated, no inflows: all doSteps sent,
+                                       * then all replies taken (step_at_once) */
 } System;
 
 typedef struct {
@@ -415,11 +423,38 @@ static int step(const System *system, int index, double time, long long k, Failu
     return status > FMI_OK_OR_WARNING ? fail_status(failure, index, DO_STEP, status, k) : 1;
 }
 
+/* Step every FMU of a point at once, all isolated (Fmu.step_begin): each doStep sent, then
+ * every reply taken, so that the workers step in parallel with no thread here. Every reply is
+ * taken even after a failure (each worker's stream stays in step); 0 with *failure the first
+ * failure in stepping order. */
+static int step_at_once(const System *system, double time, long long k, Failure *failure) {
+    int failed = 0;
+    for (int s = 0; s < system->step_count; s++) {
+        const Fmu *fmu = &system->fmus[system->steps_of_a_point[s].fmu];
+        system->where->call = fmu->do_step_call;
+        fmu->step_begin(fmu->component, time, system->step_size, 1 /* noSetFMUStatePriorToCurrentPoint */);
+    }
+    for (int s = 0; s < system->step_count; s++) {
+        int index = system->steps_of_a_point[s].fmu, terminate = 0;
+        const Fmu *fmu = &system->fmus[index];
+        double reached = time;
+        int status = fmu->step_end(fmu->component, &terminate, &reached);
+        if (!failed && (status > FMI_OK_OR_WARNING || (fmu->fmi3 && terminate))) {
+            fail_status(failure, index, DO_STEP, status, k);
+            failure->terminate = terminate;
+            failure->reached = reached;
+            failed = 1;
+        }
+    }
+    return !failed;
+}
+
 /* ---------------------------------------------------------------- threads */
 typedef struct {          /* a barrier whose count may shrink while threads wait at it */
     pthread_mutex_t lock;
     pthread_cond_t turn;
     int count, waiting;
+    int spins;                 /* BARRIER_SPINS, or 0 where the threads wait for worker processes */
     unsigned long generation;  /* one more each time all have come: read without the lock too */
 } Barrier;
 
@@ -439,7 +474,7 @@ static void barrier_wait(Barrier *barrier) {
         return;
     }
     pthread_mutex_unlock(&barrier->lock);
-    for (int spin = 0; spin < BARRIER_SPINS; spin++)
+    for (int spin = 0; spin < barrier->spins; spin++)
         if (__atomic_load_n(&barrier->generation, __ATOMIC_ACQUIRE) != generation)
             return;
     pthread_mutex_lock(&barrier->lock);
@@ -539,10 +574,12 @@ static void pool_free(Pool *pool, int started) {
 
 /* Start thread_count - 1 threads that, with the caller's, step the points of ``system``:
  * thread t steps the places slice_first[t] .. + slice_count[t] of ``places`` (indices into
- * the stepping order; the caller keeps ``places`` alive). NULL if a thread or the memory
- * cannot be had: the caller then steps alone. */
+ * the stepping order; the caller keeps ``places`` alive). ``spin``: whether a thread that
+ * waits at a barrier spins first (not where the FMUs are isolated: a spinning thread takes
+ * the core their worker processes need). NULL if a thread or the memory cannot be had: the
+ * caller then steps alone. */
 Pool *orchestrate_pool_start(const System *system, int thread_count, const int *places, const int *slice_first,
-                             const int *slice_count) {
+                             const int *slice_count, int spin) {
     Pool *pool = calloc(1, sizeof(Pool) + (size_t)thread_count * sizeof(Worker));
     if (!pool)
         return NULL;
@@ -551,6 +588,7 @@ Pool *orchestrate_pool_start(const System *system, int thread_count, const int *
     pool->places = places;
     barrier_init(&pool->start, thread_count);
     barrier_init(&pool->done, thread_count);
+    pool->start.spins = pool->done.spins = spin ? BARRIER_SPINS : 0;
     for (int t = 0; t < thread_count; t++) {
         pool->workers[t].pool = pool;
         pool->workers[t].first = slice_first[t];
@@ -606,6 +644,9 @@ long long orchestrate_run_points(const System *system, long long first, double *
         }
         if (system->pool) {
             if (!step_in_parallel(system->pool, time, k, failure))
+                return k;
+        } else if (system->steps_at_once) {
+            if (!step_at_once(system, time, k, failure))
                 return k;
         } else for (int s = 0; s < system->step_count; s++) {
             const Step *next = &system->steps_of_a_point[s];

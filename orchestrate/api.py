@@ -31,6 +31,7 @@ from .errors import OrchestrateError, one_line
 from .fmi.termination import TerminateRequested
 from .master import SCHEMES, FmuFailed, last_words, make_plan, simulate
 from .master.isolation import chosen as isolation_of
+from .master.pacing import Overrun, Pacing
 from .outcomes import failure_outcome
 from .overwrite import check_folder_free_of_inputs
 from .results import (MemoryWriter, Result, RunFolder, TeeWriter, check_output_folder, results_path,
@@ -91,17 +92,21 @@ def default_system():
 
 
 def run(ssp=None, *, output=None, format="csv", progress=None, loop="auto", overwrite=False, threads=None,
-        isolate=None, call_timeout=None, **options):
+        isolate=None, call_timeout=None, real_time_factor=None, on_overrun="keep", **options):
     """Co-simulate the SSP ``ssp`` (an .ssp archive or a folder with SystemStructure.ssd;
     default: ``default_system()``): ``planned`` and ``execute`` in one. ``options`` are
     those of ``planned`` (the options of ``orchestrate run``); ``isolate`` and
-    ``call_timeout``, those of ``execute``."""
+    ``call_timeout``, those of ``execute``. ``real_time_factor`` F: a paced run, each
+    communication point held to the wall clock, F simulated seconds a second,
+    ``on_overrun`` "keep", "skip" or "fail" (docs/real-time.md); the run's
+    ``statistics["real_time"]`` says how well it kept time."""
+    pacing = None if real_time_factor is None else Pacing(real_time_factor, on_overrun)
     with claimed_folder(output) if output is not None else nullcontext():
         if output is not None:  # refused before anything is extracted
             check_output_folder(output, overwrite)
         with planned(ssp, **options) as plan:
             return execute(plan, output, format, progress, loop, overwrite, threads=threads, isolate=isolate,
-                           call_timeout=call_timeout)
+                           call_timeout=call_timeout, pacing=pacing)
 
 
 @contextmanager
@@ -130,7 +135,7 @@ def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, st
 
 
 def execute(plan, output=None, format="csv", progress=None, loop="auto", overwrite=False,
-            unpacked=None, threads=None, isolate=None, call_timeout=None):
+            unpacked=None, threads=None, isolate=None, call_timeout=None, pacing=None):
     """Run ``plan`` (from ``planned``); a Run. With ``output`` (a folder: absent or empty,
     or with ``overwrite`` an earlier run's, whose files are replaced, the others kept) the rows are also
     streamed to its results.csv or .parquet (``format``), after a sidecar that says
@@ -145,21 +150,25 @@ def execute(plan, output=None, format="csv", progress=None, loop="auto", overwri
     processes of their own besides those the SSD marks (True: all; a name or a list of
     names), each FMI call of theirs limited to ``call_timeout`` seconds (default
     master.isolation.DEFAULT_CALL_TIMEOUT); their workers' output goes to
-    ``<component>.worker.log`` in ``output`` (docs/guarantees.md)."""
+    ``<component>.worker.log`` in ``output`` (docs/guarantees.md). ``pacing``
+    (master.pacing.Pacing): a paced run (see ``run``)."""
     isolation = isolation_of(plan, isolate, call_timeout)
+    if pacing is not None:
+        pacing.check(plan)
     if output is None:
-        return execute_claimed(plan, None, format, progress, loop, overwrite, unpacked, threads, isolation)
+        return execute_claimed(plan, None, format, progress, loop, overwrite, unpacked, threads, isolation, pacing)
     with claimed_folder(output):
         check_output_folder(output, overwrite)
         if overwrite:  # the folder is replaced whole: never with the run's own SSP in it
             check_folder_free_of_inputs(output, [plan.ssp])
         return execute_claimed(plan, output, format, progress, loop, overwrite, unpacked, threads,
-                               replace(isolation, log_folder=output))
+                               replace(isolation, log_folder=output), pacing)
 
 
-def execute_claimed(plan, output, format, progress, loop, overwrite, unpacked, threads=None, isolation=None):
+def execute_claimed(plan, output, format, progress, loop, overwrite, unpacked, threads=None, isolation=None,
+                    pacing=None):
     """``execute`` once ``output`` (if any) is claimed and checked; ``isolation``: a
-    master.isolation.Isolation."""
+    master.isolation.Isolation; ``pacing``: a master.pacing.Pacing."""
     memory = MemoryWriter()
     results_file = results_path(output, format) if output is not None else None
 
@@ -179,7 +188,7 @@ def execute_claimed(plan, output, format, progress, loop, overwrite, unpacked, t
     # SIGINT and SIGTERM only set a flag while FMUs run; the loop stops at the next point
     with interrupts.deferred():
         try:
-            reached = simulate(plan, writer, progress, statistics, loop, unpacked, threads, isolation)
+            reached = simulate(plan, writer, progress, statistics, loop, unpacked, threads, isolation, pacing)
             status = "ok"
         except interrupts.Interrupted as interrupted:
             interrupts.acknowledge()
@@ -190,6 +199,8 @@ def execute_claimed(plan, output, format, progress, loop, overwrite, unpacked, t
         except FmuFailed as failure:
             error, reached = str(failure), failure.time
             status, region = failure_outcome(failure, plan.start_time, plan.models)
+        except Overrun as overrun:
+            error, reached = str(overrun), overrun.time
         except OSError as failure:  # writing the results: the folder, the disk
             error = f"cannot write the results to {output}: {os_error_text(failure)}"
         except BaseException:
@@ -289,6 +300,7 @@ def run_record(outcome, format_name):
         "error": outcome.error,
         "left_region": None if outcome.region is None else outcome.region.record(),
         "terminated": None if outcome.terminated is None else outcome.terminated.record(),
+        "real_time": outcome.statistics.get("real_time"),
         "adaptive": None if plan.adaptive is None else {
             "tolerance": plan.adaptive.tolerance, "min_step": plan.adaptive.min_step,
             "max_step": plan.adaptive.max_step, **outcome.statistics},

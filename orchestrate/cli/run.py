@@ -4,6 +4,7 @@ figures (the application's) and a summary."""
 import argparse
 import math
 import sys
+import time as clock
 from contextlib import ExitStack
 from pathlib import Path
 
@@ -12,6 +13,8 @@ from ..folder_claims import claimed_folder
 from ..errors import OrchestrateError
 from ..master.isolation import DEFAULT_CALL_TIMEOUT, parsed_isolate
 from ..master.model_exchange import DEFAULT_MAX_STEP_IN_STEPS, DEFAULT_RELATIVE_TOLERANCE, INTERFACES
+from ..master.pacing import OVERRUN_POLICIES, Pacing
+from ..master.pacing import describe as describe_pacing
 from ..master.schemes import SCHEMES
 from ..paths import path_component
 from ..results import FORMATS, check_output_folder
@@ -78,10 +81,22 @@ def add_arguments(run):
     run.add_argument("--call-timeout", type=float, metavar="SECONDS",
                      help=f"isolated components: the longest an FMI call may take before its worker is killed and "
                           f"the run fails (default {DEFAULT_CALL_TIMEOUT:g} s)")
+    run.add_argument("--real-time", action="store_true",
+                     help="pace the run to the wall clock: each communication point waits for its deadline "
+                          "(start + t), the lateness of each point measured (docs/real-time.md)")
+    run.add_argument("--real-time-factor", type=real_time_factor, metavar="F",
+                     help="a paced run F times as fast as the wall clock (F > 0; 2: twice as fast)")
+    run.add_argument("--on-overrun", choices=OVERRUN_POLICIES,
+                     help="a paced run whose step ends after the next deadline: keep the schedule and count "
+                          "it (keep, the default), give up the missed deadlines (skip), or fail the run (fail)")
     run.add_argument("--format", choices=FORMATS, default="csv",
                      help="results file format (default csv; parquet is smaller and faster to write)")
     run.add_argument("--no-plot", action="store_true", help="write no PNG figures")
     run.set_defaults(command=run_command)
+
+
+#: A paced run's progress line is redrawn this often (s of wall time)
+PACED_REDRAW_S = 0.5
 
 
 def add_start_value_arguments(parser, parameter_files=False):
@@ -113,7 +128,29 @@ def positive_count(text):
     return int(text)
 
 
+def real_time_factor(text):
+    """--real-time-factor: a finite number > 0."""
+    try:
+        factor = float(text)
+    except ValueError:
+        factor = math.nan
+    if not (math.isfinite(factor) and factor > 0):
+        raise argparse.ArgumentTypeError(f"'{text}' is not a real-time factor (a finite number > 0)")
+    return factor
+
+
+def pacing_of(arguments):
+    """The Pacing of --real-time, --real-time-factor and --on-overrun, or None: unpaced."""
+    if arguments.real_time_factor is None and not arguments.real_time:
+        if arguments.on_overrun is not None:
+            raise OrchestrateError("--on-overrun is for a paced run: give --real-time or --real-time-factor F")
+        return None
+    return Pacing(1.0 if arguments.real_time_factor is None else arguments.real_time_factor,
+                  arguments.on_overrun or "keep")
+
+
 def run_command(arguments):
+    pacing = pacing_of(arguments)
     options = dict(start_values=start_values_of(arguments.set), parameter_files=arguments.parameter_file,
                    inputs=arguments.input, record_all=arguments.record_all,
                    parameter_set=arguments.parameter_set, start_time=arguments.start_time,
@@ -138,7 +175,7 @@ def run_command(arguments):
             held.enter_context(claimed_folder(output))
             if not arguments.no_plot and apps.application_for(plan.models) is not None:
                 plotting.import_in_background()  # while the FMUs step
-            progress = progress_bar(plan) if sys.stderr.isatty() else None
+            progress = progress_bar(plan, pacing is not None) if sys.stderr.isatty() else None
             # results/<system> is orchestrate's own: each run replaces an earlier one there
             overwrite = arguments.overwrite or not arguments.output
             # from the run to its last figure SIGINT and SIGTERM only set a flag: the run stops
@@ -148,7 +185,7 @@ def run_command(arguments):
                 outcome = api.execute(plan, output, arguments.format, progress, overwrite=overwrite,
                                       threads=arguments.threads,
                                       isolate=None if arguments.isolate is None else parsed_isolate(arguments.isolate),
-                                      call_timeout=arguments.call_timeout)
+                                      call_timeout=arguments.call_timeout, pacing=pacing)
             finally:
                 if progress is not None:
                     progress(None, None)
@@ -177,22 +214,34 @@ def figures_not_drawn(outcome, no_plot, application):
     return None
 
 
-def progress_bar(plan):
-    """A one-line progress bar on stderr, redrawn at most a hundred times a run; call it with
-    (None, None) to end the line."""
+def progress_bar(plan, paced=False):
+    """A one-line progress bar on stderr, redrawn at most a hundred times a run (``paced``: every
+    PACED_REDRAW_S of wall time, with the running real-time factor); call it with (None, None)
+    to end the line."""
     every = max(1, plan.steps // 100)
     width = 40
+    started, drawn = [], [-math.inf]
 
     def show(k, steps):
         if k is None:
             sys.stderr.write("\n")
             sys.stderr.flush()
-        elif k % every == 0 or k == steps:
-            done = k / steps if steps else 1.0
-            bar = "#" * int(width * done)
-            sys.stderr.write(f"\r[{bar:<{width}}] {100 * done:5.1f}%  "
-                             f"t = {plan.start_time + k * plan.step_size:g} s")
-            sys.stderr.flush()
+            return
+        if paced:
+            now = clock.monotonic()
+            started[:] = started or [now]
+            if now - drawn[0] < PACED_REDRAW_S and k != steps:
+                return
+            drawn[0] = now
+        elif k % every and k != steps:
+            return
+        done = k / steps if steps else 1.0
+        bar = "#" * int(width * done)
+        factor = f"  real-time factor {k * plan.step_size / (now - started[0]):.3f}" \
+            if paced and now > started[0] else ""
+        sys.stderr.write(f"\r[{bar:<{width}}] {100 * done:5.1f}%  "
+                         f"t = {plan.start_time + k * plan.step_size:g} s{factor}")
+        sys.stderr.flush()
     return show
 
 
@@ -228,6 +277,8 @@ def print_summary(outcome, figures, note, application):
         lines.append(f"integrated  {', '.join(me.components)} (Model Exchange) by CVODE, relative tolerance "
                      f"{me.relative_tolerance:g}, steps up to {me.max_step:g} s, "
                      f"{statistics.get('events', 0)} event{'s' if statistics.get('events', 0) != 1 else ''}")
+    if statistics and statistics.get("real_time"):
+        lines.append(f"real time   {describe_pacing(statistics['real_time'])}")
     if figures:
         lines.append("figures     " + ", ".join(str(f) for f in figures))
     if note:

@@ -12,7 +12,8 @@ FMU's log messages have been printed. An FMU that asks to terminate (orchestrate
 says what counts) ends the run at the communication point its step started from, with
 TerminateRequested: the rows up to that point are written and every FMU is terminated, as
 at the stop time. A SIGINT or SIGTERM that arrived (orchestrate.interrupts) stops it at the
-next communication point with Interrupted, the rows up to there written.
+next communication point with Interrupted, the rows up to there written. A paced run
+(``pacing``) waits at each point for its wall-clock deadline first (master.pacing).
 
 For the fixed-step schemes the loop (``run_points``) also exists in C,
 orchestrate/master/kernel/step_loop.c, step for step the same on the same ctypes buffers,
@@ -41,6 +42,7 @@ from .inputs import InputSetter
 from .instances import UnpackedFmus, apply_parameters, initialize, instantiate, release
 from .last_words import NOW
 from .model_exchange import ModelExchangeSystem
+from .pacing import Overrun, Pacer
 from .steps import (VALUE_KINDS, FmuFailed, call, compile_stage, move, non_finite_move, raise_if_failed, record,
                     refused_text, report_non_finite, step, step_failed)
 
@@ -49,7 +51,7 @@ POINTS_PER_CALL = 10000
 
 
 def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked=None, threads=None,
-             isolation=None):
+             isolation=None, pacing=None):
     """Run ``plan``, writing a row per communication point to ``writer`` (results.py).
 
     Returns the time reached. Raises FmuFailed when an FMU fails, TerminateRequested when one
@@ -62,7 +64,9 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
     default each run extracts its FMUs (each distinct archive once) into a scratch folder of
     its own. ``threads``: how many threads of the compiled loop step the FMUs of a point
     (None: as thread_count chooses). ``isolation`` (master.isolation.Isolation): the
-    components that run in worker processes of their own (None: none)."""
+    components that run in worker processes of their own (None: none). ``pacing``
+    (pacing.Pacing): each point waits for its wall-clock deadline; ``statistics["real_time"]``
+    receives how well it kept time."""
     # an FMU that ends the process (exit(), a crash) still leaves a failed run behind
     with scratch_folder("fmus") as scratch, last_words.guarded(plan.start_time, writer):
         unpacked = unpacked or UnpackedFmus(scratch)
@@ -93,7 +97,7 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
                 instance.log_mark = len(instance.log)
             try:
                 time = run_steps(plan, instances, recorded, writer, progress, statistics, loop, inputs, threads,
-                                 model_exchange)
+                                 model_exchange, pacing)
             except TerminateRequested as request:
                 terminate(instances, request.ended)
                 raise
@@ -105,29 +109,34 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
 
 
 def run_steps(plan, instances, recorded, writer, progress, statistics, loop, inputs=None, threads=None,
-              model_exchange=None):
+              model_exchange=None, pacing=None):
     """The communication steps of the plan's scheme, by the loop chosen; the time reached.
     ``inputs`` (inputs.InputSetter, or None): set before the FMUs step from each point;
     ``threads``: how many threads of the compiled loop step the FMUs (None: chosen by size);
     ``model_exchange`` (model_exchange.ModelExchangeSystem): the components integrated, not
-    stepped, advanced as one after the others have stepped."""
+    stepped, advanced as one after the others have stepped; ``pacing``: see simulate."""
     scheme = plan.scheme
     compiled = use_compiled_loop(plan, loop)  # refuses loop="compiled" where the scheme cannot have it
+    statistics = {} if statistics is None else statistics
     if scheme.own_loop is not None:  # a scheme that chooses its steps itself (adaptive)
-        return scheme.own_loop(plan, instances, recorded, writer, progress, {} if statistics is None else statistics)
+        return scheme.own_loop(plan, instances, recorded, writer, progress, statistics)
     point_stages = scheme.point_stages(plan, instances)
     stepping_order = [(instance, inflow) for instance, inflow in scheme.stepping_order(plan, instances)
                       if not plan.components[instance.name].model_exchange]
     if compiled:
         count, pinned = thread_count(plan, stepping_order, threads)
         return run_points_compiled(plan, point_stages, stepping_order, recorded, writer, progress, count, pinned,
-                                   {} if statistics is None else statistics)
+                                   statistics, pacing)
+    pacer = None if pacing is None else Pacer(pacing, plan.steps + 1, plan.step_size)
     try:
-        return run_points(plan, point_stages, stepping_order, recorded, writer, progress, inputs, model_exchange)
+        return run_points(plan, point_stages, stepping_order, recorded, writer, progress, inputs, model_exchange,
+                          pacer)
     finally:
-        if model_exchange is not None and statistics is not None:
+        if model_exchange is not None:
             statistics["events"] = len(model_exchange.events)
             statistics["event_times"] = list(model_exchange.events)
+        if pacer is not None:  # a failed or interrupted run's too
+            statistics["real_time"] = pacer.record()
 
 
 def terminate(instances, time):
@@ -141,7 +150,8 @@ def column_type(kind):
     return {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}[VALUE_KINDS[kind].move]
 
 
-def run_points(plan, point_stages, stepping_order, recorded, writer, progress, inputs=None, model_exchange=None):
+def run_points(plan, point_stages, stepping_order, recorded, writer, progress, inputs=None, model_exchange=None,
+               pacer=None):
     """The fixed-step schemes' loop over the communication points, in Python.
 
     point_stages are moved at every point k > 0; ``stepping_order`` lists (Instance, inflow
@@ -149,13 +159,14 @@ def run_points(plan, point_stages, stepping_order, recorded, writer, progress, i
     steps (the scheme's Scheme.point_stages and stepping_order say which); ``inputs`` (an
     inputs.InputSetter) are set before the steps, after the row; ``model_exchange`` (a
     model_exchange.ModelExchangeSystem) is integrated to the next point after the steps,
-    its inputs as the point set them. kernel/step_loop.c is this function in C, without
-    ``inputs`` and ``model_exchange``."""
+    its inputs as the point set them; ``pacer`` (pacing.Pacer) holds each point to its
+    deadline. kernel/step_loop.c is this function in C, without ``inputs`` and
+    ``model_exchange``."""
     t0, h, steps = plan.start_time, plan.step_size, plan.steps
     step_size = ctypes.c_double(h)
     with parallel_steps(stepping_order) as step_all:
         return run_points_stepping(plan, t0, h, steps, step_size, point_stages, stepping_order, recorded, writer,
-                                   progress, inputs, step_all, model_exchange)
+                                   progress, inputs, step_all, model_exchange, pacer)
 
 
 @contextmanager
@@ -180,10 +191,12 @@ def parallel_steps(stepping_order):
 
 
 def run_points_stepping(plan, t0, h, steps, step_size, point_stages, stepping_order, recorded, writer, progress,
-                        inputs, step_all, model_exchange=None):
+                        inputs, step_all, model_exchange=None, pacer=None):
     """run_points' loop; ``step_all`` (parallel_steps): how the point's FMUs step, if at once."""
     time = t0
     for k in range(steps + 1):
+        if pacer is not None:
+            pacer.wait(k, t0)
         # the communication point from the integer k: no drift accumulates over a run
         time = t0 + k * h
         NOW[0] = time
@@ -278,13 +291,13 @@ def must_step_alone(component, instance):
 
 
 def run_points_compiled(plan, point_stages, stepping_order, recorded, writer, progress, threads=1, pinned=(),
-                        statistics=None):
+                        statistics=None, pacing=None):
     """run_points by kernel/step_loop.c, a block of rows at a time: each block goes to the
     writer before the next is run, and a failure's message is made by the functions the
     Python loop uses (raise_if_failed, report_non_finite, non_finite_move), from what the kernel says
     failed where. ``threads``, ``pinned``: see thread_count; ``statistics["threads"]``
-    receives the threads that stepped."""
-    compiled = kernel.CompiledLoop(plan, point_stages, stepping_order, recorded, threads, pinned)
+    receives the threads that stepped, ``statistics["real_time"]`` how a paced run (``pacing``) kept time."""
+    compiled = kernel.CompiledLoop(plan, point_stages, stepping_order, recorded, threads, pinned, pacing)
     if statistics is not None:
         statistics["threads"] = compiled.threads
     # back in Python every POINTS_PER_CALL points or so: a signal's Python handler (native
@@ -301,6 +314,9 @@ def run_points_compiled(plan, point_stages, stepping_order, recorded, writer, pr
             error = None
             if failure is not None and failure.kind == kernel.INTERRUPTED:
                 error = Interrupted(pending(), plan.start_time + failure.k * plan.step_size)
+            elif failure is not None and failure.kind == kernel.OVERRUN:
+                error = Overrun(failure.k, plan.start_time + failure.k * plan.step_size, plan.step_size,
+                                compiled.pace.late)
             elif failure is not None:
                 try:
                     raise_kernel_failure(compiled, failure, plan.start_time + failure.k * plan.step_size)
@@ -314,6 +330,8 @@ def run_points_compiled(plan, point_stages, stepping_order, recorded, writer, pr
                 raise error
     finally:
         last_words.hand_over_at_exit(None)
+        if pacing is not None and statistics is not None:
+            statistics["real_time"] = compiled.paced_record()
         compiled.close()
     return plan.start_time + plan.steps * plan.step_size
 

@@ -22,6 +22,7 @@ from ...errors import OrchestrateError
 from ...interrupts import flag as interrupt_flag
 from ...times import MAX_STEPS
 from .. import last_words
+from ..pacing import OVERRUN_POLICIES, paced_record
 
 SOURCE = Path(__file__).resolve().parent / "step_loop.c"
 FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-O2", "-fPIC", "-shared", "-pthread",
@@ -29,11 +30,14 @@ FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-O2", "-fPIC", "-shared"
          "-ffp-contract=off")
 #: step_loop.c's failure kinds
 NO_FAILURE, FMI_STATUS, MOVED_VALUE_NOT_FINITE, RECORDED_VALUE_NOT_FINITE, INTERRUPTED, TEXT_REFUSED, \
-    OUT_OF_MEMORY = range(7)
+    OUT_OF_MEMORY, OVERRUN = range(8)
 #: which call failed, for FMI_STATUS
 GET, SET, DO_STEP = range(3)
 #: rows per block: the failure of a long run still reaches the writer block by block
 BLOCK_ROWS = 1000
+#: A paced run's block hands back to Python after this long: the writer, the progress line and
+#: a signal's Python handler get their turn in the slack before a deadline
+HAND_BACK_S = 0.1
 
 class Fmu(ctypes.Structure):
     _fields_ = [("component", ctypes.c_void_p), ("do_step", ctypes.c_void_p), ("fmi3", ctypes.c_int),
@@ -67,6 +71,14 @@ class Step(ctypes.Structure):
     _fields_ = [("inflow_stage", ctypes.c_int), ("fmu", ctypes.c_int)]
 
 
+class Pace(ctypes.Structure):
+    _fields_ = [("period", ctypes.c_double), ("on_overrun", ctypes.c_int), ("hand_back_ns", ctypes.c_longlong),
+                ("lateness", ctypes.c_void_p), ("started", ctypes.c_int),
+                ("start_ns", ctypes.c_longlong), ("block_ends_ns", ctypes.c_longlong),
+                ("arrived", ctypes.c_longlong), ("arrived_ns", ctypes.c_longlong),
+                ("overruns", ctypes.c_longlong), ("skipped", ctypes.c_longlong), ("late", ctypes.c_double)]
+
+
 class System(ctypes.Structure):
     _fields_ = [("fmus", ctypes.POINTER(Fmu)), ("ports", ctypes.POINTER(Port)),
                 ("stage_reads", ctypes.POINTER(ctypes.c_int)),
@@ -79,7 +91,7 @@ class System(ctypes.Structure):
                 ("steps", ctypes.c_longlong), ("record_every", ctypes.c_longlong),
                 ("row_width", ctypes.c_int), ("interrupted", ctypes.POINTER(ctypes.c_int)),
                 ("texts", ctypes.POINTER(Texts)), ("where", ctypes.POINTER(last_words.Where)),
-                ("pool", ctypes.c_void_p), ("steps_at_once", ctypes.c_int)]
+                ("pool", ctypes.c_void_p), ("steps_at_once", ctypes.c_int), ("pace", ctypes.POINTER(Pace))]
 
 
 class Failure(ctypes.Structure):
@@ -158,9 +170,12 @@ class CompiledLoop:
 
     threads > 1 (stepping orders without inflows only): that many threads step each point,
     the caller's among them, each a fixed slice of the stepping order; the places in
-    ``pinned`` (FMUs that must not step beside others) all go to the caller's thread."""
+    ``pinned`` (FMUs that must not step beside others) all go to the caller's thread.
 
-    def __init__(self, plan, point_stages, stepping_order, recorded, threads=1, pinned=()):
+    pacing (master.pacing.Pacing, or None): each point waits for its deadline; ``lateness``
+    (s, by point) and ``pace`` (overruns, skipped periods) say how it went."""
+
+    def __init__(self, plan, point_stages, stepping_order, recorded, threads=1, pinned=(), pacing=None):
         if not 0 <= plan.steps <= MAX_STEPS:  # step_loop.c counts points in a long long
             raise OrchestrateError(f"{plan.steps} steps: the compiled loop runs 0 .. {MAX_STEPS}")
         self.instances, self.ports, self.moves = [], [], []
@@ -237,6 +252,12 @@ class CompiledLoop:
         self.rows = np.empty((BLOCK_ROWS, self.row_width))
         self.rows_filled = ctypes.c_longlong()
         self.failure = Failure()
+        self.pacing, self.pace = pacing, None
+        if pacing is not None:
+            self.lateness = np.full(plan.steps + 1, np.nan)
+            self.pace = Pace(period=pacing.period(plan.step_size), on_overrun=OVERRUN_POLICIES.index(pacing.on_overrun),
+                             hand_back_ns=int(HAND_BACK_S * 1e9), lateness=self.lateness.ctypes.data, arrived=-1)
+            self.system.pace = ctypes.pointer(self.pace)
         self.threads = 1
         # every FMU of the point in a worker and nothing moving between their steps: each doStep
         # sent before any reply is awaited, the workers stepping at once with no thread here
@@ -266,6 +287,13 @@ class CompiledLoop:
             ctypes.byref(self.rows_filled), ctypes.byref(self.failure))
         failed = self.failure.kind != NO_FAILURE
         return after, self.rows[:self.rows_filled.value], self.failure if failed else None
+
+    def paced_record(self):
+        """What results.json says of the pacing (master.pacing.paced_record)."""
+        pace = self.pace
+        reached = pace.arrived + 1
+        return paced_record(self.pacing, self.lateness[:reached], pace.overruns, pace.skipped, reached,
+                            self.step_size, (pace.arrived_ns - pace.start_ns) * 1e-9 if pace.started else None)
 
     def text(self, cell):
         """The recorded text whose cell (its offset in this block's arena) is ``cell``."""

@@ -32,13 +32,20 @@
  * (orchestrate_pool_start) may make them: each thread, the caller's included, steps a fixed
  * slice of the stepping order, and two barriers a point bracket the steps. Each FMU's doStep
  * gets the same arguments in either case, so the results are bit-identical; a failure is the
- * one the sequential loop meets first (the lowest place in the stepping order). */
+ * one the sequential loop meets first (the lowest place in the stepping order).
+ *
+ * Pacing (orchestrate/master/pacing.py says what it promises): with System.pace set, each
+ * point first waits for its deadline on CLOCK_MONOTONIC (pace_point), with clock_nanosleep
+ * to an absolute time, and notes its lateness in a preallocated array. */
+#define _POSIX_C_SOURCE 200809L
+#include <errno.h>
 #include <pthread.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 /* FMI 2: fmi2Get/SetReal, Integer, Boolean; fmi2DoStep */
 typedef int (*Fmi2Values)(void *component, const unsigned *references, size_t size, void *values);
@@ -61,7 +68,7 @@ enum { VALUE_FLOAT64, VALUE_FLOAT32, VALUE_INT8, VALUE_UINT8, VALUE_INT16, VALUE
 /* What ended a block; the numbers are kernel.py's FAILURE_* constants. A recorded value is
  * "not finite" also when it is an integer beyond 2^53, which a double row would round. */
 enum { NO_FAILURE = 0, FMI_STATUS = 1, MOVED_VALUE_NOT_FINITE = 2, RECORDED_VALUE_NOT_FINITE = 3,
-       INTERRUPTED = 4, TEXT_REFUSED = 5, OUT_OF_MEMORY = 6 };
+       INTERRUPTED = 4, TEXT_REFUSED = 5, OUT_OF_MEMORY = 6, OVERRUN = 7 };
 #define EXACT_INTEGER_LIMIT 9007199254740992LL  /* 2^53 */
 
 typedef union { Fmi2Values fmi2; Fmi3Values fmi3; } Values;
@@ -210,6 +217,20 @@ typedef struct {          /* master.last_words.Where: the call under way, for la
 
 typedef struct Pool Pool;
 
+enum { ON_OVERRUN_KEEP, ON_OVERRUN_SKIP, ON_OVERRUN_FAIL };   /* pacing.OVERRUN_POLICIES */
+
+typedef struct {          /* master.pacing: the deadlines of a paced run */
+    double period;        /* wall s between two deadlines: step_size / factor */
+    int on_overrun;       /* ON_OVERRUN_* */
+    long long hand_back_ns;   /* a block hands back to Python after this long (its turn: rows, signals) */
+    double *lateness;     /* s, by point: how long after its deadline it woke (NaN: not paced) */
+    int started;          /* point 0 reached: start_ns is its time */
+    long long start_ns, block_ends_ns;
+    long long arrived, arrived_ns;   /* the last point reached (-1: none), and when */
+    long long overruns, skipped;     /* skipped: the periods given up (ON_OVERRUN_SKIP) */
+    double late;          /* OVERRUN: how late (s) the step ended */
+} Pace;
+
 typedef struct {
     const Fmu *fmus;
     const Port *ports;
@@ -228,6 +249,7 @@ typedef struct {
     Pool *pool;                       /* the threads that step a point, or NULL: the caller alone */
     int steps_at_once;                /* every FMU of the point isolated, no inflows: all doSteps sent,
                                        * then all replies taken (step_at_once) */
+    Pace *pace;                       /* the deadlines of a paced run, or NULL: as fast as it goes */
 } System;
 
 typedef struct {
@@ -449,6 +471,64 @@ static int step_at_once(const System *system, double time, long long k, Failure 
     return !failed;
 }
 
+/* ---------------------------------------------------------------- pacing */
+static long long monotonic_ns(void) {
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (long long)now.tv_sec * 1000000000LL + now.tv_nsec;
+}
+
+static long long deadline_ns(const Pace *pace, long long k) {
+    return pace->start_ns + (long long)((double)(k + pace->skipped) * pace->period * 1e9 + 0.5);
+}
+
+enum { PACED, HAND_BACK, OVERRAN };
+
+/* Wait for point k's deadline (pacing.Pacer.wait in C). HAND_BACK: the block's time is up or
+ * a signal cut the sleep short, Python's turn (point k is run on the next call); OVERRAN:
+ * the step before k ended after the deadline under ON_OVERRUN_FAIL, *failure filled in. */
+static int pace_point(Pace *pace, long long k, const volatile int *interrupted, Failure *failure) {
+    long long now = monotonic_ns();
+    if (!pace->started) {
+        pace->started = 1;
+        pace->start_ns = now;
+    }
+    long long deadline = deadline_ns(pace, k);
+    if (pace->arrived < k) {  /* k first reached (not back after a hand-back) */
+        pace->arrived = k;
+        pace->arrived_ns = now;
+        if (now > deadline) {
+            pace->overruns++;
+            if (pace->on_overrun == ON_OVERRUN_FAIL) {
+                pace->late = (double)(now - deadline) * 1e-9;
+                failure->kind = OVERRUN;
+                failure->k = k - 1;
+                return OVERRAN;
+            }
+            if (pace->on_overrun == ON_OVERRUN_SKIP) {
+                long long missed = (long long)((double)(now - deadline) * 1e-9 / pace->period) + 1;
+                pace->skipped += missed;
+                deadline = deadline_ns(pace, k);
+            }
+        }
+    }
+    while (now < deadline) {
+        if (*interrupted)  /* the point runs at once; the loop stops after its row */
+            return PACED;
+        if (now >= pace->block_ends_ns)
+            return HAND_BACK;
+        long long wake = deadline < pace->block_ends_ns ? deadline : pace->block_ends_ns;
+        struct timespec at = { (time_t)(wake / 1000000000LL), (long)(wake % 1000000000LL) };
+        int error = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &at, NULL);
+        now = monotonic_ns();
+        if (error == EINTR && now < deadline)  /* a signal: Python's handler runs when Python has its turn */
+            return HAND_BACK;
+    }
+    pace->lateness[k] = (double)(now - deadline) * 1e-9;
+    pace->arrived_ns = now;
+    return PACED;
+}
+
 /* ---------------------------------------------------------------- threads */
 typedef struct {          /* a barrier whose count may shrink while threads wait at it */
     pthread_mutex_t lock;
@@ -610,7 +690,8 @@ void orchestrate_pool_stop(Pool *pool) {
 /* Run communication points k = first, first + 1, ... as master.simulate's loop does, until
  * the row buffer (row_capacity rows of row_width) is full (the point that fills it is
  * finished, its step included), the last point is recorded, something fails, or a signal
- * has set *interrupted (INTERRUPTED: the point is recorded, not stepped from).
+ * has set *interrupted (INTERRUPTED: the point is recorded, not stepped from); a paced run's
+ * block also ends where pace_point hands back to Python (before the point) or fails.
  * Returns the next point to run (steps + 1 when done); *rows_filled counts the rows written,
  * which on a failure include every row up to it. */
 long long orchestrate_run_points(const System *system, long long first, double *rows,
@@ -618,7 +699,12 @@ long long orchestrate_run_points(const System *system, long long first, double *
     failure->kind = NO_FAILURE;
     *rows_filled = 0;
     system->texts->used = 0;  /* the texts of this block's rows only: Python has read the last */
+    if (system->pace)
+        system->pace->block_ends_ns = monotonic_ns() + system->pace->hand_back_ns;
     for (long long k = first; k <= system->steps; k++) {
+        /* the deadline of a paced run's point first; Python's turn, or an overrun under "fail" */
+        if (system->pace && pace_point(system->pace, k, system->interrupted, failure) != PACED)
+            return k;
         /* the communication point from the integer k: no drift accumulates over a run */
         double time = system->start_time + (double)k * system->step_size;
         system->where->time = time;

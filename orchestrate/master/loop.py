@@ -42,7 +42,7 @@ from .inputs import InputSetter
 from .instances import UnpackedFmus, apply_parameters, initialize, instantiate, release
 from .last_words import NOW
 from .model_exchange import ModelExchangeSystem
-from .pacing import Overrun, Pacer
+from .pacing import Overrun, Pacer, precise_sleeps
 from .steps import (VALUE_KINDS, FmuFailed, call, compile_stage, move, non_finite_move, raise_if_failed, record,
                     refused_text, report_non_finite, step, step_failed)
 
@@ -68,7 +68,7 @@ def simulate(plan, writer, progress=None, statistics=None, loop="auto", unpacked
     (pacing.Pacing): each point waits for its wall-clock deadline; ``statistics["real_time"]``
     receives how well it kept time."""
     # an FMU that ends the process (exit(), a crash) still leaves a failed run behind
-    with scratch_folder("fmus") as scratch, last_words.guarded(plan.start_time, writer):
+    with scratch_folder("fmus") as scratch, last_words.guarded(plan.start_time, writer), precise_sleeps(pacing):
         unpacked = unpacked or UnpackedFmus(scratch)
         instances = {}
         try:

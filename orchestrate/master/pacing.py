@@ -30,8 +30,11 @@ adaptive run rolls its FMUs back and repeats steps, which a wall clock (or the h
 beyond it) cannot do.
 """
 
+import ctypes
 import math
+import sys
 import time as clock
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,6 +46,29 @@ from ..interrupts import flag as interrupt_flag
 OVERRUN_POLICIES = ("keep", "skip", "fail")
 #: The longest sleep in one piece: a signal that lands in another thread still gets its answer
 SLEEP_SLICE = 0.1
+
+
+#: Linux's prctl options for the timer slack of the calling thread (linux/prctl.h)
+PR_SET_TIMERSLACK, PR_GET_TIMERSLACK = 29, 30
+
+
+@contextmanager
+def precise_sleeps(pacing):
+    """Within, on Linux, for a paced run (``pacing`` not None): the calling thread's sleeps end
+    within 1 ns of their time rather than Linux's default 50 us (its timer slack, which lets
+    the kernel batch wake-ups); the slack is restored after. A real-time (SCHED_FIFO) thread
+    has none anyway."""
+    if pacing is None or not sys.platform.startswith("linux"):
+        yield
+        return
+    prctl = ctypes.CDLL(None, use_errno=True).prctl
+    earlier = prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0)
+    changed = earlier > 0 and prctl(PR_SET_TIMERSLACK, 1, 0, 0, 0) == 0
+    try:
+        yield
+    finally:
+        if changed:
+            prctl(PR_SET_TIMERSLACK, earlier, 0, 0, 0)
 
 
 class Overrun(OrchestrateError):

@@ -1,0 +1,120 @@
+"""How well a paced run keeps time: lateness and overruns of the AUV system run at the wall
+clock (``orchestrate.run(..., real_time_factor=1)``), at 100 Hz and 1 kHz, native and Python
+FMUs, in process, on the machine as it is ("quiet": nothing of ours beside it) and with a
+CPU-bound process spinning beside it ("cpu load"); with ``--fifo`` also each case under
+``chrt -f`` (SCHED_FIFO, where the user may).
+
+Each case is a process of its own (``--one``), the whole at one nice level (a shared
+machine's other work is not ours to outrank). Prints a table; ``--write docs/real-time.md``
+puts it into that page's measured section. Target: the native FMUs at 100 Hz, quiet, with a
+p99 lateness under 1 ms and no overrun in 60 s.
+
+    python benchmarks/real_time.py [--duration 60] [--load-duration 60] [--fifo] [--write docs/real-time.md]
+"""
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from printed import machine, write_section
+
+SYSTEMS = {"native": "auv_sp_native", "python": "auv_sp"}
+RATES = (100, 1000)
+FIFO_PRIORITY = 20
+
+
+def one_case(kind, rate, duration):
+    """Run one paced case here; its real-time record, with the loop that ran it."""
+    import orchestrate
+    run = orchestrate.run(SYSTEMS[kind], stop_time=duration, step_size=1.0 / rate, real_time_factor=1.0,
+                          variables=["plant.x"], output_interval=1.0)
+    if run.status != "ok":
+        raise SystemExit(f"{kind} at {rate} Hz: {run.status}: {run.error}")
+    return run.statistics["real_time"]
+
+
+def measured(kind, rate, duration, fifo):
+    command = [sys.executable, __file__, "--one", kind, str(rate), str(duration)]
+    if fifo:
+        command = ["chrt", "-f", str(FIFO_PRIORITY), *command]
+    done = subprocess.run(command, capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+def spinning():
+    """A CPU-bound process beside the run: one core busy for as long as it lives."""
+    return subprocess.Popen([sys.executable, "-c", "while True: pass"])
+
+
+def row(kind, rate, load, duration, record):
+    late = record["lateness_s"]
+    return (f"| {kind} | {rate} | {load} | {duration:g} | {late['p50'] * 1e3:.3f} | {late['p99'] * 1e3:.3f} | "
+            f"{late['p99_9'] * 1e3:.3f} | {late['max'] * 1e3:.3f} | {record['overruns']} | "
+            f"{record['achieved_factor']:.5f} |")
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--duration", type=float, default=60.0, help="s of each quiet case (default 60)")
+    parser.add_argument("--load-duration", type=float, help="s of each case under load (default: --duration)")
+    parser.add_argument("--fifo", action="store_true", help=f"also every case under chrt -f {FIFO_PRIORITY}")
+    parser.add_argument("--write", metavar="FILE", help="also write the table as the measured section of FILE")
+    parser.add_argument("--one", nargs=3, help=argparse.SUPPRESS)
+    arguments = parser.parse_args()
+    if arguments.one is not None:
+        kind, rate, duration = arguments.one
+        print(json.dumps(one_case(kind, int(rate), float(duration))))
+        return
+    load_duration = arguments.load_duration or arguments.duration
+    fifo = [False] + ([True] if arguments.fifo and shutil.which("chrt") else [])
+    started, load_average = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), os.getloadavg()[0]
+    rows, target = [], None
+    for scheduling in fifo:
+        for loaded in (False, True):
+            spinner = spinning() if loaded else None
+            try:
+                for kind in SYSTEMS:
+                    for rate in RATES:
+                        duration = load_duration if loaded else arguments.duration
+                        record = measured(kind, rate, duration, scheduling)
+                        label = ("cpu load" if loaded else "quiet") + (", SCHED_FIFO" if scheduling else "")
+                        rows.append(row(kind, rate, label, duration, record))
+                        print(rows[-1], flush=True)
+                        if (kind, rate, loaded, scheduling) == ("native", 100, False, False):
+                            target = record["lateness_s"]["p99"] < 1e-3 and record["overruns"] == 0
+            finally:
+                if spinner is not None:
+                    spinner.kill()
+                    spinner.wait()
+    report = "\n".join([
+        "## Measured",
+        "",
+        "Written by `python benchmarks/real_time.py --write docs/real-time.md`; do not edit by hand.",
+        "",
+        f"Measured {started} on {machine()}; load average {load_average:.1f} at the start (1 min; the machine "
+        f"is shared with other work, which no case controls), niceness {os.nice(0)}. The default AUV system, "
+        f"native FMUs (`auv_sp_native`, the compiled loop) and Python FMUs (`auv_sp`, pythonfmu, the compiled "
+        f"loop stepping them), paced at factor 1 with the step 1 / rate, recording `plant.x` once a second; "
+        f"each case a process of its own; \"cpu load\": a Python process spinning beside it at the same "
+        f"niceness. Lateness: how long after its deadline each point woke (ms); overruns: points reached "
+        f"after their deadline; factor: simulated over wall time.",
+        "",
+        "| FMUs | rate Hz | load | s | p50 ms | p99 ms | p99.9 ms | max ms | overruns | factor |",
+        "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|",
+        *rows,
+        "",
+        "Target, native FMUs at 100 Hz, quiet: p99 lateness under 1 ms and no overrun: "
+        + ("met." if target else "not met."),
+    ])
+    print(report)
+    if arguments.write:
+        write_section(Path(arguments.write), "real_time.py", report)
+
+
+if __name__ == "__main__":
+    main()

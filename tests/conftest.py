@@ -117,8 +117,7 @@ def native_ssps(native_fmus, tmp_path_factory):
 def toy_fmus(tmp_path_factory):
     """{name: path} of the toy FMUs in tests/fmus, plus the C FMUs of tests/fmus/c: 'Failing'
     (FMI 2), 'Gain3' (FMI 3), 'Texts' (FMI 2, String variables) and 'Hostile' / 'Hostile3'
-    (FMI 2 / 3, a doStep that ends the process or hangs), 'Slow' (FMI 2, a doStep that takes
-    a chosen wall time)."""
+    (FMI 2 / 3, a doStep that ends the process, hangs or is slow)."""
     build_c_fmu = c_fmu_builder()
     from c_fmus import FMI_VERSIONS
     folder = tmp_path_factory.mktemp("toy_fmus")

@@ -4,8 +4,8 @@ the lateness, the overruns and what the run does on one are recorded.
 
 These tests are about timing, so they state margins: a paced run can never end before its
 last deadline (a lower bound that holds on any machine), and it ends within MARGIN_S after
-it on a machine not starved for seconds. The Slow test FMU (tests/fmus/c/Slow.c) makes the
-overruns: its steps from slow_from on sleep ``delay`` s of wall time, longer than the period.
+it on a machine not starved for seconds. The Hostile test FMU (tests/fmus/c/Hostile.c) makes
+the overruns: in mode SLOW its steps from misbehave_time on take 0.1 s of wall time, two periods.
 """
 
 import json
@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import orchestrate
+from orchestrate import api
 from conftest import c_fmu_builder
 from orchestrate.errors import OrchestrateError
 from orchestrate.master import kernel
@@ -28,18 +29,22 @@ from orchestrate.master import kernel
 MARGIN_S = 0.5
 LOOPS = ["python", pytest.param("compiled", marks=pytest.mark.skipif(
     not kernel.available(), reason="no C compiler for the compiled loop"))]
-#: The overrun case: 20 Hz, 10 steps, the last 5 (from t = 0.25 s) taking 0.1 s, two periods
+#: The overrun case: 20 Hz, 10 steps, the last 5 (from t = 0.25 s) taking DELAY, two periods
 PERIOD, STOP, SLOW_FROM, DELAY = 0.05, 0.5, 0.25, 0.1
+#: Hostile's modes (tests/fmus/c/misbehave.h)
+BEHAVE, SLOW = 0, 5
 
 
 @pytest.fixture(scope="module")
 def slow_fmu(tmp_path_factory):
-    return c_fmu_builder()("Slow", tmp_path_factory.mktemp("slow_fmu"))
+    """Hostile (FMI 2.0): y = t; its steps from misbehave_time on take DELAY in mode SLOW."""
+    return c_fmu_builder()("Hostile", tmp_path_factory.mktemp("slow_fmu"))
 
 
-def paced(fmu, loop, factor=1.0, on_overrun="keep", delay=0.0, **options):
+def paced(fmu, loop, factor=1.0, on_overrun="keep", slow=False, **options):
     return orchestrate.run(fmu, loop=loop, real_time_factor=factor, on_overrun=on_overrun,
-                           start_values={"delay": delay, "slow_from": SLOW_FROM}, **options)
+                           start_values={"mode": SLOW if slow else BEHAVE, "misbehave_time": SLOW_FROM},
+                           **options)
 
 
 def assert_statistics_consistent(record, points):
@@ -88,7 +93,7 @@ def test_steps_slower_than_the_period_are_counted_as_overruns(slow_fmu, loop):
     """Keep: each of the 5 slow steps ends after the next deadline, each one more period
     late than the one before (the schedule is kept: the last point is 5 periods late)."""
     started = time.monotonic()
-    run = paced(slow_fmu, loop, delay=DELAY, stop_time=STOP, step_size=PERIOD)
+    run = paced(slow_fmu, loop, slow=True, stop_time=STOP, step_size=PERIOD)
     wall = time.monotonic() - started
     record = run.statistics["real_time"]
     assert run.status == "ok"
@@ -104,7 +109,7 @@ def test_skip_gives_up_the_missed_deadlines_and_keeps_the_phase(slow_fmu, loop):
     """Skip: a slow step ends one period and a little after the next deadline, so the point
     after it waits for the deadline two periods later: 5 overruns, 10 periods skipped, and
     every point, late ones included, then wakes at a deadline of the grid."""
-    run = paced(slow_fmu, loop, on_overrun="skip", delay=DELAY, stop_time=STOP, step_size=PERIOD)
+    run = paced(slow_fmu, loop, on_overrun="skip", slow=True, stop_time=STOP, step_size=PERIOD)
     record = run.statistics["real_time"]
     assert run.status == "ok"
     assert (record["overruns"], record["skipped_periods"]) == (5, 10)
@@ -116,7 +121,7 @@ def test_skip_gives_up_the_missed_deadlines_and_keeps_the_phase(slow_fmu, loop):
 
 @pytest.mark.parametrize("loop", LOOPS)
 def test_fail_ends_the_run_at_the_first_step_that_overran(slow_fmu, loop):
-    run = paced(slow_fmu, loop, on_overrun="fail", delay=DELAY, stop_time=STOP, step_size=PERIOD)
+    run = paced(slow_fmu, loop, on_overrun="fail", slow=True, stop_time=STOP, step_size=PERIOD)
     assert run.status == "failed"
     assert run.error.startswith("real time: the step from t = 0.25 s to 0.3 s (step 6) ended ")
     assert run.error.endswith(" ms after its deadline (--on-overrun fail)")
@@ -129,7 +134,7 @@ def test_a_failed_paced_run_says_so_in_one_line_and_in_results_json(slow_fmu, tm
     ended = subprocess.run([sys.executable, "-m", "orchestrate", "run", str(slow_fmu), "--no-plot",
                             "--output", str(tmp_path / "out"), "--real-time", "--on-overrun", "fail",
                             "--stop-time", str(STOP), "--step-size", str(PERIOD),
-                            "--set", f"delay={DELAY}", "--set", f"slow_from={SLOW_FROM}"],
+                            "--set", f"mode={SLOW}", "--set", f"misbehave_time={SLOW_FROM}"],
                            capture_output=True, text=True, timeout=60)
     assert ended.returncode == 1
     errors = [line for line in ended.stderr.splitlines() if line.startswith("orchestrate:")]
@@ -139,6 +144,18 @@ def test_a_failed_paced_run_says_so_in_one_line_and_in_results_json(slow_fmu, tm
     assert sidecar["real_time"]["on_overrun"] == "fail"
     assert sidecar["real_time"]["overruns"] == 1
     assert "real time   factor 1 asked" in ended.stdout
+
+
+def test_the_progress_line_of_a_paced_run_shows_the_running_factor_twice_a_second(slow_fmu, capsys):
+    from orchestrate.cli.run import PACED_REDRAW_S, progress_bar
+    with api.planned(slow_fmu, stop_time=1.0, step_size=0.01) as plan:
+        show = progress_bar(plan, paced=True)
+        for k in range(101):  # 100 points a second of wall time, the pace of a factor of 1
+            show(k, 100)
+            time.sleep(0.01)
+    lines = capsys.readouterr().err.split("\r")[1:]
+    assert 2 <= len(lines) <= 1.0 / PACED_REDRAW_S + 2  # the first, one each 0.5 s, the last
+    assert "t = 1 s  real-time factor 0.9" in lines[-1]
 
 
 def test_an_unpaced_run_records_no_real_time(slow_fmu, tmp_path):

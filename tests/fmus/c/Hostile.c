@@ -1,7 +1,7 @@
 /* A minimal FMI 2.0 co-simulation FMU that misbehaves in fmi2DoStep from t = misbehave_time on,
  * as FMUs from other tools do, so the master's guarantees when an FMU takes the process down can
  * be tested: mode 0 behaves, 1 calls exit(0), 2 calls abort(), 3 writes a field through a null pointer,
- * 4 spins forever (misbehave.h).
+ * 4 spins forever, 5 takes 0.1 s of wall time (misbehave.h).
  * Variables: 0 misbehave_time (parameter), 1 y = t (output), 2 mode (Integer parameter). */
 #include <stdlib.h>
 #include <string.h>

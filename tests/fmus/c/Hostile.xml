@@ -15,7 +15,7 @@
       <Real unit="s"/>
     </ScalarVariable>
     <ScalarVariable name="mode" valueReference="2" causality="parameter" variability="fixed" initial="exact"
-                    description="0 behave, 1 exit(0), 2 abort(), 3 write through a null pointer, 4 spin forever">
+                    description="0 behave, 1 exit(0), 2 abort(), 3 write through a null pointer, 4 spin forever, 5 sleep 0.1 s each step">
       <Integer start="0"/>
     </ScalarVariable>
   </ModelVariables>

@@ -11,7 +11,7 @@
     <Float64 name="misbehave_time" valueReference="1" causality="parameter" variability="fixed" start="0.5" unit="s"/>
     <Float64 name="y" valueReference="2" causality="output" unit="s"/>
     <Int32 name="mode" valueReference="3" causality="parameter" variability="fixed" start="0"
-           description="0 behave, 1 exit(0), 2 abort(), 3 write through a null pointer, 4 spin forever"/>
+           description="0 behave, 1 exit(0), 2 abort(), 3 write through a null pointer, 4 spin forever, 5 sleep 0.1 s each step"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="2"/>

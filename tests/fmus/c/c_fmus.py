@@ -3,8 +3,8 @@
 ``Failing`` is FMI 2.0 (fmi2DoStep returns a chosen status from a chosen time on);
 ``Gain3`` is FMI 3.0 (y = k u); ``Texts`` is FMI 2.0, String variables (and terminate
 requests: see Texts.c); ``Hostile`` is FMI 2.0 (its doStep calls exit(0), aborts, crashes
-or spins from a chosen time on: see Hostile.c), ``Hostile3`` the same in FMI 3.0, ``Slow``
-is FMI 2.0 (its doStep sleeps a chosen wall time from a chosen time on). fmpy
+or spins, or takes 0.1 s of wall time from a chosen time on: see Hostile.c), ``Hostile3`` the
+same in FMI 3.0. fmpy
 loads every function of the FMI API when it opens an FMU, so the functions a C file does not define are generated as stubs that return
 fmi2Error / fmi3Error: the test FMU implements only what a co-simulation master calls.
 """
@@ -18,8 +18,7 @@ from pathlib import Path
 import fmpy
 
 HERE = Path(__file__).resolve().parent
-FMI_VERSIONS = {"Failing": "2.0", "Gain3": "3.0", "Texts": "2.0", "Hostile": "2.0", "Hostile3": "3.0",
-                "Slow": "2.0"}
+FMI_VERSIONS = {"Failing": "2.0", "Gain3": "3.0", "Texts": "2.0", "Hostile": "2.0", "Hostile3": "3.0"}
 
 
 def build_c_fmu(name, dest_dir):

@@ -1,10 +1,13 @@
 /* What tests/fmus/c/Hostile.c (FMI 2.0) and Hostile3.c (FMI 3.0) do in doStep from
  * misbehave_time on, by their parameter mode: 0 behave, 1 call exit(0), 2 call abort(),
- * 3 write a field through a null pointer, 4 spin forever. */
+ * 3 write a field through a null pointer, 4 spin forever, 5 take SLOW_STEP_S of wall time
+ * (a paced run's overrun: tests/test_real_time.py). */
 #include <stddef.h>
 #include <stdlib.h>
+#include <time.h>
 
-enum { BEHAVE, EXIT, ABORT, NULL_WRITE, SPIN };
+enum { BEHAVE, EXIT, ABORT, NULL_WRITE, SPIN, SLOW };
+#define SLOW_STEP_S 0.1
 
 static void misbehave(int mode) {
     switch (mode) {
@@ -17,6 +20,11 @@ static void misbehave(int mode) {
         break;
     }
     case SPIN: for (volatile unsigned long spin = 0;; spin++) {} break;
+    case SLOW: {  /* a signal does not shorten the step */
+        struct timespec pause = { 0, (long)(SLOW_STEP_S * 1e9) };
+        while (nanosleep(&pause, &pause) != 0) {}
+        break;
+    }
     default: break;
     }
 }

@@ -32,6 +32,7 @@ beyond it) cannot do.
 
 import ctypes
 import math
+import platform
 import sys
 import time as clock
 from contextlib import contextmanager
@@ -50,25 +51,59 @@ SLEEP_SLICE = 0.1
 
 #: Linux's prctl options for the timer slack of the calling thread (linux/prctl.h)
 PR_SET_TIMERSLACK, PR_GET_TIMERSLACK = 29, 30
+#: sched_setattr / sched_getattr, by machine (the C library has no wrapper for them)
+SCHED_ATTR_CALLS = {"x86_64": (314, 315), "aarch64": (274, 275)}
+#: The time slice a paced thread asks for (ns): Linux 6.12 and later let a task with a shorter
+#: slice preempt the running one sooner when it wakes; earlier kernels ignore it
+PACED_SLICE_NS = 100_000
+
+
+class SchedAttr(ctypes.Structure):  # struct sched_attr (linux/sched/types.h)
+    _fields_ = [("size", ctypes.c_uint32), ("policy", ctypes.c_uint32), ("flags", ctypes.c_uint64),
+                ("nice", ctypes.c_int32), ("priority", ctypes.c_uint32), ("runtime", ctypes.c_uint64),
+                ("deadline", ctypes.c_uint64), ("period", ctypes.c_uint64),
+                ("util_min", ctypes.c_uint32), ("util_max", ctypes.c_uint32)]
 
 
 @contextmanager
 def precise_sleeps(pacing):
-    """Within, on Linux, for a paced run (``pacing`` not None): the calling thread's sleeps end
+    """Within, on Linux, for a paced run (``pacing`` not None), the calling thread's sleeps end
     within 1 ns of their time rather than Linux's default 50 us (its timer slack, which lets
-    the kernel batch wake-ups); the slack is restored after. A real-time (SCHED_FIFO) thread
-    has none anyway."""
+    the kernel batch wake-ups), and it asks for a short time slice (PACED_SLICE_NS) so that
+    on a busy machine its wake-ups wait less for the running task; both are restored after.
+    Neither needs a privilege; a real-time (SCHED_FIFO) thread has neither anyway."""
     if pacing is None or not sys.platform.startswith("linux"):
         yield
         return
-    prctl = ctypes.CDLL(None, use_errno=True).prctl
-    earlier = prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0)
-    changed = earlier > 0 and prctl(PR_SET_TIMERSLACK, 1, 0, 0, 0) == 0
+    libc = ctypes.CDLL(None, use_errno=True)
+    earlier_slack = libc.prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0)
+    slack_set = earlier_slack > 0 and libc.prctl(PR_SET_TIMERSLACK, 1, 0, 0, 0) == 0
+    earlier_slice = short_slice(libc)
     try:
         yield
     finally:
-        if changed:
-            prctl(PR_SET_TIMERSLACK, earlier, 0, 0, 0)
+        if slack_set:
+            libc.prctl(PR_SET_TIMERSLACK, earlier_slack, 0, 0, 0)
+        if earlier_slice is not None:
+            set_attributes(libc, earlier_slice)
+
+
+def short_slice(libc):
+    """Ask for a PACED_SLICE_NS slice, the scheduling policy kept; the attributes before, or
+    None where nothing was changed (another machine, a real-time policy, a refusal)."""
+    calls = SCHED_ATTR_CALLS.get(platform.machine())
+    earlier = SchedAttr()
+    if calls is None or libc.syscall(calls[1], 0, ctypes.byref(earlier), ctypes.sizeof(earlier), 0) != 0 \
+            or earlier.policy != 0:  # SCHED_OTHER only
+        return None
+    shorter = SchedAttr.from_buffer_copy(earlier)
+    shorter.runtime = PACED_SLICE_NS
+    return earlier if set_attributes(libc, shorter) else None
+
+
+def set_attributes(libc, attributes):
+    attributes.size = ctypes.sizeof(attributes)
+    return libc.syscall(SCHED_ATTR_CALLS[platform.machine()][0], 0, ctypes.byref(attributes), 0) == 0
 
 
 class Overrun(OrchestrateError):

@@ -150,12 +150,44 @@ def test_the_progress_line_of_a_paced_run_shows_the_running_factor_twice_a_secon
     from orchestrate.cli.run import PACED_REDRAW_S, progress_bar
     with api.planned(slow_fmu, stop_time=1.0, step_size=0.01) as plan:
         show = progress_bar(plan, paced=True)
-        for k in range(101):  # 100 points a second of wall time, the pace of a factor of 1
+        started = time.monotonic()
+        for k in range(101):  # about 100 points a second of wall time, the pace of a factor of 1
+            if k == 100:
+                wall = time.monotonic() - started
             show(k, 100)
             time.sleep(0.01)
     lines = capsys.readouterr().err.split("\r")[1:]
-    assert 2 <= len(lines) <= 1.0 / PACED_REDRAW_S + 2  # the first, one each 0.5 s, the last
-    assert "t = 1 s  real-time factor 0.9" in lines[-1]
+    assert 2 <= len(lines) <= wall / PACED_REDRAW_S + 2  # the first, one each 0.5 s, the last
+    assert "t = 1 s  real-time factor " in lines[-1]
+    assert float(lines[-1].rsplit(" ", 1)[1]) == pytest.approx(1.0 / wall, rel=0.01)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the timer slack and time slice are Linux's")
+def test_a_paced_run_sleeps_precisely_and_leaves_the_thread_as_it_found_it(slow_fmu):
+    """Inside, the timer slack is 1 ns (Linux's default 50 us made the median lateness 70 us)
+    and, where the machine's calls are known, the slice asked for is PACED_SLICE_NS; after the
+    run both are what they were."""
+    import ctypes
+    import platform
+    from orchestrate.master import pacing
+
+    libc = ctypes.CDLL(None)
+
+    def scheduling():
+        attributes = pacing.SchedAttr()
+        calls = pacing.SCHED_ATTR_CALLS.get(platform.machine())
+        if calls is not None:
+            libc.syscall(calls[1], 0, ctypes.byref(attributes), ctypes.sizeof(attributes), 0)
+        return libc.prctl(pacing.PR_GET_TIMERSLACK, 0, 0, 0, 0), attributes.runtime
+
+    before = scheduling()
+    with pacing.precise_sleeps(pacing.Pacing()):
+        inside = scheduling()
+    assert inside[0] == 1
+    if platform.machine() in pacing.SCHED_ATTR_CALLS and os.sched_getscheduler(0) == os.SCHED_OTHER:
+        assert inside[1] == pacing.PACED_SLICE_NS
+    paced(slow_fmu, "auto", factor=100.0, stop_time=0.1, step_size=0.01)
+    assert scheduling() == before
 
 
 def test_an_unpaced_run_records_no_real_time(slow_fmu, tmp_path):

@@ -173,18 +173,25 @@ def test_a_paced_run_sleeps_precisely_and_leaves_the_thread_as_it_found_it(slow_
 
     libc = ctypes.CDLL(None)
 
+    calls = pacing.SCHED_ATTR_CALLS.get(platform.machine())
+
     def scheduling():
         attributes = pacing.SchedAttr()
-        calls = pacing.SCHED_ATTR_CALLS.get(platform.machine())
         if calls is not None:
             libc.syscall(calls[1], 0, ctypes.byref(attributes), ctypes.sizeof(attributes), 0)
         return libc.prctl(pacing.PR_GET_TIMERSLACK, 0, 0, 0, 0), attributes.runtime
+
+    def slice_can_be_set():  # setting the thread's own attributes again (a container may forbid the call)
+        attributes = pacing.SchedAttr()
+        return calls is not None and os.sched_getscheduler(0) == os.SCHED_OTHER \
+            and libc.syscall(calls[1], 0, ctypes.byref(attributes), ctypes.sizeof(attributes), 0) == 0 \
+            and pacing.set_attributes(libc, attributes)
 
     before = scheduling()
     with pacing.precise_sleeps(pacing.Pacing()):
         inside = scheduling()
     assert inside[0] == 1
-    if platform.machine() in pacing.SCHED_ATTR_CALLS and os.sched_getscheduler(0) == os.SCHED_OTHER:
+    if before[1] and slice_can_be_set():  # a kernel that has slices (6.12 on) reports the thread's
         assert inside[1] == pacing.PACED_SLICE_NS
     paced(slow_fmu, "auto", factor=100.0, stop_time=0.1, step_size=0.01)
     assert scheduling() == before

@@ -208,6 +208,11 @@ def test_a_real_time_factor_must_be_a_finite_positive_number(slow_fmu, factor):
         orchestrate.run(slow_fmu, real_time_factor=factor)
 
 
+def test_a_paced_run_longer_than_thirty_years_is_refused(slow_fmu):
+    with pytest.raises(OrchestrateError, match=r"real-time factor 1e-09: the run would take 1e\+10 s of wall time"):
+        orchestrate.run(slow_fmu, real_time_factor=1e-9, stop_time=10.0)
+
+
 def test_on_overrun_names_its_choices(slow_fmu):
     with pytest.raises(OrchestrateError, match="on overrun 'wait': choose from keep, skip, fail"):
         orchestrate.run(slow_fmu, real_time_factor=1.0, on_overrun="wait")

@@ -45,6 +45,8 @@ from ..interrupts import flag as interrupt_flag
 
 #: --on-overrun's choices; their index is step_loop.c's ON_OVERRUN_* code
 OVERRUN_POLICIES = ("keep", "skip", "fail")
+#: The longest paced run (s of wall time), well inside the kernel's nanoseconds in 64 bits
+LONGEST_PACED_RUN_S = 1e9
 #: The longest sleep in one piece: a signal that lands in another thread still gets its answer
 SLEEP_SLICE = 0.1
 
@@ -130,11 +132,16 @@ class Pacing:
             raise OrchestrateError(f"on overrun '{self.on_overrun}': choose from {', '.join(OVERRUN_POLICIES)}")
 
     def check(self, plan):
-        """Refuse a scheme that chooses its own steps (see the module docstring)."""
+        """Refuse a scheme that chooses its own steps (see the module docstring), and a run
+        longer than the deadlines' clock counts (nanoseconds in 64 bits: some 290 years)."""
         if plan.scheme.own_loop is not None:
             raise OrchestrateError(f"a paced run (--real-time) takes a fixed-step scheme: the {plan.algorithm} "
                                    f"scheme chooses its steps and rolls the FMUs back to repeat them, which "
                                    f"the wall clock cannot follow")
+        wall = (plan.stop_time - plan.start_time) / self.factor
+        if wall > LONGEST_PACED_RUN_S:
+            raise OrchestrateError(f"real-time factor {self.factor:g}: the run would take {wall:.3g} s of wall "
+                                   f"time; a paced run takes at most {LONGEST_PACED_RUN_S:g} s (about 30 years)")
 
     def period(self, step_size):
         """Wall seconds between two deadlines."""

@@ -20,7 +20,7 @@ import pytest
 
 import orchestrate
 from orchestrate import api
-from conftest import c_fmu_builder
+from conftest import c_fmu_builder, run_cli
 from orchestrate.errors import OrchestrateError
 from orchestrate.master import kernel
 
@@ -130,20 +130,18 @@ def test_fail_ends_the_run_at_the_first_step_that_overran(slow_fmu, loop):
     assert run.statistics["real_time"]["overruns"] == 1
 
 
-def test_a_failed_paced_run_says_so_in_one_line_and_in_results_json(slow_fmu, tmp_path):
-    ended = subprocess.run([sys.executable, "-m", "orchestrate", "run", str(slow_fmu), "--no-plot",
-                            "--output", str(tmp_path / "out"), "--real-time", "--on-overrun", "fail",
-                            "--stop-time", str(STOP), "--step-size", str(PERIOD),
-                            "--set", f"mode={SLOW}", "--set", f"misbehave_time={SLOW_FROM}"],
-                           capture_output=True, text=True, timeout=60)
-    assert ended.returncode == 1
-    errors = [line for line in ended.stderr.splitlines() if line.startswith("orchestrate:")]
+def test_a_failed_paced_run_says_so_in_one_line_and_in_results_json(slow_fmu, tmp_path, capsys):
+    code, out, err = run_cli(capsys, "run", slow_fmu, "--no-plot", "--output", tmp_path / "out", "--real-time",
+                             "--on-overrun", "fail", "--stop-time", STOP, "--step-size", PERIOD,
+                             "--set", f"mode={SLOW}", "--set", f"misbehave_time={SLOW_FROM}")
+    assert code == 1
+    errors = [line for line in err.splitlines() if line.startswith("orchestrate:")]
     assert len(errors) == 1 and "the step from t = 0.25 s to 0.3 s (step 6) ended" in errors[0]
     sidecar = json.loads((tmp_path / "out" / "results.json").read_text())
     assert (sidecar["status"], sidecar["rows"], sidecar["time_reached"]) == ("failed", 6, SLOW_FROM)
     assert sidecar["real_time"]["on_overrun"] == "fail"
     assert sidecar["real_time"]["overruns"] == 1
-    assert "real time   factor 1 asked" in ended.stdout
+    assert "real time   factor 1 asked" in out
 
 
 def test_the_progress_line_of_a_paced_run_shows_the_running_factor_twice_a_second(slow_fmu, capsys):
@@ -218,11 +216,10 @@ def test_on_overrun_names_its_choices(slow_fmu):
         orchestrate.run(slow_fmu, real_time_factor=1.0, on_overrun="wait")
 
 
-def test_on_overrun_without_a_paced_run_is_refused(slow_fmu):
-    ended = subprocess.run([sys.executable, "-m", "orchestrate", "run", str(slow_fmu), "--no-plot",
-                            "--on-overrun", "skip"], capture_output=True, text=True, timeout=60)
-    assert ended.returncode == 1
-    assert "--on-overrun is for a paced run: give --real-time or --real-time-factor F" in ended.stderr
+def test_on_overrun_without_a_paced_run_is_refused(slow_fmu, capsys):
+    code, _, err = run_cli(capsys, "run", slow_fmu, "--no-plot", "--on-overrun", "skip")
+    assert code == 1
+    assert "--on-overrun is for a paced run: give --real-time or --real-time-factor F" in err
 
 
 def test_the_adaptive_scheme_is_not_paced(toy_fmus):

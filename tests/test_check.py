@@ -360,6 +360,36 @@ def lag2_description(tmp_path, *replacements):
     return Description(tmp_path)
 
 
+@pytest.mark.parametrize("broken", [
+    None,  # valid: the description is fmpy's reading, parsed once
+    ('<Unknown index="4" dependencies="1 2 5"/>', ""),  # the model structure (InitialUnknowns)
+    ('name="x0"', 'name="k"'),  # a variable name twice
+    ('causality="parameter" variability="fixed">\n      <Real start="0.5"/>',
+     'causality="parameter" variability="fixed">\n      <Real start="0.5" nominal="-"/>'),  # the XSD
+    "backslash"])
+def test_fmpy_validation_finds_what_validate_fmu_finds(tmp_path, broken):
+    from fmpy.validation import validate_fmu
+
+    from orchestrate.check.static import fmpy_validation
+    text = (FIXTURES / "Lag2.xml").read_text()
+    if isinstance(broken, tuple):
+        assert broken[0] in text, broken[0]
+        text = text.replace(*broken)
+    (tmp_path / "modelDescription.xml").write_text(text)
+    fmu = tmp_path / "Lag2.fmu"
+    with zipfile.ZipFile(fmu, "w") as archive:
+        archive.writestr("modelDescription.xml", text)
+        if broken == "backslash":
+            archive.writestr("resources\\data.txt", "1")
+    problems, md = fmpy_validation(fmu, tmp_path)
+    assert problems == [" ".join(problem.split()) for problem in validate_fmu(str(fmu))]
+    assert (md is None) == bool(problems)
+    if broken is None:
+        assert [variable.name for variable in md.modelVariables] == ["k", "u", "x", "y", "x0", "T"]
+    else:
+        assert problems
+
+
 def test_static_rules_pass_on_the_correct_description(tmp_path):
     from orchestrate.check.static import RULES, xsd_problems
     description = lag2_description(tmp_path)

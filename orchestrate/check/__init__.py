@@ -29,7 +29,7 @@ from . import static
 from .declare import slug
 from .isolation import WorkerPool, isolated_runner, stop_every_worker
 from .registry import BEHAVIOUR, BINARY_EXPORTS, BY_NAME, MODEL_EXCHANGE
-from .static import Description, fmpy_problems, xsd_problems
+from .static import Description, fmpy_validation, xsd_problems
 
 #: Seconds one behaviour check may take before it counts as a hang. Generous: the project's
 #: slowest check (two 60000-step runs of a Python FMU) takes about 10 s on a quiet machine.
@@ -166,9 +166,10 @@ def static_checks(report, fmu_path, unzip_dir):
         add(report, static.XSD, "fail", f"modelDescription.xml cannot be read: {error}")
         return False
     add_problems(report, static.XSD, problems)
-    add_problems(report, static.FMPY_VALIDATION, fmpy_problems(fmu_path))
+    problems, md = fmpy_validation(fmu_path, unzip_dir)
+    add_problems(report, static.FMPY_VALIDATION, problems)
     try:
-        description = Description(unzip_dir)
+        description = Description(unzip_dir, md)
     except Exception as error:  # not well-formed, no ModelVariables...
         add(report, static.READABLE_DESCRIPTION, "fail", f"cannot be read: {error}")
         return False

@@ -267,17 +267,33 @@ def serve():
     import fmpy.fmi3  # noqa: F401
     replies = os.dup(1)
     redirect(1, os.devnull, os.O_WRONLY)  # nothing but replies goes to the parent
+    parsed = (None, None)  # (the FMU folder of the last request, its model description or None)
     for line in sys.stdin:
         request = json.loads(line)
+        if parsed[0] != request["unzip_dir"]:
+            parsed = (None, None)  # the previous FMU's is not kept beside the next one's
+            parsed = (request["unzip_dir"], parsed_model_description(request["unzip_dir"]))
         child = os.fork()
         if child == 0:
-            run_child(request, replies)
+            run_child(request, replies, parsed[1])
         os.write(replies, f"{child}\n".encode())
         _, status = os.waitpid(child, 0)
         os.write(replies, f"{os.waitstatus_to_exitcode(status)}\n".encode())
 
 
-def run_child(request, replies):
+def parsed_model_description(unzip_dir):
+    """The model description of the FMU in ``unzip_dir``, parsed once in the worker for all
+    the children it forks for that FMU (they share it copy-on-write: parsing 10^5 variables
+    takes a second, a second per check), or None where fmpy cannot read it (the children
+    then fail on it themselves, each as its own finding). Reading the XML loads no binary."""
+    from fmpy import read_model_description
+    try:
+        return read_model_description(unzip_dir)
+    except Exception:
+        return None
+
+
+def run_child(request, replies, model_description=None):
     """In a forked child: a session of its own (so that a hang and what it started are
     killed together), stdout and stderr into the check's log, the check, and the end, with
     the exit code an interpreter of its own would have had."""
@@ -291,7 +307,7 @@ def run_child(request, replies):
         os.environ.pop(TRACES_VARIABLE, None)
         if request["traces_dir"] is not None:
             os.environ[TRACES_VARIABLE] = request["traces_dir"]
-        worker(request["check"], request["unzip_dir"], request["result_file"])
+        worker(request["check"], request["unzip_dir"], request["result_file"], model_description)
     except SystemExit as request_to_exit:
         code = request_to_exit.code if isinstance(request_to_exit.code, int) else 1
     except BaseException:
@@ -339,11 +355,12 @@ def log_tail(log_file, lines=6):
     return "; last output:\n    " + "\n    ".join(line[:300] for line in text[-lines:])
 
 
-def worker(check, unzip_dir, result_file):
-    """Run check ``check`` (its name) and write its verdict to ``result_file``."""
+def worker(check, unzip_dir, result_file, model_description=None):
+    """Run check ``check`` (its name) and write its verdict to ``result_file``
+    (``model_description``: the FMU's, already parsed, else read here)."""
     started = clock.perf_counter()
     try:
-        md = shared_model_description(unzip_dir)
+        md = model_description if model_description is not None else shared_model_description(unzip_dir)
         result = BY_NAME[check].run(unzip_dir, md)
     except Finding as finding:
         result = {"status": finding.level, "detail": str(finding), "info": finding.info}

@@ -51,7 +51,8 @@ def legal_initials(causality, variability, fmi3):
 class Description:
     """The modelDescription as written (lxml tree) and as fmpy reads it."""
 
-    def __init__(self, unzip_dir):
+    def __init__(self, unzip_dir, md=None):
+        """``md``: fmpy's reading of it where it is at hand (``fmpy_validation``'s), else read."""
         from fmpy import read_model_description
         self.path = Path(unzip_dir) / "modelDescription.xml"
         self.tree = etree.parse(str(self.path))
@@ -60,10 +61,12 @@ class Description:
         self.fmi3 = self.version.startswith("3")
         # the rules read the XML; fmpy's reading (which the behaviour checks need) may fail
         # on the very things they report, e.g. an illegal causality / variability pair
-        try:
-            self.md, self.md_error = read_model_description(str(unzip_dir)), None
-        except Exception as error:
-            self.md, self.md_error = None, " ".join(str(error).split())
+        self.md, self.md_error = md, None
+        if md is None:
+            try:
+                self.md = read_model_description(str(unzip_dir))
+            except Exception as error:
+                self.md_error = " ".join(str(error).split())
         self.variables = self._variable_elements()
         self.types = self._type_elements()
 
@@ -115,9 +118,27 @@ def xsd_problems(unzip_dir):
     return [f"line {error.line}: {error.message}" for error in schema.error_log]
 
 
-def fmpy_problems(fmu_path):
-    from fmpy.validation import validate_fmu
-    return [" ".join(problem.split()) for problem in validate_fmu(str(fmu_path))]
+def fmpy_validation(fmu_path, unzip_dir):
+    """(the problems fmpy's ``validate_fmu`` finds, the model description fmpy read without
+    a problem or None): ``validate_fmu``'s two steps (backslashes in the archive's paths, then
+    ``read_model_description`` with every validation on), so that a valid description is
+    parsed once, not again by ``Description`` (10^5 variables take a second each time).
+    ``tests/test_check.py`` holds it to ``validate_fmu``'s verdicts."""
+    import zipfile
+    from fmpy import read_model_description
+    from fmpy.model_description import ValidationError
+    with zipfile.ZipFile(fmu_path) as archive:
+        problems = [f'The file path "{entry.orig_filename}" contains a backslash.'
+                    for entry in archive.filelist if "\\" in entry.orig_filename]
+    md = None
+    try:
+        md = read_model_description(str(unzip_dir), validate=True, validate_variable_names=True,
+                                    validate_model_structure=True)
+    except ValidationError as error:
+        problems = error.problems
+    except Exception as error:
+        problems = [str(error)]
+    return [" ".join(problem.split()) for problem in problems], (md if not problems else None)
 
 
 # ------------------------------------------------------------------------------ the rules

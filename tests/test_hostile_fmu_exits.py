@@ -215,3 +215,18 @@ def test_a_binary_that_cannot_load_is_one_line_naming_the_file_and_the_platforms
     assert lines[0].startswith("orchestrate: error: component 'hostile' (")
     assert lines[0].endswith(f"binaries/linux64/Hostile.so cannot be loaded: {reason} "
                              "(the FMU carries binaries for linux64, win64)")
+
+
+def test_an_fmu_crashing_in_a_thread_of_the_compiled_loop_is_named_with_its_call_and_time(hostile_fmu, tmp_path):
+    """Two groups of one FMU each, each run by a thread of its own: the crash of the second
+    thread's FMU is named as the sequential loop's would be (each thread notes its own calls)."""
+    ssp = tmp_path / "two.ssp"
+    assert orchestrate_main(["pack", str(ssp), "--component", f"calm={hostile_fmu}", "--component",
+                             f"hostile={hostile_fmu}", "--stop-time", "10", "--step-size", str(STEP),
+                             "--parameter", f"run:hostile.mode={NULL_WRITE}",
+                             "--parameter", f"run:hostile.misbehave_time={MISBEHAVE_AT}"]) == 0
+    ended = run(ssp, tmp_path / "out", "--threads", "2", loop="compiled")
+    assert ended.returncode == -signal.SIGSEGV, ended.stderr
+    the_error_line(ended.stderr, MESSAGES[NULL_WRITE])
+    sidecar = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert sidecar["rows"] == len(csv_rows(tmp_path / "out" / "results.csv")) == ROWS_KEPT[NULL_WRITE]

@@ -1,7 +1,9 @@
-"""Threads of the compiled loop (orchestrate.master.loop.thread_count, kernel/step_loop.c's
-pool): the FMUs of a point step in parallel where nothing moves between their steps, with
-results bit-identical to one thread; FMUs that must not share a process's threads step in
-the caller's alone."""
+"""Threads of the compiled loop (orchestrate.master.loop.thread_count, kernel/step_loop.c):
+groups of FMUs no connection joins (a fleet's vehicles) run whole blocks of points in
+threads of their own, in every scheme; one group's FMUs step a point in parallel where
+nothing moves between their steps; either way the results are bit-identical to one thread,
+a failure is the one the sequential loop meets first, and FMUs that must not share a
+process's threads run in the caller's alone."""
 
 import re
 import zipfile
@@ -11,9 +13,13 @@ import pytest
 
 import orchestrate
 from auv_cosim.fleet import fleet_system
+from conftest import FAILING, parameter_bindings_xml, write_ssd
 from orchestrate.errors import OrchestrateError
-from orchestrate.master import kernel
-from orchestrate.master.kernel import thread_slices
+from orchestrate.master import FmuFailed, kernel, simulate
+from orchestrate.master.kernel import fmu_groups, thread_groups, thread_slices
+from orchestrate.master.plan import make_plan
+from orchestrate.results import file_writer
+from orchestrate.ssp.reader import open_system
 from orchestrate.ssp.writer import write_ssp
 
 pytestmark = pytest.mark.skipif(not kernel.available(), reason="no C compiler for the compiled loop")
@@ -40,26 +46,87 @@ def once_per_process(fmu, folder):
     return copy
 
 
-@pytest.mark.parametrize("algorithm", ["default", "jacobi"])
-def test_a_fleet_stepped_by_two_threads_gives_the_bits_of_one(fleet_of_three, algorithm):
+@pytest.mark.parametrize("algorithm", ["default", "jacobi", "gauss-seidel"])
+def test_a_fleet_run_by_two_threads_gives_the_bits_of_one(fleet_of_three, algorithm):
     one = orchestrate.run(fleet_of_three, stop_time=STOP_TIME, algorithm=algorithm, loop="compiled", threads=1)
     two = orchestrate.run(fleet_of_three, stop_time=STOP_TIME, algorithm=algorithm, loop="compiled", threads=2)
     assert (one.statistics["threads"], two.statistics["threads"]) == (1, 2)
+    assert two.statistics["parallel"] == "groups"
     assert one.result.columns == two.result.columns
     assert np.array_equal(one.result.data, two.result.data)
 
 
 def test_the_default_system_stepped_by_two_threads_gives_the_bits_of_one(native_ssps):
+    """One plant and its controller: one group, whose two FMUs step each point in parallel."""
     one = orchestrate.run(native_ssps["auv_sp_native"], stop_time=STOP_TIME, loop="compiled", threads=1)
     two = orchestrate.run(native_ssps["auv_sp_native"], stop_time=STOP_TIME, loop="compiled", threads=2)
-    assert two.statistics["threads"] == 2
+    assert (two.statistics["threads"], two.statistics["parallel"]) == (2, "points")
     assert np.array_equal(one.result.data, two.result.data)
 
 
-def test_gauss_seidel_steps_in_one_thread_whatever_is_asked(fleet_of_three):
+def test_gauss_seidel_of_one_group_steps_in_one_thread_whatever_is_asked(native_ssps):
     """Each FMU's inputs come from the steps just before it: its steps are not independent."""
-    run = orchestrate.run(fleet_of_three, stop_time=0.1, algorithm="gauss-seidel", loop="compiled", threads=2)
+    run = orchestrate.run(native_ssps["auv_sp_native"], stop_time=0.1, algorithm="gauss-seidel", loop="compiled",
+                          threads=2)
     assert run.statistics["threads"] == 1
+
+
+def test_the_groups_are_the_fmus_no_connection_joins_shared_in_runs_of_about_as_many():
+    class Instance:
+        pass
+    fmus = [Instance() for _ in range(6)]
+
+    class Stage:
+        moves = [(None, 0, None, 0, 1.0, 0.0, type("P", (), {"instance": fmus[a]}),
+                  type("P", (), {"instance": fmus[b]}), None) for a, b in ((0, 3), (3, 0), (4, 2))]
+    groups = fmu_groups([Stage()], [(fmu, None) for fmu in fmus])
+    assert groups == [[0, 3], [1], [2, 4], [5]]
+    assert thread_groups(groups, set(), 2) == [[0, 1, 3], [2, 4, 5]]
+    assert thread_groups(groups, {5}, 2) == [[0, 3, 5], [1, 2, 4]]
+    assert thread_groups([[0, 1]], set(), 2) == [[0, 1]]
+
+
+def failing_groups(folder, fmus, fail_times, overflow=False):
+    """Failing FMUs 'a', 'b', ... (each a group of its own) failing from ``fail_times``; with
+    ``overflow`` a last group where 'src'.y = t reaches 'dst' times 1e308: inf at t = 2 s."""
+    names = list("abcdefgh"[:len(fail_times)]) + (["src", "dst"] if overflow else [])
+    components = {name: ("Failing", FAILING + [("u", "input", "s")]) for name in names}
+    bindings = parameter_bindings_xml(inline=[("times", {f"{name}.fail_time": time for name, time
+                                                         in zip(names, fail_times)})])
+    connections = [("src.y", "dst.u", 1e308, 0.0)] if overflow else []
+    return write_ssd(folder, fmus, components, connections, experiment=(0.0, 10.0, 0.5),
+                     system_bindings=bindings)
+
+
+def run_with(folder, results, threads, algorithm="jacobi"):
+    """(results file bytes, (the FmuFailed message, its time) or None, the threads used)."""
+    statistics, message = {}, None
+    with open_system(folder) as system:
+        plan = make_plan(system, algorithm=algorithm)
+        writer = file_writer(results)
+        try:
+            simulate(plan, writer, statistics=statistics, loop="compiled", threads=threads)
+        except FmuFailed as error:
+            message = (str(error), error.time)
+        finally:
+            writer.close()
+    return results.read_bytes(), message, (statistics["threads"], statistics.get("parallel"))
+
+
+@pytest.mark.parametrize("fail_times, overflow, failed, at", [
+    ((2.0, 100.0, 100.0, 2.0), False, "a", 2.0),     # the same point in both threads: the first in order
+    ((3.0, 100.0, 100.0, 1.5), False, "d", 1.5),     # the second thread's, earlier
+    ((2.0, 100.0), True, "src", 2.0),                # moved at the point, before the first thread's step
+])
+def test_a_failure_in_groups_run_by_threads_is_the_one_the_sequential_loop_meets_first(
+        toy_fmus, tmp_path, fail_times, overflow, failed, at):
+    folder = failing_groups(tmp_path / "groups", toy_fmus, fail_times, overflow)
+    one = run_with(folder, tmp_path / "one.csv", 1)
+    two = run_with(folder, tmp_path / "two.csv", 2)
+    assert two[2] == (2, "groups") and one[2] == (1, None)
+    assert two[:2] == one[:2]
+    message, time = one[1]
+    assert message.startswith(f"FMU '{failed}': ") and time == at
 
 
 def test_an_fmu_that_declares_one_instance_per_process_steps_in_the_callers_thread(native_fmus, tmp_path):

@@ -36,6 +36,14 @@ typedef struct {
 
 static Where nowhere = {-1, 0.0, 0};
 static Where *volatile where = &nowhere;
+/* A thread of the compiled loop's own notes of its FMU calls (step_loop.c: each thread that
+ * steps FMUs notes in a Where of its own, since one shared would be written by every call of
+ * every thread); NULL: the thread notes in ``where``. Initial-exec, so that the handler reads
+ * it with a plain load, no allocation. */
+static __thread Where *thread_where __attribute__((tls_model("initial-exec")));
+
+/* The notes of the FMU call under way in this thread: its own, else the run's. */
+static const Where *noted(void) { return thread_where ? thread_where : where; }
 
 static volatile sig_atomic_t armed;
 static int exit_handlers;  /* registered so far */
@@ -101,14 +109,14 @@ static double seconds_since_armed(void) {
 }
 
 static void fill(int fd, const char *template, const char *how, int json) {
-    long long call = where->call;
+    long long call = noted()->call;
     int known = call >= 0 && call < call_count;
     for (const char *at = template; at && *at; at++) {
         if (*at != '\001' || !at[1]) { put(fd, at, 1); continue; }
         switch (*++at) {
         case 'c': put_text(fd, known ? (json ? components_json : components_text)[call] : "?"); break;
         case 'f': put_text(fd, known ? functions[call] : "a call the master did not note"); break;
-        case 't': put_seconds(fd, where->time); break;
+        case 't': put_seconds(fd, noted()->time); break;
         case 'r': put_integer(fd, where->rows); break;
         case 'w': put_seconds(fd, seconds_since_armed()); break;
         case 'h': put_text(fd, how); break;
@@ -266,6 +274,9 @@ void orchestrate_last_words_disarm(void) {
 
 /* The struct the master notes the call, time and rows in. */
 void orchestrate_last_words_where(Where *noted) { where = noted; }
+
+/* Where the calling thread notes its FMU calls from now on (NULL: in the run's Where). */
+void orchestrate_last_words_thread_where(Where *own) { thread_where = own; }
 
 /* The component (for JSON and for the terminal) and FMI function of each call index. */
 void orchestrate_last_words_calls(long long count, const char *const *json, const char *const *text,

@@ -47,6 +47,18 @@ class Where(ctypes.Structure):
 #: What the loops note, read by last_words.c's handlers; ``CALL`` and ``NOW`` are views on its
 #: fields for the Python loop (a view's store is the cheapest Python has).
 WHERE = Where(-1, 0.0, 0)
+
+
+class ThreadWhere(ctypes.Structure):
+    """The Where of one thread of the compiled loop, a cache line from any other's."""
+    _fields_ = [("where", Where), ("padding", ctypes.c_char * 104)]
+
+
+def thread_where_setter():
+    """The C function a thread of the compiled loop calls with its own Where
+    (orchestrate_last_words_thread_where), or None where the guard cannot be had."""
+    library = LIBRARY.get()
+    return None if library is None else ctypes.cast(library.orchestrate_last_words_thread_where, ctypes.c_void_p).value
 _bytes = memoryview(WHERE).cast("B")
 CALL = _bytes[Where.call.offset:Where.call.offset + 8].cast("q")
 NOW = _bytes[Where.time.offset:Where.time.offset + 8].cast("d")
@@ -57,10 +69,11 @@ FAREWELL = ctypes.CFUNCTYPE(ctypes.c_int)
 
 def declare(loaded):
     loaded.orchestrate_last_words_where.argtypes = [ctypes.POINTER(Where)]
+    loaded.orchestrate_last_words_thread_where.argtypes = [ctypes.POINTER(Where)]
     loaded.orchestrate_last_words_calls.argtypes = [ctypes.c_longlong] + [ctypes.POINTER(ctypes.c_char_p)] * 3
     loaded.orchestrate_last_words_templates.argtypes = [ctypes.c_char_p] * 4
     loaded.orchestrate_last_words_farewell.argtypes = [FAREWELL]
-    for name in ("where", "calls", "templates", "arm", "disarm", "first_at_exit", "farewell"):
+    for name in ("where", "thread_where", "calls", "templates", "arm", "disarm", "first_at_exit", "farewell"):
         getattr(loaded, f"orchestrate_last_words_{name}").restype = None
     loaded.orchestrate_last_words_where(ctypes.byref(WHERE))
 

@@ -119,7 +119,7 @@ def run_steps(plan, instances, recorded, writer, progress, statistics, loop, inp
     stepping_order = [(instance, inflow) for instance, inflow in scheme.stepping_order(plan, instances)
                       if not plan.components[instance.name].model_exchange]
     if compiled:
-        count, pinned = thread_count(plan, stepping_order, threads)
+        count, pinned = thread_count(plan, stepping_order, threads, kernel.fmu_groups(point_stages, stepping_order))
         return run_points_compiled(plan, point_stages, stepping_order, recorded, writer, progress, count, pinned,
                                    {} if statistics is None else statistics)
     try:
@@ -232,30 +232,47 @@ def use_compiled_loop(plan, loop="auto"):
     return kernel.available()
 
 
-#: The FMUs a point steps from which the compiled loop uses threads unasked: a point's two
-#: barriers cost some 10 us, the AUV FMUs 1 to 3 us a step each (benchmarks/fleet_scale.py
-#: --threads measures both ways).
+#: The FMUs that may step in threads from which the compiled loop uses threads unasked, where
+#: they fall into groups no connection joins (each thread runs whole blocks of points for its
+#: groups, and the threads meet once a block), and where they do not (the threads meet twice
+#: a point, which costs some 10 us, the AUV FMUs 1 to 3 us a step each).
+#: benchmarks/fleet_scale.py --threads measures both ways.
+AUTO_GROUP_THREADS_FROM = 8
 AUTO_THREADS_FROM = 32
 
 
-def thread_count(plan, stepping_order, requested=None):
-    """(threads, pinned places) of the compiled loop's steps: the threads that step a point's
-    FMUs, and the places in the stepping order that must step in the caller's thread.
+def thread_count(plan, stepping_order, requested=None, groups=None):
+    """(threads, pinned places) of the compiled loop: the threads that run a point's FMUs,
+    and the places in the stepping order that must step in the caller's thread.
 
-    Threads step a point only where nothing moves between its steps (no inflows: not
-    gauss-seidel). An FMU steps in the caller's thread when its modelDescription declares
-    canBeInstantiatedOnlyOncePerProcess (it assumes one instance in a process, so two of its
-    instances, or it beside another FMU, may share state with no lock) or when it is a
-    pythonfmu FMU, by its generationTool or its binary (its doStep runs Python, which holds
-    one lock for the process: threads would only take turns). ``requested``: a number of threads (1: the caller alone), or
-    None: from AUTO_THREADS_FROM FMUs that may step in threads, one per core the load average
-    leaves idle (a busy core would keep every point waiting for its thread), else 1."""
+    ``groups``: the places in groups that no connection joins (kernel.fmu_groups; None: one
+    group). With two groups or more, each thread runs whole blocks of points for some of them,
+    in every scheme; with one, threads step a point only where nothing moves between its steps
+    (no inflows: not gauss-seidel). An FMU steps in the caller's thread when its
+    modelDescription declares canBeInstantiatedOnlyOncePerProcess (it assumes one instance
+    in a process, so two of its instances, or it beside another FMU, may share state with no
+    lock) or when it is a pythonfmu FMU, by its generationTool or its binary (its doStep runs
+    Python, which holds one lock for the process: threads would only take turns); with
+    groups, its whole group does. Isolated FMUs (in worker processes) are not run by groups:
+    their doSteps are sent at once, or by the threads of a point. ``requested``: a number of threads (1: the caller alone),
+    or None: with groups, from AUTO_GROUP_THREADS_FROM FMUs that may run in threads, one per
+    core (a thread that waits for a busy core delays only its block's end); without, from
+    AUTO_THREADS_FROM, one per core the load average leaves idle (a busy core would keep
+    every point waiting for its thread); else 1."""
     if requested is not None and (isinstance(requested, bool) or not isinstance(requested, int) or requested < 1):
         raise OrchestrateError(f"threads: {requested!r} is not a number of threads (1 or more)")
-    if any(inflow is not None for _, inflow in stepping_order):
-        return 1, ()
+    groups = groups if groups is not None else [list(range(len(stepping_order)))]
     pinned = tuple(place for place, (instance, _) in enumerate(stepping_order)
                    if must_step_alone(plan.components[instance.name], instance))
+    if len(groups) > 1 and not any(instance.isolated for instance, _ in stepping_order):
+        alone = set(pinned)
+        free_groups = [group for group in groups if not alone.intersection(group)]
+        free = sum(map(len, free_groups))
+        if requested is None:
+            requested = (os.cpu_count() or 1) if free >= AUTO_GROUP_THREADS_FROM else 1
+        return max(1, min(requested, len(free_groups) + bool(pinned))), pinned
+    if any(inflow is not None for _, inflow in stepping_order):
+        return 1, ()
     free = len(stepping_order) - len(pinned)
     isolated = sum(instance.isolated for instance, _ in stepping_order)
     if requested is None and isolated == len(stepping_order):
@@ -287,13 +304,15 @@ def run_points_compiled(plan, point_stages, stepping_order, recorded, writer, pr
     compiled = kernel.CompiledLoop(plan, point_stages, stepping_order, recorded, threads, pinned)
     if statistics is not None:
         statistics["threads"] = compiled.threads
+        if compiled.parallel:
+            statistics["parallel"] = compiled.parallel
     # back in Python every POINTS_PER_CALL points or so: a signal's Python handler (native
     # FMUs run no Python) and the writer get their turn, whatever the output interval
     rows_per_call = max(1, POINTS_PER_CALL // plan.record_every)
     k = 0
     # an FMU that calls exit() inside a block: the block's rows so far go to the results too
     last_words.hand_over_at_exit(
-        lambda: hand_rows_to(writer, compiled, compiled.rows[:compiled.rows_filled.value]))
+        lambda: hand_rows_to(writer, compiled, compiled.rows_so_far()))
     try:
         while k <= plan.steps:
             first = k

@@ -27,12 +27,17 @@
  * into the target port's buffer; a recorded text goes into the block's arena (Texts) and its
  * row cell holds its offset there, which Python turns into the text.
  *
- * Threads: where nothing moves between the steps of a point (no inflows: every scheme but
+ * Threads, two ways. Where the system falls into groups of FMUs that no connection joins
+ * (a fleet's vehicles), each thread runs whole blocks of points for its groups
+ * (orchestrate_run_groups): one System per thread, sharing the FMUs, the ports and the row
+ * buffer (each writes its own columns), and the threads meet once a block, not once a point.
+ * Otherwise, where nothing moves between the steps of a point (no inflows: every scheme but
  * gauss-seidel), the FMUs' doStep calls of a point are independent, and a pool of threads
  * (orchestrate_pool_start) may make them: each thread, the caller's included, steps a fixed
- * slice of the stepping order, and two barriers a point bracket the steps. Each FMU's doStep
- * gets the same arguments in either case, so the results are bit-identical; a failure is the
- * one the sequential loop meets first (the lowest place in the stepping order). */
+ * slice of the stepping order, and two barriers a point bracket the steps. Each FMU call gets
+ * the same arguments either way, so the results are bit-identical; each failure says where in
+ * a point it happened (Failure.phase, .at), so that the one the sequential loop meets first
+ * is the one reported. */
 #include <pthread.h>
 #include <stdbool.h>
 #include <stddef.h>
@@ -224,10 +229,13 @@ typedef struct {
     int row_width;                                    /* 1 + the recorded values */
     const volatile int *interrupted;  /* orchestrate.interrupts.flag: set by SIGINT/SIGTERM */
     Texts *texts;                     /* the recorded texts of the block */
-    Where *where;                     /* noted before each FMU call (with threads: the last begun) */
+    Where *where;                     /* noted before each FMU call (the caller's thread's) */
     Pool *pool;                       /* the threads that step a point, or NULL: the caller alone */
     int steps_at_once;                /* every FMU of the point isolated, no inflows: all doSteps sent,
                                        * then all replies taken (step_at_once) */
+    const int *recorded_columns;      /* the row column of each recorded port's first value */
+    int records_time;                 /* whether this System writes a row's time (column 0) */
+    void (*note_thread_where)(Where *);  /* last_words.c's: a thread's own Where, or NULL */
 } System;
 
 typedef struct {
@@ -238,7 +246,18 @@ typedef struct {
     int move;             /* MOVED_VALUE_NOT_FINITE: its index in System.moves */
     int port;             /* RECORDED_VALUE_NOT_FINITE, TEXT_REFUSED, and FMI_STATUS of a get or set: its index in System.ports */
     long long k;          /* the communication point */
+    int phase;            /* where in point k: POINT_TRANSFER, RECORDING, RECORDED_FINITE, STOPPING, STEPPING */
+    int at;               /* POINT_TRANSFER: the place in System.point_stages; STEPPING: in the stepping order */
 } Failure;
+
+/* The parts of a communication point, in the order the loop runs them (kernel.PHASES) */
+enum { POINT_TRANSFER, RECORDING, RECORDED_FINITE, STOPPING, STEPPING };
+
+static int failed_in(Failure *failure, int phase, int at) {
+    failure->phase = phase;
+    failure->at = at;
+    return 0;
+}
 
 static int fail_status(Failure *failure, int fmu, int function, int status, long long k) {
     failure->kind = FMI_STATUS;
@@ -348,10 +367,11 @@ static int record_text(Texts *texts, const char *text, double *cell, const doubl
  * row is kept, as the Python writer keeps it). */
 static int record(const System *system, double time, double *row, int first_of_block, long long k,
                   Failure *failure) {
-    int column = 0;
-    row[column++] = time;
+    if (system->records_time)
+        row[0] = time;
     for (int p = 0; p < system->recorded_count; p++) {
         const Port *port = &system->ports[system->recorded_ports[p]];
+        int column = system->recorded_columns[p];
         if (!exchange(system, system->recorded_ports[p], GET, k, failure))
             return 0;
         if (port->kind == VALUE_STRING) {
@@ -365,7 +385,7 @@ static int record(const System *system, double time, double *row, int first_of_b
             continue;
         }
         for (size_t i = 0; i < port->size; i++)
-            row[column++] = real_value(port, (int)i);
+            row[column + (int)i] = real_value(port, (int)i);
     }
     return 1;
 }
@@ -400,10 +420,11 @@ static int recorded_values_finite(const System *system, long long k, Failure *fa
 /* master.step: a status above warning, or an FMI 3 terminateSimulation, ends the block;
  * Python decides whether it is a terminate request (orchestrate.fmi.termination), for FMI 2
  * by asking fmi2GetBooleanStatus after a discard. */
-static int step(const System *system, int index, double time, long long k, Failure *failure) {
+static int step(const System *system, Where *where, int index, double time, long long k, Failure *failure) {
     const Fmu *fmu = &system->fmus[index];
     int status;
-    system->where->call = fmu->do_step_call;
+    where->call = fmu->do_step_call;
+    where->time = time;  /* a thread's own Where: the point, for a crash's message */
     if (fmu->fmi3) {
         /* the master asks for neither events nor early return; those flags are not read */
         bool event_handling_needed = false, terminate_simulation = false, early_return = false;
@@ -489,6 +510,9 @@ typedef struct {          /* one thread of a pool: its slice of the stepping ord
     int first, count;     /* its places in Pool.places */
     long long failed_at;  /* the place in the stepping order of its failed step, or -1 */
     Failure failure;
+    Where *where;         /* where it notes its calls: the System's for the caller's thread, */
+    Where own;            /* else its own */
+    char apart[64];       /* its own a cache line from the next worker's */
 } Worker;
 
 struct Pool {
@@ -507,7 +531,8 @@ static void step_slice(Worker *worker) {
     worker->failed_at = -1;
     for (int i = worker->first; i < worker->first + worker->count; i++) {
         int place = pool->places[i];
-        if (!step(pool->system, pool->system->steps_of_a_point[place].fmu, pool->time, pool->k, &worker->failure)) {
+        if (!step(pool->system, worker->where, pool->system->steps_of_a_point[place].fmu, pool->time, pool->k,
+                  &worker->failure)) {
             worker->failed_at = place;
             return;
         }
@@ -517,6 +542,8 @@ static void step_slice(Worker *worker) {
 static void *work(void *argument) {
     Worker *worker = argument;
     Pool *pool = worker->pool;
+    if (pool->system->note_thread_where)
+        pool->system->note_thread_where(worker->where);
     for (;;) {
         barrier_wait(&pool->start);
         if (pool->stop)
@@ -542,7 +569,7 @@ static int step_in_parallel(Pool *pool, double time, long long k, Failure *failu
     }
     if (first_failed) {
         *failure = first_failed->failure;
-        return 0;
+        return failed_in(failure, STEPPING, (int)first_failed->failed_at);
     }
     return 1;
 }
@@ -593,6 +620,8 @@ Pool *orchestrate_pool_start(const System *system, int thread_count, const int *
         pool->workers[t].pool = pool;
         pool->workers[t].first = slice_first[t];
         pool->workers[t].count = slice_count[t];
+        pool->workers[t].own = *system->where;
+        pool->workers[t].where = t == 0 ? system->where : &pool->workers[t].own;
     }
     for (int t = 1; t < thread_count; t++)
         if (pthread_create(&pool->workers[t].thread, NULL, work, &pool->workers[t]) != 0) {
@@ -625,22 +654,22 @@ long long orchestrate_run_points(const System *system, long long first, double *
         if (k > 0)
             for (int s = 0; s < system->point_stage_count; s++)
                 if (!transfer(system, &system->stages[system->point_stages[s]], k, failure))
-                    return k;
+                    return failed_in(failure, POINT_TRANSFER, s), k;
         int recording = k % system->record_every == 0 || k == system->steps;
         if (recording) {
             double *row = rows + *rows_filled * system->row_width;
             if (!record(system, time, row, *rows_filled == 0, k, failure))
-                return k;
+                return failed_in(failure, RECORDING, 0), k;
             ++*rows_filled;
             if (!recorded_values_finite(system, k, failure))
-                return k;
+                return failed_in(failure, RECORDED_FINITE, 0), k;
         }
         if (k == system->steps)
             return k + 1;
         if (*system->interrupted) {  /* stop here, as the Python loop does: point k recorded */
             failure->kind = INTERRUPTED;
             failure->k = k;
-            return k;
+            return failed_in(failure, STOPPING, 0), k;
         }
         if (system->pool) {
             if (!step_in_parallel(system->pool, time, k, failure))
@@ -653,14 +682,63 @@ long long orchestrate_run_points(const System *system, long long first, double *
             /* each FMU sees what the ones before it have just produced (gauss-seidel) */
             if (next->inflow_stage >= 0
                     && !transfer(system, &system->stages[next->inflow_stage], k, failure))
-                return k;
-            if (!step(system, next->fmu, time, k, failure))
-                return k;
+                return failed_in(failure, STEPPING, s), k;
+            if (!step(system, system->where, next->fmu, time, k, failure))
+                return failed_in(failure, STEPPING, s), k;
         }
         if (recording && *rows_filled == row_capacity)
             return k + 1;
     }
     return system->steps + 1;
+}
+
+/* ---------------------------------------------------------------- groups */
+enum { FILLED_STRIDE = 8 };  /* kernel.FILLED_STRIDE */
+typedef struct {          /* one thread's part of orchestrate_run_groups */
+    const System *system;
+    long long first, row_capacity, next, *rows_filled;
+    double *rows;
+    Failure *failure;
+    pthread_t thread;
+} GroupRun;
+
+static void *run_group(void *argument) {
+    GroupRun *run = argument;
+    if (run->system->note_thread_where)
+        run->system->note_thread_where(run->system->where);
+    run->next = orchestrate_run_points(run->system, run->first, run->rows, run->row_capacity, run->rows_filled,
+                                       run->failure);
+    if (run->system->note_thread_where)  /* the caller's thread notes in the run's Where again */
+        run->system->note_thread_where(NULL);
+    return NULL;
+}
+
+/* orchestrate_run_points of each of ``count`` Systems (groups of FMUs no connection joins,
+ * writing their own columns of ``rows``), each in a thread of its own, the first in the
+ * caller's; next[t], rows_filled[FILLED_STRIDE * t] and failures[t] are System t's (the row
+ * counts a cache line apart: each grows as its thread runs). A thread that cannot be had
+ * leaves its System to the caller's thread, after the first: they are independent. Each
+ * System notes its FMU calls in a Where of its own: one shared would be written by every
+ * call of every thread. */
+void orchestrate_run_groups(const System *const *systems, int count, long long first, double *rows,
+                            long long row_capacity, long long *rows_filled, Failure *failures, long long *next) {
+    if (count < 1)
+        return;
+    GroupRun runs[count];
+    int started[count];
+    for (int t = 0; t < count; t++) {
+        runs[t] = (GroupRun){systems[t], first, row_capacity, 0, &rows_filled[FILLED_STRIDE * t], rows, &failures[t], 0};
+        started[t] = t > 0 && pthread_create(&runs[t].thread, NULL, run_group, &runs[t]) == 0;
+    }
+    run_group(&runs[0]);
+    for (int t = 1; t < count; t++) {
+        if (started[t])
+            pthread_join(runs[t].thread, NULL);
+        else
+            run_group(&runs[t]);
+    }
+    for (int t = 0; t < count; t++)
+        next[t] = runs[t].next;
 }
 
 /* Free what the String ports and the arena hold; their values point nowhere after. */

@@ -14,10 +14,14 @@ are timed around the master's own functions, wrapped, so that the run is the one
 - write: the results writer's blocks (ParquetWriter.write_block).
 
     python benchmarks/fleet_scale.py [--write docs/performance.md] [--stop-time S] [--threads N]
-                                     [--repeat R] [N ...]
+                                     [--repeat R] [--no-target] [N ...]
 
 Each size runs R times (default 3) with one thread and R times with ``--threads`` (default
-2) of the compiled loop; the figures are medians. With --write, the report becomes the scale section of that page.
+2) of the compiled loop, alternately, so that both meet the same load; the figures are
+medians. Then the target's case: the 64-vehicle fleet over 600 s, one thread and
+``--threads`` alternately R times (best and median of each), beside Ecos stepping the same
+archive (once, where ecospy is installed; it steps in threads of its own). With --write,
+the report becomes the scale section of that page.
 """
 
 import argparse
@@ -85,9 +89,55 @@ def one_size(count, stop_time, threads, folder):
 
 
 def measured(count, stop_time, threads, repeat=1):
-    """one_size in a process of its own, ``repeat`` times: each figure the median."""
-    runs = [measured_once(count, stop_time, threads) for _ in range(repeat)]
-    return {key: statistics.median(run[key] for run in runs) for key in runs[0]}
+    """(one thread, ``threads``): one_size in processes of their own, the two alternately
+    ``repeat`` times; each figure the median, and "runs" the simulate times."""
+    runs = {1: [], threads: []}
+    for _ in range(repeat):
+        for each in runs:
+            runs[each].append(measured_once(count, stop_time, each))
+    return tuple({**{key: statistics.median(run[key] for run in these) for key in these[0]},
+                  "runs": [run["simulate"] for run in these]} for these in runs.values())
+
+
+def ecos_stepping(count, stop_time, folder):
+    """Ecos's wall time (s) stepping the fleet of ``count`` (its own threads, as it chooses),
+    or None without ecospy."""
+    try:
+        import ecospy
+    except ImportError:
+        return None
+    from auv_cosim.fleet import write_fleet
+    ssp = write_fleet(count, target=Path(folder) / f"fleet_{count}.ssp")
+    with ecospy.EcosSimulation(ssp_path=str(ssp), step_size=0.01) as simulation:
+        if not simulation.init():
+            raise SystemExit("Ecos: EcosSimulation.init() returned false")
+        started = time.perf_counter()
+        simulation.step(round(stop_time / 0.01))
+        seconds = time.perf_counter() - started
+        simulation.terminate()
+    return seconds
+
+
+def target_case(threads, repeat):
+    """The lines of the target's case: 64 vehicles, 600 s, one thread and ``threads``, and Ecos."""
+    count, stop_time, load = 64, 600.0, os.getloadavg()[0]
+    sequential, parallel = measured(count, stop_time, threads, repeat)
+    best_one, best_more = min(sequential["runs"]), min(parallel["runs"])
+    pairs = statistics.median(one / more for one, more in zip(sequential["runs"], parallel["runs"]))
+    lines = [f"The target's case, {count} vehicles ({2 * count} FMUs), {stop_time:g} s at h = 0.01 s (60000 "
+             f"points), recording as above: simulate with 1 thread {best_one:.2f} s, with {parallel['threads']:g} "
+             f"threads (each running whole blocks for its vehicles) {best_more:.2f} s (the best of {repeat} runs each, "
+             f"alternately): {best_one / best_more:.2f} x; the median of the {repeat} pairs' ratios "
+             f"{pairs:.2f} x (runs: 1 thread {', '.join(f'{r:.2f}' for r in sequential['runs'])} s; "
+             f"{threads} threads {', '.join(f'{r:.2f}' for r in parallel['runs'])} s)."]
+    with tempfile.TemporaryDirectory() as folder:
+        ecos = ecos_stepping(count, stop_time, folder)
+    if ecos is not None:
+        lines.append(f"Ecos (ecospy, stepping in threads of its own) steps the same archive in {ecos:.2f} s, "
+                     f"recording nothing: {ecos / best_more:.1f} x the parallel run, {ecos / best_one:.1f} x the "
+                     f"sequential one.")
+    lines.append(f"Load average {load:.1f} before, {os.getloadavg()[0]:.1f} after.")
+    return lines
 
 
 def measured_once(count, stop_time, threads):
@@ -107,6 +157,7 @@ def main():
     parser.add_argument("--repeat", type=int, default=3, help="runs of each size and thread count (medians)")
     parser.add_argument("--write", metavar="FILE", help="also write the report as the scale section of FILE "
                         "(docs/performance.md)")
+    parser.add_argument("--no-target", action="store_true", help="leave out the target's case (64 vehicles, 600 s)")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)
     arguments = parser.parse_args()
     if arguments.one is not None:
@@ -116,8 +167,7 @@ def main():
     started, load = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), os.getloadavg()[0]
     rows, first = [], None  # first: the smallest size's us per FMU and step
     for count in arguments.sizes:
-        sequential, parallel = (measured(count, arguments.stop_time, threads, arguments.repeat)
-                                for threads in (1, arguments.threads))
+        sequential, parallel = measured(count, arguments.stop_time, arguments.threads, arguments.repeat)
         per_step = 1e6 * sequential["simulate"] / (sequential["fmus"] * sequential["steps"])
         first = first or per_step
         values = 3 * count * (sequential["steps"] * 0.01 / OUTPUT_INTERVAL + 1)
@@ -137,7 +187,8 @@ def main():
         f"shared: the last column is the load when each size ended). The native fleet "
         f"(`python -m auv_cosim.fleet N`, FMI 2.0), {arguments.stop_time:g} s at h = 0.01 s, recording x, y, z "
         f"of each vehicle every {OUTPUT_INTERVAL:g} s to Parquet; each size a process of its own, run "
-        f"{arguments.repeat} times with 1 thread and {arguments.repeat} times with {arguments.threads}, medians. Plan: reading the SSD and planning; instantiate: "
+        f"{arguments.repeat} times with 1 thread and {arguments.repeat} times with {arguments.threads}, alternately, "
+        "medians. Plan: reading the SSD and planning; instantiate: "
         "extracting, instantiating, parameters and initialization; simulate: the points, writing excluded; "
         "write: the Parquet writer's time per value.",
         "",
@@ -146,8 +197,10 @@ def main():
         "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         *rows,
         "",
+        *([] if arguments.no_target else [" ".join(target_case(arguments.threads, arguments.repeat)), ""]),
         "Targets: simulate per FMU and step at N = 256 within 1.3 x of N = 1; peak memory linear in N; "
-        "the 64-vehicle fleet 1.6 x faster with 2 threads than with 1 on a quiet machine.",
+        "the 64-vehicle fleet 1.6 x faster with 2 threads than with 1 on a quiet machine, and at least 2 x "
+        "faster than Ecos on the same archive.",
     ])
     print(report)
     if arguments.write:

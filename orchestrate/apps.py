@@ -41,9 +41,19 @@ class Application:
         return []
 
     def system(self, name):
-        """The SSP of the system ``name`` (one of ``system_names``), built first if missing
-        or stale."""
+        """The SSP of the system ``name`` (one it ``ships``), built first if missing or stale."""
         raise KeyError(name)
+
+    def ships(self, name):
+        """Whether ``name`` is a system of the application: one of ``system_names``, or one
+        of a family it makes by name on demand (``system_families``)."""
+        return name in self.system_names()
+
+    def system_families(self):
+        """[(the family's name pattern, what it is and how it is made)] of the systems the
+        application makes by name on demand beyond ``system_names`` (e.g. a fleet of N
+        vehicles), as ``orchestrate list`` shows them."""
+        return []
 
     def studies(self):
         """{name: path} of the study files the application ships (``orchestrate sweep SYSTEM NAME``)."""
@@ -157,6 +167,12 @@ def shipped_systems():
     return found
 
 
+def shipping(name):
+    """The first application that ships the system ``name`` (of its names or of a family it
+    makes on demand), or None."""
+    return next((app for app in applications() if app.ships(name)), None)
+
+
 def shipped_studies():
     """{name: path} of every study file an application ships, the first one's where two share a name."""
     found = {}
@@ -182,8 +198,9 @@ def find_system(given):
         return path
     name = path.stem if path.suffix.lower() == ".ssp" else path.name
     shipped = shipped_systems()
-    if name in shipped and named_as_shipped(path, "build/ssp"):
-        return Path(shipped[name].system(name))
+    maker = shipping(name)
+    if maker is not None and named_as_shipped(path, "build/ssp"):
+        return Path(maker.system(name))
     built = paths.ssp_dir() / f"{name}.ssp"
     if path.parent == Path(".") and built.is_file():
         return built

@@ -97,3 +97,23 @@ def test_a_fleet_has_one_to_256_vehicles(fleet_fmus):
 def test_the_fleet_command_refuses_a_size_out_of_range_in_one_line(capsys):
     assert main(["0"]) == 2
     assert capsys.readouterr().err.strip().count("\n") == 0
+
+
+def test_a_fleet_is_found_by_name_written_once_and_listed_as_a_family(fleet_fmus, tmp_path, monkeypatch):
+    import shutil
+
+    from orchestrate import apps, paths
+    from orchestrate.cli.list import listing
+    monkeypatch.setenv(paths.BUILD_DIR_VARIABLE, str(tmp_path))
+    (tmp_path / "fmu").mkdir()
+    for fmu in fleet_fmus.values():
+        shutil.copy2(fmu, tmp_path / "fmu" / Path(fmu).name)
+    found = apps.find_system("auv_fleet_2_native")
+    assert found == tmp_path / "ssp" / "auv_fleet_2_native.ssp"
+    written = found.stat().st_mtime_ns
+    assert apps.find_system("auv_fleet_2_native.ssp") == found and found.stat().st_mtime_ns == written
+    with api.planned(found, stop_time=0.1) as plan:
+        assert list(plan.components) == ["plant_000", "controller_000", "plant_001", "controller_001"]
+    with pytest.raises(OrchestrateError, match="1 .. 256 vehicles, not 257"):
+        apps.find_system("auv_fleet_257_native")
+    assert any(line.split()[:3] == ["auv_fleet_N_native", "made", "when"] for line in listing())

@@ -6,7 +6,7 @@ import math
 from orchestrate.apps import Application
 from orchestrate.errors import OrchestrateError
 
-from . import metrics, registry, systems
+from . import fleet, metrics, registry, systems
 from .build import build_python_fmus
 from .figures import AUV_VARIABLES, auv_figures
 from .native_build import (FMI_VERSIONS, SUFFIX, NativeBuildError, build_native_fmus, build_native_ssps, native_models,
@@ -45,8 +45,18 @@ class AuvApplication(Application):
     def system(self, name):
         if name in registry.systems():
             return systems.build_auv_ssps([name])[name]
+        if name not in native_systems() and fleet.parsed_fleet_name(name) is not None:
+            return fleet.fleet_by_name(name)
         version = native_systems()[name]
         return build_native_ssps(fmi_versions=(version,))[name]
+
+    def ships(self, name):
+        return super().ships(name) or fleet.parsed_fleet_name(name) is not None
+
+    def system_families(self):
+        return [("auv_fleet_N_native", f"N = 1 .. {fleet.MAX_VEHICLES} vehicles of {fleet.DEFAULT_SYSTEM}, "
+                 "each on its own helix (auv_fleet_N_fmi3: the FMI 3.0 FMUs, auv_fleet_N: the Python FMUs); "
+                 "also python -m auv_cosim.fleet N")]
 
     def studies(self):
         return {path.stem: path for path in sorted(STUDIES.iterdir()) if path.suffix in (".toml", ".yaml", ".yml")}

@@ -17,9 +17,14 @@ measure scale.
     python -m auv_cosim.fleet 64                  # build/ssp/auv_fleet_64_native.ssp
     python -m auv_cosim.fleet 3 --fmi python      # auv_fleet_3.ssp, the Python FMUs
     orchestrate run auv_fleet_64_native --variables plant_000.x,plant_063.x
+
+``orchestrate run auv_fleet_N_native`` (or ``_fmi3``, or no suffix: the Python FMUs) also
+writes the archive first if it is missing or older than its FMUs (the application's
+``system``; ``orchestrate list`` shows the family).
 """
 
 import argparse
+import re
 import sys
 from pathlib import Path
 
@@ -75,11 +80,24 @@ def fleet_name(count, fmi="2"):
     return f"auv_fleet_{count}{VARIANTS[fmi]}"
 
 
+#: A fleet's name, as fleet_name spells it: its count and the suffix of its variant.
+FLEET_NAME = re.compile(r"auv_fleet_(?P<count>[0-9]{1,6})(?P<suffix>" + "|".join(
+    re.escape(suffix) for suffix in sorted(VARIANTS.values(), key=len, reverse=True)) + ")")
+
+
+def parsed_fleet_name(name):
+    """(count, fmi) of a fleet's name (``auv_fleet_64_native``), or None if it names none;
+    a count out of range is kept, for fleet_system to refuse in its words."""
+    match = FLEET_NAME.fullmatch(name)
+    if match is None:
+        return None
+    return int(match["count"]), next(fmi for fmi, suffix in VARIANTS.items() if suffix == match["suffix"])
+
+
 def fleet_system(count, fmus, fmi="2"):
     """The SystemDescription of a fleet of ``count`` vehicles; ``fmus``: {"plant": .fmu,
     "controller": .fmu}, shared by every vehicle."""
-    if not (isinstance(count, int) and 1 <= count <= MAX_VEHICLES):
-        raise OrchestrateError(f"a fleet has 1 .. {MAX_VEHICLES} vehicles, not {count!r}")
+    checked_count(count)
     components, connections, parameters = {}, [], {}
     default = default_vehicle(fmus)
     for index in range(count):
@@ -94,6 +112,11 @@ def fleet_system(count, fmus, fmi="2"):
                              parameter_sets={PARAMETER_SET: parameters},
                              description=f"{count} vehicles of {DEFAULT_SYSTEM}, each on its own helix",
                              **DEFAULT_EXPERIMENT)
+
+
+def checked_count(count):
+    if not (isinstance(count, int) and 1 <= count <= MAX_VEHICLES):
+        raise OrchestrateError(f"a fleet has 1 .. {MAX_VEHICLES} vehicles, not {count!r}")
 
 
 def renamed(endpoint, names):
@@ -122,6 +145,18 @@ def write_fleet(count, fmi="2", target=None):
     """Write the fleet of ``count`` vehicles (default: <build>/ssp/<fleet_name>.ssp); its path."""
     target = Path(target) if target else paths.ssp_dir() / f"{fleet_name(count, fmi)}.ssp"
     return write_ssp(fleet_system(count, fleet_fmus(fmi), fmi), target)
+
+
+def fleet_by_name(name):
+    """The archive of the fleet ``name`` names (parsed_fleet_name) in the build folder,
+    written first if missing or older than its FMUs."""
+    count, fmi = parsed_fleet_name(name)
+    checked_count(count)  # before any FMU is built
+    target = paths.ssp_dir() / f"{fleet_name(count, fmi)}.ssp"
+    fmus = fleet_fmus(fmi)
+    if target.is_file() and all(target.stat().st_mtime >= path.stat().st_mtime for path in fmus.values()):
+        return target
+    return write_ssp(fleet_system(count, fmus, fmi), target)
 
 
 def main(argv=None):

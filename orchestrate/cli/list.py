@@ -27,8 +27,10 @@ def listing():
         archive = folder / f"{name}.ssp"
         rows.append((name, *built_system_row(archive)) if archive.is_file()
                     else (name, "not built yet", "orchestrate build builds it, so does running it by name"))
+    families = [family for app in apps.applications() for family in app.system_families()]
     others = sorted(path for path in folder.glob("*.ssp") if path.stem not in shipped) if folder.is_dir() else []
     rows += [(path.stem, *built_system_row(path)) for path in others]
+    rows += [(pattern, "made when run by name", what) for pattern, what in families]
     lines += aligned(rows, indent="  ") if rows else ["  none"]
     studies = apps.shipped_studies()
     lines.append("studies (orchestrate sweep SYSTEM NAME)")

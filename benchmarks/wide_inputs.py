@@ -6,8 +6,8 @@ the "start values kept" failure is about all of them), with that failure's lengt
 
     python benchmarks/wide_inputs.py [--write FILE] [--columns N ...] [--variables V ...]
 
-Defaults: 10^4, 10^5 and 10^6 columns; 5000 and 20000 variables (10^5 takes minutes: the
-model description is parsed by fmpy in each of the check's worker processes).
+Defaults: 10^4, 10^5 and 10^6 columns; 5000, 20000 and 10^5 variables (the check's warm
+worker parses the model description once for all its checks' processes).
 """
 
 import os
@@ -77,7 +77,7 @@ def main():
                                                  orchestrate("plot", table, "nothing"))
             say(f"{count:>8} {full:>12.2f} {bare:>12.2f} {missing:>15.2f} {len(text):>12}")
         say(f"{'variables':>9} {'check s':>8} {'start values kept s':>20} {'its line, chars':>16}")
-        for count in sizes(arguments, "--variables", [5000, 20000]):
+        for count in sizes(arguments, "--variables", [5000, 20000, 100000]):
             fmu = wide_fmu(folder, count)
             seconds, _, text = orchestrate("check", fmu)
             line = next((line for line in text.splitlines() if "start values kept" in line), "")

@@ -512,7 +512,7 @@ typedef struct {          /* one thread of a pool: its slice of the stepping ord
     Failure failure;
     Where *where;         /* where it notes its calls: the System's for the caller's thread, */
     Where own;            /* else its own */
-    char apart[64];       /* its own a cache line from the next worker's */
+    char apart[64];       /* keeps ``own`` a cache line away from the next worker's */
 } Worker;
 
 struct Pool {

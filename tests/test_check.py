@@ -327,11 +327,12 @@ def test_fmus_checked_at_once_report_as_one_at_a_time_in_the_order_given(fixture
 
 def test_a_warm_worker_lost_between_fmus_is_a_failed_check_then_replaced(fixture_fmus, tmp_path):
     with WorkerPool(1) as workers:
-        with workers.runner() as run:
-            worker = run.__self__.process
+        with workers.runner() as runner:
+            worker = runner.process
             os.killpg(worker.pid, signal.SIGKILL)
             worker.wait()
-            lost = run("binary exports", tmp_path, GENEROUS_TIME_LIMIT)
+            runner.prepare(tmp_path)  # a lost worker: nothing to say yet
+            lost = runner.run("binary exports", tmp_path, GENEROUS_TIME_LIMIT)
         assert lost["status"] == "fail" and "worker process ended unexpectedly" in lost["detail"]
         report = check_fmu(fixture_fmus["Lag2"], GENEROUS_TIME_LIMIT, only=["reset"], workers=workers)
     assert statuses(report)["binary exports"] == statuses(report)["reset"] == "pass", format_report(report)

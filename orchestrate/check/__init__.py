@@ -127,7 +127,7 @@ def check_fmu(fmu_path, time_limit=DEFAULT_TIME_LIMIT, only=None, progress=None,
     report = {"fmu": str(fmu_path), "model": None, "fmiVersion": None, "checks": []}
     # the worker starts first, so that its imports overlap the extraction and static checks
     runner = workers.runner() if workers is not None else isolated_runner(warm)
-    with runner as run_isolated, scratch_folder("check-fmu") as scratch:
+    with runner as isolated, scratch_folder("check-fmu") as scratch:
         try:
             unzip_dir = extract_archive(fmu_path, scratch / "fmu", kind="FMU")
         except OrchestrateError as error:  # no such file, not a zip archive, past the limits...
@@ -138,11 +138,13 @@ def check_fmu(fmu_path, time_limit=DEFAULT_TIME_LIMIT, only=None, progress=None,
                 held = "SystemStructure.ssd: an SSP archive (orchestrate info shows it)" \
                     if (Path(unzip_dir) / "SystemStructure.ssd").is_file() else "no modelDescription.xml"
                 add(report, static.READABLE_FMU, "fail", f"{fmu_path.name} is not an FMU: it holds {held}")
-            elif (md := static_checks(report, fmu_path, unzip_dir)):
-                traces = scratch / "traces"
-                traces.mkdir()
-                behaviour_checks(report, unzip_dir, time_limit, only, progress, traces, run_isolated,
-                                 md.coSimulation is not None)
+            else:
+                isolated.prepare(unzip_dir)  # the worker reads it while the static checks run
+                if (md := static_checks(report, fmu_path, unzip_dir)):
+                    traces = scratch / "traces"
+                    traces.mkdir()
+                    behaviour_checks(report, unzip_dir, time_limit, only, progress, traces, isolated.run,
+                                     md.coSimulation is not None)
     fmi3 = (report["fmiVersion"] or "").startswith("3")
     for check in report["checks"]:
         check["clause"] = BY_NAME[check["name"]].clause(fmi3)

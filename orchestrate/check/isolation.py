@@ -39,16 +39,29 @@ LIVE_WORKERS = set()
 
 @contextlib.contextmanager
 def isolated_runner(warm=None):
-    """``run(check_name, unzip_dir, time_limit, traces_dir)`` -> verdict, for the checks of
-    one FMU: a warm worker's when the system can fork (``warm``: force one way or the other),
-    else one interpreter per check."""
+    """What runs the checks of one FMU, each in a process of its own: an object whose
+    ``run(check_name, unzip_dir, time_limit, traces_dir)`` gives the verdict and whose
+    ``prepare(unzip_dir)`` may start reading the FMU meanwhile; a warm worker where the
+    system can fork (``warm``: force one way or the other), else one interpreter per check."""
     if warm is None:
         warm = hasattr(os, "fork")
     if not warm:
-        yield run_in_subprocess
+        yield OneInterpreterPerCheck()
         return
     with WarmWorker() as worker:
-        yield worker.run
+        yield worker
+
+
+class OneInterpreterPerCheck:
+    """The runner of ``isolated_runner`` where there is no fork: nothing to prepare."""
+
+    @staticmethod
+    def run(check, unzip_dir, time_limit, traces_dir=None):
+        return run_in_subprocess(check, unzip_dir, time_limit, traces_dir)
+
+    @staticmethod
+    def prepare(unzip_dir):
+        pass
 
 
 def worker_environment(traces_dir=None):
@@ -153,6 +166,13 @@ class WarmWorker:
             self.process.stdin.close()
         self.process.stdout.close()
 
+    def prepare(self, unzip_dir):
+        """Have the worker parse the model description of the FMU in ``unzip_dir`` now, while
+        the caller runs the static checks, for the children it will fork for its checks."""
+        with contextlib.suppress(OSError):  # a lost worker: its first check will say so
+            self.process.stdin.write((json.dumps({"prepare": str(unzip_dir)}) + "\n").encode())
+            self.process.stdin.flush()
+
     def run(self, check, unzip_dir, time_limit, traces_dir=None):
         """As ``run_in_subprocess``, in a child forked from this worker."""
         with scratch_folder("check") as scratch:
@@ -235,10 +255,10 @@ class WorkerPool:
 
     @contextlib.contextmanager
     def runner(self):
-        """An idle worker's ``run`` for the checks of one FMU (waits for one to be idle)."""
+        """An idle worker for the checks of one FMU (waits for one to be idle)."""
         worker = self._idle.get()
         try:
-            yield worker.run
+            yield worker
         finally:
             if worker.alive():
                 self._idle.put(worker)
@@ -262,7 +282,8 @@ def kill_group(pid):
 
 def serve():
     """The warm worker: for each request line on stdin, fork a child that runs the check,
-    and answer its pid, then its exit code (negative: the signal that killed it)."""
+    and answer its pid, then its exit code (negative: the signal that killed it); a request
+    to prepare an FMU only parses its model description, and is not answered."""
     import fmpy.fmi2  # noqa: F401  (what every child needs, imported once here)
     import fmpy.fmi3  # noqa: F401
     replies = os.dup(1)
@@ -270,9 +291,12 @@ def serve():
     parsed = (None, None)  # (the FMU folder of the last request, its model description or None)
     for line in sys.stdin:
         request = json.loads(line)
-        if parsed[0] != request["unzip_dir"]:
+        folder = request.get("prepare", request.get("unzip_dir"))
+        if parsed[0] != folder:
             parsed = (None, None)  # the previous FMU's is not kept beside the next one's
-            parsed = (request["unzip_dir"], parsed_model_description(request["unzip_dir"]))
+            parsed = (folder, parsed_model_description(folder))
+        if "prepare" in request:
+            continue
         child = os.fork()
         if child == 0:
             run_child(request, replies, parsed[1])

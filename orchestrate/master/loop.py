@@ -254,11 +254,12 @@ def thread_count(plan, stepping_order, requested=None, groups=None):
     lock) or when it is a pythonfmu FMU, by its generationTool or its binary (its doStep runs
     Python, which holds one lock for the process: threads would only take turns); with
     groups, its whole group does. Isolated FMUs (in worker processes) are not run by groups:
-    their doSteps are sent at once, or by the threads of a point. ``requested``: a number of threads (1: the caller alone),
-    or None: with groups, from AUTO_GROUP_THREADS_FROM FMUs that may run in threads, one per
-    core (a thread that waits for a busy core delays only its block's end); without, from
-    AUTO_THREADS_FROM, one per core the load average leaves idle (a busy core would keep
-    every point waiting for its thread); else 1."""
+    their doSteps are sent at once, or by the threads of a point. ``requested``: a number of
+    threads (1: the caller alone), or None: from AUTO_GROUP_THREADS_FROM FMUs that may run in
+    threads with groups, from AUTO_THREADS_FROM without, one per core the load average leaves
+    idle (without groups a busy core keeps every point waiting for its thread; with groups it
+    only delays the end of a block, but two threads on a machine whose cores are taken were
+    measured no faster than one), else 1."""
     if requested is not None and (isinstance(requested, bool) or not isinstance(requested, int) or requested < 1):
         raise OrchestrateError(f"threads: {requested!r} is not a number of threads (1 or more)")
     groups = groups if groups is not None else [list(range(len(stepping_order)))]
@@ -269,7 +270,7 @@ def thread_count(plan, stepping_order, requested=None, groups=None):
         free_groups = [group for group in groups if not alone.intersection(group)]
         free = sum(map(len, free_groups))
         if requested is None:
-            requested = (os.cpu_count() or 1) if free >= AUTO_GROUP_THREADS_FROM else 1
+            requested = idle_cores() if free >= AUTO_GROUP_THREADS_FROM else 1
         return max(1, min(requested, len(free_groups) + bool(pinned))), pinned
     if any(inflow is not None for _, inflow in stepping_order):
         return 1, ()
@@ -279,10 +280,14 @@ def thread_count(plan, stepping_order, requested=None, groups=None):
         requested = 1  # the compiled loop sends every doStep before it awaits a reply: the workers step at once
     elif requested is None and isolated > 1:  # their threads wait for the workers, which step at once
         requested = isolated + bool(free - isolated)
-    elif requested is None:  # the cores the machine's other work leaves idle
-        idle = (os.cpu_count() or 1) - int(os.getloadavg()[0])
-        requested = max(1, idle) if free >= AUTO_THREADS_FROM else 1
+    elif requested is None:
+        requested = idle_cores() if free >= AUTO_THREADS_FROM else 1
     return (min(requested, free + bool(pinned)) if free else 1), pinned
+
+
+def idle_cores():
+    """The cores the machine's other work leaves idle (by the 1-minute load average), at least 1."""
+    return max(1, (os.cpu_count() or 1) - int(os.getloadavg()[0]))
 
 
 def must_step_alone(component, instance):

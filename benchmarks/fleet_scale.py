@@ -69,11 +69,14 @@ def one_size(count, stop_time, threads, folder):
 
     def stepping(*arguments):
         written_before = timings["write"]
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         try:
             return run_steps(*arguments)
         finally:
             timings["simulate"] += time.perf_counter() - started - (timings["write"] - written_before)
+            # the CPU of every thread of the process: its ratio to the wall time shows the
+            # cores the run really had
+            timings["simulate_cpu"] = time.process_time() - cpu
     loop.run_steps = stepping
     variables = [f"plant_{i:03d}.{name}" for i in range(count) for name in ("x", "y", "z")]
     started = time.perf_counter()
@@ -136,7 +139,10 @@ def target_case(threads, repeat):
         lines.append(f"Ecos (ecospy, stepping in threads of its own) steps the same archive in {ecos:.2f} s, "
                      f"recording nothing: {ecos / best_more:.1f} x the parallel run, {ecos / best_one:.1f} x the "
                      f"sequential one.")
-    lines.append(f"Load average {load:.1f} before, {os.getloadavg()[0]:.1f} after.")
+    lines.append(f"CPU time / wall time of the simulate phase (the cores the runs really had): 1 thread "
+                 f"{sequential['simulate_cpu'] / sequential['simulate']:.2f}, {threads} threads "
+                 f"{parallel['simulate_cpu'] / parallel['simulate']:.2f} (medians). "
+                 f"Load average {load:.1f} before, {os.getloadavg()[0]:.1f} after.")
     return lines
 
 

@@ -41,7 +41,8 @@ def once_per_process(fmu, folder):
             if entry.filename == "modelDescription.xml":
                 data, count = re.subn(rb'canBeInstantiatedOnlyOncePerProcess="false"',
                                       b'canBeInstantiatedOnlyOncePerProcess="true"', data)
-                assert count == 1
+                # one attribute per interface the FMU carries (CoSimulation, ModelExchange)
+                assert count == len(re.findall(rb"<(?:CoSimulation|ModelExchange)\b", data))
             target.writestr(entry, data)
     return copy
 

@@ -327,11 +327,12 @@ def test_fmus_checked_at_once_report_as_one_at_a_time_in_the_order_given(fixture
 
 def test_a_warm_worker_lost_between_fmus_is_a_failed_check_then_replaced(fixture_fmus, tmp_path):
     with WorkerPool(1) as workers:
-        with workers.runner() as run:
-            worker = run.__self__.process
+        with workers.runner() as runner:
+            worker = runner.process
             os.killpg(worker.pid, signal.SIGKILL)
             worker.wait()
-            lost = run("binary exports", tmp_path, GENEROUS_TIME_LIMIT)
+            runner.prepare(tmp_path)  # a lost worker: nothing to say yet
+            lost = runner.run("binary exports", tmp_path, GENEROUS_TIME_LIMIT)
         assert lost["status"] == "fail" and "worker process ended unexpectedly" in lost["detail"]
         report = check_fmu(fixture_fmus["Lag2"], GENEROUS_TIME_LIMIT, only=["reset"], workers=workers)
     assert statuses(report)["binary exports"] == statuses(report)["reset"] == "pass", format_report(report)
@@ -358,6 +359,36 @@ def lag2_description(tmp_path, *replacements):
         text = text.replace(old, new)
     (tmp_path / "modelDescription.xml").write_text(text)
     return Description(tmp_path)
+
+
+@pytest.mark.parametrize("broken", [
+    None,  # valid: the description is fmpy's reading, parsed once
+    ('<Unknown index="4" dependencies="1 2 5"/>', ""),  # the model structure (InitialUnknowns)
+    ('name="x0"', 'name="k"'),  # a variable name twice
+    ('causality="parameter" variability="fixed">\n      <Real start="0.5"/>',
+     'causality="parameter" variability="fixed">\n      <Real start="0.5" nominal="-"/>'),  # the XSD
+    "backslash"])
+def test_fmpy_validation_finds_what_validate_fmu_finds(tmp_path, broken):
+    from fmpy.validation import validate_fmu
+
+    from orchestrate.check.static import fmpy_validation
+    text = (FIXTURES / "Lag2.xml").read_text()
+    if isinstance(broken, tuple):
+        assert broken[0] in text, broken[0]
+        text = text.replace(*broken)
+    (tmp_path / "modelDescription.xml").write_text(text)
+    fmu = tmp_path / "Lag2.fmu"
+    with zipfile.ZipFile(fmu, "w") as archive:
+        archive.writestr("modelDescription.xml", text)
+        if broken == "backslash":
+            archive.writestr("resources\\data.txt", "1")
+    problems, md = fmpy_validation(fmu, tmp_path)
+    assert problems == [" ".join(problem.split()) for problem in validate_fmu(str(fmu))]
+    assert (md is None) == bool(problems)
+    if broken is None:
+        assert [variable.name for variable in md.modelVariables] == ["k", "u", "x", "y", "x0", "T"]
+    else:
+        assert problems
 
 
 def test_static_rules_pass_on_the_correct_description(tmp_path):

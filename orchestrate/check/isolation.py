@@ -39,16 +39,29 @@ LIVE_WORKERS = set()
 
 @contextlib.contextmanager
 def isolated_runner(warm=None):
-    """``run(check_name, unzip_dir, time_limit, traces_dir)`` -> verdict, for the checks of
-    one FMU: a warm worker's when the system can fork (``warm``: force one way or the other),
-    else one interpreter per check."""
+    """What runs the checks of one FMU, each in a process of its own: an object whose
+    ``run(check_name, unzip_dir, time_limit, traces_dir)`` gives the verdict and whose
+    ``prepare(unzip_dir)`` may start reading the FMU meanwhile; a warm worker where the
+    system can fork (``warm``: force one way or the other), else one interpreter per check."""
     if warm is None:
         warm = hasattr(os, "fork")
     if not warm:
-        yield run_in_subprocess
+        yield OneInterpreterPerCheck()
         return
     with WarmWorker() as worker:
-        yield worker.run
+        yield worker
+
+
+class OneInterpreterPerCheck:
+    """The runner of ``isolated_runner`` where there is no fork: nothing to prepare."""
+
+    @staticmethod
+    def run(check, unzip_dir, time_limit, traces_dir=None):
+        return run_in_subprocess(check, unzip_dir, time_limit, traces_dir)
+
+    @staticmethod
+    def prepare(unzip_dir):
+        pass
 
 
 def worker_environment(traces_dir=None):
@@ -153,6 +166,13 @@ class WarmWorker:
             self.process.stdin.close()
         self.process.stdout.close()
 
+    def prepare(self, unzip_dir):
+        """Have the worker parse the model description of the FMU in ``unzip_dir`` now, while
+        the caller runs the static checks, for the children it will fork for its checks."""
+        with contextlib.suppress(OSError):  # a lost worker: its first check will say so
+            self.process.stdin.write((json.dumps({"prepare": str(unzip_dir)}) + "\n").encode())
+            self.process.stdin.flush()
+
     def run(self, check, unzip_dir, time_limit, traces_dir=None):
         """As ``run_in_subprocess``, in a child forked from this worker."""
         with scratch_folder("check") as scratch:
@@ -235,10 +255,10 @@ class WorkerPool:
 
     @contextlib.contextmanager
     def runner(self):
-        """An idle worker's ``run`` for the checks of one FMU (waits for one to be idle)."""
+        """An idle worker for the checks of one FMU (waits for one to be idle)."""
         worker = self._idle.get()
         try:
-            yield worker.run
+            yield worker
         finally:
             if worker.alive():
                 self._idle.put(worker)
@@ -262,22 +282,42 @@ def kill_group(pid):
 
 def serve():
     """The warm worker: for each request line on stdin, fork a child that runs the check,
-    and answer its pid, then its exit code (negative: the signal that killed it)."""
+    and answer its pid, then its exit code (negative: the signal that killed it); a request
+    to prepare an FMU only parses its model description, and is not answered."""
     import fmpy.fmi2  # noqa: F401  (what every child needs, imported once here)
     import fmpy.fmi3  # noqa: F401
     replies = os.dup(1)
     redirect(1, os.devnull, os.O_WRONLY)  # nothing but replies goes to the parent
+    parsed = (None, None)  # (the FMU folder of the last request, its model description or None)
     for line in sys.stdin:
         request = json.loads(line)
+        folder = request.get("prepare", request.get("unzip_dir"))
+        if parsed[0] != folder:
+            parsed = (None, None)  # the previous FMU's is not kept beside the next one's
+            parsed = (folder, parsed_model_description(folder))
+        if "prepare" in request:
+            continue
         child = os.fork()
         if child == 0:
-            run_child(request, replies)
+            run_child(request, replies, parsed[1])
         os.write(replies, f"{child}\n".encode())
         _, status = os.waitpid(child, 0)
         os.write(replies, f"{os.waitstatus_to_exitcode(status)}\n".encode())
 
 
-def run_child(request, replies):
+def parsed_model_description(unzip_dir):
+    """The model description of the FMU in ``unzip_dir``, parsed once in the worker for all
+    the children it forks for that FMU (they share it copy-on-write: parsing 10^5 variables
+    takes a second, a second per check), or None where fmpy cannot read it (the children
+    then fail on it themselves, each as its own finding). Reading the XML loads no binary."""
+    from fmpy import read_model_description
+    try:
+        return read_model_description(unzip_dir)
+    except Exception:
+        return None
+
+
+def run_child(request, replies, model_description=None):
     """In a forked child: a session of its own (so that a hang and what it started are
     killed together), stdout and stderr into the check's log, the check, and the end, with
     the exit code an interpreter of its own would have had."""
@@ -291,7 +331,7 @@ def run_child(request, replies):
         os.environ.pop(TRACES_VARIABLE, None)
         if request["traces_dir"] is not None:
             os.environ[TRACES_VARIABLE] = request["traces_dir"]
-        worker(request["check"], request["unzip_dir"], request["result_file"])
+        worker(request["check"], request["unzip_dir"], request["result_file"], model_description)
     except SystemExit as request_to_exit:
         code = request_to_exit.code if isinstance(request_to_exit.code, int) else 1
     except BaseException:
@@ -339,11 +379,12 @@ def log_tail(log_file, lines=6):
     return "; last output:\n    " + "\n    ".join(line[:300] for line in text[-lines:])
 
 
-def worker(check, unzip_dir, result_file):
-    """Run check ``check`` (its name) and write its verdict to ``result_file``."""
+def worker(check, unzip_dir, result_file, model_description=None):
+    """Run check ``check`` (its name) and write its verdict to ``result_file``
+    (``model_description``: the FMU's, already parsed, else read here)."""
     started = clock.perf_counter()
     try:
-        md = shared_model_description(unzip_dir)
+        md = model_description if model_description is not None else shared_model_description(unzip_dir)
         result = BY_NAME[check].run(unzip_dir, md)
     except Finding as finding:
         result = {"status": finding.level, "detail": str(finding), "info": finding.info}

@@ -86,6 +86,17 @@ def test_a_fleet_records_only_the_variables_chosen(fleet_of_three):
     assert sorted(result.columns) == ["plant_000.z", "plant_002.x", "time"]
 
 
+def test_a_pattern_records_the_variable_of_every_vehicle_once(fleet_of_three):
+    """``*`` and ``?`` match any component.variable (a fleet of 256 is not named by hand); a
+    name given before is not recorded twice; a pattern matching nothing is refused."""
+    result = orchestrate.run(fleet_of_three, stop_time=0.1,
+                             variables=["controller_001.e_h", "controller_*.e_h", "plant_00?.x"]).result
+    assert result.columns == ["time", "plant_000.x", "controller_000.e_h", "plant_001.x", "controller_001.e_h",
+                              "plant_002.x", "controller_002.e_h"]
+    with pytest.raises(orchestrate.OrchestrateError, match=r"cannot record 'boat_\*\.x': the pattern matches no"):
+        orchestrate.run(fleet_of_three, stop_time=0.1, variables=["boat_*.x"])
+
+
 def test_a_fleet_has_one_to_256_vehicles(fleet_fmus):
     assert len(fleet_system(256, fleet_fmus).components) == 512
     for count in (0, 257):

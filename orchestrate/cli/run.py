@@ -61,7 +61,8 @@ def add_arguments(run):
     run.add_argument("--output-interval", type=float, metavar="S",
                      help="a results row every S seconds, a multiple of the step (default: every step)")
     run.add_argument("--variables", metavar="A.X,B.Y,...",
-                     help="record only these component.variable names (default: every connector, an input "
+                     help="record only these component.variable names, * and ? matching any characters and one "
+                          "(controller_*.e_h) (default: every connector, an input "
                           "a connection sets to its source's value unchanged as the source's column only)")
     run.add_argument("--record-all", action="store_true",
                      help="record every connector, the connected inputs beside their sources too")

@@ -7,6 +7,7 @@ The result (``Plan``) is what ``orchestrate.master`` runs.
 """
 
 import math
+import re
 import zipfile
 from collections import deque
 from dataclasses import dataclass, field
@@ -260,7 +261,7 @@ def select_recorded(components, names):
     has: the rule of results.table.resolve_name), in the order given."""
     chosen = {name: [] for name in components}
     named, every_name = {}, {}
-    for name in names:
+    for name in expanded_patterns(components, names):
         component_name, variable_name = named_variable_of(name, components, every_name)
         component = components.get(component_name)
         variable = component.variables.get(variable_name) if component else None
@@ -277,6 +278,29 @@ def select_recorded(components, names):
         chosen[component_name].append(variable)
     for component_name, component in components.items():
         component.recorded = chosen[component_name]
+
+
+def expanded_patterns(components, names):
+    """``names`` with each pattern (a name holding ``*``, any characters, or ``?``, one; a
+    bracket is itself, as FMI names hold them) in place of the recordable "component.variable"
+    names it matches, in the components' order. A variable an earlier name gave already is
+    not given again; a pattern that matches nothing is an error."""
+    given, expanded = set(), []
+    for name in names:
+        if "*" not in name and "?" not in name:
+            given.add(name)
+            expanded.append(name)
+            continue
+        pattern = re.compile("".join({"*": ".*", "?": "."}.get(c) or re.escape(c) for c in name) + r"\Z", re.S)
+        matched = [full for component_name, component in components.items()
+                   for variable_name, variable in component.variables.items()
+                   if variable.type in MOVABLE_TYPES and pattern.match(full := f"{component_name}.{variable_name}")]
+        if not matched:
+            raise OrchestrateError(f"cannot record '{name}': the pattern matches no component.variable "
+                                   f"(components: {', '.join(components)})")
+        expanded.extend(full for full in matched if full not in given)
+        given.update(matched)
+    return expanded
 
 
 def leave_out_aliases(plan):

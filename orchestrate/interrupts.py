@@ -7,7 +7,7 @@ is left half-way through its call. So while FMUs run (``deferred``), the two sig
 set a flag; the master looks at it between communication points (the compiled kernel reads
 ``flag`` itself) and stops there with ``Interrupted``, which carries the signal and the time
 reached. Outside ``deferred`` the command line turns SIGTERM, like Python does SIGINT, into
-an exception (``raise_on_sigterm``), so ``with`` blocks (scratch folders) still clean up.
+an exception (``raise_on_signals``), so ``with`` blocks (scratch folders) still clean up.
 
 Exit codes: 128 + the signal number, 130 for SIGINT and 143 for SIGTERM, as shells report a
 process the signal killed.
@@ -93,19 +93,44 @@ def acknowledge():
     flag.value = 0
 
 
+#: The signals raise_on_signals turned into exceptions since its block began: an exception
+#: raised where Python ignores it (an object's __del__, a callback) does not end the block,
+#: so the block's end raises it again.
+_raised = []
+
+
 def _raise_sigterm(signal_number, _frame):
+    _raised.append(signal_number)
     raise Interrupted(signal_number)
 
 
+def _raise_sigint(signal_number, frame):
+    _raised.append(signal_number)
+    signal.default_int_handler(signal_number, frame)
+
+
 @contextmanager
-def raise_on_sigterm():
+def raise_on_signals():
     """Within (in the main thread): SIGTERM raises Interrupted, as SIGINT raises
-    KeyboardInterrupt, instead of ending the process without any cleanup."""
+    KeyboardInterrupt, instead of ending the process without any cleanup; and a signal whose
+    exception was swallowed where Python ignores exceptions (a dask Future's __del__, say)
+    is raised as Interrupted when the block ends, so the command still ends interrupted."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGTERM, _raise_sigterm)
+    previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, _raise_sigterm)}
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not where it is ignored (nohup)
+        previous[signal.SIGINT] = signal.signal(signal.SIGINT, _raise_sigint)
+    _raised.clear()
     try:
         yield
+    except BaseException:
+        _raised.clear()  # the exception left the block: it is acted on there
+        raise
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+    if _raised:
+        number = _raised[0]
+        _raised.clear()
+        raise Interrupted(number)

@@ -147,3 +147,33 @@ def test_a_signal_while_the_results_are_closed_ends_the_run_interrupted_with_eve
     assert described["status"] == "interrupted" and described["time_reached"] == 2.0
     columns, data = read_results(tmp_path / "out" / "results.csv")
     assert described["rows"] == len(data) == 5 and list(data[:, 0]) == [0.0, 0.5, 1.0, 1.5, 2.0]
+
+
+class SignalsItselfWhenDropped:
+    """An object whose __del__ receives a signal: the handler's exception is raised inside
+    __del__, where Python prints it and goes on ("Exception ignored in")."""
+
+    def __init__(self, signal_number):
+        self.signal_number = signal_number
+
+    def __del__(self):
+        os.kill(os.getpid(), self.signal_number)
+        time.sleep(0.01)  # the handler runs here, in the main thread, inside __del__
+
+
+@pytest.mark.parametrize("signal_number", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_swallowed_in_a_destructor_still_ends_the_command_interrupted(signal_number, monkeypatch):
+    """A dask Future's __del__ once took a sweep's SIGTERM: the sweep went on and exited 0.
+    The command's block raises the signal again when it ends."""
+    from orchestrate import interrupts
+    swallowed = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda unraisable: swallowed.append(unraisable.exc_type))
+    handlers = {number: signal.getsignal(number) for number in interrupts.SIGNALS}
+    with pytest.raises(interrupts.Interrupted) as interrupted:
+        with interrupts.raise_on_signals():
+            SignalsItselfWhenDropped(signal_number)  # dropped at once
+    assert swallowed == [{signal.SIGTERM: interrupts.Interrupted, signal.SIGINT: KeyboardInterrupt}[signal_number]]
+    assert interrupted.value.signal_number == signal_number
+    assert {number: signal.getsignal(number) for number in interrupts.SIGNALS} == handlers
+    with interrupts.raise_on_signals():  # a block without a signal ends as it ends
+        pass

@@ -43,7 +43,7 @@ def main(argv=None):
     if arguments.build_dir:
         paths.set_build_dir(arguments.build_dir)
     try:
-        with interrupts.raise_on_sigterm(), warnings.catch_warnings():  # which restores showwarning
+        with interrupts.raise_on_signals(), warnings.catch_warnings():  # which restores showwarning
             warnings.showwarning = show_warning
             return arguments.command(arguments)
     except BrokenPipeError:

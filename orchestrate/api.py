@@ -114,7 +114,7 @@ def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, st
             algorithm="default", iterate_loops=False, order=None, output_interval=None,
             variables=None, tolerance=None, min_step=None, max_step=None, start_values=None,
             parameter_files=(), inputs=None, record_all=False, interface=None, relative_tolerance=None,
-            integrator_max_step=None):
+            integrator_max_step=None, remote=None, remote_token_file=None):
     """The checked Plan of a run of ``ssp``, valid inside the ``with`` (an archive's FMUs
     are extracted for as long). Times default to the SSD's DefaultExperiment, then to the
     FMUs'; ``variables``: the "component.variable" names to record (default: every
@@ -122,14 +122,15 @@ def planned(ssp=None, *, parameter_set=None, start_time=None, stop_time=None, st
     column unless ``record_all``); ``start_values`` ({"component.variable": value}, as fmpy's simulate_fmu
     takes them) and ``parameter_files`` (.ssv files) are applied after the parameter sets;
     ``inputs`` (a CSV file, or a structured array as fmpy's ``input=``): an FMU run alone
-    gets its inputs from it (orchestrate.master.inputs); the rest as ``orchestrate run
-    --help`` says."""
+    gets its inputs from it (orchestrate.master.inputs); ``remote`` ({component: "HOST:PORT"})
+    the components served by ``orchestrate serve`` there, presenting the token of
+    ``remote_token_file``; the rest as ``orchestrate run --help`` says."""
     ssp = apps.find_system(ssp) if ssp is not None else default_system()
     with open_system(ssp) as system:
         plan = make_plan(system, parameter_set, start_time, stop_time, step_size, algorithm,
                          iterate_loops, order, output_interval, variables, tolerance, min_step,
                          max_step, start_values, parameter_files, inputs, record_all, interface,
-                         relative_tolerance, integrator_max_step)
+                         relative_tolerance, integrator_max_step, remote, remote_token_file)
         plan.ssp = ssp
         yield plan
 

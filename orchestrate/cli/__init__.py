@@ -33,6 +33,7 @@ COMMANDS = {
     "pack": "write an .ssp archive of any FMUs and connections",
     "sweep": "parameter study on dask.distributed: one co-simulation per run, metrics to Parquet",
     "list": "the systems and studies the installed applications ship, and where they are",
+    "serve": "serve one FMU over TCP to a run elsewhere (orchestrate run --remote NAME=HOST:PORT)",
 }
 #: Options of ``orchestrate`` itself that take a value (skipped when finding the command).
 GLOBAL_OPTIONS_WITH_VALUE = ("--build-dir",)

@@ -81,7 +81,13 @@ def add_arguments(run):
                           "the SSP marks isolated; docs/guarantees.md)")
     run.add_argument("--call-timeout", type=float, metavar="SECONDS",
                      help=f"isolated components: the longest an FMI call may take before its worker is killed and "
-                          f"the run fails (default {DEFAULT_CALL_TIMEOUT:g} s)")
+                          f"the run fails (default {DEFAULT_CALL_TIMEOUT:g} s); remote components: the longest "
+                          f"the server may stay silent")
+    run.add_argument("--remote", action="append", default=[], metavar="NAME=HOST:PORT",
+                     help="the component NAME is the FMU `orchestrate serve` serves at HOST:PORT (repeatable; "
+                          "its modelDescription.xml comes from the server, checked against the SSP's archive)")
+    run.add_argument("--remote-token-file", metavar="FILE",
+                     help="the shared secret (the file's first line) the remote components' servers require")
     run.add_argument("--real-time", action="store_true",
                      help="pace the run to the wall clock: each communication point waits for its deadline "
                           "(start + t), the lateness of each point measured (docs/real-time.md)")
@@ -163,7 +169,8 @@ def run_command(arguments):
                    tolerance=arguments.tolerance, min_step=arguments.min_step,
                    max_step=arguments.max_step, interface=arguments.interface,
                    relative_tolerance=arguments.relative_tolerance,
-                   integrator_max_step=arguments.integrator_max_step)
+                   integrator_max_step=arguments.integrator_max_step, remote=arguments.remote,
+                   remote_token_file=arguments.remote_token_file)
     # the folder is claimed for the run and its figures: a second run into it is refused
     with ExitStack() as held:
         if arguments.output:  # refused before the SSP is even read

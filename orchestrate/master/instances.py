@@ -91,7 +91,8 @@ def instantiate(component, unpacked, isolation=None):
     integrates it). A component ``isolation`` (master.isolation.Isolation) names runs in a
     worker process: fmpy opens the isolation proxy in place of its binary."""
     model_description = component.model_description
-    real_directory = unpacked.unzip_directory(component)
+    real_directory = tempfile.mkdtemp(prefix="remote-", dir=unpacked.folder) \
+        if getattr(component, "remote", None) else unpacked.unzip_directory(component)  # served: no archive here
     isolated = isolation is not None and component.name in isolation
     unzip_directory = isolation_module.proxy_directory(
         component, real_directory, tempfile.mkdtemp(prefix="isolated-", dir=unpacked.folder)) \

@@ -8,9 +8,11 @@ The result (``Plan``) is what ``orchestrate.master`` runs.
 
 import math
 import re
+import tempfile
 import zipfile
 from collections import deque
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from fmpy.model_description import read_model_description
 
@@ -26,6 +28,7 @@ from ..unit_conversion import checked_unit, conversion, unit_from_fmpy
 from .inputs import input_table
 from .model_exchange import CO_SIMULATION, INTERFACES, MODEL_EXCHANGE, ModelExchangePlan, checked_settings
 from .isolation import windows_binary, windows_unavailable
+from .isolation.remote import remote_components, served_description
 from .schemes import chosen
 from .steps import Stage
 
@@ -41,6 +44,8 @@ class ComponentPlan:
     interface: str = CO_SIMULATION   # the FMU's interface the run uses: CO_SIMULATION or MODEL_EXCHANGE
     isolated: bool = False   # the SSD asks for a worker process of its own (master.isolation)
     windows_only: bool = False  # its only binary is Windows': it runs isolated, under Wine
+    remote: object = None    # isolation.remote.Remote: served there (orchestrate serve), not run here
+    served_description: bytes = None  # the modelDescription.xml its server sent when planned
 
     @property
     def fmi_version(self):
@@ -137,7 +142,7 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
               algorithm="default", iterate_loops=False, order=None, output_interval=None,
               variables=None, tolerance=None, min_step=None, max_step=None, start_values=None,
               parameter_files=(), inputs=None, record_all=False, interface=None, relative_tolerance=None,
-              integrator_max_step=None):
+              integrator_max_step=None, remote=None, remote_token_file=None):
     """Check ``system`` against its FMUs and the options; the Plan to simulate.
 
     ``interface`` ("CoSimulation" or "ModelExchange"): the interface of the components whose
@@ -145,6 +150,11 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
     the FMU has it. The Model Exchange components are integrated together by CVODE
     (orchestrate.master.model_exchange) at ``relative_tolerance``, with steps of at most
     ``integrator_max_step``.
+
+    ``remote`` (``--remote NAME=HOST:PORT`` items, or {name: "HOST:PORT"}) and the SSD's
+    remote annotations name the components served elsewhere (orchestrate serve), presenting
+    the token of their tokenFile or of ``remote_token_file``; their model descriptions are the
+    servers' (isolation.remote.remote_components).
 
     ``inputs`` (a CSV file, or a structured array as fmpy's simulate_fmu takes): the inputs
     of a system of one FMU, set before each step (orchestrate.master.inputs).
@@ -167,7 +177,8 @@ def make_plan(system, parameter_set=None, start_time=None, stop_time=None, step_
                           tolerance=tolerance, min_step=min_step, max_step=max_step)
     scheme = chosen(algorithm, scheme_options)
     described = {}
-    components = {name: component_plan(component, described, interface)
+    remote = remote_components(system, remote, remote_token_file)
+    components = {name: component_plan(component, described, interface, remote.get(name))
                   for name, component in system.components.items()}
     start_time, stop_time, step_size = experiment_times(system, components, start_time, stop_time, step_size,
                                                         whole_steps=scheme.own_loop is None)
@@ -346,27 +357,36 @@ def check_column_names(components):
 
 
 # ------------------------------------------------------------------------------ FMUs
-def component_plan(component, described=None, interface=None):
+def component_plan(component, described=None, interface=None, remote=None):
     """The ComponentPlan of ``component`` after checking its connectors against its FMU;
     ``described`` ({FMU path: what read_fmu gave}) lets components of one FMU share one
     reading of it (a system of a thousand copies reads its FMU once). ``interface``: the
-    one chosen for a component whose SSD leaves it open (make_plan says)."""
+    one chosen for a component whose SSD leaves it open (make_plan says). ``remote``
+    (isolation.remote.Remote): the component is served there, in co-simulation, and its FMU
+    is what the server describes (the same as the SSP's archive, if it has one)."""
     where = f"component '{component.name}' ({component.source})"
     described = {} if described is None else described
-    if component.fmu_path not in described:
-        described[component.fmu_path] = read_fmu(component.fmu_path, where)
-    model_description, variables, fmu_units, members = described[component.fmu_path]
-    chosen_interface = interface_of(component, model_description, interface, where)
-    kind = model_description.modelExchange if chosen_interface == MODEL_EXCHANGE else model_description.coSimulation
-    missing = missing_binary(members, kind.modelIdentifier, model_description.fmiVersion)
-    windows_only = False
-    if missing:  # a co-simulation FMU with a Windows binary runs isolated under Wine, where Wine is
-        windows_only = chosen_interface == CO_SIMULATION and \
-            windows_binary(members, kind.modelIdentifier, model_description.fmiVersion) is not None
-        why_not = windows_unavailable() if windows_only else None
-        if not windows_only or why_not:
-            raise OrchestrateError(f"{where}: {missing}" + (f"; Wine would run its Windows binary in an "
-                                                            f"isolation worker, but {why_not}" if why_not else ""))
+    served, windows_only = None, False
+    if remote is not None:
+        model_description, variables, fmu_units, served = read_served(component, remote)
+        if interface_of(component, model_description, CO_SIMULATION, where) != CO_SIMULATION:
+            raise OrchestrateError(f"{where}: a served component runs in co-simulation, not {MODEL_EXCHANGE}")
+        chosen_interface = CO_SIMULATION
+    else:
+        if component.fmu_path not in described:
+            described[component.fmu_path] = read_fmu(component.fmu_path, where)
+        model_description, variables, fmu_units, members = described[component.fmu_path]
+        chosen_interface = interface_of(component, model_description, interface, where)
+        kind = model_description.modelExchange if chosen_interface == MODEL_EXCHANGE \
+            else model_description.coSimulation
+        missing = missing_binary(members, kind.modelIdentifier, model_description.fmiVersion)
+        if missing:  # a co-simulation FMU with a Windows binary runs isolated under Wine, where Wine is
+            windows_only = chosen_interface == CO_SIMULATION and \
+                windows_binary(members, kind.modelIdentifier, model_description.fmiVersion) is not None
+            why_not = windows_unavailable() if windows_only else None
+            if not windows_only or why_not:
+                raise OrchestrateError(f"{where}: {missing}" + (f"; Wine would run its Windows binary in an "
+                                                                f"isolation worker, but {why_not}" if why_not else ""))
     for connector in component.connectors.values():
         variable = variables.get(connector.name)
         if variable is None:
@@ -385,7 +405,8 @@ def component_plan(component, described=None, interface=None):
     recorded = [variables[c.name] for c in component.connectors.values()
                 if c.kind in ("input", "output", "inout") and variables[c.name].type in MOVABLE_TYPES]
     return ComponentPlan(component.name, component.fmu_path, model_description, variables,
-                         fmu_units, recorded, chosen_interface, component.isolated or windows_only, windows_only)
+                         fmu_units, recorded, chosen_interface,
+                         component.isolated or windows_only or remote is not None, windows_only, remote, served)
 
 
 def interface_of(component, model_description, interface, where):
@@ -407,6 +428,34 @@ def interface_of(component, model_description, interface, where):
         asked = f"its implementation=\"{wanted}\"" if implementation != "any" else f"--interface {wanted}"
         raise OrchestrateError(f"{where}: {asked}, but the FMU offers {' and '.join(offered)} only")
     return wanted
+
+
+def read_served(component, remote):
+    """(model description, {name: variable}, {name: Unit}, the modelDescription.xml) of the
+    FMU served at ``remote`` for ``component``, checked as read_fmu checks an archive's, and
+    against the SSP's archive when there is one (its GUID or instantiationToken)."""
+    where = f"remote component '{component.name}' at {remote.address}"
+    xml = served_description(component.name, remote)
+    with tempfile.TemporaryDirectory(prefix="served-") as folder:
+        path = Path(folder) / "modelDescription.xml"
+        path.write_bytes(xml)
+        try:
+            model_description = read_model_description(str(path))
+        except Exception as error:  # fmpy raises plain Exceptions for every kind of bad description
+            raise OrchestrateError(f"{where}: the server's modelDescription.xml is not readable: "
+                                   f"{one_line(error)}") from None
+    if model_description.fmiVersion not in ("2.0", "3.0") or model_description.coSimulation is None:
+        raise OrchestrateError(f"{where}: the served FMU is not FMI 2.0 or 3.0 co-simulation")
+    if component.fmu_path is not None:
+        archive = read_model_description(str(component.fmu_path), validate=False)
+        if archive.guid != model_description.guid:
+            raise OrchestrateError(f"{where}: the server serves another FMU than the SSP's {component.source} "
+                                   f"(its {'instantiationToken' if archive.fmiVersion == '3.0' else 'GUID'} "
+                                   f"is {model_description.guid}, the archive's {archive.guid})")
+    variables = {v.name: v for v in model_description.modelVariables}
+    fmu_units = {u.name: checked_unit(unit_from_fmpy(u), f"{where}: UnitDefinitions")
+                 for u in model_description.unitDefinitions}
+    return model_description, variables, fmu_units, xml
 
 
 def read_fmu(fmu_path, where):

@@ -20,7 +20,7 @@ from ..extraction import ExtractionBudget, extract_archive, inspect_archive
 from ..errors import OrchestrateError, one_line
 from ..scratch import scratch_folder
 from ..unit_conversion import BASE_UNITS, Unit, checked_unit
-from .schema import (ALTERNATIVE_SETS_ANNOTATION, EXPERIMENT_ANNOTATION, FMU_TYPE, ISOLATION_ANNOTATION, NS,
+from .schema import (ALTERNATIVE_SETS_ANNOTATION, EXPERIMENT_ANNOTATION, FMU_TYPE, ISOLATION_ANNOTATION, NS, REMOTE_ANNOTATION,
                      PARAMETER_SET_TYPE, SSD_NAME, parse_xml, q, validate)
 
 VALUE_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
@@ -60,6 +60,7 @@ class Component:
     #: SSP 1.0's ssd:Component implementation: "any", "ModelExchange" or "CoSimulation"
     implementation: str = "any"
     isolated: bool = False  # our annotation asks for a worker process of its own (ISOLATION_ANNOTATION)
+    remote: tuple = None    # (address, token file or None): served there (REMOTE_ANNOTATION)
 
 
 @dataclass
@@ -146,7 +147,7 @@ def inspected(system, budget, where):
     """``system`` after checking each FMU file it names (once per file) against ``budget``."""
     seen = set()
     for component in system.components.values():
-        if component.fmu_path not in seen:
+        if component.fmu_path is not None and component.fmu_path not in seen:
             seen.add(component.fmu_path)
             inspect_archive(component.fmu_path, budget, f"{where}{component.source}", kind="FMU")
     return system
@@ -212,7 +213,10 @@ def read_component(element, root, where):
                                f"({FMU_TYPE}) are supported")
     source = element.get("source")
     fmu_path = resolve_source(root, source, where, f"component '{name}'")
-    if not fmu_path.is_file():
+    remote = remote_asked(element, where)
+    if remote and not fmu_path.is_file():  # the server sends its modelDescription.xml
+        fmu_path = None
+    elif not fmu_path.is_file():
         raise OrchestrateError(f"{where}: component '{name}': source '{source}' not found")
     connectors = {}
     for connector_element in element.iterfind(f"{q('ssd', 'Connectors')}/{q('ssd', 'Connector')}"):
@@ -221,7 +225,28 @@ def read_component(element, root, where):
             raise OrchestrateError(f"{where}: component '{name}' has two connectors named '{connector.name}'")
         connectors[connector.name] = connector
     return Component(name, source, fmu_path, connectors, element.get("implementation", "any"),
-                     isolation_asked(element, where))
+                     isolation_asked(element, where), remote)
+
+
+def annotations_of(element, annotation_type):
+    """The children of ``element``'s annotations of type ``annotation_type``."""
+    for annotation in element.iterfind(f"{q('ssd', 'Annotations')}/{q('ssc', 'Annotation')}"):
+        if annotation.get("type") == annotation_type:
+            yield from annotation
+
+
+def remote_asked(element, where):
+    """(address, token file or None) where a component's annotation says it is served:
+    ``<ssc:Annotation type="org.auv-cosim.remote"><Remote address="HOST:PORT"
+    tokenFile="..."/></ssc:Annotation>``; None without one."""
+    for child in annotations_of(element, REMOTE_ANNOTATION):
+        if etree.QName(child).localname == "Remote":
+            address = child.get("address")
+            if not address:
+                raise OrchestrateError(f"{where}: component '{element.get('name')}': {REMOTE_ANNOTATION} "
+                                       f"annotation: <Remote> has no address (HOST:PORT)")
+            return address, child.get("tokenFile")
+    return None
 
 
 def isolation_asked(element, where):

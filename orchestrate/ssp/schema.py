@@ -25,6 +25,9 @@ ALTERNATIVE_SETS_ANNOTATION = "org.auv-cosim.parameter-sets"
 #: Our annotation on an ssd:Component asking for a worker process of its own
 #: (orchestrate.master.isolation): <Isolation process="own"/>.
 ISOLATION_ANNOTATION = "org.auv-cosim.isolation"
+#: Our annotation on an ssd:Component saying where it is served (orchestrate serve):
+#: <Remote address="HOST:PORT" tokenFile="..."/>.
+REMOTE_ANNOTATION = "org.auv-cosim.remote"
 
 
 def parse_xml(path, label=None):

@@ -8,6 +8,9 @@ What it buys: an FMU that crashes, calls exit(), aborts or exceeds the call time
 worker only; the call returns Fatal after a message naming the component, the call and the
 signal or exit status, the run fails as on any Fatal (its rows kept, the other FMUs freed),
 and the worker's stdout and stderr are in ``<component>.worker.log`` of the results folder.
+The same worker also serves an FMU to masters over TCP (``orchestrate serve``: listen.h,
+remote.py): a remote component's proxy is handed a connection instead of starting a worker.
+
 What it costs: one exchange over a socket pair per FMU and step (the proxy batches the sets
 before a doStep and the gets after it into it; protocol.h) -- benchmarks/isolation_cost.py
 measures it.
@@ -28,12 +31,14 @@ import fmpy
 from ... import compiled
 from ...errors import OrchestrateError
 from ..model_exchange import CO_SIMULATION, MODEL_EXCHANGE
+from .remote import connected
 from ..steps import FMI2_VALUE_KINDS, FMI3_VALUE_KINDS, VALUE_KINDS
 
 FMI_KINDS = {"fmi2": FMI2_VALUE_KINDS, "fmi3": FMI3_VALUE_KINDS}
 
 HERE = Path(__file__).resolve().parent
 PROTOCOL = HERE / "protocol.h"
+LISTEN = HERE / "listen.h"
 WARNINGS = ("-std=c99", "-Wall", "-Wextra", "-O2")
 #: The call timeout of an isolated component unless the run sets one (seconds).
 DEFAULT_CALL_TIMEOUT = 60.0
@@ -92,7 +97,7 @@ def build_proxy():
 
 
 def build_worker():
-    return compiled.build(HERE / "worker.c", WARNINGS, depends=(PROTOCOL,), suffix="", libraries=("-ldl",))
+    return compiled.build(HERE / "worker.c", WARNINGS, depends=(PROTOCOL, LISTEN), suffix="", libraries=("-ldl",))
 
 
 #: Where an FMU keeps its 64-bit Windows binary, by FMI version.
@@ -206,7 +211,8 @@ def prepare(dll, component, unzip_directory, isolation, scratch):
     folder = Path(isolation.log_folder or scratch)
     folder.mkdir(parents=True, exist_ok=True)
     log = folder / log_name(component.name)
-    argv = worker_command(component, unzip_directory)
+    served = getattr(component, "remote", None)
+    argv = [served.address] if served else worker_command(component, unzip_directory)
     array = (ctypes.c_char_p * (len(argv) + 1))(*[a.encode() for a in argv], None)
     independent = independent_variables(component)
     kinds = (ctypes.c_uint32 * max(1, len(independent)))(*[kind for kind, _ in independent])
@@ -216,6 +222,11 @@ def prepare(dll, component, unzip_directory, isolation, scratch):
     dll.orchestrate_proxy_prepare.restype = None
     dll.orchestrate_proxy_prepare(array, str(log).encode(), float(isolation.call_timeout or 0), len(independent),
                                   kinds, references)
+    if served:  # the server's log is its own: its messages on its terminal
+        dll.orchestrate_proxy_connected.argtypes = [ctypes.c_int, ctypes.c_char_p]
+        dll.orchestrate_proxy_connected.restype = None
+        dll.orchestrate_proxy_connected(connected(component.name, served, component.served_description),
+                                        served.address.encode())
     return log
 
 

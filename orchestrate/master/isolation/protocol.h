@@ -1,8 +1,8 @@
 /* The message stream between the isolation proxy (proxy.c, loaded by the master in place of an
  * FMU's binary) and the worker (worker.c, the process that loads the FMU's binary).
  *
- * Transport: a byte stream (today a Unix socket pair, the worker's end as a file descriptor; a
- * TCP socket works the same), carrying messages. A message is a 4-byte little-endian length n
+ * Transport: a byte stream (a Unix socket pair, the worker's end as a file descriptor; or a TCP
+ * connection: a Windows worker under Wine, a served FMU), carrying messages. A message is a 4-byte little-endian length n
  * and n bytes of body. Only channel_send / channel_receive touch the stream: the rest of the
  * proxy and the worker read and write bodies (Buffer), so another transport replaces two
  * functions.
@@ -42,6 +42,12 @@
  *   STATUS           u32 type (STATUS_*), i32 which (fmi2StatusKind)         i32 / f64 / text
  *   DEBUG_LOGGING    i32 on, u64 n, n × text                                 -
  *   CANCEL           -                                                       -
+ *
+ * A served FMU (the worker's listen mode, listen.h; orchestrate.master.isolation.remote is the
+ * master's end) first takes a hello: text HELLO_MAGIC, u32 HELLO_VERSION, u32 purpose
+ * (HELLO_DESCRIBE: the modelDescription.xml only, the connection closed then; HELLO_SERVE: the
+ * requests above follow), text token (null: none). Its reply: u32 accepted (0 or 1), text why
+ * (refused) or "ok", u64 n, n bytes of the FMU's modelDescription.xml (accepted).
  */
 #ifndef ORCHESTRATE_ISOLATION_PROTOCOL_H
 #define ORCHESTRATE_ISOLATION_PROTOCOL_H
@@ -80,6 +86,10 @@ static const size_t KIND_SIZE[KIND_COUNT] = {8, 4, 1, 1, 2, 2, 4, 4, 8, 8, sizeo
 /* The worker's exit status when it cannot load the FMU's binary (before any request). */
 #define UNLOADABLE 125
 #define MAX_MESSAGE (1u << 30)
+
+#define HELLO_MAGIC "orchestrate-remote"
+#define HELLO_VERSION 1u
+enum { HELLO_DESCRIBE = 1, HELLO_SERVE = 2 };
 
 typedef struct {
     unsigned char *data;

@@ -18,7 +18,11 @@
  * not end by itself within the call timeout). Nothing is left running.
  *
  * orchestrate_proxy_prepare(argv, log, timeout) says, before an instantiate, which worker
- * command starts the next instance, where its stdout and stderr go and the call timeout. */
+ * command starts the next instance, where its stdout and stderr go and the call timeout;
+ * orchestrate_proxy_connected(fd, peer) after it, that the next instance is a served FMU
+ * (orchestrate serve) on the connection ``fd`` (its hello made) to ``peer``: no worker is
+ * started, and a connection that closes or a peer silent beyond the call timeout makes the
+ * call return Fatal naming the component and the address. */
 #define _GNU_SOURCE
 #include <fcntl.h>
 #include <signal.h>
@@ -71,6 +75,7 @@ typedef struct {
     int fmi3, failed, served; /* served: the worker has answered once */
     int stepping;             /* initialized (step mode): sets are buffered */
     char *name, *log_path;
+    char *peer; /* a served FMU's address (no worker process of ours: pid 0) */
     pid_t pid;
     Channel channel;
     int timeout_ms; /* a call's limit (-1: none) */
@@ -94,6 +99,8 @@ static char *pending_log;
 static double pending_timeout;
 static uint64_t *pending_independent;
 static size_t pending_nindependent;
+static int pending_fd = -1;
+static char *pending_peer;
 
 static void free_argv(char **argv) {
     for (char **a = argv; a && *a; a++) free(*a);
@@ -122,6 +129,14 @@ void orchestrate_proxy_prepare(const char *const *argv, const char *log_path, do
     free(pending_log);
     pending_log = strdup(log_path);
     pending_timeout = timeout_s;
+}
+
+/* The next instance is served at ``peer``, on the connected stream ``fd`` (owned from here on). */
+void orchestrate_proxy_connected(int fd, const char *peer) {
+    if (pending_fd >= 0) close(pending_fd);
+    pending_fd = fd;
+    free(pending_peer);
+    pending_peer = strdup(peer);
 }
 
 static const char *prefix(const Proxy *p) { return p->fmi3 ? "fmi3" : "fmi2"; }
@@ -188,6 +203,20 @@ static void output_tail(const Proxy *p, char *line, size_t room) {
 /* The worker is gone or was killed (``how``: CHANNEL_CLOSED or CHANNEL_TIMEOUT) in ``call``. */
 static Status fail(Proxy *p, const char *call, int how) {
     char what[160], tail[200], message[900];
+    if (p->peer) {
+        snprintf(message, sizeof message, "remote FMU '%s' at %s: %s in %s", p->name, p->peer,
+                 how == CHANNEL_TIMEOUT ? "no answer within the call timeout" : "the connection closed", call);
+        if (how == CHANNEL_TIMEOUT)
+            snprintf(message + strlen(message), sizeof message - strlen(message), " of %g s", p->timeout_ms / 1000.0);
+        else
+            snprintf(message + strlen(message), sizeof message - strlen(message),
+                     " (the server or its FMU ended, or the network failed)");
+        if (p->channel.fd >= 0) close(p->channel.fd);
+        p->channel.fd = -1;
+        p->failed = 1;
+        log_to_master(p, FATAL, ISOLATION_CATEGORY, message);
+        return FATAL;
+    }
     if (how == CHANNEL_TIMEOUT) {
         kill(p->pid, SIGKILL);
         reap(p, 5000);
@@ -391,6 +420,14 @@ static Proxy *spawn(const char *name, int fmi3) {
     p->nindependent = pending_nindependent;
     p->channel.fd = -1;
     p->timeout_ms = pending_timeout > 0 ? (int)(pending_timeout * 1000 + 0.5) : -1;
+    if (pending_fd >= 0) { /* a served FMU: connected already */
+        p->channel.fd = pending_fd;
+        p->peer = pending_peer;
+        pending_fd = -1;
+        pending_peer = NULL;
+        channel_timeout(&p->channel, p->timeout_ms);
+        return p;
+    }
     for (int i = 0; pending_argv[i]; i++)
         if (!strcmp(pending_argv[i], "--connect") && pending_argv[i + 1]) return spawn_connecting(p, i + 1);
     int ends[2];
@@ -433,6 +470,7 @@ static void release(Proxy *p) {
     buffer_free(&p->serialized);
     free(p->name);
     free(p->log_path);
+    free(p->peer);
     free(p->independent);
     free(p);
 }

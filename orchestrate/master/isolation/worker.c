@@ -3,6 +3,10 @@
  * format), until the instance is freed or the stream closes.
  *
  *   worker --fd N <binary>     the stream is file descriptor N (the proxy's socket pair)
+ *   worker --listen HOST:PORT --description FILE --resources-uri URI --resources-path PATH
+ *          [--token-file FILE] <binary>
+ *                              a served FMU (orchestrate serve): the streams are TCP
+ *                              connections, one master at a time (listen.h)
  *
  * A crash, exit() or abort() of the FMU ends this process only: the proxy sees the stream
  * close and names what happened. The worker ignores SIGINT (the master, not the worker,
@@ -46,6 +50,8 @@ static Instance instance;
 static Buffer logs;
 static uint32_t log_count;
 static Fmi2Callbacks callbacks;
+/* a served FMU's own resources, in place of the master's (which are on another machine) */
+static const char *served_resources_uri, *served_resources_path;
 
 static void *function(const char *name) {
 #ifdef _WIN32
@@ -177,6 +183,7 @@ static Status serve(uint32_t op, Buffer *in, Buffer *out, int *freed) {
         callbacks.logger = fmi2_logger;
         callbacks.allocate = calloc;
         callbacks.release = free;
+        if (served_resources_uri) resources = served_resources_uri;
         instance = instantiate(name, type, guid, on_wine_drive(resources, 1), &callbacks, visible, logging);
         keep_python_thread_state();
         return instance ? 0 : 3;
@@ -190,6 +197,7 @@ static Status serve(uint32_t op, Buffer *in, Buffer *out, int *freed) {
                                       void (*)(void *, Status, const char *, const char *), void *);
         Instantiate3 *instantiate = (Instantiate3 *)function("fmi3InstantiateCoSimulation");
         if (!instantiate) return missing("InstantiateCoSimulation");
+        if (served_resources_path) resources = served_resources_path;
         instance = instantiate(name, token, on_wine_drive(resources, 0), visible != 0, logging != 0, 0, 0, NULL, 0, NULL,
                                fmi3_logger, NULL);
         keep_python_thread_state();
@@ -407,6 +415,10 @@ static int serve_stream(Channel *channel) {
     }
 }
 
+#ifndef _WIN32
+#include "listen.h"
+#endif
+
 #ifdef _WIN32
 /* The stream as a TCP connection to host:port (a Windows worker under Wine cannot be handed a
  * Unix file descriptor). */
@@ -444,6 +456,7 @@ int main(int argc, char **argv) {
         return 2;
     }
 #else
+    if (argc > 1 && !strcmp(argv[1], "--listen")) return listen_main(argc, argv);
     if (argc != 4 || strcmp(argv[1], "--fd") != 0) {
         fprintf(stderr, "usage: %s --fd N <FMU binary>\n", argv[0]);
         return 2;

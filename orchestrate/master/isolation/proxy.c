@@ -204,13 +204,12 @@ static void output_tail(const Proxy *p, char *line, size_t room) {
 static Status fail(Proxy *p, const char *call, int how) {
     char what[160], tail[200], message[900];
     if (p->peer) {
-        snprintf(message, sizeof message, "remote FMU '%s' at %s: %s in %s", p->name, p->peer,
-                 how == CHANNEL_TIMEOUT ? "no answer within the call timeout" : "the connection closed", call);
         if (how == CHANNEL_TIMEOUT)
-            snprintf(message + strlen(message), sizeof message - strlen(message), " of %g s", p->timeout_ms / 1000.0);
+            snprintf(message, sizeof message, "remote FMU '%s' at %s: no answer within the call timeout of %g s in %s",
+                     p->name, p->peer, p->timeout_ms / 1000.0, call);
         else
-            snprintf(message + strlen(message), sizeof message - strlen(message),
-                     " (the server or its FMU ended, or the network failed)");
+            snprintf(message, sizeof message, "remote FMU '%s' at %s: the connection closed in %s (the server or its "
+                     "FMU ended, or the network failed)", p->name, p->peer, call);
         if (p->channel.fd >= 0) close(p->channel.fd);
         p->channel.fd = -1;
         p->failed = 1;

@@ -8,6 +8,7 @@ generic layer works with the application made unimportable."""
 import ast
 import json
 import os
+import socket
 import subprocess
 import sys
 import textwrap
@@ -205,6 +206,17 @@ BLOCK_THE_APPLICATION = textwrap.dedent("""
     sys.meta_path.insert(0, Blocked())
     from orchestrate.cli import main
     for arguments in json.loads(sys.argv[1]):
+        if arguments[0] == "&":  # in the background (a server), once it answers
+            import threading, time
+            from orchestrate.master.isolation import remote
+            threading.Thread(target=main, args=(arguments[2:],), daemon=True).start()
+            for _ in range(300):
+                try:
+                    remote.served_description("probe", remote.Remote(arguments[1]))
+                    break
+                except Exception:
+                    time.sleep(0.1)
+            continue
         try:
             code = main(arguments)
         except SystemExit as exit:  # --help
@@ -271,6 +283,9 @@ def small_actions(tmp_path, toy_fmus, toy_system):
     pack = ["pack", str(ssp), "--component", f"ramp={toy_fmus['Ramp']}", "--component", f"gain={toy_fmus['Gain']}",
             "--connect", "ramp.s=gain.u", "--stop-time", "1", "--step-size", "0.1"]
     built = tmp_path / "build"
+    with socket.socket() as probe:  # a port free now, for the server
+        probe.bind(("127.0.0.1", 0))
+        address = f"127.0.0.1:{probe.getsockname()[1]}"
     return {
         "run": [["run", str(toy_system), "--output", str(results.parent)]],
         "info": [["info", str(toy_fmus["Gain"])], ["info", str(toy_system)]],
@@ -281,17 +296,20 @@ def small_actions(tmp_path, toy_fmus, toy_system):
         "pack": [pack, ["run", str(ssp), "--output", str(tmp_path / "packed")]],
         # a system in the build folder that no application ships is listed too
         "list": [[*pack[:1], str(built / "ssp" / "toy.ssp"), *pack[2:]], ["--build-dir", str(built), "list"]],
+        "serve": [["&", address, "serve", str(toy_fmus["Gain"]), "--listen", address, "--once"],
+                  ["run", str(toy_system), "--output", str(tmp_path / "served"), "--remote", f"gain={address}"]],
         "sweep": [["sweep", str(toy_system), str(study), "--workers", "1", "--output", str(tmp_path / "sweep")]],
     }
 
 
 #: What each small action leaves that says it did its work.
 LEFT_BEHIND = {"run": "out/results.csv", "info": None, "plot": "gain.png", "build": "build/kernel",
-               "check": None, "pack": "packed/results.csv", "sweep": "sweep/runs.parquet", "list": None}
+               "check": None, "pack": "packed/results.csv", "sweep": "sweep/runs.parquet", "list": None,
+               "serve": "served/results.csv"}
 #: What each prints that says it did its work.
 PRINTED = {"run": "status      ok", "info": "Gain", "plot": "gain.png", "build": "build folder",
            "check": "call sequence", "pack": "packed.ssp", "sweep": "runs        2: 2 ok",
-           "list": "toy.ssp"}
+           "list": "toy.ssp", "serve": "serving master 127.0.0.1:"}
 
 
 @pytest.mark.parametrize("command", list(COMMANDS))

@@ -23,6 +23,7 @@ import orchestrate
 from orchestrate.errors import OrchestrateError
 from orchestrate.master import isolation
 from orchestrate.master.isolation import remote
+from orchestrate.master.isolation.server import serve
 
 pytestmark = pytest.mark.skipif(isolation.unavailable_reason() is not None,
                                 reason=str(isolation.unavailable_reason()))
@@ -84,9 +85,9 @@ def test_the_server_binds_the_loopback_unless_told_otherwise(system):
         assert address.startswith("127.0.0.1:")
     with pytest.raises(OrchestrateError, match="not the loopback address; serving beyond this machine "
                                                "needs --allow-remote and --token-file"):
-        remote.serve(plant, "0.0.0.0:0")
+        serve(plant, "0.0.0.0:0")
     with pytest.raises(OrchestrateError, match="--allow-remote: a --token-file is required"):
-        remote.serve(plant, "0.0.0.0:0", allow_remote=True)
+        serve(plant, "0.0.0.0:0", allow_remote=True)
 
 
 def test_a_killed_server_fails_the_run_in_one_line_naming_the_component_address_and_time(system, tmp_path):

@@ -3,7 +3,7 @@
 
 import sys
 
-from ..master.isolation.remote import serve
+from ..master.isolation.server import serve
 
 
 def add_arguments(command):
@@ -17,14 +17,17 @@ def add_arguments(command):
     command.add_argument("--token-file", metavar="FILE",
                          help="a shared secret on the file's first line that every master must present "
                               "(orchestrate run --remote-token-file); required with --allow-remote")
+    command.add_argument("--once", action="store_true",
+                         help="end when the first master served has gone (default: serve the next)")
     command.set_defaults(command=serve_command)
 
 
 def serve_command(arguments):
     print(f"orchestrate serve: {arguments.fmu}, one master at a time; Ctrl-C stops", flush=True)
     try:
-        status = serve(arguments.fmu, arguments.listen, arguments.allow_remote, arguments.token_file)
+        status = serve(arguments.fmu, arguments.listen, arguments.allow_remote, arguments.token_file,
+                       arguments.once)
     except KeyboardInterrupt:
         print("orchestrate serve: stopped", file=sys.stderr)
         return 0
-    return 0 if status in (0, -2) else 1
+    return 0 if status == 0 else 1

@@ -3,7 +3,9 @@
  * messages are protocol.h's, served by serve_stream.
  *
  *   worker --listen HOST:PORT --description FILE --resources-uri URI --resources-path PATH
- *          [--token-file FILE] <binary>
+ *          [--token-file FILE] [--once] <binary>
+ *
+ * --once: end when the first master served has gone.
  *
  * Each connection starts with a hello (protocol.h: HELLO_*): the master's token, compared in
  * constant time with the token file's first line when there is one, and what it wants: the
@@ -163,9 +165,11 @@ static int listen_main(int argc, char **argv) {
     const char *token_file = option(argc, argv, "--token-file"), *binary = argv[argc - 1];
     served_resources_uri = option(argc, argv, "--resources-uri");
     served_resources_path = option(argc, argv, "--resources-path");
-    if (!address || !described || argc % 2) {
+    int once = 0;
+    for (int i = 1; i < argc - 1; i++) once |= !strcmp(argv[i], "--once");
+    if (!address || !described) {
         fprintf(stderr, "usage: %s --listen HOST:PORT --description FILE [--resources-uri URI] "
-                        "[--resources-path PATH] [--token-file FILE] <FMU binary>\n", argv[0]);
+                        "[--resources-path PATH] [--token-file FILE] [--once] <FMU binary>\n", argv[0]);
         return 2;
     }
     signal(SIGPIPE, SIG_IGN);
@@ -197,7 +201,9 @@ static int listen_main(int argc, char **argv) {
     for (;;) {
         struct pollfd ready = {listening, POLLIN, 0};
         int polled = poll(&ready, 1, served > 0 ? 200 : -1);
+        int had = served > 0;
         served_ended(&served, master, 0);
+        if (once && had && served == 0) return 0;
         if (polled <= 0) continue;
         int fd = accept4(listening, NULL, NULL, SOCK_CLOEXEC);
         if (fd < 0) continue;

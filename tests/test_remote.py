@@ -29,16 +29,20 @@ pytestmark = pytest.mark.skipif(isolation.unavailable_reason() is not None,
                                 reason=str(isolation.unavailable_reason()))
 
 
-@pytest.fixture(scope="module")
-def system(tmp_path_factory):
-    """The native AUV system and its plant's FMU, as the archive holds it."""
-    ssp = Path(orchestrate.run("auv_sp_native", stop_time=0.1).ssp)
-    folder = tmp_path_factory.mktemp("served")
+def system_and_plant(name, folder):
+    """The shipped AUV system ``name`` and its plant's FMU, as the archive holds it, in ``folder``."""
+    ssp = Path(orchestrate.run(name, stop_time=0.1).ssp)
     with zipfile.ZipFile(ssp) as archive:
         member = next(name for name in archive.namelist() if name.startswith("resources/AuvPlant"))
         plant = folder / Path(member).name
         plant.write_bytes(archive.read(member))
     return ssp, plant
+
+
+@pytest.fixture(scope="module")
+def system(tmp_path_factory):
+    """The native FMI 2.0 AUV system and its plant's FMU."""
+    return system_and_plant("auv_sp_native", tmp_path_factory.mktemp("served"))
 
 
 @contextmanager
@@ -76,6 +80,18 @@ def test_a_served_plant_and_a_local_controller_give_the_bits_of_the_run_in_proce
     with served(plant) as (address, _):
         at_a_distance = orchestrate.run(str(ssp), stop_time=3, algorithm=scheme, remote={"plant": address})
     assert at_a_distance.status == in_process.status == "ok", at_a_distance.error
+    assert at_a_distance.result.data.tobytes() == in_process.result.data.tobytes()
+
+
+@pytest.mark.parametrize("name", ["auv_sp_fmi3", "auv_sp"])
+def test_a_served_fmi3_plant_and_a_served_python_plant_give_the_bits_of_the_run_in_process(name, tmp_path):
+    """FMI 3.0's calls, and a pythonfmu FMU, whose Python model is in its resources: the
+    server gives the FMU its own resources folder, not the master's."""
+    ssp, plant = system_and_plant(name, tmp_path)
+    in_process = orchestrate.run(str(ssp), stop_time=2)
+    with served(plant) as (address, _):
+        at_a_distance = orchestrate.run(str(ssp), stop_time=2, remote={"plant": address})
+    assert at_a_distance.status == "ok", at_a_distance.error
     assert at_a_distance.result.data.tobytes() == in_process.result.data.tobytes()
 
 

@@ -59,7 +59,7 @@ def test_the_wheel_carries_the_fmu_scripts_the_c_sources_and_the_studies(wheel):
                    "auv_cosim/c/models/SpController/sp_controller_model.c", "auv_cosim/ssp/auv_systems.py",
                    "auv_cosim/ssp/studies/monte_carlo.toml", "orchestrate/master/kernel/step_loop.c",
                    "orchestrate/master/isolation/worker.c", "orchestrate/master/isolation/proxy.c",
-                   "orchestrate/master/isolation/protocol.h",
+                   "orchestrate/master/isolation/protocol.h", "orchestrate/master/isolation/listen.h",
                    "auv_core/plant.py", "orchestrate/python_fmu/slave.py",
                    "orchestrate/python_fmu/exit_guard.py"):
         assert member in names, member

@@ -73,8 +73,13 @@ static int listening_socket(const char *address, char *bound, size_t room) {
     char host[256];
     const char *colon = strrchr(address, ':');
     if (!colon || colon - address >= (long)sizeof host) return -1;
-    memcpy(host, address, (size_t)(colon - address));
-    host[colon - address] = 0;
+    size_t n = (size_t)(colon - address);
+    if (n >= 2 && address[0] == '[' && address[n - 1] == ']') { /* [::1]:PORT */
+        address++;
+        n -= 2;
+    }
+    memcpy(host, address, n);
+    host[n] = 0;
     struct addrinfo hints = {0}, *found = NULL;
     hints.ai_family = AF_UNSPEC;
     hints.ai_socktype = SOCK_STREAM;
@@ -181,7 +186,13 @@ static int listen_main(int argc, char **argv) {
     if (!description) { fprintf(stderr, "cannot read %s\n", described); return 2; }
     if (token_file) {
         token = whole_file(token_file, &token_size);
-        if (token) token[strcspn(token, "\r\n")] = 0;
+        if (token) { /* its first line, without the spaces around it (as the master reads it) */
+            token[strcspn(token, "\r\n")] = 0;
+            size_t end = strlen(token), start = strspn(token, " \t");
+            while (end > start && (token[end - 1] == ' ' || token[end - 1] == '\t')) end--;
+            memmove(token, token + start, end - start);
+            token[end - start] = 0;
+        }
         if (!token || !token[0]) { fprintf(stderr, "the token file %s is empty or unreadable\n", token_file); return 2; }
     }
     library = dlopen(binary, RTLD_NOW | RTLD_LOCAL);

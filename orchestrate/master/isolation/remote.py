@@ -63,7 +63,7 @@ def read_token(path, what="token file"):
         text = Path(path).read_text(encoding="utf-8", errors="replace")
     except OSError as error:
         raise OrchestrateError(f"{what} {path}: {error.strerror or error}") from None
-    token = text.splitlines()[0].strip() if text.strip() else ""
+    token = text.split("\n")[0].split("\r")[0].strip(" \t")  # as the server reads it (listen.h)
     if not token:
         raise OrchestrateError(f"{what} {path} is empty: write the shared secret on its first line")
     return token

@@ -239,3 +239,15 @@ def test_an_unknown_remote_component_and_a_malformed_address_are_refused_in_one_
         orchestrate.run(str(ssp), stop_time=1, remote={"plnt": "127.0.0.1:1"})
     with pytest.raises(OrchestrateError, match="is not HOST:PORT"):
         orchestrate.run(str(ssp), stop_time=1, remote={"plant": "localhost"})
+
+
+def test_allow_remote_with_a_token_listens_beyond_the_loopback(system, tmp_path):
+    ssp, plant = system
+    secret = tmp_path / "secret"
+    secret.write_text("  a secret with spaces around it \n")
+    with served(plant, "--listen", "0.0.0.0:0", "--allow-remote", "--token-file", str(secret)) as (address, _):
+        assert address.startswith("0.0.0.0:")
+        port = address.rpartition(":")[2]
+        reached = orchestrate.run(str(ssp), stop_time=1, remote={"plant": f"127.0.0.1:{port}"},
+                                  remote_token_file=secret)
+    assert reached.status == "ok", reached.error

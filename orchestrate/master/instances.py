@@ -115,7 +115,11 @@ def instantiate(component, unpacked, isolation=None):
                         f"{unloadable(unzip_directory, identifier, fmi3, error)}", None, "instantiation",
                         component.name) from None
     if isolated:
-        isolation_module.prepare(fmu.dll, component, real_directory, isolation, unpacked.folder)
+        try:  # a served component's server may refuse now (busy, another FMU)
+            isolation_module.prepare(fmu.dll, component, real_directory, isolation, unpacked.folder)
+        except BaseException:
+            fmu.freeLibrary()
+            raise
     else:
         exit_guard.install(fmu.dll._name)  # its binary is loaded now; any pythonfmu FMU, ours or not
     log = LOGS[component.name] = []

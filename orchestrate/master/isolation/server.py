@@ -8,6 +8,7 @@ from urllib.parse import quote
 from ...errors import OrchestrateError
 from ...extraction import extract_archive
 from ...scratch import scratch_folder
+from ...fmi.platforms import missing_binary
 from ..plan import read_fmu
 from . import build_worker, real_binary, unavailable_reason
 from .remote import is_loopback, parsed_address, read_token
@@ -29,10 +30,13 @@ def serve(fmu_path, listen="127.0.0.1:0", allow_remote=False, token_file=None, o
                                f"the masters present with --remote-token-file)")
     if token_file:
         read_token(token_file, "--token-file")
-    model_description, _, _, windows_only = read_fmu(fmu_path, f"{fmu_path}")
-    if windows_only:
-        raise OrchestrateError(f"{fmu_path}: only a Windows binary; orchestrate serve serves FMUs with a binary "
-                               f"for this machine")
+    model_description, _, _, members = read_fmu(fmu_path, f"{fmu_path}")
+    if model_description.coSimulation is None:
+        raise OrchestrateError(f"{fmu_path}: the FMU does not support co-simulation, which orchestrate serve serves")
+    missing = missing_binary(members, model_description.coSimulation.modelIdentifier, model_description.fmiVersion)
+    if missing:
+        raise OrchestrateError(f"{fmu_path}: {missing}; orchestrate serve serves an FMU with a binary for this "
+                               f"machine")
     why = unavailable_reason()
     if why:
         raise OrchestrateError(f"{fmu_path} cannot be served: {why}")

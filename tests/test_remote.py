@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 
 import orchestrate
+from orchestrate import apps
 from orchestrate.errors import OrchestrateError
 from orchestrate.master import isolation
 from orchestrate.master.isolation import remote
@@ -31,7 +32,7 @@ pytestmark = pytest.mark.skipif(isolation.unavailable_reason() is not None,
 
 def system_and_plant(name, folder):
     """The shipped AUV system ``name`` and its plant's FMU, as the archive holds it, in ``folder``."""
-    ssp = Path(orchestrate.run(name, stop_time=0.1).ssp)
+    ssp = Path(apps.find_system(name))  # built if missing, not run (no FMU loaded here)
     with zipfile.ZipFile(ssp) as archive:
         member = next(name for name in archive.namelist() if name.startswith("resources/AuvPlant"))
         plant = folder / Path(member).name
@@ -86,13 +87,16 @@ def test_a_served_plant_and_a_local_controller_give_the_bits_of_the_run_in_proce
 @pytest.mark.parametrize("name", ["auv_sp_fmi3", "auv_sp"])
 def test_a_served_fmi3_plant_and_a_served_python_plant_give_the_bits_of_the_run_in_process(name, tmp_path):
     """FMI 3.0's calls, and a pythonfmu FMU, whose Python model is in its resources: the
-    server gives the FMU its own resources folder, not the master's."""
+    server gives the FMU its own resources folder, not the master's. The controller runs
+    isolated (test_isolation: the bits of the run in process), so that no pythonfmu FMU is
+    loaded into this process: one leaves its resources on sys.path, and a later build of a
+    Python FMU in the session would import its copy of pythonfmu."""
     ssp, plant = system_and_plant(name, tmp_path)
-    in_process = orchestrate.run(str(ssp), stop_time=2)
+    isolated = orchestrate.run(str(ssp), stop_time=2, isolate=True)
     with served(plant) as (address, _):
-        at_a_distance = orchestrate.run(str(ssp), stop_time=2, remote={"plant": address})
+        at_a_distance = orchestrate.run(str(ssp), stop_time=2, remote={"plant": address}, isolate=["controller"])
     assert at_a_distance.status == "ok", at_a_distance.error
-    assert at_a_distance.result.data.tobytes() == in_process.result.data.tobytes()
+    assert at_a_distance.result.data.tobytes() == isolated.result.data.tobytes()
 
 
 def test_the_server_binds_the_loopback_unless_told_otherwise(system):

@@ -84,6 +84,22 @@ def test_a_served_plant_and_a_local_controller_give_the_bits_of_the_run_in_proce
     assert at_a_distance.result.data.tobytes() == in_process.result.data.tobytes()
 
 
+def test_the_hil_rehearsal_paced_at_100_hz_against_the_served_plant_gives_the_bits_of_the_run_in_process(system):
+    """docs/real-time.md's command pair: the controller paced at the wall clock, the plant
+    served; its timing statistics recorded. (Pacing is the feature: a second of wall time.)"""
+    ssp, plant = system
+    in_process = orchestrate.run(str(ssp), stop_time=1)
+    with served(plant) as (address, _):
+        began = time.monotonic()
+        paced = orchestrate.run(str(ssp), stop_time=1, remote={"plant": address}, real_time_factor=1.0)
+        took = time.monotonic() - began
+    assert paced.status == "ok", paced.error
+    assert paced.result.data.tobytes() == in_process.result.data.tobytes()
+    timing = paced.statistics["real_time"]
+    assert timing["points_paced"] >= 100 and set(timing["lateness_s"]) >= {"p50", "p99", "p99_9", "max"}
+    assert 1.0 <= took < 10.0  # the stop time at the wall clock, and a generous margin
+
+
 @pytest.mark.parametrize("name", ["auv_sp_fmi3", "auv_sp"])
 def test_a_served_fmi3_plant_and_a_served_python_plant_give_the_bits_of_the_run_in_process(name, tmp_path):
     """FMI 3.0's calls, and a pythonfmu FMU, whose Python model is in its resources: the

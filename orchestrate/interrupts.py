@@ -89,8 +89,10 @@ def deferred():
 
 
 def acknowledge():
-    """Forget a signal that has been acted on (the run it ended reported it)."""
+    """Forget a signal that has been acted on (the run it ended reported it, or the command
+    that caught its exception ended as it should)."""
     flag.value = 0
+    _raised.clear()
 
 
 #: The signals raise_on_signals turned into exceptions since its block began: an exception

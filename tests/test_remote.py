@@ -115,6 +115,18 @@ def test_a_served_fmi3_plant_and_a_served_python_plant_give_the_bits_of_the_run_
     assert at_a_distance.result.data.tobytes() == isolated.result.data.tobytes()
 
 
+@pytest.mark.parametrize("signal_number, code", [(signal.SIGINT, 0), (signal.SIGTERM, 143)])
+def test_ctrl_c_stops_a_server_as_meant_and_sigterm_as_an_interruption(system, signal_number, code):
+    """Ctrl-C is how a server is meant to stop (exit 0, "stopped"); SIGTERM ends it as it
+    ends any command (143)."""
+    _, plant = system
+    with served(plant) as (_, server):
+        server.send_signal(signal_number)
+        assert server.wait(timeout=20) == code
+        said = server.stdout.read()
+    assert ("orchestrate serve: stopped" in said) == (signal_number == signal.SIGINT), said
+
+
 def test_the_server_binds_the_loopback_unless_told_otherwise(system):
     _, plant = system
     with served(plant) as (address, _):

@@ -3,6 +3,7 @@
 
 import sys
 
+from .. import interrupts
 from ..master.isolation.server import serve
 
 
@@ -27,7 +28,8 @@ def serve_command(arguments):
     try:
         status = serve(arguments.fmu, arguments.listen, arguments.allow_remote, arguments.token_file,
                        arguments.once)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C is how a server is meant to stop
+        interrupts.acknowledge()
         print("orchestrate serve: stopped", file=sys.stderr)
         return 0
     return 0 if status == 0 else 1

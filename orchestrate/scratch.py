@@ -14,6 +14,7 @@ it can take (``remove_orphans``), and never one whose owner is alive.
 import atexit
 import os
 import shutil
+import sys
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -54,8 +55,25 @@ def remove_scratch(folder):
     if owner != os.getpid():  # a forked child's copy of its parent's folder: not its to remove
         return
     shutil.rmtree(folder, ignore_errors=True)
+    forget_imports_from(folder)
     if descriptor is not None:
         os.close(descriptor)
+
+
+def forget_imports_from(folder):
+    """Drop what Python imported from ``folder`` and the sys.path entries into it. A Python
+    FMU's binary puts its resources on sys.path and imports its model and its copy of
+    pythonfmu from there; once the folder is gone, a later import in this process must find
+    the installed pythonfmu, and an FMU rebuilt with other code its own model, not the
+    modules of a folder that no longer exists."""
+    prefixes = tuple({os.path.join(str(folder), ""), os.path.join(os.path.realpath(folder), "")})
+    inside = lambda path: bool(path) and os.path.join(str(path), "").startswith(prefixes)  # noqa: E731
+    sys.path[:] = [entry for entry in sys.path if not inside(entry)]
+    for entry in [entry for entry in sys.path_importer_cache if inside(entry)]:
+        del sys.path_importer_cache[entry]
+    for name, module in list(sys.modules.items()):
+        if inside(getattr(module, "__file__", None)):
+            del sys.modules[name]
 
 
 @contextmanager

@@ -4,7 +4,6 @@ and read its summary, find what the docs show."""
 import json
 import zipfile
 from pathlib import Path
-from pathlib import Path
 
 import fmpy
 import numpy as np
@@ -404,3 +403,25 @@ def test_the_sweep_guides_usage_line_names_every_option_of_sweep():
     options = {option for action in sweep._actions for option in action.option_strings
                if option.startswith("--") and option not in ("--help", "--build-dir")}
     assert options <= set(re.findall(r"--[a-z-]+", usage)), options - set(re.findall(r"--[a-z-]+", usage))
+
+
+def test_a_python_fmu_rebuilt_with_other_code_runs_its_new_code_in_the_same_process(tmp_path):
+    """A notebook's loop: run a Python FMU, change its code, rebuild, run again. The first
+    run's model module (and its copy of pythonfmu) came from a folder that is gone; the
+    second run imports the rebuilt model, and the installed pythonfmu is pythonfmu again."""
+    import sys
+
+    from orchestrate.fmi.pythonfmu_build import build_python_fmu
+    script = (Path(__file__).parent / "fmus" / "Gain.py").read_text()
+    outputs = []
+    for version, offset in enumerate(("", " + 100.0")):
+        folder = tmp_path / f"v{version}"
+        folder.mkdir()
+        (folder / "Gain.py").write_text(script.replace("self.k * self.u + self.b", f"self.k * self.u + self.b{offset}"))
+        fmu = build_python_fmu(folder / "Gain.py", folder)
+        run = orchestrate.run(fmu, stop_time=0.2, output=tmp_path / f"run{version}")
+        outputs.append(run.result.series("y")[-1])
+    assert outputs == [0.0, 100.0]
+    # nothing left pointing into a folder that is gone (other tests' live FMUs may be on the path)
+    assert not [entry for entry in sys.path if "orchestrate-" in entry and not Path(entry).exists()]
+    assert Path(sys.modules["pythonfmu"].__file__).exists()

@@ -11,6 +11,7 @@ interpreter's libpython where the host has no Python of its own (``pythonfmu_lib
 hosts that are not Python load it too, and Python hosts keep theirs.
 """
 
+import os
 import shutil
 import sys
 from contextlib import contextmanager
@@ -41,6 +42,36 @@ def importable(paths):
     finally:
         for path in added:
             sys.path.remove(path)
+
+
+@contextmanager
+def imports_undone(folders):
+    """Within: whatever is imported; afterwards sys.path as before (pythonfmu's builder puts
+    the script's folder on it and leaves it there) and the modules imported from
+    ``folders`` forgotten, unless this environment imports them from there anyway. Else a
+    run of the FMU in this process imports the model from the sources it was built from,
+    not from the FMU, and a rebuild with other code runs the old code."""
+    before_path, before_modules = list(sys.path), set(sys.modules)
+    try:
+        yield
+    finally:
+        sys.path[:] = before_path
+        environment = {os.path.abspath(entry or os.curdir) for entry in before_path}
+        ours = {os.path.abspath(folder) for folder in folders} - environment
+        for name in set(sys.modules) - before_modules:
+            file = getattr(sys.modules[name], "__file__", None)
+            if file and import_root(name, os.path.abspath(file)) in ours:
+                del sys.modules[name]
+
+
+def import_root(name, file):
+    """The sys.path entry from which module ``name`` was imported as ``file``."""
+    folder = os.path.dirname(file)
+    if os.path.basename(file).startswith("__init__."):
+        folder = os.path.dirname(folder)
+    for _ in name.split(".")[1:]:
+        folder = os.path.dirname(folder)
+    return folder
 
 
 def source_files(path):
@@ -77,8 +108,8 @@ def build_python_fmu(script, dest_dir, project_files=(), capabilities=TABLE_SLAV
     dest_dir = Path(dest_dir)
     dest_dir.mkdir(parents=True, exist_ok=True)
     project_files = [Path(p) for p in project_files]
-    with importable([script.parent, *(p.resolve().parent for p in project_files)]), \
-            scratch_folder("build") as scratch:
+    folders = [script.parent, *(p.resolve().parent for p in project_files)]
+    with imports_undone(folders), importable(folders), scratch_folder("build") as scratch:
         carried = [staged_glue(scratch / "glue"), *project_files]
         built = FmuBuilder.build_FMU(script, dest=scratch, project_files=carried, **capabilities)
         why = link_libpython(built, Path(built).stem)

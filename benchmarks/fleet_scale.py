@@ -226,6 +226,11 @@ def measured_once(count, stop_time, threads, fmi="2", isolate=False):
     return {**json.loads(done.stdout.strip().splitlines()[-1]), "wall": time.perf_counter() - started}
 
 
+def size_list(text):
+    """"1,4,16" as [1, 4, 16] (argparse's type: its name is in the usage error)."""
+    return [int(size) for size in text.split(",")]
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("sizes", nargs="*", type=int, default=SIZES)
@@ -237,7 +242,8 @@ def main():
     parser.add_argument("--no-target", action="store_true", help="leave out the target's case (64 vehicles, 600 s)")
     parser.add_argument("--fmus", default="native,python", help="the fleets measured: native, python or both "
                         "(default native,python)")
-    parser.add_argument("--python-sizes", default=",".join(map(str, PYTHON_SIZES)),
+    parser.add_argument("--python-sizes", type=size_list,
+                        default=PYTHON_SIZES,
                         help=f"the Python fleet's sizes (default {','.join(map(str, PYTHON_SIZES))})")
     parser.add_argument("--python-stop-time", type=float, default=PYTHON_STOP_TIME)
     parser.add_argument("--python-repeat", type=int, default=1, help="runs of each Python size and way (medians)")
@@ -254,12 +260,11 @@ def main():
     fleets = set(arguments.fmus.split(","))
     if not fleets or fleets - {"native", "python"}:
         parser.error(f"--fmus: {arguments.fmus!r}: give native, python or native,python")
-    python_sizes = [int(size) for size in arguments.python_sizes.split(",")]
     native = native_rows(arguments.sizes, arguments.stop_time, arguments.threads, arguments.repeat) \
         if "native" in fleets else []
     target = [] if arguments.no_target or "native" not in fleets else \
         [" ".join(target_case(arguments.threads, arguments.repeat)), ""]
-    python = python_rows(python_sizes, arguments.python_stop_time, arguments.python_repeat) \
+    python = python_rows(arguments.python_sizes, arguments.python_stop_time, arguments.python_repeat) \
         if "python" in fleets else []
     native_part = [
         f"The native fleet (`python -m auv_cosim.fleet N`, FMI 2.0), {arguments.stop_time:g} s at h = 0.01 s, "

@@ -22,7 +22,8 @@ Each size runs R times (default 3) with one thread and R times with ``--threads`
 2) of the compiled loop, alternately, so that both meet the same load; the figures are
 medians. Then the target's case: the 64-vehicle fleet over 600 s, one thread and
 ``--threads`` alternately R times (best and median of each), beside Ecos stepping the same
-archive (once, where ecospy is installed; it steps in threads of its own).
+archive (once, where ecospy is installed; it steps in threads of its own) and libcosim
+(once, where libcosimpy is installed).
 
 The fleet of the Python FMUs (``--fmus python``; both by default) runs shorter (10 s) in the
 Jacobi scheme two ways: every FMU in the process (sequential: a pythonfmu FMU steps in the
@@ -190,8 +191,27 @@ def ecos_stepping(count, stop_time, folder):
     return seconds
 
 
+def libcosim_stepping(count, stop_time, folder):
+    """libcosim's wall time (s) stepping the fleet of ``count`` (libcosimpy, its fixed-step
+    algorithm at the archive's osp step, its own worker threads), or None without
+    libcosimpy."""
+    try:
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    except ImportError:
+        return None
+    from auv_cosim.fleet import write_fleet
+    log_output_level(CosimLogLevel.ERROR)  # else a debug line per FMU call of its FMI Library
+    ssp = write_fleet(count, target=Path(folder) / f"fleet_{count}.ssp")
+    execution = CosimExecution.from_ssp_file(str(ssp))
+    started = time.perf_counter()
+    if not execution.simulate_until(round(stop_time * 1e9)):
+        raise SystemExit("libcosim: simulate_until returned false")
+    return time.perf_counter() - started
+
+
 def target_case(threads, repeat):
-    """The lines of the target's case: 64 vehicles, 600 s, one thread and ``threads``, and Ecos."""
+    """The lines of the target's case: 64 vehicles, 600 s, one thread and ``threads``, Ecos and libcosim."""
     count, stop_time, load = 64, 600.0, os.getloadavg()[0]
     sequential, parallel = measured(count, stop_time, threads, repeat)
     best_one, best_more = min(sequential["runs"]), min(parallel["runs"])
@@ -204,10 +224,12 @@ def target_case(threads, repeat):
              f"{threads} threads {', '.join(f'{r:.2f}' for r in parallel['runs'])} s)."]
     with tempfile.TemporaryDirectory() as folder:
         ecos = ecos_stepping(count, stop_time, folder)
-    if ecos is not None:
-        lines.append(f"Ecos (ecospy, stepping in threads of its own) steps the same archive in {ecos:.2f} s, "
-                     f"recording nothing: {ecos / best_more:.1f} x the parallel run, {ecos / best_one:.1f} x the "
-                     f"sequential one.")
+        libcosim = libcosim_stepping(count, stop_time, folder)
+    for engine, seconds in (("Ecos (ecospy, stepping in threads of its own)", ecos),
+                            ("libcosim (libcosimpy, its fixed-step algorithm and worker threads)", libcosim)):
+        if seconds is not None:
+            lines.append(f"{engine} steps the same archive in {seconds:.2f} s, recording nothing: "
+                         f"{seconds / best_more:.1f} x the parallel run, {seconds / best_one:.1f} x the sequential one.")
     lines.append(f"CPU time / wall time of the simulate phase (the cores the runs really had): 1 thread "
                  f"{sequential['simulate_cpu'] / sequential['simulate']:.2f}, {threads} threads "
                  f"{parallel['simulate_cpu'] / parallel['simulate']:.2f} (medians). "

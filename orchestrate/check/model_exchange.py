@@ -215,8 +215,14 @@ def experiment(md):
     return start, stop, step / 100
 
 
-def without_model_exchange(md):
-    return None if md.modelExchange is not None else skipped("the FMU has no Model Exchange interface")
+def without_model_exchange(md, needs=()):
+    """Why a Model Exchange check skips ``md``, or None when it runs: no such interface, or
+    none of what the check ``needs`` ("continuous states", "event indicators")."""
+    if md.modelExchange is None:
+        return skipped("the FMU has no Model Exchange interface")
+    counts = {"continuous states": md.numberOfContinuousStates, "event indicators": md.numberOfEventIndicators}
+    missing = [need for need in needs if counts[need] == 0]
+    return skipped(f"the FMU has no {missing[0]}") if missing else None
 
 
 @behaviour_check(
@@ -256,11 +262,9 @@ def call_sequence(unzip_dir, md):
     skips="the FMU has no Model Exchange interface or no continuous states")
 def continuous_states(unzip_dir, md):
     """Set the states (moved by their nominals), get them back equal; nominals positive."""
-    skip = without_model_exchange(md)
+    skip = without_model_exchange(md, needs=("continuous states",))
     if skip:
         return skip
-    if md.numberOfContinuousStates == 0:
-        return skipped("the FMU has no continuous states")
     start, stop, _ = experiment(md)
     with model_exchange_run(unzip_dir, md) as run:
         run.initialize(start, stop)
@@ -293,11 +297,9 @@ def continuous_states(unzip_dir, md):
 def derivatives(unzip_dir, md):
     """getDerivatives equals the der(x) variables' values; with co-simulation too, the states
     move over one default step as the derivatives, integrated (RK4), move them."""
-    skip = without_model_exchange(md)
+    skip = without_model_exchange(md, needs=("continuous states",))
     if skip:
         return skip
-    if md.numberOfContinuousStates == 0:
-        return skipped("the FMU has no continuous states")
     start, stop, _ = experiment(md)
     getter = "getFloat64" if md.fmiVersion.startswith("3") else "getReal"
     derivative_refs = [d.variable.valueReference for d in md.derivatives]
@@ -399,11 +401,9 @@ STATE_EVENT_STEPS = 20000
 def state_events(unzip_dir, md):
     """Euler from the start towards the stop time: every crossing an event, and each such
     event changing something."""
-    skip = without_model_exchange(md)
+    skip = without_model_exchange(md, needs=("event indicators",))
     if skip:
         return skip
-    if md.numberOfEventIndicators == 0:
-        return skipped("the FMU has no event indicators")
     start, stop, h = experiment(md)
     h *= 10
     with model_exchange_run(unzip_dir, md) as run:

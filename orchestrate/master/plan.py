@@ -27,7 +27,7 @@ from ..times import MAX_STEPS, check_times
 from ..unit_conversion import checked_unit, conversion, unit_from_fmpy
 from .inputs import input_table
 from .model_exchange import CO_SIMULATION, INTERFACES, MODEL_EXCHANGE, ModelExchangePlan, checked_settings
-from .isolation import windows_binary, windows_unavailable
+from .isolation import windows_binary, windows_unavailable, without_wine
 from .isolation.remote import remote_components, served_description
 from .schemes import chosen
 from .steps import Stage
@@ -385,8 +385,7 @@ def component_plan(component, described=None, interface=None, remote=None):
                 windows_binary(members, kind.modelIdentifier, model_description.fmiVersion) is not None
             why_not = windows_unavailable() if windows_only else None
             if not windows_only or why_not:
-                raise OrchestrateError(f"{where}: {missing}" + (f"; Wine would run its Windows binary in an "
-                                                                f"isolation worker, but {why_not}" if why_not else ""))
+                raise OrchestrateError(f"{where}: " + (without_wine(missing, why_not) if why_not else missing))
     for connector in component.connectors.values():
         variable = variables.get(connector.name)
         if variable is None:

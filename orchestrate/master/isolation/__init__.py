@@ -40,6 +40,8 @@ HERE = Path(__file__).resolve().parent
 PROTOCOL = HERE / "protocol.h"
 LISTEN = HERE / "listen.h"
 WARNINGS = ("-std=c99", "-Wall", "-Wextra", "-O2")
+#: The worker's exit status when it cannot load the FMU's binary (protocol.h).
+UNLOADABLE = 125
 #: The call timeout of an isolated component unless the run sets one (seconds).
 DEFAULT_CALL_TIMEOUT = 60.0
 
@@ -47,10 +49,14 @@ DEFAULT_CALL_TIMEOUT = 60.0
 @dataclass(frozen=True)
 class Isolation:
     """Which components of a run are isolated (names), their call timeout in seconds (None:
-    none) and the folder their workers' logs go to."""
+    none), the folder their workers' logs go to, and whether the proxy batches a step's sets
+    and gets into its doStep (a run; False: every call is its own exchange with the FMU's own
+    status and values, as the compliance checker needs, and no output is served from a doStep's
+    reply on the strength of its declared dependencies, which the checker tests)."""
     components: frozenset
     call_timeout: object = DEFAULT_CALL_TIMEOUT
     log_folder: object = None
+    batched: bool = True
 
     def __contains__(self, name):
         return name in self.components
@@ -128,6 +134,13 @@ def build_windows_worker():
                           libraries=("-lws2_32",), cc=cross)
 
 
+def without_wine(missing, why_not):
+    """The one line refusing an FMU whose only binary is Windows' (``missing``: what
+    fmi.platforms.missing_binary says) where ``why_not`` (windows_unavailable) keeps Wine from
+    running it."""
+    return f"{missing}; Wine would run its Windows binary in an isolation worker, but {why_not}"
+
+
 def windows_unavailable():
     """Why a Windows binary cannot run here in a worker under Wine (no wine64, no cross
     compiler, no isolation at all), in words that follow "but"; None when it can."""
@@ -193,15 +206,22 @@ def real_binary(component, unzip_directory):
     return Path(unzip_directory) / "binaries" / platform / f"{component.model_identifier}{fmpy.sharedLibraryExtension}"
 
 
-def worker_command(component, unzip_directory):
+def worker_command(component, unzip_directory, exports=None):
     """The worker's command line: the native worker handed the stream as file descriptor 3,
     or the Windows worker under Wine, which connects to the port the proxy puts in place of
-    ADDRESS, loading the binary by its path on Wine's Z: drive (the root)."""
+    ADDRESS, loading the binary by its path on Wine's Z: drive (the root). ``exports`` (names
+    of functions): instead, the worker that loads the binary, prints which of them it does not
+    export, one a line, and ends (exit status UNLOADABLE if it cannot load it)."""
     binary = real_binary(component, unzip_directory)
-    if not getattr(component, "windows_only", False):
-        return [str(build_worker()), "--fd", "3", str(binary)]
-    return [shutil.which("env") or "/usr/bin/env", "WINEDEBUG=-all", wine_loader(), str(build_windows_worker()),
-            "--connect", "ADDRESS", "Z:" + str(binary.resolve()).replace("/", "\\")]
+    windows = getattr(component, "windows_only", False)
+    path = "Z:" + str(binary.resolve()).replace("/", "\\") if windows else str(binary)
+    if exports is not None:
+        mode = ["--exports", path, *exports]
+    else:
+        mode = ["--connect", "ADDRESS", path] if windows else ["--fd", "3", path]
+    if not windows:
+        return [str(build_worker()), *mode]
+    return [shutil.which("env") or "/usr/bin/env", "WINEDEBUG=-all", wine_loader(), str(build_windows_worker()), *mode]
 
 
 def prepare(dll, component, unzip_directory, isolation, scratch):
@@ -214,14 +234,14 @@ def prepare(dll, component, unzip_directory, isolation, scratch):
     served = getattr(component, "remote", None)
     argv = [served.address] if served else worker_command(component, unzip_directory)
     array = (ctypes.c_char_p * (len(argv) + 1))(*[a.encode() for a in argv], None)
-    independent = independent_variables(component)
+    independent = independent_variables(component) if isolation.batched else []
     kinds = (ctypes.c_uint32 * max(1, len(independent)))(*[kind for kind, _ in independent])
     references = (ctypes.c_uint32 * max(1, len(independent)))(*[reference for _, reference in independent])
     dll.orchestrate_proxy_prepare.argtypes = [ctypes.POINTER(ctypes.c_char_p), ctypes.c_char_p, ctypes.c_double,
-                                              ctypes.c_size_t, ctypes.c_void_p, ctypes.c_void_p]
+                                              ctypes.c_size_t, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]
     dll.orchestrate_proxy_prepare.restype = None
     dll.orchestrate_proxy_prepare(array, str(log).encode(), float(isolation.call_timeout or 0), len(independent),
-                                  kinds, references)
+                                  kinds, references, int(isolation.batched))
     if served:  # the server's log is its own: its messages on its terminal
         dll.orchestrate_proxy_connected.argtypes = [ctypes.c_int, ctypes.c_char_p]
         dll.orchestrate_proxy_connected.restype = None

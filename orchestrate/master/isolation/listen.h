@@ -195,11 +195,7 @@ static int listen_main(int argc, char **argv) {
         }
         if (!token || !token[0]) { fprintf(stderr, "the token file %s is empty or unreadable\n", token_file); return 2; }
     }
-    library = dlopen(binary, RTLD_NOW | RTLD_LOCAL);
-    if (!library) {
-        fprintf(stderr, "cannot load %s: %s\n", binary, dlerror());
-        return UNLOADABLE;
-    }
+    if (!load(binary)) return UNLOADABLE;
     char bound[300];
     int listening = listening_socket(address, bound, sizeof bound);
     if (listening < 0) {

@@ -17,8 +17,10 @@
  * Every later call returns Fatal at once; fmi2FreeInstance ends the worker (killed if it does
  * not end by itself within the call timeout). Nothing is left running.
  *
- * orchestrate_proxy_prepare(argv, log, timeout) says, before an instantiate, which worker
- * command starts the next instance, where its stdout and stderr go and the call timeout;
+ * orchestrate_proxy_prepare(argv, log, timeout, ..., batched) says, before an instantiate, which worker
+ * command starts the next instance, where its stdout and stderr go, the call timeout and whether
+ * its calls are batched as above (else every call is its own exchange, answered by the FMU
+ * itself: what the compliance checker needs, which judges each call's own status);
  * orchestrate_proxy_connected(fd, peer) after it, that the next instance is a served FMU
  * (orchestrate serve) on the connection ``fd`` (its hello made) to ``peer``: no worker is
  * started, and a connection that closes or a peer silent beyond the call timeout makes the
@@ -73,6 +75,7 @@ typedef struct { /* a get the master makes after each doStep, and its values aft
 
 typedef struct {
     int fmi3, failed, served; /* served: the worker has answered once */
+    int batched;              /* sets buffered and gets learned in step mode (else call by call) */
     int stepping;             /* initialized (step mode): sets are buffered */
     char *name, *log_path;
     char *peer; /* a served FMU's address (no worker process of ours: pid 0) */
@@ -99,6 +102,7 @@ static char *pending_log;
 static double pending_timeout;
 static uint64_t *pending_independent;
 static size_t pending_nindependent;
+static int pending_batched = 1;
 static int pending_fd = -1;
 static char *pending_peer;
 
@@ -112,10 +116,12 @@ static int by_value(const void *a, const void *b) {
     return x < y ? -1 : x > y;
 }
 
-/* The next instantiate's worker command, log file, call timeout (seconds, 0: none) and the
- * variables (value kind, value reference) that depend on no input. */
+/* The next instantiate's worker command, log file, call timeout (seconds, 0: none), the
+ * variables (value kind, value reference) that depend on no input and whether its calls are
+ * batched. */
 void orchestrate_proxy_prepare(const char *const *argv, const char *log_path, double timeout_s, size_t nindependent,
-                               const uint32_t *kinds, const uint32_t *vrs) {
+                               const uint32_t *kinds, const uint32_t *vrs, int batched) {
+    pending_batched = batched;
     free(pending_independent);
     pending_independent = malloc((nindependent ? nindependent : 1) * sizeof *pending_independent);
     for (size_t i = 0; i < nindependent; i++) pending_independent[i] = (uint64_t)kinds[i] << 32 | vrs[i];
@@ -412,6 +418,7 @@ static Proxy *spawn(const char *name, int fmi3) {
     if (!pending_argv) return NULL;
     Proxy *p = calloc(1, sizeof *p);
     p->fmi3 = fmi3;
+    p->batched = pending_batched;
     p->name = strdup(name ? name : "");
     p->log_path = strdup(pending_log);
     p->independent = malloc((pending_nindependent ? pending_nindependent : 1) * sizeof *p->independent);
@@ -566,7 +573,7 @@ static Status get_values(Proxy *p, uint32_t kind, const ValueReference vr[], siz
         if (p->reply.short_read) return fail(p, call, CHANNEL_CLOSED);
     }
     p->since_step = since_step;
-    if (kind != KIND_STRING && since_step && !found && p->nlearned < MAX_LEARNED) { /* ask with each doStep */
+    if (kind != KIND_STRING && since_step && !found && p->nlearned < MAX_LEARNED && p->batched) { /* ask with each doStep */
         Learned *l = &p->learned[p->nlearned++];
         l->kind = kind;
         l->nvr = nvr;
@@ -591,7 +598,7 @@ static Status set_values(Proxy *p, uint32_t kind, const ValueReference vr[], siz
     put(&p->request, vr, nvr * sizeof *vr);
     put_u64(&p->request, nvalues);
     put_values(&p->request, (int)kind, values, nvalues);
-    if (!p->stepping) /* a parameter or a start value: its own status, as in process */
+    if (!p->stepping || !p->batched) /* a parameter or a start value: its own status, as in process */
         return answered(p, call);
     put_u32(&p->pending_kinds, kind);
     p->pending++;

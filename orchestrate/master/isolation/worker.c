@@ -7,6 +7,10 @@
  *          [--token-file FILE] <binary>
  *                              a served FMU (orchestrate serve): the streams are TCP
  *                              connections, one master at a time (listen.h)
+ *   worker --exports <binary> NAME...
+ *                              print the NAMEs the binary does not export, one a line, and end
+ *                              (orchestrate check's binary exports check of an isolated FMU:
+ *                              the checker itself never loads the binary)
  *
  * A crash, exit() or abort() of the FMU ends this process only: the proxy sees the stream
  * close and names what happened. The worker ignores SIGINT (the master, not the worker,
@@ -415,6 +419,18 @@ static int serve_stream(Channel *channel) {
     }
 }
 
+/* Load the FMU's binary; false, with why on stderr, if it cannot be loaded. */
+static int load(const char *binary) {
+#ifndef _WIN32
+    library = dlopen(binary, RTLD_NOW | RTLD_LOCAL);
+    if (!library) fprintf(stderr, "cannot load %s: %s\n", binary, dlerror());
+#else
+    library = LoadLibraryA(binary);
+    if (!library) fprintf(stderr, "cannot load %s: error %lu\n", binary, (unsigned long)GetLastError());
+#endif
+    return library != NULL;
+}
+
 #ifndef _WIN32
 #include "listen.h"
 #endif
@@ -444,8 +460,16 @@ static int connect_to(const char *address, Channel *channel) {
 }
 #endif
 
+static int exports_main(int argc, char **argv) {
+    if (!load(argv[2])) return UNLOADABLE;
+    for (int i = 3; i < argc; i++)
+        if (!function(argv[i])) printf("%s\n", argv[i]);
+    return fflush(stdout) ? 1 : 0;
+}
+
 int main(int argc, char **argv) {
     Channel channel = {0};
+    if (argc > 2 && !strcmp(argv[1], "--exports")) return exports_main(argc, argv);
 #ifdef _WIN32
     if (argc != 4 || strcmp(argv[1], "--connect") != 0) {
         fprintf(stderr, "usage: %s --connect HOST:PORT <FMU binary>\n", argv[0]);
@@ -469,17 +493,7 @@ int main(int argc, char **argv) {
     prctl(PR_SET_PDEATHSIG, SIGKILL);
 #endif
     if (getppid() == 1) return 1; /* the master is gone already */
-    library = dlopen(argv[3], RTLD_NOW | RTLD_LOCAL);
-    if (!library) {
-        fprintf(stderr, "cannot load %s: %s\n", argv[3], dlerror());
-        return UNLOADABLE;
-    }
-#else
-    library = LoadLibraryA(argv[3]);
-    if (!library) {
-        fprintf(stderr, "cannot load %s: error %lu\n", argv[3], (unsigned long)GetLastError());
-        return UNLOADABLE;
-    }
 #endif
+    if (!load(argv[3])) return UNLOADABLE;
     return serve_stream(&channel);
 }

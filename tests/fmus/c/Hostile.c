@@ -32,7 +32,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     self->callbacks = *callbacks;
     self->name = strdup(name);
     self->misbehave_time = 0.5;
-    self->mode = BEHAVE;
+    self->mode = INITIAL_MODE;
     return self;
 }
 

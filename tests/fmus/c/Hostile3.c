@@ -29,6 +29,7 @@ void *fmi3InstantiateCoSimulation(const char *name, const char *token, const cha
     self->environment = environment;
     self->log = log;
     self->misbehave_time = 0.5;
+    self->mode = INITIAL_MODE;
     return self;
 }
 

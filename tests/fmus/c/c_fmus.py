@@ -21,8 +21,10 @@ HERE = Path(__file__).resolve().parent
 FMI_VERSIONS = {"Failing": "2.0", "Gain3": "3.0", "Texts": "2.0", "Hostile": "2.0", "Hostile3": "3.0"}
 
 
-def build_c_fmu(name, dest_dir):
-    """Build ``name`` (a key of FMI_VERSIONS) into ``dest_dir``/<name>.fmu."""
+def build_c_fmu(name, dest_dir, macros=(), description=None):
+    """Build ``name`` (a key of FMI_VERSIONS) into ``dest_dir``/<name>.fmu, compiled with the
+    preprocessor definitions ``macros`` ("NAME=VALUE"), its modelDescription.xml
+    ``description`` (text) if given, else <name>.xml."""
     dest_dir = Path(dest_dir)
     dest_dir.mkdir(parents=True, exist_ok=True)
     source = HERE / f"{name}.c"
@@ -33,11 +35,14 @@ def build_c_fmu(name, dest_dir):
         platform = fmpy.platform_tuple if FMI_VERSIONS[name] == "3.0" else fmpy.platform
         library = Path(scratch) / f"{name}.so"
         headers = Path(fmpy.__file__).parent / "c-code"
-        subprocess.run(["gcc", "-shared", "-fPIC", "-O1", f"-I{headers}", *sources, "-o", str(library)],
-                       check=True)
+        subprocess.run(["gcc", "-shared", "-fPIC", "-O1", f"-I{headers}", *(f"-D{m}" for m in macros), *sources,
+                        "-o", str(library)], check=True)
         target = dest_dir / f"{name}.fmu"
         with zipfile.ZipFile(target, "w") as fmu:
-            fmu.write(HERE / f"{name}.xml", "modelDescription.xml")
+            if description is None:
+                fmu.write(HERE / f"{name}.xml", "modelDescription.xml")
+            else:
+                fmu.writestr("modelDescription.xml", description)
             fmu.write(library, f"binaries/{platform}/{name}.so")
     return target
 

@@ -7,6 +7,11 @@
 #include <time.h>
 
 enum { BEHAVE, EXIT, ABORT, NULL_WRITE, SPIN, SLOW };
+/* The mode an instance starts in: BEHAVE, unless compiled with -DINITIAL_MODE=n (an FMU that
+ * misbehaves at its start values, for the compliance checker, which sets no parameter). */
+#ifndef INITIAL_MODE
+#define INITIAL_MODE BEHAVE
+#endif
 #define SLOW_STEP_S 0.1
 
 static void misbehave(int mode) {

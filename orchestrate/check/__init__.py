@@ -1,4 +1,4 @@
-"""``orchestrate check FMU... [--json FILE] [--jobs N]``: an FMI 2.0 / 3.0 co-simulation
+"""``orchestrate check FMU... [--json FILE] [--jobs N] [--isolate]``: an FMI 2.0 / 3.0 co-simulation
 compliance suite that checks behaviour, not only XML.
 
 Per FMU: the static checks of ``static`` (XSD, fmpy's validate_fmu, the rules they miss),
@@ -13,6 +13,11 @@ only where a "shall" / "must" of the standard or its XSD is violated, WARN for w
 legal but questionable, skip for what the FMU's flags exclude. The exit code is the number
 of failed checks of all the FMUs (capped at 255 by the shell's range); warnings do not
 count.
+
+With ``--isolate`` (``isolate=True``), and for an FMU whose only binary is Windows' (under
+Wine), each check's FMI calls go through the master's isolation proxy to a worker process
+(``proxied``): the checks' processes never load the FMU's binary, and the worker's end names
+the signal or exit status and the FMI call.
 """
 
 import json
@@ -26,8 +31,10 @@ from ..extraction import extract_archive
 from ..errors import OrchestrateError, one_line
 from ..scratch import scratch_folder
 from . import static
-from .declare import slug
+from . import proxied
+from .declare import failed as failed_check, skipped, slug
 from .isolation import WorkerPool, isolated_runner, stop_every_worker
+from .model_exchange import without_model_exchange
 from .registry import BEHAVIOUR, BINARY_EXPORTS, BY_NAME, MODEL_EXCHANGE
 from .static import Description, fmpy_validation, xsd_problems
 
@@ -40,11 +47,12 @@ def behaviour_check_names():
     return [check.name for check in BEHAVIOUR]
 
 
-def run_check(fmu_paths, json_path=None, time_limit=DEFAULT_TIME_LIMIT, only=None, out=None, jobs=None):
+def run_check(fmu_paths, json_path=None, time_limit=DEFAULT_TIME_LIMIT, only=None, out=None, jobs=None,
+              isolate=False):
     """Check each FMU, ``jobs`` at a time (default: one per core), print the text reports
     to ``out`` (default stdout) in the order given, and for several FMUs a summary table;
-    write the JSON report of all to ``json_path`` if given. Returns the number of failed
-    checks of all the FMUs."""
+    write the JSON report of all to ``json_path`` if given. ``isolate``: every check's FMI
+    calls through the isolation worker. Returns the number of failed checks of all the FMUs."""
     out = sys.stdout if out is None else out
     if only is not None:
         by_slug = {check.slug: check for check in BEHAVIOUR}
@@ -56,7 +64,7 @@ def run_check(fmu_paths, json_path=None, time_limit=DEFAULT_TIME_LIMIT, only=Non
     if jobs is not None and jobs < 1:
         raise OrchestrateError(f"--jobs {jobs}: at least one FMU must be checked at a time")
     reports = []
-    for report in checked_in_order(fmu_paths, time_limit, only, out, jobs):
+    for report in checked_in_order(fmu_paths, time_limit, only, out, jobs, isolate):
         reports.append(report)
         out.write(format_report(report) + "\n")
         out.flush()
@@ -72,7 +80,7 @@ def run_check(fmu_paths, json_path=None, time_limit=DEFAULT_TIME_LIMIT, only=Non
     return failed
 
 
-def checked_in_order(fmu_paths, time_limit, only, progress, jobs):
+def checked_in_order(fmu_paths, time_limit, only, progress, jobs, isolate=False):
     """The reports of ``fmu_paths``, in their order, as each is ready: checked ``jobs`` at a
     time in threads (each FMU's checks run in processes, so threads suffice) sharing as many
     warm workers, or one after the other, showing progress, where one at a time is asked or
@@ -81,15 +89,16 @@ def checked_in_order(fmu_paths, time_limit, only, progress, jobs):
     jobs = max(1, min(len(fmu_paths), jobs or os.cpu_count() or 1))
     if not hasattr(os, "fork"):
         for path in fmu_paths:
-            yield check_fmu(path, time_limit, only, progress=progress, warm=False)
+            yield check_fmu(path, time_limit, only, progress=progress, warm=False, isolate=isolate)
         return
     with WorkerPool(jobs) as workers:
         if jobs == 1:
             for path in fmu_paths:
-                yield check_fmu(path, time_limit, only, progress=progress, workers=workers)
+                yield check_fmu(path, time_limit, only, progress=progress, workers=workers, isolate=isolate)
             return
         with ThreadPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(check_fmu, path, time_limit, only, workers=workers) for path in fmu_paths]
+            futures = [pool.submit(check_fmu, path, time_limit, only, workers=workers, isolate=isolate)
+                       for path in fmu_paths]
             try:
                 for future in futures:
                     yield future.result()
@@ -117,14 +126,16 @@ def verdict_counts(report):
             for status in ("pass", "fail", "warn", "skip")}
 
 
-def check_fmu(fmu_path, time_limit=DEFAULT_TIME_LIMIT, only=None, progress=None, warm=None, workers=None):
+def check_fmu(fmu_path, time_limit=DEFAULT_TIME_LIMIT, only=None, progress=None, warm=None, workers=None,
+              isolate=False):
     """All checks of one FMU (``only``: the names of the behaviour checks to run, default
     all); returns its report (a JSON-able dict). ``warm``: whether the isolated checks fork
     from a warm worker (default: where the system can fork); ``workers``: a WorkerPool to
-    take it from, instead of starting one for this FMU."""
+    take it from, instead of starting one for this FMU; ``isolate``: the checks' FMI calls
+    through the isolation worker (as they are for an FMU whose only binary is Windows')."""
     started = clock.perf_counter()
     fmu_path = Path(fmu_path)
-    report = {"fmu": str(fmu_path), "model": None, "fmiVersion": None, "checks": []}
+    report = {"fmu": str(fmu_path), "model": None, "fmiVersion": None, "isolated": None, "checks": []}
     # the worker starts first, so that its imports overlap the extraction and static checks
     runner = workers.runner() if workers is not None else isolated_runner(warm)
     with runner as isolated, scratch_folder("check-fmu") as scratch:
@@ -143,8 +154,8 @@ def check_fmu(fmu_path, time_limit=DEFAULT_TIME_LIMIT, only=None, progress=None,
                 if (md := static_checks(report, fmu_path, unzip_dir)):
                     traces = scratch / "traces"
                     traces.mkdir()
-                    behaviour_checks(report, unzip_dir, time_limit, only, progress, traces, isolated.run,
-                                     md.coSimulation is not None)
+                    behaviour_checks(report, unzip_dir, md, time_limit, only, progress, traces, isolated.run,
+                                     isolate)
     fmi3 = (report["fmiVersion"] or "").startswith("3")
     for check in report["checks"]:
         check["clause"] = BY_NAME[check["name"]].clause(fmi3)
@@ -207,30 +218,51 @@ def add_problems(report, check, problems):
         add(report, check, "pass")
 
 
-def behaviour_checks(report, unzip_dir, time_limit, only, progress, traces, run_isolated, co_simulation=True):
-    exports = run_isolated(BINARY_EXPORTS.name, unzip_dir, time_limit)
+def behaviour_checks(report, unzip_dir, md, time_limit, only, progress, traces, run_isolated, isolate=False):
+    """The behaviour checks of the FMU extracted in ``unzip_dir`` (``md``: its model
+    description), each run by ``run_isolated`` in a process of its own, in the FMU's or, where
+    ``isolate`` asks or its only binary is Windows', through the isolation proxy."""
+    settings, unusable = proxied.how_checked(unzip_dir, md, isolate, time_limit)
+    if settings is not None:
+        report["isolated"] = "under Wine" if settings["windows_only"] else "in a worker process"
+    exports = failed_check(unusable) if unusable else \
+        run_isolated(BINARY_EXPORTS.name, unzip_dir, time_limit, isolation=settings)
     add(report, BINARY_EXPORTS, **exports)
     for check in BEHAVIOUR:
         if only is not None and check.name not in only:
             continue
-        if not co_simulation and check not in MODEL_EXCHANGE:
+        if md.coSimulation is None and check not in MODEL_EXCHANGE:
             add(report, check, "skip", "the FMU has no co-simulation interface (it offers Model Exchange)")
             continue
         if exports["status"] == "fail":
             add(report, check, "skip", f"not run: the binary cannot be used ({BINARY_EXPORTS.name})")
             continue
+        unchecked = settings is not None and isolated_skip(check, md)
+        if unchecked:
+            add(report, check, **unchecked)
+            continue
         if progress is not None and progress.isatty():
             progress.write(f"\r  running {check.name} ...\033[K")
             progress.flush()
-        add(report, check, **run_isolated(check.name, unzip_dir, time_limit, traces))
+        add(report, check, **run_isolated(check.name, unzip_dir, time_limit, traces, isolation=settings))
     if progress is not None and progress.isatty():
         progress.write("\r\033[K")
+
+
+def isolated_skip(check, md):
+    """The skip of ``check`` where the checks go through the isolation proxy, which cannot
+    make it; None where it can."""
+    if check in MODEL_EXCHANGE:
+        return without_model_exchange(md) or skipped(proxied.MODEL_EXCHANGE_NOT_FORWARDED)
+    why = proxied.NOT_CHECKED_ISOLATED.get(check.name)
+    return skipped(why) if why else None
 
 
 def format_report(report):
     title = Path(report["fmu"]).name
     if report["model"]:
-        title += f"  ({report['model']}, FMI {report['fmiVersion']})"
+        title += f"  ({report['model']}, FMI {report['fmiVersion']}"
+        title += f", checked isolated {report['isolated']})" if report.get("isolated") else ")"
     lines = [title]
     for check in report["checks"]:
         status = check["status"].upper() if check["status"] in ("fail", "warn") else check["status"]

@@ -17,6 +17,7 @@ from ..fmi.driver import DISCARD, REFUSED, FmuDriver, raw_function, status_name
 from ..fmi.termination import (TerminateRequested, fmi2_discard_asks_to_terminate, fmi2_last_successful_time,
                                is_terminate_request)
 from ..fmi.variables import REAL_TYPES
+from . import proxied
 from .declare import Finding
 
 #: (prefix, accessor suffix) -> the C type of one value
@@ -50,6 +51,7 @@ class Driver(FmuDriver):
         self._readers = self._do_step = None
 
     def instantiate(self):
+        proxied.prepare_instance(self.fmu, self.name)  # an FMU checked through the isolation proxy
         try:
             super().instantiate()
         except RuntimeError as error:

@@ -26,8 +26,10 @@ from pathlib import Path
 
 from ..fmi.termination import TerminateRequested
 from ..scratch import scratch_folder
+from . import proxied
 from .declare import LEVELS, Finding, failed, skipped
 from .driver import last_logged_error
+from .proxied import signal_name
 from .registry import BY_NAME
 from .runs import TRACES_VARIABLE, shared_model_description
 
@@ -40,7 +42,8 @@ LIVE_WORKERS = set()
 @contextlib.contextmanager
 def isolated_runner(warm=None):
     """What runs the checks of one FMU, each in a process of its own: an object whose
-    ``run(check_name, unzip_dir, time_limit, traces_dir)`` gives the verdict and whose
+    ``run(check_name, unzip_dir, time_limit, traces_dir, isolation)`` gives the verdict (``isolation``:
+    the settings of ``proxied.how_checked``, the checks' FMI calls through the isolation proxy) and whose
     ``prepare(unzip_dir)`` may start reading the FMU meanwhile; a warm worker where the
     system can fork (``warm``: force one way or the other), else one interpreter per check."""
     if warm is None:
@@ -56,8 +59,8 @@ class OneInterpreterPerCheck:
     """The runner of ``isolated_runner`` where there is no fork: nothing to prepare."""
 
     @staticmethod
-    def run(check, unzip_dir, time_limit, traces_dir=None):
-        return run_in_subprocess(check, unzip_dir, time_limit, traces_dir)
+    def run(check, unzip_dir, time_limit, traces_dir=None, isolation=None):
+        return run_in_subprocess(check, unzip_dir, time_limit, traces_dir, isolation)
 
     @staticmethod
     def prepare(unzip_dir):
@@ -77,9 +80,10 @@ def worker_environment(traces_dir=None):
     return environment
 
 
-def run_in_subprocess(check, unzip_dir, time_limit, traces_dir=None):
+def run_in_subprocess(check, unzip_dir, time_limit, traces_dir=None, isolation=None):
     """Run check ``check`` (its name) on the extracted FMU in a fresh interpreter
-    (``traces_dir``: a folder the checks of this FMU share, see ``reference_trace_file``).
+    (``traces_dir``: a folder the checks of this FMU share, see ``reference_trace_file``;
+    ``isolation``: the settings of ``proxied.how_checked``, or None).
 
     Returns {"status": "pass"|"fail"|"skip", "detail": str, "info": [str]}; a crash, a hang
     past ``time_limit`` seconds or a worker that dies without a result is a "fail".
@@ -91,7 +95,7 @@ def run_in_subprocess(check, unzip_dir, time_limit, traces_dir=None):
             # its own session, so that a hung worker and anything it started are killed together
             worker = subprocess.Popen(
                 [sys.executable, "-m", "orchestrate.check.worker", check, str(unzip_dir),
-                 str(result_file)], stdin=subprocess.DEVNULL, stdout=log, stderr=log,
+                 str(result_file), json.dumps(isolation)], stdin=subprocess.DEVNULL, stdout=log, stderr=log,
                 env=worker_environment(traces_dir), start_new_session=True)
             try:
                 code = worker.wait(timeout=time_limit)
@@ -173,13 +177,14 @@ class WarmWorker:
             self.process.stdin.write((json.dumps({"prepare": str(unzip_dir)}) + "\n").encode())
             self.process.stdin.flush()
 
-    def run(self, check, unzip_dir, time_limit, traces_dir=None):
+    def run(self, check, unzip_dir, time_limit, traces_dir=None, isolation=None):
         """As ``run_in_subprocess``, in a child forked from this worker."""
         with scratch_folder("check") as scratch:
             result_file = scratch / "result.json"
             log_file = scratch / "log.txt"
             request = {"check": check, "unzip_dir": str(unzip_dir), "result_file": str(result_file),
-                       "log_file": str(log_file), "traces_dir": None if traces_dir is None else str(traces_dir)}
+                       "log_file": str(log_file), "traces_dir": None if traces_dir is None else str(traces_dir),
+                       "isolation": isolation}
             try:
                 self.process.stdin.write((json.dumps(request) + "\n").encode())
                 self.process.stdin.flush()
@@ -331,7 +336,8 @@ def run_child(request, replies, model_description=None):
         os.environ.pop(TRACES_VARIABLE, None)
         if request["traces_dir"] is not None:
             os.environ[TRACES_VARIABLE] = request["traces_dir"]
-        worker(request["check"], request["unzip_dir"], request["result_file"], model_description)
+        worker(request["check"], request["unzip_dir"], request["result_file"], model_description,
+               request["isolation"])
     except SystemExit as request_to_exit:
         code = request_to_exit.code if isinstance(request_to_exit.code, int) else 1
     except BaseException:
@@ -365,13 +371,6 @@ def read_result(result_file, log_file):
     return result
 
 
-def signal_name(number):
-    try:
-        return signal.Signals(number).name
-    except ValueError:
-        return f"signal {number}"
-
-
 def log_tail(log_file, lines=6):
     text = log_file.read_text(encoding="utf-8", errors="replace").strip().splitlines()
     if not text:
@@ -379,12 +378,16 @@ def log_tail(log_file, lines=6):
     return "; last output:\n    " + "\n    ".join(line[:300] for line in text[-lines:])
 
 
-def worker(check, unzip_dir, result_file, model_description=None):
+def worker(check, unzip_dir, result_file, model_description=None, isolation=None):
     """Run check ``check`` (its name) and write its verdict to ``result_file``
-    (``model_description``: the FMU's, already parsed, else read here)."""
+    (``model_description``: the FMU's, already parsed, else read here; ``isolation``: the
+    settings of ``proxied.how_checked``, the FMI calls then made through the isolation proxy,
+    its workers' logs beside ``result_file``)."""
     started = clock.perf_counter()
     try:
         md = model_description if model_description is not None else shared_model_description(unzip_dir)
+        if isolation is not None:
+            unzip_dir = proxied.proxy_folder(unzip_dir, md, isolation, Path(result_file).parent / "isolated")
         result = BY_NAME[check].run(unzip_dir, md)
     except Finding as finding:
         result = {"status": finding.level, "detail": str(finding), "info": finding.info}

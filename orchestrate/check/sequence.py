@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..fmi.driver import REFUSED, status_name
 from ..fmi.termination import TerminateRequested
+from . import proxied
 from .declare import Finding, Questionable, behaviour_check, passed, skipped
 from .driver import instantiated
 from .runs import Experiment, reference_trace_file, run, terminated_note
@@ -57,28 +58,34 @@ VARIABLE_STEP_FACTORS = (1.0, 0.5, 3.0, 0.25, 2.25, 5.0)
     fails="there is no binary for this platform, it cannot be loaded, or it does not export a "
           "function of the API")
 def binary_exports(unzip_dir, md):
-    """The binary for this platform exists, loads, and exports every required function."""
+    """The binary for this platform exists, loads, and exports every required function (an
+    FMU checked through the isolation proxy: as its worker finds loading it)."""
     import fmpy
     fmi3 = md.fmiVersion.startswith("3")
+    required = FMI3_REQUIRED_FUNCTIONS if fmi3 else FMI2_REQUIRED_FUNCTIONS
+    behind = proxied.behind(unzip_dir)
+    folder = Path(behind.real) if behind else Path(unzip_dir)
     platform = fmpy.platform_tuple if fmi3 else fmpy.platform
     identifier = (md.coSimulation or md.modelExchange).modelIdentifier
     suffix = {"linux": ".so", "darwin": ".dylib", "windows": ".dll"}[fmpy.system]
-    library = Path(unzip_dir) / "binaries" / platform / (identifier + suffix)
+    library = proxied.real_binary(behind) if behind else folder / "binaries" / platform / (identifier + suffix)
     if not library.exists():
-        present = sorted(p.relative_to(unzip_dir).as_posix()
-                         for p in (Path(unzip_dir) / "binaries").rglob("*") if p.is_file())
-        raise Finding(f"no binary for this platform: {library.relative_to(unzip_dir).as_posix()} is "
+        present = sorted(p.relative_to(folder).as_posix()
+                         for p in (folder / "binaries").rglob("*") if p.is_file())
+        raise Finding(f"no binary for this platform: {library.relative_to(folder).as_posix()} is "
                       f"missing (the FMU has: {', '.join(present) or 'no binaries'})")
-    try:
-        handle = ctypes.CDLL(str(library))
-    except OSError as error:
-        raise Finding(f"{library.name} cannot be loaded: {error}") from None
-    required = FMI3_REQUIRED_FUNCTIONS if fmi3 else FMI2_REQUIRED_FUNCTIONS
-    missing = [name for name in required if not hasattr(handle, name)]
+    if behind:
+        missing = proxied.missing_exports(behind, required)
+    else:
+        try:
+            handle = ctypes.CDLL(str(library))
+        except OSError as error:
+            raise Finding(f"{library.name} cannot be loaded: {error}") from None
+        missing = [name for name in required if not hasattr(handle, name)]
     if missing:
         raise Finding(f"{library.name} does not export {len(missing)} required function"
                       f"{'s' if len(missing) > 1 else ''}: {', '.join(missing)}")
-    return passed(f"{library.relative_to(unzip_dir).as_posix()} exports all {len(required)} "
+    return passed(f"{library.relative_to(folder).as_posix()} exports all {len(required)} "
                   f"required functions")
 
 

@@ -11,6 +11,7 @@ from ..fmi import log
 from ..fmi.driver import FATAL, REFUSED, status_name
 from ..fmi.termination import TerminateRequested
 from ..fmi.variables import REAL_TYPES
+from . import proxied
 from .declare import Finding, Questionable, behaviour_check, passed, skipped, warned
 from .driver import Driver, instantiated, start_values
 from .runs import PROBE_AFTER_STEPS, Experiment, perturbed, run, same_value
@@ -40,10 +41,12 @@ def readable_variables(unzip_dir, md):
     # the getter of every type (the driver's accessors), String and Binary included, which
     # no other check reads; clocks are read only in event mode, so not here
     readers = driver.accessors
-    readable, not_read = [], {}
+    readable, not_read, not_forwarded = [], {}, {}
     for variable in md.modelVariables:
         if getattr(variable, "dimensions", None):
             not_read.setdefault("arrays", []).append(variable.name)
+        elif variable.type in proxied.not_forwarded_types(unzip_dir):
+            not_forwarded.setdefault(variable.type, []).append(variable.name)
         elif getattr(variable, "clocks", None) or variable.type not in readers:
             not_read.setdefault("clocks and clocked variables" if variable.type == "Clock" or
                                 getattr(variable, "clocks", None) else f"type {variable.type}",
@@ -64,7 +67,9 @@ def readable_variables(unzip_dir, md):
         problems, lagging = problems + refused, lagging + late
     driver.free()
     info = [f"not read ({kind}, which need calls this check does not make): {', '.join(names)}"
-            for kind, names in not_read.items()] + ([ended] if ended else [])
+            for kind, names in not_read.items()] + \
+        [f"not read (type {kind}, whose getter the isolation proxy does not forward): {', '.join(names)}"
+         for kind, names in not_forwarded.items()] + ([ended] if ended else [])
     if problems or lagging:
         problems += lagging
         shown = listed(problems)
@@ -280,6 +285,11 @@ def start_values_kept(unzip_dir, md):
              and v.type not in TYPES_WITHOUT_START]
     if not exact:
         return skipped("no variable has an exact start value")
+    unread = [v.name for v in exact if v.type in proxied.not_forwarded_types(unzip_dir)]
+    exact = [v for v in exact if v.name not in unread]
+    if not exact:
+        return skipped(f"the isolation proxy does not forward the getter of the only variables with an exact "
+                       f"start ({', '.join(unread)})")
     driver = instantiated(unzip_dir, md, "start_values")
     driver.require(driver.enter_initialization(experiment.start, experiment.stop),
                    "entering initialization mode")
@@ -299,9 +309,10 @@ def start_values_kept(unzip_dir, md):
             shown = (lambda values: values[0] if len(values) == 1 else values)
             differences.append(f"{label}: declared start {shown(declared)!r}, reported {shown(reported)!r}")
     driver.free()
+    info = [f"not read (the isolation proxy does not forward their getter): {', '.join(unread)}"] if unread else []
     if refused or differences:
-        raise Finding("in initialization mode, nothing set: " + listed(refused + differences))
-    return passed(f"all {len(exact)} variables with an exact start report it in initialization mode")
+        raise Finding("in initialization mode, nothing set: " + listed(refused + differences), info)
+    return passed(f"all {len(exact)} variables with an exact start report it in initialization mode", info)
 
 
 def declared_start(variable, fmi3):

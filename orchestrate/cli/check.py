@@ -16,9 +16,15 @@ def add_arguments(check):
                             + ", ".join(check.slug for check in BEHAVIOUR))
     check.add_argument("--jobs", type=int, metavar="N",
                        help="check N FMUs at a time (default: one per core)")
+    check.add_argument("--isolate", action="store_true",
+                       help="make every check's FMI calls through the isolation worker, as orchestrate run "
+                            "--isolate does (a crash, exit or hang in the FMU is named by the worker; the Model "
+                            "Exchange checks skip); an FMU with only a Windows binary is checked so, under Wine, "
+                            "without it")
     check.set_defaults(command=check_command)
 
 
 def check_command(arguments):
     only = [name.strip() for name in arguments.checks.split(",")] if arguments.checks else None
-    return min(255, run_check(arguments.fmus, arguments.json, arguments.time_limit, only, jobs=arguments.jobs))
+    return min(255, run_check(arguments.fmus, arguments.json, arguments.time_limit, only, jobs=arguments.jobs,
+                              isolate=arguments.isolate))

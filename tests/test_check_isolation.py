@@ -134,22 +134,40 @@ def test_without_wine_a_windows_only_fmu_is_refused_in_the_line_run_gives(tmp_pa
 
 
 # ------------------------------------------------------------------------------ hostile FMUs
-def hostile_fmu(folder, mode, name="Hostile"):
+def hostile_fmu(folder, mode, name="Hostile", macros=()):
     """Hostile (FMI 2.0) or Hostile3 whose doStep misbehaves in ``mode`` at its start values
     (from t = 0.5 s): compiled to start in that mode, its modelDescription saying so."""
     description = (TESTS / "fmus" / "c" / f"{name}.xml").read_text()
     start = '<Integer start="0"/>' if name == "Hostile" else 'start="0"\n'
     assert description.count(start) == 1
     description = description.replace(start, start.replace('"0"', f'"{mode}"'))
-    return c_fmu_builder()(name, folder / f"mode{mode}", macros=[f"INITIAL_MODE={mode}"], description=description)
+    return c_fmu_builder()(name, folder / f"mode{mode}", macros=[f"INITIAL_MODE={mode}", *macros],
+                           description=description)
 
 
-def check_command(scratch, *arguments):
+@pytest.mark.slow
+def test_checked_isolated_the_fmus_binary_is_loaded_by_isolation_workers_only(tmp_path):
+    """The binary records the program of every process that loads it: isolated, only the
+    isolation worker; in process, the checker's own Python does."""
+    fmu = hostile_fmu(tmp_path, 0, macros=["RECORD_LOADERS"])
+    loaders = {}
+    for how in ("isolated", "in process"):
+        record = tmp_path / f"{how}.txt"
+        checked = check_command(tmp_path / "scratch", *(["--isolate"] if how == "isolated" else []), fmu,
+                                HOSTILE_LOADERS=record)
+        assert checked.returncode == 1, checked.stdout + checked.stderr  # Hostile steps before initialization
+        loaders[how] = set(record.read_text().split())
+    assert loaders["isolated"] == {str(isolation.build_worker())}
+    assert str(isolation.build_worker()) not in loaders["in process"] and loaders["in process"]
+
+
+def check_command(scratch, *arguments, **environment):
     """``orchestrate check`` in a subprocess, its scratch folders (the extracted FMU the workers
     load) in ``scratch``."""
     scratch.mkdir(exist_ok=True)
     return subprocess.run([sys.executable, "-m", "orchestrate", "check", *map(str, arguments)],
-                          capture_output=True, text=True, timeout=300, env=dict(os.environ, TMPDIR=str(scratch)))
+                          capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, TMPDIR=str(scratch), **{k: str(v) for k, v in environment.items()}))
 
 
 @pytest.mark.slow

@@ -12,6 +12,23 @@ enum { BEHAVE, EXIT, ABORT, NULL_WRITE, SPIN, SLOW };
 #ifndef INITIAL_MODE
 #define INITIAL_MODE BEHAVE
 #endif
+
+#ifdef RECORD_LOADERS
+/* Compiled with -DRECORD_LOADERS, the binary appends the program of each process that loads
+ * it to the file $HOSTILE_LOADERS: a test that a process never loads it. */
+#include <stdio.h>
+#include <unistd.h>
+__attribute__((constructor)) static void record_loader(void) {
+    const char *file = getenv("HOSTILE_LOADERS");
+    char program[4096];
+    ssize_t n = readlink("/proc/self/exe", program, sizeof program - 1);
+    FILE *record = file && n > 0 ? fopen(file, "a") : NULL;
+    if (!record) return;
+    program[n] = 0;
+    fprintf(record, "%s\n", program);
+    fclose(record);
+}
+#endif
 #define SLOW_STEP_S 0.1
 
 static void misbehave(int mode) {

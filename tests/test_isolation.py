@@ -105,6 +105,74 @@ def test_an_isolated_fmu_ending_its_worker_fails_the_run_in_one_line_keeping_eve
         assert elapsed < 60
 
 
+#: how long the proxy spins for a reply before it sleeps on the shared region's futex
+SLEEPS_AT_ONCE, SPINS_FOR_GOOD = "0", "30000000"
+
+
+@pytest.mark.parametrize("spin_us", [SLEEPS_AT_ONCE, SPINS_FOR_GOOD], ids=["sleeping on the futex", "spinning"])
+def test_a_worker_killed_while_the_proxy_waits_for_its_reply_fails_the_run_at_once_naming_the_signal(
+        hostile_fmus, tmp_path, spin_us):
+    """The worker (on the shared region, not the stream alone) spins in doStep from t = 2.5 s;
+    killed from outside while the proxy sleeps on the futex or spins, the run ends with the
+    signal named, long before the default call timeout of 60 s would have stopped it."""
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    run = subprocess.Popen([sys.executable, "-m", "orchestrate", "run",
+                            str(hostile_ssp(tmp_path, hostile_fmus["2.0"], SPIN)), "--no-plot", "--output",
+                            str(tmp_path / "out"), "--isolate"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True, env=dict(os.environ, TMPDIR=str(scratch), ORCHESTRATE_ISOLATION_SPIN_US=spin_us))
+    try:
+        deadline = time.monotonic() + 60
+        while not (tmp_path / "out" / "results.json").is_file():  # the run has started stepping
+            assert time.monotonic() < deadline and run.poll() is None
+            time.sleep(0.05)
+        time.sleep(1.0)  # well into the spin: the 2500 rows before take milliseconds
+        workers = processes_mentioning(str(scratch))
+        assert len(workers) == 1
+        assert "\0--shared\0" in Path(f"/proc/{workers[0]}/cmdline").read_text()
+        os.kill(workers[0], 9)
+        killed = time.monotonic()
+        _, stderr = run.communicate(timeout=120)
+    finally:
+        run.kill()
+    assert time.monotonic() - killed < 30
+    assert run.returncode == 1, stderr
+    assert "fmi2DoStep returned fmi2Fatal at t = 2.5 s: isolated FMU 'hostile' crashed: its worker process was " \
+           "killed by signal 9 (SIGKILL) in fmi2DoStep" in stderr
+    assert json.loads((tmp_path / "out" / "results.json").read_text())["rows"] == ROWS_BEFORE
+    assert processes_mentioning(str(scratch)) == []
+
+
+def test_a_call_that_exceeds_the_timeout_while_the_proxy_spins_is_stopped_at_the_timeout(hostile_fmus, tmp_path):
+    """A spin budget far beyond the call timeout: the spinning proxy itself stops the call."""
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    started = time.monotonic()
+    ended = subprocess.run([sys.executable, "-m", "orchestrate", "run",
+                            str(hostile_ssp(tmp_path, hostile_fmus["3.0"], SPIN)), "--no-plot", "--output",
+                            str(tmp_path / "out"), "--isolate", "--call-timeout", "1"], capture_output=True,
+                           text=True, timeout=120,
+                           env=dict(os.environ, TMPDIR=str(scratch), ORCHESTRATE_ISOLATION_SPIN_US=SPINS_FOR_GOOD))
+    assert time.monotonic() - started < 25  # the spin budget is 30 s
+    assert ended.returncode == 1, ended.stderr
+    assert f"isolated FMU 'hostile' {ENDED[SPIN]} in fmi3DoStep" in ended.stderr
+    assert processes_mentioning(str(scratch)) == []
+
+
+@pytest.mark.parametrize("variable,value", [("ORCHESTRATE_ISOLATION_TRANSPORT", "stream"),
+                                            ("ORCHESTRATE_ISOLATION_SHARED_BYTES", "16")],
+                         ids=["the stream alone", "every message too large for the shared region"])
+def test_an_isolated_run_by_the_stream_gives_the_bits_of_the_run_in_process(variable, value, monkeypatch):
+    """The socket pair alone (as TCP to a Windows worker or a served FMU), or a shared region
+    too small for any message, so that each goes by the stream after its notice."""
+    monkeypatch.setenv(variable, value)
+    options = dict(stop_time=10, algorithm="default")
+    in_process = orchestrate.run("auv_sp_native", **options)
+    isolated = orchestrate.run("auv_sp_native", isolate=True, **options)
+    assert in_process.status == isolated.status == "ok", isolated.error
+    assert in_process.result.data.tobytes() == isolated.result.data.tobytes()
+
+
 def test_the_other_isolated_fmus_of_a_failed_run_are_freed_and_their_workers_end(hostile_fmus, tmp_path):
     scratch = tmp_path / "scratch"
     scratch.mkdir()

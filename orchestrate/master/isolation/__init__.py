@@ -11,9 +11,15 @@ and the worker's stdout and stderr are in ``<component>.worker.log`` of the resu
 The same worker also serves an FMU to masters over TCP (``orchestrate serve``: listen.h,
 remote.py): a remote component's proxy is handed a connection instead of starting a worker.
 
-What it costs: one exchange over a socket pair per FMU and step (the proxy batches the sets
-before a doStep and the gets after it into it; protocol.h) -- benchmarks/isolation_cost.py
-measures it.
+What it costs: one exchange per FMU and step (the proxy batches the sets before a doStep and
+the gets after it into it), two for an FMU whose outputs depend on its inputs. A local worker
+exchanges its messages through a region of shared memory (a memfd) beside its socket pair: the
+waiting side spins a bounded time, yielding its core between rounds, then sleeps on a futex,
+and looks at the socket for the peer's end and at the clock for the call timeout meanwhile
+(protocol.h). Two environment variables, read when a worker starts, choose otherwise:
+ORCHESTRATE_ISOLATION_TRANSPORT=stream (the socket pair alone, as TCP to a Windows worker or a
+served FMU always is) and ORCHESTRATE_ISOLATION_SPIN_US (the spin before sleeping, default
+50). benchmarks/isolation_cost.py measures both transports.
 
 Both are compiled with the machine's C compiler at first use into the build folder
 (orchestrate.compiled), as the stepping kernel.
@@ -207,8 +213,9 @@ def real_binary(component, unzip_directory):
 
 
 def worker_command(component, unzip_directory, exports=None):
-    """The worker's command line: the native worker handed the stream as file descriptor 3,
-    or the Windows worker under Wine, which connects to the port the proxy puts in place of
+    """The worker's command line: the native worker handed the stream as file descriptor 3
+    (the proxy adds ``--shared 4``, the shared region's memfd, unless the stream alone is
+    asked for), or the Windows worker under Wine, which connects to the port the proxy puts in place of
     ADDRESS, loading the binary by its path on Wine's Z: drive (the root). ``exports`` (names
     of functions): instead, the worker that loads the binary, prints which of them it does not
     export, one a line, and ends (exit status UNLOADABLE if it cannot load it)."""

@@ -3,9 +3,16 @@
  *
  * Transport: a byte stream (a Unix socket pair, the worker's end as a file descriptor; or a TCP
  * connection: a Windows worker under Wine, a served FMU), carrying messages. A message is a 4-byte little-endian length n
- * and n bytes of body. Only channel_send / channel_receive touch the stream: the rest of the
- * proxy and the worker read and write bodies (Buffer), so another transport replaces two
- * functions.
+ * and n bytes of body. A local worker on Linux also shares a region of memory with the proxy
+ * (a memfd, SharedRegion below): a message's body goes into its direction's lane and a counter
+ * says it is there; the receiver spins for it a bounded time (pause; sched_yield between
+ * rounds, so that the process it waits for gets a core they share), then sleeps on a futex on
+ * that counter, which the sender wakes only when the receiver said it sleeps. The stream is
+ * kept: a body too large for its lane follows its notice on the stream, and a receiver that
+ * waits looks at the stream every millisecond (spinning or asleep), so that a peer that ends
+ * (crash, exit, kill: the stream closes) is seen at once, and a reply's time limit holds while
+ * it spins as while it sleeps. Only channel_send / channel_receive touch the stream and the
+ * region: the rest of the proxy and the worker read and write bodies (Buffer).
  *
  * Request body: u32 count, then `count` calls, each u32 op and its arguments (below). The
  * worker makes the calls in order and stops after the first whose status is fmi2Error /
@@ -156,7 +163,46 @@ static inline void put_values(Buffer *b, int kind, const void *values, size_t n)
     }
 }
 
-/* ---- transport: the only functions that touch the stream ---- */
+/* ---- transport: the only functions that touch the stream or the shared region ---- */
+
+#if defined(__linux__) && !defined(_WIN32)
+#define CHANNEL_SHARED 1
+#include <linux/futex.h>
+#include <poll.h>
+#include <sched.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <sys/syscall.h>
+#include <time.h>
+
+/* The shared region of a local worker (Linux): a header, then one lane each way. A lane's
+ * ``posted`` counts the messages sent that way and is the futex word its receiver sleeps on;
+ * ``asleep`` says the receiver sleeps there or is about to (the sender calls futex_wake only
+ * then); ``size`` is the last message's body size, or ON_STREAM: the body follows on the
+ * stream (larger than the lane). One message is in flight each way at a time (a request,
+ * then its reply), so a sender never overwrites a body its receiver has not taken. */
+typedef struct {
+    uint32_t posted, asleep, size;
+    unsigned char apart[64 - 12]; /* the lanes' words on cache lines of their own */
+} Lane;
+typedef struct {
+    uint32_t capacity; /* body bytes of a lane */
+    uint32_t spin_us;  /* how long a receiver spins before it sleeps */
+    unsigned char apart[64 - 8];
+    Lane to_worker, to_proxy;
+    /* then capacity bytes of the request's body, capacity bytes of the reply's */
+} SharedRegion;
+#define ON_STREAM 0xFFFFFFFFu
+#define SHARED_CAPACITY 65536u
+#define SHARED_SPIN_US 50u
+/* A wait that ends within this many spins (a sleep included: a futex wake-up may take tens of
+ * microseconds) restores the whole spin; a longer one halves it. */
+#define SPIN_RESTORED_WITHIN 4
+/* A sleeping receiver looks whether its peer is gone (the stream closed) this often: the
+ * proxy every millisecond, the worker from 1 ms doubling up to 100 ms while it has no request. */
+#define LIVENESS_NS 1000000LL
+#define IDLE_LIVENESS_NS 100000000LL
+#endif
 
 typedef struct {
 #ifdef _WIN32
@@ -165,6 +211,16 @@ typedef struct {
     int fd;
 #endif
     Buffer ahead; /* bytes received beyond the last message */
+    int timeout_ms; /* a reply's time limit (<= 0: none) */
+#ifdef CHANNEL_SHARED
+    SharedRegion *shared; /* NULL: the stream carries every message */
+    Lane *in, *out;
+    unsigned char *in_body, *out_body;
+    uint32_t received;   /* messages taken from ``in`` */
+    long long spin_ns;   /* how long the next wait spins: the region's spin_us while waits end
+                          * within it, halved after each that outlasts it */
+    int idle;            /* the worker's end: sleeps longer between looks at the stream */
+#endif
 } Channel;
 
 enum { CHANNEL_OK = 0, CHANNEL_CLOSED = -1, CHANNEL_TIMEOUT = -2 };
@@ -173,6 +229,7 @@ enum { CHANNEL_OK = 0, CHANNEL_CLOSED = -1, CHANNEL_TIMEOUT = -2 };
  * system call per message is spent on it. */
 static inline void channel_timeout(Channel *c, int ms) {
     if (ms <= 0) return;
+    c->timeout_ms = ms;
 #ifdef _WIN32
     DWORD limit = (DWORD)ms;
     setsockopt(c->fd, SOL_SOCKET, SO_RCVTIMEO, (const char *)&limit, sizeof limit);
@@ -183,7 +240,7 @@ static inline void channel_timeout(Channel *c, int ms) {
 }
 
 /* The length and the body in one write. */
-static inline int channel_send(Channel *c, const Buffer *body) {
+static inline int stream_send(Channel *c, const Buffer *body) {
     uint32_t n = (uint32_t)body->size;
     unsigned char header[4];
     memcpy(header, &n, 4);
@@ -233,8 +290,8 @@ static inline int channel_fill(Channel *c, size_t n) {
     return CHANNEL_OK;
 }
 
-/* The next message's body into ``body``: CHANNEL_OK, CHANNEL_CLOSED or CHANNEL_TIMEOUT. */
-static inline int channel_receive(Channel *c, Buffer *body) {
+/* The next message on the stream into ``body``. */
+static inline int stream_receive(Channel *c, Buffer *body) {
     uint32_t n;
     int got = channel_fill(c, 4);
     if (got) return got;
@@ -248,6 +305,133 @@ static inline int channel_receive(Channel *c, Buffer *body) {
     c->ahead.size -= 4 + (size_t)n;
     memmove(c->ahead.data, c->ahead.data + 4 + n, c->ahead.size);
     return CHANNEL_OK;
+}
+
+#ifdef CHANNEL_SHARED
+static inline long long channel_now_ns(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (long long)t.tv_sec * 1000000000LL + t.tv_nsec;
+}
+
+static inline void channel_pause(void) {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#elif defined(__aarch64__)
+    __asm__ volatile("yield");
+#endif
+}
+
+static inline size_t shared_size(uint32_t capacity) { return sizeof(SharedRegion) + 2 * (size_t)capacity; }
+
+/* Use the region ``memory`` (shared_size(its capacity) bytes): the proxy's end or the worker's. */
+static inline void channel_share(Channel *c, void *memory, int worker) {
+    SharedRegion *region = memory;
+    unsigned char *bodies = (unsigned char *)(region + 1);
+    c->shared = region;
+    c->in = worker ? &region->to_worker : &region->to_proxy;
+    c->out = worker ? &region->to_proxy : &region->to_worker;
+    c->in_body = worker ? bodies : bodies + region->capacity;
+    c->out_body = worker ? bodies + region->capacity : bodies;
+    c->received = 0; /* a fresh region: a message may be there before the worker maps it */
+    c->spin_ns = (long long)region->spin_us * 1000;
+    c->idle = worker;
+}
+
+/* Whether the peer has closed the stream (it ended: a crash, exit, kill, or the proxy gone). */
+static inline int peer_gone(Channel *c) {
+    struct pollfd watched = {c->fd, POLLIN, 0};
+    return poll(&watched, 1, 0) > 0 && (watched.revents & (POLLHUP | POLLERR));
+}
+
+/* Wait for the next message on ``in``: spin up to the region's spin_us (a pause each look,
+ * sched_yield between rounds, so that a process we wait for on our core gets it), then sleep
+ * on the futex in slices, looking between them whether the peer is gone and the time limit
+ * passed. Adaptive: where messages come later than the spin would last (a worker of many
+ * that the master steps one after another), the spin shrinks and the receiver sleeps at once,
+ * leaving the cores to those that compute; one message in time restores it. */
+static inline int shared_wait_for(Channel *c, long long start);
+static inline int shared_wait(Channel *c) {
+    if (__atomic_load_n(&c->in->posted, __ATOMIC_ACQUIRE) != c->received) return CHANNEL_OK;
+    long long start = channel_now_ns(), longest = (long long)c->shared->spin_us * 1000;
+    int got = shared_wait_for(c, start);
+    if (channel_now_ns() - start <= SPIN_RESTORED_WITHIN * longest) c->spin_ns = longest;
+    else c->spin_ns /= 2;
+    return got;
+}
+
+static inline int shared_wait_for(Channel *c, long long start) {
+    uint32_t seen = c->received, *posted = &c->in->posted;
+    long long now = start, deadline = c->timeout_ms > 0 ? start + c->timeout_ms * 1000000LL : 0;
+    long long spin = c->spin_ns, looked = start;
+    for (int round = 0; now - start < spin; round++) {
+        for (int look = 0; look < 16; look++) {
+            if (__atomic_load_n(posted, __ATOMIC_ACQUIRE) != seen) return CHANNEL_OK;
+            channel_pause();
+        }
+        if (round >= 0) sched_yield();
+        now = channel_now_ns();
+        if (deadline && now >= deadline) return CHANNEL_TIMEOUT;
+        if (now - looked >= LIVENESS_NS) { /* a long spin looks at the stream as a sleep does */
+            looked = now;
+            if (peer_gone(c)) return __atomic_load_n(posted, __ATOMIC_ACQUIRE) != seen ? CHANNEL_OK : CHANNEL_CLOSED;
+        }
+    }
+    long long slice = LIVENESS_NS;
+    for (;;) {
+        __atomic_store_n(&c->in->asleep, 1, __ATOMIC_SEQ_CST);
+        if (__atomic_load_n(posted, __ATOMIC_SEQ_CST) == seen) {
+            long long wait = slice;
+            if (deadline && deadline - now < wait) wait = deadline - now > 0 ? deadline - now : 0;
+            struct timespec limit = {(time_t)(wait / 1000000000LL), (long)(wait % 1000000000LL)};
+            syscall(SYS_futex, posted, FUTEX_WAIT, seen, &limit, NULL, 0);
+        }
+        __atomic_store_n(&c->in->asleep, 0, __ATOMIC_SEQ_CST);
+        if (__atomic_load_n(posted, __ATOMIC_ACQUIRE) != seen) return CHANNEL_OK;
+        if (peer_gone(c)) return __atomic_load_n(posted, __ATOMIC_ACQUIRE) != seen ? CHANNEL_OK : CHANNEL_CLOSED;
+        now = channel_now_ns();
+        if (deadline && now >= deadline) return CHANNEL_TIMEOUT;
+        if (c->idle && slice < IDLE_LIVENESS_NS) slice *= 2;
+    }
+}
+
+static inline int shared_send(Channel *c, const Buffer *body) {
+    int on_stream = body->size > c->shared->capacity;
+    c->out->size = on_stream ? ON_STREAM : (uint32_t)body->size;
+    if (!on_stream && body->size) memcpy(c->out_body, body->data, body->size);
+    __atomic_add_fetch(&c->out->posted, 1, __ATOMIC_SEQ_CST);
+    if (__atomic_load_n(&c->out->asleep, __ATOMIC_SEQ_CST))
+        syscall(SYS_futex, &c->out->posted, FUTEX_WAKE, 1, NULL, NULL, 0);
+    /* a body too large for the lane after the notice: the receiver reads it as it comes */
+    return on_stream ? stream_send(c, body) : CHANNEL_OK;
+}
+
+static inline int shared_receive(Channel *c, Buffer *body) {
+    int got = shared_wait(c);
+    if (got) return got;
+    c->received++;
+    uint32_t n = c->in->size;
+    if (n == ON_STREAM) return stream_receive(c, body);
+    buffer_clear(body);
+    put(body, c->in_body, n);
+    return body->size == n ? CHANNEL_OK : CHANNEL_CLOSED;
+}
+#endif
+
+/* Send a message: by the shared region where there is one, else on the stream. */
+static inline int channel_send(Channel *c, const Buffer *body) {
+#ifdef CHANNEL_SHARED
+    if (c->shared) return shared_send(c, body);
+#endif
+    return stream_send(c, body);
+}
+
+/* The next message's body into ``body``: CHANNEL_OK, CHANNEL_CLOSED or CHANNEL_TIMEOUT. */
+static inline int channel_receive(Channel *c, Buffer *body) {
+#ifdef CHANNEL_SHARED
+    if (c->shared) return shared_receive(c, body);
+#endif
+    return stream_receive(c, body);
 }
 
 #endif

@@ -1,14 +1,20 @@
 /* The isolation proxy: a shared library with the FMI 2.0 and 3.0 co-simulation functions that the
  * master loads in place of an FMU's binary (orchestrate.master.isolation). Each instance starts
- * a worker process (worker.c) that loads the real binary, and forwards the calls to it over a
- * socket pair (protocol.h says the messages). So the master's loops, the compiled one included,
+ * a worker process (worker.c) that loads the real binary, and forwards the calls to it through
+ * a region of shared memory beside a socket pair (protocol.h says the messages and the
+ * transport; ORCHESTRATE_ISOLATION_TRANSPORT=stream: the socket pair alone, as TCP to a Windows
+ * worker or a served FMU always is). So the master's loops, the compiled one included,
  * call the same functions as in process, and every coupling scheme works unchanged.
  *
  * Batching, one exchange per FMU and step: a set call in step mode is buffered (it returns OK)
  * and sent with the next call that needs an answer (before, in the set-up, each set is its own
  * exchange, so that a refused parameter is refused by its own call); a doStep carries the gets the master made right after the
  * previous doStep, and the values come back with its reply, served from there until any other
- * call (a set, say, changes what a get would return). A buffered set the FMU refuses stops the
+ * call (a set, say, changes what a get would return). A get whose values a doStep brought and
+ * a set made stale before any was served (an output that depends on an input the master sets
+ * first) is no longer asked with the doSteps: the first get after the sets asks for it, with
+ * the others the master makes there, so that the FMU is not asked for what nobody reads (a
+ * Python FMU's get costs microseconds). A buffered set the FMU refuses stops the
  * batch; the call it was sent with returns the refusal, and the FMU's log names the set.
  *
  * A worker that crashes, exits, aborts or takes longer than the call timeout (killed then) makes
@@ -35,6 +41,7 @@
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
+#include <sys/mman.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -71,6 +78,9 @@ typedef struct { /* a get the master makes after each doStep, and its values aft
     Status status;
     int valid;       /* values are what a get would return now */
     int independent; /* every one depends on no input (ModelStructure): a set keeps them valid */
+    int with_step;   /* asked with each doStep: cleared when what a doStep brought went unused */
+    int stepped;     /* its values came with the last doStep */
+    int used;        /* served since */
 } Learned;
 
 typedef struct {
@@ -88,7 +98,8 @@ typedef struct {
     Fmi3Logger *log3;
     void *environment3;
     Learned learned[MAX_LEARNED];
-    int nlearned, since_step;
+    int nlearned, since_step, set_since_step;
+    int stepped[MAX_LEARNED], nstepped; /* the learned gets the last doStep carried, in order */
     uint64_t *independent; /* (kind << 32 | vr) of the variables that depend on no input, sorted */
     size_t nindependent;
     char **texts;
@@ -328,8 +339,15 @@ static Status answered(Proxy *p, const char *call) {
     return take_i32(&p->reply);
 }
 
+/* ``l``'s values are no longer valid: if a doStep brought them and nothing used them (an
+ * output of an FMU whose inputs are set before it is got), the doSteps stop asking for them. */
+static void invalidate(Learned *l) {
+    if (l->valid && l->stepped && !l->used) l->with_step = 0;
+    l->valid = l->stepped = 0;
+}
+
 static void forget_cache(Proxy *p) {
-    for (int i = 0; i < p->nlearned; i++) p->learned[i].valid = 0;
+    for (int i = 0; i < p->nlearned; i++) invalidate(&p->learned[i]);
     p->since_step = 0;
 }
 
@@ -343,10 +361,10 @@ static void forget_set(Proxy *p, uint32_t kind, const ValueReference vr[], size_
     for (int i = 0; i < p->nlearned; i++) {
         Learned *l = &p->learned[i];
         if (!l->valid) continue;
-        if (!l->independent) { l->valid = 0; continue; }
+        if (!l->independent) { invalidate(l); continue; }
         for (size_t j = 0; j < l->nvr && l->kind == kind && l->valid; j++)
             for (size_t k = 0; k < nvr; k++)
-                if (l->vr[j] == vr[k]) { l->valid = 0; break; }
+                if (l->vr[j] == vr[k]) { invalidate(l); break; }
     }
 }
 
@@ -414,6 +432,39 @@ static Proxy *spawn_connecting(Proxy *p, int at) {
     return p;
 }
 
+/* A descriptor the worker's own (0 to 4) cannot overwrite while they are set up: never dup2
+ * onto itself or onto another that is still to be moved. */
+static int above_worker_descriptors(int fd) {
+    if (fd < 0 || fd > 4) return fd;
+    int moved = fcntl(fd, F_DUPFD_CLOEXEC, 10);
+    close(fd);
+    return moved;
+}
+
+/* The shared region of a local worker's channel (protocol.h), mapped here: its descriptor for
+ * the worker, or -1 where the stream carries everything (ORCHESTRATE_ISOLATION_TRANSPORT=stream,
+ * or no memfd). ORCHESTRATE_ISOLATION_SPIN_US sets how long a receiver spins before it sleeps,
+ * ORCHESTRATE_ISOLATION_SHARED_BYTES a lane's size (a test's small one sends bodies by the stream). */
+static int shared_region(Proxy *p) {
+    const char *transport = getenv("ORCHESTRATE_ISOLATION_TRANSPORT");
+    if (transport && !strcmp(transport, "stream")) return -1;
+    const char *spin = getenv("ORCHESTRATE_ISOLATION_SPIN_US");
+    const char *capacity_text = getenv("ORCHESTRATE_ISOLATION_SHARED_BYTES");
+    uint32_t capacity = capacity_text ? (uint32_t)strtoul(capacity_text, NULL, 10) : SHARED_CAPACITY;
+    size_t size = shared_size(capacity);
+    int fd = above_worker_descriptors(memfd_create("orchestrate-isolation", MFD_CLOEXEC));
+    if (fd < 0) return -1;
+    void *memory = MAP_FAILED;
+    if (ftruncate(fd, (off_t)size) == 0)
+        memory = mmap(NULL, size, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+    if (memory == MAP_FAILED) { close(fd); return -1; }
+    SharedRegion *region = memory;
+    region->capacity = capacity;
+    region->spin_us = spin ? (uint32_t)strtoul(spin, NULL, 10) : SHARED_SPIN_US;
+    channel_share(&p->channel, memory, 0);
+    return fd;
+}
+
 static Proxy *spawn(const char *name, int fmi3) {
     if (!pending_argv) return NULL;
     Proxy *p = calloc(1, sizeof *p);
@@ -438,20 +489,32 @@ static Proxy *spawn(const char *name, int fmi3) {
         if (!strcmp(pending_argv[i], "--connect") && pending_argv[i + 1]) return spawn_connecting(p, i + 1);
     int ends[2];
     if (socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, ends)) return p;
-    if (ends[1] == 3) { /* the worker's end goes to 3: never dup2 onto itself */
-        int moved = fcntl(ends[1], F_DUPFD_CLOEXEC, 10);
-        close(ends[1]);
-        ends[1] = moved;
+    ends[1] = above_worker_descriptors(ends[1]);
+    /* the native worker's command (--fd 3 <binary>) with the region's descriptor: --fd 3 --shared 4 <binary> */
+    int n = 0, native = pending_argv[1] && pending_argv[2] && !strcmp(pending_argv[1], "--fd");
+    while (pending_argv[n]) n++;
+    char **argv = calloc((size_t)n + 3, sizeof *argv);
+    if (!argv) { close(ends[0]); close(ends[1]); return p; }
+    int region = native ? shared_region(p) : -1;
+    for (int i = 0, at = 0; i < n; i++) {
+        argv[at++] = pending_argv[i];
+        if (region >= 0 && i == 2) {
+            argv[at++] = "--shared";
+            argv[at++] = "4";
+        }
     }
     posix_spawn_file_actions_t actions;
     posix_spawn_file_actions_init(&actions);
     posix_spawn_file_actions_addopen(&actions, 1, p->log_path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
     posix_spawn_file_actions_adddup2(&actions, 1, 2);
     posix_spawn_file_actions_adddup2(&actions, ends[1], 3);
+    if (region >= 0) posix_spawn_file_actions_adddup2(&actions, region, 4);
     extern char **environ;
-    int spawned = posix_spawn(&p->pid, pending_argv[0], &actions, NULL, pending_argv, environ);
+    int spawned = posix_spawn(&p->pid, argv[0], &actions, NULL, argv, environ);
     posix_spawn_file_actions_destroy(&actions);
+    free(argv);
     close(ends[1]);
+    if (region >= 0) close(region);
     if (spawned) {
         close(ends[0]);
         p->pid = 0;
@@ -466,6 +529,7 @@ static void release(Proxy *p) {
     if (!p) return;
     if (p->channel.fd >= 0) close(p->channel.fd);
     reap(p, p->timeout_ms < 0 ? 10000 : p->timeout_ms);
+    if (p->channel.shared) munmap(p->channel.shared, shared_size(p->channel.shared->capacity));
     buffer_free(&p->channel.ahead);
     for (int i = 0; i < p->nlearned; i++) { free(p->learned[i].vr); free(p->learned[i].values); }
     for (size_t i = 0; i < p->ntexts; i++) free(p->texts[i]);
@@ -519,10 +583,14 @@ static Status get_values(Proxy *p, uint32_t kind, const ValueReference vr[], siz
         }
         if (found && found->valid) {
             memcpy(values, found->values, nvalues * KIND_SIZE[kind]);
+            found->used = 1;
             return found->status;
         }
     }
     int since_step = p->since_step;
+    /* nothing set since the doStep: it could have brought these (again) */
+    int could_have_stepped = since_step && !p->set_since_step && p->pending == 0;
+    if (found && could_have_stepped) found->with_step = 1;
     start_call(p, OP_GET);
     put_u32(&p->request, kind);
     put_u64(&p->request, nvr);
@@ -534,6 +602,7 @@ static Status get_values(Proxy *p, uint32_t kind, const ValueReference vr[], siz
     for (int i = 0; i < p->nlearned && since_step; i++) {
         Learned *l = &p->learned[i];
         if (l == found || l->valid) continue;
+        if (could_have_stepped) l->with_step = 1;
         ahead[nahead++] = i;
         start_call(p, OP_GET);
         put_u32(&p->request, l->kind);
@@ -581,7 +650,8 @@ static Status get_values(Proxy *p, uint32_t kind, const ValueReference vr[], siz
         l->vr = malloc(nvr * sizeof *vr + 1);
         memcpy(l->vr, vr, nvr * sizeof *vr);
         l->values = malloc(nvalues * KIND_SIZE[kind] + 1);
-        l->valid = 0;
+        l->valid = l->stepped = l->used = 0;
+        l->with_step = 1;
         l->independent = 1;
         for (size_t i = 0; i < nvr; i++) l->independent &= is_independent(p, kind, vr[i]);
     }
@@ -592,6 +662,7 @@ static Status set_values(Proxy *p, uint32_t kind, const ValueReference vr[], siz
                          size_t nvalues, const char *call) {
     if (p->failed) return FATAL;
     forget_set(p, kind, vr, nvr);
+    p->set_since_step = 1;
     start_call(p, OP_SET);
     put_u32(&p->request, kind);
     put_u64(&p->request, nvr);
@@ -613,8 +684,11 @@ static Status step_begin(Proxy *p, double time, double step, int no_set_prior, c
     put_f64(&p->request, time);
     put_f64(&p->request, step);
     put_i32(&p->request, no_set_prior);
+    p->nstepped = 0;
     for (int i = 0; i < p->nlearned; i++) {
         Learned *l = &p->learned[i];
+        if (!l->with_step) continue;
+        p->stepped[p->nstepped++] = i;
         start_call(p, OP_GET);
         put_u32(&p->request, l->kind);
         put_u64(&p->request, l->nvr);
@@ -635,16 +709,19 @@ static Status step_end(Proxy *p, int *flags, double *last, const char *call) {
         for (int i = 0; i < 3; i++) flags[i] = take_i32(r);
         *last = take_f64(r);
     }
-    for (int i = 0; i < p->nlearned && (uint32_t)i + 1 < done; i++) {
-        Learned *l = &p->learned[i];
+    for (int s = 0; s < p->nstepped && (uint32_t)s + 1 < done; s++) {
+        Learned *l = &p->learned[p->stepped[s]];
         l->status = take_i32(r);
         size_t n = l->status <= WARNING ? l->nvalues * KIND_SIZE[l->kind] : 0;
         const void *bytes = take(r, n);
         if (n && bytes) memcpy(l->values, bytes, n);
         l->valid = status <= WARNING && l->status <= WARNING && (bytes || !n);
+        l->stepped = l->valid;
+        l->used = 0;
     }
     if (r->short_read) return fail(p, call, CHANNEL_CLOSED);
     p->since_step = status <= WARNING;
+    p->set_since_step = 0;
     return status;
 }
 

@@ -2,7 +2,10 @@
  * FMI calls the isolation proxy (proxy.c) sends, one request at a time (protocol.h says the
  * format), until the instance is freed or the stream closes.
  *
- *   worker --fd N <binary>     the stream is file descriptor N (the proxy's socket pair)
+ *   worker --fd N [--shared M] <binary>
+ *                              the stream is file descriptor N (the proxy's socket pair); M, a
+ *                              memfd the messages go through (protocol.h), the stream then
+ *                              kept for what does not fit and to see the peer end
  *   worker --listen HOST:PORT --description FILE --resources-uri URI --resources-path PATH
  *          [--token-file FILE] <binary>
  *                              a served FMU (orchestrate serve): the streams are TCP
@@ -65,11 +68,23 @@ static void *function(const char *name) {
 #endif
 }
 
-/* The FMU's function ``suffix`` of its FMI version ("DoStep": fmi2DoStep or fmi3DoStep). */
+/* The FMU's function ``suffix`` (a text that lives as long as the program) of its FMI version
+ * ("DoStep": fmi2DoStep or fmi3DoStep), looked up once: a lookup by name (snprintf, dlsym)
+ * costs more than many an FMU's call. */
 static void *fmi(const char *suffix) {
+    static struct { const char *suffix; int fmi3; void *found; } known[48];
+    static int nknown;
+    for (int i = 0; i < nknown; i++)
+        if (known[i].suffix == suffix && known[i].fmi3 == fmi3) return known[i].found;
     char name[96];
     snprintf(name, sizeof name, "%s%s", fmi3 ? "fmi3" : "fmi2", suffix);
-    return function(name);
+    void *found = function(name);
+    if (nknown < (int)(sizeof known / sizeof *known)) {
+        known[nknown].suffix = suffix;
+        known[nknown].fmi3 = fmi3;
+        known[nknown++].found = found;
+    }
+    return found;
 }
 
 static void keep_log(Status status, const char *category, const char *message) {
@@ -116,10 +131,12 @@ static const char *KIND_NAMES[2][KIND_COUNT] = {
 typedef Status Fmi2Access(Instance, const ValueReference *, size_t, void *);
 typedef Status Fmi3Access(Instance, const ValueReference *, size_t, void *, size_t);
 
-static void *accessor(const char *verb, uint32_t kind) {
+/* fmi<version><verb><type>: ``set`` 0 Get, 1 Set */
+static void *accessor(int set, uint32_t kind) {
+    static char suffixes[2][2][KIND_COUNT][32];
     if (kind >= KIND_COUNT || !KIND_NAMES[fmi3][kind]) return NULL;
-    char suffix[32];
-    snprintf(suffix, sizeof suffix, "%s%s", verb, KIND_NAMES[fmi3][kind]);
+    char *suffix = suffixes[fmi3][set][kind];
+    if (!suffix[0]) snprintf(suffix, sizeof suffixes[0][0][0], "%s%s", set ? "Set" : "Get", KIND_NAMES[fmi3][kind]);
     return fmi(suffix);
 }
 
@@ -242,7 +259,7 @@ static Status serve(uint32_t op, Buffer *in, Buffer *out, int *freed) {
         uint64_t nvr = take_u64(in);
         const ValueReference *vr = take(in, nvr * sizeof(ValueReference));
         uint64_t nvalues = take_u64(in);
-        void *call = accessor(op == OP_GET ? "Get" : "Set", kind);
+        void *call = accessor(op == OP_SET, kind);
         if (in->short_read || !call) return call ? 3 : missing(op == OP_GET ? "Get (of this type)" : "Set (of this type)");
         size_t size = KIND_SIZE[kind];
         void *values = NULL;
@@ -467,6 +484,20 @@ static int exports_main(int argc, char **argv) {
     return fflush(stdout) ? 1 : 0;
 }
 
+#ifdef CHANNEL_SHARED
+/* The proxy's shared region (protocol.h), handed as descriptor ``fd``, as the channel's. */
+static int share(Channel *channel, int fd) {
+    struct stat about;
+    if (fstat(fd, &about)) return -1;
+    void *memory = mmap(NULL, (size_t)about.st_size, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+    close(fd);
+    if (memory == MAP_FAILED) return -1;
+    if ((size_t)about.st_size < shared_size(((SharedRegion *)memory)->capacity)) { errno = EINVAL; return -1; }
+    channel_share(channel, memory, 1);
+    return 0;
+}
+#endif
+
 int main(int argc, char **argv) {
     Channel channel = {0};
     if (argc > 2 && !strcmp(argv[1], "--exports")) return exports_main(argc, argv);
@@ -479,13 +510,22 @@ int main(int argc, char **argv) {
         fprintf(stderr, "cannot connect to %s\n", argv[2]);
         return 2;
     }
+    const char *binary = argv[3];
 #else
     if (argc > 1 && !strcmp(argv[1], "--listen")) return listen_main(argc, argv);
-    if (argc != 4 || strcmp(argv[1], "--fd") != 0) {
-        fprintf(stderr, "usage: %s --fd N <FMU binary>\n", argv[0]);
+    int shared = argc == 6 && !strcmp(argv[3], "--shared");
+    if ((argc != 4 && !shared) || strcmp(argv[1], "--fd") != 0) {
+        fprintf(stderr, "usage: %s --fd N [--shared M] <FMU binary>\n", argv[0]);
         return 2;
     }
     channel.fd = atoi(argv[2]);
+#ifdef CHANNEL_SHARED
+    if (shared && share(&channel, atoi(argv[4]))) {
+        fprintf(stderr, "cannot map the shared region (descriptor %s): %s\n", argv[4], strerror(errno));
+        return 2;
+    }
+#endif
+    const char *binary = argv[argc - 1];
 #endif
 #ifndef _WIN32
     signal(SIGINT, SIG_IGN);
@@ -494,6 +534,6 @@ int main(int argc, char **argv) {
 #endif
     if (getppid() == 1) return 1; /* the master is gone already */
 #endif
-    if (!load(argv[3])) return UNLOADABLE;
+    if (!load(binary)) return UNLOADABLE;
     return serve_stream(&channel);
 }

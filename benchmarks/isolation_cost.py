@@ -2,9 +2,11 @@
 beside the same runs in process, side by side in one run: the native FMUs' default system
 (auv_sp_native) and the Python FMUs' (auv_sp), each in the default scheme and in Jacobi, in
 process and isolated, Jacobi isolated with its FMUs stepping at once as by default (every
-doStep sent before any reply is awaited, no thread) and with a thread per FMU; and one exchange between two processes by a socket pair (the
-worker's message stream) and by shared memory with a futex wake-up, which the choice of the
-stream rests on.
+doStep sent before any reply is awaited, no thread) and with a thread per FMU; each isolated
+configuration by both transports of a local worker: the shared region with adaptive waiting
+(the default) and the message stream alone (ORCHESTRATE_ISOLATION_TRANSPORT=stream, the
+socket pair); and one exchange between two processes by a socket pair and by shared memory
+with a futex wake-up.
 
     python benchmarks/isolation_cost.py [--write docs/performance.md] [--rounds N]
                                          [--native-stop S] [--python-stop S]
@@ -30,18 +32,29 @@ from orchestrate import compiled  # noqa: E402
 from printed import machine, write_section  # noqa: E402
 
 TRANSPORT = Path(__file__).resolve().parent / "isolation_transport.c"
-#: (label, system, algorithm, isolate, threads)
-CONFIGURATIONS = [
+#: (label, algorithm, isolate, threads)
+SCHEMES = [
     ("default scheme, in process", "default", False, None),
     ("default scheme, isolated", "default", True, None),
     ("jacobi, in process", "jacobi", False, 1),
     ("jacobi, isolated, at once (every doStep sent, then the replies)", "jacobi", True, None),
     ("jacobi, isolated, a thread per FMU (threads=2)", "jacobi", True, 2),
 ]
+#: an isolated worker's transport: (label suffix, ORCHESTRATE_ISOLATION_TRANSPORT)
+TRANSPORTS = (("shared region", "shared"), ("stream only", "stream"))
+#: (label, algorithm, isolate, threads, transport)
+CONFIGURATIONS = [(label, algorithm, False, threads, None) for label, algorithm, isolate, threads in SCHEMES
+                  if not isolate] + \
+                 [(f"{label}, {suffix}", algorithm, True, threads, transport)
+                  for label, algorithm, isolate, threads in SCHEMES if isolate for suffix, transport in TRANSPORTS]
+CONFIGURATIONS.sort(key=lambda c: (c[1] != "default", c[2], c[3] or 0))
 SYSTEMS = (("native FMI 2.0 (auv_sp_native)", "auv_sp_native"), ("Python FMUs (auv_sp)", "auv_sp"))
 
 
-def one_run(system, algorithm, isolate, threads, stop_time):
+def one_run(system, algorithm, isolate, threads, stop_time, transport=None):
+    os.environ.pop("ORCHESTRATE_ISOLATION_TRANSPORT", None)
+    if transport:  # the proxy reads it when it starts a worker
+        os.environ["ORCHESTRATE_ISOLATION_TRANSPORT"] = transport
     outcome = orchestrate.run(system, algorithm=algorithm, isolate=isolate or None, threads=threads,
                               stop_time=stop_time)
     if outcome.status != "ok":
@@ -72,8 +85,8 @@ def main():
     for round_number in range(arguments.rounds):
         trips.append(transport_round_trips())
         for _, system in SYSTEMS:
-            for label, algorithm, isolate, threads in CONFIGURATIONS:
-                times[system, label].append(one_run(system, algorithm, isolate, threads, stops[system]))
+            for label, algorithm, isolate, threads, transport in CONFIGURATIONS:
+                times[system, label].append(one_run(system, algorithm, isolate, threads, stops[system], transport))
         print(f"round {round_number + 1} done, load {os.getloadavg()[0]:.2f}", flush=True)
     load_after = os.getloadavg()[0]
     median = {key: statistics.median(values) for key, values in times.items()}
@@ -95,7 +108,7 @@ def main():
     ]
     for title, system in SYSTEMS:
         steps = round(stops[system] / 0.01)
-        for label, algorithm, isolate, _ in CONFIGURATIONS:
+        for label, algorithm, isolate, _, _ in CONFIGURATIONS:
             seconds = median[system, label]
             base = median[system, "default scheme, in process" if algorithm == "default" else "jacobi, in process"]
             extra = f"{1e6 * (seconds - base) / steps / 2:.1f}" if isolate else ""
@@ -103,27 +116,34 @@ def main():
                          f"{seconds / base:.2f} | {extra} |")
     socket = statistics.median(t["socketpair"] for t in trips)
     futex = statistics.median(t["futex"] for t in trips)
-    native_ratio = median["auv_sp_native", "default scheme, isolated"] / \
-        median["auv_sp_native", "default scheme, in process"]
-    python_parallel = median["auv_sp", "jacobi, isolated, at once (every doStep sent, then the replies)"]
+    def ratio(system, label, base):
+        return median[system, label] / median[system, base]
+
+    native_shared, native_stream = (ratio("auv_sp_native", f"default scheme, isolated, {suffix}",
+                                          "default scheme, in process") for suffix, _ in TRANSPORTS)
+    at_once = "jacobi, isolated, at once (every doStep sent, then the replies)"
+    python_parallel = {transport: median["auv_sp", f"{at_once}, {suffix}"] for suffix, transport in TRANSPORTS}
     python_in = median["auv_sp", "jacobi, in process"]
     python_default_in = median["auv_sp", "default scheme, in process"]
+    python_best_in = min(python_in, python_default_in)
     lines += [
         "",
-        f"One exchange both ways between two processes (200 bytes, median of {arguments.rounds} x 20000): "
-        f"socket pair {socket:.1f} us, shared memory with a futex wake-up {futex:.1f} us. The isolation "
-        f"worker speaks a message stream over a socket pair: the same stream goes over TCP to a remote "
-        f"worker, and the batching (one exchange per FMU and step where the FMU's outputs do not depend on "
-        f"its inputs, two where they do: the gets after the inputs are set) matters more than the "
-        f"{socket - futex:.1f} us shared memory would save per exchange.",
+        f"One exchange both ways between two processes (200 bytes, median of {arguments.rounds} x 20000, "
+        f"benchmarks/isolation_transport.c): socket pair {socket:.1f} us, shared memory with a futex wake-up "
+        f"at every message {futex:.1f} us. The shared region of a local worker spins first (up to "
+        f"ORCHESTRATE_ISOLATION_SPIN_US, 50 us by default, yielding its core between rounds) and sleeps on "
+        f"the futex only after, so that an exchange with a worker that is running costs neither a system "
+        f"call nor a wake-up; \"stream only\" is the socket pair alone (ORCHESTRATE_ISOLATION_TRANSPORT=stream), "
+        f"as before the region and as TCP to a Windows worker or a served FMU still is.",
         "",
         "Targets:",
         "",
-        f"- native default run isolated <= 4 x its in-process co-simulation: {native_ratio:.1f} x, "
-        f"{'met' if native_ratio <= 4 else 'NOT met'}",
+        f"- native default run isolated <= 4 x its in-process co-simulation: {native_shared:.1f} x with the "
+        f"shared region ({native_stream:.1f} x by the stream only), {'met' if native_shared <= 4 else 'NOT met'}",
         f"- Python FMUs' default system, isolated with parallel Jacobi, no slower than in process: "
-        f"{python_parallel:.2f} s beside {python_in:.2f} s (Jacobi) and {python_default_in:.2f} s (default "
-        f"scheme) in process, {'met' if python_parallel <= min(python_in, python_default_in) else 'NOT met'}",
+        f"{python_parallel['shared']:.2f} s with the shared region ({python_parallel['stream']:.2f} s by the "
+        f"stream only) beside {python_in:.2f} s (Jacobi) and {python_default_in:.2f} s (default scheme) in "
+        f"process, {'met' if python_parallel['shared'] <= python_best_in else 'NOT met'}",
     ]
     report = "\n".join(lines)
     print(report)

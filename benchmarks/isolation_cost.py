@@ -5,8 +5,8 @@ process and isolated, Jacobi isolated with its FMUs stepping at once as by defau
 doStep sent before any reply is awaited, no thread) and with a thread per FMU; each isolated
 configuration by both transports of a local worker: the shared region with adaptive waiting
 (the default) and the message stream alone (ORCHESTRATE_ISOLATION_TRANSPORT=stream, the
-socket pair); and one exchange between two processes by a socket pair and by shared memory
-with a futex wake-up.
+socket pair); and one exchange between two processes by a socket pair, by shared memory with
+a futex wake-up and by shared memory spinning.
 
     python benchmarks/isolation_cost.py [--write docs/performance.md] [--rounds N]
                                          [--native-stop S] [--python-stop S]
@@ -63,7 +63,7 @@ def one_run(system, algorithm, isolate, threads, stop_time, transport=None):
 
 
 def transport_round_trips():
-    """{"socketpair": us, "futex": us} of one 200-byte exchange both ways."""
+    """{"socketpair": us, "futex": us, "spin": us} of one 200-byte exchange both ways."""
     program = compiled.build(TRANSPORT, ("-O2",), suffix="")
     done = subprocess.run([str(program), "20000", "200"], capture_output=True, text=True, check=True, timeout=300)
     return {name: float(value) for name, value in (line.split() for line in done.stdout.splitlines())}
@@ -116,6 +116,7 @@ def main():
                          f"{seconds / base:.2f} | {extra} |")
     socket = statistics.median(t["socketpair"] for t in trips)
     futex = statistics.median(t["futex"] for t in trips)
+    spin = statistics.median(t["spin"] for t in trips)
     def ratio(system, label, base):
         return median[system, label] / median[system, base]
 
@@ -130,7 +131,7 @@ def main():
         "",
         f"One exchange both ways between two processes (200 bytes, median of {arguments.rounds} x 20000, "
         f"benchmarks/isolation_transport.c): socket pair {socket:.1f} us, shared memory with a futex wake-up "
-        f"at every message {futex:.1f} us. The shared region of a local worker spins first (up to "
+        f"at every message {futex:.1f} us, shared memory with both sides spinning {spin:.2f} us. The shared region of a local worker spins first (up to "
         f"ORCHESTRATE_ISOLATION_SPIN_US, 50 us by default, yielding its core between rounds) and sleeps on "
         f"the futex only after, so that an exchange with a worker that is running costs neither a system "
         f"call nor a wake-up; \"stream only\" is the socket pair alone (ORCHESTRATE_ISOLATION_TRANSPORT=stream), "

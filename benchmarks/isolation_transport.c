@@ -1,7 +1,8 @@
-/* One exchange between two processes, both ways, by the two means isolation could use: a
-* Unix socket pair (the message stream the isolation worker speaks) and shared memory with a
-* futex wake-up. Prints the round trip of each in microseconds (benchmarks/isolation_cost.py
-* compiles and runs it). */
+/* One exchange between two processes, both ways, by the means isolation could use: a Unix
+* socket pair (the message stream), shared memory with a futex wake-up at every message, and
+* shared memory with both sides spinning (what a local worker's shared region does while the
+* other side answers within its spin). Prints the round trip of each in microseconds
+* (benchmarks/isolation_cost.py compiles and runs it). */
 #define _GNU_SOURCE
 #include <linux/futex.h>
 #include <stdatomic.h>
@@ -59,6 +60,21 @@ int main(int argc, char **argv) {
        await_value(word, 2 * i + 2);
    }
    printf("futex %.2f\n", (now() - start) / n * 1e6);
+   wait(NULL);
+   atomic_store(word, 0);
+   if (!fork()) {
+       for (int i = 0; i < n; i++) {
+           while (atomic_load(word) != 2 * i + 1) __builtin_ia32_pause();
+           atomic_store(word, 2 * i + 2);
+       }
+       _exit(0);
+   }
+   start = now();
+   for (int i = 0; i < n; i++) {
+       atomic_store(word, 2 * i + 1);
+       while (atomic_load(word) != 2 * i + 2) __builtin_ia32_pause();
+   }
+   printf("spin %.2f\n", (now() - start) / n * 1e6);
    wait(NULL);
    return 0;
 }

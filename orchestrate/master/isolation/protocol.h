@@ -9,9 +9,11 @@
  * rounds, so that the process it waits for gets a core they share), then sleeps on a futex on
  * that counter, which the sender wakes only when the receiver said it sleeps. The stream is
  * kept: a body too large for its lane follows its notice on the stream, and a receiver that
- * waits looks at the stream every millisecond (spinning or asleep), so that a peer that ends
- * (crash, exit, kill: the stream closes) is seen at once, and a reply's time limit holds while
- * it spins as while it sleeps. Only channel_send / channel_receive touch the stream and the
+ * waits looks at the stream every millisecond, spinning or asleep (a worker with no request
+ * less and less often, up to every 100 ms), so that a peer that ends (crash, exit, kill: the
+ * stream closes) is seen at once, and a reply's time limit holds while it spins as while it
+ * sleeps. The spin adapts: a receiver whose messages come later than it lasts stops spinning
+ * until one comes in time. Only channel_send / channel_receive touch the stream and the
  * region: the rest of the proxy and the worker read and write bodies (Buffer).
  *
  * Request body: u32 count, then `count` calls, each u32 op and its arguments (below). The

@@ -339,15 +339,15 @@ static Status answered(Proxy *p, const char *call) {
     return take_i32(&p->reply);
 }
 
-/* ``l``'s values are no longer valid: if a doStep brought them and nothing used them (an
- * output of an FMU whose inputs are set before it is got), the doSteps stop asking for them. */
-static void invalidate(Learned *l) {
+/* A set made ``l``'s values stale: if a doStep brought them and nothing used them (an output
+ * of an FMU whose inputs are set before it is got), the doSteps stop asking for them. */
+static void made_stale(Learned *l) {
     if (l->valid && l->stepped && !l->used) l->with_step = 0;
     l->valid = l->stepped = 0;
 }
 
 static void forget_cache(Proxy *p) {
-    for (int i = 0; i < p->nlearned; i++) invalidate(&p->learned[i]);
+    for (int i = 0; i < p->nlearned; i++) p->learned[i].valid = p->learned[i].stepped = 0;
     p->since_step = 0;
 }
 
@@ -361,10 +361,10 @@ static void forget_set(Proxy *p, uint32_t kind, const ValueReference vr[], size_
     for (int i = 0; i < p->nlearned; i++) {
         Learned *l = &p->learned[i];
         if (!l->valid) continue;
-        if (!l->independent) { invalidate(l); continue; }
+        if (!l->independent) { made_stale(l); continue; }
         for (size_t j = 0; j < l->nvr && l->kind == kind && l->valid; j++)
             for (size_t k = 0; k < nvr; k++)
-                if (l->vr[j] == vr[k]) { invalidate(l); break; }
+                if (l->vr[j] == vr[k]) { made_stale(l); break; }
     }
 }
 

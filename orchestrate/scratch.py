@@ -16,6 +16,7 @@ import os
 import shutil
 import sys
 import tempfile
+import types
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -71,9 +72,28 @@ def forget_imports_from(folder):
     sys.path[:] = [entry for entry in sys.path if not inside(entry)]
     for entry in [entry for entry in sys.path_importer_cache if inside(entry)]:
         del sys.path_importer_cache[entry]
-    for name, module in list(sys.modules.items()):
-        if inside(getattr(module, "__file__", None)):
+    forgotten = {name for name, module in list(sys.modules.items()) if inside(getattr(module, "__file__", None))}
+    while forgotten:
+        for name in forgotten:
             del sys.modules[name]
+        forgotten = modules_holding(forgotten)
+
+
+def modules_holding(names):
+    """The names of the modules that hold an object of the (forgotten) modules ``names``: they
+    were imported while those were, and bound what they found there (the installed
+    ``orchestrate.python_fmu`` glue first imported by an FMU's run subclasses the FMU's copy of
+    pythonfmu's Fmi2Slave), so they must be imported again as well."""
+    names = set(names)
+
+    def stale(value):
+        if isinstance(value, types.ModuleType):
+            return value.__name__ in names
+        owner = getattr(value, "__module__", None) if isinstance(value, (type, types.FunctionType)) else None
+        return owner in names
+
+    return {name for name, module in list(sys.modules.items())
+            if module is not None and any(stale(value) for value in list(vars(module).values()))}
 
 
 @contextmanager

@@ -425,3 +425,23 @@ def test_a_python_fmu_rebuilt_with_other_code_runs_its_new_code_in_the_same_proc
     # nothing left pointing into a folder that is gone (other tests' live FMUs may be on the path)
     assert not [entry for entry in sys.path if "orchestrate-" in entry and not Path(entry).exists()]
     assert Path(sys.modules["pythonfmu"].__file__).exists()
+
+
+def test_a_python_fmu_is_built_in_a_process_that_ran_python_fmus_before(tmp_path, toy_fmus):
+    """A notebook's order: run a Python FMU first, then build one. The run imported the
+    installed glue (orchestrate.python_fmu) against the FMU's own copy of pythonfmu, which
+    goes with the run's folder: the glue must go with it, or the builder, which knows the
+    installed pythonfmu's Fmi2Slave only, finds no model class in the script (a fresh
+    interpreter: this test session has long imported both)."""
+    import subprocess
+    import sys
+    script = f"""
+import orchestrate
+from orchestrate.fmi.pythonfmu_build import build_python_fmu
+assert orchestrate.run({str(toy_fmus['Gain'])!r}, stop_time=0.2, output={str(tmp_path / 'first')!r}).status == "ok"
+fmu = build_python_fmu({str(Path(__file__).parent / 'fmus' / 'Gain.py')!r}, {str(tmp_path)!r})
+print(orchestrate.run(fmu, stop_time=0.2, output={str(tmp_path / 'second')!r}).status)
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split()[-1] == "ok"

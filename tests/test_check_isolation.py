@@ -186,6 +186,7 @@ def test_an_fmu_misbehaving_in_do_step_checked_isolated_is_a_finding_naming_what
     assert checked.returncode == 1, checked.stdout + checked.stderr  # one failed check: the call sequence
     (finding,) = [line for line in checked.stdout.splitlines() if line.startswith("  FAIL  call sequence")]
     assert "doStep from t = 0.5 s by 0.01 s returned status fatal: " + said in finding, checked.stdout
+    assert "worker.log" not in checked.stdout  # the check's scratch, and the log in it, are gone
     assert "  pass  start values kept" in checked.stdout  # what takes no step still runs
     assert "  pass  binary exports" in checked.stdout
     assert processes_mentioning(str(scratch)) == []  # no worker left running

@@ -10,6 +10,8 @@ from pathlib import Path
 import fmpy
 
 FIXTURES = Path(__file__).resolve().parent / "check_fixtures"
+#: the folder of misbehave.h (the hostile test FMUs' misdeeds)
+MISBEHAVE = Path(__file__).resolve().parent / "fmus" / "c"
 
 #: C fixture FMU name -> (source, the BROKEN_* macro compiled in, or None for the correct one[,
 #: its modelDescription when not <source>.xml])
@@ -30,6 +32,10 @@ C_FIXTURES = {
     "LagME2_wrong_derivative": ("LagME2", "BROKEN_WRONG_DERIVATIVE"),
     "LagME2_no_continuous_time": ("LagME2", "BROKEN_NO_CONTINUOUS_TIME"),
     "LagME2_idle_indicator": ("LagME2", "BROKEN_IDLE_EVENT_INDICATOR", "LagME2_indicator"),
+    "LagME2_exit_in_derivatives": ("LagME2", "MISBEHAVE_IN_DERIVATIVES=EXIT"),
+    "LagME2_abort_in_derivatives": ("LagME2", "MISBEHAVE_IN_DERIVATIVES=ABORT"),
+    "LagME2_crash_in_derivatives": ("LagME2", "MISBEHAVE_IN_DERIVATIVES=NULL_WRITE"),
+    "LagME2_spin_in_derivatives": ("LagME2", "MISBEHAVE_IN_DERIVATIVES=SPIN"),
 }
 
 
@@ -49,7 +55,7 @@ def build_c_fixture(name, dest_dir):
         library = Path(scratch) / f"{source}.so"
         headers = Path(fmpy.__file__).parent / "c-code"
         macros = [f"-D{broken}"] if broken else []
-        subprocess.run(["gcc", "-shared", "-fPIC", "-O1", f"-I{headers}", *macros, *sources, "-lm",
+        subprocess.run(["gcc", "-shared", "-fPIC", "-O1", f"-I{headers}", f"-I{MISBEHAVE}", *macros, *sources, "-lm",
                         "-o", str(library)], check=True)
         target = Path(dest_dir) / f"{name}.fmu"
         with zipfile.ZipFile(target, "w") as fmu:

@@ -353,12 +353,85 @@ def test_a_system_given_after_a_bare_isolate_is_refused_saying_where_it_goes(tmp
         "--isolate takes the names that follow it: put the system before it")
 
 
-def test_isolating_a_model_exchange_component_is_refused_in_one_line():
-    fmu = paths.reference_fmus_dir() / "fmi2" / "Dahlquist.fmu"
+# ------------------------------------------------------------------------------ Model Exchange
+def bits_in_process_and_isolated(system, isolate=True, **options):
+    """The runs of ``system`` in process and with ``isolate``: both ok, the same bits."""
+    in_process = orchestrate.run(system, **options)
+    isolated = orchestrate.run(system, isolate=isolate, **options)
+    assert in_process.status == isolated.status, isolated.error
+    assert in_process.result.columns == isolated.result.columns
+    assert in_process.result.data.tobytes() == isolated.result.data.tobytes()
+    return isolated
+
+
+@pytest.mark.parametrize("system", [
+    "auv_sp_native_me",
+    "auv_sp_fmi3_me",
+    pytest.param("auv_sp_native_me_plant", marks=pytest.mark.slow),  # the plant integrated, the controller stepped
+    pytest.param("auv_sp_fmi3_me_plant", marks=pytest.mark.slow)])
+def test_an_isolated_model_exchange_run_gives_the_bits_of_the_run_in_process(system):
+    """The ODE of the Model Exchange components integrated with their right-hand sides, event
+    iterations and integrator steps made in workers: CVODE sees the numbers it sees in process."""
+    assert bits_in_process_and_isolated(system, stop_time=10).status == "ok"
+
+
+def test_only_the_model_exchange_plant_isolated_beside_a_controller_in_process_gives_the_same_bits(tmp_path):
+    ssp = Path(orchestrate.run("auv_sp_native_me_plant", stop_time=0.1).ssp)
+    marked = marked_isolated(ssp, tmp_path / "marked.ssp", ["plant"])  # the SSD annotation
+    isolated = orchestrate.run(str(marked), stop_time=5, output=tmp_path / "out")
+    assert [p.name for p in (tmp_path / "out").glob("*.worker.log")] == ["plant.worker.log"]
+    assert isolated.result.data.tobytes() == orchestrate.run(str(ssp), stop_time=5).result.data.tobytes()
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("model", ["BouncingBall", "Stair"])
+def test_a_reference_fmu_with_events_isolated_in_model_exchange_gives_the_bits_of_the_run_in_process(
+        version, model):
+    """BouncingBall's state events (its bounces, found by CVODE's root finding on the event
+    indicators the worker gives) and Stair's time events: the same events, the same bits."""
+    fmu = paths.reference_fmus_dir() / version / f"{model}.fmu"
     if not fmu.is_file():
         pytest.skip(f"no Reference FMUs corpus at {paths.reference_fmus_dir()}")
-    with pytest.raises(OrchestrateError, match="component 'Dahlquist' runs as Model Exchange, which isolation does "
-                                               r"not forward \(co-simulation FMUs only\)"):
-        orchestrate.run(str(fmu), interface="ModelExchange", isolate=["Dahlquist"], stop_time=1)
-    # isolating every component leaves a Model Exchange one in process
-    assert orchestrate.run(str(fmu), interface="ModelExchange", isolate=True, stop_time=1).status == "ok"
+    isolated = bits_in_process_and_isolated(str(fmu), interface="ModelExchange")
+    assert isolated.status in ("ok", "terminated")
+    assert len(isolated.statistics["event_times"]) >= 5
+
+
+#: the C fixtures (tests/c_fixtures.py) whose fmi2GetDerivatives misbehaves from t = 0.5 s on
+MISBEHAVING_DERIVATIVES = {EXIT: "LagME2_exit_in_derivatives", ABORT: "LagME2_abort_in_derivatives",
+                           NULL_WRITE: "LagME2_crash_in_derivatives", SPIN: "LagME2_spin_in_derivatives"}
+
+
+@pytest.mark.parametrize("mode", [EXIT, ABORT, NULL_WRITE, SPIN])
+def test_an_isolated_model_exchange_fmu_ending_its_worker_in_its_derivatives_fails_the_run_in_one_line(
+        tmp_path, mode):
+    """A Model Exchange FMU that exits, aborts, crashes or spins in fmi2GetDerivatives from
+    t = 0.5 s on: the line names the component, the call and the time of the right-hand side
+    CVODE asked for, results.json says failed, the rows integrated before are kept (the lag's
+    exact solution x = 1 - 0.5 exp(-t / 0.3)) and the worker's log too, no process is left."""
+    from c_fixtures import build_c_fixture
+    fmu = build_c_fixture(MISBEHAVING_DERIVATIVES[mode], tmp_path)
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    output = tmp_path / "out"
+    ended = run_isolated(fmu, output, scratch, "--call-timeout", "1")
+    assert ended.returncode == 1, ended.stderr
+    lines = [line for line in ended.stderr.splitlines() if line.startswith("orchestrate:")]
+    assert len(lines) == 1, ended.stderr
+    prefix = "orchestrate: error: FMU 'LagME2': fmi2GetDerivatives returned fmi2Fatal at t = "
+    assert lines[0].startswith(prefix), lines
+    failed_at = float(lines[0][len(prefix):].split(" s:")[0])
+    assert f": isolated FMU 'LagME2' {ENDED[mode]}" in lines[0]
+    assert f"in fmi2GetDerivatives; its output is in {output / 'LagME2.worker.log'}" in lines[0]
+    sidecar = json.loads((output / "results.json").read_text())
+    assert sidecar["status"] == "failed" and ENDED[mode] in sidecar["error"]
+    assert sidecar["time_reached"] == pytest.approx(failed_at, rel=1e-5) and failed_at >= 0.5
+    header, *lines = (output / "results.csv").read_text().splitlines()
+    rows = np.array([[float(cell) for cell in line.split(",")] for line in lines])
+    assert sidecar["rows"] == len(rows) > 0
+    times, x = rows[:, 0], rows[:, header.split(",").index("LagME2.x")]
+    assert list(times) == pytest.approx([k * 0.01 for k in range(len(rows))])
+    assert failed_at - 0.11 < times[-1] < failed_at  # up to CVODE's last step (at most 0.1 s) before
+    assert np.allclose(x, 1 - 0.5 * np.exp(-times / 0.3), atol=1e-5)
+    assert (output / "LagME2.worker.log").is_file()
+    assert processes_mentioning(str(scratch)) == []

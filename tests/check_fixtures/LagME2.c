@@ -7,10 +7,15 @@
  *   BROKEN_NO_CONTINUOUS_TIME fmi2EnterContinuousTimeMode refuses
  *   BROKEN_IDLE_EVENT_INDICATOR an event indicator x - 0.75 (LagME2_indicator.xml declares it) whose
  *                            crossing changes nothing: an indicator of no switching
+ *   MISBEHAVE_IN_DERIVATIVES=M fmi2GetDerivatives from t = 0.5 s on does what mode M of
+ *                            tests/fmus/c/misbehave.h does (EXIT, ABORT, NULL_WRITE, SPIN)
  * Variables (value references): 0 k, 4 x0, 5 T (parameters), 1 u (input), 2 x (the state),
  * 3 y (outputs), 6 der(x). */
 #include "lag_model.h"
 #include "fmi2Functions.h"
+#ifdef MISBEHAVE_IN_DERIVATIVES
+#include "misbehave.h"
+#endif
 
 typedef struct {
     fmi2CallbackFunctions callbacks;
@@ -154,6 +159,9 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
 #endif
 #ifdef BROKEN_NAN_DERIVATIVE
     if (self->v.time >= 0.5) dx[0] = NAN;
+#endif
+#ifdef MISBEHAVE_IN_DERIVATIVES
+    if (self->v.time >= 0.5) misbehave(MISBEHAVE_IN_DERIVATIVES);
 #endif
     return fmi2OK;
 }

@@ -36,7 +36,6 @@ import fmpy
 
 from ... import compiled
 from ...errors import OrchestrateError
-from ..model_exchange import CO_SIMULATION, MODEL_EXCHANGE
 from .remote import connected
 from ..steps import FMI2_VALUE_KINDS, FMI3_VALUE_KINDS, VALUE_KINDS
 
@@ -70,14 +69,11 @@ class Isolation:
 
 def chosen(plan, isolate=None, call_timeout=None):
     """The Isolation of a run of ``plan``: the components its SSD marks isolated and those
-    ``isolate`` names (True or "all": every co-simulation one; a name or a list of names; None
-    or False: none more). An unknown name, or a Model Exchange component, is refused in one
-    line."""
+    ``isolate`` names (True or "all": every one, co-simulation or Model Exchange; a name or a
+    list of names; None or False: none more). An unknown name is refused in one line."""
     names = {name for name, component in plan.components.items() if getattr(component, "isolated", False)}
-    model_exchange = {name for name, component in plan.components.items()
-                      if getattr(component, "interface", CO_SIMULATION) == MODEL_EXCHANGE}
     if isolate is True or isolate == "all":
-        names = set(plan.components) - model_exchange  # the proxy forwards co-simulation only
+        names = set(plan.components)
     elif isolate:
         asked = [isolate] if isinstance(isolate, str) else list(isolate)
         unknown = [name for name in asked if name not in plan.components]
@@ -88,9 +84,6 @@ def chosen(plan, isolate=None, call_timeout=None):
                                    + ("; --isolate takes the names that follow it: put the system before it"
                                       if looks_like_a_system else ""))
         names |= set(asked)
-    if names & model_exchange:
-        raise OrchestrateError(f"component {', '.join(map(repr, sorted(names & model_exchange)))} runs as Model "
-                               f"Exchange, which isolation does not forward (co-simulation FMUs only)")
     if call_timeout is not None and (isinstance(call_timeout, bool) or not call_timeout > 0):
         raise OrchestrateError(f"--call-timeout: {call_timeout!r} is not a number of seconds above 0")
     if call_timeout is not None and not names:  # a call in the master's process cannot be stopped

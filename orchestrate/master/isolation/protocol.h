@@ -52,6 +52,24 @@
  *   DEBUG_LOGGING    i32 on, u64 n, n × text                                 -
  *   CANCEL           -                                                       -
  *
+ * Model Exchange (the master integrates the FMU: orchestrate.master.model_exchange). SET_TIME
+ * and SET_STATES are buffered as the sets are, so one right-hand side (time, states,
+ * derivatives) is one exchange; SIMPLE also enters event and continuous-time mode.
+ *   INSTANTIATE3_ME  text name, text token, text resources, i32 visible,      -
+ *                    i32 loggingOn (fmi3InstantiateModelExchange; FMI 2.0:
+ *                    INSTANTIATE2 of type fmi2ModelExchange)
+ *   SET_TIME         f64 time                                                -
+ *   SET_STATES       u64 n, n × f64 (fmi2/3SetContinuousStates)              -
+ *   ME_GET           u32 which (ME_*), u64 n                                 n × f64
+ *   UPDATE_DISCRETE  - (fmi2NewDiscreteStates / fmi3UpdateDiscreteStates)    i32 needed, i32 terminate,
+ *                                                                            i32 nominalsChanged,
+ *                                                                            i32 valuesChanged,
+ *                                                                            i32 nextDefined, f64 next
+ *   COMPLETED_STEP   i32 noSetFMUStatePriorToCurrentPoint                    i32 enterEventMode,
+ *                                                                            i32 terminate
+ *   ME_COUNT         u32 which (0: continuous states, 1: event indicators;   u64 n
+ *                    fmi3GetNumberOf...)
+ *
  * A served FMU (the worker's listen mode, listen.h; orchestrate.master.isolation.remote is the
  * master's end) first takes a hello: text HELLO_MAGIC, u32 HELLO_VERSION, u32 purpose
  * (HELLO_DESCRIBE: the modelDescription.xml only, the connection closed then; HELLO_SERVE: the
@@ -79,8 +97,18 @@ enum {
     OP_GET_STATE, OP_SET_STATE, OP_FREE_STATE, OP_SERIALIZE, OP_DESERIALIZE, OP_STATUS, OP_DEBUG_LOGGING,
     OP_CANCEL
 };
+/* Model Exchange calls (the table above) */
+enum {
+    OP_INSTANTIATE3_ME = OP_CANCEL + 1, OP_SET_TIME, OP_SET_STATES, OP_ME_GET, OP_UPDATE_DISCRETE, OP_COMPLETED_STEP,
+    OP_ME_COUNT
+};
+/* ME_GET: the vectors of real numbers a Model Exchange FMU gives */
+enum { ME_DERIVATIVES, ME_EVENT_INDICATORS, ME_STATES, ME_NOMINALS, ME_GET_COUNT };
 /* SIMPLE calls: (instance) -> status */
-enum { SIMPLE_ENTER_INITIALIZATION, SIMPLE_EXIT_INITIALIZATION, SIMPLE_TERMINATE, SIMPLE_RESET, SIMPLE_COUNT };
+enum {
+    SIMPLE_ENTER_INITIALIZATION, SIMPLE_EXIT_INITIALIZATION, SIMPLE_TERMINATE, SIMPLE_RESET,
+    SIMPLE_ENTER_EVENT_MODE, SIMPLE_ENTER_CONTINUOUS_TIME_MODE, SIMPLE_COUNT
+};
 /* fmi2Get<Type>Status */
 enum { STATUS_STATUS, STATUS_REAL, STATUS_INTEGER, STATUS_BOOLEAN, STATUS_STRING };
 
@@ -90,6 +118,12 @@ enum {
     KIND_INT64, KIND_UINT64, KIND_FMI2_BOOLEAN, KIND_FMI3_BOOLEAN, KIND_STRING, KIND_COUNT
 };
 static const size_t KIND_SIZE[KIND_COUNT] = {8, 4, 1, 1, 2, 2, 4, 4, 8, 8, sizeof(int), 1, sizeof(char *)};
+
+/* FMI 2.0's fmi2EventInfo (fmi2NewDiscreteStates), which both ends pass on */
+typedef struct {
+    int needed, terminate, nominals_changed, values_changed, next_defined;
+    double next;
+} Fmi2EventInfo;
 
 #define NULL_TEXT 0xFFFFFFFFu
 /* The worker's exit status when it cannot load the FMU's binary (before any request). */

@@ -285,6 +285,7 @@ static Status exchange_send(Proxy *p, const char *call) {
 }
 
 static Status exchange_receive(Proxy *p, const char *call, uint32_t *done);
+static const char *buffered_model_exchange_set(uint32_t kind);
 
 static Status exchange(Proxy *p, const char *call, uint32_t *done) {
     *done = 0;
@@ -318,7 +319,7 @@ static Status exchange_receive(Proxy *p, const char *call, uint32_t *done) {
             uint32_t kind = ((uint32_t *)p->pending_kinds.data)[i];
             char message[200];
             snprintf(message, sizeof message, "%sSet%s, sent with %s, returned status %d", prefix(p),
-                     kind < KIND_COUNT ? names[p->fmi3][kind] : "?", call, status);
+                     kind < KIND_COUNT ? names[p->fmi3][kind] : buffered_model_exchange_set(kind), call, status);
             log_to_master(p, status, "logStatusError", message);
             refused = status;
         }
@@ -1047,25 +1048,16 @@ Status fmi3DeserializeFMUState(void *c, const unsigned char bytes[], size_t size
 #define NOT_FORWARDED3(name) \
     Status name(void *c) { return not_forwarded(c, #name); }
 NOT_FORWARDED3(fmi3ActivateModelPartition)
-NOT_FORWARDED3(fmi3CompletedIntegratorStep)
 NOT_FORWARDED3(fmi3EnterConfigurationMode)
-NOT_FORWARDED3(fmi3EnterContinuousTimeMode)
-NOT_FORWARDED3(fmi3EnterEventMode)
 NOT_FORWARDED3(fmi3EnterStepMode)
 NOT_FORWARDED3(fmi3EvaluateDiscreteStates)
 NOT_FORWARDED3(fmi3ExitConfigurationMode)
 NOT_FORWARDED3(fmi3GetAdjointDerivative)
 NOT_FORWARDED3(fmi3GetBinary)
 NOT_FORWARDED3(fmi3GetClock)
-NOT_FORWARDED3(fmi3GetContinuousStateDerivatives)
-NOT_FORWARDED3(fmi3GetContinuousStates)
 NOT_FORWARDED3(fmi3GetDirectionalDerivative)
-NOT_FORWARDED3(fmi3GetEventIndicators)
 NOT_FORWARDED3(fmi3GetIntervalDecimal)
 NOT_FORWARDED3(fmi3GetIntervalFraction)
-NOT_FORWARDED3(fmi3GetNominalsOfContinuousStates)
-NOT_FORWARDED3(fmi3GetNumberOfContinuousStates)
-NOT_FORWARDED3(fmi3GetNumberOfEventIndicators)
 NOT_FORWARDED3(fmi3GetNumberOfVariableDependencies)
 NOT_FORWARDED3(fmi3GetOutputDerivatives)
 NOT_FORWARDED3(fmi3GetShiftDecimal)
@@ -1073,12 +1065,189 @@ NOT_FORWARDED3(fmi3GetShiftFraction)
 NOT_FORWARDED3(fmi3GetVariableDependencies)
 NOT_FORWARDED3(fmi3SetBinary)
 NOT_FORWARDED3(fmi3SetClock)
-NOT_FORWARDED3(fmi3SetContinuousStates)
 NOT_FORWARDED3(fmi3SetIntervalDecimal)
 NOT_FORWARDED3(fmi3SetIntervalFraction)
 NOT_FORWARDED3(fmi3SetShiftDecimal)
 NOT_FORWARDED3(fmi3SetShiftFraction)
-NOT_FORWARDED3(fmi3SetTime)
-NOT_FORWARDED3(fmi3UpdateDiscreteStates)
-void *fmi3InstantiateModelExchange(void) { return NULL; }      /* co-simulation only */
-void *fmi3InstantiateScheduledExecution(void) { return NULL; }
+void *fmi3InstantiateScheduledExecution(void) { return NULL; } /* not forwarded */
+
+/* ---- Model Exchange (FMI 2.0 and 3.0) ----
+ * The master integrates the FMU (orchestrate.master.model_exchange): setTime and
+ * setContinuousStates in continuous-time or event mode are buffered as the sets are (their
+ * status returned by the next call that needs an answer), so that a right-hand side -- time,
+ * states, derivatives -- is one exchange. */
+
+/* pending_kinds' codes of the buffered Model Exchange calls (past the value kinds) */
+enum { BUFFERED_TIME = 0x100, BUFFERED_STATES };
+
+static const char *buffered_model_exchange_set(uint32_t kind) {
+    return kind == BUFFERED_TIME ? "Time" : kind == BUFFERED_STATES ? "ContinuousStates" : "?";
+}
+
+/* A setTime / setContinuousStates started (its arguments put): buffered when stepping. */
+static Status buffered(Proxy *p, uint32_t code, const char *call) {
+    if (!p->stepping) return answered(p, call);
+    put_u32(&p->pending_kinds, code);
+    p->pending++;
+    return OK;
+}
+
+static Status set_time(Proxy *p, double time, const char *call) {
+    if (p->failed) return FATAL;
+    forget_cache(p);
+    start_call(p, OP_SET_TIME);
+    put_f64(&p->request, time);
+    return buffered(p, BUFFERED_TIME, call);
+}
+
+static Status set_states(Proxy *p, const double states[], size_t n, const char *call) {
+    if (p->failed) return FATAL;
+    forget_cache(p);
+    start_call(p, OP_SET_STATES);
+    put_u64(&p->request, n);
+    put(&p->request, states, n * sizeof *states);
+    return buffered(p, BUFFERED_STATES, call);
+}
+
+/* Derivatives, event indicators, states or nominals (ME_*) into ``values``. */
+static Status model_exchange_get(Proxy *p, uint32_t which, double values[], size_t n, const char *call) {
+    forget_cache(p);
+    start_call(p, OP_ME_GET);
+    put_u32(&p->request, which);
+    put_u64(&p->request, n);
+    Status status = answered(p, call);
+    if (status > WARNING || p->failed) return status;
+    const void *bytes = take(&p->reply, n * sizeof *values);
+    if (!bytes && n) return fail(p, call, CHANNEL_CLOSED);
+    memcpy(values, bytes, n * sizeof *values);
+    return status;
+}
+
+/* newDiscreteStates / updateDiscreteStates: ``flags`` needed, terminate, nominals changed,
+ * values changed, next event time defined; ``next`` that time. */
+static Status update_discrete_states(Proxy *p, int flags[5], double *next, const char *call) {
+    forget_cache(p);
+    start_call(p, OP_UPDATE_DISCRETE);
+    Status status = answered(p, call);
+    if (status > WARNING || p->failed) return status;
+    for (int i = 0; i < 5; i++) flags[i] = take_i32(&p->reply);
+    *next = take_f64(&p->reply);
+    return p->reply.short_read ? fail(p, call, CHANNEL_CLOSED) : status;
+}
+
+static Status completed_integrator_step(Proxy *p, int no_set_prior, int flags[2], const char *call) {
+    forget_cache(p);
+    start_call(p, OP_COMPLETED_STEP);
+    put_i32(&p->request, no_set_prior);
+    Status status = answered(p, call);
+    if (status > WARNING || p->failed) return status;
+    for (int i = 0; i < 2; i++) flags[i] = take_i32(&p->reply);
+    return p->reply.short_read ? fail(p, call, CHANNEL_CLOSED) : status;
+}
+
+Status fmi2EnterEventMode(void *c) { return simple(c, SIMPLE_ENTER_EVENT_MODE, "fmi2EnterEventMode"); }
+Status fmi2EnterContinuousTimeMode(void *c) {
+    return simple(c, SIMPLE_ENTER_CONTINUOUS_TIME_MODE, "fmi2EnterContinuousTimeMode");
+}
+Status fmi2NewDiscreteStates(void *c, Fmi2EventInfo *info) {
+    int flags[5] = {0};
+    double next = 0;
+    Status status = update_discrete_states(c, flags, &next, "fmi2NewDiscreteStates");
+    info->needed = flags[0], info->terminate = flags[1], info->nominals_changed = flags[2];
+    info->values_changed = flags[3], info->next_defined = flags[4], info->next = next;
+    return status;
+}
+Status fmi2CompletedIntegratorStep(void *c, int no_set_prior, int *enter_event_mode, int *terminate) {
+    int flags[2] = {0, 0};
+    Status status = completed_integrator_step(c, no_set_prior, flags, "fmi2CompletedIntegratorStep");
+    *enter_event_mode = flags[0];
+    *terminate = flags[1];
+    return status;
+}
+Status fmi2SetTime(void *c, double time) { return set_time(c, time, "fmi2SetTime"); }
+Status fmi2SetContinuousStates(void *c, const double x[], size_t n) {
+    return set_states(c, x, n, "fmi2SetContinuousStates");
+}
+Status fmi2GetDerivatives(void *c, double dx[], size_t n) {
+    return model_exchange_get(c, ME_DERIVATIVES, dx, n, "fmi2GetDerivatives");
+}
+Status fmi2GetEventIndicators(void *c, double z[], size_t n) {
+    return model_exchange_get(c, ME_EVENT_INDICATORS, z, n, "fmi2GetEventIndicators");
+}
+Status fmi2GetContinuousStates(void *c, double x[], size_t n) {
+    return model_exchange_get(c, ME_STATES, x, n, "fmi2GetContinuousStates");
+}
+Status fmi2GetNominalsOfContinuousStates(void *c, double nominals[], size_t n) {
+    return model_exchange_get(c, ME_NOMINALS, nominals, n, "fmi2GetNominalsOfContinuousStates");
+}
+
+void *fmi3InstantiateModelExchange(const char *name, const char *token, const char *resources, _Bool visible,
+                                   _Bool logging, void *environment, Fmi3Logger *logger) {
+    Proxy *p = spawn(name, 1);
+    if (!p) return NULL;
+    p->log3 = logger;
+    p->environment3 = environment;
+    if (p->channel.fd >= 0) {
+        start_call(p, OP_INSTANTIATE3_ME);
+        put_text(&p->request, name);
+        put_text(&p->request, token);
+        put_text(&p->request, resources);
+        put_i32(&p->request, visible);
+        put_i32(&p->request, logging);
+    }
+    return started(p, "fmi3InstantiateModelExchange");
+}
+Status fmi3EnterEventMode(void *c) { return simple(c, SIMPLE_ENTER_EVENT_MODE, "fmi3EnterEventMode"); }
+Status fmi3EnterContinuousTimeMode(void *c) {
+    return simple(c, SIMPLE_ENTER_CONTINUOUS_TIME_MODE, "fmi3EnterContinuousTimeMode");
+}
+Status fmi3UpdateDiscreteStates(void *c, _Bool *needed, _Bool *terminate, _Bool *nominals_changed,
+                                _Bool *values_changed, _Bool *next_defined, double *next) {
+    int flags[5] = {0};
+    double at = 0;
+    Status status = update_discrete_states(c, flags, &at, "fmi3UpdateDiscreteStates");
+    _Bool *out[5] = {needed, terminate, nominals_changed, values_changed, next_defined};
+    for (int i = 0; i < 5; i++)
+        if (out[i]) *out[i] = flags[i] != 0;
+    if (next) *next = at;
+    return status;
+}
+Status fmi3CompletedIntegratorStep(void *c, _Bool no_set_prior, _Bool *enter_event_mode, _Bool *terminate) {
+    int flags[2] = {0, 0};
+    Status status = completed_integrator_step(c, no_set_prior, flags, "fmi3CompletedIntegratorStep");
+    if (enter_event_mode) *enter_event_mode = flags[0] != 0;
+    if (terminate) *terminate = flags[1] != 0;
+    return status;
+}
+Status fmi3SetTime(void *c, double time) { return set_time(c, time, "fmi3SetTime"); }
+Status fmi3SetContinuousStates(void *c, const double x[], size_t n) {
+    return set_states(c, x, n, "fmi3SetContinuousStates");
+}
+Status fmi3GetContinuousStateDerivatives(void *c, double dx[], size_t n) {
+    return model_exchange_get(c, ME_DERIVATIVES, dx, n, "fmi3GetContinuousStateDerivatives");
+}
+Status fmi3GetEventIndicators(void *c, double z[], size_t n) {
+    return model_exchange_get(c, ME_EVENT_INDICATORS, z, n, "fmi3GetEventIndicators");
+}
+Status fmi3GetContinuousStates(void *c, double x[], size_t n) {
+    return model_exchange_get(c, ME_STATES, x, n, "fmi3GetContinuousStates");
+}
+Status fmi3GetNominalsOfContinuousStates(void *c, double nominals[], size_t n) {
+    return model_exchange_get(c, ME_NOMINALS, nominals, n, "fmi3GetNominalsOfContinuousStates");
+}
+
+static Status model_exchange_count(Proxy *p, uint32_t which, size_t *n, const char *call) {
+    forget_cache(p);
+    start_call(p, OP_ME_COUNT);
+    put_u32(&p->request, which);
+    Status status = answered(p, call);
+    if (status > WARNING || p->failed) return status;
+    *n = (size_t)take_u64(&p->reply);
+    return p->reply.short_read ? fail(p, call, CHANNEL_CLOSED) : status;
+}
+Status fmi3GetNumberOfContinuousStates(void *c, size_t *n) {
+    return model_exchange_count(c, 0, n, "fmi3GetNumberOfContinuousStates");
+}
+Status fmi3GetNumberOfEventIndicators(void *c, size_t *n) {
+    return model_exchange_count(c, 1, n, "fmi3GetNumberOfEventIndicators");
+}

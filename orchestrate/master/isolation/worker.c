@@ -122,7 +122,7 @@ static void fmi3_logger(void *environment, Status status, const char *category, 
 }
 
 static const char *SIMPLE_NAMES[SIMPLE_COUNT] = {"EnterInitializationMode", "ExitInitializationMode", "Terminate",
-                                                  "Reset"};
+                                                  "Reset", "EnterEventMode", "EnterContinuousTimeMode"};
 static const char *KIND_NAMES[2][KIND_COUNT] = {
     {"Real", 0, 0, 0, 0, 0, "Integer", 0, 0, 0, "Boolean", 0, "String"},
     {"Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", 0, "Boolean",
@@ -187,6 +187,114 @@ static const char *on_wine_drive(const char *location, int uri) {
 #else
 static const char *on_wine_drive(const char *location, int uri) { (void)uri; return location; }
 #endif
+
+/* A Model Exchange call (protocol.h's second table), as serve's. */
+static Status serve_model_exchange(uint32_t op, Buffer *in, Buffer *out) {
+    switch (op) {
+    case OP_INSTANTIATE3_ME: {
+        const char *name = take_text(in), *token = take_text(in), *resources = take_text(in);
+        int32_t visible = take_i32(in), logging = take_i32(in);
+        fmi3 = 1;
+        typedef Instance Instantiate3(const char *, const char *, const char *, _Bool, _Bool, void *,
+                                      void (*)(void *, Status, const char *, const char *));
+        Instantiate3 *instantiate = (Instantiate3 *)function("fmi3InstantiateModelExchange");
+        if (!instantiate) return missing("InstantiateModelExchange");
+        if (served_resources_path) resources = served_resources_path;
+        instance = instantiate(name, token, on_wine_drive(resources, 0), visible != 0, logging != 0, NULL, fmi3_logger);
+        keep_python_thread_state();
+        return instance ? 0 : 3;
+    }
+    case OP_SET_TIME: {
+        double time = take_f64(in);
+        Status (*set)(Instance, double) = (Status (*)(Instance, double))fmi("SetTime");
+        return set ? set(instance, time) : missing("SetTime");
+    }
+    case OP_SET_STATES: {
+        uint64_t n = take_u64(in);
+        const double *states = take(in, n * sizeof(double));
+        Status (*set)(Instance, const double *, size_t) = (Status (*)(Instance, const double *, size_t))fmi(
+            "SetContinuousStates");
+        if (!set) return missing("SetContinuousStates");
+        return states || !n ? set(instance, states, n) : 3;
+    }
+    case OP_ME_GET: {
+        static const char *names[2][ME_GET_COUNT] = {
+            {"GetDerivatives", "GetEventIndicators", "GetContinuousStates", "GetNominalsOfContinuousStates"},
+            {"GetContinuousStateDerivatives", "GetEventIndicators", "GetContinuousStates",
+             "GetNominalsOfContinuousStates"}};
+        uint32_t which = take_u32(in);
+        uint64_t n = take_u64(in);
+        if (which >= ME_GET_COUNT || in->short_read) return 3;
+        Status (*get)(Instance, double *, size_t) = (Status (*)(Instance, double *, size_t))fmi(names[fmi3][which]);
+        if (!get) return missing(names[fmi3][which]);
+        double *values = calloc(n ? n : 1, sizeof *values);
+        Status status = values ? get(instance, values, n) : 3;
+        put_i32(out, status);
+        put(out, values, status <= 1 ? n * sizeof *values : 0);
+        free(values);
+        return -1000 - status;
+    }
+    case OP_UPDATE_DISCRETE: {
+        Fmi2EventInfo info = {0};
+        Status status;
+        if (fmi3) {
+            _Bool flags[5] = {0};
+            Status (*update)(Instance, _Bool *, _Bool *, _Bool *, _Bool *, _Bool *, double *) =
+                (Status (*)(Instance, _Bool *, _Bool *, _Bool *, _Bool *, _Bool *, double *))fmi("UpdateDiscreteStates");
+            status = update ? update(instance, &flags[0], &flags[1], &flags[2], &flags[3], &flags[4], &info.next)
+                            : missing("UpdateDiscreteStates");
+            info.needed = flags[0], info.terminate = flags[1], info.nominals_changed = flags[2];
+            info.values_changed = flags[3], info.next_defined = flags[4];
+        } else {
+            Status (*update)(Instance, Fmi2EventInfo *) = (Status (*)(Instance, Fmi2EventInfo *))fmi("NewDiscreteStates");
+            status = update ? update(instance, &info) : missing("NewDiscreteStates");
+        }
+        put_i32(out, status);
+        put_i32(out, info.needed);
+        put_i32(out, info.terminate);
+        put_i32(out, info.nominals_changed);
+        put_i32(out, info.values_changed);
+        put_i32(out, info.next_defined);
+        put_f64(out, info.next);
+        return -1000 - status;
+    }
+    case OP_COMPLETED_STEP: {
+        int32_t no_set_prior = take_i32(in);
+        int enter = 0, terminate = 0;
+        Status status;
+        if (fmi3) {
+            _Bool enter3 = 0, terminate3 = 0;
+            Status (*completed)(Instance, _Bool, _Bool *, _Bool *) =
+                (Status (*)(Instance, _Bool, _Bool *, _Bool *))fmi("CompletedIntegratorStep");
+            status = completed ? completed(instance, no_set_prior != 0, &enter3, &terminate3)
+                               : missing("CompletedIntegratorStep");
+            enter = enter3, terminate = terminate3;
+        } else {
+            Status (*completed)(Instance, int, int *, int *) =
+                (Status (*)(Instance, int, int *, int *))fmi("CompletedIntegratorStep");
+            status = completed ? completed(instance, no_set_prior, &enter, &terminate) : missing("CompletedIntegratorStep");
+        }
+        put_i32(out, status);
+        put_i32(out, enter);
+        put_i32(out, terminate);
+        return -1000 - status;
+    }
+    case OP_ME_COUNT: {
+        static const char *names[2] = {"GetNumberOfContinuousStates", "GetNumberOfEventIndicators"};
+        uint32_t which = take_u32(in);
+        if (which > 1) return 3;
+        Status (*count)(Instance, size_t *) = (Status (*)(Instance, size_t *))fmi(names[which]);
+        size_t n = 0;
+        Status status = count ? count(instance, &n) : missing(names[which]);
+        put_i32(out, status);
+        put_u64(out, n);
+        return -1000 - status;
+    }
+    default:
+        keep_log(3, "logStatusError", "the isolation worker got a call it does not know");
+        return 3;
+    }
+}
 
 /* One call of a request: its arguments from ``in``, its status and results to ``out``. */
 static Status serve(uint32_t op, Buffer *in, Buffer *out, int *freed) {
@@ -398,8 +506,7 @@ static Status serve(uint32_t op, Buffer *in, Buffer *out, int *freed) {
         return cancel ? cancel(instance) : missing("CancelStep");
     }
     default:
-        keep_log(3, "logStatusError", "the isolation worker got a call it does not know");
-        return 3;
+        return serve_model_exchange(op, in, out);
     }
 }
 

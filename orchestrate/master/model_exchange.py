@@ -19,6 +19,9 @@ mode and CVODE restarts from the new states.
 With co-simulation components beside them, the ME part advances as one unit over each
 communication step (``advance``), its inputs from the co-simulation outputs held over the
 step: CVODE then restarts at every communication point, where those inputs jump.
+
+An isolated ME component (master.isolation) is integrated the same way: its fmpy wrapper's
+calls go to the isolation proxy, which forwards them to the component's worker process.
 """
 
 import ctypes

@@ -1,8 +1,9 @@
 """FMUs in processes of their own: an isolated component's FMI calls go to a worker process
 (worker.c) that loads the FMU's binary, through a proxy library (proxy.c) that the master
-loads in place of that binary. The proxy exports the FMU's FMI 2.0 / 3.0 functions, so the
-master resolves and calls them as any FMU's (instances.py, the Python loop, the compiled
-loop, every coupling scheme): nothing else knows a component is isolated.
+loads in place of that binary. The proxy exports the FMU's FMI 2.0 / 3.0 functions,
+co-simulation and Model Exchange, so the master resolves and calls them as any FMU's
+(instances.py, the Python loop, the compiled loop, every coupling scheme, the Model Exchange
+integrator): nothing else knows a component is isolated.
 
 What it buys: an FMU that crashes, calls exit(), aborts or exceeds the call timeout ends its
 worker only; the call returns Fatal after a message naming the component, the call and the
@@ -19,7 +20,9 @@ and looks at the socket for the peer's end and at the clock for the call timeout
 (protocol.h). Two environment variables, read when a worker starts, choose otherwise:
 ORCHESTRATE_ISOLATION_TRANSPORT=stream (the socket pair alone, as TCP to a Windows worker or a
 served FMU always is) and ORCHESTRATE_ISOLATION_SPIN_US (the spin before sleeping, default
-50). benchmarks/isolation_cost.py measures both transports.
+50). benchmarks/isolation_cost.py measures both transports. In Model Exchange: one exchange per
+right-hand side of an FMU alone (setTime and setContinuousStates go with the derivatives) --
+benchmarks/isolation_model_exchange.py.
 
 Both are compiled with the machine's C compiler at first use into the build folder
 (orchestrate.compiled), as the stepping kernel.

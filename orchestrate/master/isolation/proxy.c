@@ -1,5 +1,5 @@
-/* The isolation proxy: a shared library with the FMI 2.0 and 3.0 co-simulation functions that the
- * master loads in place of an FMU's binary (orchestrate.master.isolation). Each instance starts
+/* The isolation proxy: a shared library with the FMI 2.0 and 3.0 co-simulation and Model Exchange
+ * functions that the master loads in place of an FMU's binary (orchestrate.master.isolation). Each instance starts
  * a worker process (worker.c) that loads the real binary, and forwards the calls to it through
  * a region of shared memory beside a socket pair (protocol.h says the messages and the
  * transport; ORCHESTRATE_ISOLATION_TRANSPORT=stream: the socket pair alone, as TCP to a Windows
@@ -16,6 +16,8 @@
  * the others the master makes there, so that the FMU is not asked for what nobody reads (a
  * Python FMU's get costs microseconds). A buffered set the FMU refuses stops the
  * batch; the call it was sent with returns the refusal, and the FMU's log names the set.
+ * Model Exchange: setTime and setContinuousStates are buffered as the sets are, so that one
+ * right-hand side (time, states, derivatives) is one exchange (the section at the end).
  *
  * A worker that crashes, exits, aborts or takes longer than the call timeout (killed then) makes
  * the call return fmi2Fatal / fmi3Fatal, after one message of status fatal to the master's

@@ -78,6 +78,24 @@ def test_a_reference_fmu_built_for_windows_only_gives_the_values_of_its_linux_bu
 
 @needs_wine
 @pytest.mark.slow
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_reference_fmu_built_for_windows_only_in_model_exchange_gives_the_values_of_its_linux_build(
+        tmp_path, version):
+    """BouncingBall integrated by the master's CVODE, its calls made under Wine: the bounces
+    (state events) at the times of the Linux build, the values equal."""
+    linux_fmu, windows_fmu = windows_build_of_reference_fmu("BouncingBall", version, tmp_path)
+    on_linux = orchestrate.run(str(linux_fmu), interface="ModelExchange", stop_time=3)
+    under_wine = orchestrate.run(str(windows_fmu), interface="ModelExchange", stop_time=3, output=tmp_path / "out")
+    assert under_wine.status == on_linux.status == "ok", under_wine.error
+    assert under_wine.result.columns == on_linux.result.columns
+    assert np.allclose(under_wine.result.data, on_linux.result.data, rtol=1e-12, atol=0)
+    assert under_wine.statistics["event_times"] == pytest.approx(on_linux.statistics["event_times"], rel=1e-12)
+    assert len(on_linux.statistics["event_times"]) >= 5
+    assert (tmp_path / "out" / "BouncingBall.worker.log").is_file()
+
+
+@needs_wine
+@pytest.mark.slow
 @pytest.mark.parametrize("system", ["auv_sp_native", "auv_sp_fmi3"])
 def test_the_native_fmus_with_only_their_windows_binaries_reproduce_the_linux_closed_loop(tmp_path, system):
     ssp = Path(orchestrate.run(system, stop_time=0.1).ssp)

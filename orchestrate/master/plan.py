@@ -380,9 +380,8 @@ def component_plan(component, described=None, interface=None, remote=None):
         kind = model_description.modelExchange if chosen_interface == MODEL_EXCHANGE \
             else model_description.coSimulation
         missing = missing_binary(members, kind.modelIdentifier, model_description.fmiVersion)
-        if missing:  # a co-simulation FMU with a Windows binary runs isolated under Wine, where Wine is
-            windows_only = chosen_interface == CO_SIMULATION and \
-                windows_binary(members, kind.modelIdentifier, model_description.fmiVersion) is not None
+        if missing:  # an FMU with a Windows binary runs isolated under Wine, where Wine is
+            windows_only = windows_binary(members, kind.modelIdentifier, model_description.fmiVersion) is not None
             why_not = windows_unavailable() if windows_only else None
             if not windows_only or why_not:
                 raise OrchestrateError(f"{where}: " + (without_wine(missing, why_not) if why_not else missing))

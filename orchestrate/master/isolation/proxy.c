@@ -967,24 +967,31 @@ Status fmi2GetRealOutputDerivatives(void *c) { return not_forwarded(c, "fmi2GetR
 
 const char *fmi3GetVersion(void) { return "3.0"; }
 
-void *fmi3InstantiateCoSimulation(const char *name, const char *token, const char *resources, _Bool visible,
-                                  _Bool logging, _Bool event_mode, _Bool early_return,
-                                  const ValueReference required[], size_t nrequired, void *environment,
-                                  Fmi3Logger *logger, void *intermediate_update) {
-    (void)event_mode; (void)early_return; (void)required; (void)nrequired; (void)intermediate_update;
+/* An FMI 3.0 instance (``op``: OP_INSTANTIATE3 or OP_INSTANTIATE3_ME) in a new worker. */
+static Proxy *instantiate3(uint32_t op, const char *name, const char *token, const char *resources, int visible,
+                           int logging, void *environment, Fmi3Logger *logger, const char *call) {
     Proxy *p = spawn(name, 1);
     if (!p) return NULL;
     p->log3 = logger;
     p->environment3 = environment;
     if (p->channel.fd >= 0) {
-        start_call(p, OP_INSTANTIATE3);
+        start_call(p, op);
         put_text(&p->request, name);
         put_text(&p->request, token);
         put_text(&p->request, resources);
         put_i32(&p->request, visible);
         put_i32(&p->request, logging);
     }
-    return started(p, "fmi3InstantiateCoSimulation");
+    return started(p, call);
+}
+
+void *fmi3InstantiateCoSimulation(const char *name, const char *token, const char *resources, _Bool visible,
+                                  _Bool logging, _Bool event_mode, _Bool early_return,
+                                  const ValueReference required[], size_t nrequired, void *environment,
+                                  Fmi3Logger *logger, void *intermediate_update) {
+    (void)event_mode; (void)early_return; (void)required; (void)nrequired; (void)intermediate_update;
+    return instantiate3(OP_INSTANTIATE3, name, token, resources, visible, logging, environment, logger,
+                        "fmi3InstantiateCoSimulation");
 }
 
 void fmi3FreeInstance(void *c) { free_instance(c); }
@@ -1147,10 +1154,6 @@ static Status completed_integrator_step(Proxy *p, int no_set_prior, int flags[2]
     return p->reply.short_read ? fail(p, call, CHANNEL_CLOSED) : status;
 }
 
-Status fmi2EnterEventMode(void *c) { return simple(c, SIMPLE_ENTER_EVENT_MODE, "fmi2EnterEventMode"); }
-Status fmi2EnterContinuousTimeMode(void *c) {
-    return simple(c, SIMPLE_ENTER_CONTINUOUS_TIME_MODE, "fmi2EnterContinuousTimeMode");
-}
 Status fmi2NewDiscreteStates(void *c, Fmi2EventInfo *info) {
     int flags[5] = {0};
     double next = 0;
@@ -1166,42 +1169,35 @@ Status fmi2CompletedIntegratorStep(void *c, int no_set_prior, int *enter_event_m
     *terminate = flags[1];
     return status;
 }
-Status fmi2SetTime(void *c, double time) { return set_time(c, time, "fmi2SetTime"); }
-Status fmi2SetContinuousStates(void *c, const double x[], size_t n) {
-    return set_states(c, x, n, "fmi2SetContinuousStates");
-}
-Status fmi2GetDerivatives(void *c, double dx[], size_t n) {
-    return model_exchange_get(c, ME_DERIVATIVES, dx, n, "fmi2GetDerivatives");
-}
-Status fmi2GetEventIndicators(void *c, double z[], size_t n) {
-    return model_exchange_get(c, ME_EVENT_INDICATORS, z, n, "fmi2GetEventIndicators");
-}
-Status fmi2GetContinuousStates(void *c, double x[], size_t n) {
-    return model_exchange_get(c, ME_STATES, x, n, "fmi2GetContinuousStates");
-}
-Status fmi2GetNominalsOfContinuousStates(void *c, double nominals[], size_t n) {
-    return model_exchange_get(c, ME_NOMINALS, nominals, n, "fmi2GetNominalsOfContinuousStates");
-}
+/* The calls of the same form in FMI 2.0 and 3.0 (the derivatives' names differ). */
+#define MODEL_EXCHANGE_CALLS(prefix, Derivatives)                                                              \
+    Status prefix##EnterEventMode(void *c) { return simple(c, SIMPLE_ENTER_EVENT_MODE, #prefix "EnterEventMode"); } \
+    Status prefix##EnterContinuousTimeMode(void *c) {                                                           \
+        return simple(c, SIMPLE_ENTER_CONTINUOUS_TIME_MODE, #prefix "EnterContinuousTimeMode");                 \
+    }                                                                                                           \
+    Status prefix##SetTime(void *c, double time) { return set_time(c, time, #prefix "SetTime"); }              \
+    Status prefix##SetContinuousStates(void *c, const double x[], size_t n) {                                  \
+        return set_states(c, x, n, #prefix "SetContinuousStates");                                             \
+    }                                                                                                           \
+    Status prefix##Derivatives(void *c, double dx[], size_t n) {                                               \
+        return model_exchange_get(c, ME_DERIVATIVES, dx, n, #prefix #Derivatives);                            \
+    }                                                                                                           \
+    Status prefix##GetEventIndicators(void *c, double z[], size_t n) {                                         \
+        return model_exchange_get(c, ME_EVENT_INDICATORS, z, n, #prefix "GetEventIndicators");                 \
+    }                                                                                                           \
+    Status prefix##GetContinuousStates(void *c, double x[], size_t n) {                                        \
+        return model_exchange_get(c, ME_STATES, x, n, #prefix "GetContinuousStates");                          \
+    }                                                                                                           \
+    Status prefix##GetNominalsOfContinuousStates(void *c, double nominals[], size_t n) {                       \
+        return model_exchange_get(c, ME_NOMINALS, nominals, n, #prefix "GetNominalsOfContinuousStates");       \
+    }
+MODEL_EXCHANGE_CALLS(fmi2, GetDerivatives)
+MODEL_EXCHANGE_CALLS(fmi3, GetContinuousStateDerivatives)
 
 void *fmi3InstantiateModelExchange(const char *name, const char *token, const char *resources, _Bool visible,
                                    _Bool logging, void *environment, Fmi3Logger *logger) {
-    Proxy *p = spawn(name, 1);
-    if (!p) return NULL;
-    p->log3 = logger;
-    p->environment3 = environment;
-    if (p->channel.fd >= 0) {
-        start_call(p, OP_INSTANTIATE3_ME);
-        put_text(&p->request, name);
-        put_text(&p->request, token);
-        put_text(&p->request, resources);
-        put_i32(&p->request, visible);
-        put_i32(&p->request, logging);
-    }
-    return started(p, "fmi3InstantiateModelExchange");
-}
-Status fmi3EnterEventMode(void *c) { return simple(c, SIMPLE_ENTER_EVENT_MODE, "fmi3EnterEventMode"); }
-Status fmi3EnterContinuousTimeMode(void *c) {
-    return simple(c, SIMPLE_ENTER_CONTINUOUS_TIME_MODE, "fmi3EnterContinuousTimeMode");
+    return instantiate3(OP_INSTANTIATE3_ME, name, token, resources, visible, logging, environment, logger,
+                        "fmi3InstantiateModelExchange");
 }
 Status fmi3UpdateDiscreteStates(void *c, _Bool *needed, _Bool *terminate, _Bool *nominals_changed,
                                 _Bool *values_changed, _Bool *next_defined, double *next) {
@@ -1221,23 +1217,6 @@ Status fmi3CompletedIntegratorStep(void *c, _Bool no_set_prior, _Bool *enter_eve
     if (terminate) *terminate = flags[1] != 0;
     return status;
 }
-Status fmi3SetTime(void *c, double time) { return set_time(c, time, "fmi3SetTime"); }
-Status fmi3SetContinuousStates(void *c, const double x[], size_t n) {
-    return set_states(c, x, n, "fmi3SetContinuousStates");
-}
-Status fmi3GetContinuousStateDerivatives(void *c, double dx[], size_t n) {
-    return model_exchange_get(c, ME_DERIVATIVES, dx, n, "fmi3GetContinuousStateDerivatives");
-}
-Status fmi3GetEventIndicators(void *c, double z[], size_t n) {
-    return model_exchange_get(c, ME_EVENT_INDICATORS, z, n, "fmi3GetEventIndicators");
-}
-Status fmi3GetContinuousStates(void *c, double x[], size_t n) {
-    return model_exchange_get(c, ME_STATES, x, n, "fmi3GetContinuousStates");
-}
-Status fmi3GetNominalsOfContinuousStates(void *c, double nominals[], size_t n) {
-    return model_exchange_get(c, ME_NOMINALS, nominals, n, "fmi3GetNominalsOfContinuousStates");
-}
-
 static Status model_exchange_count(Proxy *p, uint32_t which, size_t *n, const char *call) {
     forget_cache(p);
     start_call(p, OP_ME_COUNT);

@@ -17,6 +17,7 @@ import zipfile
 from contextlib import contextmanager
 from pathlib import Path
 
+import fmpy
 import numpy as np
 import pytest
 
@@ -434,4 +435,63 @@ def test_an_isolated_model_exchange_fmu_ending_its_worker_in_its_derivatives_fai
     assert failed_at - 0.11 < times[-1] < failed_at  # up to CVODE's last step (at most 0.1 s) before
     assert np.allclose(x, 1 - 0.5 * np.exp(-times / 0.3), atol=1e-5)
     assert (output / "LagME2.worker.log").is_file()
+    assert processes_mentioning(str(scratch)) == []
+
+
+def dahlquist3_misbehaving_in_derivatives(mode, folder):
+    """The Reference FMU Dahlquist (FMI 3.0, x' = -k x, x(0) = 1, k = 1) rebuilt from its sources
+    with getDerivatives doing what ``mode`` of tests/fmus/c/misbehave.h does from t = 0.5 s on."""
+    from orchestrate.fmi import platforms
+    fmu = paths.reference_fmus_dir() / "fmi3" / "Dahlquist.fmu"
+    if not fmu.is_file():
+        pytest.skip(f"no Reference FMUs corpus at {paths.reference_fmus_dir()}")
+    unpacked = folder / "Dahlquist3"
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(unpacked)
+    model = unpacked / "sources" / "model.c"
+    derivatives = "Status getDerivatives(ModelInstance *comp, double dx[], size_t nx) {\n"
+    text = model.read_text()
+    assert derivatives in text, "the Reference FMU's getDerivatives is not where it was"
+    model.write_text('#include "misbehave.h"\n' + text.replace(
+        derivatives, derivatives + f"    if (comp->time >= 0.5) misbehave({mode});\n"))
+    binary = unpacked / "binaries" / "x86_64-linux" / "Dahlquist.so"
+    sources = unpacked / "sources"
+    platforms.compile_shared_library(platforms.PLATFORMS["x86_64-linux"], sorted(sources.glob("*.c")), binary,
+                                     flags=("-DDISABLE_PREFIX", "-DFMI_VERSION=3", "-w"),  # its code, its warnings
+                                     include_dirs=[sources, Path(__file__).resolve().parent / "fmus" / "c",
+                                                   Path(fmpy.__file__).parent / "c-code"])
+    built = folder / "Dahlquist.fmu"
+    with zipfile.ZipFile(built, "w") as archive:
+        for path in sorted(unpacked.rglob("*")):
+            if path.is_file():
+                archive.write(path, path.relative_to(unpacked).as_posix())
+    return built
+
+
+@pytest.mark.parametrize("mode", [EXIT, NULL_WRITE])
+def test_an_isolated_fmi3_model_exchange_fmu_ending_its_worker_in_its_derivatives_fails_the_run_in_one_line(
+        tmp_path, mode):
+    fmu = dahlquist3_misbehaving_in_derivatives(mode, tmp_path)
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    output = tmp_path / "out"
+    ended = run_isolated(fmu, output, scratch, "--interface", "ModelExchange", "--stop-time", "2",
+                         "--step-size", "0.01")
+    assert ended.returncode == 1, ended.stderr
+    lines = [line for line in ended.stderr.splitlines() if line.startswith("orchestrate:")]
+    assert len(lines) == 1, ended.stderr
+    prefix = "orchestrate: error: FMU 'Dahlquist': fmi3GetContinuousStateDerivatives returned fmi3Fatal at t = "
+    assert lines[0].startswith(prefix), lines
+    failed_at = float(lines[0][len(prefix):].split(" s:")[0])
+    assert failed_at >= 0.5
+    assert f": isolated FMU 'Dahlquist' {ENDED[mode]}" in lines[0]
+    assert f"in fmi3GetContinuousStateDerivatives; its output is in {output / 'Dahlquist.worker.log'}" in lines[0]
+    sidecar = json.loads((output / "results.json").read_text())
+    assert sidecar["status"] == "failed" and ENDED[mode] in sidecar["error"]
+    header, *lines = (output / "results.csv").read_text().splitlines()
+    rows = np.array([[float(cell) for cell in line.split(",")] for line in lines])
+    assert sidecar["rows"] == len(rows) > 0
+    times, x = rows[:, 0], rows[:, header.split(",").index("Dahlquist.x")]
+    assert failed_at - 0.11 < times[-1] < failed_at
+    assert np.allclose(x, np.exp(-times), atol=1e-5)
     assert processes_mentioning(str(scratch)) == []

@@ -367,7 +367,7 @@ def bits_in_process_and_isolated(system, isolate=True, **options):
 
 @pytest.mark.parametrize("system", [
     "auv_sp_native_me",
-    "auv_sp_fmi3_me",
+    pytest.param("auv_sp_fmi3_me", marks=pytest.mark.slow),  # FMI 3.0 Model Exchange fast: the Reference FMUs
     pytest.param("auv_sp_native_me_plant", marks=pytest.mark.slow),  # the plant integrated, the controller stepped
     pytest.param("auv_sp_fmi3_me_plant", marks=pytest.mark.slow)])
 def test_an_isolated_model_exchange_run_gives_the_bits_of_the_run_in_process(system):

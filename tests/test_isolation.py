@@ -333,12 +333,13 @@ def test_an_algebraic_loop_of_isolated_fmus_gives_the_bits_of_the_loop_in_proces
 
 
 @pytest.mark.slow
-def test_a_sweep_of_a_system_whose_components_are_isolated_gives_the_rows_of_the_sweep_in_process(tmp_path):
+@pytest.mark.parametrize("system", ["auv_sp_native", "auv_sp_native_me"])  # co-simulated, integrated
+def test_a_sweep_of_a_system_whose_components_are_isolated_gives_the_rows_of_the_sweep_in_process(tmp_path, system):
     from orchestrate import sweep
     from test_sweep import SMALL_STUDY, rows, without_wall_time
     study = tmp_path / "small.toml"
     study.write_text(SMALL_STUDY, encoding="utf-8")
-    ssp = Path(orchestrate.run("auv_sp_native", stop_time=0.1).ssp)
+    ssp = Path(orchestrate.run(system, stop_time=0.1).ssp)
     marked = marked_isolated(ssp, tmp_path / "marked.ssp", ["plant", "controller"])
     in_process = rows(sweep.run_sweep(ssp, study, workers=1, output=tmp_path / "in_process"))
     isolated = rows(sweep.run_sweep(marked, study, workers=1, output=tmp_path / "isolated"))

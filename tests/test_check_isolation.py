@@ -1,8 +1,8 @@
 """``orchestrate check --isolate`` (docs/compliance.md): every check's FMI calls go through the
 master's isolation proxy to a worker process (orchestrate.check.proxied), and the verdicts are
 those of the checks in process, check by check, on the project's FMUs and on the Reference
-FMUs; the Model Exchange checks, whose calls the proxy does not forward, and the check of two
-instances in one process (each has a worker of its own) skip saying so. An FMU with only a Windows binary is checked under Wine without being asked (the verdicts of its
+FMUs, the Model Exchange checks too; the check of two instances in one process (each has a
+worker of its own) skips saying so. An FMU with only a Windows binary is checked under Wine without being asked (the verdicts of its
 Linux build), or refused in run's one line where Wine is missing. An FMU that exits, aborts,
 crashes or spins in doStep is a finding naming what its worker did and in which call, and
 the checker exits with the number of failed checks, as ever."""
@@ -17,8 +17,7 @@ import pytest
 from conftest import TESTS, c_fmu_builder
 from orchestrate import paths
 from orchestrate.check import check_fmu, format_report
-from orchestrate.check.proxied import MODEL_EXCHANGE_NOT_FORWARDED, NOT_CHECKED_ISOLATED
-from orchestrate.check.registry import MODEL_EXCHANGE
+from orchestrate.check.proxied import NOT_CHECKED_ISOLATED
 from orchestrate.master import isolation
 
 from test_isolation import processes_mentioning
@@ -26,7 +25,6 @@ from test_windows_fmus import needs_wine, windows_build_of_reference_fmu, withou
 
 CORPUS = paths.reference_fmus_dir()
 GENEROUS_TIME_LIMIT = 600.0
-MODEL_EXCHANGE_CHECKS = {check.name for check in MODEL_EXCHANGE}
 EXIT, ABORT, NULL_WRITE, SPIN = 1, 2, 3, 4
 
 
@@ -40,7 +38,7 @@ def reference_fmu(version, name):
 def verdicts(report):
     """{check: status} of the checks the proxy can make."""
     return {check["name"]: check["status"] for check in report["checks"]
-            if check["name"] not in MODEL_EXCHANGE_CHECKS | set(NOT_CHECKED_ISOLATED)}
+            if check["name"] not in NOT_CHECKED_ISOLATED}
 
 
 def assert_same_verdicts(isolated, in_process):
@@ -50,10 +48,7 @@ def assert_same_verdicts(isolated, in_process):
     assert verdicts(isolated) == verdicts(in_process), shown
     assert [c["name"] for c in isolated["checks"]] == [c["name"] for c in in_process["checks"]], shown
     for check in isolated["checks"]:
-        if check["name"] in MODEL_EXCHANGE_CHECKS:
-            assert check["status"] == "skip", shown
-            assert check["detail"] in (MODEL_EXCHANGE_NOT_FORWARDED, "the FMU has no Model Exchange interface"), shown
-        elif check["name"] in NOT_CHECKED_ISOLATED:
+        if check["name"] in NOT_CHECKED_ISOLATED:
             assert (check["status"], check["detail"]) == ("skip", NOT_CHECKED_ISOLATED[check["name"]]), shown
 
 
@@ -64,7 +59,7 @@ def test_a_reference_fmu_checked_isolated_gets_its_verdicts_in_process():
     assert "checked isolated in a worker process" in format_report(isolated).splitlines()[0]
     assert_same_verdicts(isolated, check_fmu(fmu, GENEROUS_TIME_LIMIT))
     me_call_sequence = next(c for c in isolated["checks"] if c["name"] == "ME call sequence")
-    assert me_call_sequence["detail"] == MODEL_EXCHANGE_NOT_FORWARDED  # Dahlquist has Model Exchange
+    assert me_call_sequence["status"] == "pass"  # Dahlquist's Model Exchange, through the worker
 
 
 @pytest.mark.slow
@@ -209,3 +204,16 @@ def test_a_misbehaving_fmu_fails_the_same_checks_isolated_and_in_process(tmp_pat
     isolated, in_process = check_fmu(fmu, GENEROUS_TIME_LIMIT, isolate=True), check_fmu(fmu, GENEROUS_TIME_LIMIT)
     assert_same_verdicts(isolated, in_process)
     assert "fail" in verdicts(isolated).values()
+
+
+def test_a_model_exchange_fmu_crashing_in_its_derivatives_checked_isolated_is_a_finding_naming_the_call(tmp_path):
+    """The Reference FMU Dahlquist (FMI 3.0) rebuilt to write through a null pointer in its
+    derivatives: the Model Exchange call sequence, through the worker, fails naming the call;
+    the checker's process lives on and no worker is left."""
+    from test_isolation import dahlquist3_misbehaving_in_derivatives
+    fmu = dahlquist3_misbehaving_in_derivatives(NULL_WRITE, tmp_path, from_time=0.0)
+    checked = check_command(tmp_path / "scratch", "--isolate", "--checks", "me-call-sequence", fmu)
+    assert checked.returncode == 1, checked.stdout + checked.stderr
+    (finding,) = [line for line in checked.stdout.splitlines() if line.startswith("  FAIL  ME call sequence")]
+    assert "fmi3GetContinuousStateDerivatives at t = 0 s returned status fatal" in finding, checked.stdout
+    assert processes_mentioning(str(tmp_path / "scratch")) == []  # no worker left running

@@ -439,9 +439,9 @@ def test_an_isolated_model_exchange_fmu_ending_its_worker_in_its_derivatives_fai
     assert processes_mentioning(str(scratch)) == []
 
 
-def dahlquist3_misbehaving_in_derivatives(mode, folder):
+def dahlquist3_misbehaving_in_derivatives(mode, folder, from_time=0.5):
     """The Reference FMU Dahlquist (FMI 3.0, x' = -k x, x(0) = 1, k = 1) rebuilt from its sources
-    with getDerivatives doing what ``mode`` of tests/fmus/c/misbehave.h does from t = 0.5 s on."""
+    with getDerivatives doing what ``mode`` of tests/fmus/c/misbehave.h does from ``from_time`` on."""
     from orchestrate.fmi import platforms
     fmu = paths.reference_fmus_dir() / "fmi3" / "Dahlquist.fmu"
     if not fmu.is_file():
@@ -454,7 +454,7 @@ def dahlquist3_misbehaving_in_derivatives(mode, folder):
     text = model.read_text()
     assert derivatives in text, "the Reference FMU's getDerivatives is not where it was"
     model.write_text('#include "misbehave.h"\n' + text.replace(
-        derivatives, derivatives + f"    if (comp->time >= 0.5) misbehave({mode});\n"))
+        derivatives, derivatives + f"    if (comp->time >= {from_time!r}) misbehave({mode});\n"))
     binary = unpacked / "binaries" / "x86_64-linux" / "Dahlquist.so"
     sources = unpacked / "sources"
     platforms.compile_shared_library(platforms.PLATFORMS["x86_64-linux"], sorted(sources.glob("*.c")), binary,

@@ -252,7 +252,7 @@ def behaviour_checks(report, unzip_dir, md, time_limit, only, progress, traces, 
 def isolated_skip(check, md):
     """The skip of ``check`` where the checks go through the isolation proxy, which cannot
     make it; None where it can."""
-    if check in MODEL_EXCHANGE:
+    if check in MODEL_EXCHANGE and proxied.interfaces_differ(md):
         return without_model_exchange(md) or skipped(proxied.MODEL_EXCHANGE_NOT_FORWARDED)
     why = proxied.NOT_CHECKED_ISOLATED.get(check.name)
     return skipped(why) if why else None

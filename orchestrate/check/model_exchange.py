@@ -18,6 +18,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from ..fmi.driver import status_name
+from . import proxied
 from .declare import Finding, Questionable, behaviour_check, passed, skipped
 
 #: Euler steps of the call-sequence run
@@ -47,6 +48,7 @@ class ModelExchangeRun:
         self.idle_crossings = []      # (time, indicator) of crossings whose event changed nothing
         self.real_outputs = [v.valueReference for v in md.modelVariables
                              if v.causality == "output" and v.type in ("Real", "Float64")]
+        proxied.prepare_instance(self.fmu, "check")  # an FMU checked through the isolation proxy
         self.call("Instantiate" + ("ModelExchange" if self.fmi3 else ""), self.fmu.instantiate)
 
     def call(self, name, function, *arguments):
@@ -366,6 +368,7 @@ def co_simulation_motion(unzip_dir, md, start, stop, step):
     fmu = (FMU3Slave if fmi3 else FMU2Slave)(guid=md.guid, unzipDirectory=unzip_dir,
                                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName="motion")
     try:
+        proxied.prepare_instance(fmu, "motion")
         fmu.instantiate()
         if fmi3:
             fmu.enterInitializationMode(startTime=start, stopTime=stop)

@@ -9,7 +9,8 @@ is killed; the proxy returns Fatal after a message naming the instance, the FMI 
 signal or exit status, which the check's finding quotes. The proxy forwards each call as it
 comes (``Isolation.batched`` False): a check judges every call's own status and values.
 
-What the proxy does not forward is not checked this way: the Model Exchange checks skip, the
+What the proxy does not forward is not checked this way: the Model Exchange checks of an FMU
+whose two interfaces have binaries of their own skip (the proxy folder stands for one), the
 Binary variables (fmi3GetBinary) are not read, and the binary's exports are those the worker
 finds when it loads the binary (``missing_exports``). Each instance has a worker of its own,
 so the check of two instances in one process skips too (``NOT_CHECKED_ISOLATED``).
@@ -26,8 +27,9 @@ from ..fmi.platforms import missing_binary
 from ..master import isolation
 from .declare import Finding
 
-#: Why a Model Exchange check skips an FMU checked through the proxy.
-MODEL_EXCHANGE_NOT_FORWARDED = "not run isolated: the isolation proxy forwards the co-simulation calls only"
+#: Why a Model Exchange check skips an FMU checked through the proxy (interfaces_differ).
+MODEL_EXCHANGE_NOT_FORWARDED = "not run isolated: the FMU's Model Exchange binary is not its co-simulation one, " \
+                               "and the worker loads the latter"
 #: The checks that cannot be made through the proxy but for Model Exchange's, and why they skip.
 NOT_CHECKED_ISOLATED = {
     "two instances": "not run isolated: each instance has a worker process of its own, so two instances in one "
@@ -88,6 +90,14 @@ def how_checked(unzip_dir, md, isolate, time_limit):
     elif not isolate:
         return None, None
     return {"call_timeout": call_timeout(time_limit), "windows_only": windows_only}, None
+
+
+def interfaces_differ(md):
+    """Whether the FMU's co-simulation and Model Exchange interfaces name binaries of their
+    own: the proxy folder (proxy_folder) holds the first's, so the Model Exchange checks
+    cannot go through it."""
+    return md.coSimulation is not None and md.modelExchange is not None and \
+        md.coSimulation.modelIdentifier != md.modelExchange.modelIdentifier
 
 
 def call_timeout(time_limit):

@@ -1093,9 +1093,10 @@ static const char *buffered_model_exchange_set(uint32_t kind) {
     return kind == BUFFERED_TIME ? "Time" : kind == BUFFERED_STATES ? "ContinuousStates" : "?";
 }
 
-/* A setTime / setContinuousStates started (its arguments put): buffered when stepping. */
+/* A setTime / setContinuousStates started (its arguments put): buffered when stepping and
+ * batched, as a set is. */
 static Status buffered(Proxy *p, uint32_t code, const char *call) {
-    if (!p->stepping) return answered(p, call);
+    if (!p->stepping || !p->batched) return answered(p, call);
     put_u32(&p->pending_kinds, code);
     p->pending++;
     return OK;

@@ -404,39 +404,47 @@ MISBEHAVING_DERIVATIVES = {EXIT: "LagME2_exit_in_derivatives", ABORT: "LagME2_ab
                            NULL_WRITE: "LagME2_crash_in_derivatives", SPIN: "LagME2_spin_in_derivatives"}
 
 
-@pytest.mark.parametrize("mode", [EXIT, ABORT, NULL_WRITE, SPIN])
-def test_an_isolated_model_exchange_fmu_ending_its_worker_in_its_derivatives_fails_the_run_in_one_line(
-        tmp_path, mode):
-    """A Model Exchange FMU that exits, aborts, crashes or spins in fmi2GetDerivatives from
-    t = 0.5 s on: the line names the component, the call and the time of the right-hand side
-    CVODE asked for, results.json says failed, the rows integrated before are kept (the lag's
-    exact solution x = 1 - 0.5 exp(-t / 0.3)) and the worker's log too, no process is left."""
-    from c_fixtures import build_c_fixture
-    fmu = build_c_fixture(MISBEHAVING_DERIVATIVES[mode], tmp_path)
-    scratch = tmp_path / "scratch"
+def failed_in_derivatives(fmu, folder, component, call, mode, exact, *options):
+    """Run ``fmu`` isolated (its derivatives misbehaving in ``mode`` from t = 0.5 s on) and
+    check what a user is told: one line naming the component, the call, the time of the
+    right-hand side CVODE asked for and what the worker did; results.json "failed" at that
+    time; the rows integrated before kept, their state ``component``.x as ``exact(t)`` gives
+    it, the last within CVODE's last step (at most 0.1 s) of the failure; the worker's log
+    kept, no process left."""
+    scratch = folder / "scratch"
     scratch.mkdir()
-    output = tmp_path / "out"
-    ended = run_isolated(fmu, output, scratch, "--call-timeout", "1")
+    output = folder / "out"
+    ended = run_isolated(fmu, output, scratch, *options)
     assert ended.returncode == 1, ended.stderr
     lines = [line for line in ended.stderr.splitlines() if line.startswith("orchestrate:")]
     assert len(lines) == 1, ended.stderr
-    prefix = "orchestrate: error: FMU 'LagME2': fmi2GetDerivatives returned fmi2Fatal at t = "
+    prefix = f"orchestrate: error: FMU '{component}': {call} returned {call[:4]}Fatal at t = "
     assert lines[0].startswith(prefix), lines
     failed_at = float(lines[0][len(prefix):].split(" s:")[0])
-    assert f": isolated FMU 'LagME2' {ENDED[mode]}" in lines[0]
-    assert f"in fmi2GetDerivatives; its output is in {output / 'LagME2.worker.log'}" in lines[0]
+    assert f": isolated FMU '{component}' {ENDED[mode]}" in lines[0]
+    assert f"in {call}; its output is in {output / f'{component}.worker.log'}" in lines[0]
     sidecar = json.loads((output / "results.json").read_text())
     assert sidecar["status"] == "failed" and ENDED[mode] in sidecar["error"]
     assert sidecar["time_reached"] == pytest.approx(failed_at, rel=1e-5) and failed_at >= 0.5
     header, *lines = (output / "results.csv").read_text().splitlines()
     rows = np.array([[float(cell) for cell in line.split(",")] for line in lines])
     assert sidecar["rows"] == len(rows) > 0
-    times, x = rows[:, 0], rows[:, header.split(",").index("LagME2.x")]
+    times, x = rows[:, 0], rows[:, header.split(",").index(f"{component}.x")]
     assert list(times) == pytest.approx([k * 0.01 for k in range(len(rows))])
-    assert failed_at - 0.11 < times[-1] < failed_at  # up to CVODE's last step (at most 0.1 s) before
-    assert np.allclose(x, 1 - 0.5 * np.exp(-times / 0.3), atol=1e-5)
-    assert (output / "LagME2.worker.log").is_file()
+    assert failed_at - 0.11 < times[-1] < failed_at
+    assert np.allclose(x, exact(times), atol=1e-5)
+    assert (output / f"{component}.worker.log").is_file()
     assert processes_mentioning(str(scratch)) == []
+
+
+@pytest.mark.parametrize("mode", [EXIT, ABORT, NULL_WRITE, SPIN])
+def test_an_isolated_model_exchange_fmu_ending_its_worker_in_its_derivatives_fails_the_run_in_one_line(
+        tmp_path, mode):
+    """A Model Exchange FMU that exits, aborts, crashes or spins in fmi2GetDerivatives from
+    t = 0.5 s on (the lag x' = (1 - x) / 0.3, x(0) = 0.5)."""
+    from c_fixtures import build_c_fixture
+    failed_in_derivatives(build_c_fixture(MISBEHAVING_DERIVATIVES[mode], tmp_path), tmp_path, "LagME2",
+                          "fmi2GetDerivatives", mode, lambda t: 1 - 0.5 * np.exp(-t / 0.3), "--call-timeout", "1")
 
 
 def dahlquist3_misbehaving_in_derivatives(mode, folder, from_time=0.5):
@@ -472,27 +480,8 @@ def dahlquist3_misbehaving_in_derivatives(mode, folder, from_time=0.5):
 @pytest.mark.parametrize("mode", [EXIT, NULL_WRITE])
 def test_an_isolated_fmi3_model_exchange_fmu_ending_its_worker_in_its_derivatives_fails_the_run_in_one_line(
         tmp_path, mode):
-    fmu = dahlquist3_misbehaving_in_derivatives(mode, tmp_path)
-    scratch = tmp_path / "scratch"
-    scratch.mkdir()
-    output = tmp_path / "out"
-    ended = run_isolated(fmu, output, scratch, "--interface", "ModelExchange", "--stop-time", "2",
-                         "--step-size", "0.01")
-    assert ended.returncode == 1, ended.stderr
-    lines = [line for line in ended.stderr.splitlines() if line.startswith("orchestrate:")]
-    assert len(lines) == 1, ended.stderr
-    prefix = "orchestrate: error: FMU 'Dahlquist': fmi3GetContinuousStateDerivatives returned fmi3Fatal at t = "
-    assert lines[0].startswith(prefix), lines
-    failed_at = float(lines[0][len(prefix):].split(" s:")[0])
-    assert failed_at >= 0.5
-    assert f": isolated FMU 'Dahlquist' {ENDED[mode]}" in lines[0]
-    assert f"in fmi3GetContinuousStateDerivatives; its output is in {output / 'Dahlquist.worker.log'}" in lines[0]
-    sidecar = json.loads((output / "results.json").read_text())
-    assert sidecar["status"] == "failed" and ENDED[mode] in sidecar["error"]
-    header, *lines = (output / "results.csv").read_text().splitlines()
-    rows = np.array([[float(cell) for cell in line.split(",")] for line in lines])
-    assert sidecar["rows"] == len(rows) > 0
-    times, x = rows[:, 0], rows[:, header.split(",").index("Dahlquist.x")]
-    assert failed_at - 0.11 < times[-1] < failed_at
-    assert np.allclose(x, np.exp(-times), atol=1e-5)
-    assert processes_mentioning(str(scratch)) == []
+    """The same of an FMI 3.0 FMU: Dahlquist (x' = -x, x(0) = 1) misbehaving in
+    fmi3GetContinuousStateDerivatives."""
+    failed_in_derivatives(dahlquist3_misbehaving_in_derivatives(mode, tmp_path), tmp_path, "Dahlquist",
+                          "fmi3GetContinuousStateDerivatives", mode, lambda t: np.exp(-t),
+                          "--interface", "ModelExchange", "--stop-time", "2", "--step-size", "0.01")

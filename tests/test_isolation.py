@@ -8,6 +8,7 @@ one in process, in every coupling scheme.
 The hostile FMUs are tests/fmus/c/Hostile.c (FMI 2.0) and Hostile3.c (FMI 3.0), as in
 test_hostile_fmu_exits.py."""
 
+import csv
 import json
 import os
 import subprocess
@@ -172,6 +173,27 @@ def test_an_isolated_run_by_the_stream_gives_the_bits_of_the_run_in_process(vari
     isolated = orchestrate.run("auv_sp_native", isolate=True, **options)
     assert in_process.status == isolated.status == "ok", isolated.error
     assert in_process.result.data.tobytes() == isolated.result.data.tobytes()
+
+
+@pytest.mark.parametrize("mode", [NULL_WRITE, SPIN])
+def test_a_worker_ending_in_the_do_step_its_recorded_gets_went_with_keeps_their_row(hostile_fmus, tmp_path, mode):
+    """Two isolated FMUs step at once, and a value read only for the row is asked with its
+    FMU's doStep: the row of the point whose doStep crashes or hangs is kept with that value,
+    as in process, and the failure names the doStep."""
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    ssp = tmp_path / "two.ssp"
+    assert orchestrate_main(["pack", str(ssp), "--component", f"hostile={hostile_fmus['2.0']}",
+                             "--component", f"calm={hostile_fmus['2.0']}", "--stop-time", "10",
+                             "--step-size", str(STEP), "--parameter", f"run:hostile.mode={mode}",
+                             "--parameter", f"run:hostile.misbehave_time={MISBEHAVE_AT}"]) == 0
+    ended = run_isolated(ssp, tmp_path / "out", scratch, "--call-timeout", "1")
+    assert ended.returncode == 1
+    assert "fmi2DoStep returned fmi2Fatal at t = 2.5 s: isolated FMU 'hostile'" in ended.stderr, ended.stderr
+    with open(tmp_path / "out" / "results.csv", newline="") as results:
+        rows = list(csv.DictReader(results))
+    assert len(rows) == ROWS_BEFORE
+    assert float(rows[-1]["hostile.y"]) == float(rows[-1]["calm.y"]) == MISBEHAVE_AT
 
 
 def test_the_other_isolated_fmus_of_a_failed_run_are_freed_and_their_workers_end(hostile_fmus, tmp_path):

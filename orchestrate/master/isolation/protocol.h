@@ -20,7 +20,8 @@
  * worker makes the calls in order and stops after the first whose status is fmi2Error /
  * fmi3Error or worse. Batching: the proxy sends the set calls it buffered, the call the master
  * made, and after a doStep the get calls the master made after the previous doStep, as one
- * request: one exchange per FMU and step.
+ * request: one exchange per FMU and step; gets the master deferred to the doStep (values it
+ * records) go right before the DO_STEP, after the sets.
  * Reply body: u32 nlogs, nlogs × (i32 status, text category, text message) -- what the FMU
  * logged during the calls, in order --, u32 done (the calls made), done × (i32 status, results).
  *
@@ -219,7 +220,12 @@ static inline void put_values(Buffer *b, int kind, const void *values, size_t n)
  * then its reply), so a sender never overwrites a body its receiver has not taken. */
 typedef struct {
     uint32_t posted, asleep, size;
-    unsigned char apart[64 - 12]; /* the lanes' words on cache lines of their own */
+    /* the worker's lane (to_proxy) only: ``making`` is the call of the request it makes now
+     * (1, 2, ...; 0: none yet), and ``checkpoint`` the size of the reply so far that it wrote
+     * into the lane's body before a doStep that follows gets (ON_STREAM: none), so that what
+     * those gets returned, and which call a crash or a hang happened in, outlive the worker */
+    uint32_t making, checkpoint;
+    unsigned char apart[64 - 20]; /* the lanes' words on cache lines of their own */
 } Lane;
 typedef struct {
     uint32_t capacity; /* body bytes of a lane */

@@ -18,6 +18,11 @@
  * batch; the call it was sent with returns the refusal, and the FMU's log names the set.
  * Model Exchange: setTime and setContinuousStates are buffered as the sets are, so that one
  * right-hand side (time, states, derivatives) is one exchange (the section at the end).
+ * A get the master defers by its explicit call (orchestrate_proxy_get_later: a value it reads
+ * only for its results row) goes with the next doStep, before it, its values written where the
+ * master said when the doStep's reply comes; a crash or hang in that request is named by the
+ * call the worker was making (the shared region says which), and a doStep that crashes after
+ * such gets still gives their values (the worker left them in the region before it).
  *
  * A worker that crashes, exits, aborts or takes longer than the call timeout (killed then) makes
  * the call return fmi2Fatal / fmi3Fatal, after one message of status fatal to the master's
@@ -85,6 +90,14 @@ typedef struct { /* a get the master makes after each doStep, and its values aft
     int used;        /* served since */
 } Learned;
 
+typedef struct { /* a get the master asked to have made with the next doStep (orchestrate_proxy_get_later) */
+    uint32_t kind;
+    size_t nvr, nvalues;
+    const ValueReference *vr; /* the master's: valid until the doStep's reply */
+    void *values;
+    int *status;
+} Deferred;
+
 typedef struct {
     int fmi3, failed, served; /* served: the worker has answered once */
     int batched;              /* sets buffered and gets learned in step mode (else call by call) */
@@ -102,6 +115,8 @@ typedef struct {
     Learned learned[MAX_LEARNED];
     int nlearned, since_step, set_since_step;
     int stepped[MAX_LEARNED], nstepped; /* the learned gets the last doStep carried, in order */
+    Deferred deferred[MAX_LEARNED];     /* gets to make right before the next doStep */
+    int ndeferred, deferred_sent;       /* ... and those in the request awaiting its reply */
     uint64_t *independent; /* (kind << 32 | vr) of the variables that depend on no input, sorted */
     size_t nindependent;
     char **texts;
@@ -288,6 +303,7 @@ static Status exchange_send(Proxy *p, const char *call) {
 
 static Status exchange_receive(Proxy *p, const char *call, uint32_t *done);
 static const char *buffered_model_exchange_set(uint32_t kind);
+static const char *deferred_lost(Proxy *p, const char *call);
 
 static Status exchange(Proxy *p, const char *call, uint32_t *done) {
     *done = 0;
@@ -300,7 +316,7 @@ static Status exchange_receive(Proxy *p, const char *call, uint32_t *done) {
     *done = 0;
     uint32_t sets = p->sets_sent;
     int got = channel_receive(&p->channel, &p->reply);
-    if (got) { buffer_clear(&p->pending_kinds); return fail(p, call, got); }
+    if (got) { call = deferred_lost(p, call); buffer_clear(&p->pending_kinds); return fail(p, call, got); }
     p->served = 1;
     Buffer *r = &p->reply;
     uint32_t nlogs = take_u32(r);
@@ -679,10 +695,138 @@ static Status set_values(Proxy *p, uint32_t kind, const ValueReference vr[], siz
     return OK;
 }
 
+/* ---- gets deferred to the next doStep ----
+ * A value the master reads only for its results row (no connection needs it before the FMU
+ * steps) is asked with that FMU's next doStep, right before it: the FMU sees set, get, doStep
+ * as in process, and one exchange fewer is made at the point. Only by the master's explicit
+ * call (orchestrate_proxy_get_later), only where the values are not cached already and the
+ * channel is a local worker's shared region. */
+
+static const char *get_name(const Proxy *p, uint32_t kind) {
+    static const char *names[2][KIND_COUNT] = {
+        {"fmi2GetReal", "?", "?", "?", "?", "?", "fmi2GetInteger", "?", "?", "?", "fmi2GetBoolean", "?",
+         "fmi2GetString"},
+        {"fmi3GetFloat64", "fmi3GetFloat32", "fmi3GetInt8", "fmi3GetUInt8", "fmi3GetInt16", "fmi3GetUInt16",
+         "fmi3GetInt32", "fmi3GetUInt32", "fmi3GetInt64", "fmi3GetUInt64", "?", "fmi3GetBoolean", "fmi3GetString"}};
+    return kind < KIND_COUNT ? names[p->fmi3][kind] : "?";
+}
+
+static void deferred_begin(Proxy *p) {
+    for (int i = 0; i < p->ndeferred; i++) {
+        const Deferred *d = &p->deferred[i];
+        start_call(p, OP_GET);
+        put_u32(&p->request, d->kind);
+        put_u64(&p->request, d->nvr);
+        put(&p->request, d->vr, d->nvr * sizeof *d->vr);
+        put_u64(&p->request, d->nvalues);
+    }
+    p->deferred_sent = p->ndeferred;
+    p->ndeferred = 0;
+}
+
+/* The reply brought no answers (the worker gone, a buffered set refused): every deferred get
+ * of it says ``status``. */
+static void deferred_unanswered(Proxy *p, Status status) {
+    for (int i = 0; i < p->deferred_sent; i++) *p->deferred[i].status = status;
+    p->deferred_sent = 0;
+}
+
+/* The deferred gets' answers, taken from the reply before the doStep's (``*done`` less them):
+ * each get's status to the master's, its values into the master's buffer. OK, or the status of
+ * the get that stopped the request before the doStep (the FMU's log names it). */
+static Status deferred_end(Proxy *p, uint32_t *done) {
+    Status stopped = OK;
+    for (int i = 0; i < p->deferred_sent; i++) {
+        Deferred *d = &p->deferred[i];
+        if (stopped != OK || (uint32_t)i >= *done) { *d->status = stopped != OK ? stopped : FATAL; continue; }
+        Status status = take_i32(&p->reply);
+        if (status <= WARNING) {
+            const void *bytes = take(&p->reply, d->nvalues * KIND_SIZE[d->kind]);
+            if (bytes) memcpy(d->values, bytes, d->nvalues * KIND_SIZE[d->kind]);
+            else status = FATAL;
+        }
+        *d->status = status;
+        if (status > WARNING) stopped = status;
+    }
+    uint32_t answered_here = (uint32_t)p->deferred_sent < *done ? (uint32_t)p->deferred_sent : *done;
+    *done -= answered_here;
+    p->deferred_sent = 0;
+    return stopped;
+}
+
+/* The worker ended or hung with deferred gets in its request (``call``: the doStep's name):
+ * the call it was making (the shared region's Lane.making) is the one the failure names. In a
+ * deferred get: that get and those after it say Fatal. In the doStep: the gets' answers from
+ * the checkpoint the worker wrote before it (their logs too), so that the row keeps them. */
+static const char *deferred_lost(Proxy *p, const char *call) {
+    if (!p->deferred_sent || !p->channel.shared) return call;
+    uint32_t making = __atomic_load_n(&p->channel.in->making, __ATOMIC_ACQUIRE);
+    uint32_t first = p->sets_sent + 1, stepping = first + (uint32_t)p->deferred_sent;
+    if (making >= first && making < stepping) {
+        for (uint32_t i = 0; i < (uint32_t)p->deferred_sent; i++)
+            *p->deferred[i].status = i + first < making ? OK : FATAL;
+        call = get_name(p, p->deferred[making - first].kind);
+        p->deferred_sent = 0;
+        return call;
+    }
+    uint32_t size = __atomic_load_n(&p->channel.in->checkpoint, __ATOMIC_ACQUIRE);
+    if (making != stepping || size == ON_STREAM || size > p->channel.shared->capacity) return call;
+    Buffer *r = &p->reply;
+    buffer_clear(r);
+    put(r, p->channel.in_body, size);
+    uint32_t nlogs = take_u32(r);
+    for (uint32_t i = 0; i < nlogs && !r->short_read; i++) {
+        Status status = take_i32(r);
+        const char *category = take_text(r), *message = take_text(r);
+        log_to_master(p, status, category ? category : "", message ? message : "");
+    }
+    uint32_t done = take_u32(r);
+    for (uint32_t i = 0; i < p->sets_sent && !r->short_read; i++) take_i32(r);
+    done = !r->short_read && done >= p->sets_sent ? done - p->sets_sent : 0;
+    deferred_end(p, &done);
+    return call;
+}
+
+/* Ask for ``vr``'s values with this instance's next doStep (before it): -1, the values and the
+ * get's status written to ``values`` and ``*status`` when that doStep's reply is taken
+ * (orchestrate_proxy_step_end; the caller reads neither before); or, where the get is not
+ * deferred (a cached value, a String, a remote or unbatched instance, not stepping), the
+ * get's status at once, as fmi2Get / fmi3Get would return it. The caller makes the doStep by
+ * orchestrate_proxy_step_begin / _end, or orchestrate_proxy_get_deferred_now first. */
+int orchestrate_proxy_get_later(void *c, uint32_t kind, const ValueReference vr[], size_t nvr, void *values,
+                                size_t nvalues, int *status) {
+    Proxy *p = c;
+    int defer = !p->failed && p->batched && p->stepping && p->channel.shared && kind != KIND_STRING &&
+                p->ndeferred < MAX_LEARNED;
+    for (int i = 0; i < p->nlearned && defer; i++) {
+        const Learned *l = &p->learned[i];
+        if (l->valid && l->kind == kind && l->nvr == nvr && l->nvalues == nvalues &&
+            !memcmp(l->vr, vr, nvr * sizeof *vr))
+            defer = 0; /* served from what the last doStep or get brought */
+    }
+    if (!defer) return get_values(p, kind, vr, nvr, values, nvalues, get_name(p, kind));
+    p->deferred[p->ndeferred++] = (Deferred){kind, nvr, nvalues, vr, values, status};
+    *status = OK;
+    return -1;
+}
+
+/* The deferred gets made now, each by itself (the master will not step the instance: a run
+ * interrupted after the row). */
+void orchestrate_proxy_get_deferred_now(void *c) {
+    Proxy *p = c;
+    int n = p->ndeferred;
+    p->ndeferred = 0;
+    for (int i = 0; i < n; i++) {
+        Deferred *d = &p->deferred[i];
+        *d->status = get_values(p, d->kind, d->vr, d->nvr, d->values, d->nvalues, get_name(p, d->kind));
+    }
+}
+
 /* doStep and, after it, the learned gets, sent (step_begin) and answered (step_end); FMI 3's
  * flags from the reply when ``flags``. */
 static Status step_begin(Proxy *p, double time, double step, int no_set_prior, const char *call) {
     forget_cache(p);
+    deferred_begin(p);
     start_call(p, OP_DO_STEP);
     put_f64(&p->request, time);
     put_f64(&p->request, step);
@@ -704,7 +848,9 @@ static Status step_begin(Proxy *p, double time, double step, int no_set_prior, c
 static Status step_end(Proxy *p, int *flags, double *last, const char *call) {
     uint32_t done;
     Status status = exchange_receive(p, call, &done);
-    if (status != OK) return status;
+    if (status != OK) { deferred_unanswered(p, status); return status; }
+    Status refused = deferred_end(p, &done);
+    if (refused != OK) return refused;
     if (done < 1) return fail(p, call, CHANNEL_CLOSED);
     Buffer *r = &p->reply;
     status = take_i32(r);
@@ -824,7 +970,6 @@ static Status experiment(Proxy *p, int tolerance_defined, double tolerance, doub
 
 static Status debug_logging(Proxy *p, int on, size_t n, const char *const categories[], const char *call) {
     forget_cache(p);
-    start_call(p, OP_DEBUG_LOGGING);
     put_i32(&p->request, on);
     put_u64(&p->request, n);
     for (size_t i = 0; i < n; i++) put_text(&p->request, categories[i]);

@@ -510,18 +510,53 @@ static Status serve(uint32_t op, Buffer *in, Buffer *out, int *freed) {
     }
 }
 
+/* Which call of the request is made now, in the shared region (protocol.h's Lane.making). */
+static void note_making(Channel *channel, uint32_t call) {
+#ifdef CHANNEL_SHARED
+    if (channel->shared) __atomic_store_n(&channel->out->making, call, __ATOMIC_RELEASE);
+#else
+    (void)channel; (void)call;
+#endif
+}
+
+/* Before a doStep asked right after gets (values the master records, deferred to the doStep):
+ * the reply so far into the lane's body, so that the proxy has those values even if the doStep
+ * crashes or hangs (protocol.h's Lane.checkpoint). */
+static void checkpoint(Channel *channel, uint32_t done, const Buffer *replies) {
+#ifdef CHANNEL_SHARED
+    if (!channel->shared) return;
+    size_t size = 8 + logs.size + replies->size;
+    uint32_t at = ON_STREAM;
+    if (size <= channel->shared->capacity) {
+        unsigned char *body = channel->out_body;
+        memcpy(body, &log_count, 4);
+        if (logs.size) memcpy(body + 4, logs.data, logs.size);
+        memcpy(body + 4 + logs.size, &done, 4);
+        if (replies->size) memcpy(body + 8 + logs.size, replies->data, replies->size);
+        at = (uint32_t)size;
+    }
+    __atomic_store_n(&channel->out->checkpoint, at, __ATOMIC_RELEASE);
+#else
+    (void)channel; (void)done; (void)replies;
+#endif
+}
+
 /* Answer requests until the instance is freed or the stream ends. */
 static int serve_stream(Channel *channel) {
     Buffer in = {0}, out = {0}, replies = {0};
     for (;;) {
         if (channel_receive(channel, &in) != CHANNEL_OK) return instance ? 1 : 0;
-        uint32_t count = take_u32(&in), done = 0;
+        uint32_t count = take_u32(&in), done = 0, previous_op = 0;
         int freed = 0;
         buffer_clear(&logs);
         log_count = 0;
         buffer_clear(&replies);
+        note_making(channel, 0);
         for (uint32_t i = 0; i < count; i++) {
             uint32_t op = take_u32(&in);
+            if (op == OP_DO_STEP && previous_op == OP_GET) checkpoint(channel, done, &replies);
+            note_making(channel, i + 1);
+            previous_op = op;
             size_t mark = replies.size;
             Status status = serve(op, &in, &replies, &freed);
             if (status <= -1000) { /* written with its results */

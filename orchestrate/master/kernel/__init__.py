@@ -43,7 +43,8 @@ FILLED_STRIDE = 8
 
 class Fmu(ctypes.Structure):
     _fields_ = [("component", ctypes.c_void_p), ("do_step", ctypes.c_void_p), ("fmi3", ctypes.c_int),
-                ("do_step_call", ctypes.c_longlong), ("step_begin", ctypes.c_void_p), ("step_end", ctypes.c_void_p)]
+                ("do_step_call", ctypes.c_longlong), ("step_begin", ctypes.c_void_p), ("step_end", ctypes.c_void_p),
+                ("get_later", ctypes.c_void_p), ("get_deferred_now", ctypes.c_void_p)]
 
 
 class Port(ctypes.Structure):
@@ -162,12 +163,14 @@ def address(function):
 
 
 def step_halves(instance):
-    """(step_begin, step_end) of an isolated instance: its proxy's doStep in two halves
-    (master/isolation/proxy.c); (None, None) for an FMU in process."""
+    """(step_begin, step_end, get_later, get_deferred_now) of an isolated instance: its proxy's
+    doStep in two halves and its gets deferred to the doStep (master/isolation/proxy.c); Nones
+    for an FMU in process."""
     if not instance.isolated:
-        return None, None
+        return None, None, None, None
     dll = instance.fmu.dll
-    return address(dll.orchestrate_proxy_step_begin), address(dll.orchestrate_proxy_step_end)
+    return (address(dll.orchestrate_proxy_step_begin), address(dll.orchestrate_proxy_step_end),
+            address(dll.orchestrate_proxy_get_later), address(dll.orchestrate_proxy_get_deferred_now))
 
 
 def array(kind, items):

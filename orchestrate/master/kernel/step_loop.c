@@ -83,6 +83,12 @@ typedef union { Fmi2DoStep fmi2; Fmi3DoStep fmi3; } DoStep;
 /* An isolated FMU's doStep in two halves (master/isolation/proxy.c): send, then the reply. */
 typedef int (*StepBegin)(void *component, double time, double step, int no_set_state_prior);
 typedef int (*StepEnd)(void *component, int *terminate, double *last_successful_time);
+/* ... and a get deferred to its next doStep (orchestrate_proxy_get_later: DEFERRED, or the
+ * status of a get made at once), and the deferred gets made at once (no doStep follows) */
+typedef int (*GetLater)(void *component, unsigned kind, const unsigned *references, size_t size, void *values,
+                        size_t value_count, int *status);
+typedef void (*GetDeferredNow)(void *component);
+enum { DEFERRED = -1, NOT_DEFERRED = -1000000 };
 
 typedef struct {          /* master.Instance: the FMU's own doStep, FMI 2 or FMI 3 */
     void *component;
@@ -91,6 +97,8 @@ typedef struct {          /* master.Instance: the FMU's own doStep, FMI 2 or FMI
     long long do_step_call;   /* its number in master.last_words */
     StepBegin step_begin;     /* isolated FMUs: the doStep in two halves; else NULL */
     StepEnd step_end;
+    GetLater get_later;       /* isolated FMUs: a recorded get made with the next doStep; else NULL */
+    GetDeferredNow get_deferred_now;
 } Fmu;
 
 typedef struct {          /* master.Port: its FMU's get and set functions of its value kind */
@@ -386,15 +394,61 @@ static int record_text(Texts *texts, const char *text, double *cell, const doubl
     return 1;
 }
 
+static int recorded_values_finite(const System *system, long long k, Failure *failure);
+
+/* A recorded get of an isolated FMU asked with its next doStep (step_at_once), right before
+ * it, so that the point has one exchange fewer: the FMU sees set, get, doStep as in process.
+ * 1 with deferred[p] the get's status slot, filled in later; or the get made at once (a value
+ * the proxy has already, say): 0 with *failure on its failure, else 1 with deferred[p]
+ * NOT_DEFERRED. */
+static int get_or_defer(const System *system, int p, int *deferred, long long k, Failure *failure) {
+    int port_index = system->recorded_ports[p];
+    const Port *port = &system->ports[port_index];
+    const Fmu *fmu = &system->fmus[port->fmu];
+    system->where->call = port->get_call;
+    /* a deferred get's status comes into deferred[p] with the doStep's reply */
+    int got = fmu->get_later(fmu->component, (unsigned)port->kind, port->references, port->size, port->values,
+                             port->size, &deferred[p]);
+    if (got == DEFERRED)
+        return 1;
+    deferred[p] = NOT_DEFERRED;
+    if (got > FMI_OK_OR_WARNING) {
+        failure->port = port_index;
+        return fail_status(failure, port->fmu, GET, got, k);
+    }
+    return 1;
+}
+
+/* The recorded values of one port into the row (a numeric port). */
+static void row_values(const Port *port, double *row, int column) {
+    for (size_t i = 0; i < port->size; i++)
+        row[column + (int)i] = real_value(port, (int)i);
+}
+
 /* master.record: get the recorded ports, append the row, then refuse a non-finite value (the
- * row is kept, as the Python writer keeps it). */
+ * row is kept, as the Python writer keeps it). ``deferred`` (NULL: every get now): a status
+ * slot per recorded port, where an isolated FMU's numeric get may be deferred to its doStep
+ * (get_or_defer); *deferring then counts those, whose cells complete_row fills in. */
 static int record(const System *system, double time, double *row, int first_of_block, long long k,
-                  Failure *failure) {
+                  int *deferred, int *deferring, Failure *failure) {
     if (system->records_time)
         row[0] = time;
+    *deferring = 0;
     for (int p = 0; p < system->recorded_count; p++) {
         const Port *port = &system->ports[system->recorded_ports[p]];
         int column = system->recorded_columns[p];
+        if (deferred && port->kind != VALUE_STRING && system->fmus[port->fmu].get_later) {
+            if (!get_or_defer(system, p, deferred, k, failure))
+                return 0;
+            if (deferred[p] != NOT_DEFERRED) {
+                ++*deferring;
+                continue;
+            }
+            row_values(port, row, column);
+            continue;
+        }
+        if (deferred)
+            deferred[p] = NOT_DEFERRED;
         if (!exchange(system, system->recorded_ports[p], GET, k, failure))
             return 0;
         if (port->kind == VALUE_STRING) {
@@ -407,9 +461,41 @@ static int record(const System *system, double time, double *row, int first_of_b
                 }
             continue;
         }
-        for (size_t i = 0; i < port->size; i++)
-            row[column + (int)i] = real_value(port, (int)i);
+        row_values(port, row, column);
     }
+    return 1;
+}
+
+/* The deferred gets of a row made at once: no doStep follows (a failure after them, a run
+ * interrupted after the row). */
+static void get_deferred_now(const System *system, const int *deferred) {
+    for (int p = 0; p < system->recorded_count; p++) {
+        if (deferred[p] == NOT_DEFERRED)
+            continue;
+        const Fmu *fmu = &system->fmus[system->ports[system->recorded_ports[p]].fmu];
+        fmu->get_deferred_now(fmu->component);  /* makes all of that FMU's: once is enough */
+    }
+}
+
+/* A row whose gets were deferred, once the doSteps' replies are in: the first deferred get that
+ * failed fails the recording, as it would have at once; else the cells, the row counted, and
+ * its values must be finite. */
+static int complete_row(const System *system, double *row, const int *deferred, long long *rows_filled,
+                        long long k, Failure *failure) {
+    for (int p = 0; p < system->recorded_count; p++) {
+        if (deferred[p] == NOT_DEFERRED)
+            continue;
+        const Port *port = &system->ports[system->recorded_ports[p]];
+        if (deferred[p] > FMI_OK_OR_WARNING) {
+            failure->port = system->recorded_ports[p];
+            fail_status(failure, port->fmu, GET, deferred[p], k);
+            return failed_in(failure, RECORDING, 0);
+        }
+        row_values(port, row, system->recorded_columns[p]);
+    }
+    ++*rows_filled;
+    if (!recorded_values_finite(system, k, failure))
+        return failed_in(failure, RECORDED_FINITE, 0);
     return 1;
 }
 
@@ -728,6 +814,7 @@ long long orchestrate_run_points(const System *system, long long first, double *
                                  long long row_capacity, long long *rows_filled, Failure *failure) {
     failure->kind = NO_FAILURE;
     *rows_filled = 0;
+    int deferred[system->recorded_count > 0 ? system->recorded_count : 1];
     system->texts->used = 0;  /* the texts of this block's rows only: Python has read the last */
     if (system->pace)
         system->pace->block_ends_ns = monotonic_ns() + system->pace->hand_back_ns;
@@ -743,17 +830,30 @@ long long orchestrate_run_points(const System *system, long long first, double *
                 if (!transfer(system, &system->stages[system->point_stages[s]], k, failure))
                     return failed_in(failure, POINT_TRANSFER, s), k;
         int recording = k % system->record_every == 0 || k == system->steps;
+        double *row = rows + *rows_filled * system->row_width;
+        int deferring = 0;
         if (recording) {
-            double *row = rows + *rows_filled * system->row_width;
-            if (!record(system, time, row, *rows_filled == 0, k, failure))
+            /* an isolated FMU's recorded gets asked with its doStep where every FMU steps at once */
+            int *defer = system->steps_at_once && k < system->steps ? deferred : NULL;
+            if (!record(system, time, row, *rows_filled == 0, k, defer, &deferring, failure)) {
+                if (deferring)
+                    get_deferred_now(system, deferred);
                 return failed_in(failure, RECORDING, 0), k;
-            ++*rows_filled;
-            if (!recorded_values_finite(system, k, failure))
-                return failed_in(failure, RECORDED_FINITE, 0), k;
+            }
+            if (!deferring) {
+                ++*rows_filled;
+                if (!recorded_values_finite(system, k, failure))
+                    return failed_in(failure, RECORDED_FINITE, 0), k;
+            }
         }
         if (k == system->steps)
             return k + 1;
         if (*system->interrupted) {  /* stop here, as the Python loop does: point k recorded */
+            if (deferring) {
+                get_deferred_now(system, deferred);
+                if (!complete_row(system, row, deferred, rows_filled, k, failure))
+                    return k;
+            }
             failure->kind = INTERRUPTED;
             failure->k = k;
             return failed_in(failure, STOPPING, 0), k;
@@ -762,8 +862,16 @@ long long orchestrate_run_points(const System *system, long long first, double *
             if (!step_in_parallel(system->pool, time, k, failure))
                 return k;
         } else if (system->steps_at_once) {
-            if (!step_at_once(system, time, k, failure))
+            Failure stepping = *failure;
+            int stepped = step_at_once(system, time, k, deferring ? &stepping : failure);
+            /* the row before the doSteps' failure, as at once: its gets came first */
+            if (deferring && !complete_row(system, row, deferred, rows_filled, k, failure))
                 return k;
+            if (!stepped) {
+                if (deferring)
+                    *failure = stepping;
+                return k;
+            }
         } else for (int s = 0; s < system->step_count; s++) {
             const Step *next = &system->steps_of_a_point[s];
             /* each FMU sees what the ones before it have just produced (gauss-seidel) */

@@ -175,6 +175,16 @@ def test_an_isolated_run_by_the_stream_gives_the_bits_of_the_run_in_process(vari
     assert in_process.result.data.tobytes() == isolated.result.data.tobytes()
 
 
+def hostile_and_calm_ssp(folder, hostile_fmus, mode):
+    """Two FMI 2.0 hostile FMUs: 'hostile' misbehaving in ``mode`` from MISBEHAVE_AT on, 'calm' not."""
+    ssp = folder / "two.ssp"
+    assert orchestrate_main(["pack", str(ssp), "--component", f"hostile={hostile_fmus['2.0']}",
+                             "--component", f"calm={hostile_fmus['2.0']}", "--stop-time", "10",
+                             "--step-size", str(STEP), "--parameter", f"run:hostile.mode={mode}",
+                             "--parameter", f"run:hostile.misbehave_time={MISBEHAVE_AT}"]) == 0
+    return ssp
+
+
 @pytest.mark.parametrize("mode", [NULL_WRITE, SPIN])
 def test_a_worker_ending_in_the_do_step_its_recorded_gets_went_with_keeps_their_row(hostile_fmus, tmp_path, mode):
     """Two isolated FMUs step at once, and a value read only for the row is asked with its
@@ -182,11 +192,7 @@ def test_a_worker_ending_in_the_do_step_its_recorded_gets_went_with_keeps_their_
     as in process, and the failure names the doStep."""
     scratch = tmp_path / "scratch"
     scratch.mkdir()
-    ssp = tmp_path / "two.ssp"
-    assert orchestrate_main(["pack", str(ssp), "--component", f"hostile={hostile_fmus['2.0']}",
-                             "--component", f"calm={hostile_fmus['2.0']}", "--stop-time", "10",
-                             "--step-size", str(STEP), "--parameter", f"run:hostile.mode={mode}",
-                             "--parameter", f"run:hostile.misbehave_time={MISBEHAVE_AT}"]) == 0
+    ssp = hostile_and_calm_ssp(tmp_path, hostile_fmus, mode)
     ended = run_isolated(ssp, tmp_path / "out", scratch, "--call-timeout", "1")
     assert ended.returncode == 1
     assert "fmi2DoStep returned fmi2Fatal at t = 2.5 s: isolated FMU 'hostile'" in ended.stderr, ended.stderr
@@ -199,11 +205,7 @@ def test_a_worker_ending_in_the_do_step_its_recorded_gets_went_with_keeps_their_
 def test_the_other_isolated_fmus_of_a_failed_run_are_freed_and_their_workers_end(hostile_fmus, tmp_path):
     scratch = tmp_path / "scratch"
     scratch.mkdir()
-    ssp = tmp_path / "two.ssp"
-    assert orchestrate_main(["pack", str(ssp), "--component", f"hostile={hostile_fmus['2.0']}",
-                             "--component", f"calm={hostile_fmus['2.0']}", "--stop-time", "10",
-                             "--step-size", str(STEP), "--parameter", f"run:hostile.mode={NULL_WRITE}",
-                             "--parameter", f"run:hostile.misbehave_time={MISBEHAVE_AT}"]) == 0
+    ssp = hostile_and_calm_ssp(tmp_path, hostile_fmus, NULL_WRITE)
     ended = run_isolated(ssp, tmp_path / "out", scratch)
     assert ended.returncode == 1 and "isolated FMU 'hostile' crashed" in ended.stderr
     assert sorted(p.name for p in (tmp_path / "out").glob("*.worker.log")) == ["calm.worker.log",

@@ -302,6 +302,16 @@ static Status exchange_send(Proxy *p, const char *call) {
 }
 
 static Status exchange_receive(Proxy *p, const char *call, uint32_t *done);
+
+/* What the FMU logged, at the start of a reply: to the master's logger, in order. */
+static void forward_logs(Proxy *p, Buffer *r) {
+    uint32_t nlogs = take_u32(r);
+    for (uint32_t i = 0; i < nlogs && !r->short_read; i++) {
+        Status status = take_i32(r);
+        const char *category = take_text(r), *message = take_text(r);
+        log_to_master(p, status, category ? category : "", message ? message : "");
+    }
+}
 static const char *buffered_model_exchange_set(uint32_t kind);
 static const char *deferred_lost(Proxy *p, const char *call);
 
@@ -319,12 +329,7 @@ static Status exchange_receive(Proxy *p, const char *call, uint32_t *done) {
     if (got) { call = deferred_lost(p, call); buffer_clear(&p->pending_kinds); return fail(p, call, got); }
     p->served = 1;
     Buffer *r = &p->reply;
-    uint32_t nlogs = take_u32(r);
-    for (uint32_t i = 0; i < nlogs && !r->short_read; i++) {
-        Status status = take_i32(r);
-        const char *category = take_text(r), *message = take_text(r);
-        log_to_master(p, status, category ? category : "", message ? message : "");
-    }
+    forward_logs(p, r);
     uint32_t all = take_u32(r);
     Status refused = OK;
     for (uint32_t i = 0; i < sets && i < all; i++) {
@@ -774,12 +779,7 @@ static const char *deferred_lost(Proxy *p, const char *call) {
     Buffer *r = &p->reply;
     buffer_clear(r);
     put(r, p->channel.in_body, size);
-    uint32_t nlogs = take_u32(r);
-    for (uint32_t i = 0; i < nlogs && !r->short_read; i++) {
-        Status status = take_i32(r);
-        const char *category = take_text(r), *message = take_text(r);
-        log_to_master(p, status, category ? category : "", message ? message : "");
-    }
+    forward_logs(p, r);
     uint32_t done = take_u32(r);
     for (uint32_t i = 0; i < p->sets_sent && !r->short_read; i++) take_i32(r);
     done = !r->short_read && done >= p->sets_sent ? done - p->sets_sent : 0;

@@ -10,6 +10,7 @@ In a source checkout (this package beside a ``pyproject.toml``), ``build/`` in t
 import os
 import re
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 from .errors import OrchestrateError
@@ -65,6 +66,21 @@ def build_dir():
 def set_build_dir(path):
     """Use ``path`` as the build folder from now on, in this process and those it starts."""
     os.environ[BUILD_DIR_VARIABLE] = str(Path(path).expanduser().resolve())
+
+
+@contextmanager
+def build_dir_kept():
+    """Within: set_build_dir as wanted; afterwards the build folder as before. A command's
+    --build-dir holds for that command (and the processes it starts), not for what a caller
+    of ``orchestrate.cli.main`` in the same process runs next."""
+    before = os.environ.get(BUILD_DIR_VARIABLE)
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(BUILD_DIR_VARIABLE, None)
+        else:
+            os.environ[BUILD_DIR_VARIABLE] = before
 
 
 def fmu_dir():

@@ -83,6 +83,16 @@ def test_orchestrates_own_options_are_taken_after_the_subcommand(capsys, tmp_pat
     assert f"built into {tmp_path / 'elsewhere' / 'ssp'}" in out
 
 
+def test_a_commands_build_dir_holds_for_that_command_only(capsys, tmp_path):
+    """orchestrate.cli.main called in a process (a notebook, a test) with --build-dir: the
+    next call, and the API, use the build folder they used before, rather than building
+    everything again into the other folder."""
+    from orchestrate import paths
+    before = paths.build_dir()
+    assert run_cli(capsys, "list", "--build-dir", tmp_path / "elsewhere")[0] == 0
+    assert paths.build_dir() == before
+
+
 # ------------------------------------------------------------------------------ no compiler
 def without_binaries(fmu, target):
     """A copy of ``fmu`` with its binaries/ left out: what a build without this machine's C

@@ -40,6 +40,11 @@ GLOBAL_OPTIONS_WITH_VALUE = ("--build-dir",)
 
 
 def main(argv=None):
+    with paths.build_dir_kept():
+        return run_command(argv)
+
+
+def run_command(argv):
     arguments = argument_parser(sys.argv[1:] if argv is None else argv).parse_args(argv)
     if arguments.build_dir:
         paths.set_build_dir(arguments.build_dir)

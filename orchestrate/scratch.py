@@ -93,7 +93,7 @@ def modules_holding(names):
         return owner in names
 
     return {name for name, module in list(sys.modules.items())
-            if module is not None and any(stale(value) for value in list(vars(module).values()))}
+            if any(stale(value) for value in list((getattr(module, "__dict__", None) or {}).values()))}
 
 
 @contextmanager

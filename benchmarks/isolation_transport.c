@@ -1,10 +1,13 @@
 /* One exchange between two processes, both ways, by the means isolation could use: a Unix
 * socket pair (the message stream), shared memory with a futex wake-up at every message, and
 * shared memory with both sides spinning (what a local worker's shared region does while the
-* other side answers within its spin). Prints the round trip of each in microseconds
-* (benchmarks/isolation_cost.py compiles and runs it). */
+* other side answers within its spin), and the same with both processes on one core, yielding
+* it between looks (what a hand-over costs where more processes spin than there are cores:
+* every message waits for a switch between the two). Prints the round trip of each in
+* microseconds (benchmarks/isolation_cost.py compiles and runs it). */
 #define _GNU_SOURCE
 #include <linux/futex.h>
+#include <sched.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -75,6 +78,25 @@ int main(int argc, char **argv) {
        while (atomic_load(word) != 2 * i + 2) __builtin_ia32_pause();
    }
    printf("spin %.2f\n", (now() - start) / n * 1e6);
+   wait(NULL);
+   cpu_set_t one;
+   CPU_ZERO(&one);
+   CPU_SET(sched_getcpu(), &one);
+   if (sched_setaffinity(0, sizeof one, &one)) return 1; /* the child inherits the core */
+   atomic_store(word, 0);
+   if (!fork()) {
+       for (int i = 0; i < n; i++) {
+           while (atomic_load(word) != 2 * i + 1) sched_yield();
+           atomic_store(word, 2 * i + 2);
+       }
+       _exit(0);
+   }
+   start = now();
+   for (int i = 0; i < n; i++) {
+       atomic_store(word, 2 * i + 1);
+       while (atomic_load(word) != 2 * i + 2) sched_yield();
+   }
+   printf("one_core %.2f\n", (now() - start) / n * 1e6);
    wait(NULL);
    return 0;
 }

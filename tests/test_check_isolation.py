@@ -20,7 +20,7 @@ from orchestrate.check import check_fmu, format_report
 from orchestrate.check.proxied import NOT_CHECKED_ISOLATED
 from orchestrate.master import isolation
 
-from test_isolation import processes_mentioning
+from test_isolation import missing_paths, processes_mentioning
 from test_windows_fmus import needs_wine, windows_build_of_reference_fmu, without_linux_binaries
 
 CORPUS = paths.reference_fmus_dir()
@@ -181,7 +181,8 @@ def test_an_fmu_misbehaving_in_do_step_checked_isolated_is_a_finding_naming_what
     assert checked.returncode == 1, checked.stdout + checked.stderr  # one failed check: the call sequence
     (finding,) = [line for line in checked.stdout.splitlines() if line.startswith("  FAIL  call sequence")]
     assert "doStep from t = 0.5 s by 0.01 s returned status fatal: " + said in finding, checked.stdout
-    assert "worker.log" not in checked.stdout  # the check's scratch, and the log in it, are gone
+    # the check's scratch, and the worker's log in it, are gone: the finding names no file
+    assert "output is in" not in checked.stdout and missing_paths(checked.stdout) == []
     assert "  pass  start values kept" in checked.stdout  # what takes no step still runs
     assert "  pass  binary exports" in checked.stdout
     assert processes_mentioning(str(scratch)) == []  # no worker left running

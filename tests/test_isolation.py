@@ -11,6 +11,7 @@ test_hostile_fmu_exits.py."""
 import csv
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -78,6 +79,11 @@ def processes_mentioning(text):
     return found
 
 
+def missing_paths(text):
+    """The absolute paths ``text`` names that do not exist (none, for a message to trust)."""
+    return [path for path in re.findall(r"(?<![\w.])/[\w./-]+", text) if not Path(path).exists()]
+
+
 @pytest.mark.parametrize("mode", [EXIT, ABORT, NULL_WRITE, SPIN])
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
 def test_an_isolated_fmu_ending_its_worker_fails_the_run_in_one_line_keeping_every_row(
@@ -103,8 +109,19 @@ def test_an_isolated_fmu_ending_its_worker_fails_the_run_in_one_line_keeping_eve
     assert [float(row.split(",")[0]) for row in rows] == pytest.approx([k * STEP for k in range(ROWS_BEFORE)])
     assert (tmp_path / "out" / "hostile.worker.log").is_file()
     assert processes_mentioning(str(scratch)) == []  # no worker left, none of the master's scratch either
+    assert missing_paths(lines[0]) == []
     if mode == SPIN:  # stopped at the call timeout, not at the test's limit
         assert elapsed < 60
+
+
+def test_an_isolated_run_without_an_output_folder_names_no_worker_log_once_it_is_gone(hostile_fmus, tmp_path):
+    """Without an output folder the worker's log is in the run's scratch, removed when the run
+    ends: the failure names what the worker did and no file."""
+    failed = orchestrate.run(str(hostile_ssp(tmp_path, hostile_fmus["2.0"], NULL_WRITE)), isolate=True)
+    assert failed.status == "failed"
+    assert failed.error.endswith(f"isolated FMU 'hostile' {ENDED[NULL_WRITE]}, an invalid memory access) in "
+                                 "fmi2DoStep"), failed.error
+    assert "worker.log" not in failed.error and missing_paths(failed.error) == []
 
 
 #: how long the proxy spins for a reply before it sleeps on the shared region's futex
@@ -428,13 +445,13 @@ MISBEHAVING_DERIVATIVES = {EXIT: "LagME2_exit_in_derivatives", ABORT: "LagME2_ab
                            NULL_WRITE: "LagME2_crash_in_derivatives", SPIN: "LagME2_spin_in_derivatives"}
 
 
-def failed_in_derivatives(fmu, folder, component, call, mode, exact, *options):
+def failed_in_derivatives(fmu, folder, component, call, mode, exact, *options, said=None):
     """Run ``fmu`` isolated (its derivatives misbehaving in ``mode`` from t = 0.5 s on) and
     check what a user is told: one line naming the component, the call, the time of the
-    right-hand side CVODE asked for and what the worker did; results.json "failed" at that
-    time; the rows integrated before kept, their state ``component``.x as ``exact(t)`` gives
-    it, the last within CVODE's last step (at most 0.1 s) of the failure; the worker's log
-    kept, no process left."""
+    right-hand side CVODE asked for and what the worker did (and ``said``, the FMU's last
+    output line); results.json "failed" at that time; the rows integrated before kept, their
+    state ``component``.x as ``exact(t)`` gives it, the last within CVODE's last step (at most
+    0.1 s) of the failure; the worker's log kept, no process left."""
     scratch = folder / "scratch"
     scratch.mkdir()
     output = folder / "out"
@@ -447,6 +464,8 @@ def failed_in_derivatives(fmu, folder, component, call, mode, exact, *options):
     failed_at = float(lines[0][len(prefix):].split(" s:")[0])
     assert f": isolated FMU '{component}' {ENDED[mode]}" in lines[0]
     assert f"in {call}; its output is in {output / f'{component}.worker.log'}" in lines[0]
+    if said is not None:
+        assert lines[0].endswith(f"{component}.worker.log, ending: {said}"), lines
     sidecar = json.loads((output / "results.json").read_text())
     assert sidecar["status"] == "failed" and ENDED[mode] in sidecar["error"]
     assert sidecar["time_reached"] == pytest.approx(failed_at, rel=1e-5) and failed_at >= 0.5
@@ -471,9 +490,10 @@ def test_an_isolated_model_exchange_fmu_ending_its_worker_in_its_derivatives_fai
                           "fmi2GetDerivatives", mode, lambda t: 1 - 0.5 * np.exp(-t / 0.3), "--call-timeout", "1")
 
 
-def dahlquist3_misbehaving_in_derivatives(mode, folder, from_time=0.5):
+def dahlquist3_misbehaving_in_derivatives(mode, folder, from_time=0.5, says=None):
     """The Reference FMU Dahlquist (FMI 3.0, x' = -k x, x(0) = 1, k = 1) rebuilt from its sources
-    with getDerivatives doing what ``mode`` of tests/fmus/c/misbehave.h does from ``from_time`` on."""
+    with getDerivatives doing what ``mode`` of tests/fmus/c/misbehave.h does from ``from_time`` on,
+    after printing the line ``says`` to stderr, if given."""
     from orchestrate.fmi import platforms
     fmu = paths.reference_fmus_dir() / "fmi3" / "Dahlquist.fmu"
     if not fmu.is_file():
@@ -485,8 +505,9 @@ def dahlquist3_misbehaving_in_derivatives(mode, folder, from_time=0.5):
     derivatives = "Status getDerivatives(ModelInstance *comp, double dx[], size_t nx) {\n"
     text = model.read_text()
     assert derivatives in text, "the Reference FMU's getDerivatives is not where it was"
-    model.write_text('#include "misbehave.h"\n' + text.replace(
-        derivatives, derivatives + f"    if (comp->time >= {from_time!r}) misbehave({mode});\n"))
+    print_first = "" if says is None else f"fputs({json.dumps(says + chr(10))}, stderr); "
+    model.write_text('#include <stdio.h>\n#include "misbehave.h"\n' + text.replace(
+        derivatives, derivatives + f"    if (comp->time >= {from_time!r}) {{ {print_first}misbehave({mode}); }}\n"))
     binary = unpacked / "binaries" / "x86_64-linux" / "Dahlquist.so"
     sources = unpacked / "sources"
     platforms.compile_shared_library(platforms.PLATFORMS["x86_64-linux"], sorted(sources.glob("*.c")), binary,
@@ -506,6 +527,7 @@ def test_an_isolated_fmi3_model_exchange_fmu_ending_its_worker_in_its_derivative
         tmp_path, mode):
     """The same of an FMI 3.0 FMU: Dahlquist (x' = -x, x(0) = 1) misbehaving in
     fmi3GetContinuousStateDerivatives."""
-    failed_in_derivatives(dahlquist3_misbehaving_in_derivatives(mode, tmp_path), tmp_path, "Dahlquist",
+    said = "Dahlquist gives up"
+    failed_in_derivatives(dahlquist3_misbehaving_in_derivatives(mode, tmp_path, says=said), tmp_path, "Dahlquist",
                           "fmi3GetContinuousStateDerivatives", mode, lambda t: np.exp(-t),
-                          "--interface", "ModelExchange", "--stop-time", "2", "--step-size", "0.01")
+                          "--interface", "ModelExchange", "--stop-time", "2", "--step-size", "0.01", said=said)

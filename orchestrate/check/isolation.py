@@ -16,7 +16,6 @@ import contextlib
 import json
 import os
 import queue
-import re
 import select
 import signal
 import subprocess
@@ -384,14 +383,6 @@ def isolated_folder(result_file):
     return Path(result_file).parent / "isolated"
 
 
-def without_log_paths(detail, folder):
-    """``detail`` without the proxy's pointer to a worker log in ``folder``, a scratch folder
-    gone once the check ends (the line quotes the log's last output itself)."""
-    if not isinstance(detail, str):
-        return detail
-    return re.sub(r"; its output is in " + re.escape(str(folder)) + r"\S*?\.worker\.log", "", detail)
-
-
 def worker(check, unzip_dir, result_file, model_description=None, isolation=None):
     """Run check ``check`` (its name) and write its verdict to ``result_file``
     (``model_description``: the FMU's, already parsed, else read here; ``isolation``: the
@@ -410,7 +401,5 @@ def worker(check, unzip_dir, result_file, model_description=None, isolation=None
     except Exception as error:  # an fmpy error, a failed load, a missing function...
         result = failed(f"{type(error).__name__}: {' '.join(str(error).split())[:500]}"
                         f"{last_logged_error()}")
-    if isolation is not None:
-        result["detail"] = without_log_paths(result.get("detail"), isolated_folder(result_file))
     result["seconds"] = round(clock.perf_counter() - started, 3)
     Path(result_file).write_text(json.dumps(result), encoding="utf-8")

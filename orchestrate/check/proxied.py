@@ -5,9 +5,11 @@ A check's process then opens a proxy folder in place of the extracted FMU (the i
 as its binary, the FMU's own resources), so every check runs unchanged while its FMI calls go
 to a worker process that loads the real binary: the check's process never loads it. A crash,
 exit() or abort() in the FMU ends that worker only, and a call that exceeds the call timeout
-is killed; the proxy returns Fatal after a message naming the instance, the FMI call and the
-signal or exit status, which the check's finding quotes. The proxy forwards each call as it
-comes (``Isolation.batched`` False): a check judges every call's own status and values.
+is killed; the proxy returns Fatal after a message naming the instance, the FMI call, the
+signal or exit status and the worker's last output line, which the check's finding quotes (the
+worker's log is a scratch file, gone after the check: the message does not point at it). The
+proxy forwards each call as it comes (``Isolation.batched`` False): a check judges every call's
+own status and values.
 
 What the proxy does not forward is not checked this way: the Model Exchange checks of an FMU
 whose two interfaces have binaries of their own skip (the proxy folder stands for one), the
@@ -55,10 +57,12 @@ class CheckedFmu:
 @dataclass(frozen=True)
 class Proxied:
     """An FMU whose checks go through the proxy: its extracted folder, what isolation is
-    told of it, and how (the call timeout, the folder of the workers' logs)."""
+    told of it, how (the call timeout, the proxy's batching) and the scratch folder of the
+    workers' logs."""
     real: str
     fmu: CheckedFmu
     isolation: isolation.Isolation
+    logs: Path
 
 
 #: In a check's process: the proxy folder it opens -> the Proxied FMU behind it.
@@ -116,7 +120,7 @@ def proxy_folder(unzip_dir, md, settings, scratch):
     Path(scratch).mkdir(parents=True, exist_ok=True)
     folder = isolation.proxy_directory(fmu, unzip_dir, tempfile.mkdtemp(prefix="proxy-", dir=scratch))
     FOLDERS[folder] = Proxied(str(unzip_dir), fmu, isolation.Isolation(
-        frozenset(), settings["call_timeout"], log_folder=Path(scratch) / "logs", batched=False))
+        frozenset(), settings["call_timeout"], batched=False), Path(scratch) / "logs")
     return folder
 
 
@@ -130,8 +134,7 @@ def prepare_instance(slave, instance_name):
     worker serves the instance ``instance_name`` (its log named after it)."""
     fmu = behind(slave.unzipDirectory)
     if fmu is not None:
-        isolation.prepare(slave.dll, replace(fmu.fmu, name=instance_name), fmu.real, fmu.isolation,
-                          fmu.isolation.log_folder)
+        isolation.prepare(slave.dll, replace(fmu.fmu, name=instance_name), fmu.real, fmu.isolation, fmu.logs)
 
 
 def not_forwarded_types(unzip_dir):

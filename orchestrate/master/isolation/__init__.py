@@ -57,7 +57,9 @@ DEFAULT_CALL_TIMEOUT = 60.0
 @dataclass(frozen=True)
 class Isolation:
     """Which components of a run are isolated (names), their call timeout in seconds (None:
-    none), the folder their workers' logs go to, and whether the proxy batches a step's sets
+    none), the folder their workers' logs go to and are kept in (a worker's failure names its
+    log there; None: the caller's scratch folder, removed afterwards, so the failure quotes
+    the log's last line only), and whether the proxy batches a step's sets
     and gets into its doStep (a run; False: every call is its own exchange with the FMU's own
     status and values, as the compliance checker needs, and no output is served from a doStep's
     reply on the strength of its declared dependencies, which the checker tests)."""
@@ -230,8 +232,10 @@ def worker_command(component, unzip_directory, exports=None):
 def prepare(dll, component, unzip_directory, isolation, scratch):
     """Tell the proxy ``dll`` (as fmpy loaded it) which worker its next instantiate starts:
     the worker on the FMU's real binary, its output to the component's log (in the
-    isolation's log folder, else in ``scratch``), with the call timeout. The log's path."""
-    folder = Path(isolation.log_folder or scratch)
+    isolation's log folder, kept, else in ``scratch``, which the caller removes), with the
+    call timeout. The log's path."""
+    kept = isolation.log_folder is not None
+    folder = Path(isolation.log_folder if kept else scratch)
     folder.mkdir(parents=True, exist_ok=True)
     log = folder / log_name(component.name)
     served = getattr(component, "remote", None)
@@ -240,11 +244,12 @@ def prepare(dll, component, unzip_directory, isolation, scratch):
     independent = independent_variables(component) if isolation.batched else []
     kinds = (ctypes.c_uint32 * max(1, len(independent)))(*[kind for kind, _ in independent])
     references = (ctypes.c_uint32 * max(1, len(independent)))(*[reference for _, reference in independent])
-    dll.orchestrate_proxy_prepare.argtypes = [ctypes.POINTER(ctypes.c_char_p), ctypes.c_char_p, ctypes.c_double,
-                                              ctypes.c_size_t, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]
+    dll.orchestrate_proxy_prepare.argtypes = [ctypes.POINTER(ctypes.c_char_p), ctypes.c_char_p, ctypes.c_int,
+                                              ctypes.c_double, ctypes.c_size_t, ctypes.c_void_p, ctypes.c_void_p,
+                                              ctypes.c_int]
     dll.orchestrate_proxy_prepare.restype = None
-    dll.orchestrate_proxy_prepare(array, str(log).encode(), float(isolation.call_timeout or 0), len(independent),
-                                  kinds, references, int(isolation.batched))
+    dll.orchestrate_proxy_prepare(array, str(log).encode(), int(kept), float(isolation.call_timeout or 0),
+                                  len(independent), kinds, references, int(isolation.batched))
     if served:  # the server's log is its own: its messages on its terminal
         dll.orchestrate_proxy_connected.argtypes = [ctypes.c_int, ctypes.c_char_p]
         dll.orchestrate_proxy_connected.restype = None

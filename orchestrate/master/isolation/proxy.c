@@ -26,12 +26,14 @@
  *
  * A worker that crashes, exits, aborts or takes longer than the call timeout (killed then) makes
  * the call return fmi2Fatal / fmi3Fatal, after one message of status fatal to the master's
- * logger: the component, the call, the signal or exit status, and where the worker's output is.
+ * logger: the component, the call, the signal or exit status, the worker's last output line, and
+ * the log file that holds all its output if that file is kept (not a scratch file removed after).
  * Every later call returns Fatal at once; fmi2FreeInstance ends the worker (killed if it does
  * not end by itself within the call timeout). Nothing is left running.
  *
- * orchestrate_proxy_prepare(argv, log, timeout, ..., batched) says, before an instantiate, which worker
- * command starts the next instance, where its stdout and stderr go, the call timeout and whether
+ * orchestrate_proxy_prepare(argv, log, log_kept, timeout, ..., batched) says, before an instantiate, which
+ * worker command starts the next instance, where its stdout and stderr go (and whether that file
+ * outlives the run, so that a failure's message may point at it), the call timeout and whether
  * its calls are batched as above (else every call is its own exchange, answered by the FMU
  * itself: what the compliance checker needs, which judges each call's own status);
  * orchestrate_proxy_connected(fd, peer) after it, that the next instance is a served FMU
@@ -101,6 +103,7 @@ typedef struct { /* a get the master asked to have made with the next doStep (or
 typedef struct {
     int fmi3, failed, served; /* served: the worker has answered once */
     int batched;              /* sets buffered and gets learned in step mode (else call by call) */
+    int log_kept;             /* the log outlives the run: a failure's message points at it */
     int stepping;             /* initialized (step mode): sets are buffered */
     char *name, *log_path;
     char *peer; /* a served FMU's address (no worker process of ours: pid 0) */
@@ -127,6 +130,7 @@ typedef struct {
 
 static char **pending_argv;
 static char *pending_log;
+static int pending_log_kept = 1;
 static double pending_timeout;
 static uint64_t *pending_independent;
 static size_t pending_nindependent;
@@ -144,12 +148,14 @@ static int by_value(const void *a, const void *b) {
     return x < y ? -1 : x > y;
 }
 
-/* The next instantiate's worker command, log file, call timeout (seconds, 0: none), the
+/* The next instantiate's worker command, log file (``log_kept``: kept after the run, else a
+ * scratch file a failure's message does not name), call timeout (seconds, 0: none), the
  * variables (value kind, value reference) that depend on no input and whether its calls are
  * batched. */
-void orchestrate_proxy_prepare(const char *const *argv, const char *log_path, double timeout_s, size_t nindependent,
-                               const uint32_t *kinds, const uint32_t *vrs, int batched) {
+void orchestrate_proxy_prepare(const char *const *argv, const char *log_path, int log_kept, double timeout_s,
+                               size_t nindependent, const uint32_t *kinds, const uint32_t *vrs, int batched) {
     pending_batched = batched;
+    pending_log_kept = log_kept;
     free(pending_independent);
     pending_independent = malloc((nindependent ? nindependent : 1) * sizeof *pending_independent);
     for (size_t i = 0; i < nindependent; i++) pending_independent[i] = (uint64_t)kinds[i] << 32 | vrs[i];
@@ -236,7 +242,7 @@ static void output_tail(const Proxy *p, char *line, size_t room) {
 
 /* The worker is gone or was killed (``how``: CHANNEL_CLOSED or CHANNEL_TIMEOUT) in ``call``. */
 static Status fail(Proxy *p, const char *call, int how) {
-    char what[160], tail[200], message[900];
+    char what[160], tail[200], where[600], message[1100];
     if (p->peer) {
         if (how == CHANNEL_TIMEOUT)
             snprintf(message, sizeof message, "remote FMU '%s' at %s: no answer within the call timeout of %g s in %s",
@@ -269,8 +275,11 @@ static Status fail(Proxy *p, const char *call, int how) {
             snprintf(what, sizeof what, "lost its worker process");
     }
     output_tail(p, tail, sizeof tail);
-    snprintf(message, sizeof message, "isolated FMU '%s' %s in %s; its output is in %s%s%s", p->name, what, call,
-             p->log_path, tail[0] ? ", ending: " : "", tail);
+    if (p->log_kept)
+        snprintf(where, sizeof where, "; its output is in %s%s%s", p->log_path, tail[0] ? ", ending: " : "", tail);
+    else /* a scratch file, gone when the message is read: its last line is all there is to say */
+        snprintf(where, sizeof where, "%s%s", tail[0] ? "; its last output: " : "", tail);
+    snprintf(message, sizeof message, "isolated FMU '%s' %s in %s%s", p->name, what, call, where);
     if (p->channel.fd >= 0) close(p->channel.fd);
     p->channel.fd = -1;
     p->failed = 1;
@@ -496,6 +505,7 @@ static Proxy *spawn(const char *name, int fmi3) {
     p->batched = pending_batched;
     p->name = strdup(name ? name : "");
     p->log_path = strdup(pending_log);
+    p->log_kept = pending_log_kept;
     p->independent = malloc((pending_nindependent ? pending_nindependent : 1) * sizeof *p->independent);
     memcpy(p->independent, pending_independent, pending_nindependent * sizeof *p->independent);
     p->nindependent = pending_nindependent;

@@ -207,14 +207,25 @@ def test_a_misbehaving_fmu_fails_the_same_checks_isolated_and_in_process(tmp_pat
     assert "fail" in verdicts(isolated).values()
 
 
-def test_a_model_exchange_fmu_crashing_in_its_derivatives_checked_isolated_is_a_finding_naming_the_call(tmp_path):
-    """The Reference FMU Dahlquist (FMI 3.0) rebuilt to write through a null pointer in its
-    derivatives: the Model Exchange call sequence, through the worker, fails naming the call;
+@pytest.mark.parametrize("mode, said", [
+    (NULL_WRITE, "crashed: its worker process was killed by signal 11 (SIGSEGV, an invalid memory access)"),
+    (EXIT, "ended its worker process with exit status 0 (exit() called)")], ids=["crash", "exit"])
+def test_a_model_exchange_fmu_misbehaving_in_its_derivatives_checked_isolated_is_a_finding_naming_what_its_worker_did(
+        tmp_path, mode, said):
+    """The Reference FMU Dahlquist (FMI 3.0) rebuilt to print a line and then write through a
+    null pointer or exit in its derivatives: the Model Exchange call sequence, through the
+    worker, fails naming the call, what the worker did and its last output line, as the
+    co-simulation checks' findings do, and no file (the worker's log was the check's scratch);
     the checker's process lives on and no worker is left."""
     from test_isolation import dahlquist3_misbehaving_in_derivatives
-    fmu = dahlquist3_misbehaving_in_derivatives(NULL_WRITE, tmp_path, from_time=0.0)
-    checked = check_command(tmp_path / "scratch", "--isolate", "--checks", "me-call-sequence", fmu)
+    fmu = dahlquist3_misbehaving_in_derivatives(mode, tmp_path, from_time=0.0, says="Dahlquist gives up")
+    scratch = tmp_path / "scratch"
+    checked = check_command(scratch, "--isolate", "--checks", "me-call-sequence", fmu)
     assert checked.returncode == 1, checked.stdout + checked.stderr
     (finding,) = [line for line in checked.stdout.splitlines() if line.startswith("  FAIL  ME call sequence")]
-    assert "fmi3GetContinuousStateDerivatives at t = 0 s returned status fatal" in finding, checked.stdout
-    assert processes_mentioning(str(tmp_path / "scratch")) == []  # no worker left running
+    assert finding.endswith("fmi3GetContinuousStateDerivatives at t = 0 s returned status fatal: isolated FMU "
+                            f"'check' {said} in fmi3GetContinuousStateDerivatives; its last output: Dahlquist "
+                            "gives up"), checked.stdout
+    assert missing_paths(checked.stdout) == []
+    assert processes_mentioning(str(scratch)) == []  # no worker left running
+    assert list(scratch.iterdir()) == []

@@ -18,7 +18,9 @@ from contextlib import contextmanager
 import numpy as np
 
 from ..fmi.driver import status_name
+from ..fmi.log import LOGS, instantiate_logged
 from . import proxied
+from .driver import last_logged_error
 from .declare import Finding, Questionable, behaviour_check, passed, skipped
 
 #: Euler steps of the call-sequence run
@@ -30,7 +32,10 @@ POINTER = ctypes.POINTER(ctypes.c_double)
 
 class ModelExchangeRun:
     """One ME instance driven by fmpy (FMU2Model / FMU3Model), every refused call a Finding
-    naming the call and the time."""
+    naming the call and the time, and what the instance logged last about it (through the
+    isolation proxy: what its worker did, as the co-simulation checks' findings say)."""
+
+    NAME = "check"
 
     def __init__(self, unzip_dir, md):
         from fmpy.fmi2 import FMU2Model
@@ -40,7 +45,7 @@ class ModelExchangeRun:
         self.nx, self.nz = md.numberOfContinuousStates, md.numberOfEventIndicators
         self.fmu = (FMU3Model if self.fmi3 else FMU2Model)(
             guid=md.guid, unzipDirectory=unzip_dir, modelIdentifier=md.modelExchange.modelIdentifier,
-            instanceName="check")
+            instanceName=self.NAME)
         self.time = 0.0
         self.next_event = None
         self.events = []
@@ -48,15 +53,19 @@ class ModelExchangeRun:
         self.idle_crossings = []      # (time, indicator) of crossings whose event changed nothing
         self.real_outputs = [v.valueReference for v in md.modelVariables
                              if v.causality == "output" and v.type in ("Real", "Float64")]
-        proxied.prepare_instance(self.fmu, "check")  # an FMU checked through the isolation proxy
-        self.call("Instantiate" + ("ModelExchange" if self.fmi3 else ""), self.fmu.instantiate)
+        proxied.prepare_instance(self.fmu, self.NAME)  # an FMU checked through the isolation proxy
+        LOGS[self.NAME] = []
+        # logging as the checks always had it (off): only the errors an FMU logs anyway are kept
+        self.call("Instantiate" + ("ModelExchange" if self.fmi3 else ""),
+                  lambda: instantiate_logged(self.fmu, self.NAME, self.fmi3, logging_on=False))
 
     def call(self, name, function, *arguments):
         try:
             return function(*arguments)
         except Exception as error:
             status = getattr(error, "status", None)
-            outcome = f"returned {status_name(status)}" if status is not None else f"failed: {error}"
+            outcome = f"returned {status_name(status)}{last_logged_error(self.NAME)}" if status is not None \
+                else f"failed: {error}"
             raise Finding(f"{self.prefix}{name} at t = {self.time:g} s {outcome}") from None
 
     def initialize(self, start, stop):

@@ -102,11 +102,7 @@ class FmuDriver:
         nothing, not even errors, unless it is on); raises RuntimeError if no instance."""
         self.messages = log.LOGS[self.name] = []
         try:
-            if self.fmi3:
-                self._logger = log.fmi3_logger(self.name)  # kept alive: the FMU calls it
-                self.slave.instantiate(loggingOn=True, logMessage=self._logger)
-            else:
-                self.slave.instantiate(callbacks=log.shared_callbacks(), loggingOn=True)
+            log.instantiate_logged(self.slave, self.name, self.fmi3)
         except Exception:  # fmpy raises a plain Exception when the FMU returns no instance
             function = "fmi3InstantiateCoSimulation" if self.fmi3 else "fmi2Instantiate"
             raise RuntimeError(f"{function} of instance '{self.name}' returned no instance"

@@ -62,6 +62,16 @@ def shared_callbacks():
     return _callbacks
 
 
+def instantiate_logged(fmu, name, fmi3, logging_on=True):
+    """``fmu.instantiate`` (fmpy's, of an FMI 2.0 or 3.0 instance named ``name``, either
+    interface) with its warnings and errors kept in ``LOGS[name]`` (which the caller empties
+    first) and shown; raises as fmpy does when the FMU gives no instance."""
+    if fmi3:
+        fmu.instantiate(loggingOn=logging_on, logMessage=fmi3_logger(name))  # fmpy keeps the callback alive
+    else:
+        fmu.instantiate(callbacks=shared_callbacks(), loggingOn=logging_on)
+
+
 def last_error(name=None, least=2):
     """The last message of status ``least`` (discard) or worse an instance logged (of any
     instance if ``name`` is None), on one line and at most 300 characters; None if none."""

@@ -15,7 +15,7 @@ from fmpy.fmi3 import FMU3Model, FMU3Slave
 from ..extraction import ExtractionBudget, extract_archive
 from ..errors import one_line
 from ..fmi.driver import FMI2_ACCESSORS, FMI3_ACCESSORS, raw_function
-from ..fmi.log import LOGS, fmi3_logger, shared_callbacks
+from ..fmi.log import LOGS, instantiate_logged
 from ..fmi.platforms import binary_mismatch, carried_platforms, missing_binary
 from ..python_fmu import exit_guard
 from . import isolation as isolation_module
@@ -125,10 +125,7 @@ def instantiate(component, unpacked, isolation=None):
     log = LOGS[component.name] = []
     try:
         # pythonfmu FMUs send nothing, not even errors, to the logger unless logging is on
-        if fmi3:
-            fmu.instantiate(loggingOn=True, logMessage=fmi3_logger(component.name))
-        else:
-            fmu.instantiate(callbacks=shared_callbacks(), loggingOn=True)
+        instantiate_logged(fmu, component.name, fmi3)
     except Exception:
         fmu.freeLibrary()
         why = last_refusal_in(log)

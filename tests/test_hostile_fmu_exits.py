@@ -131,7 +131,7 @@ def test_an_fmu_that_exits_in_its_first_step_leaves_a_failed_run_of_its_first_ro
     assert len(lines) == 1 and "FMU 'hostile' called exit() in fmi2DoStep at t = 0 s; 1 rows kept" in lines[0]
     sidecar = json.loads((tmp_path / "out" / "results.json").read_text())
     assert (sidecar["status"], sidecar["rows"], sidecar["time_reached"]) == ("failed", 1, 0)
-    assert csv_rows(tmp_path / "out" / "results.csv") == [[0.0, 0.0]]
+    assert csv_rows(tmp_path / "out" / "results.csv") == [[0.0, 0.0, 0.0]]  # time, y and the input u
 
 
 @pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGINT], ids=lambda s: signal.Signals(s).name)

@@ -1,8 +1,11 @@
-/* A minimal FMI 2.0 co-simulation FMU that misbehaves in fmi2DoStep from t = misbehave_time on,
- * as FMUs from other tools do, so the master's guarantees when an FMU takes the process down can
- * be tested: mode 0 behaves, 1 calls exit(0), 2 calls abort(), 3 writes a field through a null pointer,
- * 4 spins forever, 5 takes 0.1 s of wall time (misbehave.h).
- * Variables: 0 misbehave_time (parameter), 1 y = t (output), 2 mode (Integer parameter). */
+/* A minimal FMI 2.0 co-simulation FMU that misbehaves in fmi2DoStep (or in fmi2GetReal or
+ * fmi2SetReal) from t = misbehave_time on, as FMUs from other tools do, so the master's
+ * guarantees when an FMU takes the process down can be tested: mode 0 behaves, 1 calls exit(0),
+ * 2 calls abort(), 3 writes a field through a null pointer, 4 spins forever, 5 takes 0.1 s of
+ * wall time, 6 refuses the call (misbehave.h).
+ * Variables: 0 misbehave_time (parameter), 1 y = t (output), 2 mode (Integer parameter),
+ * 3 misbehave_in (Integer parameter: 0 fmi2DoStep, 1 fmi2GetReal, 2 fmi2SetReal), 4 u (input,
+ * kept: nothing depends on it). */
 #include <stdlib.h>
 #include <string.h>
 #include "fmi2Functions.h"
@@ -11,8 +14,8 @@
 typedef struct {
     fmi2CallbackFunctions callbacks;
     fmi2String name;
-    double time, misbehave_time;
-    int mode;
+    double time, misbehave_time, step, u;
+    int mode, misbehave_in;
 } Instance;
 
 static fmi2Status log_status(Instance *self, fmi2Status status, const char *message) {
@@ -20,6 +23,12 @@ static fmi2Status log_status(Instance *self, fmi2Status status, const char *mess
         self->callbacks.logger(self->callbacks.componentEnvironment, self->name, status,
                                "logStatusError", "%s", message);
     return status;
+}
+
+/* Whether the call ``in`` (IN_GET, IN_SET) refuses, after doing what the mode says. */
+static int misbehaves_in(Instance *self, int in) {
+    return self->misbehave_in == in && misbehaves_at(self->time, self->misbehave_time, self->step) &&
+           misbehave(self->mode);
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -50,18 +59,22 @@ fmi2Status fmi2Reset(fmi2Component c) { return fmi2OK; }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     Instance *self = c;
+    if (misbehaves_in(self, IN_GET)) return log_status(self, fmi2Error, "fmi2GetReal: refused from misbehave_time on");
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] == 0) value[i] = self->misbehave_time;
         else if (vr[i] == 1) value[i] = self->time;
+        else if (vr[i] == 4) value[i] = self->u;
         else return log_status(self, fmi2Error, "fmi2GetReal: unknown value reference");
     }
     return fmi2OK;
 }
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     Instance *self = c;
+    if (misbehaves_in(self, IN_SET)) return log_status(self, fmi2Error, "fmi2SetReal: refused from misbehave_time on");
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] == 0) self->misbehave_time = value[i];
-        else return log_status(self, fmi2Error, "fmi2SetReal: only misbehave_time can be set");
+        else if (vr[i] == 4) self->u = value[i];
+        else return log_status(self, fmi2Error, "fmi2SetReal: only misbehave_time and u can be set");
     }
     return fmi2OK;
 }
@@ -69,6 +82,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     Instance *self = c;
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] == 2) value[i] = self->mode;
+        else if (vr[i] == 3) value[i] = self->misbehave_in;
         else return log_status(self, fmi2Error, "fmi2GetInteger: unknown value reference");
     }
     return fmi2OK;
@@ -77,6 +91,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     Instance *self = c;
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] == 2) self->mode = value[i];
+        else if (vr[i] == 3) self->misbehave_in = value[i];
         else return log_status(self, fmi2Error, "fmi2SetInteger: unknown value reference");
     }
     return fmi2OK;
@@ -88,9 +103,10 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     Instance *self = c;
-    if (t >= self->misbehave_time - 1e-9 * h)
-        misbehave(self->mode);
+    if (self->misbehave_in == IN_DO_STEP && misbehaves_at(t, self->misbehave_time, h) && misbehave(self->mode))
+        return log_status(self, fmi2Error, "fmi2DoStep: refused from misbehave_time on");
     self->time = t + h;
+    self->step = h;
     return fmi2OK;
 }
 fmi2Status fmi2CancelStep(fmi2Component c) { return fmi2OK; }

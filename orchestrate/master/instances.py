@@ -6,6 +6,7 @@ import hashlib
 import os
 import shutil
 import tempfile
+from functools import partial
 from pathlib import Path
 
 import fmpy
@@ -143,7 +144,9 @@ def instantiate(component, unpacked, isolation=None):
     instance = Instance(component.name, fmu, handle, accessors, do_step, c_do_step, log,
                         prefix=prefix, do_step_name=f"{prefix}DoStep",
                         terminate_simulation=terminate_simulation, last_successful_time=last_successful_time,
-                        isolated=isolated)
+                        isolated=isolated,
+                        refused_set=partial(isolation_module.refused_set, fmu.dll, handle, component) if isolated
+                        else None)
     instance.recorded = ports_in_order(instance, component.recorded)
     instance.do_step_call = last_words.call_id(component.name, instance.do_step_name)
     for kind_accessor in accessors.values():

@@ -376,9 +376,10 @@ def raise_kernel_failure(compiled, failure, time):
             step_failed(instance, failure.status, time, compiled.step_size, bool(failure.terminate) if fmi3 else None,
                         failure.reached if fmi3 else None)
             raise AssertionError("a doStep the kernel reported did not fail")
-        accessor = compiled.ports[failure.port].accessor
-        raise_if_failed(failure.status, instance,
-                        accessor.get_name if failure.function == kernel.GET else accessor.set_name, time)
+        port = compiled.ports[failure.port]
+        if failure.function == kernel.GET:
+            raise_if_failed(failure.status, instance, port.accessor.get_name, time)
+        raise_if_failed(failure.status, instance, port.accessor.set_name, time, port.names)
     elif failure.kind == kernel.TEXT_REFUSED:
         refused_text(compiled.ports[failure.port], time)
     elif failure.kind == kernel.OUT_OF_MEMORY:

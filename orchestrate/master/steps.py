@@ -138,6 +138,7 @@ class Instance:
     log_mark: int = 0                              # messages logged before stepping began
     do_step_call: int = -1                         # its number in last_words
     isolated: bool = False                         # in a worker process (master.isolation)
+    refused_set: object = None                     # isolated: isolation.refused_set of it, no arguments
 
 
 @dataclass
@@ -296,7 +297,7 @@ def transfer(stage, time):
         CALL[0] = accessor.set_call
         status = accessor.set(instance.component, write.references, write.size, write.values)
         if status > 1:
-            raise_if_failed(status, instance, accessor.set_name, time)
+            raise_if_failed(status, instance, accessor.set_name, time, write.names)
 
 
 def non_finite_move(source_port, i, value, time):
@@ -431,16 +432,22 @@ def step_failed(instance, status, time, step_size, asks=None, reached=None):
     raise_if_failed(status, instance, instance.do_step_name, time)
 
 
-def raise_if_failed(status, instance, function, time):
-    """Raise FmuFailed for a status above fmi2Warning of ``function``, naming the FMU, the
-    status, the time and the FMU's own last refusal."""
+def raise_if_failed(status, instance, function, time, names=()):
+    """Raise FmuFailed for a status above fmi2Warning of ``function`` (a set: of the variables
+    ``names``), naming the FMU, the status, the time and the FMU's own last refusal. An
+    isolated FMU's failure that is a set it refused, sent with this call, names that set: the
+    call that failed in process."""
     if status <= 1:
         return
+    refused = instance.refused_set() if instance.refused_set is not None else None
+    if refused is not None:
+        status, function, names = refused
     label = STATUS[status] if status < len(STATUS) else f"illegal status {status}"
+    of = f" of {', '.join(repr(name) for name in names)}" if names else ""
     at = "" if time is None else f" at t = {time:g} s"
     last = last_refusal(instance)
     reason = f": {last[:300]}" if last else ""
-    raise FmuFailed(f"FMU '{instance.name}': {function} returned {instance.prefix}{label}{at}{reason}",
+    raise FmuFailed(f"FMU '{instance.name}': {function}{of} returned {instance.prefix}{label}{at}{reason}",
                     time, label.lower(), instance.name, last)
 
 

@@ -258,6 +258,30 @@ def prepare(dll, component, unzip_directory, isolation, scratch):
     return log
 
 
+def refused_set(dll, handle, component):
+    """What the proxy ``dll`` says of instance ``handle`` (of ``component``) when one of its
+    calls failed: a set it buffered (returning OK, as the FMU had not yet been asked) and sent
+    with a later call, which the FMU refused, so that the later call returned the refusal.
+    (status, the set's name, the names of its variables), or None where no set was refused."""
+    function = dll.orchestrate_proxy_refused_set
+    function.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t, ctypes.c_void_p, ctypes.c_size_t,
+                         ctypes.POINTER(ctypes.c_size_t)]
+    function.restype = ctypes.c_int
+    call, room, count = ctypes.create_string_buffer(40), 64, ctypes.c_size_t()
+    references = (ctypes.c_uint32 * room)()
+    status = function(handle, call, len(call), references, room, ctypes.byref(count))
+    if status == 0:
+        return None
+    name = call.value.decode()
+    prefix = name[:4]
+    kind = name[len(prefix) + 3:]  # fmi2SetReal: Real
+    wanted = set(references[:min(count.value, room)])
+    names = [variable.name for variable in component.model_description.modelVariables
+             if variable.valueReference in wanted and FMI_KINDS[prefix].get(variable.type) ==
+             FMI_KINDS[prefix].get(kind)]
+    return status, name, names
+
+
 def independent_variables(component):
     """(value kind code, value reference) of the outputs whose ModelStructure says they depend
     on no input: a set of inputs leaves their values as the last doStep left them, so the

@@ -222,8 +222,9 @@ typedef struct {
     uint32_t posted, asleep, size;
     /* the worker's lane (to_proxy) only: ``making`` is the call of the request it makes now
      * (1, 2, ...; 0: none yet), and ``checkpoint`` the size of the reply so far that it wrote
-     * into the lane's body before a doStep that follows gets (ON_STREAM: none), so that what
-     * those gets returned, and which call a crash or a hang happened in, outlive the worker */
+     * into the lane's body before a doStep that follows gets and before a get that follows a
+     * doStep (ON_STREAM: none), so that what those gets and the doStep returned, and which
+     * call a crash or a hang happened in, outlive the worker */
     uint32_t making, checkpoint;
     unsigned char apart[64 - 20]; /* the lanes' words on cache lines of their own */
 } Lane;

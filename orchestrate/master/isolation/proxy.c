@@ -15,14 +15,18 @@
  * first) is no longer asked with the doSteps: the first get after the sets asks for it, with
  * the others the master makes there, so that the FMU is not asked for what nobody reads (a
  * Python FMU's get costs microseconds). A buffered set the FMU refuses stops the
- * batch; the call it was sent with returns the refusal, and the FMU's log names the set.
+ * batch; the call it was sent with returns the refusal, and orchestrate_proxy_refused_set
+ * tells the master which set it was, so that its failure names the set, as in process.
  * Model Exchange: setTime and setContinuousStates are buffered as the sets are, so that one
  * right-hand side (time, states, derivatives) is one exchange (the section at the end).
  * A get the master defers by its explicit call (orchestrate_proxy_get_later: a value it reads
  * only for its results row) goes with the next doStep, before it, its values written where the
  * master said when the doStep's reply comes; a crash or hang in that request is named by the
  * call the worker was making (the shared region says which), and a doStep that crashes after
- * such gets still gives their values (the worker left them in the region before it).
+ * such gets still gives their values (the worker left them in the region before it). A get
+ * the doStep's request carries after the doStep that crashes or hangs leaves the doStep's
+ * reply there too: the doStep returns it, and the next call that needs an answer fails,
+ * named by that get (which the master, in process, would make next and fail in).
  *
  * A worker that crashes, exits, aborts or takes longer than the call timeout (killed then) makes
  * the call return fmi2Fatal / fmi3Fatal, after one message of status fatal to the master's
@@ -110,8 +114,19 @@ typedef struct {
     pid_t pid;
     Channel channel;
     int timeout_ms; /* a call's limit (-1: none) */
-    Buffer request, reply, pending_kinds; /* pending_kinds: the kinds of the buffered sets */
-    uint32_t pending, sets_sent;          /* buffered sets; those in the request awaiting its reply */
+    Buffer request, reply, pending_sets; /* pending_sets: each buffered set's kind, nvr, vr[] */
+    uint32_t pending, sets_sent;         /* buffered sets; those in the request awaiting its reply */
+    /* the first buffered set the FMU refused (orchestrate_proxy_refused_set): its status (OK:
+     * none), its call's name and its value references */
+    Status refused;
+    char refused_call[40];
+    Buffer refused_vr;
+    /* a worker lost in a get the doStep's request carried after the doStep (its reply taken
+     * from the checkpoint): how (CHANNEL_CLOSED, CHANNEL_TIMEOUT; 0: not so) and that get's
+     * name, the failure of the next call that needs an answer */
+    int lost;
+    const char *lost_in;
+    int step_sent; /* the request awaiting its reply has a doStep */
     Fmi2Callbacks callbacks;
     Fmi3Logger *log3;
     void *environment3;
@@ -301,12 +316,21 @@ static void start_call(Proxy *p, uint32_t op) {
  * gone; the status of a buffered set that stopped the batch. Sets ``*done`` to the number of
  * calls after the sets the worker made. */
 static Status exchange_send(Proxy *p, const char *call) {
-    if (p->failed) { buffer_clear(&p->request); buffer_clear(&p->pending_kinds); p->pending = 0; return FATAL; }
+    if (p->failed || p->lost) {
+        buffer_clear(&p->request);
+        buffer_clear(&p->pending_sets);
+        p->pending = 0;
+        p->step_sent = 0;
+        return p->failed ? FATAL : fail(p, p->lost_in, p->lost);
+    }
+    /* no call of this request made yet: a worker that was gone before it took the request
+     * (killed between two) leaves no number of the last request's to be read as this one's */
+    if (p->channel.shared) __atomic_store_n(&p->channel.in->making, 0, __ATOMIC_RELEASE);
     int sent = channel_send(&p->channel, &p->request);
     p->sets_sent = p->pending;
     p->pending = 0;
     buffer_clear(&p->request);
-    if (sent) { buffer_clear(&p->pending_kinds); return fail(p, call, sent); }
+    if (sent) { buffer_clear(&p->pending_sets); p->step_sent = 0; return fail(p, call, sent); }
     return OK;
 }
 
@@ -323,6 +347,52 @@ static void forward_logs(Proxy *p, Buffer *r) {
 }
 static const char *buffered_model_exchange_set(uint32_t kind);
 static const char *deferred_lost(Proxy *p, const char *call);
+static int lost_after_step(Proxy *p, int how);
+
+/* A buffered set of ``kind`` (a value kind, or a Model Exchange code) of ``vr``: noted for the
+ * reply, which says its status. */
+static void note_buffered(Proxy *p, uint32_t kind, const ValueReference vr[], size_t nvr) {
+    put_u32(&p->pending_sets, kind);
+    put_u32(&p->pending_sets, (uint32_t)nvr);
+    for (size_t i = 0; i < nvr; i++) put_u32(&p->pending_sets, vr[i]);
+    p->pending++;
+}
+
+/* The buffered set ``kind`` / ``vr`` of ``sets`` (at its read position) refused with
+ * ``status``, sent with ``call``: kept for the master's message (the first only: the batch
+ * stopped there), and said in the log (not as the refusal: the master's line names the set). */
+static void note_refused(Proxy *p, Buffer *sets, Status status, const char *call) {
+    static const char *names[2][KIND_COUNT] = {
+        {"Real", "?", "?", "?", "?", "?", "Integer", "?", "?", "?", "Boolean", "?", "String"},
+        {"Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", "?",
+         "Boolean", "String"}};
+    uint32_t kind = take_u32(sets), nvr = take_u32(sets);
+    char name[sizeof p->refused_call], message[200];
+    snprintf(name, sizeof name, "%sSet%s", prefix(p),
+             kind < KIND_COUNT ? names[p->fmi3][kind] : buffered_model_exchange_set(kind));
+    if (!p->refused) {
+        p->refused = status;
+        memcpy(p->refused_call, name, sizeof name);
+        buffer_clear(&p->refused_vr);
+        const void *vr = take(sets, nvr * sizeof(uint32_t));
+        if (vr) put(&p->refused_vr, vr, nvr * sizeof(uint32_t));
+    }
+    snprintf(message, sizeof message, "%s, buffered, was refused (status %d) when sent with %s", name, status, call);
+    log_to_master(p, WARNING, ISOLATION_CATEGORY, message);
+}
+
+/* What the master asks of a failure of this instance (orchestrate.master.isolation.refused_set):
+ * the status of the first buffered set its FMU refused (OK: none), the set's name into
+ * ``call`` and up to ``room`` of its value references into ``vr``, their number ``*nvr``. */
+Status orchestrate_proxy_refused_set(void *c, char *call, size_t call_room, ValueReference vr[], size_t room,
+                                     size_t *nvr) {
+    Proxy *p = c;
+    if (!p || !p->refused) return OK;
+    snprintf(call, call_room, "%s", p->refused_call);
+    *nvr = p->refused_vr.size / sizeof(uint32_t);
+    memcpy(vr, p->refused_vr.data, (*nvr < room ? *nvr : room) * sizeof(uint32_t));
+    return p->refused;
+}
 
 static Status exchange(Proxy *p, const char *call, uint32_t *done) {
     *done = 0;
@@ -335,28 +405,34 @@ static Status exchange_receive(Proxy *p, const char *call, uint32_t *done) {
     *done = 0;
     uint32_t sets = p->sets_sent;
     int got = channel_receive(&p->channel, &p->reply);
-    if (got) { call = deferred_lost(p, call); buffer_clear(&p->pending_kinds); return fail(p, call, got); }
+    /* a worker lost after the doStep of this request, in a get the proxy asked with it: the
+     * reply up to that get from the checkpoint, the loss the next call's */
+    if (got && !lost_after_step(p, got)) {
+        call = deferred_lost(p, call);
+        buffer_clear(&p->pending_sets);
+        p->step_sent = 0;
+        return fail(p, call, got);
+    }
+    p->step_sent = 0;
     p->served = 1;
     Buffer *r = &p->reply;
     forward_logs(p, r);
     uint32_t all = take_u32(r);
     Status refused = OK;
+    Buffer *pending = &p->pending_sets;
+    pending->read = 0;
+    pending->short_read = 0;
     for (uint32_t i = 0; i < sets && i < all; i++) {
         Status status = take_i32(r);
         if (status >= ERROR) {
-            static const char *names[2][KIND_COUNT] = {
-                {"Real", "?", "?", "?", "?", "?", "Integer", "?", "?", "?", "Boolean", "?", "String"},
-                {"Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", "?",
-                 "Boolean", "String"}};
-            uint32_t kind = ((uint32_t *)p->pending_kinds.data)[i];
-            char message[200];
-            snprintf(message, sizeof message, "%sSet%s, sent with %s, returned status %d", prefix(p),
-                     kind < KIND_COUNT ? names[p->fmi3][kind] : buffered_model_exchange_set(kind), call, status);
-            log_to_master(p, status, "logStatusError", message);
+            note_refused(p, pending, status, call);
             refused = status;
+        } else {
+            take_u32(pending);
+            take(pending, take_u32(pending) * sizeof(uint32_t));
         }
     }
-    buffer_clear(&p->pending_kinds);
+    buffer_clear(pending);
     if (r->short_read) return fail(p, call, CHANNEL_CLOSED);
     if (refused) return refused;
     *done = all - sets;
@@ -570,7 +646,8 @@ static void release(Proxy *p) {
     free(p->texts);
     buffer_free(&p->request);
     buffer_free(&p->reply);
-    buffer_free(&p->pending_kinds);
+    buffer_free(&p->pending_sets);
+    buffer_free(&p->refused_vr);
     buffer_free(&p->serialized);
     free(p->name);
     free(p->log_path);
@@ -705,8 +782,7 @@ static Status set_values(Proxy *p, uint32_t kind, const ValueReference vr[], siz
     put_values(&p->request, (int)kind, values, nvalues);
     if (!p->stepping || !p->batched) /* a parameter or a start value: its own status, as in process */
         return answered(p, call);
-    put_u32(&p->pending_kinds, kind);
-    p->pending++;
+    note_buffered(p, kind, vr, nvr);
     return OK;
 }
 
@@ -797,6 +873,26 @@ static const char *deferred_lost(Proxy *p, const char *call) {
     return call;
 }
 
+/* The worker ended or hung (``how``) in a get that the request carried after its doStep (a
+ * value the master got after the last doStep, asked again with this one): the doStep was
+ * made, so its reply (and the deferred gets' before it) come from the checkpoint the worker
+ * wrote before that get, into p->reply, and the failure is that of the next call that needs
+ * an answer, named by the get the worker was making (in process the FMU fails in that get,
+ * which the master makes next). 1 if so, else 0 (nothing taken). */
+static int lost_after_step(Proxy *p, int how) {
+    if (!p->step_sent || !p->channel.shared) return 0;
+    uint32_t making = __atomic_load_n(&p->channel.in->making, __ATOMIC_ACQUIRE);
+    uint32_t stepping = p->sets_sent + 1 + (uint32_t)p->deferred_sent;
+    if (making <= stepping || making > stepping + (uint32_t)p->nstepped) return 0;
+    uint32_t size = __atomic_load_n(&p->channel.in->checkpoint, __ATOMIC_ACQUIRE);
+    if (size == ON_STREAM || size > p->channel.shared->capacity) return 0;
+    buffer_clear(&p->reply);
+    put(&p->reply, p->channel.in_body, size);
+    p->lost = how;
+    p->lost_in = get_name(p, p->learned[p->stepped[making - stepping - 1]].kind);
+    return 1;
+}
+
 /* Ask for ``vr``'s values with this instance's next doStep (before it): -1, the values and the
  * get's status written to ``values`` and ``*status`` when that doStep's reply is taken
  * (orchestrate_proxy_step_end; the caller reads neither before); or, where the get is not
@@ -806,7 +902,7 @@ static const char *deferred_lost(Proxy *p, const char *call) {
 int orchestrate_proxy_get_later(void *c, uint32_t kind, const ValueReference vr[], size_t nvr, void *values,
                                 size_t nvalues, int *status) {
     Proxy *p = c;
-    int defer = !p->failed && p->batched && p->stepping && p->channel.shared && kind != KIND_STRING &&
+    int defer = !p->failed && !p->lost && p->batched && p->stepping && p->channel.shared && kind != KIND_STRING &&
                 p->ndeferred < MAX_LEARNED;
     for (int i = 0; i < p->nlearned && defer; i++) {
         const Learned *l = &p->learned[i];
@@ -852,6 +948,7 @@ static Status step_begin(Proxy *p, double time, double step, int no_set_prior, c
         put(&p->request, l->vr, l->nvr * sizeof *l->vr);
         put_u64(&p->request, l->nvalues);
     }
+    p->step_sent = 1;
     return exchange_send(p, call);
 }
 
@@ -902,7 +999,7 @@ Status orchestrate_proxy_step_begin(void *c, double time, double step, int no_se
 
 Status orchestrate_proxy_step_end(void *c, int *terminate, double *last) {
     Proxy *p = c;
-    if (p->failed) return FATAL;
+    if (p->failed) { deferred_unanswered(p, FATAL); return FATAL; } /* its request was not sent */
     int flags[3] = {0, 0, 0};
     double reached = 0;
     Status status = step_end(p, flags, &reached, p->fmi3 ? "fmi3DoStep" : "fmi2DoStep");
@@ -1241,7 +1338,7 @@ void *fmi3InstantiateScheduledExecution(void) { return NULL; } /* not forwarded 
  * status returned by the next call that needs an answer), so that a right-hand side -- time,
  * states, derivatives -- is one exchange. */
 
-/* pending_kinds' codes of the buffered Model Exchange calls (past the value kinds) */
+/* pending_sets' codes of the buffered Model Exchange calls (past the value kinds) */
 enum { BUFFERED_TIME = 0x100, BUFFERED_STATES };
 
 static const char *buffered_model_exchange_set(uint32_t kind) {
@@ -1252,8 +1349,7 @@ static const char *buffered_model_exchange_set(uint32_t kind) {
  * batched, as a set is. */
 static Status buffered(Proxy *p, uint32_t code, const char *call) {
     if (!p->stepping || !p->batched) return answered(p, call);
-    put_u32(&p->pending_kinds, code);
-    p->pending++;
+    note_buffered(p, code, NULL, 0);
     return OK;
 }
 

@@ -519,9 +519,10 @@ static void note_making(Channel *channel, uint32_t call) {
 #endif
 }
 
-/* Before a doStep asked right after gets (values the master records, deferred to the doStep):
- * the reply so far into the lane's body, so that the proxy has those values even if the doStep
- * crashes or hangs (protocol.h's Lane.checkpoint). */
+/* Before a doStep asked right after gets (values the master records, deferred to the doStep),
+ * and before the gets asked right after a doStep (the values the master got after the last):
+ * the reply so far into the lane's body, so that the proxy has those values, and the doStep's
+ * reply, even if the doStep or such a get crashes or hangs (protocol.h's Lane.checkpoint). */
 static void checkpoint(Channel *channel, uint32_t done, const Buffer *replies) {
 #ifdef CHANNEL_SHARED
     if (!channel->shared) return;
@@ -554,7 +555,8 @@ static int serve_stream(Channel *channel) {
         note_making(channel, 0);
         for (uint32_t i = 0; i < count; i++) {
             uint32_t op = take_u32(&in);
-            if (op == OP_DO_STEP && previous_op == OP_GET) checkpoint(channel, done, &replies);
+            if ((op == OP_DO_STEP && previous_op == OP_GET) || (op == OP_GET && previous_op == OP_DO_STEP))
+                checkpoint(channel, done, &replies);
             note_making(channel, i + 1);
             previous_op = op;
             size_t mark = replies.size;

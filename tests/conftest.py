@@ -102,7 +102,9 @@ def native_fmus(tmp_path_factory):
 @pytest.fixture(scope="session")
 def host_native_fmus(tmp_path_factory):
     """The same native FMUs with the binary of this machine's platform only: a few seconds
-    to build where every platform's take tens, for the tests that load them here."""
+    to build where every platform's take tens, for the tests that load them here (well under
+    one where `orchestrate build` or an earlier session compiled the same sources: their
+    binaries are copied from build/binaries/, see fmi.platforms.reused_shared_library)."""
     return build_native_fmus(tmp_path_factory.mktemp("host_native_fmu"), platforms=[machine_platform()])
 
 

@@ -7,12 +7,15 @@
   library: the Windows DLLs no MinGW runtime DLL, the Linux libraries only libc and libm;
 - a platform whose compiler is missing is left out with a one-line note, and `orchestrate
   info` lists the platforms an FMU carries;
+- a binary is compiled once per content of its sources and headers, options and compiler:
+  built again from the same, it is the library of the first build, copied from the build folder;
 - each FMU's ``sources/`` builds by itself, in an empty folder with only the C compiler and
   what the archive says, into a binary that steps bit for bit as the shipped one.
 
 The closed loop run by the C test host on each platform is in tests/test_c_host.py.
 """
 
+import ctypes
 import dataclasses
 import os
 import re
@@ -152,6 +155,44 @@ def test_a_platform_without_its_compiler_is_left_out_with_a_one_line_note(monkey
     assert "note: the native FMUs carry no aarch64-linux binaries: no-such-aarch64-gcc is not installed " \
            "(Debian: gcc-aarch64-linux-gnu libc6-dev-arm64-cross)" in notes
     assert len(notes) == len(fmi_platforms.unavailable_platforms()) and all("\n" not in note for note in notes)
+
+
+def test_a_shared_library_is_compiled_once_per_sources_headers_options_and_compiler(tmp_path, monkeypatch):
+    monkeypatch.setenv("ORCHESTRATE_BUILD_DIR", str(tmp_path / "build"))
+    platform = fmi_platforms.PLATFORMS[fmi_platforms.machine_platform()]
+    sources = tmp_path / "sources"
+    sources.mkdir()
+    (sources / "answer.c").write_text('#include "answer.h"\nint answer(void) { return ANSWER; }\n')
+    (sources / "answer.h").write_text("#define ANSWER 41\n")
+    compilations = []
+    run = fmi_platforms.subprocess.run
+
+    def counted(command, **options):
+        compilations.append(command)
+        return run(command, **options)
+    monkeypatch.setattr(fmi_platforms.subprocess, "run", counted)
+
+    def built(name, flags=("-O2",)):
+        (tmp_path / name).mkdir()
+        library = fmi_platforms.reused_shared_library(platform, [sources / "answer.c"], tmp_path / name / "answer.so",
+                                                      flags, include_dirs=[sources])
+        return library, ctypes.CDLL(str(library)).answer()
+
+    first, answer = built("first")
+    assert (answer, len(compilations)) == (41, 1)
+    again, answer = built("again")
+    assert (answer, len(compilations)) == (41, 1) and again.read_bytes() == first.read_bytes()
+    (sources / "answer.h").write_text("#define ANSWER 42\n")  # an edited header compiles afresh
+    assert built("edited") == (tmp_path / "edited" / "answer.so", 42) and len(compilations) == 2
+    built("other_flags", ("-O1",))
+    assert len(compilations) == 3
+    (sources / "answer.c").write_text("int answer(void) { int unused; return 0; }\n")
+    with pytest.raises(fmi_platforms.CompileError, match="warned"):
+        built("warned", ("-Wall",))
+    assert len(compilations) == 4
+    with pytest.raises(fmi_platforms.CompileError, match="warned"):  # a warning is never kept as a library
+        built("warned_again", ("-Wall",))
+    assert len(compilations) == 5
 
 
 def test_orchestrate_info_lists_the_platforms_an_fmu_carries(native_fmus, capsys):

@@ -584,7 +584,7 @@ def build_native_fmu(name, fmi_version, dest_dir=None, platforms=None):
             binaries = root / "binaries" / platform.folder(fmi_version)
             binaries.mkdir(parents=True)
             try:
-                fmi_platforms.compile_shared_library(
+                fmi_platforms.reused_shared_library(
                     platform, [sources / f for f in c_files], binaries / f"{identifier}{platform.library_suffix}",
                     COMPILER_FLAGS, LIBRARIES, [sources])
             except CompileError as error:

@@ -18,13 +18,17 @@ Knows nothing of any model: callers pass the sources and flags.
 """
 
 import functools
+import hashlib
 import os
 import shutil
 import subprocess
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import OrchestrateError
+from ..overwrite import check_target
+from ..paths import build_dir
 from ..scratch import scratch_folder
 
 
@@ -98,6 +102,37 @@ def compile_shared_library(platform, sources, output, flags=(), libraries=(), in
     run_compiler([platform.compiler(), *flags, "-shared", *platform.compile_flags,
                   *(f"-I{folder}" for folder in include_dirs), *map(str, sources), "-o", str(output),
                   *platform.link_flags, *(f"-l{library}" for library in libraries)], Path(output).name)
+
+
+def reused_shared_library(platform, sources, output, flags=(), libraries=(), include_dirs=()):
+    """``compile_shared_library``, unless an earlier call compiled the same files (``sources``
+    and every file of ``include_dirs``) with the same options and compiler: then a copy of
+    that library, kept in the build folder's ``binaries/<platform>/<hash>/`` (as the kernel's
+    libraries are, orchestrate.compiled), so that ``orchestrate build`` and a test session
+    compile a model's sources once. A failed or warning compile leaves nothing there."""
+    compiler = shutil.which(platform.compiler())
+    if compiler is None:  # compile_shared_library says so in its one line
+        return compile_shared_library(platform, sources, output, flags, libraries, include_dirs)
+    key = hashlib.sha256()
+    stat = os.stat(compiler)  # another compiler, or this one upgraded, compiles afresh
+    for part in (os.path.realpath(compiler), stat.st_size, stat.st_mtime_ns, *flags, "-shared",
+                 *platform.compile_flags, *platform.link_flags, *libraries):
+        key.update(f"{part}\0".encode())
+    files = [Path(source) for source in sources]
+    files += sorted(path for folder in include_dirs for path in Path(folder).rglob("*") if path.is_file())
+    for path in files:
+        key.update(f"{path.name}\0{path.stat().st_size}\0".encode() + path.read_bytes())
+    cached = build_dir() / "binaries" / platform.name / key.hexdigest()[:20] / Path(output).name
+    check_target(cached)  # a folder or a device there is refused, never replaced
+    if not cached.is_file():
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        # compiled beside it under its own name, then renamed: a concurrent build never copies half
+        with tempfile.TemporaryDirectory(dir=cached.parent) as scratch:
+            built = Path(scratch) / cached.name
+            compile_shared_library(platform, sources, built, flags, libraries, include_dirs)
+            os.replace(built, cached)
+    shutil.copyfile(cached, output)
+    return output
 
 
 def compile_executable(platform, sources, output, flags=(), libraries=(), include_dirs=()):

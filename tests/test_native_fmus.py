@@ -18,6 +18,7 @@ import ctypes
 import math
 import os
 import re
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -609,6 +610,24 @@ def test_controller_output_is_direct_feedthrough(host_native_fmus):
 
 
 # ------------------------------------------------------------------ SSP variants
+def test_a_native_system_is_written_again_only_when_one_of_its_fmus_is_newer(host_native_fmus, tmp_path):
+    fmus = tmp_path / "fmu"
+    fmus.mkdir()
+    for model in native_models():
+        shutil.copy(host_native_fmus[f"{model}_native"], fmus)
+
+    def build():
+        ssps = native_build.build_native_ssps(fmu_dir=fmus, ssp_dir=tmp_path / "ssp", fmi_versions=(2,))
+        return {name: path.stat().st_mtime_ns for name, path in ssps.items()}
+    written = build()
+    assert build() == written
+    later = max(written.values()) / 1e9 + 10
+    os.utime(fmus / "SpController_native.fmu", (later, later))
+    again = build()
+    using = {name for name in written if registry.systems()[name.split("_native")[0]].name == "SpController"}
+    assert using and {name for name in written if again[name] != written[name]} == using
+
+
 @pytest.mark.parametrize("archive", ["auv_sp_native", "auv_sp_fmi3"])
 def test_native_ssps_run_in_the_orchestrate_master(native_ssps, archive, tmp_path):
     run = subprocess.run([sys.executable, "-m", "orchestrate.cli", "run", str(native_ssps[archive]),

@@ -54,7 +54,7 @@ from orchestrate.overwrite import check_target
 
 from . import registry
 from .ssp.auv_systems import INTERFACE_VARIANTS
-from .systems import needed_models, write_auv_ssp
+from .systems import DESCRIPTION_SOURCES, needed_models, write_auv_ssp
 
 C_SOURCES = registry.package_folder("auv_cosim.c")
 FMI_VERSIONS = (2, 3)
@@ -628,7 +628,10 @@ def build_native_ssps(fmu_dir=None, ssp_dir=None, fmi_versions=FMI_VERSIONS, reb
     system whose models all have a C twin, with the native FMUs in place of the Python ones:
     the same structure, connections and parameter sets; and its Model Exchange variants
     (auv_sp_native_me.ssp, auv_sp_native_me_plant.ssp: auv_systems.INTERFACE_VARIANTS). Native FMUs missing from ``fmu_dir``
-    are built (all of them if ``rebuild``). Returns {archive name: path}."""
+    are built (all of them if ``rebuild``); an archive is written again when missing, older
+    than its FMUs or the files it is written from, or on ``rebuild`` (as ``build_auv_ssps``:
+    a run of a native system by name no longer packs its FMUs into six archives first).
+    Returns {archive name: path}."""
     fmu_dir, ssp_dir = Path(fmu_dir or paths.fmu_dir()), Path(ssp_dir or paths.ssp_dir())
     built, written = set(), {}
     for version in fmi_versions:
@@ -645,5 +648,7 @@ def build_native_ssps(fmu_dir=None, ssp_dir=None, fmi_versions=FMI_VERSIONS, reb
                 fmus[model] = path
             for variant, implementations in INTERFACE_VARIANTS.items():
                 target = ssp_dir / f"{system}{SUFFIX[version]}{variant}.ssp"
-                written[target.stem] = write_auv_ssp(system, fmus, target, implementations)
+                if rebuild or not paths.is_up_to_date(target, [*DESCRIPTION_SOURCES, *fmus.values()]):
+                    write_auv_ssp(system, fmus, target, implementations)
+                written[target.stem] = target
     return written

@@ -75,7 +75,7 @@ def link_libpython(fmu_path, identifier):
         forwarder = scratch / f"{identifier}.so"
         defines = (f'-DREAL_LIBRARY="{identifier}{REAL_SUFFIX}"', f'-DPYTHON_LIBRARY="{Path(libdir) / soname}"',
                    f'-DPYTHON_SONAME="{soname}"')
-        fmi_platforms.compile_shared_library(machine, [SOURCE], forwarder,
+        fmi_platforms.reused_shared_library(machine, [SOURCE], forwarder,
                                              ("-std=c99", "-O2", "-Wall", "-Wextra", "-fvisibility=hidden", *defines),
                                              ("dl",), [fmi_header_dir()])
         rewritten = scratch / fmu_path.name

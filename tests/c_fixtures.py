@@ -1,7 +1,6 @@
-"""The C fixture FMUs of tests/check_fixtures, compiled with gcc for the tests that use them
+"""The C fixture FMUs of tests/check_fixtures, compiled for the tests that use them
 (the compliance checks', the master's Model Exchange tests)."""
 
-import subprocess
 import sys
 import tempfile
 import zipfile
@@ -40,23 +39,20 @@ C_FIXTURES = {
 
 
 def build_c_fixture(name, dest_dir):
-    """Compile C fixture ``name`` with gcc into ``dest_dir``/<name>.fmu (FMI 3.0 fixtures get
-    fmi3Error stubs for the functions they do not define, from the C test FMUs' helper)."""
+    """Compile C fixture ``name`` into ``dest_dir``/<name>.fmu with the C test FMUs' helper
+    (FMI 3.0 fixtures get fmi3Error stubs for the functions they do not define)."""
+    if str(MISBEHAVE) not in sys.path:
+        sys.path.insert(0, str(MISBEHAVE))
+    from c_fmus import build_library, missing_function_stubs
     source, broken, *description = C_FIXTURES[name]
     fmi3 = source.endswith("3")
     with tempfile.TemporaryDirectory() as scratch:
-        sources = [str(FIXTURES / f"{source}.c")]
+        sources = [FIXTURES / f"{source}.c"]
         if fmi3:
-            sys.path.insert(0, str(Path(__file__).resolve().parent / "fmus" / "c"))
-            from c_fmus import missing_function_stubs
             stubs = Path(scratch) / "stubs.c"
             stubs.write_text(missing_function_stubs((FIXTURES / f"{source}.c").read_text(), "3.0"))
-            sources.append(str(stubs))
-        library = Path(scratch) / f"{source}.so"
-        headers = Path(fmpy.__file__).parent / "c-code"
-        macros = [f"-D{broken}"] if broken else []
-        subprocess.run(["gcc", "-shared", "-fPIC", "-O1", f"-I{headers}", f"-I{MISBEHAVE}", *macros, *sources, "-lm",
-                        "-o", str(library)], check=True)
+            sources.append(stubs)
+        library = build_library(sources, Path(scratch) / f"{source}.so", [FIXTURES, MISBEHAVE], [broken] if broken else [])
         target = Path(dest_dir) / f"{name}.fmu"
         with zipfile.ZipFile(target, "w") as fmu:
             fmu.write(FIXTURES / f"{(description or [source])[0]}.xml", "modelDescription.xml")

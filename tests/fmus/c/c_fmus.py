@@ -1,4 +1,4 @@
-"""Compile the C test FMUs in this folder (``<Name>.c`` + ``<Name>.xml``) with gcc.
+"""Compile the C test FMUs in this folder (``<Name>.c`` + ``<Name>.xml``) with the C compiler.
 
 ``Failing`` is FMI 2.0 (fmi2DoStep returns a chosen status from a chosen time on);
 ``Gain3`` is FMI 3.0 (y = k u); ``Texts`` is FMI 2.0, String variables (and terminate
@@ -10,7 +10,6 @@ fmi2Error / fmi3Error: the test FMU implements only what a co-simulation master 
 """
 
 import re
-import subprocess
 import tempfile
 import zipfile
 from pathlib import Path
@@ -31,12 +30,9 @@ def build_c_fmu(name, dest_dir, macros=(), description=None):
     with tempfile.TemporaryDirectory() as scratch:
         stubs = Path(scratch) / "stubs.c"
         stubs.write_text(missing_function_stubs(source.read_text(), FMI_VERSIONS[name]))
-        sources = [str(source), str(stubs)]
+        sources = [source, stubs]
         platform = fmpy.platform_tuple if FMI_VERSIONS[name] == "3.0" else fmpy.platform
-        library = Path(scratch) / f"{name}.so"
-        headers = Path(fmpy.__file__).parent / "c-code"
-        subprocess.run(["gcc", "-shared", "-fPIC", "-O1", f"-I{headers}", *(f"-D{m}" for m in macros), *sources,
-                        "-o", str(library)], check=True)
+        library = build_library(sources, Path(scratch) / f"{name}.so", [HERE], macros)
         target = dest_dir / f"{name}.fmu"
         with zipfile.ZipFile(target, "w") as fmu:
             if description is None:
@@ -45,6 +41,18 @@ def build_c_fmu(name, dest_dir, macros=(), description=None):
                 fmu.writestr("modelDescription.xml", description)
             fmu.write(library, f"binaries/{platform}/{name}.so")
     return target
+
+
+def build_library(sources, library, include_dirs, macros=()):
+    """Compile the C files ``sources`` (-O1, ``macros`` "NAME=VALUE" defined, fmpy's FMI headers
+    and ``include_dirs`` searched: the folders of every header they include) into the shared
+    library ``library``, as the native FMUs' binaries are: once per content of those files,
+    the options and the compiler, a later build copying it from the build folder
+    (orchestrate.fmi.platforms.reused_shared_library). A warning fails the build."""
+    from orchestrate.fmi import platforms
+    machine = platforms.PLATFORMS[platforms.machine_platform()]
+    return platforms.reused_shared_library(machine, sources, library, ("-O1", *(f"-D{m}" for m in macros)), ("m",),
+                                           [Path(fmpy.__file__).parent / "c-code", *include_dirs])
 
 
 def missing_function_stubs(defined_in, fmi_version):

@@ -510,10 +510,10 @@ def dahlquist3_misbehaving_in_derivatives(mode, folder, from_time=0.5, says=None
         derivatives, derivatives + f"    if (comp->time >= {from_time!r}) {{ {print_first}misbehave({mode}); }}\n"))
     binary = unpacked / "binaries" / "x86_64-linux" / "Dahlquist.so"
     sources = unpacked / "sources"
-    platforms.compile_shared_library(platforms.PLATFORMS["x86_64-linux"], sorted(sources.glob("*.c")), binary,
-                                     flags=("-DDISABLE_PREFIX", "-DFMI_VERSION=3", "-w"),  # its code, its warnings
-                                     include_dirs=[sources, Path(__file__).resolve().parent / "fmus" / "c",
-                                                   Path(fmpy.__file__).parent / "c-code"])
+    platforms.reused_shared_library(platforms.PLATFORMS["x86_64-linux"], sorted(sources.glob("*.c")), binary,
+                                    flags=("-DDISABLE_PREFIX", "-DFMI_VERSION=3", "-w"),  # its code, its warnings
+                                    include_dirs=[sources, Path(__file__).resolve().parent / "fmus" / "c",
+                                                  Path(fmpy.__file__).parent / "c-code"])
     built = folder / "Dahlquist.fmu"
     with zipfile.ZipFile(built, "w") as archive:
         for path in sorted(unpacked.rglob("*")):

@@ -628,6 +628,23 @@ def test_a_native_system_is_written_again_only_when_one_of_its_fmus_is_newer(hos
     assert using and {name for name in written if again[name] != written[name]} == using
 
 
+def test_a_native_fmu_older_than_its_c_files_is_built_again_when_its_system_is_asked_for(host_native_fmus, tmp_path):
+    fmus = tmp_path / "fmu"
+    fmus.mkdir()
+    for model in native_models():
+        shutil.copy(host_native_fmus[f"{model}_native"], fmus)
+    oldest_c_file = min(path.stat().st_mtime for path in native_build.hand_written_c_files().values())
+    stale = fmus / "SpController_native.fmu"
+    os.utime(stale, (oldest_c_file - 10, oldest_c_file - 10))
+    kept = {path.name: path.stat().st_mtime_ns for path in fmus.iterdir() if path != stale}
+    assert not native_build.native_fmu_is_up_to_date("SpController", 2, fmus)
+    native_build.build_native_ssps(fmu_dir=fmus, ssp_dir=tmp_path / "ssp", fmi_versions=(2,))
+    assert native_build.native_fmu_is_up_to_date("SpController", 2, fmus)
+    assert stale.stat().st_mtime > oldest_c_file
+    assert {path.name: path.stat().st_mtime_ns for path in fmus.iterdir() if path != stale} == kept
+    assert validate_fmu(str(stale)) == []
+
+
 @pytest.mark.parametrize("archive", ["auv_sp_native", "auv_sp_fmi3"])
 def test_native_ssps_run_in_the_orchestrate_master(native_ssps, archive, tmp_path):
     run = subprocess.run([sys.executable, "-m", "orchestrate.cli", "run", str(native_ssps[archive]),

@@ -34,8 +34,8 @@ from orchestrate.errors import OrchestrateError
 from orchestrate.ssp.writer import SystemDescription, write_ssp
 
 from . import registry
-from .build import build_python_fmus
-from .native_build import build_native_fmu
+from .build import build_python_fmus, model_fmu_is_up_to_date
+from .native_build import build_native_fmu, native_fmu_is_up_to_date
 from .systems import component_defaults, needed_models
 
 MAX_VEHICLES = 256
@@ -127,16 +127,18 @@ def renamed(endpoint, names):
 
 def fleet_fmus(fmi="2", fmu_dir=None):
     """{"plant": path, "controller": path} of the default system's models in the variant
-    ``fmi``, built first if missing."""
+    ``fmi``, built first if missing or older than what they are made from."""
     fmu_dir = Path(fmu_dir or paths.fmu_dir())
     plant, controller = needed_models(DEFAULT_SYSTEM)
     fmus = {"plant": fmu_dir / f"{plant}{VARIANTS[fmi]}.fmu", "controller": fmu_dir / f"{controller}{VARIANTS[fmi]}.fmu"}
-    missing = [path for path in fmus.values() if not path.is_file()]
-    if missing and fmi == "python":
-        build_python_fmus(fmu_dir, names=[plant, controller])
-    elif missing:
-        for model, path in zip((plant, controller), fmus.values()):
-            if not path.is_file():
+    if fmi == "python":
+        stale = [model for model in (plant, controller)
+                 if not model_fmu_is_up_to_date(registry.MODELS[model], fmu_dir)]
+        if stale:
+            build_python_fmus(fmu_dir, names=stale)
+    else:
+        for model in (plant, controller):
+            if not native_fmu_is_up_to_date(model, int(fmi), fmu_dir):
                 build_native_fmu(model, int(fmi), fmu_dir)
     return fmus
 

@@ -50,9 +50,11 @@ from orchestrate.python_fmu.unit_definitions import UNITS
 from orchestrate import paths
 from orchestrate.fmi import platforms as fmi_platforms
 from orchestrate.fmi.platforms import CompileError
+from orchestrate.fmi.pythonfmu_build import carried_sources
 from orchestrate.overwrite import check_target
 
 from . import registry
+from .build import CORE_FILES
 from .ssp.auv_systems import INTERFACE_VARIANTS
 from .systems import DESCRIPTION_SOURCES, needed_models, write_auv_ssp
 
@@ -599,6 +601,19 @@ def build_native_fmu(name, fmi_version, dest_dir=None, platforms=None):
     return target
 
 
+def native_fmu_is_up_to_date(name, fmi_version, dest_dir=None):
+    """Whether the native FMU of the model ``name`` for FMI ``fmi_version`` in ``dest_dir``
+    (default: the build folder's fmu/) is newer than everything it is made from: the C files,
+    the Python FMU class its modelDescription is generated from (and what that imports), the
+    parameters and this module. An edit or a pull since it was built means build it again
+    (cheap where the C files did not change: the binaries come from the compile cache)."""
+    model = registry.MODELS[name]
+    fmu = Path(dest_dir or paths.fmu_dir()) / f"{name}{SUFFIX[fmi_version]}.fmu"
+    made_from = [*hand_written_c_files().values(), *DESCRIPTION_SOURCES, Path(__file__),
+                 *carried_sources(model.script, [*CORE_FILES, *model.carries])]
+    return paths.is_up_to_date(fmu, made_from)
+
+
 def platform_notes():
     """One line per platform the native FMUs are built without, and why."""
     return [f"note: the native FMUs carry no {platform} binaries: {why}"
@@ -628,7 +643,7 @@ def build_native_ssps(fmu_dir=None, ssp_dir=None, fmi_versions=FMI_VERSIONS, reb
     system whose models all have a C twin, with the native FMUs in place of the Python ones:
     the same structure, connections and parameter sets; and its Model Exchange variants
     (auv_sp_native_me.ssp, auv_sp_native_me_plant.ssp: auv_systems.INTERFACE_VARIANTS). Native FMUs missing from ``fmu_dir``
-    are built (all of them if ``rebuild``); an archive is written again when missing, older
+    or older than what they are made from are built (all of them if ``rebuild``); an archive is written again when missing, older
     than its FMUs or the files it is written from, or on ``rebuild`` (as ``build_auv_ssps``:
     a run of a native system by name no longer packs its FMUs into six archives first).
     Returns {archive name: path}."""
@@ -642,7 +657,7 @@ def build_native_ssps(fmu_dir=None, ssp_dir=None, fmi_versions=FMI_VERSIONS, reb
             fmus = {}
             for model in models:
                 path = fmu_dir / f"{model}{SUFFIX[version]}.fmu"
-                if (rebuild or not path.is_file()) and path not in built:
+                if (rebuild or not native_fmu_is_up_to_date(model, version, fmu_dir)) and path not in built:
                     path = build_native_fmu(model, version, fmu_dir)
                     built.add(path)
                 fmus[model] = path

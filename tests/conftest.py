@@ -4,6 +4,7 @@ each built once per session, and a writer of small SSDs. The package is installe
 
 import os
 import shutil
+import signal
 import stat
 import sys
 import zipfile
@@ -27,6 +28,14 @@ TOY_FMUS = ("Gain", "Accumulator", "Ramp", "AngleSink")
 from orchestrate.python_fmu import exit_guard  # noqa: E402
 
 exit_guard.install()
+
+# Ctrl-C as in a terminal, however pytest was started: a shell without job control starts a
+# background job (`make test &` in a script) with SIGINT ignored, and every process the tests
+# start would inherit that (orchestrate, as Python itself, then leaves SIGINT ignored, as under
+# nohup), so the tests of what SIGINT does would fail. A handler set here is reset to the
+# default in each program the tests execute.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 # The tiers. `make test` runs every test; `make test-fast` (pytest -m "not slow") leaves out
 # those marked slow: a test that takes more than a few seconds on an unloaded 2-core machine

@@ -9,7 +9,8 @@ the run naming that set, its variable and the time, isolated (where the set was 
 sent with the doStep and the recorded gets) as in process.
 
 The FMUs are tests/fmus/c/Hostile.c (FMI 2.0) and Hostile3.c (FMI 3.0) with their parameter
-misbehave_in = 1 (the get of y) or 2 (the set of u), tests/fmus/c/misbehave.h."""
+misbehave_in = 1 (the get of y) or 2 (the set of u), tests/fmus/c/misbehave.h; in Model
+Exchange, the Reference FMU Dahlquist rebuilt refusing its continuous states."""
 
 import csv
 import json
@@ -22,7 +23,7 @@ from conftest import c_fmu_builder
 from orchestrate.cli import main as orchestrate_main
 from orchestrate.master import isolation
 from test_hostile_fmu_exits import MESSAGES, run
-from test_isolation import ENDED, processes_mentioning
+from test_isolation import ENDED, dahlquist3_misbehaving_in_derivatives, processes_mentioning
 
 EXIT, ABORT, NULL_WRITE, SPIN, REFUSE = 1, 2, 3, 4, 6
 IN_GET, IN_SET = 1, 2
@@ -179,3 +180,29 @@ def test_a_set_the_fmu_refuses_fails_the_run_naming_the_set_isolated_as_in_proce
         assert sidecar["rows"] == ROWS_BEFORE and sidecar["time_reached"] == MISBEHAVE_AT
         rows_up_to_the_point_before(rows, ROWS_BEFORE)
     assert results(tmp_path / "in_process")[1] == results(tmp_path / "isolated")[1]
+
+
+@needs_isolation
+def test_model_exchange_states_the_fmu_refuses_fail_the_run_naming_that_set_isolated_as_in_process(tmp_path):
+    """fmi3SetContinuousStates refused from t = 0.5 s on (Dahlquist, x' = -x, integrated by the
+    master): isolated, the states are buffered and sent with the derivatives CVODE asks for
+    next, yet the run ends as in process: one line naming the set, the time of the right-hand
+    side, the FMU's own message; the same rows, the same status."""
+    fmu = dahlquist3_misbehaving_in_derivatives(REFUSE, tmp_path, function="setContinuousStates")
+    ended = {}
+    for how, isolate in (("in process", []), ("isolated", ["--isolate"])):
+        output = tmp_path / how.replace(" ", "_")
+        done = run(fmu, output, "--interface", "ModelExchange", "--stop-time", "2", "--step-size", "0.01", *isolate)
+        lines = [line for line in done.stderr.splitlines() if line.startswith("orchestrate:")]
+        assert done.returncode == 1 and len(lines) == 1, done.stderr
+        sidecar = json.loads((output / "results.json").read_text())
+        ended[how] = (lines[0], {key: sidecar[key] for key in ("status", "error", "time_reached", "rows")},
+                      (output / "results.csv").read_text())
+    line, sidecar, rows = ended["in process"]
+    prefix = "orchestrate: error: FMU 'Dahlquist': fmi3SetContinuousStates returned fmi3Error at t = "
+    assert line.startswith(prefix), line
+    failed_at = float(line[len(prefix):].split(" s:")[0])
+    assert failed_at >= 0.5 and line.endswith(f"Dahlquist refuses setContinuousStates at t = {failed_at:g}")
+    assert sidecar["status"] == "diverged" and sidecar["time_reached"] == pytest.approx(failed_at)
+    assert sidecar["rows"] == len(rows.splitlines()) - 1 > 0
+    assert ended["isolated"] == ended["in process"]

@@ -490,10 +490,20 @@ def test_an_isolated_model_exchange_fmu_ending_its_worker_in_its_derivatives_fai
                           "fmi2GetDerivatives", mode, lambda t: 1 - 0.5 * np.exp(-t / 0.3), "--call-timeout", "1")
 
 
-def dahlquist3_misbehaving_in_derivatives(mode, folder, from_time=0.5, says=None):
+#: The functions of the Reference FMU Dahlquist's model.c that dahlquist3_misbehaving_in_derivatives
+#: can make misbehave: getDerivatives (fmi3GetContinuousStateDerivatives) and
+#: setContinuousStates (fmi3SetContinuousStates).
+DAHLQUIST_FUNCTIONS = {
+    "getDerivatives": "Status getDerivatives(ModelInstance *comp, double dx[], size_t nx) {\n",
+    "setContinuousStates": "Status setContinuousStates(ModelInstance *comp, const double x[], size_t nx) {\n",
+}
+
+
+def dahlquist3_misbehaving_in_derivatives(mode, folder, from_time=0.5, says=None, function="getDerivatives"):
     """The Reference FMU Dahlquist (FMI 3.0, x' = -k x, x(0) = 1, k = 1) rebuilt from its sources
-    with getDerivatives doing what ``mode`` of tests/fmus/c/misbehave.h does from ``from_time`` on,
-    after printing the line ``says`` to stderr, if given."""
+    with ``function`` of its model.c (DAHLQUIST_FUNCTIONS; default its derivatives) doing what
+    ``mode`` of tests/fmus/c/misbehave.h does from ``from_time`` on, after printing the line
+    ``says`` to stderr, if given; REFUSE: the function logs an error and returns Error."""
     from orchestrate.fmi import platforms
     fmu = paths.reference_fmus_dir() / "fmi3" / "Dahlquist.fmu"
     if not fmu.is_file():
@@ -502,12 +512,13 @@ def dahlquist3_misbehaving_in_derivatives(mode, folder, from_time=0.5, says=None
     with zipfile.ZipFile(fmu) as archive:
         archive.extractall(unpacked)
     model = unpacked / "sources" / "model.c"
-    derivatives = "Status getDerivatives(ModelInstance *comp, double dx[], size_t nx) {\n"
+    start = DAHLQUIST_FUNCTIONS[function]
     text = model.read_text()
-    assert derivatives in text, "the Reference FMU's getDerivatives is not where it was"
+    assert start in text, f"the Reference FMU's {function} is not where it was"
     print_first = "" if says is None else f"fputs({json.dumps(says + chr(10))}, stderr); "
+    refuse = f'logError(comp, "Dahlquist refuses {function} at t = %g", comp->time); return Error;'
     model.write_text('#include <stdio.h>\n#include "misbehave.h"\n' + text.replace(
-        derivatives, derivatives + f"    if (comp->time >= {from_time!r}) {{ {print_first}misbehave({mode}); }}\n"))
+        start, start + f"    if (comp->time >= {from_time!r}) {{ {print_first}if (misbehave({mode})) {{ {refuse} }} }}\n"))
     binary = unpacked / "binaries" / "x86_64-linux" / "Dahlquist.so"
     sources = unpacked / "sources"
     platforms.reused_shared_library(platforms.PLATFORMS["x86_64-linux"], sorted(sources.glob("*.c")), binary,

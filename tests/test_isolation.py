@@ -10,6 +10,7 @@ test_hostile_fmu_exits.py."""
 
 import csv
 import json
+import math
 import os
 import re
 import subprocess
@@ -322,6 +323,27 @@ def test_an_isolated_fmus_state_serialized_and_restored_in_its_worker_replays_it
         finally:
             release(instance)
     assert (tmp_path / "plant.worker.log").is_file()
+
+
+@pytest.mark.parametrize("system", ["auv_sp_native", "auv_sp_fmi3"])
+def test_set_debug_logging_reaches_an_isolated_fmu_and_its_worker_goes_on(system, tmp_path):
+    """fmi2SetDebugLogging / fmi3SetDebugLogging through the proxy: the FMU's own status (OK),
+    and the instance steps after it as before (a malformed request would lose the worker)."""
+    from orchestrate.api import planned
+    from orchestrate.master.instances import UnpackedFmus, initialize, instantiate, release
+    with planned(system, stop_time=1) as plan:
+        component = plan.components["plant"]
+        instance = instantiate(component, UnpackedFmus(tmp_path / "fmus"),
+                               isolation.Isolation(frozenset(["plant"]), 10.0, tmp_path))
+        try:
+            initialize(plan, {"plant": instance})
+            instance.fmu.setDebugLogging(False, [])
+            instance.fmu.setDebugLogging(True, ["logStatusError"])
+            instance.fmu.doStep(0.0, 0.01)
+            get = instance.fmu.getFloat64 if component.fmi_version == "3.0" else instance.fmu.getReal
+            assert all(math.isfinite(value) for value in get([component.variables["x"].valueReference]))
+        finally:
+            release(instance)
 
 
 @pytest.mark.parametrize("scheme", ["jacobi", "default"])

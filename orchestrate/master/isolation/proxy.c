@@ -1077,6 +1077,7 @@ static Status experiment(Proxy *p, int tolerance_defined, double tolerance, doub
 
 static Status debug_logging(Proxy *p, int on, size_t n, const char *const categories[], const char *call) {
     forget_cache(p);
+    start_call(p, OP_DEBUG_LOGGING);
     put_i32(&p->request, on);
     put_u64(&p->request, n);
     for (size_t i = 0; i < n; i++) put_text(&p->request, categories[i]);

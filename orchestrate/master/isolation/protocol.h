@@ -119,6 +119,11 @@ enum {
     KIND_INT64, KIND_UINT64, KIND_FMI2_BOOLEAN, KIND_FMI3_BOOLEAN, KIND_STRING, KIND_COUNT
 };
 static const size_t KIND_SIZE[KIND_COUNT] = {8, 4, 1, 1, 2, 2, 4, 4, 8, 8, sizeof(int), 1, sizeof(char *)};
+/* A kind's FMI type name, as fmi<2|3>Get<name> and Set<name> spell it; NULL: not of that version. */
+static const char *const KIND_NAMES[2][KIND_COUNT] = {
+    {"Real", 0, 0, 0, 0, 0, "Integer", 0, 0, 0, "Boolean", 0, "String"},
+    {"Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", 0, "Boolean",
+     "String"}};
 
 /* FMI 2.0's fmi2EventInfo (fmi2NewDiscreteStates), which both ends pass on */
 typedef struct {

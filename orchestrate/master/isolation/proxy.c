@@ -362,14 +362,10 @@ static void note_buffered(Proxy *p, uint32_t kind, const ValueReference vr[], si
  * ``status``, sent with ``call``: kept for the master's message (the first only: the batch
  * stopped there), and said in the log (not as the refusal: the master's line names the set). */
 static void note_refused(Proxy *p, Buffer *sets, Status status, const char *call) {
-    static const char *names[2][KIND_COUNT] = {
-        {"Real", "?", "?", "?", "?", "?", "Integer", "?", "?", "?", "Boolean", "?", "String"},
-        {"Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", "?",
-         "Boolean", "String"}};
     uint32_t kind = take_u32(sets), nvr = take_u32(sets);
+    const char *type = kind < KIND_COUNT ? KIND_NAMES[p->fmi3][kind] : buffered_model_exchange_set(kind);
     char name[sizeof p->refused_call], message[200];
-    snprintf(name, sizeof name, "%sSet%s", prefix(p),
-             kind < KIND_COUNT ? names[p->fmi3][kind] : buffered_model_exchange_set(kind));
+    snprintf(name, sizeof name, "%sSet%s", prefix(p), type ? type : "?");
     if (!p->refused) {
         p->refused = status;
         memcpy(p->refused_call, name, sizeof name);

@@ -123,10 +123,6 @@ static void fmi3_logger(void *environment, Status status, const char *category, 
 
 static const char *SIMPLE_NAMES[SIMPLE_COUNT] = {"EnterInitializationMode", "ExitInitializationMode", "Terminate",
                                                   "Reset", "EnterEventMode", "EnterContinuousTimeMode"};
-static const char *KIND_NAMES[2][KIND_COUNT] = {
-    {"Real", 0, 0, 0, 0, 0, "Integer", 0, 0, 0, "Boolean", 0, "String"},
-    {"Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", 0, "Boolean",
-     "String"}};
 
 typedef Status Fmi2Access(Instance, const ValueReference *, size_t, void *);
 typedef Status Fmi3Access(Instance, const ValueReference *, size_t, void *, size_t);

@@ -144,6 +144,16 @@ def texts_fmu(tmp_path_factory):
     return c_fmu_builder()("Texts", tmp_path_factory.mktemp("texts_fmu"))
 
 
+@pytest.fixture(scope="session")
+def hostile_fmus(tmp_path_factory):
+    """{FMI version: path} of the hostile C FMUs of tests/fmus/c, 'Hostile' ("2.0") and
+    'Hostile3' ("3.0"): misbehaving (exit, abort, a null write, a spin, a refusal) in doStep,
+    a get or a set from a time on, by their parameters (misbehave.h)."""
+    folder = tmp_path_factory.mktemp("hostile_fmus")
+    build = c_fmu_builder()
+    return {"2.0": build("Hostile", folder), "3.0": build("Hostile3", folder)}
+
+
 def c_fmu_builder():
     if str(TESTS / "fmus" / "c") not in sys.path:
         sys.path.insert(0, str(TESTS / "fmus" / "c"))

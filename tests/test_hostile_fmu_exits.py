@@ -22,7 +22,6 @@ import zipfile
 
 import pytest
 
-from conftest import c_fmu_builder
 from orchestrate.cli import main as orchestrate_main
 from orchestrate.fmi.platforms import binary_mismatch
 
@@ -36,14 +35,14 @@ MESSAGES = {EXIT: "called exit()", ABORT: "aborted (SIGABRT)",
             NULL_WRITE: "crashed (SIGSEGV, an invalid memory access)"}
 
 
-@pytest.fixture(scope="module")
-def hostile_fmu(tmp_path_factory):
-    return c_fmu_builder()("Hostile", tmp_path_factory.mktemp("hostile_fmu"))
+@pytest.fixture
+def hostile_fmu(hostile_fmus):
+    return hostile_fmus["2.0"]
 
 
-@pytest.fixture(scope="module")
-def hostile3_fmu(tmp_path_factory):
-    return c_fmu_builder()("Hostile3", tmp_path_factory.mktemp("hostile3_fmu"))
+@pytest.fixture
+def hostile3_fmu(hostile_fmus):
+    return hostile_fmus["3.0"]
 
 
 def hostile_ssp(folder, fmu, mode, step=STEP, misbehave_at=MISBEHAVE_AT):

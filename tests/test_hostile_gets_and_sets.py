@@ -19,7 +19,6 @@ import time
 
 import pytest
 
-from conftest import c_fmu_builder
 from orchestrate.cli import main as orchestrate_main
 from orchestrate.master import isolation
 from test_hostile_fmu_exits import MESSAGES, run
@@ -37,13 +36,6 @@ SET = {"2.0": "fmi2SetReal", "3.0": "fmi3SetFloat64"}
 
 needs_isolation = pytest.mark.skipif(isolation.unavailable_reason() is not None,
                                      reason=str(isolation.unavailable_reason()))
-
-
-@pytest.fixture(scope="module")
-def hostile_fmus(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("hostile_fmus")
-    build = c_fmu_builder()
-    return {"2.0": build("Hostile", folder), "3.0": build("Hostile3", folder)}
 
 
 #: How 'hostile' is wired to a well-behaved 'calm' (the same FMU): "needed", its y read for

@@ -25,7 +25,6 @@ import numpy as np
 import pytest
 
 import orchestrate
-from conftest import c_fmu_builder
 from orchestrate import paths
 from orchestrate.cli import main as orchestrate_main
 from orchestrate.errors import OrchestrateError
@@ -43,13 +42,6 @@ ENDED = {EXIT: "ended its worker process with exit status 0 (exit() called)",
 
 pytestmark = pytest.mark.skipif(isolation.unavailable_reason() is not None,
                                 reason=str(isolation.unavailable_reason()))
-
-
-@pytest.fixture(scope="module")
-def hostile_fmus(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("hostile_fmus")
-    build = c_fmu_builder()
-    return {"2.0": build("Hostile", folder), "3.0": build("Hostile3", folder)}
 
 
 def hostile_ssp(folder, fmu, mode):

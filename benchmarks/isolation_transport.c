@@ -34,6 +34,27 @@ static void post(atomic_int *word, int value) {
    syscall(SYS_futex, word, FUTEX_WAKE, 1, NULL, NULL, 0);
 }
 
+/* Microseconds per exchange both ways between this process and a child, both spinning on
+ * ``word``: pausing between looks, or with ``yield`` giving up the core between looks. */
+static double spinning_round_trip(atomic_int *word, int n, int yield) {
+   atomic_store(word, 0);
+   if (!fork()) {
+       for (int i = 0; i < n; i++) {
+           while (atomic_load(word) != 2 * i + 1) yield ? (void)sched_yield() : __builtin_ia32_pause();
+           atomic_store(word, 2 * i + 2);
+       }
+       _exit(0);
+   }
+   double start = now();
+   for (int i = 0; i < n; i++) {
+       atomic_store(word, 2 * i + 1);
+       while (atomic_load(word) != 2 * i + 2) yield ? (void)sched_yield() : __builtin_ia32_pause();
+   }
+   double round_trip = (now() - start) / n * 1e6;
+   wait(NULL);
+   return round_trip;
+}
+
 int main(int argc, char **argv) {
    int n = argc > 1 ? atoi(argv[1]) : 20000, size = argc > 2 ? atoi(argv[2]) : 200;
    char *message = calloc(1, (size_t)size);
@@ -64,39 +85,11 @@ int main(int argc, char **argv) {
    }
    printf("futex %.2f\n", (now() - start) / n * 1e6);
    wait(NULL);
-   atomic_store(word, 0);
-   if (!fork()) {
-       for (int i = 0; i < n; i++) {
-           while (atomic_load(word) != 2 * i + 1) __builtin_ia32_pause();
-           atomic_store(word, 2 * i + 2);
-       }
-       _exit(0);
-   }
-   start = now();
-   for (int i = 0; i < n; i++) {
-       atomic_store(word, 2 * i + 1);
-       while (atomic_load(word) != 2 * i + 2) __builtin_ia32_pause();
-   }
-   printf("spin %.2f\n", (now() - start) / n * 1e6);
-   wait(NULL);
+   printf("spin %.2f\n", spinning_round_trip(word, n, 0));
    cpu_set_t one;
    CPU_ZERO(&one);
    CPU_SET(sched_getcpu(), &one);
    if (sched_setaffinity(0, sizeof one, &one)) return 1; /* the child inherits the core */
-   atomic_store(word, 0);
-   if (!fork()) {
-       for (int i = 0; i < n; i++) {
-           while (atomic_load(word) != 2 * i + 1) sched_yield();
-           atomic_store(word, 2 * i + 2);
-       }
-       _exit(0);
-   }
-   start = now();
-   for (int i = 0; i < n; i++) {
-       atomic_store(word, 2 * i + 1);
-       while (atomic_load(word) != 2 * i + 2) sched_yield();
-   }
-   printf("one_core %.2f\n", (now() - start) / n * 1e6);
-   wait(NULL);
+   printf("one_core %.2f\n", spinning_round_trip(word, n, 1));
    return 0;
 }

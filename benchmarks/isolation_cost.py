@@ -1,14 +1,15 @@
 """What running FMUs in worker processes of their own costs (orchestrate.master.isolation),
 beside the same runs in process, side by side in one run: the native FMUs' default system
 (auv_sp_native) and the Python FMUs' (auv_sp), each in the default scheme and in Jacobi, in
-process and isolated, Jacobi isolated with its FMUs stepping at once as by default (every
-doStep sent before any reply is awaited, no thread) and with a thread per FMU; each isolated
-configuration by both transports of a local worker: the shared region with adaptive waiting
-(the default) and the message stream alone (ORCHESTRATE_ISOLATION_TRANSPORT=stream, the
-socket pair); the default scheme with one FMU alone isolated (the plant, the controller),
-where the master and the one worker each have a core of a 2-core machine; and one exchange
-between two processes by a socket pair, by shared memory with a futex wake-up, by shared
-memory spinning, and spinning with both processes on one core.
+process and isolated, Jacobi isolated with its FMUs stepping at once as by default and with a
+thread per FMU; each isolated configuration three ways: relayed (the default where every FMU
+of a point is isolated: the workers pass each other the values, master/isolation/relay.h),
+carried by the master through the shared region (ORCHESTRATE_ISOLATION_RELAY=0), and by the
+message stream alone (ORCHESTRATE_ISOLATION_TRANSPORT=stream, the socket pair); the default
+scheme with one FMU alone isolated (the plant, the controller; never relayed, nor is the run with
+a thread per FMU); and one exchange between two
+processes by a socket pair, by shared memory with a futex wake-up, by shared memory spinning,
+and spinning with both processes on one core.
 
     python benchmarks/isolation_cost.py [--write docs/performance.md] [--rounds N]
                                          [--native-stop S] [--python-stop S]
@@ -41,29 +42,32 @@ SCHEMES = [
     ("default scheme, the plant alone isolated", "default", ["plant"], None),
     ("default scheme, the controller alone isolated", "default", ["controller"], None),
     ("jacobi, in process", "jacobi", False, 1),
-    ("jacobi, isolated, at once (every doStep sent, then the replies)", "jacobi", True, None),
+    ("jacobi, isolated, stepping at once", "jacobi", True, None),
     ("jacobi, isolated, a thread per FMU (threads=2)", "jacobi", True, 2),
 ]
-#: an isolated worker's transport: (label suffix, ORCHESTRATE_ISOLATION_TRANSPORT)
-TRANSPORTS = (("shared region", "shared"), ("stream only", "stream"))
-#: (label, algorithm, isolate, threads, transport)
-#: (label, algorithm, isolate, threads, transport); one FMU alone isolated by the shared region only
+#: how isolated workers get their values: (label suffix, the environment it takes)
+TRANSPORTS = (("relayed by the workers", {"ORCHESTRATE_ISOLATION_RELAY": "1"}),
+              ("carried by the master", {"ORCHESTRATE_ISOLATION_RELAY": "0"}),
+              ("stream only", {"ORCHESTRATE_ISOLATION_TRANSPORT": "stream"}))
+RELAYED, CARRIED, STREAM = (suffix for suffix, _ in TRANSPORTS)
+#: (label, algorithm, isolate, threads, environment); one FMU alone isolated: the default ways
 CONFIGURATIONS = [(label, algorithm, False, threads, None) for label, algorithm, isolate, threads in SCHEMES
                   if not isolate] + \
-                 [(f"{label}, {suffix}", algorithm, isolate, threads, transport)
+                 [(f"{label}, {suffix}", algorithm, isolate, threads, environment)
                   for label, algorithm, isolate, threads in SCHEMES if isolate is True
-                  for suffix, transport in TRANSPORTS] + \
-                 [(label, algorithm, isolate, threads, "shared")
+                  for suffix, environment in TRANSPORTS
+                  if not (threads and suffix == "relayed by the workers")] + \
+                 [(label, algorithm, isolate, threads, {})
                   for label, algorithm, isolate, threads in SCHEMES if isinstance(isolate, list)]
 CONFIGURATIONS.sort(key=lambda c: (c[1] != "default", bool(c[2]), isinstance(c[2], list), c[3] or 0))
 FMUS = 2  # in each system
 SYSTEMS = (("native FMI 2.0 (auv_sp_native)", "auv_sp_native"), ("Python FMUs (auv_sp)", "auv_sp"))
 
 
-def one_run(system, algorithm, isolate, threads, stop_time, transport=None):
-    os.environ.pop("ORCHESTRATE_ISOLATION_TRANSPORT", None)
-    if transport:  # the proxy reads it when it starts a worker
-        os.environ["ORCHESTRATE_ISOLATION_TRANSPORT"] = transport
+def one_run(system, algorithm, isolate, threads, stop_time, environment=None):
+    for variable in ("ORCHESTRATE_ISOLATION_TRANSPORT", "ORCHESTRATE_ISOLATION_RELAY"):
+        os.environ.pop(variable, None)
+    os.environ.update(environment or {})  # read as a worker starts and as the loop is prepared
     outcome = orchestrate.run(system, algorithm=algorithm, isolate=isolate or None, threads=threads,
                               stop_time=stop_time)
     if outcome.status != "ok":
@@ -94,8 +98,8 @@ def main():
     for round_number in range(arguments.rounds):
         trips.append(transport_round_trips())
         for _, system in SYSTEMS:
-            for label, algorithm, isolate, threads, transport in CONFIGURATIONS:
-                times[system, label].append(one_run(system, algorithm, isolate, threads, stops[system], transport))
+            for label, algorithm, isolate, threads, environment in CONFIGURATIONS:
+                times[system, label].append(one_run(system, algorithm, isolate, threads, stops[system], environment))
         print(f"round {round_number + 1} done, load {os.getloadavg()[0]:.2f}", flush=True)
     load_after = os.getloadavg()[0]
     median = {key: statistics.median(values) for key, values in times.items()}
@@ -131,10 +135,10 @@ def main():
     def ratio(system, label, base):
         return median[system, label] / median[system, base]
 
-    native_shared, native_stream = (ratio("auv_sp_native", f"default scheme, isolated, {suffix}",
-                                          "default scheme, in process") for suffix, _ in TRANSPORTS)
-    at_once = "jacobi, isolated, at once (every doStep sent, then the replies)"
-    python_parallel = {transport: median["auv_sp", f"{at_once}, {suffix}"] for suffix, transport in TRANSPORTS}
+    native = {suffix: ratio("auv_sp_native", f"default scheme, isolated, {suffix}", "default scheme, in process")
+              for suffix, _ in TRANSPORTS}
+    at_once = "jacobi, isolated, stepping at once"
+    python_parallel = {suffix: median["auv_sp", f"{at_once}, {suffix}"] for suffix, _ in TRANSPORTS}
     python_in = median["auv_sp", "jacobi, in process"]
     python_default_in = median["auv_sp", "default scheme, in process"]
     python_best_in = min(python_in, python_default_in)
@@ -145,36 +149,37 @@ def main():
     lines += [
         "",
         f"Where the cost goes, native default scheme: each point is two hand-overs in turn (the controller's "
-        f"outputs are got after its inputs are set, and the plant steps on them), so at any moment one process "
-        f"computes and the others wait, spinning. With the plant alone isolated the run is "
-        f"{alone['plant']:.2f} x its in-process run, with the controller alone {alone['controller']:.2f} x: the "
-        f"master and the one worker spin on a core each. With both isolated, {FMUS + 1} processes spin on "
-        f"{cores} cores, and what isolation adds ({native_shared - 1:.2f} x the in-process run) is "
-        f"{(native_shared - 1) / together:.1f} x the sum of what each FMU alone adds ({together:.2f} x)"
-        + ("; where more processes spin than there are cores, one of them always shares a core, and a "
-           "hand-over to it waits for a switch of processes on that core (the one-core exchange below)."
-           if cores < FMUS + 1 else "."),
+        f"outputs are got after its inputs are set, and the plant steps on them). Carried by the master, every "
+        f"value goes through it: {FMUS + 1} processes spin on {cores} cores, and the run is "
+        f"{native[CARRIED]:.2f} x in process; what isolation adds ({native[CARRIED] - 1:.2f} x the in-process run) "
+        f"is {(native[CARRIED] - 1) / together:.1f} x the sum of what each FMU alone adds ({together:.2f} x: "
+        f"the plant alone isolated {alone['plant']:.2f} x, the controller alone {alone['controller']:.2f} x, the "
+        f"master and the one worker on a core each)"
+        + ("; where more processes spin than there are cores, a hand-over to the one that shares a core waits "
+           "for a switch of processes there (the one-core exchange below)" if cores < FMUS + 1 else "")
+        + f". Relayed, the workers pass each other the values and the master sleeps until a block of points is "
+        f"done: two processes spin, and the run is {native[RELAYED]:.2f} x in process.",
         "",
         f"One exchange both ways between two processes (200 bytes, median of {arguments.rounds} x 20000, "
         f"benchmarks/isolation_transport.c): socket pair {socket:.1f} us, shared memory with a futex wake-up "
         f"at every message {futex:.1f} us, shared memory with both sides spinning {spin:.2f} us, and spinning with "
         f"both processes on one core (each yields it between looks, so every message waits for a switch "
-        f"between the two) {one_core:.2f} us. The shared region of a local worker spins first (up to "
-        f"ORCHESTRATE_ISOLATION_SPIN_US, 50 us by default, yielding its core between rounds) and sleeps on "
-        f"the futex only after, so that an exchange with a worker that is running costs neither a system "
-        f"call nor a wake-up; \"stream only\" is the socket pair alone (ORCHESTRATE_ISOLATION_TRANSPORT=stream), "
-        f"as before the region and as TCP to a Windows worker or a served FMU still is.",
+        f"between the two) {one_core:.2f} us. The shared region of a local worker, and a relay's slot, spin "
+        f"first (up to ORCHESTRATE_ISOLATION_SPIN_US, 50 us by default, yielding the core between rounds) and "
+        f"sleep on the futex only after, so that an exchange with a worker that is running costs neither a "
+        f"system call nor a wake-up; \"stream only\" is the socket pair alone "
+        f"(ORCHESTRATE_ISOLATION_TRANSPORT=stream: no relay), as TCP to a Windows worker or a served FMU still is.",
         "",
         "Targets:",
         "",
-        f"- native default run isolated <= 4 x its in-process co-simulation: {native_shared:.1f} x with the "
-        f"shared region ({native_stream:.1f} x by the stream only), {'met' if native_shared <= 4 else 'NOT met'}"
-        + (f" ({FMUS + 1} processes on {cores} cores: see where the cost goes, above)"
-           if native_shared > 4 and cores < FMUS + 1 else ""),
+        f"- native default run isolated <= 4 x its in-process co-simulation: {native[RELAYED]:.1f} x relayed "
+        f"(the default), {'met' if native[RELAYED] <= 4 else 'NOT met'}; carried by the master "
+        f"{native[CARRIED]:.1f} x, by the stream only {native[STREAM]:.1f} x",
         f"- Python FMUs' default system, isolated with parallel Jacobi, no slower than in process: "
-        f"{python_parallel['shared']:.2f} s with the shared region ({python_parallel['stream']:.2f} s by the "
-        f"stream only) beside {python_in:.2f} s (Jacobi) and {python_default_in:.2f} s (default scheme) in "
-        f"process, {'met' if python_parallel['shared'] <= python_best_in else 'NOT met'}",
+        f"{python_parallel[RELAYED]:.2f} s relayed ({python_parallel[CARRIED]:.2f} s carried by the master, "
+        f"{python_parallel[STREAM]:.2f} s by the stream only) beside {python_in:.2f} s (Jacobi) and "
+        f"{python_default_in:.2f} s (default scheme) in process, "
+        f"{'met' if python_parallel[RELAYED] <= python_best_in else 'NOT met'}",
     ]
     report = "\n".join(lines)
     print(report)

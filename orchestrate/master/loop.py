@@ -318,7 +318,8 @@ def run_points_compiled(plan, point_stages, stepping_order, recorded, writer, pr
     writer before the next is run, and a failure's message is made by the functions the
     Python loop uses (raise_if_failed, report_non_finite, non_finite_move), from what the kernel says
     failed where. ``threads``, ``pinned``: see thread_count; ``statistics["threads"]``
-    receives the threads that stepped, ``statistics["real_time"]`` how a paced run (``pacing``) kept time."""
+    receives the threads that stepped, ``statistics["relayed"]`` whether isolated workers relayed the
+    values themselves, ``statistics["real_time"]`` how a paced run (``pacing``) kept time."""
     compiled = kernel.CompiledLoop(plan, point_stages, stepping_order, recorded, threads, pinned, pacing)
     if statistics is not None:
         statistics["threads"] = compiled.threads
@@ -354,6 +355,8 @@ def run_points_compiled(plan, point_stages, stepping_order, recorded, writer, pr
                 raise error
     finally:
         last_words.hand_over_at_exit(None)
+        if compiled.relayed and statistics is not None:
+            statistics["relayed"] = True  # the workers passed each other the values (isolation/relay.h)
         if pacing is not None and statistics is not None:
             statistics["real_time"] = compiled.paced_record()
         compiled.close()

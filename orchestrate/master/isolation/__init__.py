@@ -47,6 +47,7 @@ FMI_KINDS = {"fmi2": FMI2_VALUE_KINDS, "fmi3": FMI3_VALUE_KINDS}
 HERE = Path(__file__).resolve().parent
 PROTOCOL = HERE / "protocol.h"
 LISTEN = HERE / "listen.h"
+RELAY = HERE / "relay.h"
 WARNINGS = ("-std=c99", "-Wall", "-Wextra", "-O2")
 #: The worker's exit status when it cannot load the FMU's binary (protocol.h).
 UNLOADABLE = 125
@@ -103,11 +104,11 @@ def parsed_isolate(text):
 
 
 def build_proxy():
-    return compiled.build(HERE / "proxy.c", (*WARNINGS, "-fPIC", "-shared"), depends=(PROTOCOL,))
+    return compiled.build(HERE / "proxy.c", (*WARNINGS, "-fPIC", "-shared"), depends=(PROTOCOL, RELAY))
 
 
 def build_worker():
-    return compiled.build(HERE / "worker.c", WARNINGS, depends=(PROTOCOL, LISTEN), suffix="", libraries=("-ldl",))
+    return compiled.build(HERE / "worker.c", WARNINGS, depends=(PROTOCOL, LISTEN, RELAY), suffix="", libraries=("-ldl",))
 
 
 #: Where an FMU keeps its 64-bit Windows binary, by FMI version.
@@ -134,7 +135,7 @@ def build_windows_worker():
     cross = shutil.which(CROSS_COMPILER)
     if cross is None:
         raise FileNotFoundError(f"no {CROSS_COMPILER} (Debian gcc-mingw-w64-x86-64) to build the Windows worker")
-    return compiled.build(HERE / "worker.c", (*WARNINGS, "-static-libgcc"), depends=(PROTOCOL,), suffix=".exe",
+    return compiled.build(HERE / "worker.c", (*WARNINGS, "-static-libgcc"), depends=(PROTOCOL, RELAY), suffix=".exe",
                           libraries=("-lws2_32",), cc=cross)
 
 

@@ -71,6 +71,14 @@
  *   ME_COUNT         u32 which (0: continuous states, 1: event indicators;   u64 n
  *                    fmi3GetNumberOf...)
  *
+ * The relay (relay.h; a local Linux worker only):
+ *   RELAY_PLAN       u32 me, u64 at, u64 n: the plan is the n bytes at ``at`` -
+ *                    of the relay's region (relay.h), whose descriptor the
+ *                    stream carries ahead of the request (one byte, SCM_RIGHTS);
+ *                    ``me``: the place of the worker's FMU among the plan's
+ *   RELAY_RUN        i64 first, i64 last: run points first .. last            -
+ *                    (relay.h says how; its state is in the region)
+ *
  * A served FMU (the worker's listen mode, listen.h; orchestrate.master.isolation.remote is the
  * master's end) first takes a hello: text HELLO_MAGIC, u32 HELLO_VERSION, u32 purpose
  * (HELLO_DESCRIBE: the modelDescription.xml only, the connection closed then; HELLO_SERVE: the
@@ -103,6 +111,8 @@ enum {
     OP_INSTANTIATE3_ME = OP_CANCEL + 1, OP_SET_TIME, OP_SET_STATES, OP_ME_GET, OP_UPDATE_DISCRETE, OP_COMPLETED_STEP,
     OP_ME_COUNT
 };
+/* The relay (relay.h): the worker runs blocks of points itself, passing values to the other workers */
+enum { OP_RELAY_PLAN = OP_ME_COUNT + 1, OP_RELAY_RUN };
 /* ME_GET: the vectors of real numbers a Model Exchange FMU gives */
 enum { ME_DERIVATIVES, ME_EVENT_INDICATORS, ME_STATES, ME_NOMINALS, ME_GET_COUNT };
 /* SIMPLE calls: (instance) -> status */

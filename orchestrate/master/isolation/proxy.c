@@ -61,6 +61,7 @@
 #include <unistd.h>
 
 #include "protocol.h"
+#include "relay.h"
 
 static long long now_ms(void) {
     struct timespec t;
@@ -1002,6 +1003,123 @@ Status orchestrate_proxy_step_end(void *c, int *terminate, double *last) {
     if (terminate) *terminate = flags[1];
     if (last) *last = reached;
     return status;
+}
+
+/* ---- the relay (relay.h): the worker runs blocks of points, passing values to the others ---- */
+
+/* Whether this instance's worker can take a relay plan: a local worker sharing a region, alive. */
+int orchestrate_proxy_relay_capable(void *c) {
+    Proxy *p = c;
+    return p && p->channel.shared && !p->peer && !p->failed && !p->lost && p->pid > 0 && p->stepping;
+}
+
+/* One byte on the stream carrying the descriptor ``fd`` (SCM_RIGHTS); 0 when sent. */
+static int send_descriptor(int socket, int fd) {
+    char byte = 0;
+    struct iovec part = {&byte, 1};
+    union { struct cmsghdr header; char room[CMSG_SPACE(sizeof(int))]; } control;
+    memset(&control, 0, sizeof control);
+    struct msghdr message = {0};
+    message.msg_iov = &part;
+    message.msg_iovlen = 1;
+    message.msg_control = control.room;
+    message.msg_controllen = sizeof control.room;
+    struct cmsghdr *header = CMSG_FIRSTHDR(&message);
+    header->cmsg_level = SOL_SOCKET;
+    header->cmsg_type = SCM_RIGHTS;
+    header->cmsg_len = CMSG_LEN(sizeof(int));
+    memcpy(CMSG_DATA(header), &fd, sizeof fd);
+    ssize_t sent;
+    do sent = sendmsg(socket, &message, MSG_NOSIGNAL); while (sent < 0 && errno == EINTR);
+    return sent == 1 ? 0 : -1;
+}
+
+/* Hand the worker the relay's region (descriptor ``fd``), the plan's place in it (``n`` bytes
+ * at ``at``) and which of its FMUs the worker's is (``me``): the worker's status; ERROR, with
+ * nothing sent, where it cannot take one. */
+Status orchestrate_proxy_relay_plan(void *c, int fd, int me, size_t at, size_t n) {
+    Proxy *p = c;
+    if (!orchestrate_proxy_relay_capable(p) || p->request.size + 28 > p->channel.shared->capacity) return ERROR;
+    /* the descriptor ahead of the request: the worker takes it from the stream once it reads the request */
+    if (send_descriptor(p->channel.fd, fd)) return fail(p, "the relay's plan", CHANNEL_CLOSED);
+    forget_cache(p);
+    start_call(p, OP_RELAY_PLAN);
+    put_u32(&p->request, (uint32_t)me);
+    put_u64(&p->request, at);
+    put_u64(&p->request, n);
+    return answered(p, "the relay's plan");
+}
+
+/* The name of the call the worker makes now (its state ``w`` in the region). */
+static void relay_call_name(const Proxy *p, const RelayWorker *w, char *name, size_t room) {
+    uint32_t call = __atomic_load_n(&w->call, __ATOMIC_ACQUIRE);
+    const char *type = w->kind < KIND_COUNT ? KIND_NAMES[p->fmi3][w->kind] : NULL;
+    if (call == RELAY_GET + 1 || call == RELAY_SET + 1)
+        snprintf(name, room, "%s%s%s", prefix(p), call == RELAY_GET + 1 ? "Get" : "Set", type ? type : "?");
+    else
+        snprintf(name, room, "%sDoStep", prefix(p));
+}
+
+/* Ask the worker to run points first .. last; the reply is awaited by relay_poll and taken by
+ * relay_end. */
+Status orchestrate_proxy_relay_begin(void *c, long long first, long long last) {
+    Proxy *p = c;
+    char name[48];
+    snprintf(name, sizeof name, "%sDoStep", prefix(p));
+    forget_cache(p);
+    start_call(p, OP_RELAY_RUN);
+    put_u64(&p->request, (uint64_t)first);
+    put_u64(&p->request, (uint64_t)last);
+    return exchange_send(p, name);
+}
+
+/* A relaying worker is lost (``how``) in ``call``: what its FMU logged in the block before the
+ * call (the worker's checkpoint in the lane), then the loss, to the master's logger. */
+static void relay_lost(Proxy *p, const char *call, int how) {
+    uint32_t size = __atomic_load_n(&p->channel.in->checkpoint, __ATOMIC_ACQUIRE);
+    if (size != ON_STREAM && size <= p->channel.shared->capacity) {
+        buffer_clear(&p->reply);
+        put(&p->reply, p->channel.in_body, size);
+        forward_logs(p, &p->reply);
+    }
+    fail(p, call, how);
+}
+
+/* Where the block is: 1 the reply has come, 0 not yet, -1 the worker is lost: it crashed or
+ * ended (named by the call it made, from its state ``worker`` in the region), or its call has
+ * outlasted the call timeout (the worker killed); its message is logged and every later call
+ * returns Fatal. */
+int orchestrate_proxy_relay_poll(void *c, const void *worker) {
+    Proxy *p = c;
+    const RelayWorker *w = worker;
+    if (p->failed) return -1;
+    if (__atomic_load_n(&p->channel.in->posted, __ATOMIC_ACQUIRE) != p->channel.received) return 1;
+    char name[48];
+    if (peer_gone(&p->channel)) {
+        if (__atomic_load_n(&p->channel.in->posted, __ATOMIC_ACQUIRE) != p->channel.received) return 1;
+        relay_call_name(p, w, name, sizeof name);
+        relay_lost(p, name, CHANNEL_CLOSED);
+        return -1;
+    }
+    if (p->timeout_ms > 0 && __atomic_load_n(&w->call, __ATOMIC_ACQUIRE) &&
+        relay_now_ns() - w->since_ns > (long long)p->timeout_ms * 1000000LL) {
+        relay_call_name(p, w, name, sizeof name);
+        relay_lost(p, name, CHANNEL_TIMEOUT);
+        return -1;
+    }
+    return 0;
+}
+
+/* The block's reply: what the FMU logged, to the master's logger; its status. */
+Status orchestrate_proxy_relay_end(void *c) {
+    Proxy *p = c;
+    char name[48];
+    snprintf(name, sizeof name, "%sDoStep", prefix(p));
+    uint32_t done;
+    Status status = exchange_receive(p, name, &done);
+    if (status != OK) return status;
+    if (done < 1) return fail(p, name, CHANNEL_CLOSED);
+    return take_i32(&p->reply);
 }
 
 /* ---- FMU states ---- */

@@ -506,6 +506,7 @@ static Status serve(uint32_t op, Buffer *in, Buffer *out, int *freed) {
     }
 }
 
+
 /* Which call of the request is made now, in the shared region (protocol.h's Lane.making). */
 static void note_making(Channel *channel, uint32_t call) {
 #ifdef CHANNEL_SHARED
@@ -538,6 +539,349 @@ static void checkpoint(Channel *channel, uint32_t done, const Buffer *replies) {
 #endif
 }
 
+#ifdef CHANNEL_SHARED
+/* ---- the relay (relay.h): blocks of points run here, values passed to the other workers ---- */
+#include "relay.h"
+
+static struct {
+    RelayPlan plan;
+    void *region;
+    size_t size;
+    int place;         /* this FMU's place in the stepping order */
+    int ring;          /* the reply just sent ends a block: ring the master's doorbell */
+} relay;
+
+/* A descriptor the proxy sent (SCM_RIGHTS) on the stream, or -1. */
+static int receive_descriptor(int socket) {
+    char byte;
+    struct iovec part = {&byte, 1};
+    union { struct cmsghdr header; char room[CMSG_SPACE(sizeof(int))]; } control;
+    struct msghdr message = {0};
+    message.msg_iov = &part;
+    message.msg_iovlen = 1;
+    message.msg_control = control.room;
+    message.msg_controllen = sizeof control.room;
+    ssize_t got;
+    do got = recvmsg(socket, &message, MSG_CMSG_CLOEXEC); while (got < 0 && errno == EINTR);
+    struct cmsghdr *header = got == 1 ? CMSG_FIRSTHDR(&message) : NULL;
+    if (!header || header->cmsg_level != SOL_SOCKET || header->cmsg_type != SCM_RIGHTS) return -1;
+    int fd;
+    memcpy(&fd, CMSG_DATA(header), sizeof fd);
+    return fd;
+}
+
+static void relay_forget(void) {
+    if (relay.region) munmap(relay.region, relay.size);
+    relay_plan_free(&relay.plan);
+    relay.region = NULL;
+}
+
+/* RELAY_PLAN: the region (its descriptor on the stream), the plan in it, and this FMU's place. */
+static Status relay_take_plan(Buffer *in, Channel *channel) {
+    uint32_t me = take_u32(in);
+    uint64_t at = take_u64(in), n = take_u64(in);
+    int fd = receive_descriptor(channel->fd);
+    relay_forget();
+    struct stat about;
+    void *region = MAP_FAILED;
+    if (!in->short_read && fd >= 0 && !fstat(fd, &about) && at + n >= at && at + n <= (uint64_t)about.st_size)
+        region = mmap(NULL, (size_t)about.st_size, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+    if (fd >= 0) close(fd);
+    if (region == MAP_FAILED) {
+        keep_log(3, "logStatusError", "the relay's region cannot be mapped");
+        return 3;
+    }
+    relay.region = region;
+    relay.size = (size_t)about.st_size;
+    Buffer plan = {(unsigned char *)region + at, (size_t)n, (size_t)n, 0, 0};
+    if (!relay_plan_decode(&plan, &relay.plan) || me >= (uint32_t)relay.plan.fmus || relay.plan.size > at) {
+        relay_forget();
+        keep_log(3, "logStatusError", "the relay's plan is not usable");
+        return 3;
+    }
+    relay.plan.me = (int)me;
+    relay.place = 0;
+    while (relay.place < relay.plan.step_count && relay.plan.stepping_fmus[relay.place] != relay.plan.me) relay.place++;
+    return 0;
+}
+
+typedef struct {       /* what a wait for another worker watches */
+    const RelayWorker *other;
+    Channel *channel;
+    long long looked;
+} Watch;
+
+/* 1: the other worker stopped; 2: the master is gone (looked at every millisecond) */
+static int gave_up(void *argument) {
+    Watch *watch = argument;
+    if (__atomic_load_n(&watch->other->stopped, __ATOMIC_ACQUIRE)) return 1;
+    long long now = relay_now_ns();
+    if (now - watch->looked < LIVENESS_NS) return 0;
+    watch->looked = now;
+    return peer_gone(watch->channel) ? 2 : 0;
+}
+
+/* What the FMU logged in this block so far, into the lane's body as a checkpoint (protocol.h's
+ * Lane.checkpoint: what the proxy forwards of a worker that crashes before its reply); made
+ * before a call only where something was logged since the last. */
+static uint32_t relay_logged;
+static void relay_checkpoint_logs(Channel *channel) {
+    if (log_count == relay_logged) return;
+    relay_logged = log_count;
+    Buffer none = {0};
+    checkpoint(channel, 0, &none);
+}
+
+static void relay_note(RelayWorker *self, Channel *channel, uint32_t call, int port, int phase, int at,
+                       int64_t k) {
+    relay_checkpoint_logs(channel);
+    self->kind = port >= 0 ? (uint32_t)relay.plan.ports[port].kind : 0;
+    self->port = port;
+    self->phase = phase;
+    self->at = at;
+    self->k = k;
+    self->since_ns = relay_now_ns();
+    __atomic_store_n(&self->call, call + 1, __ATOMIC_RELEASE);
+}
+
+/* A get (set 0) or set (1) of one of this FMU's ports, noted as the kernel's phase and place. */
+static Status relay_access(RelayWorker *self, Channel *channel, int set, int port, int phase, int at,
+                           int64_t k) {
+    RelayPort *p = &relay.plan.ports[port];
+    void *call = accessor(set, (uint32_t)p->kind);
+    relay_note(self, channel, set ? RELAY_SET : RELAY_GET, port, phase, at, k);
+    Status status = !call ? missing(set ? "Set (of this type)" : "Get (of this type)")
+                  : fmi3 ? ((Fmi3Access *)call)(instance, p->vr, p->size, p->values, p->size)
+                         : ((Fmi2Access *)call)(instance, p->vr, p->size, p->values);
+    __atomic_store_n(&self->call, 0, __ATOMIC_RELEASE);
+    return status;
+}
+
+/* This worker's block ends in a failure the kernel would name so: the others stop at its point. */
+static int relay_failed(RelayWorker *self, int kind, int function, Status status, int port, int move, int64_t k,
+                        int phase, int at) {
+    self->failure_kind = kind;
+    self->fmu = relay.plan.me;
+    self->function = function;
+    self->status = status;
+    self->failure_port = port;
+    self->move = move;
+    self->failure_k = k;
+    self->failure_phase = phase;
+    self->failure_at = at;
+    relay_stop_at(relay.region, k);
+    return 0;
+}
+
+/* Wait for ``want`` in a slot's word that the worker ``other`` writes: 0 there, else given up. */
+static int relay_await(uint32_t *word, uint32_t want, uint32_t *asleep, int other, Channel *channel) {
+    Watch watch = {relay_worker(relay.region, other), channel, relay_now_ns()};
+    long long spin = (long long)channel->shared->spin_us * 1000;
+    return relay_wait(word, want, asleep, spin, LIVENESS_NS, gave_up, &watch);
+}
+
+/* The part of point stage ``s`` of point k that is this FMU's: its gets, the moves from them
+ * (into its own ports, or into the slots of other FMUs, then posted), the values other FMUs
+ * posted for it, its sets. 0: the block ends here (a failure noted, or another stopped). */
+static int relay_stage(RelayWorker *self, int s, int64_t k, Channel *channel) {
+    const RelayPlan *plan = &relay.plan;
+    const RelayStage *stage = &plan->stages[plan->point_stages[s]];
+    int me = plan->me;
+    uint32_t seq = (uint32_t)(k + 1);
+    for (int r = stage->first_read; r < stage->first_read + stage->read_count; r++) {
+        int port = plan->reads[r];
+        if (plan->ports[port].fmu != me) continue;
+        Status status = relay_access(self, channel, 0, port, RELAY_POINT_TRANSFER, s, k);
+        if (status > 1) return relay_failed(self, RELAY_FMI_STATUS, RELAY_GET, status, port, 0, k, RELAY_POINT_TRANSFER, s);
+    }
+    for (int m = stage->first_move; m < stage->first_move + stage->move_count; m++) {
+        const RelayMove *move = &plan->moves[m];
+        const RelayPort *source = &plan->ports[move->source_port], *target = &plan->ports[move->target_port];
+        if (source->fmu != me) continue;
+        void *into = target->values;
+        size_t j = (size_t)move->target_index;
+        if (move->slot >= 0) {
+            RelaySlot *slot = relay_slot(relay.region, plan, move->slot);
+            /* the slot free: its consumer took the last point's values */
+            uint32_t written = __atomic_load_n(&slot->written, __ATOMIC_ACQUIRE);
+            if (relay_await(&slot->taken, written, &slot->producer_asleep, target->fmu, channel)) return 0;
+            into = relay_cells(relay.region, plan, move->slot) + 8 * (size_t)move->cell;
+            j = 0;
+        }
+        if (!move_element(source->kind, source->values, (size_t)move->source_index, target->kind, into, j, move->a,
+                          move->b)) {
+            size_t size = KIND_SIZE[source->kind];
+            memcpy(self->moved, source->values + size * (size_t)move->source_index, size);
+            return relay_failed(self, RELAY_MOVED_VALUE_NOT_FINITE, 0, 0, 0, m, k, RELAY_POINT_TRANSFER, s);
+        }
+    }
+    for (int slot = 0; slot < plan->slot_count; slot++) {
+        const RelaySlotPlace *place = &plan->slots[slot];
+        if (place->stage_position != s) continue;
+        RelaySlot *shared = relay_slot(relay.region, plan, slot);
+        if (place->source == me) {
+            relay_post(&shared->written, seq, &shared->consumer_asleep);
+        } else if (place->target == me) {
+            if (relay_await(&shared->written, seq, &shared->consumer_asleep, place->source, channel)) return 0;
+            const unsigned char *cells = relay_cells(relay.region, plan, slot);
+            for (int m = stage->first_move; m < stage->first_move + stage->move_count; m++) {
+                const RelayMove *move = &plan->moves[m];
+                if (move->slot != slot) continue;
+                RelayPort *target = &plan->ports[move->target_port];
+                size_t size = KIND_SIZE[target->kind];
+                memcpy(target->values + size * (size_t)move->target_index, cells + 8 * (size_t)move->cell, size);
+            }
+            relay_post(&shared->taken, seq, &shared->producer_asleep);
+        }
+    }
+    for (int w = stage->first_write; w < stage->first_write + stage->write_count; w++) {
+        int port = plan->writes[w];
+        if (plan->ports[port].fmu != me) continue;
+        Status status = relay_access(self, channel, 1, port, RELAY_POINT_TRANSFER, s, k);
+        if (status > 1) return relay_failed(self, RELAY_FMI_STATUS, RELAY_SET, status, port, 0, k, RELAY_POINT_TRANSFER, s);
+    }
+    return 1;
+}
+
+/* Point k's recorded gets of this FMU into its row area, the row counted, then its values
+ * must go into a row (as the kernel's record and recorded_values_finite). */
+static int relay_record(RelayWorker *self, int64_t k, Channel *channel) {
+    const RelayPlan *plan = &relay.plan;
+    int me = plan->me;
+    unsigned char *row = relay_row(relay.region, plan, me, self->rows);
+    for (int r = 0; r < plan->recorded_count; r++) {
+        int port = plan->recorded[r];
+        const RelayPort *p = &plan->ports[port];
+        if (p->fmu != me) continue;
+        Status status = relay_access(self, channel, 0, port, RELAY_RECORDING, 0, k);
+        if (status > 1) return relay_failed(self, RELAY_FMI_STATUS, RELAY_GET, status, port, 0, k, RELAY_RECORDING, 0);
+        memcpy(row + plan->recorded_offsets[r], p->values, p->size * KIND_SIZE[p->kind]);
+    }
+    __atomic_store_n(&self->rows, self->rows + 1, __ATOMIC_RELEASE);
+    for (int r = 0; r < plan->recorded_count; r++) {
+        int port = plan->recorded[r];
+        const RelayPort *p = &plan->ports[port];
+        if (p->fmu != me) continue;
+        for (size_t i = 0; i < p->size; i++)
+            if (recorded_element_refused(p->kind, p->values, i))
+                return relay_failed(self, RELAY_RECORDED_VALUE_NOT_FINITE, 0, 0, port, 0, k, RELAY_RECORDED_FINITE, 0);
+    }
+    return 1;
+}
+
+/* Wait until every other worker has stepped from point k - 1 (relay.h); 0 if one stopped. */
+static int relay_in_step(int64_t k, Channel *channel) {
+    const RelayPlan *plan = &relay.plan;
+    for (int f = 0; f < plan->fmus; f++) {
+        if (f == plan->me) continue;
+        const RelayWorker *other = relay_worker(relay.region, f);
+        Watch watch = {other, channel, relay_now_ns()};
+        long long start = relay_now_ns(), spin = (long long)channel->shared->spin_us * 1000;
+        for (int round = 0; __atomic_load_n(&other->stepped, __ATOMIC_ACQUIRE) < k - 1; round++) {
+            if (gave_up(&watch)) return __atomic_load_n(&other->stepped, __ATOMIC_ACQUIRE) >= k - 1;
+            if (relay_now_ns() - start < spin) {
+                sched_yield();
+            } else {
+                struct timespec pause = {0, 20000};
+                nanosleep(&pause, NULL);
+            }
+        }
+    }
+    return 1;
+}
+
+static int relay_step(RelayWorker *self, double time, int64_t k, Channel *channel) {
+    const RelayPlan *plan = &relay.plan;
+    relay_note(self, channel, RELAY_DO_STEP, -1, RELAY_STEPPING, relay.place, k);
+    Status status;
+    if (fmi3) {
+        _Bool event = 0, terminate = 0, early = 0;
+        double last = time;
+        Status (*do_step)(Instance, double, double, _Bool, _Bool *, _Bool *, _Bool *, double *) =
+            (Status (*)(Instance, double, double, _Bool, _Bool *, _Bool *, _Bool *, double *))fmi("DoStep");
+        status = do_step ? do_step(instance, time, plan->step_size, 1, &event, &terminate, &early, &last)
+                         : missing("DoStep");
+        __atomic_store_n(&self->call, 0, __ATOMIC_RELEASE);
+        if (status > 1 || terminate) {
+            self->terminate = terminate;
+            self->failure_reached = last;
+            return relay_failed(self, RELAY_FMI_STATUS, RELAY_DO_STEP, status, -1, 0, k, RELAY_STEPPING, relay.place);
+        }
+        __atomic_store_n(&self->stepped, k, __ATOMIC_RELEASE);
+        return 1;
+    }
+    Status (*do_step)(Instance, double, double, int) = (Status (*)(Instance, double, double, int))fmi("DoStep");
+    status = do_step ? do_step(instance, time, plan->step_size, 1) : missing("DoStep");
+    __atomic_store_n(&self->call, 0, __ATOMIC_RELEASE);
+    if (status > 1) return relay_failed(self, RELAY_FMI_STATUS, RELAY_DO_STEP, status, -1, 0, k, RELAY_STEPPING, relay.place);
+    __atomic_store_n(&self->stepped, k, __ATOMIC_RELEASE);
+    return 1;
+}
+
+/* RELAY_RUN: points first .. last, as the kernel runs them, this FMU's calls only. */
+static Status relay_run(Buffer *in, Channel *channel) {
+    int64_t first = (int64_t)take_u64(in), last = (int64_t)take_u64(in);
+    const RelayPlan *plan = &relay.plan;
+    if (!relay.region || in->short_read) return 3;
+    RelayWorker *self = relay_worker(relay.region, plan->me);
+    RelayHeader *header = relay_header(relay.region);
+    self->call = 0;
+    self->rows = 0;
+    self->reached = self->stepped = first - 1;
+    self->failure_kind = RELAY_NO_FAILURE;
+    self->terminate = 0;
+    relay_logged = 0;
+    __atomic_store_n(&channel->out->checkpoint, ON_STREAM, __ATOMIC_RELEASE); /* none yet */
+    __atomic_store_n(&self->stopped, 0, __ATOMIC_RELEASE);
+    int64_t recording_points = 0;
+    for (int64_t k = first; k <= last; k++) recording_points += k % plan->record_every == 0 || k == plan->steps;
+    if (first < 0 || last > plan->steps || recording_points > plan->block_rows) return 3;
+    int early = 0;
+    for (int64_t k = first; k <= last; k++) {
+        double time = plan->start_time + (double)k * plan->step_size;
+        int going = 1;
+        if (k > 0)
+            for (int s = 0; s < plan->point_count && going; s++) going = relay_stage(self, s, k, channel);
+        if (going && (k % plan->record_every == 0 || k == plan->steps)) going = relay_record(self, k, channel);
+        if (!going) { early = 1; break; }
+        self->reached = k;
+        if (k == plan->steps) break;
+        if (__atomic_load_n(&header->interrupt, __ATOMIC_ACQUIRE)) relay_stop_at(relay.region, k);
+        if (k >= __atomic_load_n(&header->stop_at, __ATOMIC_ACQUIRE)) {
+            self->failure_kind = __atomic_load_n(&header->interrupt, __ATOMIC_ACQUIRE) ? RELAY_INTERRUPTED : RELAY_STOPPED;
+            self->failure_k = k;
+            early = 1;
+            break;
+        }
+        if (!relay_in_step(k, channel)) {
+            self->failure_kind = RELAY_STOPPED;
+            early = 1;
+            break;
+        }
+        if (!relay_step(self, time, k, channel)) { early = 1; break; }
+    }
+    if (early) {
+        if (self->failure_kind == RELAY_NO_FAILURE) self->failure_kind = RELAY_STOPPED;
+        relay_mark_stopped(relay.region, plan, plan->me);
+    }
+    relay.ring = 1;
+    return 0;
+}
+
+/* After the reply to RELAY_RUN: the master, asleep on its doorbell, looks at the replies. */
+static void relay_ring(void) {
+    if (!relay.ring || !relay.region) return;
+    relay.ring = 0;
+    RelayHeader *header = relay_header(relay.region);
+    __atomic_add_fetch(&header->doorbell, 1, __ATOMIC_SEQ_CST); /* workers may ring at once */
+    if (__atomic_load_n(&header->master_asleep, __ATOMIC_SEQ_CST)) relay_wake(&header->doorbell);
+}
+
+static Status relay_serve(uint32_t op, Buffer *in, Channel *channel) {
+    return op == OP_RELAY_PLAN ? relay_take_plan(in, channel) : relay_run(in, channel);
+}
+#endif
+
 /* Answer requests until the instance is freed or the stream ends. */
 static int serve_stream(Channel *channel) {
     Buffer in = {0}, out = {0}, replies = {0};
@@ -556,7 +900,12 @@ static int serve_stream(Channel *channel) {
             note_making(channel, i + 1);
             previous_op = op;
             size_t mark = replies.size;
+#ifdef CHANNEL_SHARED
+            Status status = op == OP_RELAY_PLAN || op == OP_RELAY_RUN ? relay_serve(op, &in, channel)
+                                                                      : serve(op, &in, &replies, &freed);
+#else
             Status status = serve(op, &in, &replies, &freed);
+#endif
             if (status <= -1000) { /* written with its results */
                 status = -1000 - status;
             } else {
@@ -572,6 +921,9 @@ static int serve_stream(Channel *channel) {
         put_u32(&out, done);
         put(&out, replies.data, replies.size);
         if (channel_send(channel, &out) != CHANNEL_OK) return 1;
+#ifdef CHANNEL_SHARED
+        relay_ring();
+#endif
         if (freed) return 0;
     }
 }

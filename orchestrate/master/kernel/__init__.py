@@ -12,6 +12,7 @@ the block's arena, and ``text`` reads it back.
 """
 
 import ctypes
+import os
 from pathlib import Path
 
 import numpy as np
@@ -25,12 +26,16 @@ from .. import last_words
 from ..pacing import OVERRUN_POLICIES, paced_record
 
 SOURCE = Path(__file__).resolve().parent / "step_loop.c"
+#: the relay's and the isolation messages' header, which step_loop.c includes
+RELAY = (SOURCE.parent.parent / "isolation" / "relay.h", SOURCE.parent.parent / "isolation" / "protocol.h")
 FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-O2", "-fPIC", "-shared", "-pthread",
          # the same rounding as Python: no fused multiply-add, no fast-math
          "-ffp-contract=off")
 #: step_loop.c's failure kinds
 NO_FAILURE, FMI_STATUS, MOVED_VALUE_NOT_FINITE, RECORDED_VALUE_NOT_FINITE, INTERRUPTED, TEXT_REFUSED, \
     OUT_OF_MEMORY, OVERRUN = range(8)
+#: a relaying worker stopped because another failed or the run was interrupted (relay.h)
+RELAY_STOPPED = 100
 #: which call failed, for FMI_STATUS
 GET, SET, DO_STEP = range(3)
 #: rows per block: the failure of a long run still reaches the writer block by block
@@ -44,7 +49,9 @@ FILLED_STRIDE = 8
 class Fmu(ctypes.Structure):
     _fields_ = [("component", ctypes.c_void_p), ("do_step", ctypes.c_void_p), ("fmi3", ctypes.c_int),
                 ("do_step_call", ctypes.c_longlong), ("step_begin", ctypes.c_void_p), ("step_end", ctypes.c_void_p),
-                ("get_later", ctypes.c_void_p), ("get_deferred_now", ctypes.c_void_p)]
+                ("get_later", ctypes.c_void_p), ("get_deferred_now", ctypes.c_void_p),
+                ("relay_capable", ctypes.c_void_p), ("relay_plan", ctypes.c_void_p), ("relay_begin", ctypes.c_void_p),
+                ("relay_poll", ctypes.c_void_p), ("relay_end", ctypes.c_void_p)]
 
 
 class Port(ctypes.Structure):
@@ -112,13 +119,13 @@ POINT_TRANSFER, RECORDING, RECORDED_FINITE, STOPPING, STEPPING = range(5)
 
 # ------------------------------------------------------------------------------ build, load
 def library_path(cc):
-    return compiled.library_path(SOURCE, FLAGS, cc)
+    return compiled.library_path(SOURCE, FLAGS, cc, depends=RELAY)
 
 
 def build():
     """Compile step_loop.c unless its build for this source, flags and compiler exists;
     returns the library's path. Raises OSError / CalledProcessError when it cannot."""
-    return compiled.build(SOURCE, FLAGS)
+    return compiled.build(SOURCE, FLAGS, depends=RELAY)
 
 
 def declare(loaded):
@@ -139,6 +146,13 @@ def declare(loaded):
                                               ctypes.c_void_p, ctypes.c_longlong, long_array,
                                               ctypes.POINTER(Failure), long_array]
     loaded.orchestrate_run_groups.restype = None
+    loaded.orchestrate_relay_start.argtypes = [ctypes.POINTER(System), *[ctypes.c_int] * 6, ctypes.c_longlong]
+    loaded.orchestrate_relay_start.restype = ctypes.c_void_p
+    loaded.orchestrate_relay_points.argtypes = [ctypes.c_void_p, ctypes.c_longlong, ctypes.c_void_p, ctypes.c_longlong,
+                                                ctypes.POINTER(ctypes.c_longlong), ctypes.POINTER(Failure)]
+    loaded.orchestrate_relay_points.restype = ctypes.c_longlong
+    loaded.orchestrate_relay_stop.argtypes = [ctypes.c_void_p]
+    loaded.orchestrate_relay_stop.restype = None
 
 
 LIBRARY = compiled.Library(lambda: build(), "kernel", declare)
@@ -164,13 +178,20 @@ def address(function):
 
 def step_halves(instance):
     """(step_begin, step_end, get_later, get_deferred_now) of an isolated instance: its proxy's
-    doStep in two halves and its gets deferred to the doStep (master/isolation/proxy.c); Nones
-    for an FMU in process."""
+    doStep in two halves and its gets deferred to the doStep, then its relay functions
+    (master/isolation/proxy.c, relay.h); Nones for an FMU in process."""
     if not instance.isolated:
-        return None, None, None, None
+        return (None,) * 9
     dll = instance.fmu.dll
-    return (address(dll.orchestrate_proxy_step_begin), address(dll.orchestrate_proxy_step_end),
-            address(dll.orchestrate_proxy_get_later), address(dll.orchestrate_proxy_get_deferred_now))
+    return tuple(address(getattr(dll, f"orchestrate_proxy_{name}")) for name in (
+        "step_begin", "step_end", "get_later", "get_deferred_now",
+        "relay_capable", "relay_plan", "relay_begin", "relay_poll", "relay_end"))
+
+
+def relay_wanted():
+    """Whether every-FMU-isolated points are relayed by the workers (master/isolation/relay.h):
+    yes unless ORCHESTRATE_ISOLATION_RELAY=0 (the master carries every value then)."""
+    return os.environ.get("ORCHESTRATE_ISOLATION_RELAY", "1") != "0"
 
 
 def array(kind, items):
@@ -208,6 +229,7 @@ class CompiledLoop:
         self.row_width = 1 + sum(p.size.value for p in recorded)
         self._columns = [1 + sum(p.size.value for p in recorded[:r]) for r in range(len(recorded))]
         self._whole = whole = self._arrays(None)  # every port and move gets its index here
+        self._recorded_place = {self._port(p): r for r, p in enumerate(recorded)}
 
         fmus = [Fmu(address(instance.component), address(instance.c_do_step), instance.prefix == "fmi3",
                     instance.do_step_call, *step_halves(instance))
@@ -246,6 +268,12 @@ class CompiledLoop:
         # sent before any reply is awaited, the workers stepping at once with no thread here
         self.system.steps_at_once = int(threads == 1 and len(stepping_order) > 1 and all(
             inflow is None and instance.isolated for instance, inflow in stepping_order))
+        # ... and where they may, the workers run whole blocks, passing each other the values
+        # (master/isolation/relay.h): started at the first block, once the FMUs are initialized
+        self.relayed = False
+        self._relay = None
+        self._relay_to_try = bool(self.system.steps_at_once) and pacing is None and relay_wanted()
+        self._relay_failures = (Failure * len(self.instances))()
         if threads > 1:
             pieces = thread_groups(fmu_groups(point_stages, stepping_order), set(pinned), threads)
             # recorded texts share one arena; isolated FMUs' proxies are called from one thread;
@@ -351,7 +379,6 @@ class CompiledLoop:
         self._filled = (ctypes.c_longlong * (FILLED_STRIDE * count))()
         self._next = (ctypes.c_longlong * count)()
         self._failures = (Failure * count)()
-        self._recorded_place = {self._port(p): r for r, p in enumerate(self._recorded)}
         self.threads, self.parallel = count, "groups"
 
     # -------------------------------------------------------------- running
@@ -360,6 +387,15 @@ class CompiledLoop:
         end, or a failure: (the next point, the rows written, the Failure or None)."""
         if self._groups is not None:
             return self._run_groups(first, min(rows, BLOCK_ROWS))
+        if self._relay_to_try:
+            self._relay_to_try = False
+            whole = self._whole
+            self._relay = library().orchestrate_relay_start(
+                ctypes.byref(self.system), len(self.instances), len(self.ports), len(whole.reads), len(whole.writes),
+                len(whole.moves), len(whole.stages), BLOCK_ROWS) or None
+            self.relayed = self._relay is not None
+        if self._relay is not None:
+            return self._run_relay(first, min(rows, BLOCK_ROWS))
         after = library().orchestrate_run_points(
             ctypes.byref(self.system), first, self.rows.ctypes.data, min(rows, BLOCK_ROWS),
             ctypes.byref(self.rows_filled), ctypes.byref(self.failure))
@@ -394,10 +430,27 @@ class CompiledLoop:
         self.rows_filled.value = min(filled)
         return self._next[t], self.rows[:self.rows_filled.value], self.failure
 
+    def _run_relay(self, first, rows):
+        after = library().orchestrate_relay_points(self._relay, first, self.rows.ctypes.data, rows,
+                                                   ctypes.byref(self.rows_filled), self._relay_failures)
+        rows_written = self.rows[:self.rows_filled.value]
+        failed = [f for f, failure in enumerate(self._relay_failures) if failure.kind not in (NO_FAILURE, RELAY_STOPPED)]
+        if not failed:
+            return after, rows_written, None
+        # the failure the sequential loop meets first: the workers after it in a point ran on
+        # to its point at most, and no row past it is kept
+        first_failed = min(failed, key=lambda f: self._sequence_of(self._relay_failures[f], self._whole))
+        ctypes.memmove(ctypes.byref(self.failure), ctypes.byref(self._relay_failures[first_failed]),
+                       ctypes.sizeof(Failure))
+        return self.failure.k, rows_written, self.failure
+
     def _sequence(self, t):
-        """Where the failure of group thread ``t`` is in the sequential loop's order of calls:
-        (point, phase, the place of the call in that phase)."""
-        failure, built = self._failures[t], self._groups[t]
+        """Where the failure of group thread ``t`` is in the sequential loop's order of calls."""
+        return self._sequence_of(self._failures[t], self._groups[t])
+
+    def _sequence_of(self, failure, built):
+        """Where ``failure`` of a System built as ``built`` is in the sequential loop's order of
+        calls: (point, phase, the place of the call in that phase)."""
         if failure.phase == POINT_TRANSFER:
             where = (failure.at, *self._within(failure, built.point[failure.at], built))
         elif failure.phase in (RECORDING, RECORDED_FINITE):
@@ -437,6 +490,9 @@ class CompiledLoop:
         if self.system.pool:
             library().orchestrate_pool_stop(self.system.pool)
             self.system.pool = None
+        if self._relay is not None:
+            library().orchestrate_relay_stop(self._relay)
+            self._relay = None
         library().orchestrate_free_texts(ctypes.byref(self.system), len(self.ports))
 
 

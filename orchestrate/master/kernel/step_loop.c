@@ -43,7 +43,7 @@
  * point first waits for its deadline on CLOCK_MONOTONIC (pace_point), with clock_nanosleep
  * to an absolute time, and notes its lateness in a preallocated array; a paced run is never
  * run by groups. */
-#define _POSIX_C_SOURCE 200809L
+#define _GNU_SOURCE /* memfd_create, the futex (the relay) */
 #include <errno.h>
 #include <pthread.h>
 #include <stdbool.h>
@@ -52,6 +52,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+
+#include "../isolation/relay.h"
 
 /* FMI 2: fmi2Get/SetReal, Integer, Boolean; fmi2DoStep */
 typedef int (*Fmi2Values)(void *component, const unsigned *references, size_t size, void *values);
@@ -75,7 +77,6 @@ enum { VALUE_FLOAT64, VALUE_FLOAT32, VALUE_INT8, VALUE_UINT8, VALUE_INT16, VALUE
  * "not finite" also when it is an integer beyond 2^53, which a double row would round. */
 enum { NO_FAILURE = 0, FMI_STATUS = 1, MOVED_VALUE_NOT_FINITE = 2, RECORDED_VALUE_NOT_FINITE = 3,
        INTERRUPTED = 4, TEXT_REFUSED = 5, OUT_OF_MEMORY = 6, OVERRUN = 7 };
-#define EXACT_INTEGER_LIMIT 9007199254740992LL  /* 2^53 */
 
 typedef union { Fmi2Values fmi2; Fmi3Values fmi3; } Values;
 typedef union { Fmi2DoStep fmi2; Fmi3DoStep fmi3; } DoStep;
@@ -99,6 +100,12 @@ typedef struct {          /* master.Instance: the FMU's own doStep, FMI 2 or FMI
     StepEnd step_end;
     GetLater get_later;       /* isolated FMUs: a recorded get made with the next doStep; else NULL */
     GetDeferredNow get_deferred_now;
+    /* isolated FMUs whose workers may relay (master/isolation/relay.h; proxy.c's relay functions) */
+    int (*relay_capable)(void *component);
+    int (*relay_plan)(void *component, int fd, int me, size_t at, size_t n);
+    int (*relay_begin)(void *component, long long first, long long last);
+    int (*relay_poll)(void *component, const void *worker);
+    int (*relay_end)(void *component);
 } Fmu;
 
 typedef struct {          /* master.Port: its FMU's get and set functions of its value kind */
@@ -117,8 +124,6 @@ typedef struct {          /* one entry of master.CompiledStage.moves */
     int source_port, source_index, target_port, target_index;
     double a, b;
 } Move;
-
-static int is_real(int kind) { return kind == VALUE_FLOAT64 || kind == VALUE_FLOAT32; }
 
 /* Whether a NUL-terminated text is UTF-8 as Python's strict decoder reads it: no overlong
  * forms, no surrogates, nothing above U+10FFFF. */
@@ -156,56 +161,9 @@ static int own_text(const Port *port, size_t i, const char *text, size_t length)
     ((const char **)port->values)[i] = port->owned[i];
     return 1;
 }
-static int is_boolean(int kind) { return kind == VALUE_FMI2_BOOLEAN || kind == VALUE_FMI3_BOOLEAN; }
 
-/* An integer or Boolean value of a port, exactly (a UInt64 keeps its bits: the planner
- * connects it only to a UInt64) */
-static int64_t integer_value(const Port *port, int i) {
-    switch (port->kind) {
-    case VALUE_INT8: return ((const int8_t *)port->values)[i];
-    case VALUE_UINT8: return ((const uint8_t *)port->values)[i];
-    case VALUE_INT16: return ((const int16_t *)port->values)[i];
-    case VALUE_UINT16: return ((const uint16_t *)port->values)[i];
-    case VALUE_INT32: return ((const int32_t *)port->values)[i];
-    case VALUE_UINT32: return ((const uint32_t *)port->values)[i];
-    case VALUE_INT64: return ((const int64_t *)port->values)[i];
-    case VALUE_UINT64: return (int64_t)((const uint64_t *)port->values)[i];
-    case VALUE_FMI2_BOOLEAN: return ((const int *)port->values)[i] != 0;
-    default: return ((const bool *)port->values)[i];
-    }
-}
-
-/* A value of a port as a double (Real and recorded values) */
-static double real_value(const Port *port, int i) {
-    switch (port->kind) {
-    case VALUE_FLOAT64: return ((const double *)port->values)[i];
-    case VALUE_FLOAT32: return ((const float *)port->values)[i];
-    case VALUE_UINT64: return (double)((const uint64_t *)port->values)[i];
-    default: return (double)integer_value(port, i);
-    }
-}
-
-static void set_real_value(const Port *port, int j, double value) {
-    if (port->kind == VALUE_FLOAT32)
-        ((float *)port->values)[j] = (float)value;
-    else
-        ((double *)port->values)[j] = value;
-}
-
-static void set_integer_value(const Port *port, int j, int64_t value) {
-    switch (port->kind) {
-    case VALUE_INT8: ((int8_t *)port->values)[j] = (int8_t)value; break;
-    case VALUE_UINT8: ((uint8_t *)port->values)[j] = (uint8_t)value; break;
-    case VALUE_INT16: ((int16_t *)port->values)[j] = (int16_t)value; break;
-    case VALUE_UINT16: ((uint16_t *)port->values)[j] = (uint16_t)value; break;
-    case VALUE_INT32: ((int32_t *)port->values)[j] = (int32_t)value; break;
-    case VALUE_UINT32: ((uint32_t *)port->values)[j] = (uint32_t)value; break;
-    case VALUE_INT64: ((int64_t *)port->values)[j] = value; break;
-    case VALUE_UINT64: ((uint64_t *)port->values)[j] = (uint64_t)value; break;
-    case VALUE_FMI2_BOOLEAN: ((int *)port->values)[j] = value != 0; break;
-    default: ((bool *)port->values)[j] = value != 0; break;
-    }
-}
+/* A value of a port as a double (Real and recorded values): relay.h's, one element */
+static double real_value(const Port *port, int i) { return real_element(port->kind, port->values, (size_t)i); }
 
 typedef struct {          /* master.CompiledStage: index ranges into the system's arrays */
     int first_read, read_count;
@@ -343,26 +301,19 @@ static int transfer(const System *system, const Stage *stage, long long k, Failu
     for (int m = stage->first_move; m < stage->first_move + stage->move_count; m++) {
         const Move *move = &system->moves[m];
         const Port *source = &system->ports[move->source_port], *target = &system->ports[move->target_port];
-        if (is_real(source->kind)) {
-            double value = move->a * real_value(source, move->source_index) + move->b;
-            if (value - value != 0.0) {  /* NaN or Inf: x - x is 0 only for finite x */
-                failure->kind = MOVED_VALUE_NOT_FINITE;
-                failure->move = m;
-                failure->k = k;
-                return 0;
-            }
-            set_real_value(target, move->target_index, value);
-        } else if (source->kind == VALUE_STRING) {
+        if (source->kind == VALUE_STRING) {
             const char *text = ((const char **)source->values)[move->source_index];
             if (!own_text(target, (size_t)move->target_index, text, strlen(text))) {
                 failure->kind = OUT_OF_MEMORY;
                 failure->k = k;
                 return 0;
             }
-        } else if (is_boolean(source->kind)) {
-            set_integer_value(target, move->target_index, integer_value(source, move->source_index) != 0);
-        } else {
-            set_integer_value(target, move->target_index, integer_value(source, move->source_index));
+        } else if (!move_element(source->kind, source->values, (size_t)move->source_index, target->kind,
+                                 target->values, (size_t)move->target_index, move->a, move->b)) {
+            failure->kind = MOVED_VALUE_NOT_FINITE;
+            failure->move = m;
+            failure->k = k;
+            return 0;
         }
     }
     for (int w = 0; w < stage->write_count; w++)
@@ -503,18 +454,7 @@ static int recorded_values_finite(const System *system, long long k, Failure *fa
     for (int p = 0; p < system->recorded_count; p++) {
         const Port *port = &system->ports[system->recorded_ports[p]];
         for (size_t i = 0; i < port->size; i++) {
-            int refused;
-            if (is_real(port->kind)) {
-                double value = real_value(port, (int)i);
-                refused = value - value != 0.0;
-            } else if (port->kind == VALUE_INT64) {
-                int64_t value = ((const int64_t *)port->values)[i];
-                refused = value > EXACT_INTEGER_LIMIT || value < -EXACT_INTEGER_LIMIT;
-            } else if (port->kind == VALUE_UINT64) {
-                refused = ((const uint64_t *)port->values)[i] > EXACT_INTEGER_LIMIT;
-            } else {
-                refused = 0;
-            }
+            int refused = recorded_element_refused(port->kind, port->values, i);
             if (refused) {
                 failure->kind = RECORDED_VALUE_NOT_FINITE;
                 failure->port = system->recorded_ports[p];
@@ -934,6 +874,251 @@ void orchestrate_run_groups(const System *const *systems, int count, long long f
     }
     for (int t = 0; t < count; t++)
         next[t] = runs[t].next;
+}
+
+/* ---------------------------------------------------------------- the relay */
+/* Every FMU of the point in a local worker (master/isolation/relay.h says the design): the
+ * workers run blocks of points themselves and pass each other the moved values; the master
+ * sleeps until they reply, watching that none is lost or outlasts the call timeout, and
+ * then makes the rows from their row areas. */
+typedef struct Relay {
+    const System *system;
+    RelayPlan plan;   /* the plan as the workers decode it, for the layout */
+    void *region;     /* the layout, then the plan's bytes, which the workers decode from there */
+    size_t size;
+    int fd;
+} Relay;
+
+static void put_ints(Buffer *b, const int *values, int count) {
+    put_u32(b, (uint32_t)count);
+    for (int i = 0; i < count; i++) put_i32(b, values[i]);
+}
+
+/* The plan's bytes (relay.h), ``me`` 0: each worker is told its own with the plan's place. */
+static void encode_plan(Buffer *b, const System *system, int fmu_count, int port_count, int read_count,
+                        int write_count, int move_count, int stage_count, long long block_rows) {
+    put_u32(b, 0);
+    put_u32(b, (uint32_t)fmu_count);
+    put_u32(b, (uint32_t)port_count);
+    for (int p = 0; p < port_count; p++) {
+        const Port *port = &system->ports[p];
+        put_i32(b, port->fmu);
+        put_i32(b, port->kind);
+        put_u64(b, port->size);
+        put(b, port->references, port->size * sizeof(unsigned));
+        put(b, port->values, port->size * KIND_SIZE[port->kind]);
+    }
+    put_ints(b, system->stage_reads, read_count);
+    put_ints(b, system->stage_writes, write_count);
+    put_u32(b, (uint32_t)move_count);
+    for (int m = 0; m < move_count; m++) {
+        const Move *move = &system->moves[m];
+        put_i32(b, move->source_port);
+        put_i32(b, move->source_index);
+        put_i32(b, move->target_port);
+        put_i32(b, move->target_index);
+        put_f64(b, move->a);
+        put_f64(b, move->b);
+    }
+    put_u32(b, (uint32_t)stage_count);
+    for (int s = 0; s < stage_count; s++) {
+        const Stage *stage = &system->stages[s];
+        int fields[6] = {stage->first_read, stage->read_count, stage->first_write, stage->write_count,
+                         stage->first_move, stage->move_count};
+        for (int i = 0; i < 6; i++) put_i32(b, fields[i]);
+    }
+    put_ints(b, system->point_stages, system->point_stage_count);
+    put_u32(b, (uint32_t)system->step_count);
+    for (int s = 0; s < system->step_count; s++) put_i32(b, system->steps_of_a_point[s].fmu);
+    put_ints(b, system->recorded_ports, system->recorded_count);
+    put_f64(b, system->start_time);
+    put_f64(b, system->step_size);
+    put_u64(b, (uint64_t)system->steps);
+    put_u64(b, (uint64_t)system->record_every);
+    put_u64(b, (uint64_t)block_rows);
+}
+
+void orchestrate_relay_stop(Relay *relay) {
+    if (!relay) return;
+    if (relay->region) munmap(relay->region, relay->size);
+    if (relay->fd >= 0) close(relay->fd);
+    relay_plan_free(&relay->plan);
+    free(relay);
+}
+
+/* A relay over ``system``'s FMUs (the counts: its arrays' lengths), its workers handed the
+ * plan; NULL where one of them cannot take it (an FMU in process, a worker over the stream,
+ * a String port): the master carries the values then. Rows of a block: at most block_rows. */
+Relay *orchestrate_relay_start(const System *system, int fmu_count, int port_count, int read_count,
+                               int write_count, int move_count, int stage_count, long long block_rows) {
+    for (int f = 0; f < fmu_count; f++)
+        if (!system->fmus[f].relay_capable || !system->fmus[f].relay_capable(system->fmus[f].component))
+            return NULL;
+    for (int p = 0; p < port_count; p++)
+        if (system->ports[p].kind == VALUE_STRING) return NULL;
+    Relay *relay = calloc(1, sizeof *relay);
+    Buffer plan = {0};
+    if (!relay) return NULL;
+    relay->system = system;
+    relay->fd = -1;
+    encode_plan(&plan, system, fmu_count, port_count, read_count, write_count, move_count, stage_count, block_rows);
+    Buffer reading = plan;
+    if (!plan.data || !relay_plan_decode(&reading, &relay->plan)) goto refused;
+    relay->size = relay->plan.size + plan.size;
+    relay->fd = memfd_create("orchestrate-relay", MFD_CLOEXEC);
+    if (relay->fd < 0 || ftruncate(relay->fd, (off_t)relay->size)) goto refused;
+    relay->region = mmap(NULL, relay->size, PROT_READ | PROT_WRITE, MAP_SHARED, relay->fd, 0);
+    if (relay->region == MAP_FAILED) { relay->region = NULL; goto refused; }
+    relay_header(relay->region)->stop_at = RELAY_NO_STOP;
+    memcpy((unsigned char *)relay->region + relay->plan.size, plan.data, plan.size);
+    for (int f = 0; f < fmu_count; f++) {
+        const Fmu *fmu = &system->fmus[f];
+        if (fmu->relay_plan(fmu->component, relay->fd, f, relay->plan.size, plan.size) > FMI_OK_OR_WARNING)
+            goto refused;
+    }
+    buffer_free(&plan);
+    return relay;
+refused:
+    buffer_free(&plan);
+    orchestrate_relay_stop(relay);
+    return NULL;
+}
+
+static int is_recording(const System *system, long long k) { return k % system->record_every == 0 || k == system->steps; }
+
+/* A lost worker's failure, as the kernel would have met it: its call (a doStep where it was
+ * between calls), status fatal. */
+static void lost_worker(Relay *relay, int f) {
+    RelayWorker *w = relay_worker(relay->region, f);
+    uint32_t call = __atomic_load_n(&w->call, __ATOMIC_ACQUIRE);
+    w->failure_kind = RELAY_FMI_STATUS;
+    w->fmu = f;
+    w->function = call ? (int)call - 1 : RELAY_DO_STEP;
+    w->status = 4; /* fmi2Fatal, fmi3Fatal */
+    w->terminate = 0;
+    w->failure_port = w->port;
+    w->failure_k = call ? w->k : w->reached + 1;
+    w->failure_phase = call ? w->phase : RELAY_STEPPING;
+    w->failure_at = w->at;
+    relay_stop_at(relay->region, w->failure_k);
+    relay_mark_stopped(relay->region, &relay->plan, f);
+}
+
+/* Points first, first + 1, ... by the workers, as orchestrate_run_points runs them, until
+ * row_capacity rows (at most the relay's block_rows) are written or the last point is
+ * recorded. failures[f] is what ended worker f's block early (NO_FAILURE: nothing; 100, as
+ * relay.h's RELAY_STOPPED: another's failure or an interrupt stopped it), in the kernel's
+ * terms; an interrupt with no failure is failures[0], INTERRUPTED at the lowest point the
+ * workers reached. *rows_filled: the rows every worker wrote. Returns the next point to run. */
+long long orchestrate_relay_points(Relay *relay, long long first, double *rows, long long row_capacity,
+                                   long long *rows_filled, Failure *failures) {
+    const System *system = relay->system;
+    const RelayPlan *plan = &relay->plan;
+    RelayHeader *header = relay_header(relay->region);
+    int n = plan->fmus;
+    long long last = first;
+    for (long long count = 0;; last++) {
+        count += is_recording(system, last);
+        if (count >= row_capacity || last >= system->steps) break;
+    }
+    __atomic_store_n(&header->interrupt, 0, __ATOMIC_SEQ_CST);
+    __atomic_store_n(&header->stop_at, RELAY_NO_STOP, __ATOMIC_SEQ_CST);
+    for (int f = 0; f < n; f++) {
+        RelayWorker *w = relay_worker(relay->region, f);
+        w->call = 0;
+        w->rows = 0;
+        w->reached = w->stepped = first - 1;
+        w->failure_kind = RELAY_NO_FAILURE;
+        w->k = first;
+        w->port = -1;
+        __atomic_store_n(&w->stopped, 0, __ATOMIC_SEQ_CST);
+    }
+    char done[n > 0 ? n : 1];
+    memset(done, 0, sizeof done);
+    for (int f = 0; f < n; f++) {
+        const Fmu *fmu = &system->fmus[f];
+        if (fmu->relay_begin(fmu->component, first, last) > FMI_OK_OR_WARNING) {
+            lost_worker(relay, f);
+            done[f] = 1;
+        }
+    }
+    for (;;) {
+        uint32_t seen = __atomic_load_n(&header->doorbell, __ATOMIC_SEQ_CST);
+        int pending = 0;
+        for (int f = 0; f < n; f++) {
+            if (done[f]) continue;
+            const Fmu *fmu = &system->fmus[f];
+            int state = fmu->relay_poll(fmu->component, relay_worker(relay->region, f));
+            if (state > 0 && fmu->relay_end(fmu->component) <= FMI_OK_OR_WARNING) {
+                done[f] = 1;
+            } else if (state != 0) {
+                lost_worker(relay, f);
+                done[f] = 1;
+            } else {
+                pending = 1;
+            }
+        }
+        if (!pending) break;
+        if (*system->interrupted) __atomic_store_n(&header->interrupt, 1, __ATOMIC_SEQ_CST);
+        __atomic_store_n(&header->master_asleep, 1, __ATOMIC_SEQ_CST);
+        struct timespec slice = {0, 1000000};
+        if (__atomic_load_n(&header->doorbell, __ATOMIC_SEQ_CST) == seen)
+            syscall(SYS_futex, &header->doorbell, FUTEX_WAIT, seen, &slice, NULL, 0);
+        __atomic_store_n(&header->master_asleep, 0, __ATOMIC_SEQ_CST);
+    }
+    /* the rows every worker wrote, each FMU's values from its row area */
+    long long complete = -1, lowest_reached = last;
+    int interrupted = 0, failed = 0;
+    for (int f = 0; f < n; f++) {
+        const RelayWorker *w = relay_worker(relay->region, f);
+        if (complete < 0 || w->rows < complete) complete = w->rows;
+        if (w->reached < lowest_reached) lowest_reached = w->reached;
+        interrupted |= w->failure_kind == RELAY_INTERRUPTED;
+        failed |= w->failure_kind != RELAY_NO_FAILURE && w->failure_kind != RELAY_STOPPED &&
+                  w->failure_kind != RELAY_INTERRUPTED;
+    }
+    long long k = first;
+    for (long long row = 0; row < complete; row++, k++) {
+        while (!is_recording(system, k)) k++;
+        double *cells = rows + row * system->row_width;
+        if (system->records_time) cells[0] = system->start_time + (double)k * system->step_size;
+        for (int r = 0; r < plan->recorded_count; r++) {
+            const Port *port = &system->ports[plan->recorded[r]];
+            memcpy(port->values, relay_row(relay->region, plan, port->fmu, row) + plan->recorded_offsets[r],
+                   port->size * KIND_SIZE[port->kind]);
+            row_values(port, cells, system->recorded_columns[r]);
+        }
+    }
+    *rows_filled = complete;
+    for (int f = 0; f < n; f++) {
+        const RelayWorker *w = relay_worker(relay->region, f);
+        Failure *failure = &failures[f];
+        memset(failure, 0, sizeof *failure);
+        failure->kind = w->failure_kind == RELAY_INTERRUPTED ? RELAY_STOPPED : w->failure_kind;
+        failure->fmu = w->fmu;
+        failure->function = w->function;
+        failure->status = w->status;
+        failure->terminate = w->terminate;
+        failure->reached = w->failure_reached;
+        failure->move = w->move;
+        failure->port = w->failure_port;
+        failure->k = w->failure_k;
+        failure->phase = w->failure_phase;
+        failure->at = w->failure_at;
+        if (w->failure_kind == RELAY_MOVED_VALUE_NOT_FINITE) { /* the value the message quotes, from the worker */
+            const Move *move = &system->moves[w->move];
+            const Port *source = &system->ports[move->source_port];
+            size_t size = KIND_SIZE[source->kind];
+            memcpy((unsigned char *)source->values + size * (size_t)move->source_index, w->moved, size);
+        }
+    }
+    if (interrupted && !failed) {
+        failures[0].kind = INTERRUPTED;
+        failures[0].k = lowest_reached;
+        failed_in(&failures[0], STOPPING, 0);
+        return lowest_reached;
+    }
+    return last + 1;
 }
 
 /* Free what the String ports and the arena hold; their values point nowhere after. */

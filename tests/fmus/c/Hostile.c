@@ -5,7 +5,9 @@
  * wall time, 6 refuses the call (misbehave.h).
  * Variables: 0 misbehave_time (parameter), 1 y = t (output), 2 mode (Integer parameter),
  * 3 misbehave_in (Integer parameter: 0 fmi2DoStep, 1 fmi2GetReal, 2 fmi2SetReal), 4 u (input,
- * kept: nothing depends on it). */
+ * kept: nothing depends on it), 5 warn_time (parameter: the first fmi2DoStep from then on logs
+ * a warning; negative, the default: never), so that what an FMU logged before it took its
+ * process down can be looked for. */
 #include <stdlib.h>
 #include <string.h>
 #include "fmi2Functions.h"
@@ -14,8 +16,8 @@
 typedef struct {
     fmi2CallbackFunctions callbacks;
     fmi2String name;
-    double time, misbehave_time, step, u;
-    int mode, misbehave_in;
+    double time, misbehave_time, step, u, warn_time;
+    int mode, misbehave_in, warned;
 } Instance;
 
 static fmi2Status log_status(Instance *self, fmi2Status status, const char *message) {
@@ -41,6 +43,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     self->callbacks = *callbacks;
     self->name = strdup(name);
     self->misbehave_time = 0.5;
+    self->warn_time = -1;
     self->mode = INITIAL_MODE;
     return self;
 }
@@ -64,6 +67,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (vr[i] == 0) value[i] = self->misbehave_time;
         else if (vr[i] == 1) value[i] = self->time;
         else if (vr[i] == 4) value[i] = self->u;
+        else if (vr[i] == 5) value[i] = self->warn_time;
         else return log_status(self, fmi2Error, "fmi2GetReal: unknown value reference");
     }
     return fmi2OK;
@@ -74,7 +78,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] == 0) self->misbehave_time = value[i];
         else if (vr[i] == 4) self->u = value[i];
-        else return log_status(self, fmi2Error, "fmi2SetReal: only misbehave_time and u can be set");
+        else if (vr[i] == 5) self->warn_time = value[i];
+        else return log_status(self, fmi2Error, "fmi2SetReal: only misbehave_time, u and warn_time can be set");
     }
     return fmi2OK;
 }
@@ -103,6 +108,11 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     Instance *self = c;
+    if (self->warn_time >= 0 && !self->warned && misbehaves_at(t, self->warn_time, h) && self->callbacks.logger) {
+        self->warned = 1;
+        self->callbacks.logger(self->callbacks.componentEnvironment, self->name, fmi2Warning, "logStatusWarning",
+                               "fmi2DoStep: warned once at warn_time");
+    }
     if (self->misbehave_in == IN_DO_STEP && misbehaves_at(t, self->misbehave_time, h) && misbehave(self->mode))
         return log_status(self, fmi2Error, "fmi2DoStep: refused from misbehave_time on");
     self->time = t + h;

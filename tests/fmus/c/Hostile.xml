@@ -25,6 +25,10 @@
     <ScalarVariable name="u" valueReference="4" causality="input" variability="continuous">
       <Real start="0"/>
     </ScalarVariable>
+    <ScalarVariable name="warn_time" valueReference="5" causality="parameter" variability="fixed" initial="exact"
+                    description="the first fmi2DoStep from then on logs a warning (negative: never)">
+      <Real start="-1" unit="s"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs><Unknown index="2" dependencies="5"/></Outputs>

@@ -3,7 +3,11 @@ fixed-step point is isolated, the workers run blocks of points themselves and pa
 the moved values while the master sleeps. It is one more way to make the very calls the
 master makes: its runs give the bits of the run in process and of the master-carried exchange
 (ORCHESTRATE_ISOLATION_RELAY=0), and its failures (an FMU's status, a crash, exit() or hang in
-any call, a value a connection overflows, an interrupt) give the same line, status and rows."""
+any call, a value a connection overflows, an interrupt) give the same line, status and rows.
+By default it relays only where each worker can have a core; the tests set
+ORCHESTRATE_ISOLATION_RELAY=1, which relays however many FMUs share the cores."""
+
+import os
 
 import numpy as np
 import pytest
@@ -29,7 +33,7 @@ def carried_and_relayed(monkeypatch, system, **options):
     in_process = orchestrate.run(system, **options)
     monkeypatch.setenv("ORCHESTRATE_ISOLATION_RELAY", "0")
     carried = orchestrate.run(system, isolate=True, **options)
-    monkeypatch.delenv("ORCHESTRATE_ISOLATION_RELAY")
+    monkeypatch.setenv("ORCHESTRATE_ISOLATION_RELAY", "1")  # relayed however many FMUs share the cores
     relayed = orchestrate.run(system, isolate=True, **options)
     assert "relayed" not in carried.statistics and relayed.statistics.get("relayed") is True
     return in_process, carried, relayed
@@ -84,7 +88,7 @@ def test_a_relayed_worker_lost_or_refusing_in_any_call_fails_the_run_as_the_carr
     ssp = hostile_ssp(tmp_path, hostile_fmus["2.0"], mode, misbehave_in, wiring)
     monkeypatch.setenv("ORCHESTRATE_ISOLATION_RELAY", "0")
     carried = orchestrate.run(ssp, isolate=True, call_timeout=1.0)
-    monkeypatch.delenv("ORCHESTRATE_ISOLATION_RELAY")
+    monkeypatch.setenv("ORCHESTRATE_ISOLATION_RELAY", "1")
     relayed = orchestrate.run(ssp, isolate=True, call_timeout=1.0)
     assert relayed.statistics.get("relayed") is True and "relayed" not in carried.statistics
     assert carried.status != "ok" and "t = 2.5 s" in carried.error
@@ -101,7 +105,8 @@ def test_a_connection_that_overflows_between_relayed_workers_quotes_the_value_th
 
 
 def test_relayed_workers_interrupted_end_cleanly_with_every_row_up_to_the_point_reached(native_ssp, tmp_path):
-    trial = interrupt_trial(native_ssp, "SIGINT", tmp_path, stop_time=100000, options=["--isolate"])
+    trial = interrupt_trial(native_ssp, "SIGINT", tmp_path, stop_time=100000, options=["--isolate"],
+                            environment={"ORCHESTRATE_ISOLATION_RELAY": "1"})
     assert_clean(trial)
     assert trial.sidecar["status"] == "interrupted"
 
@@ -139,3 +144,14 @@ def test_what_a_relayed_fmu_logged_before_its_worker_crashed_is_shown_before_the
         assert run.status == "failed" and "crashed" in run.error
         shown[relay] = [line for line in capfd.readouterr().err.splitlines() if line.startswith("[hostile]")]
     assert shown["1"] == shown["0"] == ["[hostile] Warning: fmi2DoStep: warned once at warn_time"]
+
+
+def test_by_default_isolated_fmus_relay_only_where_each_worker_can_have_a_core(monkeypatch):
+    from orchestrate.master.kernel import relay_wanted
+    cores = len(os.sched_getaffinity(0))
+    monkeypatch.delenv("ORCHESTRATE_ISOLATION_RELAY", raising=False)
+    assert relay_wanted(cores) and not relay_wanted(cores + 1)
+    monkeypatch.setenv("ORCHESTRATE_ISOLATION_RELAY", "1")
+    assert relay_wanted(cores + 1)
+    monkeypatch.setenv("ORCHESTRATE_ISOLATION_RELAY", "0")
+    assert not relay_wanted(1)

@@ -188,10 +188,14 @@ def step_halves(instance):
         "relay_capable", "relay_plan", "relay_begin", "relay_poll", "relay_end"))
 
 
-def relay_wanted():
-    """Whether every-FMU-isolated points are relayed by the workers (master/isolation/relay.h):
-    yes unless ORCHESTRATE_ISOLATION_RELAY=0 (the master carries every value then)."""
-    return os.environ.get("ORCHESTRATE_ISOLATION_RELAY", "1") != "0"
+def relay_wanted(fmus):
+    """Whether the points of ``fmus`` isolated FMUs are relayed by their workers
+    (master/isolation/relay.h). ORCHESTRATE_ISOLATION_RELAY: "0" never (the master carries
+    every value), "1" always; by default where each worker can have a core, as each spins
+    while it waits for the others (more, a fleet's, share the cores better through the
+    master, whose waits give way to the workers that compute)."""
+    chosen = os.environ.get("ORCHESTRATE_ISOLATION_RELAY", "auto")
+    return chosen == "1" or (chosen != "0" and fmus <= len(os.sched_getaffinity(0)))
 
 
 def array(kind, items):
@@ -272,7 +276,7 @@ class CompiledLoop:
         # (master/isolation/relay.h): started at the first block, once the FMUs are initialized
         self.relayed = False
         self._relay = None
-        self._relay_to_try = bool(self.system.steps_at_once) and pacing is None and relay_wanted()
+        self._relay_to_try = bool(self.system.steps_at_once) and pacing is None and relay_wanted(len(self.instances))
         self._relay_failures = (Failure * len(self.instances))()
         if threads > 1:
             pieces = thread_groups(fmu_groups(point_stages, stepping_order), set(pinned), threads)

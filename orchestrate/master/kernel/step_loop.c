@@ -1021,7 +1021,8 @@ long long orchestrate_relay_points(Relay *relay, long long first, double *rows, 
         count += is_recording(system, last);
         if (count >= row_capacity || last >= system->steps) break;
     }
-    __atomic_store_n(&header->interrupt, 0, __ATOMIC_SEQ_CST);
+    /* a signal that came after the last block's workers had all passed their last doStep */
+    __atomic_store_n(&header->interrupt, *system->interrupted ? 1 : 0, __ATOMIC_SEQ_CST);
     __atomic_store_n(&header->stop_at, RELAY_NO_STOP, __ATOMIC_SEQ_CST);
     for (int f = 0; f < n; f++) {
         RelayWorker *w = relay_worker(relay->region, f);

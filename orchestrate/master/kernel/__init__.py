@@ -195,7 +195,8 @@ def relay_wanted(fmus):
     while it waits for the others (more, a fleet's, share the cores better through the
     master, whose waits give way to the workers that compute)."""
     chosen = os.environ.get("ORCHESTRATE_ISOLATION_RELAY", "auto")
-    return chosen == "1" or (chosen != "0" and fmus <= len(os.sched_getaffinity(0)))
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return chosen == "1" or (chosen != "0" and fmus <= cores)
 
 
 def array(kind, items):

@@ -881,13 +881,15 @@ void orchestrate_run_groups(const System *const *systems, int count, long long f
  * workers run blocks of points themselves and pass each other the moved values; the master
  * sleeps until they reply, watching that none is lost or outlasts the call timeout, and
  * then makes the rows from their row areas. */
-typedef struct Relay {
+typedef struct Relay Relay;
+#ifdef RELAY_AVAILABLE
+struct Relay {
     const System *system;
     RelayPlan plan;   /* the plan as the workers decode it, for the layout */
     void *region;     /* the layout, then the plan's bytes, which the workers decode from there */
     size_t size;
     int fd;
-} Relay;
+};
 
 static void put_ints(Buffer *b, const int *values, int count) {
     put_u32(b, (uint32_t)count);
@@ -1121,6 +1123,22 @@ long long orchestrate_relay_points(Relay *relay, long long first, double *rows, 
     }
     return last + 1;
 }
+
+#else  /* no relay off Linux (no memfd, no futex): the master carries the values */
+Relay *orchestrate_relay_start(const System *system, int fmu_count, int port_count, int read_count,
+                               int write_count, int move_count, int stage_count, long long block_rows) {
+    (void)system; (void)fmu_count; (void)port_count; (void)read_count; (void)write_count; (void)move_count;
+    (void)stage_count; (void)block_rows;
+    return NULL;
+}
+long long orchestrate_relay_points(Relay *relay, long long first, double *rows, long long row_capacity,
+                                   long long *rows_filled, Failure *failures) {
+    (void)relay; (void)rows; (void)row_capacity; (void)failures;
+    *rows_filled = 0;
+    return first;
+}
+void orchestrate_relay_stop(Relay *relay) { (void)relay; }
+#endif
 
 /* Free what the String ports and the arena hold; their values point nowhere after. */
 void orchestrate_free_texts(const System *system, int port_count) {

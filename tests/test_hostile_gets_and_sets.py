@@ -149,6 +149,28 @@ def test_an_isolated_get_that_crashes_in_the_python_loop_is_named_as_in_the_comp
     assert processes_mentioning(str(scratch)) == []
 
 
+# ------------------------------------------------------------------------------ a get refused
+@needs_isolation
+@pytest.mark.parametrize("wiring", ["needed", "recorded"])
+def test_a_get_the_fmu_refuses_is_said_once_isolated_as_in_process(hostile_fmus, tmp_path, wiring, monkeypatch):
+    """From t = 2.5 s on, 'hostile' refuses the get of y, logging why. In process the FMU is
+    asked once and says it once; isolated, where the proxy asked for y with the doStep before
+    (a value the master gets after every doStep) the refusal is the answer to the master's own
+    get, not asked again: one line of the FMU's and the same error line, relayed or carried."""
+    ssp = hostile_ssp(tmp_path, hostile_fmus["2.0"], REFUSE, IN_GET, wiring)
+    said = {}
+    for how, options, relay in (("in process", (), "auto"), ("carried", ("--isolate",), "0"),
+                                ("relayed", ("--isolate",), "1")):
+        monkeypatch.setenv("ORCHESTRATE_ISOLATION_RELAY", relay)
+        ended = run(ssp, tmp_path / how.replace(" ", "_"), *options)
+        assert ended.returncode == 1
+        said[how] = [line for line in ended.stderr.splitlines() if line.startswith(("[hostile]", "orchestrate:"))]
+    assert said["carried"] == said["relayed"] == said["in process"] == [
+        "[hostile] Error: fmi2GetReal: refused from misbehave_time on",
+        "orchestrate: error: FMU 'hostile': fmi2GetReal returned fmi2Error at t = 2.5 s: fmi2GetReal: refused from "
+        "misbehave_time on"]
+
+
 # ------------------------------------------------------------------------------ a set refused
 @needs_isolation
 @pytest.mark.parametrize("version, loop", [("2.0", "auto"), pytest.param("3.0", "auto", marks=pytest.mark.slow),

@@ -689,8 +689,8 @@ static Status get_values(Proxy *p, uint32_t kind, const ValueReference vr[], siz
                 break;
             }
         }
-        if (found && found->valid) {
-            memcpy(values, found->values, nvalues * KIND_SIZE[kind]);
+        if (found && found->valid) { /* a refusal too: the FMU said it once, as it would in process */
+            if (found->status <= WARNING) memcpy(values, found->values, nvalues * KIND_SIZE[kind]);
             found->used = 1;
             return found->status;
         }
@@ -745,7 +745,7 @@ static Status get_values(Proxy *p, uint32_t kind, const ValueReference vr[], siz
             size_t n = l->status <= WARNING ? l->nvalues * KIND_SIZE[l->kind] : 0;
             const void *bytes = take(&p->reply, n);
             if (n && bytes) memcpy(l->values, bytes, n);
-            l->valid = l->status <= WARNING && (bytes || !n);
+            l->valid = l->status <= WARNING ? bytes != NULL || !n : l->status < FATAL;
         }
         if (p->reply.short_read) return fail(p, call, CHANNEL_CLOSED);
     }
@@ -968,7 +968,9 @@ static Status step_end(Proxy *p, int *flags, double *last, const char *call) {
         size_t n = l->status <= WARNING ? l->nvalues * KIND_SIZE[l->kind] : 0;
         const void *bytes = take(r, n);
         if (n && bytes) memcpy(l->values, bytes, n);
-        l->valid = status <= WARNING && l->status <= WARNING && (bytes || !n);
+        /* a get the FMU refused right after its doStep is that get's answer until a set: the
+         * master's own get returns it, and the FMU is not asked (and does not log) twice */
+        l->valid = status <= WARNING && (l->status <= WARNING ? bytes != NULL || !n : l->status < FATAL);
         l->stepped = l->valid;
         l->used = 0;
     }

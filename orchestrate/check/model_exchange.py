@@ -18,7 +18,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from ..fmi.driver import status_name
-from ..fmi.log import LOGS, instantiate_logged
+from ..fmi.log import instantiate_logged
 from . import proxied
 from .driver import last_logged_error
 from .declare import Finding, Questionable, behaviour_check, passed, skipped
@@ -54,7 +54,6 @@ class ModelExchangeRun:
         self.real_outputs = [v.valueReference for v in md.modelVariables
                              if v.causality == "output" and v.type in ("Real", "Float64")]
         proxied.prepare_instance(self.fmu, self.NAME)  # an FMU checked through the isolation proxy
-        LOGS[self.NAME] = []
         # logging as the checks always had it (off): only the errors an FMU logs anyway are kept
         self.call("Instantiate" + ("ModelExchange" if self.fmi3 else ""),
                   lambda: instantiate_logged(self.fmu, self.NAME, self.fmi3, logging_on=False))

@@ -100,10 +100,10 @@ class FmuDriver:
     def instantiate(self):
         """fmi2Instantiate / fmi3InstantiateCoSimulation with logging on (pythonfmu FMUs send
         nothing, not even errors, unless it is on); raises RuntimeError if no instance."""
-        self.messages = log.LOGS[self.name] = []
         try:
-            log.instantiate_logged(self.slave, self.name, self.fmi3)
+            self.messages = log.instantiate_logged(self.slave, self.name, self.fmi3)
         except Exception:  # fmpy raises a plain Exception when the FMU returns no instance
+            self.messages = log.LOGS[self.name]
             function = "fmi3InstantiateCoSimulation" if self.fmi3 else "fmi2Instantiate"
             raise RuntimeError(f"{function} of instance '{self.name}' returned no instance"
                                + self.last_message()) from None

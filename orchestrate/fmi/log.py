@@ -64,12 +64,15 @@ def shared_callbacks():
 
 def instantiate_logged(fmu, name, fmi3, logging_on=True):
     """``fmu.instantiate`` (fmpy's, of an FMI 2.0 or 3.0 instance named ``name``, either
-    interface) with its warnings and errors kept in ``LOGS[name]`` (which the caller empties
-    first) and shown; raises as fmpy does when the FMU gives no instance."""
+    interface) with its warnings and errors kept in ``LOGS[name]``, a new list from here on
+    (the instance's, returned; kept before the instantiate may raise, so that the caller can
+    read why) and shown; raises as fmpy does when the FMU gives no instance."""
+    kept = LOGS[name] = []
     if fmi3:
         fmu.instantiate(loggingOn=logging_on, logMessage=fmi3_logger(name))  # fmpy keeps the callback alive
     else:
         fmu.instantiate(callbacks=shared_callbacks(), loggingOn=logging_on)
+    return kept
 
 
 def last_error(name=None, least=2):

@@ -123,13 +123,12 @@ def instantiate(component, unpacked, isolation=None):
             raise
     else:
         exit_guard.install(fmu.dll._name)  # its binary is loaded now; any pythonfmu FMU, ours or not
-    log = LOGS[component.name] = []
     try:
         # pythonfmu FMUs send nothing, not even errors, to the logger unless logging is on
-        instantiate_logged(fmu, component.name, fmi3)
+        log = instantiate_logged(fmu, component.name, fmi3)
     except Exception:
         fmu.freeLibrary()
-        why = last_refusal_in(log)
+        why = last_refusal_in(LOGS[component.name])
         raise FmuFailed(f"FMU '{component.name}': {function} failed" + (f": {why[:300]}" if why else ""), None,
                         "instantiation") from None
     handle = ctypes.c_void_p(fmu.component)

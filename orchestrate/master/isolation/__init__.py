@@ -265,22 +265,21 @@ def refused_set(dll, handle, component):
     with a later call, which the FMU refused, so that the later call returned the refusal.
     (status, the set's name, the names of its variables), or None where no set was refused."""
     function = dll.orchestrate_proxy_refused_set
-    function.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t, ctypes.c_void_p, ctypes.c_size_t,
-                         ctypes.POINTER(ctypes.c_size_t)]
+    function.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t, ctypes.POINTER(ctypes.c_uint32),
+                         ctypes.c_void_p, ctypes.c_size_t, ctypes.POINTER(ctypes.c_size_t)]
     function.restype = ctypes.c_int
-    call, room, count = ctypes.create_string_buffer(40), 64, ctypes.c_size_t()
+    call, kind, room, count = ctypes.create_string_buffer(40), ctypes.c_uint32(), 64, ctypes.c_size_t()
     references = (ctypes.c_uint32 * room)()
-    status = function(handle, call, len(call), references, room, ctypes.byref(count))
+    status = function(handle, call, len(call), ctypes.byref(kind), references, room, ctypes.byref(count))
     if status == 0:
         return None
-    name = call.value.decode()
-    prefix = name[:4]
-    kind = name[len(prefix) + 3:]  # fmi2SetReal: Real
+    kinds = FMI_KINDS["fmi3" if component.fmi_version == "3.0" else "fmi2"]
     wanted = set(references[:min(count.value, room)])
+    # a Model Exchange set (the time, the continuous states) has a code no value kind has
     names = [variable.name for variable in component.model_description.modelVariables
-             if variable.valueReference in wanted and FMI_KINDS[prefix].get(variable.type) ==
-             FMI_KINDS[prefix].get(kind)]
-    return status, name, names
+             if variable.valueReference in wanted and variable.type in kinds
+             and VALUE_KINDS[kinds[variable.type]].code == kind.value]
+    return status, call.value.decode(), names
 
 
 def independent_variables(component):

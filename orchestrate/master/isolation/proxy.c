@@ -120,6 +120,7 @@ typedef struct {
     /* the first buffered set the FMU refused (orchestrate_proxy_refused_set): its status (OK:
      * none), its call's name and its value references */
     Status refused;
+    uint32_t refused_kind; /* its value kind, or the Model Exchange code of setTime / setContinuousStates */
     char refused_call[40];
     Buffer refused_vr;
     /* a worker lost in a get the doStep's request carried after the doStep (its reply taken
@@ -369,6 +370,7 @@ static void note_refused(Proxy *p, Buffer *sets, Status status, const char *call
     snprintf(name, sizeof name, "%sSet%s", prefix(p), type ? type : "?");
     if (!p->refused) {
         p->refused = status;
+        p->refused_kind = kind;
         memcpy(p->refused_call, name, sizeof name);
         buffer_clear(&p->refused_vr);
         const void *vr = take(sets, nvr * sizeof(uint32_t));
@@ -380,12 +382,14 @@ static void note_refused(Proxy *p, Buffer *sets, Status status, const char *call
 
 /* What the master asks of a failure of this instance (orchestrate.master.isolation.refused_set):
  * the status of the first buffered set its FMU refused (OK: none), the set's name into
- * ``call`` and up to ``room`` of its value references into ``vr``, their number ``*nvr``. */
-Status orchestrate_proxy_refused_set(void *c, char *call, size_t call_room, ValueReference vr[], size_t room,
-                                     size_t *nvr) {
+ * ``call``, its value kind into ``*kind`` (a Model Exchange set's code: KIND_COUNT or more)
+ * and up to ``room`` of its value references into ``vr``, their number ``*nvr``. */
+Status orchestrate_proxy_refused_set(void *c, char *call, size_t call_room, uint32_t *kind, ValueReference vr[],
+                                     size_t room, size_t *nvr) {
     Proxy *p = c;
     if (!p || !p->refused) return OK;
     snprintf(call, call_room, "%s", p->refused_call);
+    *kind = p->refused_kind;
     *nvr = p->refused_vr.size / sizeof(uint32_t);
     memcpy(vr, p->refused_vr.data, (*nvr < room ? *nvr : room) * sizeof(uint32_t));
     return p->refused;

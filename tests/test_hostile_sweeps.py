@@ -25,10 +25,12 @@ from orchestrate.sweep import runner  # noqa: E402
 #: every test here starts real dask clusters and kills their processes
 pytestmark = pytest.mark.slow
 
-#: Eight runs of about a second each (native FMUs): long enough to kill a worker in one.
+#: Eight runs of some tenths of a second each (native FMUs, 600 s simulated): long enough to
+#: kill a worker in one (60 s, a tenth of that, left a worker killed mid-sweep often between
+#: two runs, losing none).
 STUDY = """
 description = "test: eight noise seeds, long enough runs to lose a worker in"
-stop_time = 60.0
+stop_time = 600.0
 step_size = 0.01
 transient = 30.0
 metrics = ["rms_e_v", "max_e_h"]
@@ -80,6 +82,23 @@ class Cluster:
         with Client(self.address, timeout=60) as client:
             client.wait_for_workers(len([w for w in self.workers if w.poll() is None]), timeout=60)
 
+    def busy(self, index, window=0.1):
+        """Whether worker ``index`` is running a run: its process group spent at least a third
+        of ``window`` on a core (a run computes; a worker between two runs only waits)."""
+        def spent():
+            ticks = 0
+            for entry in os.listdir("/proc"):
+                try:
+                    fields = open(f"/proc/{entry}/stat").read().rsplit(")", 1)[1].split()
+                except (OSError, IndexError):
+                    continue
+                if int(fields[2]) == self.workers[index].pid:  # its process group
+                    ticks += int(fields[11]) + int(fields[12])  # utime, stime
+            return ticks / os.sysconf("SC_CLK_TCK")
+        before = spent()
+        time.sleep(window)
+        return spent() - before >= window / 3
+
     @staticmethod
     def kill(process):
         with contextlib.suppress(ProcessLookupError):
@@ -107,12 +126,16 @@ def cluster(folder, workers):
         started.close()
 
 
-def kill_after_first_row(output, processes, deadline=120):
+def kill_after_first_row(output, processes, deadline=120, busy=None):
     """A thread that kills ``processes`` (SIGKILL to each group) as soon as the sweep in
-    ``output`` has written its first row, while the other runs are running."""
+    ``output`` has written its first row, while the other runs are running; with ``busy``
+    (a callable), once it also says true: a worker killed between two runs (its last one done,
+    the next not yet given) loses none."""
     def watch():
         ends = time.monotonic() + deadline
         while time.monotonic() < ends and not any((output / "parts").glob("*.parquet")):
+            time.sleep(0.02)
+        while busy is not None and time.monotonic() < ends and not busy():
             time.sleep(0.02)
         for process in processes:
             Cluster.kill(process)
@@ -129,7 +152,7 @@ def test_a_worker_killed_mid_sweep_loses_no_run(native_sp, tmp_path):
     ssp, study = native_sp
     output = tmp_path / "sweep"
     with cluster(tmp_path, 2) as started:
-        killer = kill_after_first_row(output, started.workers[:1])
+        killer = kill_after_first_row(output, started.workers[:1], busy=lambda: started.busy(0))
         table = rows(runner.run_sweep(ssp, study, scheduler=started.address, output=output))
         killer.join()
         assert started.workers[0].poll() is not None and started.workers[1].poll() is None

@@ -15,17 +15,20 @@
  * region as they are got, so that a worker that crashes leaves its rows behind.
  *
  * A worker notes in the region, before each FMU call, which call it makes (op, port, point,
- * and where in the point: the kernel's phase and place) and when it began, so that the master
- * names a crash, an exit or a hang (the call timeout: the master kills the worker) as it would
- * in the master-carried exchange, and the kernel's Failure of a call that failed in a worker
- * is the one the kernel would have made. A worker that fails lowers the region's stop_at to
- * its point: the others make no doStep from it, so that what every worker recorded up to the
- * failure is there; a worker that waits for values from a worker that stopped stops too. An
- * interrupt (the master's flag) stops each worker before its next doStep, at the lowest point
- * any of them reached. No worker steps from point k before every other has stepped from k - 1:
- * FMUs that no connection joins would otherwise run apart, and one could fail (and log) far
- * past the first failure; where connections join them in a loop this never waits. Then each replies to its "run" request (what its FMU logged), and the
- * master tells which failure the sequential loop would have met first (kernel.py).
+ * and where in the point: the kernel's phase and place) and when it began, and leaves what its
+ * FMU logged so far in its lane's checkpoint, so that the master names a crash, an exit or a
+ * hang (the call timeout: the master kills the worker) as it would in the master-carried
+ * exchange, with the FMU's messages before it, and the kernel's Failure of a call that failed in
+ * a worker is the one the kernel would have made. A worker that fails lowers the region's
+ * stop_at to its point: the others make no doStep from it, so that what every worker recorded
+ * up to the failure is there; a worker that waits for values from a worker that stopped stops
+ * too. An interrupt (the master's flag) stops each worker before its next doStep, at the lowest
+ * point any of them reached. No worker steps from point k before every other has stepped from
+ * k - 1: FMUs that no connection joins would otherwise run apart, and one could fail (and log)
+ * far past the first failure; where connections join them in a loop this never waits. Then each
+ * replies to its "run" request (what its FMU logged), and the master tells which failure the
+ * sequential loop would have met first (kernel.py). Each worker spins while it waits: the
+ * master relays by default only where each can have a core (kernel.relay_wanted).
  *
  * Region: RelayHeader, RelayWorker per FMU, a Slot per (point stage, source FMU, target FMU)
  * with moves between them (a cell of 8 bytes per move, the value already of the target's

@@ -440,14 +440,22 @@ static Status exchange_receive(Proxy *p, const char *call, uint32_t *done) {
     return OK;
 }
 
-/* One call that needs an answer: exchange, then its own status. */
-static Status answered(Proxy *p, const char *call) {
+/* The reply to the request sent, up to the status of its call that needs an answer. */
+static Status answer(Proxy *p, const char *call) {
     uint32_t done;
-    Status status = exchange(p, call, &done);
+    Status status = exchange_receive(p, call, &done);
     if (status != OK) return status;
     if (done < 1) return fail(p, call, CHANNEL_CLOSED);
     return take_i32(&p->reply);
 }
+/* One call that needs an answer: exchange, then its own status. */
+static Status answered(Proxy *p, const char *call) {
+    Status sent = exchange_send(p, call);
+    return sent != OK ? sent : answer(p, call);
+}
+
+/* The name of this instance's doStep (a relaying worker lost between two calls is named by it). */
+static const char *do_step_name(const Proxy *p) { return p->fmi3 ? "fmi3DoStep" : "fmi2DoStep"; }
 
 /* A set made ``l``'s values stale: if a doStep brought them and nothing used them (an output
  * of an FMU whose inputs are set before it is got), the doSteps stop asking for them. */
@@ -997,7 +1005,7 @@ static Status do_step(Proxy *p, double time, double step, int no_set_prior, int 
  * terminateSimulation and lastSuccessfulTime. */
 Status orchestrate_proxy_step_begin(void *c, double time, double step, int no_set_prior) {
     Proxy *p = c;
-    return step_begin(p, time, step, no_set_prior, p->fmi3 ? "fmi3DoStep" : "fmi2DoStep");
+    return step_begin(p, time, step, no_set_prior, do_step_name(p));
 }
 
 Status orchestrate_proxy_step_end(void *c, int *terminate, double *last) {
@@ -1005,7 +1013,7 @@ Status orchestrate_proxy_step_end(void *c, int *terminate, double *last) {
     if (p->failed) { deferred_unanswered(p, FATAL); return FATAL; } /* its request was not sent */
     int flags[3] = {0, 0, 0};
     double reached = 0;
-    Status status = step_end(p, flags, &reached, p->fmi3 ? "fmi3DoStep" : "fmi2DoStep");
+    Status status = step_end(p, flags, &reached, do_step_name(p));
     if (terminate) *terminate = flags[1];
     if (last) *last = reached;
     return status;
@@ -1060,23 +1068,21 @@ Status orchestrate_proxy_relay_plan(void *c, int fd, int me, size_t at, size_t n
 static void relay_call_name(const Proxy *p, const RelayWorker *w, char *name, size_t room) {
     uint32_t call = __atomic_load_n(&w->call, __ATOMIC_ACQUIRE);
     const char *type = w->kind < KIND_COUNT ? KIND_NAMES[p->fmi3][w->kind] : NULL;
-    if (call == RELAY_GET + 1 || call == RELAY_SET + 1)
-        snprintf(name, room, "%s%s%s", prefix(p), call == RELAY_GET + 1 ? "Get" : "Set", type ? type : "?");
+    if (call == GET + 1 || call == SET + 1)
+        snprintf(name, room, "%s%s%s", prefix(p), call == GET + 1 ? "Get" : "Set", type ? type : "?");
     else
-        snprintf(name, room, "%sDoStep", prefix(p));
+        snprintf(name, room, "%s", do_step_name(p));
 }
 
 /* Ask the worker to run points first .. last; the reply is awaited by relay_poll and taken by
  * relay_end. */
 Status orchestrate_proxy_relay_begin(void *c, long long first, long long last) {
     Proxy *p = c;
-    char name[48];
-    snprintf(name, sizeof name, "%sDoStep", prefix(p));
     forget_cache(p);
     start_call(p, OP_RELAY_RUN);
     put_u64(&p->request, (uint64_t)first);
     put_u64(&p->request, (uint64_t)last);
-    return exchange_send(p, name);
+    return exchange_send(p, do_step_name(p));
 }
 
 /* A relaying worker is lost (``how``) in ``call``: what its FMU logged in the block before the
@@ -1117,16 +1123,7 @@ int orchestrate_proxy_relay_poll(void *c, const void *worker) {
 }
 
 /* The block's reply: what the FMU logged, to the master's logger; its status. */
-Status orchestrate_proxy_relay_end(void *c) {
-    Proxy *p = c;
-    char name[48];
-    snprintf(name, sizeof name, "%sDoStep", prefix(p));
-    uint32_t done;
-    Status status = exchange_receive(p, name, &done);
-    if (status != OK) return status;
-    if (done < 1) return fail(p, name, CHANNEL_CLOSED);
-    return take_i32(&p->reply);
-}
+Status orchestrate_proxy_relay_end(void *c) { return answer(c, do_step_name(c)); }
 
 /* ---- FMU states ---- */
 

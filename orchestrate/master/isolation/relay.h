@@ -131,6 +131,11 @@ static inline int move_element(int source_kind, const void *source, size_t i, in
     return 1;
 }
 
+/* Whether point k of a run of ``steps`` steps has a row: every record_every-th, and the last. */
+static inline int point_is_recorded(int64_t k, int64_t record_every, int64_t steps) {
+    return k % record_every == 0 || k == steps;
+}
+
 /* Whether a recorded element cannot go into a row: not finite, or an integer beyond 2^53,
  * which a double would round. */
 static inline int recorded_element_refused(int kind, const void *values, size_t i) {
@@ -146,6 +151,17 @@ static inline int recorded_element_refused(int kind, const void *values, size_t 
     return 0;
 }
 
+/* ---- what ended a block of points, and where: the compiled loop's (step_loop.c, kernel.py's
+ * constants), which a relaying worker says in the same words ---- */
+/* The failure kinds. A recorded value is "not finite" also when it is an integer beyond 2^53,
+ * which a double row would round. */
+enum { NO_FAILURE = 0, FMI_STATUS = 1, MOVED_VALUE_NOT_FINITE = 2, RECORDED_VALUE_NOT_FINITE = 3,
+       INTERRUPTED = 4, TEXT_REFUSED = 5, OUT_OF_MEMORY = 6, OVERRUN = 7 };
+/* which call failed (kernel.GET, SET, DO_STEP) */
+enum { GET = 0, SET = 1, DO_STEP = 2 };
+/* The parts of a communication point, in the order the loop runs them (kernel.PHASES) */
+enum { POINT_TRANSFER, RECORDING, RECORDED_FINITE, STOPPING, STEPPING };
+
 #ifdef __linux__
 #define RELAY_AVAILABLE 1
 #include <linux/futex.h>
@@ -154,13 +170,9 @@ static inline int recorded_element_refused(int kind, const void *values, size_t 
 #include <time.h>
 #include <unistd.h>
 
-/* What ended a worker's block (RelayWorker.failure_kind): step_loop.c's failure kinds, and
+/* What ended a worker's block (RelayWorker.failure_kind): the kernel's failure kinds, and
  * RELAY_STOPPED: it stopped for another (a failure there, an interrupt, the stop point). */
-enum { RELAY_NO_FAILURE = 0, RELAY_FMI_STATUS = 1, RELAY_MOVED_VALUE_NOT_FINITE = 2,
-       RELAY_RECORDED_VALUE_NOT_FINITE = 3, RELAY_INTERRUPTED = 4, RELAY_STOPPED = 100 };
-/* step_loop.c's calls (GET, SET, DO_STEP) and parts of a point (POINT_TRANSFER ...) */
-enum { RELAY_GET = 0, RELAY_SET = 1, RELAY_DO_STEP = 2 };
-enum { RELAY_POINT_TRANSFER, RELAY_RECORDING, RELAY_RECORDED_FINITE, RELAY_STOPPING, RELAY_STEPPING };
+enum { RELAY_STOPPED = 100 };
 #define RELAY_NO_STOP INT64_MAX
 
 typedef struct {
@@ -172,8 +184,9 @@ typedef struct {
     unsigned char apart[64 - 24];
 } RelayHeader;
 
-typedef struct {             /* one worker's state, written by it (and by the master once it is lost) */
-    uint32_t call;           /* RELAY_GET / SET / DO_STEP + 1 while its FMU makes that call, else 0 */
+typedef struct {             /* one worker's state: made ready by the master before each block, written
+                              * by the worker in it (and by the master once the worker is lost) */
+    uint32_t call;           /* GET / SET / DO_STEP + 1 while its FMU makes that call, else 0 */
     uint32_t kind;           /* the value kind of the call's port */
     int32_t port, phase, at;
     uint32_t stopped;        /* its block ended early */
@@ -458,9 +471,8 @@ static inline int relay_wait(uint32_t *word, uint32_t want, uint32_t *asleep, lo
         now = relay_now_ns();
     }
     for (;;) {
-        uint32_t seen = __atomic_load_n(word, __ATOMIC_SEQ_CST);
         __atomic_store_n(asleep, 1, __ATOMIC_SEQ_CST);
-        seen = __atomic_load_n(word, __ATOMIC_SEQ_CST);
+        uint32_t seen = __atomic_load_n(word, __ATOMIC_SEQ_CST);
         if (seen != want) {
             struct timespec limit = {(time_t)(slice_ns / 1000000000LL), (long)(slice_ns % 1000000000LL)};
             syscall(SYS_futex, word, FUTEX_WAIT, seen, &limit, NULL, 0);

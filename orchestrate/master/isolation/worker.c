@@ -649,7 +649,7 @@ static Status relay_access(RelayWorker *self, Channel *channel, int set, int por
                            int64_t k) {
     RelayPort *p = &relay.plan.ports[port];
     void *call = accessor(set, (uint32_t)p->kind);
-    relay_note(self, channel, set ? RELAY_SET : RELAY_GET, port, phase, at, k);
+    relay_note(self, channel, set ? SET : GET, port, phase, at, k);
     Status status = !call ? missing(set ? "Set (of this type)" : "Get (of this type)")
                   : fmi3 ? ((Fmi3Access *)call)(instance, p->vr, p->size, p->values, p->size)
                          : ((Fmi2Access *)call)(instance, p->vr, p->size, p->values);
@@ -691,8 +691,8 @@ static int relay_stage(RelayWorker *self, int s, int64_t k, Channel *channel) {
     for (int r = stage->first_read; r < stage->first_read + stage->read_count; r++) {
         int port = plan->reads[r];
         if (plan->ports[port].fmu != me) continue;
-        Status status = relay_access(self, channel, 0, port, RELAY_POINT_TRANSFER, s, k);
-        if (status > 1) return relay_failed(self, RELAY_FMI_STATUS, RELAY_GET, status, port, 0, k, RELAY_POINT_TRANSFER, s);
+        Status status = relay_access(self, channel, 0, port, POINT_TRANSFER, s, k);
+        if (status > 1) return relay_failed(self, FMI_STATUS, GET, status, port, 0, k, POINT_TRANSFER, s);
     }
     for (int m = stage->first_move; m < stage->first_move + stage->move_count; m++) {
         const RelayMove *move = &plan->moves[m];
@@ -712,7 +712,7 @@ static int relay_stage(RelayWorker *self, int s, int64_t k, Channel *channel) {
                           move->b)) {
             size_t size = KIND_SIZE[source->kind];
             memcpy(self->moved, source->values + size * (size_t)move->source_index, size);
-            return relay_failed(self, RELAY_MOVED_VALUE_NOT_FINITE, 0, 0, 0, m, k, RELAY_POINT_TRANSFER, s);
+            return relay_failed(self, MOVED_VALUE_NOT_FINITE, 0, 0, 0, m, k, POINT_TRANSFER, s);
         }
     }
     for (int slot = 0; slot < plan->slot_count; slot++) {
@@ -737,8 +737,8 @@ static int relay_stage(RelayWorker *self, int s, int64_t k, Channel *channel) {
     for (int w = stage->first_write; w < stage->first_write + stage->write_count; w++) {
         int port = plan->writes[w];
         if (plan->ports[port].fmu != me) continue;
-        Status status = relay_access(self, channel, 1, port, RELAY_POINT_TRANSFER, s, k);
-        if (status > 1) return relay_failed(self, RELAY_FMI_STATUS, RELAY_SET, status, port, 0, k, RELAY_POINT_TRANSFER, s);
+        Status status = relay_access(self, channel, 1, port, POINT_TRANSFER, s, k);
+        if (status > 1) return relay_failed(self, FMI_STATUS, SET, status, port, 0, k, POINT_TRANSFER, s);
     }
     return 1;
 }
@@ -753,8 +753,8 @@ static int relay_record(RelayWorker *self, int64_t k, Channel *channel) {
         int port = plan->recorded[r];
         const RelayPort *p = &plan->ports[port];
         if (p->fmu != me) continue;
-        Status status = relay_access(self, channel, 0, port, RELAY_RECORDING, 0, k);
-        if (status > 1) return relay_failed(self, RELAY_FMI_STATUS, RELAY_GET, status, port, 0, k, RELAY_RECORDING, 0);
+        Status status = relay_access(self, channel, 0, port, RECORDING, 0, k);
+        if (status > 1) return relay_failed(self, FMI_STATUS, GET, status, port, 0, k, RECORDING, 0);
         memcpy(row + plan->recorded_offsets[r], p->values, p->size * KIND_SIZE[p->kind]);
     }
     __atomic_store_n(&self->rows, self->rows + 1, __ATOMIC_RELEASE);
@@ -764,7 +764,7 @@ static int relay_record(RelayWorker *self, int64_t k, Channel *channel) {
         if (p->fmu != me) continue;
         for (size_t i = 0; i < p->size; i++)
             if (recorded_element_refused(p->kind, p->values, i))
-                return relay_failed(self, RELAY_RECORDED_VALUE_NOT_FINITE, 0, 0, port, 0, k, RELAY_RECORDED_FINITE, 0);
+                return relay_failed(self, RECORDED_VALUE_NOT_FINITE, 0, 0, port, 0, k, RECORDED_FINITE, 0);
     }
     return 1;
 }
@@ -792,28 +792,26 @@ static int relay_in_step(int64_t k, Channel *channel) {
 
 static int relay_step(RelayWorker *self, double time, int64_t k, Channel *channel) {
     const RelayPlan *plan = &relay.plan;
-    relay_note(self, channel, RELAY_DO_STEP, -1, RELAY_STEPPING, relay.place, k);
+    relay_note(self, channel, DO_STEP, -1, STEPPING, relay.place, k);
     Status status;
+    _Bool terminate = 0;
+    double last = time;
     if (fmi3) {
-        _Bool event = 0, terminate = 0, early = 0;
-        double last = time;
+        _Bool event = 0, early = 0;
         Status (*do_step)(Instance, double, double, _Bool, _Bool *, _Bool *, _Bool *, double *) =
             (Status (*)(Instance, double, double, _Bool, _Bool *, _Bool *, _Bool *, double *))fmi("DoStep");
         status = do_step ? do_step(instance, time, plan->step_size, 1, &event, &terminate, &early, &last)
                          : missing("DoStep");
-        __atomic_store_n(&self->call, 0, __ATOMIC_RELEASE);
-        if (status > 1 || terminate) {
-            self->terminate = terminate;
-            self->failure_reached = last;
-            return relay_failed(self, RELAY_FMI_STATUS, RELAY_DO_STEP, status, -1, 0, k, RELAY_STEPPING, relay.place);
-        }
-        __atomic_store_n(&self->stepped, k, __ATOMIC_RELEASE);
-        return 1;
+    } else {
+        Status (*do_step)(Instance, double, double, int) = (Status (*)(Instance, double, double, int))fmi("DoStep");
+        status = do_step ? do_step(instance, time, plan->step_size, 1) : missing("DoStep");
     }
-    Status (*do_step)(Instance, double, double, int) = (Status (*)(Instance, double, double, int))fmi("DoStep");
-    status = do_step ? do_step(instance, time, plan->step_size, 1) : missing("DoStep");
     __atomic_store_n(&self->call, 0, __ATOMIC_RELEASE);
-    if (status > 1) return relay_failed(self, RELAY_FMI_STATUS, RELAY_DO_STEP, status, -1, 0, k, RELAY_STEPPING, relay.place);
+    if (status > 1 || terminate) { /* FMI 3: terminateSimulation ends the block as in the kernel */
+        self->terminate = terminate;
+        self->failure_reached = last;
+        return relay_failed(self, FMI_STATUS, DO_STEP, status, -1, 0, k, STEPPING, relay.place);
+    }
     __atomic_store_n(&self->stepped, k, __ATOMIC_RELEASE);
     return 1;
 }
@@ -823,18 +821,12 @@ static Status relay_run(Buffer *in, Channel *channel) {
     int64_t first = (int64_t)take_u64(in), last = (int64_t)take_u64(in);
     const RelayPlan *plan = &relay.plan;
     if (!relay.region || in->short_read) return 3;
-    RelayWorker *self = relay_worker(relay.region, plan->me);
+    RelayWorker *self = relay_worker(relay.region, plan->me); /* the master made it ready for the block */
     RelayHeader *header = relay_header(relay.region);
-    self->call = 0;
-    self->rows = 0;
-    self->reached = self->stepped = first - 1;
-    self->failure_kind = RELAY_NO_FAILURE;
-    self->terminate = 0;
     relay_logged = 0;
     __atomic_store_n(&channel->out->checkpoint, ON_STREAM, __ATOMIC_RELEASE); /* none yet */
-    __atomic_store_n(&self->stopped, 0, __ATOMIC_RELEASE);
     int64_t recording_points = 0;
-    for (int64_t k = first; k <= last; k++) recording_points += k % plan->record_every == 0 || k == plan->steps;
+    for (int64_t k = first; k <= last; k++) recording_points += point_is_recorded(k, plan->record_every, plan->steps);
     if (first < 0 || last > plan->steps || recording_points > plan->block_rows) return 3;
     int early = 0;
     for (int64_t k = first; k <= last; k++) {
@@ -842,13 +834,13 @@ static Status relay_run(Buffer *in, Channel *channel) {
         int going = 1;
         if (k > 0)
             for (int s = 0; s < plan->point_count && going; s++) going = relay_stage(self, s, k, channel);
-        if (going && (k % plan->record_every == 0 || k == plan->steps)) going = relay_record(self, k, channel);
+        if (going && point_is_recorded(k, plan->record_every, plan->steps)) going = relay_record(self, k, channel);
         if (!going) { early = 1; break; }
         self->reached = k;
         if (k == plan->steps) break;
         if (__atomic_load_n(&header->interrupt, __ATOMIC_ACQUIRE)) relay_stop_at(relay.region, k);
         if (k >= __atomic_load_n(&header->stop_at, __ATOMIC_ACQUIRE)) {
-            self->failure_kind = __atomic_load_n(&header->interrupt, __ATOMIC_ACQUIRE) ? RELAY_INTERRUPTED : RELAY_STOPPED;
+            self->failure_kind = __atomic_load_n(&header->interrupt, __ATOMIC_ACQUIRE) ? INTERRUPTED : RELAY_STOPPED;
             self->failure_k = k;
             early = 1;
             break;
@@ -861,7 +853,7 @@ static Status relay_run(Buffer *in, Channel *channel) {
         if (!relay_step(self, time, k, channel)) { early = 1; break; }
     }
     if (early) {
-        if (self->failure_kind == RELAY_NO_FAILURE) self->failure_kind = RELAY_STOPPED;
+        if (self->failure_kind == NO_FAILURE) self->failure_kind = RELAY_STOPPED;
         relay_mark_stopped(relay.region, plan, plan->me);
     }
     relay.ring = 1;

@@ -66,17 +66,7 @@ typedef int (*Fmi3DoStep)(void *component, double time, double step, bool no_set
                           bool *early_return, double *last_successful_time);
 
 enum { FMI_OK_OR_WARNING = 1 };        /* a status above this stops the run */
-enum { GET = 0, SET = 1, DO_STEP = 2 };  /* which call failed (kernel.GET, SET, DO_STEP) */
 
-/* master.steps.VALUE_KINDS codes */
-enum { VALUE_FLOAT64, VALUE_FLOAT32, VALUE_INT8, VALUE_UINT8, VALUE_INT16, VALUE_UINT16,
-       VALUE_INT32, VALUE_UINT32, VALUE_INT64, VALUE_UINT64, VALUE_FMI2_BOOLEAN, VALUE_FMI3_BOOLEAN,
-       VALUE_STRING };
-
-/* What ended a block; the numbers are kernel.py's FAILURE_* constants. A recorded value is
- * "not finite" also when it is an integer beyond 2^53, which a double row would round. */
-enum { NO_FAILURE = 0, FMI_STATUS = 1, MOVED_VALUE_NOT_FINITE = 2, RECORDED_VALUE_NOT_FINITE = 3,
-       INTERRUPTED = 4, TEXT_REFUSED = 5, OUT_OF_MEMORY = 6, OVERRUN = 7 };
 
 typedef union { Fmi2Values fmi2; Fmi3Values fmi3; } Values;
 typedef union { Fmi2DoStep fmi2; Fmi3DoStep fmi3; } DoStep;
@@ -111,11 +101,11 @@ typedef struct {          /* master.Instance: the FMU's own doStep, FMI 2 or FMI
 typedef struct {          /* master.Port: its FMU's get and set functions of its value kind */
     int fmu;
     Values get, set;
-    int kind;             /* VALUE_* */
+    int kind;             /* master.steps.VALUE_KINDS code: protocol.h's KIND_* (relay.h includes it) */
     const unsigned *references;
     void *values;
     size_t size;
-    char **owned;         /* VALUE_STRING: the port's copy of each text, and its capacity */
+    char **owned;         /* KIND_STRING: the port's copy of each text, and its capacity */
     size_t *owned_capacity;
     long long get_call, set_call;   /* their numbers in master.last_words */
 } Port;
@@ -239,8 +229,6 @@ typedef struct {
     int at;               /* POINT_TRANSFER: the place in System.point_stages; STEPPING: in the stepping order */
 } Failure;
 
-/* The parts of a communication point, in the order the loop runs them (kernel.PHASES) */
-enum { POINT_TRANSFER, RECORDING, RECORDED_FINITE, STOPPING, STEPPING };
 
 static int failed_in(Failure *failure, int phase, int at) {
     failure->phase = phase;
@@ -272,7 +260,7 @@ static int exchange(const System *system, int port_index, int function, long lon
         failure->port = port_index;
         return fail_status(failure, port->fmu, function, status, k);
     }
-    if (port->kind == VALUE_STRING && function == GET) {  /* copy before the FMU's next call */
+    if (port->kind == KIND_STRING && function == GET) {  /* copy before the FMU's next call */
         const char **texts = (const char **)port->values;
         for (size_t i = 0; i < port->size; i++) {
             const char *text = texts[i];
@@ -301,7 +289,7 @@ static int transfer(const System *system, const Stage *stage, long long k, Failu
     for (int m = stage->first_move; m < stage->first_move + stage->move_count; m++) {
         const Move *move = &system->moves[m];
         const Port *source = &system->ports[move->source_port], *target = &system->ports[move->target_port];
-        if (source->kind == VALUE_STRING) {
+        if (source->kind == KIND_STRING) {
             const char *text = ((const char **)source->values)[move->source_index];
             if (!own_text(target, (size_t)move->target_index, text, strlen(text))) {
                 failure->kind = OUT_OF_MEMORY;
@@ -388,7 +376,7 @@ static int record(const System *system, double time, double *row, int first_of_b
     for (int p = 0; p < system->recorded_count; p++) {
         const Port *port = &system->ports[system->recorded_ports[p]];
         int column = system->recorded_columns[p];
-        if (deferred && port->kind != VALUE_STRING && system->fmus[port->fmu].get_later) {
+        if (deferred && port->kind != KIND_STRING && system->fmus[port->fmu].get_later) {
             if (!get_or_defer(system, p, deferred, k, failure))
                 return 0;
             if (deferred[p] != NOT_DEFERRED) {
@@ -402,7 +390,7 @@ static int record(const System *system, double time, double *row, int first_of_b
             deferred[p] = NOT_DEFERRED;
         if (!exchange(system, system->recorded_ports[p], GET, k, failure))
             return 0;
-        if (port->kind == VALUE_STRING) {
+        if (port->kind == KIND_STRING) {
             for (size_t i = 0; i < port->size; i++, column++)
                 if (!record_text(system->texts, ((const char **)port->values)[i], &row[column],
                                  first_of_block ? NULL : &row[column - system->row_width])) {
@@ -769,7 +757,7 @@ long long orchestrate_run_points(const System *system, long long first, double *
             for (int s = 0; s < system->point_stage_count; s++)
                 if (!transfer(system, &system->stages[system->point_stages[s]], k, failure))
                     return failed_in(failure, POINT_TRANSFER, s), k;
-        int recording = k % system->record_every == 0 || k == system->steps;
+        int recording = point_is_recorded(k, system->record_every, system->steps);
         double *row = rows + *rows_filled * system->row_width;
         int deferring = 0;
         if (recording) {
@@ -957,7 +945,7 @@ Relay *orchestrate_relay_start(const System *system, int fmu_count, int port_cou
         if (!system->fmus[f].relay_capable || !system->fmus[f].relay_capable(system->fmus[f].component))
             return NULL;
     for (int p = 0; p < port_count; p++)
-        if (system->ports[p].kind == VALUE_STRING) return NULL;
+        if (system->ports[p].kind == KIND_STRING) return NULL;
     Relay *relay = calloc(1, sizeof *relay);
     Buffer plan = {0};
     if (!relay) return NULL;
@@ -986,21 +974,19 @@ refused:
     return NULL;
 }
 
-static int is_recording(const System *system, long long k) { return k % system->record_every == 0 || k == system->steps; }
-
 /* A lost worker's failure, as the kernel would have met it: its call (a doStep where it was
  * between calls), status fatal. */
 static void lost_worker(Relay *relay, int f) {
     RelayWorker *w = relay_worker(relay->region, f);
     uint32_t call = __atomic_load_n(&w->call, __ATOMIC_ACQUIRE);
-    w->failure_kind = RELAY_FMI_STATUS;
+    w->failure_kind = FMI_STATUS;
     w->fmu = f;
-    w->function = call ? (int)call - 1 : RELAY_DO_STEP;
+    w->function = call ? (int)call - 1 : DO_STEP;
     w->status = 4; /* fmi2Fatal, fmi3Fatal */
     w->terminate = 0;
     w->failure_port = w->port;
     w->failure_k = call ? w->k : w->reached + 1;
-    w->failure_phase = call ? w->phase : RELAY_STEPPING;
+    w->failure_phase = call ? w->phase : STEPPING;
     w->failure_at = w->at;
     relay_stop_at(relay->region, w->failure_k);
     relay_mark_stopped(relay->region, &relay->plan, f);
@@ -1020,18 +1006,20 @@ long long orchestrate_relay_points(Relay *relay, long long first, double *rows, 
     int n = plan->fmus;
     long long last = first;
     for (long long count = 0;; last++) {
-        count += is_recording(system, last);
+        count += point_is_recorded(last, system->record_every, system->steps);
         if (count >= row_capacity || last >= system->steps) break;
     }
     /* a signal that came after the last block's workers had all passed their last doStep */
     __atomic_store_n(&header->interrupt, *system->interrupted ? 1 : 0, __ATOMIC_SEQ_CST);
     __atomic_store_n(&header->stop_at, RELAY_NO_STOP, __ATOMIC_SEQ_CST);
+    /* each worker's state, before any worker starts (a peer must not see the last block's) */
     for (int f = 0; f < n; f++) {
         RelayWorker *w = relay_worker(relay->region, f);
         w->call = 0;
         w->rows = 0;
         w->reached = w->stepped = first - 1;
-        w->failure_kind = RELAY_NO_FAILURE;
+        w->failure_kind = NO_FAILURE;
+        w->terminate = 0;
         w->k = first;
         w->port = -1;
         __atomic_store_n(&w->stopped, 0, __ATOMIC_SEQ_CST);
@@ -1076,13 +1064,13 @@ long long orchestrate_relay_points(Relay *relay, long long first, double *rows, 
         const RelayWorker *w = relay_worker(relay->region, f);
         if (complete < 0 || w->rows < complete) complete = w->rows;
         if (w->reached < lowest_reached) lowest_reached = w->reached;
-        interrupted |= w->failure_kind == RELAY_INTERRUPTED;
-        failed |= w->failure_kind != RELAY_NO_FAILURE && w->failure_kind != RELAY_STOPPED &&
-                  w->failure_kind != RELAY_INTERRUPTED;
+        interrupted |= w->failure_kind == INTERRUPTED;
+        failed |= w->failure_kind != NO_FAILURE && w->failure_kind != RELAY_STOPPED &&
+                  w->failure_kind != INTERRUPTED;
     }
     long long k = first;
     for (long long row = 0; row < complete; row++, k++) {
-        while (!is_recording(system, k)) k++;
+        while (!point_is_recorded(k, system->record_every, system->steps)) k++;
         double *cells = rows + row * system->row_width;
         if (system->records_time) cells[0] = system->start_time + (double)k * system->step_size;
         for (int r = 0; r < plan->recorded_count; r++) {
@@ -1097,7 +1085,7 @@ long long orchestrate_relay_points(Relay *relay, long long first, double *rows, 
         const RelayWorker *w = relay_worker(relay->region, f);
         Failure *failure = &failures[f];
         memset(failure, 0, sizeof *failure);
-        failure->kind = w->failure_kind == RELAY_INTERRUPTED ? RELAY_STOPPED : w->failure_kind;
+        failure->kind = w->failure_kind == INTERRUPTED ? RELAY_STOPPED : w->failure_kind;
         failure->fmu = w->fmu;
         failure->function = w->function;
         failure->status = w->status;
@@ -1108,7 +1096,7 @@ long long orchestrate_relay_points(Relay *relay, long long first, double *rows, 
         failure->k = w->failure_k;
         failure->phase = w->failure_phase;
         failure->at = w->failure_at;
-        if (w->failure_kind == RELAY_MOVED_VALUE_NOT_FINITE) { /* the value the message quotes, from the worker */
+        if (w->failure_kind == MOVED_VALUE_NOT_FINITE) { /* the value the message quotes, from the worker */
             const Move *move = &system->moves[w->move];
             const Port *source = &system->ports[move->source_port];
             size_t size = KIND_SIZE[source->kind];
@@ -1144,7 +1132,7 @@ void orchestrate_relay_stop(Relay *relay) { (void)relay; }
 void orchestrate_free_texts(const System *system, int port_count) {
     for (int p = 0; p < port_count; p++) {
         const Port *port = &system->ports[p];
-        if (port->kind != VALUE_STRING)
+        if (port->kind != KIND_STRING)
             continue;
         for (size_t i = 0; i < port->size; i++) {
             free(port->owned[i]);

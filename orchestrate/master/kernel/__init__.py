@@ -176,10 +176,10 @@ def address(function):
     return ctypes.cast(function, ctypes.c_void_p).value
 
 
-def step_halves(instance):
-    """(step_begin, step_end, get_later, get_deferred_now) of an isolated instance: its proxy's
-    doStep in two halves and its gets deferred to the doStep, then its relay functions
-    (master/isolation/proxy.c, relay.h); Nones for an FMU in process."""
+def proxy_functions(instance):
+    """The Fmu fields from step_begin on of an isolated instance: its proxy's doStep in two
+    halves, its gets deferred to the doStep, then its relay functions (master/isolation/proxy.c,
+    relay.h); Nones for an FMU in process."""
     if not instance.isolated:
         return (None,) * 9
     dll = instance.fmu.dll
@@ -237,7 +237,7 @@ class CompiledLoop:
         self._recorded_place = {self._port(p): r for r, p in enumerate(recorded)}
 
         fmus = [Fmu(address(instance.component), address(instance.c_do_step), instance.prefix == "fmi3",
-                    instance.do_step_call, *step_halves(instance))
+                    instance.do_step_call, *proxy_functions(instance))
                 for instance in self.instances]
         self._owned = {}  # String ports: the kernel's copies of their texts, and the capacities
         c_ports = []
@@ -275,7 +275,6 @@ class CompiledLoop:
             inflow is None and instance.isolated for instance, inflow in stepping_order))
         # ... and where they may, the workers run whole blocks, passing each other the values
         # (master/isolation/relay.h): started at the first block, once the FMUs are initialized
-        self.relayed = False
         self._relay = None
         self._relay_to_try = bool(self.system.steps_at_once) and pacing is None and relay_wanted(len(self.instances))
         self._relay_failures = (Failure * len(self.instances))()
@@ -398,7 +397,6 @@ class CompiledLoop:
             self._relay = library().orchestrate_relay_start(
                 ctypes.byref(self.system), len(self.instances), len(self.ports), len(whole.reads), len(whole.writes),
                 len(whole.moves), len(whole.stages), BLOCK_ROWS) or None
-            self.relayed = self._relay is not None
         if self._relay is not None:
             return self._run_relay(first, min(rows, BLOCK_ROWS))
         after = library().orchestrate_run_points(
@@ -434,6 +432,11 @@ class CompiledLoop:
             self.failure.at = built.places[self.failure.at]
         self.rows_filled.value = min(filled)
         return self._next[t], self.rows[:self.rows_filled.value], self.failure
+
+    @property
+    def relayed(self):
+        """Whether the workers relay this run's points (until close)."""
+        return self._relay is not None
 
     def _run_relay(self, first, rows):
         after = library().orchestrate_relay_points(self._relay, first, self.rows.ctypes.data, rows,

@@ -89,7 +89,8 @@ class Cluster:
             ticks = 0
             for entry in os.listdir("/proc"):
                 try:
-                    fields = open(f"/proc/{entry}/stat").read().rsplit(")", 1)[1].split()
+                    with open(f"/proc/{entry}/stat") as stat:
+                        fields = stat.read().rsplit(")", 1)[1].split()
                 except (OSError, IndexError):
                     continue
                 if int(fields[2]) == self.workers[index].pid:  # its process group

@@ -281,39 +281,47 @@ def test_an_isolated_run_gives_the_bits_of_the_run_in_process(system, scheme):
     assert in_process.result.data.tobytes() == isolated.result.data.tobytes()
 
 
-@pytest.mark.parametrize("system", ["auv_sp_native", "auv_sp_fmi3"])
-def test_an_isolated_fmus_state_serialized_and_restored_in_its_worker_replays_its_steps(system, tmp_path):
-    """Get, serialize, deserialize and set an isolated plant's FMU state: the steps replayed
-    from the restored state give the bits they gave the first time."""
+@contextmanager
+def isolated_plant(system, folder):
+    """``system``'s plant instantiated isolated (its worker's log in ``folder``) and initialized:
+    (its component, its instance), released after."""
     from orchestrate.api import planned
     from orchestrate.master.instances import UnpackedFmus, initialize, instantiate, release
     with planned(system, stop_time=1) as plan:
         component = plan.components["plant"]
-        instance = instantiate(component, UnpackedFmus(tmp_path / "fmus"),
-                               isolation.Isolation(frozenset(["plant"]), 10.0, tmp_path))
+        instance = instantiate(component, UnpackedFmus(folder / "fmus"),
+                               isolation.Isolation(frozenset(["plant"]), 10.0, folder))
         try:
             initialize(plan, {"plant": instance})
-            fmu = instance.fmu
-            references = [component.variables[name].valueReference for name in ("x", "y", "z", "u")]
-            get = fmu.getFloat64 if component.fmi_version == "3.0" else fmu.getReal
-
-            def steps():
-                for k in range(20):
-                    fmu.doStep(k * 0.01, 0.01)
-                return get(references)
-            get_at_start = get(references)
-            fmi3 = component.fmi_version == "3.0"
-            serialize, deserialize = (fmu.serializeFMUState, fmu.deserializeFMUState) if fmi3 else \
-                (fmu.serializeFMUstate, fmu.deSerializeFMUstate)
-            taken = fmu.getFMUState() if fmi3 else fmu.getFMUstate()
-            blob = serialize(taken)
-            first = steps()
-            assert first != get_at_start  # the plant moved
-            (fmu.setFMUState if fmi3 else fmu.setFMUstate)(deserialize(blob))
-            assert get(references) == get_at_start
-            assert steps() == first
+            yield component, instance
         finally:
             release(instance)
+
+
+@pytest.mark.parametrize("system", ["auv_sp_native", "auv_sp_fmi3"])
+def test_an_isolated_fmus_state_serialized_and_restored_in_its_worker_replays_its_steps(system, tmp_path):
+    """Get, serialize, deserialize and set an isolated plant's FMU state: the steps replayed
+    from the restored state give the bits they gave the first time."""
+    with isolated_plant(system, tmp_path) as (component, instance):
+        fmu = instance.fmu
+        references = [component.variables[name].valueReference for name in ("x", "y", "z", "u")]
+        get = fmu.getFloat64 if component.fmi_version == "3.0" else fmu.getReal
+
+        def steps():
+            for k in range(20):
+                fmu.doStep(k * 0.01, 0.01)
+            return get(references)
+        get_at_start = get(references)
+        fmi3 = component.fmi_version == "3.0"
+        serialize, deserialize = (fmu.serializeFMUState, fmu.deserializeFMUState) if fmi3 else \
+            (fmu.serializeFMUstate, fmu.deSerializeFMUstate)
+        taken = fmu.getFMUState() if fmi3 else fmu.getFMUstate()
+        blob = serialize(taken)
+        first = steps()
+        assert first != get_at_start  # the plant moved
+        (fmu.setFMUState if fmi3 else fmu.setFMUstate)(deserialize(blob))
+        assert get(references) == get_at_start
+        assert steps() == first
     assert (tmp_path / "plant.worker.log").is_file()
 
 
@@ -321,21 +329,12 @@ def test_an_isolated_fmus_state_serialized_and_restored_in_its_worker_replays_it
 def test_set_debug_logging_reaches_an_isolated_fmu_and_its_worker_goes_on(system, tmp_path):
     """fmi2SetDebugLogging / fmi3SetDebugLogging through the proxy: the FMU's own status (OK),
     and the instance steps after it as before (a malformed request would lose the worker)."""
-    from orchestrate.api import planned
-    from orchestrate.master.instances import UnpackedFmus, initialize, instantiate, release
-    with planned(system, stop_time=1) as plan:
-        component = plan.components["plant"]
-        instance = instantiate(component, UnpackedFmus(tmp_path / "fmus"),
-                               isolation.Isolation(frozenset(["plant"]), 10.0, tmp_path))
-        try:
-            initialize(plan, {"plant": instance})
-            instance.fmu.setDebugLogging(False, [])
-            instance.fmu.setDebugLogging(True, ["logStatusError"])
-            instance.fmu.doStep(0.0, 0.01)
-            get = instance.fmu.getFloat64 if component.fmi_version == "3.0" else instance.fmu.getReal
-            assert all(math.isfinite(value) for value in get([component.variables["x"].valueReference]))
-        finally:
-            release(instance)
+    with isolated_plant(system, tmp_path) as (component, instance):
+        instance.fmu.setDebugLogging(False, [])
+        instance.fmu.setDebugLogging(True, ["logStatusError"])
+        instance.fmu.doStep(0.0, 0.01)
+        get = instance.fmu.getFloat64 if component.fmi_version == "3.0" else instance.fmu.getReal
+        assert all(math.isfinite(value) for value in get([component.variables["x"].valueReference]))
 
 
 @pytest.mark.parametrize("scheme", ["jacobi", "default"])
